@@ -1,0 +1,5 @@
+//! The `peri` command-line program.
+
+fn main() {
+    println!("peri {}", env!("CARGO_PKG_VERSION"));
+}

@@ -1,0 +1,149 @@
+//! The one error type of peri-core: every way a scenario can be refused.
+
+use thiserror::Error;
+
+/// Why a scenario could not be turned into a simulation.
+///
+/// Every variant names the quantity (and the body or material it belongs to) and the
+/// offending value, so a front end can point the user at the fix.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CoreError {
+    /// A quantity that must be strictly positive and finite was not.
+    #[error("{what} must be positive and finite, got {value:e}")]
+    NotPositive {
+        /// The quantity, with its owner and unit, e.g. "density of material `glass` [kg/m^3]".
+        what: String,
+        /// The value given.
+        value: f64,
+    },
+    /// A quantity that must be finite (NaN or infinity given).
+    #[error("{what} must be finite, got {value}")]
+    NotFinite {
+        /// The quantity, with its owner and unit.
+        what: String,
+        /// The value given.
+        value: f64,
+    },
+    /// A quantity outside its valid range.
+    #[error("{what} must be {range}, got {value:e}")]
+    OutOfRange {
+        /// The quantity, with its owner and unit.
+        what: String,
+        /// The valid range in words, e.g. "in [0, 1)".
+        range: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The horizon does not reach the nearest neighbour.
+    #[error(
+        "horizon {horizon:e} m of body `{body}` is smaller than its lattice spacing {spacing:e} m: \
+         no bonds would form; use a horizon of about 3 × spacing"
+    )]
+    HorizonBelowSpacing {
+        /// Body name.
+        body: String,
+        /// Horizon δ [m].
+        horizon: f64,
+        /// Lattice spacing Δx [m].
+        spacing: f64,
+    },
+    /// A body whose shape holds no node.
+    #[error("body `{body}` has no nodes: {why}")]
+    EmptyBody {
+        /// Body name.
+        body: String,
+        /// Why, with the fix.
+        why: String,
+    },
+    /// A shape without finite bounds used where a lattice must fill it.
+    #[error("the shape of body `{body}` is unbounded (a half-space?): intersect it with a box")]
+    UnboundedShape {
+        /// Body name.
+        body: String,
+    },
+    /// An index referring to something that does not exist.
+    #[error("{what} refers to {kind} #{index}, but only {count} exist")]
+    BadIndex {
+        /// Where the reference was found.
+        what: String,
+        /// What kind of thing it refers to ("material", "body").
+        kind: &'static str,
+        /// The index given.
+        index: usize,
+        /// How many there are.
+        count: usize,
+    },
+    /// Arrays that must have equal length do not.
+    #[error("{what}: {left} has {left_len} entries but {right} has {right_len}")]
+    LengthMismatch {
+        /// Where.
+        what: String,
+        /// First array.
+        left: &'static str,
+        /// Its length.
+        left_len: usize,
+        /// Second array.
+        right: &'static str,
+        /// Its length.
+        right_len: usize,
+    },
+    /// A capacity limit of the storage layout was exceeded.
+    #[error("{what}: {count} exceeds the limit of {limit}; {fix}")]
+    TooMany {
+        /// What overflowed.
+        what: &'static str,
+        /// How many were asked for.
+        count: usize,
+        /// The limit.
+        limit: usize,
+        /// How to get under it.
+        fix: &'static str,
+    },
+    /// A boundary condition whose region holds no node.
+    #[error("boundary condition #{index} selects no node: its region misses every body")]
+    EmptyRegion {
+        /// Position of the condition in the scenario's list.
+        index: usize,
+    },
+    /// `timestep = auto` with no bond anywhere to estimate it from.
+    #[error("no node has a bond, so no stable timestep can be estimated: give a fixed timestep")]
+    NoStableStep,
+    /// The scenario has no nodes at all.
+    #[error("the scenario has no bodies with nodes: add at least one body")]
+    NoNodes,
+}
+
+/// Result with [`CoreError`].
+pub type Result<T> = std::result::Result<T, CoreError>;
+
+/// Checks that `value` is finite and > 0.
+pub(crate) fn positive(what: impl FnOnce() -> String, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(CoreError::NotPositive {
+            what: what(),
+            value,
+        })
+    }
+}
+
+/// Checks that `value` is finite.
+pub(crate) fn finite(what: impl FnOnce() -> String, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(CoreError::NotFinite {
+            what: what(),
+            value,
+        })
+    }
+}
+
+/// Checks that every component of a vector is finite.
+pub(crate) fn finite3(what: impl Fn() -> String, v: [f64; 3]) -> Result<[f64; 3]> {
+    for c in v {
+        finite(&what, c)?;
+    }
+    Ok(v)
+}

@@ -1,0 +1,38 @@
+//! peri-core: the model and the physics of peri, a peridynamics code for impact damage
+//! and fracture after Silling & Askari, "Peridynamic modeling of impact damage" (2004).
+//!
+//! Nodes interact through bonds within a horizon δ; a bond's force follows the prototype
+//! microelastic brittle (PMB) law and breaks, irreversibly, past a critical stretch. This
+//! crate holds the state and the step and nothing else: no parsing, no files, no plugins.
+//!
+//! - [`scenario`]: the input, plain data ([`Scenario`]).
+//! - [`geometry`], [`lattice`]: shapes and filling them with nodes.
+//! - [`neighbour_grid`], [`bond_family`], [`partial_volume`]: finding and storing bonds.
+//! - [`material`], `pmb`: bond properties per material pair and the PMB force.
+//! - `velocity_verlet`, [`boundary`]: time integration and boundary conditions.
+//! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
+//!
+//! Units are SI throughout ([`units`]).
+
+pub mod bond_family;
+pub mod boundary;
+pub mod error;
+pub mod geometry;
+pub mod lattice;
+pub mod material;
+pub mod neighbour_grid;
+pub mod nodes;
+pub mod partial_volume;
+mod pmb;
+pub mod scenario;
+pub mod simulation;
+pub mod units;
+mod velocity_verlet;
+
+pub use boundary::{BoundaryCondition, PreCrack};
+pub use error::{CoreError, Result};
+pub use geometry::{Shape, Vec3};
+pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
+pub use nodes::Nodes;
+pub use scenario::{Body, NodeSource, Scenario, Timestep};
+pub use simulation::{Held, Observables, Simulation};

@@ -1,0 +1,292 @@
+//! PMB materials, interfaces between them, and the per-pair bond properties.
+//!
+//! The prototype microelastic brittle (PMB) bond of Silling & Askari (2004, eqs. 7–14):
+//! force density `f = μ c s (ξ+η)/|ξ+η|`, micromodulus `c = 18k/(πδ⁴)` (times the lattice
+//! calibration κ of [`crate::partial_volume`]), critical stretch `s00 = sqrt(5G/(9kδ))`
+//! from the fracture energy G, and a compression-dependent critical stretch
+//! `s0_i = s00 − α·s_min,i`.
+//!
+//! Properties belong to a *pair* of bond classes: a class is a (material, horizon, lattice)
+//! combination, i.e. what one body brings. Pairs of one class take its material; a pair
+//! of two classes takes the [`Interface`] between their materials where one is given, and
+//! otherwise the handbook default: the harmonic mean of the micromoduli,
+//! `c_AB = 2/(1/c_A + 1/c_B)`, the smaller fracture energy `G_AB = min(G_A, G_B)` (the
+//! weaker of the two governs, which makes a bimaterial interface no stronger than its
+//! weaker side), and the smaller compression factor. The horizon of a cross pair is the
+//! smaller of the two.
+
+use std::f64::consts::PI;
+
+use crate::error::{finite, positive, CoreError, Result};
+
+/// How a bond fails.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Failure {
+    /// Never breaks.
+    Unbreakable,
+    /// Critical stretch s00 (dimensionless), > 0.
+    CriticalStretch(f64),
+    /// Fracture energy G [J/m²], > 0; s00 = sqrt(5G/(9kδ)).
+    FractureEnergy(f64),
+}
+
+/// Where the micromodulus comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stiffness {
+    /// Bulk modulus k [Pa], > 0: c = κ·18k/(πδ⁴) with κ the lattice calibration.
+    BulkModulus(f64),
+    /// Micromodulus c [N/m⁶], > 0, used as given.
+    Micromodulus(f64),
+}
+
+/// A PMB material.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PmbMaterial {
+    /// Name, for messages.
+    pub name: String,
+    /// Mass density ρ [kg/m³], > 0.
+    pub density: f64,
+    /// Stiffness: bulk modulus or micromodulus.
+    pub stiffness: Stiffness,
+    /// Failure law.
+    pub failure: Failure,
+    /// Compression factor α (dimensionless), ≥ 0; 0 switches the effect off.
+    pub compression: f64,
+}
+
+impl PmbMaterial {
+    /// A material with bulk modulus k [Pa], critical stretch s00 and α = 0.
+    pub fn new(name: &str, density: f64, bulk_modulus: f64, failure: Failure) -> Self {
+        Self {
+            name: name.to_owned(),
+            density,
+            stiffness: Stiffness::BulkModulus(bulk_modulus),
+            failure,
+            compression: 0.0,
+        }
+    }
+
+    pub(crate) fn validate(&self) -> Result<()> {
+        let n = &self.name;
+        positive(|| format!("density of material `{n}` [kg/m^3]"), self.density)?;
+        match self.stiffness {
+            Stiffness::BulkModulus(k) => positive(|| format!("bulk modulus of `{n}` [Pa]"), k)?,
+            Stiffness::Micromodulus(c) => {
+                positive(|| format!("micromodulus of `{n}` [N/m^6]"), c)?
+            }
+        };
+        validate_failure(self.failure, &format!("material `{n}`"))?;
+        validate_alpha(self.compression, &format!("material `{n}`"))
+    }
+}
+
+fn validate_failure(f: Failure, owner: &str) -> Result<()> {
+    match f {
+        Failure::Unbreakable => Ok(()),
+        Failure::CriticalStretch(s) => {
+            positive(|| format!("critical stretch of {owner}"), s).map(|_| ())
+        }
+        Failure::FractureEnergy(g) => {
+            positive(|| format!("fracture energy of {owner} [J/m^2]"), g).map(|_| ())
+        }
+    }
+}
+
+fn validate_alpha(a: f64, owner: &str) -> Result<()> {
+    finite(|| format!("compression factor α of {owner}"), a)?;
+    if a < 0.0 {
+        return Err(CoreError::OutOfRange {
+            what: format!("compression factor α of {owner}"),
+            range: "≥ 0",
+            value: a,
+        });
+    }
+    Ok(())
+}
+
+/// Bond properties between two materials, overriding the defaults for A–B bonds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interface {
+    /// First material (index into the scenario's materials).
+    pub a: usize,
+    /// Second material.
+    pub b: usize,
+    /// Micromodulus c_AB [N/m⁶]; default the harmonic mean of the two sides.
+    pub micromodulus: Option<f64>,
+    /// Failure of A–B bonds; default G_AB = min(G_A, G_B).
+    pub failure: Option<Failure>,
+    /// Compression factor α_AB; default min(α_A, α_B).
+    pub compression: Option<f64>,
+}
+
+impl Interface {
+    pub(crate) fn validate(&self, nmat: usize) -> Result<()> {
+        for m in [self.a, self.b] {
+            if m >= nmat {
+                return Err(CoreError::BadIndex {
+                    what: "an interface".into(),
+                    kind: "material",
+                    index: m,
+                    count: nmat,
+                });
+            }
+        }
+        let owner = format!("the interface {}–{}", self.a, self.b);
+        if let Some(c) = self.micromodulus {
+            positive(|| format!("micromodulus of {owner} [N/m^6]"), c)?;
+        }
+        if let Some(f) = self.failure {
+            validate_failure(f, &owner)?;
+        }
+        if let Some(a) = self.compression {
+            validate_alpha(a, &owner)?;
+        }
+        Ok(())
+    }
+}
+
+/// What one body brings to the bonds it takes part in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BondClass {
+    pub material: usize,
+    /// Horizon δ [m].
+    pub horizon: f64,
+    /// Lattice calibration κ (1 for explicit node lists).
+    pub kappa: f64,
+}
+
+/// Bond properties of one pair of classes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairProperties {
+    /// Micromodulus c [N/m⁶].
+    pub micromodulus: f64,
+    /// Critical stretch s00 (∞ when unbreakable).
+    pub critical_stretch: f64,
+    /// Compression factor α.
+    pub compression: f64,
+    /// Horizon δ [m] of bonds of this pair.
+    pub horizon: f64,
+}
+
+/// Properties of a class alone: calibrated c, continuum-equivalent c, and G [J/m²].
+fn class_props(m: &PmbMaterial, cl: &BondClass) -> (f64, f64, f64) {
+    let d4 = cl.horizon.powi(4);
+    let (c, c_cont) = match m.stiffness {
+        Stiffness::BulkModulus(k) => {
+            let c0 = 18.0 * k / (PI * d4);
+            (cl.kappa * c0, c0)
+        }
+        Stiffness::Micromodulus(c) => (c, c),
+    };
+    let g = match m.failure {
+        Failure::Unbreakable => f64::INFINITY,
+        Failure::FractureEnergy(g) => g,
+        Failure::CriticalStretch(s) => energy_from_stretch(s, c_cont, cl.horizon),
+    };
+    (c, c_cont, g)
+}
+
+/// G = π c s00² δ⁵ / 10 (continuum c), the inverse of [`stretch_from_energy`].
+fn energy_from_stretch(s: f64, c_cont: f64, delta: f64) -> f64 {
+    PI * c_cont * s * s * delta.powi(5) / 10.0
+}
+
+/// s00 = sqrt(10 G/(π c δ⁵)) with the continuum c; equal to sqrt(5G/(9kδ)).
+fn stretch_from_energy(g: f64, c_cont: f64, delta: f64) -> f64 {
+    (10.0 * g / (PI * c_cont * delta.powi(5))).sqrt()
+}
+
+/// The upper-triangular table of pair properties, indexed by [`pair_index`].
+pub(crate) fn pair_table(
+    classes: &[BondClass],
+    materials: &[PmbMaterial],
+    interfaces: &[Interface],
+) -> Vec<PairProperties> {
+    let mut out = Vec::with_capacity(classes.len() * (classes.len() + 1) / 2);
+    for (ia, a) in classes.iter().enumerate() {
+        for b in &classes[ia..] {
+            let (ma, mb) = (&materials[a.material], &materials[b.material]);
+            let (ca, cca, ga) = class_props(ma, a);
+            let (cb, ccb, gb) = class_props(mb, b);
+            let horizon = a.horizon.min(b.horizon);
+            let same = a.material == b.material && a.horizon == b.horizon;
+            let iface = interfaces.iter().rev().find(|i| {
+                (i.a, i.b) == (a.material, b.material) || (i.b, i.a) == (a.material, b.material)
+            });
+            let harmonic = |x: f64, y: f64| 2.0 / (1.0 / x + 1.0 / y);
+            let c_cont = harmonic(cca, ccb);
+            let mut c = if same { ca } else { harmonic(ca, cb) };
+            let mut g = ga.min(gb);
+            let mut alpha = ma.compression.min(mb.compression);
+            let mut s00 = None;
+            if let Some(i) = iface.filter(|_| a.material != b.material) {
+                if let Some(ci) = i.micromodulus {
+                    c = ci;
+                }
+                match i.failure {
+                    Some(Failure::CriticalStretch(s)) => s00 = Some(s),
+                    Some(Failure::FractureEnergy(gi)) => g = gi,
+                    Some(Failure::Unbreakable) => g = f64::INFINITY,
+                    None => {}
+                }
+                if let Some(al) = i.compression {
+                    alpha = al;
+                }
+            }
+            let critical_stretch = match (s00, same, ma.failure) {
+                (Some(s), _, _) => s,
+                // A material's own stretch is kept exactly, not round-tripped through G.
+                (None, true, Failure::CriticalStretch(s)) => s,
+                _ if g.is_infinite() => f64::INFINITY,
+                _ => stretch_from_energy(g, c_cont, horizon),
+            };
+            out.push(PairProperties {
+                micromodulus: c,
+                critical_stretch,
+                compression: alpha,
+                horizon,
+            });
+        }
+    }
+    out
+}
+
+/// Index of the unordered pair (a, b) of `n` classes in the upper-triangular table.
+#[inline]
+pub(crate) fn pair_index(a: usize, b: usize, n: usize) -> usize {
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    a * n - a * (a + 1) / 2 + b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fracture_energy_gives_the_seed_critical_stretch() {
+        // s00 = sqrt(5G/(9kδ)): glass, k = 14.9 GPa, δ = 1.5 mm, G = 10 J/m².
+        let m = PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::FractureEnergy(10.0));
+        let cl = BondClass {
+            material: 0,
+            horizon: 1.5e-3,
+            kappa: 1.11,
+        };
+        let p = pair_table(&[cl], &[m], &[])[0];
+        let expect = (5.0 * 10.0 / (9.0 * 14.9e9 * 1.5e-3f64)).sqrt();
+        assert!((p.critical_stretch / expect - 1.0).abs() < 1e-12);
+        assert!((p.micromodulus / (1.11 * 18.0 * 14.9e9 / (PI * 1.5e-3f64.powi(4))) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pair_index_enumerates_the_upper_triangle() {
+        let n = 4;
+        let mut seen = vec![];
+        for a in 0..n {
+            for b in a..n {
+                seen.push(pair_index(a, b, n));
+                assert_eq!(pair_index(a, b, n), pair_index(b, a, n));
+            }
+        }
+        assert_eq!(seen, (0..n * (n + 1) / 2).collect::<Vec<_>>());
+    }
+}

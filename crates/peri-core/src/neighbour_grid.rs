@@ -1,0 +1,152 @@
+//! A uniform cell grid for finding all points within a radius.
+//!
+//! Cells are cubes of side ≥ the search radius, so the neighbours of a point lie in its
+//! own cell and the 26 around it. Points are bucketed by a counting sort into CSR form
+//! (`cell_start`, `items`); within a cell they keep ascending index order, so every
+//! query visits candidates in an order that depends only on the points, never on threads.
+//! The buffers are kept between rebuilds, so rebuilding in the current configuration
+//! (short-range contact) allocates nothing once they have grown.
+
+/// Points bucketed into cubic cells.
+#[derive(Debug, Clone, Default)]
+pub struct NeighbourGrid {
+    origin: [f64; 3],
+    inv_cell: f64,
+    dims: [usize; 3],
+    cell_start: Vec<u32>,
+    items: Vec<u32>,
+    cell_of: Vec<u32>,
+}
+
+/// At most this many cells per point: a sparse cloud gets larger cells, not a huge grid.
+const MAX_CELLS_PER_POINT: usize = 8;
+
+impl NeighbourGrid {
+    /// A grid over `points` with cells of side at least `radius` [m].
+    pub fn new(points: &[[f64; 3]], radius: f64) -> Self {
+        let mut g = Self::default();
+        g.rebuild(points.len(), |i| points[i], radius);
+        g
+    }
+
+    /// Re-buckets `n` points given by `point(i)`, reusing the buffers.
+    pub fn rebuild(&mut self, n: usize, point: impl Fn(usize) -> [f64; 3], radius: f64) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for i in 0..n {
+            let p = point(i);
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        if n == 0 {
+            lo = [0.0; 3];
+            hi = [0.0; 3];
+        }
+        let mut cell = radius.max(f64::MIN_POSITIVE);
+        let dims = |cell: f64| {
+            let mut d = [1usize; 3];
+            for k in 0..3 {
+                d[k] = (((hi[k] - lo[k]) / cell).floor() as usize).saturating_add(1);
+            }
+            d
+        };
+        let mut d = dims(cell);
+        while d.iter().product::<usize>() > MAX_CELLS_PER_POINT * n.max(1) + 64 {
+            cell *= 2.0;
+            d = dims(cell);
+        }
+        self.origin = lo;
+        self.inv_cell = 1.0 / cell;
+        self.dims = d;
+        let ncell = d[0] * d[1] * d[2];
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        self.cell_of.clear();
+        for i in 0..n {
+            let c = self.cell_index(self.cell_coords(point(i)));
+            self.cell_of.push(c as u32);
+            self.cell_start[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.items.clear();
+        self.items.resize(n, 0);
+        // Fill each cell in ascending point order, then restore the start offsets.
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.cell_start[c as usize];
+            self.items[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        for c in (1..=ncell).rev() {
+            self.cell_start[c] = self.cell_start[c - 1];
+        }
+        self.cell_start[0] = 0;
+    }
+
+    fn cell_coords(&self, p: [f64; 3]) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let f = ((p[k] - self.origin[k]) * self.inv_cell).floor();
+            c[k] = (f.max(0.0) as usize).min(self.dims[k] - 1);
+        }
+        c
+    }
+
+    fn cell_index(&self, c: [usize; 3]) -> usize {
+        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
+    }
+
+    /// Calls `f(j)` for every bucketed point j in the 27 cells around `p` (a superset of
+    /// the points within the radius), cell by cell in a fixed order.
+    #[inline]
+    pub fn for_each_candidate(&self, p: [f64; 3], mut f: impl FnMut(u32)) {
+        let c = self.cell_coords(p);
+        let range = |k: usize| c[k].saturating_sub(1)..=(c[k] + 1).min(self.dims[k] - 1);
+        for cz in range(2) {
+            for cy in range(1) {
+                for cx in range(0) {
+                    let cell = self.cell_index([cx, cy, cz]);
+                    let (a, b) = (self.cell_start[cell], self.cell_start[cell + 1]);
+                    for &j in &self.items[a as usize..b as usize] {
+                        f(j);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_exactly_the_brute_force_neighbours() {
+        // A scrambled cloud: deterministic pseudo-random points in a 1 × 0.5 × 0.2 box.
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pts: Vec<[f64; 3]> = (0..2000)
+            .map(|_| [rnd(), 0.5 * rnd(), 0.2 * rnd()])
+            .collect();
+        let r = 0.07;
+        let g = NeighbourGrid::new(&pts, r);
+        for i in (0..pts.len()).step_by(37) {
+            let d2 = |j: usize| (0..3).map(|k| (pts[j][k] - pts[i][k]).powi(2)).sum::<f64>();
+            let mut found = Vec::new();
+            g.for_each_candidate(pts[i], |j| {
+                if d2(j as usize) <= r * r {
+                    found.push(j as usize)
+                }
+            });
+            found.sort_unstable();
+            let brute: Vec<usize> = (0..pts.len()).filter(|&j| d2(j) <= r * r).collect();
+            assert_eq!(found, brute);
+        }
+    }
+}

@@ -1,0 +1,85 @@
+//! The input to a simulation: materials, bodies, interfaces, boundary conditions.
+//!
+//! A [`Scenario`] is plain data; front ends (the deck language, tests) build it, and
+//! [`crate::Simulation::new`] checks every number in it and turns it into nodes and bonds.
+
+use crate::boundary::{BoundaryCondition, PreCrack};
+use crate::geometry::{Shape, Vec3};
+use crate::material::{Interface, PmbMaterial};
+
+/// Where a body's nodes come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NodeSource {
+    /// A simple cubic lattice filling a shape; each node's volume is spacing³.
+    Lattice {
+        /// The region filled.
+        shape: Shape,
+        /// Lattice spacing Δx [m], > 0.
+        spacing: f64,
+        /// A lattice point [m]; default: the shape's lower bound plus Δx/2 in each axis.
+        anchor: Option<Vec3>,
+    },
+    /// Nodes given one by one (non-uniform grids, nodes made by other tools).
+    Explicit {
+        /// Reference positions [m].
+        positions: Vec<[f64; 3]>,
+        /// Volumes [m³], > 0, one per position.
+        volumes: Vec<f64>,
+    },
+}
+
+/// A deformable body: one material, one horizon, a set of nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Name, for messages.
+    pub name: String,
+    /// Index into [`Scenario::materials`].
+    pub material: usize,
+    /// Horizon δ [m], > 0 and ≥ the lattice spacing.
+    pub horizon: f64,
+    /// The nodes.
+    pub nodes: NodeSource,
+    /// Initial velocity of the whole body [m/s].
+    pub initial_velocity: [f64; 3],
+}
+
+/// How the time step is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Timestep {
+    /// `safety × min_i Δt_crit,i` (Silling & Askari 2005); safety in (0, 1].
+    Auto {
+        /// Safety factor, in (0, 1].
+        safety: f64,
+    },
+    /// A fixed step Δt [s], > 0. Above the stable estimate it is allowed, with a warning.
+    Fixed(f64),
+}
+
+impl Default for Timestep {
+    fn default() -> Self {
+        Timestep::Auto { safety: 0.8 }
+    }
+}
+
+/// Everything a simulation is made from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Scenario {
+    /// Materials, referred to by index.
+    pub materials: Vec<PmbMaterial>,
+    /// Deformable bodies, referred to by index.
+    pub bodies: Vec<Body>,
+    /// A–B bond properties overriding the defaults (see [`crate::material`]).
+    pub interfaces: Vec<Interface>,
+    /// Pairs of bodies that bond to each other; bodies not listed here only touch.
+    pub joins: Vec<[usize; 2]>,
+    /// Boundary conditions, applied in order (a later kinematic one wins on overlap).
+    pub boundary_conditions: Vec<BoundaryCondition>,
+    /// Pre-cracks: bonds crossing them are never made.
+    pub pre_cracks: Vec<PreCrack>,
+    /// The time step rule.
+    pub timestep: Timestep,
+    /// Energy-based surface correction: scales each bond by the mean of its ends' factors
+    /// `g = W_bulk / W_i` under uniform expansion, restoring the bulk modulus of nodes near
+    /// a free surface. Off by default, as in EMU.
+    pub surface_correction: bool,
+}

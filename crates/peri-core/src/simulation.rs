@@ -1,0 +1,808 @@
+//! The simulation: state built from a scenario, advanced one step at a time.
+//!
+//! Work is shared out over a fixed list of node ranges ("chunks", balanced by bond count).
+//! Each parallel task writes only the slots of its own nodes and of their bonds, and every
+//! reduction adds the chunks' partial results in chunk order, so results are bitwise
+//! identical for any number of threads. After construction the step allocates nothing.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::bond_family::{self, BondFamilies, FamilyInput, WEIGHT_ONE};
+use crate::boundary::BoundaryCondition;
+use crate::error::{positive, CoreError, Result};
+use crate::geometry::Vec3;
+use crate::lattice::fill_cubic;
+use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffness};
+use crate::nodes::Nodes;
+use crate::partial_volume::lattice_calibration;
+use crate::pmb::{family_force, Family, PairKernel};
+use crate::scenario::{NodeSource, Scenario, Timestep};
+use crate::velocity_verlet;
+
+/// A kinematic constraint: prescribed velocity [m/s] in the components marked `true`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Held {
+    /// Which components are prescribed.
+    pub mask: [bool; 3],
+    /// The prescribed velocity [m/s].
+    pub velocity: [f64; 3],
+}
+
+/// Bond ends per parallel task in the step.
+const CHUNK_BOND_ENDS: usize = 16 * 1024;
+/// Most bond classes: their pairs must fit the `u8` pair index.
+const MAX_CLASSES: usize = 22;
+
+/// Global quantities at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Observables {
+    /// Simulated time [s].
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Kinetic energy Σ ½ ρ V |v|² [J].
+    pub kinetic_energy: f64,
+    /// Bond strain energy Σ_i V_i Σ_j ¼ c s² |ξ| β V_j [J].
+    pub strain_energy: f64,
+    /// Linear momentum Σ ρ V v [kg·m/s].
+    pub momentum: [f64; 3],
+    /// Broken bond ends (each broken bond counts twice).
+    pub broken_bond_ends: u64,
+    /// Mean damage over nodes (dimensionless, 0..1).
+    pub mean_damage: f64,
+    /// Largest damage of any node.
+    pub max_damage: f64,
+}
+
+/// A running simulation.
+pub struct Simulation {
+    nodes: Nodes,
+    bonds: BondFamilies,
+    pairs: Vec<PairProperties>,
+    kernel: PairKernel,
+    held: Vec<Held>,
+    s_min_next: Vec<f64>,
+    chunks: Vec<Range<usize>>,
+    chunk_max: Vec<f64>,
+    dt: f64,
+    stable_dt: f64,
+    time: f64,
+    step: u64,
+    warnings: Vec<String>,
+    pool: Arc<rayon::ThreadPool>,
+}
+
+/// Raw access to a slice shared among tasks that touch disjoint ranges of it.
+#[derive(Clone, Copy)]
+struct Disjoint<T>(*mut T, usize);
+
+// SAFETY: a `Disjoint` only hands out ranges, and every caller hands each range to one
+// task (chunks never overlap), so no element is ever reached from two threads at once.
+unsafe impl<T: Send> Send for Disjoint<T> {}
+// SAFETY: as above.
+unsafe impl<T: Send> Sync for Disjoint<T> {}
+
+impl<T> Disjoint<T> {
+    fn new(s: &mut [T]) -> Self {
+        Self(s.as_mut_ptr(), s.len())
+    }
+
+    /// # Safety
+    /// No two live slices from one `Disjoint` may overlap, and the slice must not outlive
+    /// the borrow it was made from.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn slice(&self, r: Range<usize>) -> &mut [T] {
+        assert!(r.start <= r.end && r.end <= self.1);
+        // SAFETY: in bounds (checked), disjoint by the caller's contract.
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(r.start), r.end - r.start) }
+    }
+}
+
+impl Simulation {
+    /// Checks the scenario and builds nodes, bond families and the initial accelerations,
+    /// using `threads` worker threads (0 = one per core).
+    pub fn new(scenario: &Scenario, threads: usize) -> Result<Self> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a rayon pool with a plain thread count always builds");
+        let pool = Arc::new(pool);
+        pool.clone().install(|| Self::build(scenario, pool))
+    }
+
+    fn build(sc: &Scenario, pool: Arc<rayon::ThreadPool>) -> Result<Self> {
+        for m in &sc.materials {
+            m.validate()?;
+        }
+        for i in &sc.interfaces {
+            i.validate(sc.materials.len())?;
+        }
+        for (k, bc) in sc.boundary_conditions.iter().enumerate() {
+            bc.validate(k)?;
+        }
+        for (k, c) in sc.pre_cracks.iter().enumerate() {
+            c.validate(k)?;
+        }
+        match sc.timestep {
+            Timestep::Auto { safety } => {
+                if !(safety > 0.0 && safety <= 1.0) {
+                    return Err(CoreError::OutOfRange {
+                        what: "timestep safety factor".into(),
+                        range: "in (0, 1]",
+                        value: safety,
+                    });
+                }
+            }
+            Timestep::Fixed(dt) => {
+                positive(|| "fixed timestep [s]".into(), dt)?;
+            }
+        }
+        if sc.bodies.len() > u16::MAX as usize {
+            return Err(CoreError::TooMany {
+                what: "bodies",
+                count: sc.bodies.len(),
+                limit: u16::MAX as usize,
+                fix: "merge bodies of the same material",
+            });
+        }
+        for j in &sc.joins {
+            for &b in j {
+                if b >= sc.bodies.len() {
+                    return Err(CoreError::BadIndex {
+                        what: "a join".into(),
+                        kind: "body",
+                        index: b,
+                        count: sc.bodies.len(),
+                    });
+                }
+            }
+        }
+
+        // Bodies → nodes and bond classes.
+        let mut classes: Vec<BondClass> = Vec::new();
+        let mut nodes = Nodes::default();
+        for (bi, body) in sc.bodies.iter().enumerate() {
+            let name = &body.name;
+            if body.material >= sc.materials.len() {
+                return Err(CoreError::BadIndex {
+                    what: format!("body `{name}`"),
+                    kind: "material",
+                    index: body.material,
+                    count: sc.materials.len(),
+                });
+            }
+            let mat = &sc.materials[body.material];
+            positive(|| format!("horizon of body `{name}` [m]"), body.horizon)?;
+            crate::error::finite3(
+                || format!("initial velocity of body `{name}` [m/s]"),
+                body.initial_velocity,
+            )?;
+            let (positions, volumes, kappa) = match &body.nodes {
+                NodeSource::Lattice {
+                    shape,
+                    spacing,
+                    anchor,
+                } => {
+                    positive(|| format!("lattice spacing of body `{name}` [m]"), *spacing)?;
+                    if body.horizon < *spacing {
+                        return Err(CoreError::HorizonBelowSpacing {
+                            body: name.clone(),
+                            horizon: body.horizon,
+                            spacing: *spacing,
+                        });
+                    }
+                    shape.validate(&format!("body `{name}`"))?;
+                    if let Some(a) = anchor {
+                        crate::error::finite3(
+                            || format!("lattice anchor of body `{name}` [m]"),
+                            [a.x, a.y, a.z],
+                        )?;
+                    }
+                    let pts = fill_cubic(shape, *spacing, *anchor).ok_or_else(|| {
+                        CoreError::UnboundedShape { body: name.clone() }
+                    })?;
+                    let v = spacing.powi(3);
+                    let kappa = match mat.stiffness {
+                        Stiffness::BulkModulus(_) => lattice_calibration(body.horizon / spacing),
+                        Stiffness::Micromodulus(_) => 1.0,
+                    };
+                    let n = pts.len();
+                    (pts, vec![v; n], kappa)
+                }
+                NodeSource::Explicit { positions, volumes } => {
+                    if positions.len() != volumes.len() {
+                        return Err(CoreError::LengthMismatch {
+                            what: format!("nodes of body `{name}`"),
+                            left: "positions",
+                            left_len: positions.len(),
+                            right: "volumes",
+                            right_len: volumes.len(),
+                        });
+                    }
+                    for (k, (p, &v)) in positions.iter().zip(volumes).enumerate() {
+                        crate::error::finite3(|| format!("position of node {k} of `{name}` [m]"), *p)?;
+                        positive(|| format!("volume of node {k} of `{name}` [m^3]"), v)?;
+                    }
+                    (positions.clone(), volumes.clone(), 1.0)
+                }
+            };
+            if positions.is_empty() {
+                return Err(CoreError::EmptyBody {
+                    body: name.clone(),
+                    why: "no lattice point falls inside its shape; make the shape larger \
+                          than the spacing or the spacing smaller"
+                        .into(),
+                });
+            }
+            let class = BondClass {
+                material: body.material,
+                horizon: body.horizon,
+                kappa,
+            };
+            let ci = match classes.iter().position(|c| *c == class) {
+                Some(ci) => ci,
+                None => {
+                    classes.push(class);
+                    classes.len() - 1
+                }
+            };
+            if classes.len() > MAX_CLASSES {
+                return Err(CoreError::TooMany {
+                    what: "distinct (material, horizon, lattice) combinations",
+                    count: classes.len(),
+                    limit: MAX_CLASSES,
+                    fix: "give bodies of one material the same horizon and spacing",
+                });
+            }
+            for (p, v) in positions.into_iter().zip(volumes) {
+                nodes.global_id.push(nodes.reference.len() as u64);
+                nodes.reference.push(p);
+                nodes.state.push([p[0], p[1], p[2], v]);
+                nodes.velocity.push(body.initial_velocity);
+                nodes.density.push(mat.density);
+                nodes.material.push(body.material as u16);
+                nodes.body.push(bi as u16);
+                nodes.class.push(ci as u8);
+            }
+        }
+        let n = nodes.reference.len();
+        if n == 0 {
+            return Err(CoreError::NoNodes);
+        }
+        if n > u32::MAX as usize {
+            return Err(CoreError::TooMany {
+                what: "nodes on one process",
+                count: n,
+                limit: u32::MAX as usize,
+                fix: "coarsen the lattice or split the run over MPI ranks",
+            });
+        }
+        nodes.n_owned = n;
+        nodes.acceleration = vec![[0.0; 3]; n];
+        nodes.body_force = vec![[0.0; 3]; n];
+        nodes.constraint = vec![0; n];
+        nodes.s_min = vec![0.0; n];
+
+        let pairs = pair_table(&classes, &sc.materials, &sc.interfaces);
+        let pair_horizon: Vec<f64> = pairs.iter().map(|p| p.horizon).collect();
+        let nb = sc.bodies.len();
+        let mut joined = vec![false; nb * nb];
+        for b in 0..nb {
+            joined[b * nb + b] = true;
+        }
+        for &[a, b] in &sc.joins {
+            joined[a * nb + b] = true;
+            joined[b * nb + a] = true;
+        }
+        let joined_fn = |a: u16, b: u16| joined[a as usize * nb + b as usize];
+        let cut_fn = |p: &[f64; 3], q: &[f64; 3]| sc.pre_cracks.iter().any(|c| c.cuts(p, q));
+        let volumes: Vec<f64> = nodes.state.iter().map(|s| s[3]).collect();
+        let mut bonds = bond_family::build(&FamilyInput {
+            positions: &nodes.reference,
+            volumes: &volumes,
+            class: &nodes.class,
+            body: &nodes.body,
+            n_classes: classes.len(),
+            pair_horizon: &pair_horizon,
+            joined: &joined_fn,
+            cut: &cut_fn,
+        })?;
+        if sc.surface_correction {
+            apply_surface_correction(&nodes, &mut bonds, &pairs, &classes);
+        }
+        nodes.family_weight = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                bonds
+                    .range(i)
+                    .map(|b| bonds.weight[b] as f64 / WEIGHT_ONE * volumes[bonds.neighbour[b] as usize])
+                    .sum()
+            })
+            .collect();
+
+        // Boundary conditions, in order.
+        let mut held: Vec<Held> = Vec::new();
+        for (k, bc) in sc.boundary_conditions.iter().enumerate() {
+            let region = bc.region();
+            let selected: Vec<usize> = (0..n)
+                .filter(|&i| region.contains(&Vec3::from(nodes.reference[i])))
+                .collect();
+            if selected.is_empty() {
+                return Err(CoreError::EmptyRegion { index: k });
+            }
+            let mut hold = |h: Held, held: &mut Vec<Held>| -> Result<()> {
+                held.push(h);
+                if held.len() > u8::MAX as usize {
+                    return Err(CoreError::TooMany {
+                        what: "kinematic boundary conditions",
+                        count: held.len(),
+                        limit: u8::MAX as usize,
+                        fix: "merge regions that prescribe the same velocity",
+                    });
+                }
+                for &i in &selected {
+                    nodes.constraint[i] = held.len() as u8;
+                }
+                Ok(())
+            };
+            match bc {
+                BoundaryCondition::Fixed { .. } => hold(
+                    Held {
+                        mask: [true; 3],
+                        velocity: [0.0; 3],
+                    },
+                    &mut held,
+                )?,
+                BoundaryCondition::Velocity {
+                    velocity,
+                    components,
+                    ..
+                } => hold(
+                    Held {
+                        mask: *components,
+                        velocity: *velocity,
+                    },
+                    &mut held,
+                )?,
+                BoundaryCondition::BodyForce { force_density, .. } => {
+                    for &i in &selected {
+                        for c in 0..3 {
+                            nodes.body_force[i][c] += force_density[c];
+                        }
+                    }
+                }
+                BoundaryCondition::InitialVelocity { velocity, .. } => {
+                    for &i in &selected {
+                        nodes.velocity[i] = *velocity;
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            if let Some(h) = held_of(&held, nodes.constraint[i]) {
+                for c in 0..3 {
+                    if h.mask[c] {
+                        nodes.velocity[i][c] = h.velocity[c];
+                    }
+                }
+            }
+        }
+
+        let chunks = chunk_ranges(&bonds, n);
+        let mut sim = Simulation {
+            kernel: PairKernel::new(&pairs),
+            s_min_next: vec![0.0; n],
+            chunk_max: vec![0.0; chunks.len()],
+            chunks,
+            nodes,
+            bonds,
+            pairs,
+            held,
+            dt: 0.0,
+            stable_dt: 0.0,
+            time: 0.0,
+            step: 0,
+            warnings: Vec::new(),
+            pool,
+        };
+        sim.stable_dt = sim.estimate_stable_dt();
+        sim.dt = match sc.timestep {
+            Timestep::Auto { safety } => {
+                if !sim.stable_dt.is_finite() {
+                    return Err(CoreError::NoStableStep);
+                }
+                safety * sim.stable_dt
+            }
+            Timestep::Fixed(dt) => {
+                if dt > sim.stable_dt {
+                    sim.warnings.push(format!(
+                        "the fixed timestep {dt:e} s exceeds the stable estimate {:e} s: \
+                         the run may blow up; use timestep = auto or a step below it",
+                        sim.stable_dt
+                    ));
+                }
+                dt
+            }
+        };
+        sim.force_pass(false);
+        Ok(sim)
+    }
+
+    /// Δt_crit = min_i sqrt(2ρ_i / Σ_j V_j c_ij β_ij / |ξ_ij|) [s] (Silling & Askari 2005);
+    /// ∞ when no node has a bond.
+    fn estimate_stable_dt(&self) -> f64 {
+        let (nodes, bonds, pairs) = (&self.nodes, &self.bonds, &self.pairs);
+        self.chunks
+            .par_iter()
+            .map(|r| {
+                r.clone()
+                    .map(|i| {
+                        let stiff: f64 = bonds
+                            .range(i)
+                            .map(|b| {
+                                let j = bonds.neighbour[b] as usize;
+                                pairs[bonds.pair[b] as usize].micromodulus
+                                    * (bonds.weight[b] as f64 / WEIGHT_ONE)
+                                    * bonds.inv_length[b] as f64
+                                    * nodes.state[j][3]
+                            })
+                            .sum();
+                        if stiff > 0.0 {
+                            (2.0 * nodes.density[i] / stiff).sqrt()
+                        } else {
+                            f64::INFINITY
+                        }
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .reduce(|| f64::INFINITY, f64::min)
+    }
+
+    /// Advances `steps` steps.
+    pub fn run(&mut self, steps: u64) {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| {
+            for _ in 0..steps {
+                self.advance();
+            }
+        });
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) {
+        self.run(1);
+    }
+
+    /// One velocity-Verlet step: kick-drift, forces, kick.
+    fn advance(&mut self) {
+        let dt = self.dt;
+        let Nodes {
+            state,
+            velocity,
+            acceleration,
+            constraint,
+            ..
+        } = &mut self.nodes;
+        let (st, ve) = (Disjoint::new(state), Disjoint::new(velocity));
+        let (acc, con, held) = (&*acceleration, &*constraint, &self.held);
+        self.chunks.par_iter().for_each(|r| {
+            // SAFETY: chunks are disjoint node ranges, one task each.
+            let (st, ve) = unsafe { (st.slice(r.clone()), ve.slice(r.clone())) };
+            velocity_verlet::kick_drift(dt, st, ve, &acc[r.clone()], &con[r.clone()], held);
+        });
+        self.force_pass(true);
+        self.time += dt;
+        self.step += 1;
+    }
+
+    /// Forces at the current positions → accelerations; with `kick`, the second half kick.
+    fn force_pass(&mut self, kick: bool) {
+        let half_dt = 0.5 * self.dt;
+        let Nodes {
+            state,
+            velocity,
+            acceleration,
+            density,
+            body_force,
+            constraint,
+            s_min,
+            ..
+        } = &mut self.nodes;
+        let bonds = &mut self.bonds;
+        let (off, nbr, il, pair) = (&bonds.offsets, &bonds.neighbour, &bonds.inv_length, &bonds.pair);
+        let weight = Disjoint::new(&mut bonds.weight);
+        let (ve, ac) = (Disjoint::new(velocity), Disjoint::new(acceleration));
+        let s_next = Disjoint::new(&mut self.s_min_next);
+        let cmax = Disjoint::new(&mut self.chunk_max);
+        let (state, density, body_force, constraint, s_prev) =
+            (&*state, &*density, &*body_force, &*constraint, &*s_min);
+        let (kernel, held) = (&self.kernel, &self.held);
+        self.chunks.par_iter().enumerate().for_each(|(c, r)| {
+            let b0 = off[r.start] as usize;
+            let b1 = off[r.end] as usize;
+            // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task
+            // touches them, and chunk c alone writes chunk_max[c].
+            let (w, ve, ac, sn, cm) = unsafe {
+                (
+                    weight.slice(b0..b1),
+                    ve.slice(r.clone()),
+                    ac.slice(r.clone()),
+                    s_next.slice(r.clone()),
+                    cmax.slice(c..c + 1),
+                )
+            };
+            let mut m = f64::NEG_INFINITY;
+            for (li, i) in r.clone().enumerate() {
+                let (a, b) = (off[i] as usize, off[i + 1] as usize);
+                let fam = Family {
+                    neighbour: &nbr[a..b],
+                    inv_length: &il[a..b],
+                    weight: &mut w[a - b0..b - b0],
+                    pair: &pair[a..b],
+                };
+                let (f, smin) = family_force(state[i], s_prev[i], fam, state, s_prev, kernel);
+                sn[li] = smin;
+                m = m.max(smin);
+                let inv_rho = 1.0 / density[i];
+                let bf = body_force[i];
+                let acc = [
+                    (f[0] + bf[0]) * inv_rho,
+                    (f[1] + bf[1]) * inv_rho,
+                    (f[2] + bf[2]) * inv_rho,
+                ];
+                ac[li] = acc;
+                if kick {
+                    velocity_verlet::kick(half_dt, &mut ve[li], acc, held_of(held, constraint[i]));
+                }
+            }
+            cm[0] = m;
+        });
+        std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
+        let max_s_min = self.chunk_max.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        self.kernel.set_bounds(max_s_min);
+    }
+
+    /// Recomputes accelerations after positions or velocities were edited from outside
+    /// (through [`Simulation::nodes_mut`]); bonds past their threshold break.
+    pub fn refresh(&mut self) {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.force_pass(false));
+    }
+
+    /// Sums `f` over the owned nodes chunk by chunk, adding the chunks in order, so the
+    /// result does not depend on the thread count.
+    fn reduce<const K: usize>(&self, f: impl Fn(usize) -> [f64; K] + Sync) -> [f64; K] {
+        let parts: Vec<[f64; K]> = self.pool.install(|| {
+            self.chunks
+                .par_iter()
+                .map(|r| {
+                    let mut acc = [0.0; K];
+                    for i in r.clone() {
+                        let v = f(i);
+                        for k in 0..K {
+                            acc[k] += v[k];
+                        }
+                    }
+                    acc
+                })
+                .collect()
+        });
+        let mut total = [0.0; K];
+        for p in parts {
+            for k in 0..K {
+                total[k] += p[k];
+            }
+        }
+        total
+    }
+
+    /// Bond strain energy density W_i = Σ_j ¼ c s² |ξ| β V_j of node `i` [J/m³] (half of
+    /// each bond's energy is node i's, half the other end's).
+    pub fn strain_energy_density(&self, i: usize) -> f64 {
+        let (b, st) = (&self.bonds, &self.nodes.state);
+        let yi = st[i];
+        b.range(i)
+            .map(|k| {
+                let j = b.neighbour[k] as usize;
+                let yj = st[j];
+                let r = ((yj[0] - yi[0]).powi(2) + (yj[1] - yi[1]).powi(2) + (yj[2] - yi[2]).powi(2))
+                    .sqrt();
+                let il = b.inv_length[k] as f64;
+                let s = r * il - 1.0;
+                0.25 * self.pairs[b.pair[k] as usize].micromodulus
+                    * s
+                    * s
+                    * (b.weight[k] as f64 / WEIGHT_ONE)
+                    * yj[3]
+                    / il
+            })
+            .sum()
+    }
+
+    /// Damage φ_i = 1 − Σ_j μ_ij β_ij V_j / Σ_j β_ij V_j of node `i` (seed eq. 13); 0 for a
+    /// node that never had bonds.
+    pub fn damage(&self, i: usize) -> f64 {
+        let total = self.nodes.family_weight[i];
+        if total <= 0.0 {
+            return 0.0;
+        }
+        let b = &self.bonds;
+        let live: f64 = b
+            .range(i)
+            .map(|k| b.weight[k] as f64 / WEIGHT_ONE * self.nodes.state[b.neighbour[k] as usize][3])
+            .sum();
+        (1.0 - live / total).max(0.0)
+    }
+
+    /// Broken bond ends of node `i`.
+    pub fn broken_bond_ends(&self, i: usize) -> u32 {
+        self.bonds.range(i).filter(|&k| self.bonds.weight[k] == 0).count() as u32
+    }
+
+    /// Energies, momentum and damage statistics now.
+    pub fn observables(&self) -> Observables {
+        let n = self.nodes.n_owned;
+        let [ke, se, px, py, pz, broken, dsum] = self.reduce(|i| {
+            let nd = &self.nodes;
+            let v = nd.velocity[i];
+            let m = nd.density[i] * nd.state[i][3];
+            [
+                0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
+                self.strain_energy_density(i) * nd.state[i][3],
+                m * v[0],
+                m * v[1],
+                m * v[2],
+                self.broken_bond_ends(i) as f64,
+                self.damage(i),
+            ]
+        });
+        let max_damage = self.pool.install(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|i| self.damage(i))
+                .reduce(|| 0.0, f64::max)
+        });
+        Observables {
+            time: self.time,
+            step: self.step,
+            kinetic_energy: ke,
+            strain_energy: se,
+            momentum: [px, py, pz],
+            broken_bond_ends: broken as u64,
+            mean_damage: dsum / n as f64,
+            max_damage,
+        }
+    }
+
+    /// The node arrays.
+    pub fn nodes(&self) -> &Nodes {
+        &self.nodes
+    }
+
+    /// Mutable node arrays, for setting up a state by hand; call [`Simulation::refresh`]
+    /// afterwards. Changing array lengths is not allowed and will panic in the next step.
+    pub fn nodes_mut(&mut self) -> &mut Nodes {
+        &mut self.nodes
+    }
+
+    /// The bond families.
+    pub fn bonds(&self) -> &BondFamilies {
+        &self.bonds
+    }
+
+    /// The bond properties of each pair of bond classes.
+    pub fn pairs(&self) -> &[PairProperties] {
+        &self.pairs
+    }
+
+    /// The kinematic constraints, indexed by `Nodes::constraint − 1`.
+    pub fn held(&self) -> &[Held] {
+        &self.held
+    }
+
+    /// The time step Δt [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The stable step estimate min_i Δt_crit,i [s].
+    pub fn stable_dt(&self) -> f64 {
+        self.stable_dt
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Warnings raised while building (e.g. a fixed step above the stable estimate).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Worker threads in use.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+}
+
+fn held_of(held: &[Held], c: u8) -> Option<&Held> {
+    (c != 0).then(|| &held[c as usize - 1])
+}
+
+/// Node ranges of about [`CHUNK_BOND_ENDS`] bond ends each.
+fn chunk_ranges(bonds: &BondFamilies, n: usize) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let mut end = start + 1;
+        while end < n && (bonds.offsets[end] - bonds.offsets[start]) as usize + 1 < CHUNK_BOND_ENDS && end - start < 4096 {
+            end += 1;
+        }
+        out.push(start..end);
+        start = end;
+    }
+    out
+}
+
+/// Scales each bond by ½(g_i + g_j), g_i = W_bulk / W_i under uniform expansion.
+fn apply_surface_correction(
+    nodes: &Nodes,
+    bonds: &mut BondFamilies,
+    pairs: &[PairProperties],
+    classes: &[BondClass],
+) {
+    let n = nodes.len();
+    let nc = classes.len();
+    let g: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let ci = nodes.class[i] as usize;
+            let own = &pairs[pair_index(ci, ci, nc)];
+            let bulk = own.micromodulus / classes[ci].kappa * std::f64::consts::PI * own.horizon.powi(4);
+            let here: f64 = bonds
+                .range(i)
+                .map(|b| {
+                    pairs[bonds.pair[b] as usize].micromodulus
+                        * (bonds.weight[b] as f64 / WEIGHT_ONE)
+                        * nodes.state[bonds.neighbour[b] as usize][3]
+                        / bonds.inv_length[b] as f64
+                })
+                .sum();
+            if here > 0.0 {
+                bulk / here
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let offsets = &bonds.offsets;
+    let neighbour = &bonds.neighbour;
+    let mut weights = std::mem::take(&mut bonds.weight);
+    weights
+        .par_chunks_mut(1 << 16)
+        .enumerate()
+        .for_each(|(c, ws)| {
+            let base = c << 16;
+            // Owner node of the first bond in this slice, then walk forward.
+            let mut i = offsets.partition_point(|&o| o as usize <= base) - 1;
+            for (k, w) in ws.iter_mut().enumerate() {
+                let b = base + k;
+                while offsets[i + 1] as usize <= b {
+                    i += 1;
+                }
+                let j = neighbour[b] as usize;
+                let scaled = *w as f64 * 0.5 * (g[i] + g[j]);
+                *w = scaled.round().clamp(1.0, u16::MAX as f64) as u16;
+            }
+        });
+    bonds.weight = weights;
+}

@@ -1,0 +1,58 @@
+//! Velocity-Verlet time integration, equivalent to the seed's central difference (eq. 16).
+//!
+//! `v ← v + ½Δt a; y ← y + Δt v;` forces at the new positions; `v ← v + ½Δt a`.
+//! Components held by a kinematic constraint take the prescribed velocity instead of
+//! the kicks. The two halves are separate passes so that positions can be exchanged with
+//! other processes (ghost nodes) between them.
+
+use crate::simulation::Held;
+
+/// First half kick and drift of a range of nodes.
+#[inline]
+pub(crate) fn kick_drift(
+    dt: f64,
+    state: &mut [[f64; 4]],
+    velocity: &mut [[f64; 3]],
+    acceleration: &[[f64; 3]],
+    constraint: &[u8],
+    held: &[Held],
+) {
+    let half = 0.5 * dt;
+    for (((y, v), a), &c) in state.iter_mut().zip(velocity).zip(acceleration).zip(constraint) {
+        if c == 0 {
+            for k in 0..3 {
+                v[k] += half * a[k];
+                y[k] += dt * v[k];
+            }
+        } else {
+            let h = &held[c as usize - 1];
+            for k in 0..3 {
+                if h.mask[k] {
+                    v[k] = h.velocity[k];
+                } else {
+                    v[k] += half * a[k];
+                }
+                y[k] += dt * v[k];
+            }
+        }
+    }
+}
+
+/// Second half kick of one node.
+#[inline]
+pub(crate) fn kick(half_dt: f64, v: &mut [f64; 3], a: [f64; 3], held: Option<&Held>) {
+    match held {
+        None => {
+            for k in 0..3 {
+                v[k] += half_dt * a[k];
+            }
+        }
+        Some(h) => {
+            for k in 0..3 {
+                if !h.mask[k] {
+                    v[k] += half_dt * a[k];
+                }
+            }
+        }
+    }
+}
