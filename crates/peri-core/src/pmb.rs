@@ -22,6 +22,8 @@ pub(crate) struct PairKernel {
     pub alpha: Vec<f64>,
     /// Lower bound of every threshold of the pair this step.
     pub lower: Vec<f64>,
+    /// The least of `lower` over all pairs: one comparison screens a group of bonds.
+    pub lowest: f64,
 }
 
 impl PairKernel {
@@ -31,6 +33,7 @@ impl PairKernel {
             s00: pairs.iter().map(|p| p.critical_stretch).collect(),
             alpha: pairs.iter().map(|p| p.compression).collect(),
             lower: pairs.iter().map(|p| p.critical_stretch).collect(),
+            lowest: pairs.iter().map(|p| p.critical_stretch).fold(f64::INFINITY, f64::min),
         }
     }
 
@@ -43,6 +46,7 @@ impl PairKernel {
                 self.s00[p] - self.alpha[p] * max_s_min
             };
         }
+        self.lowest = self.lower.iter().cloned().fold(f64::INFINITY, f64::min);
     }
 }
 
@@ -53,6 +57,10 @@ pub(crate) struct Family<'a> {
     pub weight: &'a mut [u16],
     pub pair: &'a [u8],
 }
+
+/// Bonds evaluated side by side: each lane keeps its own sums, added in a fixed order at
+/// the end, so the result depends only on the family, never on threads.
+const LANES: usize = 8;
 
 /// Force density [N/m³] on a node at `yi` from its family, breaking bonds past their
 /// threshold; returns the force and the least stretch of the bonds still alive
@@ -66,8 +74,6 @@ pub(crate) fn family_force(
     s_min_prev: &[f64],
     k: &PairKernel,
 ) -> ([f64; 3], f64) {
-    let (mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0);
-    let mut s_min = f64::INFINITY;
     let n = fam.neighbour.len();
     let (nb, il, wt, pr) = (
         &fam.neighbour[..n],
@@ -75,9 +81,61 @@ pub(crate) fn family_force(
         &mut fam.weight[..n],
         &fam.pair[..n],
     );
-    for b in 0..n {
-        let w = wt[b];
-        if w == 0 {
+    let mut fx = [0.0; LANES];
+    let mut fy = [0.0; LANES];
+    let mut fz = [0.0; LANES];
+    let mut s_min = [f64::INFINITY; LANES];
+    let lower = k.lowest;
+    let full = n / LANES * LANES;
+    let mut base = 0;
+    while base < full {
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dz = [0.0; LANES];
+        let mut vj = [0.0; LANES];
+        let mut w = [0.0; LANES];
+        let mut c = [0.0; LANES];
+        let mut inv = [0.0; LANES];
+        for l in 0..LANES {
+            let b = base + l;
+            let yj = state[nb[b] as usize];
+            dx[l] = yj[0] - yi[0];
+            dy[l] = yj[1] - yi[1];
+            dz[l] = yj[2] - yi[2];
+            vj[l] = yj[3];
+            w[l] = wt[b] as f64;
+            inv[l] = il[b] as f64;
+            c[l] = k.c_scaled[pr[b] as usize];
+        }
+        let mut r = [0.0; LANES];
+        let mut s = [0.0; LANES];
+        let mut past = false;
+        for l in 0..LANES {
+            r[l] = (dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l]).sqrt();
+            s[l] = r[l] * inv[l] - 1.0;
+            past |= s[l] > lower;
+        }
+        if past {
+            for l in 0..LANES {
+                let b = base + l;
+                if w[l] != 0.0 && breaks(s[l], pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k) {
+                    wt[b] = 0;
+                    w[l] = 0.0;
+                }
+            }
+        }
+        for l in 0..LANES {
+            let f = c[l] * s[l] * w[l] * vj[l] / r[l];
+            fx[l] += f * dx[l];
+            fy[l] += f * dy[l];
+            fz[l] += f * dz[l];
+            s_min[l] = if w[l] != 0.0 { s_min[l].min(s[l]) } else { s_min[l] };
+        }
+        base += LANES;
+    }
+    // The tail: same arithmetic, one bond per lane.
+    for (l, b) in (full..n).enumerate() {
+        if wt[b] == 0 {
             continue;
         }
         let j = nb[b] as usize;
@@ -86,24 +144,32 @@ pub(crate) fn family_force(
         let r = (dx * dx + dy * dy + dz * dz).sqrt();
         let s = r * il[b] as f64 - 1.0;
         let p = pr[b] as usize;
-        if s > k.lower[p] {
-            let far = s_min_prev[j];
-            let thr = if k.alpha[p] == 0.0 {
-                k.s00[p]
-            } else {
-                k.s00[p] - k.alpha[p] * s_min_i.max(far)
-            };
-            if s > thr {
-                wt[b] = 0;
-                continue;
-            }
+        if s > lower && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            wt[b] = 0;
+            continue;
         }
-        s_min = s_min.min(s);
-        let f = k.c_scaled[p] * s * (w as f64) * yj[3] / r;
-        fx += f * dx;
-        fy += f * dy;
-        fz += f * dz;
+        let f = k.c_scaled[p] * s * wt[b] as f64 * yj[3] / r;
+        fx[l] += f * dx;
+        fy[l] += f * dy;
+        fz[l] += f * dz;
+        s_min[l] = s_min[l].min(s);
     }
+    let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+    let s_min = s_min.iter().cloned().fold(f64::INFINITY, f64::min);
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    ([fx, fy, fz], s_min)
+    ([sum(fx), sum(fy), sum(fz)], s_min)
+}
+
+/// The exact test: `s > min(s0_i, s0_j)` with `s0 = s00 − α s_min` of the bond's pair.
+#[inline]
+fn breaks(s: f64, p: usize, s_min_i: f64, j: usize, s_min_prev: &[f64], k: &PairKernel) -> bool {
+    if s <= k.lower[p] {
+        return false;
+    }
+    let thr = if k.alpha[p] == 0.0 {
+        k.s00[p]
+    } else {
+        k.s00[p] - k.alpha[p] * s_min_i.max(s_min_prev[j])
+    };
+    s > thr
 }

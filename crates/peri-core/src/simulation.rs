@@ -72,6 +72,7 @@ pub struct Simulation {
     time: f64,
     step: u64,
     warnings: Vec<String>,
+    family_build_s: f64,
     pool: Arc<rayon::ThreadPool>,
 }
 
@@ -300,6 +301,7 @@ impl Simulation {
         let joined_fn = |a: u16, b: u16| joined[a as usize * nb + b as usize];
         let cut_fn = |p: &[f64; 3], q: &[f64; 3]| sc.pre_cracks.iter().any(|c| c.cuts(p, q));
         let volumes: Vec<f64> = nodes.state.iter().map(|s| s[3]).collect();
+        let family_clock = std::time::Instant::now();
         let mut bonds = bond_family::build(&FamilyInput {
             positions: &nodes.reference,
             volumes: &volumes,
@@ -310,6 +312,7 @@ impl Simulation {
             joined: &joined_fn,
             cut: &cut_fn,
         })?;
+        let family_build_s = family_clock.elapsed().as_secs_f64();
         if sc.surface_correction {
             apply_surface_correction(&nodes, &mut bonds, &pairs, &classes);
         }
@@ -406,6 +409,7 @@ impl Simulation {
             time: 0.0,
             step: 0,
             warnings: Vec::new(),
+            family_build_s,
             pool,
         };
         sim.stable_dt = sim.estimate_stable_dt();
@@ -726,6 +730,11 @@ impl Simulation {
     /// Warnings raised while building (e.g. a fixed step above the stable estimate).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// Wall time spent building the bond families [s].
+    pub fn family_build_seconds(&self) -> f64 {
+        self.family_build_s
     }
 
     /// Worker threads in use.
