@@ -1,1 +1,50 @@
-fn main() {}
+//! `cargo xtask …`: peri's repository automation.
+//!
+//! - `cargo xtask ci`: formatting, lints and the whole test suite, as CI runs them.
+//! - `cargo xtask bench [ARGS…]`: the benchmarks, with the plain C reference loop beside
+//!   them (ARGS go to the bench binary, e.g. `n=31 threads=1`).
+
+mod bench;
+mod ci;
+
+use std::process::{Command, ExitCode};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("ci") => ci::run(),
+        Some("bench") => bench::run(&args[1..]),
+        _ => {
+            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2]>");
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs a command from the workspace root, failing with its command line.
+pub(crate) fn run_in_root(cmd: &mut Command) -> Result<(), String> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives one level below the workspace root");
+    let status = cmd
+        .current_dir(root)
+        .status()
+        .map_err(|e| format!("could not start {cmd:?}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{cmd:?} failed ({status})"))
+    }
+}
+
+/// `cargo` as invoked for this xtask.
+pub(crate) fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}

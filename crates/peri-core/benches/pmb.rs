@@ -7,7 +7,9 @@
 
 use std::time::Instant;
 
-use peri_core::{Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3};
+use peri_core::{
+    Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
+};
 
 fn block(n: usize) -> Scenario {
     let dx = 0.5e-3;

@@ -61,6 +61,8 @@ impl BondFamilies {
 
 /// What the family builder needs to know about the nodes.
 pub(crate) struct FamilyInput<'a> {
+    /// Nodes that get a family (the leading ones); the rest (ghosts) are only bonded to.
+    pub n_owned: usize,
     pub positions: &'a [[f64; 3]],
     pub volumes: &'a [f64],
     pub class: &'a [u8],
@@ -77,10 +79,10 @@ pub(crate) struct FamilyInput<'a> {
 /// Nodes per parallel task when building families.
 const BUILD_CHUNK: usize = 2048;
 
-/// Builds the families of all nodes: every j ≠ i within the pair's horizon, bodies
+/// Builds the families of the owned nodes: every j ≠ i within the pair's horizon, bodies
 /// joined, bond not cut, β > 0; each family sorted by neighbour index.
 pub(crate) fn build(input: &FamilyInput<'_>) -> Result<BondFamilies> {
-    let n = input.positions.len();
+    let n = input.n_owned;
     let max_horizon = input.pair_horizon.iter().cloned().fold(0.0, f64::max);
     let grid = NeighbourGrid::new(input.positions, max_horizon);
     let cbrt: Vec<f64> = input.volumes.iter().map(|v| v.cbrt()).collect();

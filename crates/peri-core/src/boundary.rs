@@ -85,7 +85,12 @@ impl PreCrack {
             finite3(|| format!("corner or edge of {}", what()), [v.x, v.y, v.z])?;
         }
         positive(
-            || format!("area of {} (edges must be non-zero and not parallel) [m^2]", what()),
+            || {
+                format!(
+                    "area of {} (edges must be non-zero and not parallel) [m^2]",
+                    what()
+                )
+            },
             self.edge_a.cross(&self.edge_b).norm(),
         )
         .map(|_| ())

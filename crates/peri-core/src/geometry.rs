@@ -232,11 +232,19 @@ impl Shape {
     /// directions. `what` names the owner for the message.
     pub fn validate(&self, what: &str) -> Result<()> {
         let v3 = |name: &str, v: &Vec3| {
-            finite3(|| format!("{name} of the shape of {what} [m]"), [v.x, v.y, v.z]).map(|_| ())
+            finite3(
+                || format!("{name} of the shape of {what} [m]"),
+                [v.x, v.y, v.z],
+            )
+            .map(|_| ())
         };
         let dir = |name: &str, v: &Vec3| -> Result<()> {
             v3(name, v)?;
-            positive(|| format!("length of the {name} direction of {what}"), v.norm()).map(|_| ())
+            positive(
+                || format!("length of the {name} direction of {what}"),
+                v.norm(),
+            )
+            .map(|_| ())
         };
         match self {
             Shape::Box { min, max } => {

@@ -68,12 +68,13 @@ impl PmbMaterial {
 
     pub(crate) fn validate(&self) -> Result<()> {
         let n = &self.name;
-        positive(|| format!("density of material `{n}` [kg/m^3]"), self.density)?;
+        positive(
+            || format!("density of material `{n}` [kg/m^3]"),
+            self.density,
+        )?;
         match self.stiffness {
             Stiffness::BulkModulus(k) => positive(|| format!("bulk modulus of `{n}` [Pa]"), k)?,
-            Stiffness::Micromodulus(c) => {
-                positive(|| format!("micromodulus of `{n}` [N/m^6]"), c)?
-            }
+            Stiffness::Micromodulus(c) => positive(|| format!("micromodulus of `{n}` [N/m^6]"), c)?,
         };
         validate_failure(self.failure, &format!("material `{n}`"))?;
         validate_alpha(self.compression, &format!("material `{n}`"))
@@ -274,7 +275,10 @@ mod tests {
         let p = pair_table(&[cl], &[m], &[])[0];
         let expect = (5.0 * 10.0 / (9.0 * 14.9e9 * 1.5e-3f64)).sqrt();
         assert!((p.critical_stretch / expect - 1.0).abs() < 1e-12);
-        assert!((p.micromodulus / (1.11 * 18.0 * 14.9e9 / (PI * 1.5e-3f64.powi(4))) - 1.0).abs() < 1e-12);
+        assert!(
+            (p.micromodulus / (1.11 * 18.0 * 14.9e9 / (PI * 1.5e-3f64.powi(4))) - 1.0).abs()
+                < 1e-12
+        );
     }
 
     #[test]

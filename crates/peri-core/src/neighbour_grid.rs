@@ -128,7 +128,9 @@ mod tests {
         // A scrambled cloud: deterministic pseudo-random points in a 1 × 0.5 × 0.2 box.
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let pts: Vec<[f64; 3]> = (0..2000)

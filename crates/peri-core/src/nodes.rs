@@ -36,11 +36,33 @@ pub struct Nodes {
     pub class: Vec<u8>,
     /// Least stretch of the live bonds at the previous step (0 with none).
     pub s_min: Vec<f64>,
-    /// Σ_j w_ij V_j over the reference family [m³]: the denominator of damage.
+    /// Σ_j w_ij V_j over the reference family [m³]: the denominator of damage (0 for ghosts).
     pub family_weight: Vec<f64>,
+    /// For each ghost (entry `n_owned + g`), the owned node it copies.
+    pub ghost_source: Vec<u32>,
+    /// For each ghost, its offset from the source [m] (a periodic image; zero for a plain
+    /// copy of another process's node).
+    pub ghost_shift: Vec<[f64; 3]>,
 }
 
 impl Nodes {
+    /// Copies positions (shifted) from each ghost's source.
+    pub(crate) fn update_ghost_positions(&mut self) {
+        let n = self.n_owned;
+        for (g, (&src, sh)) in self.ghost_source.iter().zip(&self.ghost_shift).enumerate() {
+            let y = self.state[src as usize];
+            self.state[n + g] = [y[0] + sh[0], y[1] + sh[1], y[2] + sh[2], y[3]];
+        }
+    }
+
+    /// Copies the least stretch from each ghost's source.
+    pub(crate) fn update_ghost_stretch(&mut self) {
+        let n = self.n_owned;
+        for (g, &src) in self.ghost_source.iter().enumerate() {
+            self.s_min[n + g] = self.s_min[src as usize];
+        }
+    }
+
     /// Number of nodes, owned and ghost.
     pub fn len(&self) -> usize {
         self.reference.len()

@@ -62,6 +62,9 @@ mod tests {
         let ratio = 1.27e22 / (18.0 * k / (std::f64::consts::PI * delta.powi(4)));
         let kappa = lattice_calibration(3.0001);
         assert!((kappa - 1.1109).abs() < 1e-3, "κ = {kappa}");
-        assert!((ratio - kappa).abs() < 0.01, "paper ratio {ratio}, κ {kappa}");
+        assert!(
+            (ratio - kappa).abs() < 0.01,
+            "paper ratio {ratio}, κ {kappa}"
+        );
     }
 }

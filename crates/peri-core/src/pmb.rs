@@ -33,7 +33,10 @@ impl PairKernel {
             s00: pairs.iter().map(|p| p.critical_stretch).collect(),
             alpha: pairs.iter().map(|p| p.compression).collect(),
             lower: pairs.iter().map(|p| p.critical_stretch).collect(),
-            lowest: pairs.iter().map(|p| p.critical_stretch).fold(f64::INFINITY, f64::min),
+            lowest: pairs
+                .iter()
+                .map(|p| p.critical_stretch)
+                .fold(f64::INFINITY, f64::min),
         }
     }
 
@@ -118,7 +121,9 @@ pub(crate) fn family_force(
         if past {
             for l in 0..LANES {
                 let b = base + l;
-                if w[l] != 0.0 && breaks(s[l], pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k) {
+                if w[l] != 0.0
+                    && breaks(s[l], pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k)
+                {
                     wt[b] = 0;
                     w[l] = 0.0;
                 }
@@ -129,7 +134,11 @@ pub(crate) fn family_force(
             fx[l] += f * dx[l];
             fy[l] += f * dy[l];
             fz[l] += f * dz[l];
-            s_min[l] = if w[l] != 0.0 { s_min[l].min(s[l]) } else { s_min[l] };
+            s_min[l] = if w[l] != 0.0 {
+                s_min[l].min(s[l])
+            } else {
+                s_min[l]
+            };
         }
         base += LANES;
     }

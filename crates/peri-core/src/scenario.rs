@@ -78,6 +78,11 @@ pub struct Scenario {
     pub pre_cracks: Vec<PreCrack>,
     /// The time step rule.
     pub timestep: Timestep,
+    /// Periodic axes: `periodic[k] = Some([lo, hi])` makes axis k periodic with period
+    /// hi − lo [m]; every node must lie in [lo, hi) on that axis and the period must
+    /// exceed twice the largest horizon. Nodes near a periodic face bond to ghost images of
+    /// the nodes near the opposite face.
+    pub periodic: [Option<[f64; 2]>; 3],
     /// Energy-based surface correction: scales each bond by the mean of its ends' factors
     /// `g = W_bulk / W_i` under uniform expansion, restoring the bulk modulus of nodes near
     /// a free surface. Off by default, as in EMU.

@@ -202,9 +202,8 @@ impl Simulation {
                             [a.x, a.y, a.z],
                         )?;
                     }
-                    let pts = fill_cubic(shape, *spacing, *anchor).ok_or_else(|| {
-                        CoreError::UnboundedShape { body: name.clone() }
-                    })?;
+                    let pts = fill_cubic(shape, *spacing, *anchor)
+                        .ok_or_else(|| CoreError::UnboundedShape { body: name.clone() })?;
                     let v = spacing.powi(3);
                     let kappa = match mat.stiffness {
                         Stiffness::BulkModulus(_) => lattice_calibration(body.horizon / spacing),
@@ -224,7 +223,10 @@ impl Simulation {
                         });
                     }
                     for (k, (p, &v)) in positions.iter().zip(volumes).enumerate() {
-                        crate::error::finite3(|| format!("position of node {k} of `{name}` [m]"), *p)?;
+                        crate::error::finite3(
+                            || format!("position of node {k} of `{name}` [m]"),
+                            *p,
+                        )?;
                         positive(|| format!("volume of node {k} of `{name}` [m^3]"), v)?;
                     }
                     (positions.clone(), volumes.clone(), 1.0)
@@ -282,13 +284,16 @@ impl Simulation {
             });
         }
         nodes.n_owned = n;
-        nodes.acceleration = vec![[0.0; 3]; n];
-        nodes.body_force = vec![[0.0; 3]; n];
-        nodes.constraint = vec![0; n];
-        nodes.s_min = vec![0.0; n];
-
         let pairs = pair_table(&classes, &sc.materials, &sc.interfaces);
         let pair_horizon: Vec<f64> = pairs.iter().map(|p| p.horizon).collect();
+        let max_horizon = pair_horizon.iter().cloned().fold(0.0, f64::max);
+        add_periodic_ghosts(&mut nodes, &sc.periodic, max_horizon)?;
+        let n_total = nodes.len();
+        nodes.acceleration = vec![[0.0; 3]; n_total];
+        nodes.body_force = vec![[0.0; 3]; n_total];
+        nodes.constraint = vec![0; n_total];
+        nodes.s_min = vec![0.0; n_total];
+
         let nb = sc.bodies.len();
         let mut joined = vec![false; nb * nb];
         for b in 0..nb {
@@ -303,6 +308,7 @@ impl Simulation {
         let volumes: Vec<f64> = nodes.state.iter().map(|s| s[3]).collect();
         let family_clock = std::time::Instant::now();
         let mut bonds = bond_family::build(&FamilyInput {
+            n_owned: n,
             positions: &nodes.reference,
             volumes: &volumes,
             class: &nodes.class,
@@ -316,12 +322,17 @@ impl Simulation {
         if sc.surface_correction {
             apply_surface_correction(&nodes, &mut bonds, &pairs, &classes);
         }
-        nodes.family_weight = (0..n)
+        nodes.family_weight = (0..n_total)
             .into_par_iter()
             .map(|i| {
+                if i >= n {
+                    return 0.0;
+                }
                 bonds
                     .range(i)
-                    .map(|b| bonds.weight[b] as f64 / WEIGHT_ONE * volumes[bonds.neighbour[b] as usize])
+                    .map(|b| {
+                        bonds.weight[b] as f64 / WEIGHT_ONE * volumes[bonds.neighbour[b] as usize]
+                    })
                     .sum()
             })
             .collect();
@@ -397,7 +408,7 @@ impl Simulation {
         let chunks = chunk_ranges(&bonds, n);
         let mut sim = Simulation {
             kernel: PairKernel::new(&pairs),
-            s_min_next: vec![0.0; n],
+            s_min_next: vec![0.0; n_total],
             chunk_max: vec![0.0; chunks.len()],
             chunks,
             nodes,
@@ -504,6 +515,7 @@ impl Simulation {
 
     /// Forces at the current positions → accelerations; with `kick`, the second half kick.
     fn force_pass(&mut self, kick: bool) {
+        self.nodes.update_ghost_positions();
         let half_dt = 0.5 * self.dt;
         let Nodes {
             state,
@@ -516,7 +528,12 @@ impl Simulation {
             ..
         } = &mut self.nodes;
         let bonds = &mut self.bonds;
-        let (off, nbr, il, pair) = (&bonds.offsets, &bonds.neighbour, &bonds.inv_length, &bonds.pair);
+        let (off, nbr, il, pair) = (
+            &bonds.offsets,
+            &bonds.neighbour,
+            &bonds.inv_length,
+            &bonds.pair,
+        );
         let weight = Disjoint::new(&mut bonds.weight);
         let (ve, ac) = (Disjoint::new(velocity), Disjoint::new(acceleration));
         let s_next = Disjoint::new(&mut self.s_min_next);
@@ -565,7 +582,12 @@ impl Simulation {
             cm[0] = m;
         });
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
-        let max_s_min = self.chunk_max.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        self.nodes.update_ghost_stretch();
+        let max_s_min = self
+            .chunk_max
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
         self.kernel.set_bounds(max_s_min);
     }
 
@@ -612,8 +634,9 @@ impl Simulation {
             .map(|k| {
                 let j = b.neighbour[k] as usize;
                 let yj = st[j];
-                let r = ((yj[0] - yi[0]).powi(2) + (yj[1] - yi[1]).powi(2) + (yj[2] - yi[2]).powi(2))
-                    .sqrt();
+                let r =
+                    ((yj[0] - yi[0]).powi(2) + (yj[1] - yi[1]).powi(2) + (yj[2] - yi[2]).powi(2))
+                        .sqrt();
                 let il = b.inv_length[k] as f64;
                 let s = r * il - 1.0;
                 0.25 * self.pairs[b.pair[k] as usize].micromodulus
@@ -643,7 +666,10 @@ impl Simulation {
 
     /// Broken bond ends of node `i`.
     pub fn broken_bond_ends(&self, i: usize) -> u32 {
-        self.bonds.range(i).filter(|&k| self.bonds.weight[k] == 0).count() as u32
+        self.bonds
+            .range(i)
+            .filter(|&k| self.bonds.weight[k] == 0)
+            .count() as u32
     }
 
     /// Energies, momentum and damage statistics now.
@@ -747,13 +773,103 @@ fn held_of(held: &[Held], c: u8) -> Option<&Held> {
     (c != 0).then(|| &held[c as usize - 1])
 }
 
+/// Appends a ghost image of every owned node that lies within `reach` [m] of a periodic
+/// face, shifted across it (and across edges and corners where several axes are periodic).
+fn add_periodic_ghosts(
+    nodes: &mut Nodes,
+    periodic: &[Option<[f64; 2]>; 3],
+    reach: f64,
+) -> Result<()> {
+    let axes: Vec<usize> = (0..3).filter(|&k| periodic[k].is_some()).collect();
+    if axes.is_empty() {
+        return Ok(());
+    }
+    let n = nodes.n_owned;
+    for &k in &axes {
+        let [lo, hi] = periodic[k].expect("axes holds periodic axes only");
+        crate::error::finite(|| format!("periodic bound on axis {k} [m]"), lo)?;
+        positive(|| format!("period on axis {k} [m] (hi − lo)"), hi - lo)?;
+        if hi - lo <= 2.0 * reach {
+            return Err(CoreError::OutOfRange {
+                what: format!("period on axis {k} [m]"),
+                range: "more than twice the largest horizon",
+                value: hi - lo,
+            });
+        }
+        if let Some(i) = (0..n).find(|&i| !(lo..hi).contains(&nodes.reference[i][k])) {
+            return Err(CoreError::OutOfRange {
+                what: format!(
+                    "coordinate {k} of node {i} of body #{} [m] (periodic axis {k} is [{lo:e}, {hi:e}))",
+                    nodes.body[i]
+                ),
+                range: "inside the periodic interval",
+                value: nodes.reference[i][k],
+            });
+        }
+    }
+    // Every combination of −1, 0, +1 periods on the periodic axes, except no shift.
+    let mut shifts: Vec<[f64; 3]> = vec![[0.0; 3]];
+    for &k in &axes {
+        let [lo, hi] = periodic[k].expect("periodic axis");
+        shifts = shifts
+            .iter()
+            .flat_map(|s| {
+                [-1.0, 0.0, 1.0].map(|m| {
+                    let mut t = *s;
+                    t[k] = m * (hi - lo);
+                    t
+                })
+            })
+            .collect();
+    }
+    shifts.retain(|s| s.iter().any(|&c| c != 0.0));
+    for i in 0..n {
+        for sh in &shifts {
+            let x = nodes.reference[i];
+            let img = [x[0] + sh[0], x[1] + sh[1], x[2] + sh[2]];
+            let near = axes.iter().all(|&k| {
+                let [lo, hi] = periodic[k].expect("periodic axis");
+                img[k] >= lo - reach && img[k] < hi + reach
+            });
+            if !near {
+                continue;
+            }
+            let y = nodes.state[i];
+            nodes.ghost_source.push(i as u32);
+            nodes.ghost_shift.push(*sh);
+            nodes.global_id.push(nodes.global_id[i]);
+            nodes.reference.push(img);
+            nodes
+                .state
+                .push([y[0] + sh[0], y[1] + sh[1], y[2] + sh[2], y[3]]);
+            nodes.velocity.push(nodes.velocity[i]);
+            nodes.density.push(nodes.density[i]);
+            nodes.material.push(nodes.material[i]);
+            nodes.body.push(nodes.body[i]);
+            nodes.class.push(nodes.class[i]);
+        }
+    }
+    if nodes.len() > u32::MAX as usize {
+        return Err(CoreError::TooMany {
+            what: "nodes and periodic images on one process",
+            count: nodes.len(),
+            limit: u32::MAX as usize,
+            fix: "coarsen the lattice",
+        });
+    }
+    Ok(())
+}
+
 /// Node ranges of about [`CHUNK_BOND_ENDS`] bond ends each.
 fn chunk_ranges(bonds: &BondFamilies, n: usize) -> Vec<Range<usize>> {
     let mut out = Vec::new();
     let mut start = 0;
     while start < n {
         let mut end = start + 1;
-        while end < n && (bonds.offsets[end] - bonds.offsets[start]) as usize + 1 < CHUNK_BOND_ENDS && end - start < 4096 {
+        while end < n
+            && (bonds.offsets[end] - bonds.offsets[start]) as usize + 1 < CHUNK_BOND_ENDS
+            && end - start < 4096
+        {
             end += 1;
         }
         out.push(start..end);
@@ -769,14 +885,14 @@ fn apply_surface_correction(
     pairs: &[PairProperties],
     classes: &[BondClass],
 ) {
-    let n = nodes.len();
     let nc = classes.len();
-    let g: Vec<f64> = (0..n)
+    let mut g: Vec<f64> = (0..nodes.n_owned)
         .into_par_iter()
         .map(|i| {
             let ci = nodes.class[i] as usize;
             let own = &pairs[pair_index(ci, ci, nc)];
-            let bulk = own.micromodulus / classes[ci].kappa * std::f64::consts::PI * own.horizon.powi(4);
+            let bulk =
+                own.micromodulus / classes[ci].kappa * std::f64::consts::PI * own.horizon.powi(4);
             let here: f64 = bonds
                 .range(i)
                 .map(|b| {
@@ -793,6 +909,9 @@ fn apply_surface_correction(
             }
         })
         .collect();
+    for k in 0..nodes.ghost_source.len() {
+        g.push(g[nodes.ghost_source[k] as usize]);
+    }
     let offsets = &bonds.offsets;
     let neighbour = &bonds.neighbour;
     let mut weights = std::mem::take(&mut bonds.weight);

@@ -18,7 +18,12 @@ pub(crate) fn kick_drift(
     held: &[Held],
 ) {
     let half = 0.5 * dt;
-    for (((y, v), a), &c) in state.iter_mut().zip(velocity).zip(acceleration).zip(constraint) {
+    for (((y, v), a), &c) in state
+        .iter_mut()
+        .zip(velocity)
+        .zip(acceleration)
+        .zip(constraint)
+    {
         if c == 0 {
             for k in 0..3 {
                 v[k] += half * a[k];
