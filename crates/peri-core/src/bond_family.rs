@@ -72,111 +72,141 @@ pub(crate) struct FamilyInput<'a> {
     pub pair_horizon: &'a [f64],
     /// Whether bodies a and b bond to each other (always true for a == b).
     pub joined: &'a (dyn Fn(u16, u16) -> bool + Sync),
-    /// Whether the bond between the two reference positions is cut (pre-crack).
-    pub cut: &'a (dyn Fn(&[f64; 3], &[f64; 3]) -> bool + Sync),
+    /// Whether the bond between the two reference positions is cut (pre-crack); `None`
+    /// when nothing is.
+    pub cut: Option<&'a (dyn Fn(&[f64; 3], &[f64; 3]) -> bool + Sync)>,
 }
 
 /// Nodes per parallel task when building families.
 const BUILD_CHUNK: usize = 2048;
 
+/// One bond found by the search: neighbour, 1/|ξ|, weight, pair.
+type Found = (u32, f32, u16, u8);
+
+/// Calls `f` for each bond of node `i` in a fixed order (grid cells in order, points in
+/// ascending index within a cell).
+#[inline]
+fn for_each_bond(
+    input: &FamilyInput<'_>,
+    grid: &NeighbourGrid,
+    cbrt: &[f64],
+    max_horizon: f64,
+    i: usize,
+    mut f: impl FnMut(Found),
+) {
+    let xi = input.positions[i];
+    let (bi, ci) = (input.body[i], input.class[i] as usize);
+    let reach2 = max_horizon * max_horizon;
+    grid.for_each_in_ball(xi, max_horizon, |j| {
+        let ju = j as usize;
+        let xj = input.positions[ju];
+        let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if r2 > reach2 || ju == i {
+            return;
+        }
+        let bj = input.body[ju];
+        if bi != bj && !(input.joined)(bi, bj) {
+            return;
+        }
+        let p = crate::material::pair_index(ci, input.class[ju] as usize, input.n_classes);
+        let delta = input.pair_horizon[p];
+        if r2 > delta * delta {
+            return;
+        }
+        let r = r2.sqrt();
+        let beta = partial_volume::ramp(r, delta, 0.5 * (cbrt[i] + cbrt[ju]));
+        if beta <= 0.0 {
+            return;
+        }
+        if let Some(cut) = input.cut {
+            // Cut tests take the ends in index order, so both ends agree exactly.
+            let (a, b) = if i < ju { (&xi, &xj) } else { (&xj, &xi) };
+            if cut(a, b) {
+                return;
+            }
+        }
+        let w = (beta * WEIGHT_ONE).round().clamp(1.0, u16::MAX as f64) as u16;
+        f((j, (1.0 / r) as f32, w, p as u8));
+    });
+}
+
 /// Builds the families of the owned nodes: every j ≠ i within the pair's horizon, bodies
-/// joined, bond not cut, β > 0; each family sorted by neighbour index.
+/// joined, bond not cut, β > 0. Two passes over the neighbour grid — count, then fill the
+/// final arrays in place — so the 11 bytes per bond end are written once.
 pub(crate) fn build(input: &FamilyInput<'_>) -> Result<BondFamilies> {
     let n = input.n_owned;
     let max_horizon = input.pair_horizon.iter().cloned().fold(0.0, f64::max);
-    let grid = NeighbourGrid::new(input.positions, max_horizon);
+    // Cells of half a horizon: the ball touches fewer candidates than 27 cells of δ.
+    let grid = NeighbourGrid::new(input.positions, 0.5 * max_horizon);
     let cbrt: Vec<f64> = input.volumes.iter().map(|v| v.cbrt()).collect();
 
-    struct Chunk {
-        counts: Vec<u32>,
-        neighbour: Vec<u32>,
-        inv_length: Vec<f32>,
-        weight: Vec<u16>,
-        pair: Vec<u8>,
-    }
-    let chunks: Vec<Chunk> = (0..n.div_ceil(BUILD_CHUNK))
+    let counts: Vec<u32> = (0..n)
         .into_par_iter()
-        .map(|c| {
-            let nodes = c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n);
-            let mut out = Chunk {
-                counts: Vec::with_capacity(nodes.len()),
-                neighbour: Vec::new(),
-                inv_length: Vec::new(),
-                weight: Vec::new(),
-                pair: Vec::new(),
-            };
-            let mut family: Vec<(u32, f32, u16, u8)> = Vec::new();
-            for i in nodes {
-                family.clear();
-                let xi = input.positions[i];
-                grid.for_each_candidate(xi, |j| {
-                    let ju = j as usize;
-                    if ju == i || !(input.joined)(input.body[i], input.body[ju]) {
-                        return;
-                    }
-                    let p = crate::material::pair_index(
-                        input.class[i] as usize,
-                        input.class[ju] as usize,
-                        input.n_classes,
-                    );
-                    let delta = input.pair_horizon[p];
-                    let xj = input.positions[ju];
-                    let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
-                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    if r2 > delta * delta {
-                        return;
-                    }
-                    let r = r2.sqrt();
-                    let h = 0.5 * (cbrt[i] + cbrt[ju]);
-                    let beta = partial_volume::ramp(r, delta, h);
-                    // Cut tests take the ends in index order, so both ends agree exactly.
-                    let (a, b) = if i < ju { (&xi, &xj) } else { (&xj, &xi) };
-                    if beta <= 0.0 || (input.cut)(a, b) {
-                        return;
-                    }
-                    let w = (beta * WEIGHT_ONE).round().clamp(1.0, u16::MAX as f64) as u16;
-                    family.push((j, (1.0 / r) as f32, w, p as u8));
-                });
-                family.sort_unstable_by_key(|b| b.0);
-                out.counts.push(family.len() as u32);
-                for &(j, il, w, p) in &family {
-                    out.neighbour.push(j);
-                    out.inv_length.push(il);
-                    out.weight.push(w);
-                    out.pair.push(p);
-                }
-            }
-            out
+        .with_min_len(BUILD_CHUNK)
+        .map(|i| {
+            let mut c = 0u32;
+            for_each_bond(input, &grid, &cbrt, max_horizon, i, |_| c += 1);
+            c
         })
         .collect();
-
-    let total: usize = chunks.iter().map(|c| c.neighbour.len()).sum();
-    if total > u32::MAX as usize {
-        return Err(CoreError::TooMany {
-            what: "bond ends on one process",
-            count: total,
-            limit: u32::MAX as usize,
-            fix: "coarsen the lattice, shrink the horizon, or split the run over MPI ranks",
-        });
+    let mut offsets = Vec::with_capacity(n + 1);
+    let mut total = 0usize;
+    offsets.push(0u32);
+    for &c in &counts {
+        total += c as usize;
+        if total > u32::MAX as usize {
+            return Err(CoreError::TooMany {
+                what: "bond ends on one process",
+                count: total,
+                limit: u32::MAX as usize,
+                fix: "coarsen the lattice, shrink the horizon, or split the run over MPI ranks",
+            });
+        }
+        offsets.push(total as u32);
     }
     let mut f = BondFamilies {
-        offsets: Vec::with_capacity(n + 1),
-        neighbour: Vec::with_capacity(total),
-        inv_length: Vec::with_capacity(total),
-        weight: Vec::with_capacity(total),
-        pair: Vec::with_capacity(total),
+        offsets,
+        neighbour: vec![0; total],
+        inv_length: vec![0.0; total],
+        weight: vec![0; total],
+        pair: vec![0; total],
     };
-    f.offsets.push(0);
-    let mut acc = 0u32;
-    for c in chunks {
-        for k in c.counts {
-            acc += k;
-            f.offsets.push(acc);
+    // Hand each task its nodes' slices of the four arrays.
+    let mut tasks = Vec::with_capacity(n.div_ceil(BUILD_CHUNK));
+    {
+        let (mut nb, mut il, mut wt, mut pr) = (
+            &mut f.neighbour[..],
+            &mut f.inv_length[..],
+            &mut f.weight[..],
+            &mut f.pair[..],
+        );
+        for start in (0..n).step_by(BUILD_CHUNK) {
+            let end = (start + BUILD_CHUNK).min(n);
+            let len = (f.offsets[end] - f.offsets[start]) as usize;
+            let (a, rest) = std::mem::take(&mut nb).split_at_mut(len);
+            nb = rest;
+            let (b, rest) = std::mem::take(&mut il).split_at_mut(len);
+            il = rest;
+            let (c, rest) = std::mem::take(&mut wt).split_at_mut(len);
+            wt = rest;
+            let (d, rest) = std::mem::take(&mut pr).split_at_mut(len);
+            pr = rest;
+            tasks.push((start..end, a, b, c, d));
         }
-        f.neighbour.extend_from_slice(&c.neighbour);
-        f.inv_length.extend_from_slice(&c.inv_length);
-        f.weight.extend_from_slice(&c.weight);
-        f.pair.extend_from_slice(&c.pair);
     }
+    tasks.into_par_iter().for_each(|(nodes, nb, il, wt, pr)| {
+        let mut k = 0;
+        for i in nodes {
+            for_each_bond(input, &grid, &cbrt, max_horizon, i, |(j, inv, w, p)| {
+                nb[k] = j;
+                il[k] = inv;
+                wt[k] = w;
+                pr[k] = p;
+                k += 1;
+            });
+        }
+        debug_assert_eq!(k, nb.len());
+    });
     Ok(f)
 }

@@ -99,6 +99,44 @@ impl NeighbourGrid {
         c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
 
+    /// Calls `f(j)` for every bucketed point j in the cells that reach within `radius` of
+    /// `p` (a superset of the points within `radius`), cell by cell in a fixed order. With
+    /// cells smaller than the radius this visits fewer candidates than the 27-cell block.
+    #[inline]
+    pub fn for_each_in_ball(&self, p: [f64; 3], radius: f64, mut f: impl FnMut(u32)) {
+        let cell = 1.0 / self.inv_cell;
+        let reach = (radius * self.inv_cell).ceil() as usize;
+        let c = self.cell_coords(p);
+        let lo = |k: usize| c[k].saturating_sub(reach);
+        let hi = |k: usize| (c[k] + reach).min(self.dims[k] - 1);
+        // Distance from p to the nearest point of cell index `i` along axis k.
+        let gap = |k: usize, i: usize| {
+            let a = self.origin[k] + i as f64 * cell;
+            (a - p[k]).max(p[k] - (a + cell)).max(0.0)
+        };
+        let r2 = radius * radius;
+        for cz in lo(2)..=hi(2) {
+            let gz = gap(2, cz);
+            for cy in lo(1)..=hi(1) {
+                let gy = gap(1, cy);
+                if gz * gz + gy * gy > r2 {
+                    continue;
+                }
+                for cx in lo(0)..=hi(0) {
+                    let gx = gap(0, cx);
+                    if gx * gx + gy * gy + gz * gz > r2 {
+                        continue;
+                    }
+                    let cell = self.cell_index([cx, cy, cz]);
+                    let (a, b) = (self.cell_start[cell], self.cell_start[cell + 1]);
+                    for &j in &self.items[a as usize..b as usize] {
+                        f(j);
+                    }
+                }
+            }
+        }
+    }
+
     /// Calls `f(j)` for every bucketed point j in the 27 cells around `p` (a superset of
     /// the points within the radius), cell by cell in a fixed order.
     #[inline]
@@ -138,6 +176,7 @@ mod tests {
             .collect();
         let r = 0.07;
         let g = NeighbourGrid::new(&pts, r);
+        let fine = NeighbourGrid::new(&pts, r / 2.5);
         for i in (0..pts.len()).step_by(37) {
             let d2 = |j: usize| (0..3).map(|k| (pts[j][k] - pts[i][k]).powi(2)).sum::<f64>();
             let mut found = Vec::new();
@@ -149,6 +188,14 @@ mod tests {
             found.sort_unstable();
             let brute: Vec<usize> = (0..pts.len()).filter(|&j| d2(j) <= r * r).collect();
             assert_eq!(found, brute);
+            let mut ball = Vec::new();
+            fine.for_each_in_ball(pts[i], r, |j| {
+                if d2(j as usize) <= r * r {
+                    ball.push(j as usize)
+                }
+            });
+            ball.sort_unstable();
+            assert_eq!(ball, brute);
         }
     }
 }

@@ -316,7 +316,7 @@ impl Simulation {
             n_classes: classes.len(),
             pair_horizon: &pair_horizon,
             joined: &joined_fn,
-            cut: &cut_fn,
+            cut: (!sc.pre_cracks.is_empty()).then_some(&cut_fn as _),
         })?;
         let family_build_s = family_clock.elapsed().as_secs_f64();
         if sc.surface_correction {
