@@ -74,11 +74,11 @@ pub(crate) struct FamilyInput<'a> {
     pub joined: &'a (dyn Fn(u16, u16) -> bool + Sync),
     /// Whether the bond between the two reference positions is cut (pre-crack); `None`
     /// when nothing is.
-    pub cut: Option<&'a CutTest>,
+    pub cut: Option<&'a CutTest<'a>>,
 }
 
 /// Whether the bond between two reference positions [m] is cut.
-pub(crate) type CutTest = dyn Fn(&[f64; 3], &[f64; 3]) -> bool + Sync;
+pub(crate) type CutTest<'a> = dyn Fn(&[f64; 3], &[f64; 3]) -> bool + Sync + 'a;
 
 /// Nodes per parallel task when building families.
 const BUILD_CHUNK: usize = 2048;
