@@ -108,6 +108,14 @@ pub enum CoreError {
     /// `timestep = auto` with no bond anywhere to estimate it from.
     #[error("no node has a bond, so no stable timestep can be estimated: give a fixed timestep")]
     NoStableStep,
+    /// The worker threads could not be started.
+    #[error("cannot start {threads} worker threads (0 = one per core): {reason}; ask for fewer")]
+    ThreadPool {
+        /// Threads asked for.
+        threads: usize,
+        /// The system's reason.
+        reason: String,
+    },
     /// The scenario has no nodes at all.
     #[error("the scenario has no bodies with nodes: add at least one body")]
     NoNodes,

@@ -109,168 +109,17 @@ impl Simulation {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .expect("a rayon pool with a plain thread count always builds");
+            .map_err(|e| CoreError::ThreadPool {
+                threads,
+                reason: e.to_string(),
+            })?;
         let pool = Arc::new(pool);
         pool.clone().install(|| Self::build(scenario, pool))
     }
 
     fn build(sc: &Scenario, pool: Arc<rayon::ThreadPool>) -> Result<Self> {
-        for m in &sc.materials {
-            m.validate()?;
-        }
-        for i in &sc.interfaces {
-            i.validate(sc.materials.len())?;
-        }
-        for (k, bc) in sc.boundary_conditions.iter().enumerate() {
-            bc.validate(k)?;
-        }
-        for (k, c) in sc.pre_cracks.iter().enumerate() {
-            c.validate(k)?;
-        }
-        match sc.timestep {
-            Timestep::Auto { safety } => {
-                if !(safety > 0.0 && safety <= 1.0) {
-                    return Err(CoreError::OutOfRange {
-                        what: "timestep safety factor".into(),
-                        range: "in (0, 1]",
-                        value: safety,
-                    });
-                }
-            }
-            Timestep::Fixed(dt) => {
-                positive(|| "fixed timestep [s]".into(), dt)?;
-            }
-        }
-        if sc.bodies.len() > u16::MAX as usize {
-            return Err(CoreError::TooMany {
-                what: "bodies",
-                count: sc.bodies.len(),
-                limit: u16::MAX as usize,
-                fix: "merge bodies of the same material",
-            });
-        }
-        for j in &sc.joins {
-            for &b in j {
-                if b >= sc.bodies.len() {
-                    return Err(CoreError::BadIndex {
-                        what: "a join".into(),
-                        kind: "body",
-                        index: b,
-                        count: sc.bodies.len(),
-                    });
-                }
-            }
-        }
-
-        // Bodies → nodes and bond classes.
-        let mut classes: Vec<BondClass> = Vec::new();
-        let mut nodes = Nodes::default();
-        for (bi, body) in sc.bodies.iter().enumerate() {
-            let name = &body.name;
-            if body.material >= sc.materials.len() {
-                return Err(CoreError::BadIndex {
-                    what: format!("body `{name}`"),
-                    kind: "material",
-                    index: body.material,
-                    count: sc.materials.len(),
-                });
-            }
-            let mat = &sc.materials[body.material];
-            positive(|| format!("horizon of body `{name}` [m]"), body.horizon)?;
-            crate::error::finite3(
-                || format!("initial velocity of body `{name}` [m/s]"),
-                body.initial_velocity,
-            )?;
-            let (positions, volumes, kappa) = match &body.nodes {
-                NodeSource::Lattice {
-                    shape,
-                    spacing,
-                    anchor,
-                } => {
-                    positive(|| format!("lattice spacing of body `{name}` [m]"), *spacing)?;
-                    if body.horizon < *spacing {
-                        return Err(CoreError::HorizonBelowSpacing {
-                            body: name.clone(),
-                            horizon: body.horizon,
-                            spacing: *spacing,
-                        });
-                    }
-                    shape.validate(&format!("body `{name}`"))?;
-                    if let Some(a) = anchor {
-                        crate::error::finite3(
-                            || format!("lattice anchor of body `{name}` [m]"),
-                            [a.x, a.y, a.z],
-                        )?;
-                    }
-                    let pts = fill_cubic(shape, *spacing, *anchor)
-                        .ok_or_else(|| CoreError::UnboundedShape { body: name.clone() })?;
-                    let v = spacing.powi(3);
-                    let kappa = match mat.stiffness {
-                        Stiffness::BulkModulus(_) => lattice_calibration(body.horizon / spacing),
-                        Stiffness::Micromodulus(_) => 1.0,
-                    };
-                    let n = pts.len();
-                    (pts, vec![v; n], kappa)
-                }
-                NodeSource::Explicit { positions, volumes } => {
-                    if positions.len() != volumes.len() {
-                        return Err(CoreError::LengthMismatch {
-                            what: format!("nodes of body `{name}`"),
-                            left: "positions",
-                            left_len: positions.len(),
-                            right: "volumes",
-                            right_len: volumes.len(),
-                        });
-                    }
-                    for (k, (p, &v)) in positions.iter().zip(volumes).enumerate() {
-                        crate::error::finite3(
-                            || format!("position of node {k} of `{name}` [m]"),
-                            *p,
-                        )?;
-                        positive(|| format!("volume of node {k} of `{name}` [m^3]"), v)?;
-                    }
-                    (positions.clone(), volumes.clone(), 1.0)
-                }
-            };
-            if positions.is_empty() {
-                return Err(CoreError::EmptyBody {
-                    body: name.clone(),
-                    why: "no lattice point falls inside its shape; make the shape larger \
-                          than the spacing or the spacing smaller"
-                        .into(),
-                });
-            }
-            let class = BondClass {
-                material: body.material,
-                horizon: body.horizon,
-                kappa,
-            };
-            let ci = match classes.iter().position(|c| *c == class) {
-                Some(ci) => ci,
-                None => {
-                    classes.push(class);
-                    classes.len() - 1
-                }
-            };
-            if classes.len() > MAX_CLASSES {
-                return Err(CoreError::TooMany {
-                    what: "distinct (material, horizon, lattice) combinations",
-                    count: classes.len(),
-                    limit: MAX_CLASSES,
-                    fix: "give bodies of one material the same horizon and spacing",
-                });
-            }
-            for (p, v) in positions.into_iter().zip(volumes) {
-                nodes.global_id.push(nodes.reference.len() as u64);
-                nodes.reference.push(p);
-                nodes.state.push([p[0], p[1], p[2], v]);
-                nodes.velocity.push(body.initial_velocity);
-                nodes.density.push(mat.density);
-                nodes.material.push(body.material as u16);
-                nodes.body.push(bi as u16);
-                nodes.class.push(ci as u8);
-            }
-        }
+        validate(sc)?;
+        let (mut nodes, classes) = fill_bodies(sc)?;
         let n = nodes.reference.len();
         if n == 0 {
             return Err(CoreError::NoNodes);
@@ -337,74 +186,7 @@ impl Simulation {
             })
             .collect();
 
-        // Boundary conditions, in order.
-        let mut held: Vec<Held> = Vec::new();
-        for (k, bc) in sc.boundary_conditions.iter().enumerate() {
-            let region = bc.region();
-            let selected: Vec<usize> = (0..n)
-                .filter(|&i| region.contains(&Vec3::from(nodes.reference[i])))
-                .collect();
-            if selected.is_empty() {
-                return Err(CoreError::EmptyRegion { index: k });
-            }
-            let mut hold = |h: Held, held: &mut Vec<Held>| -> Result<()> {
-                held.push(h);
-                if held.len() > u8::MAX as usize {
-                    return Err(CoreError::TooMany {
-                        what: "kinematic boundary conditions",
-                        count: held.len(),
-                        limit: u8::MAX as usize,
-                        fix: "merge regions that prescribe the same velocity",
-                    });
-                }
-                for &i in &selected {
-                    nodes.constraint[i] = held.len() as u8;
-                }
-                Ok(())
-            };
-            match bc {
-                BoundaryCondition::Fixed { .. } => hold(
-                    Held {
-                        mask: [true; 3],
-                        velocity: [0.0; 3],
-                    },
-                    &mut held,
-                )?,
-                BoundaryCondition::Velocity {
-                    velocity,
-                    components,
-                    ..
-                } => hold(
-                    Held {
-                        mask: *components,
-                        velocity: *velocity,
-                    },
-                    &mut held,
-                )?,
-                BoundaryCondition::BodyForce { force_density, .. } => {
-                    for &i in &selected {
-                        for c in 0..3 {
-                            nodes.body_force[i][c] += force_density[c];
-                        }
-                    }
-                }
-                BoundaryCondition::InitialVelocity { velocity, .. } => {
-                    for &i in &selected {
-                        nodes.velocity[i] = *velocity;
-                    }
-                }
-            }
-        }
-        for i in 0..n {
-            if let Some(h) = held_of(&held, nodes.constraint[i]) {
-                for c in 0..3 {
-                    if h.mask[c] {
-                        nodes.velocity[i][c] = h.velocity[c];
-                    }
-                }
-            }
-        }
-
+        let held = apply_boundary_conditions(sc, &mut nodes)?;
         let chunks = chunk_ranges(&bonds, n);
         let mut sim = Simulation {
             kernel: PairKernel::new(&pairs),
@@ -771,6 +553,242 @@ impl Simulation {
 
 fn held_of(held: &[Held], c: u8) -> Option<&Held> {
     (c != 0).then(|| &held[c as usize - 1])
+}
+
+/// Checks every number of the scenario that filling the bodies does not check itself.
+fn validate(sc: &Scenario) -> Result<()> {
+    for m in &sc.materials {
+        m.validate()?;
+    }
+    for i in &sc.interfaces {
+        i.validate(sc.materials.len())?;
+    }
+    for (k, bc) in sc.boundary_conditions.iter().enumerate() {
+        bc.validate(k)?;
+    }
+    for (k, c) in sc.pre_cracks.iter().enumerate() {
+        c.validate(k)?;
+    }
+    match sc.timestep {
+        Timestep::Auto { safety } => {
+            if !(safety > 0.0 && safety <= 1.0) {
+                return Err(CoreError::OutOfRange {
+                    what: "timestep safety factor".into(),
+                    range: "in (0, 1]",
+                    value: safety,
+                });
+            }
+        }
+        Timestep::Fixed(dt) => {
+            positive(|| "fixed timestep [s]".into(), dt)?;
+        }
+    }
+    if sc.bodies.len() > u16::MAX as usize {
+        return Err(CoreError::TooMany {
+            what: "bodies",
+            count: sc.bodies.len(),
+            limit: u16::MAX as usize,
+            fix: "merge bodies of the same material",
+        });
+    }
+    for j in &sc.joins {
+        for &b in j {
+            if b >= sc.bodies.len() {
+                return Err(CoreError::BadIndex {
+                    what: "a join".into(),
+                    kind: "body",
+                    index: b,
+                    count: sc.bodies.len(),
+                });
+            }
+        }
+    }
+
+    Ok(())
+}
+
+/// Fills every body with nodes and assigns each its bond class.
+fn fill_bodies(sc: &Scenario) -> Result<(Nodes, Vec<BondClass>)> {
+    let mut classes: Vec<BondClass> = Vec::new();
+    let mut nodes = Nodes::default();
+    for (bi, body) in sc.bodies.iter().enumerate() {
+        let name = &body.name;
+        if body.material >= sc.materials.len() {
+            return Err(CoreError::BadIndex {
+                what: format!("body `{name}`"),
+                kind: "material",
+                index: body.material,
+                count: sc.materials.len(),
+            });
+        }
+        let mat = &sc.materials[body.material];
+        positive(|| format!("horizon of body `{name}` [m]"), body.horizon)?;
+        crate::error::finite3(
+            || format!("initial velocity of body `{name}` [m/s]"),
+            body.initial_velocity,
+        )?;
+        let (positions, volumes, kappa) = match &body.nodes {
+            NodeSource::Lattice {
+                shape,
+                spacing,
+                anchor,
+            } => {
+                positive(|| format!("lattice spacing of body `{name}` [m]"), *spacing)?;
+                if body.horizon < *spacing {
+                    return Err(CoreError::HorizonBelowSpacing {
+                        body: name.clone(),
+                        horizon: body.horizon,
+                        spacing: *spacing,
+                    });
+                }
+                shape.validate(&format!("body `{name}`"))?;
+                if let Some(a) = anchor {
+                    crate::error::finite3(
+                        || format!("lattice anchor of body `{name}` [m]"),
+                        [a.x, a.y, a.z],
+                    )?;
+                }
+                let pts = fill_cubic(shape, *spacing, *anchor)
+                    .ok_or_else(|| CoreError::UnboundedShape { body: name.clone() })?;
+                let v = spacing.powi(3);
+                let kappa = match mat.stiffness {
+                    Stiffness::BulkModulus(_) => lattice_calibration(body.horizon / spacing),
+                    Stiffness::Micromodulus(_) => 1.0,
+                };
+                let n = pts.len();
+                (pts, vec![v; n], kappa)
+            }
+            NodeSource::Explicit { positions, volumes } => {
+                if positions.len() != volumes.len() {
+                    return Err(CoreError::LengthMismatch {
+                        what: format!("nodes of body `{name}`"),
+                        left: "positions",
+                        left_len: positions.len(),
+                        right: "volumes",
+                        right_len: volumes.len(),
+                    });
+                }
+                for (k, (p, &v)) in positions.iter().zip(volumes).enumerate() {
+                    crate::error::finite3(|| format!("position of node {k} of `{name}` [m]"), *p)?;
+                    positive(|| format!("volume of node {k} of `{name}` [m^3]"), v)?;
+                }
+                (positions.clone(), volumes.clone(), 1.0)
+            }
+        };
+        if positions.is_empty() {
+            return Err(CoreError::EmptyBody {
+                body: name.clone(),
+                why: "no lattice point falls inside its shape; make the shape larger \
+                      than the spacing or the spacing smaller"
+                    .into(),
+            });
+        }
+        let class = BondClass {
+            material: body.material,
+            horizon: body.horizon,
+            kappa,
+        };
+        let ci = match classes.iter().position(|c| *c == class) {
+            Some(ci) => ci,
+            None => {
+                classes.push(class);
+                classes.len() - 1
+            }
+        };
+        if classes.len() > MAX_CLASSES {
+            return Err(CoreError::TooMany {
+                what: "distinct (material, horizon, lattice) combinations",
+                count: classes.len(),
+                limit: MAX_CLASSES,
+                fix: "give bodies of one material the same horizon and spacing",
+            });
+        }
+        for (p, v) in positions.into_iter().zip(volumes) {
+            nodes.global_id.push(nodes.reference.len() as u64);
+            nodes.reference.push(p);
+            nodes.state.push([p[0], p[1], p[2], v]);
+            nodes.velocity.push(body.initial_velocity);
+            nodes.density.push(mat.density);
+            nodes.material.push(body.material as u16);
+            nodes.body.push(bi as u16);
+            nodes.class.push(ci as u8);
+        }
+    }
+    Ok((nodes, classes))
+}
+
+/// Applies the boundary conditions, in order, to the owned nodes; returns the
+/// kinematic constraints that `Nodes::constraint` points into.
+fn apply_boundary_conditions(sc: &Scenario, nodes: &mut Nodes) -> Result<Vec<Held>> {
+    let n = nodes.n_owned;
+    let mut held: Vec<Held> = Vec::new();
+    for (k, bc) in sc.boundary_conditions.iter().enumerate() {
+        let region = bc.region();
+        let selected: Vec<usize> = (0..n)
+            .filter(|&i| region.contains(&Vec3::from(nodes.reference[i])))
+            .collect();
+        if selected.is_empty() {
+            return Err(CoreError::EmptyRegion { index: k });
+        }
+        let mut hold = |h: Held, held: &mut Vec<Held>| -> Result<()> {
+            held.push(h);
+            if held.len() > u8::MAX as usize {
+                return Err(CoreError::TooMany {
+                    what: "kinematic boundary conditions",
+                    count: held.len(),
+                    limit: u8::MAX as usize,
+                    fix: "merge regions that prescribe the same velocity",
+                });
+            }
+            for &i in &selected {
+                nodes.constraint[i] = held.len() as u8;
+            }
+            Ok(())
+        };
+        match bc {
+            BoundaryCondition::Fixed { .. } => hold(
+                Held {
+                    mask: [true; 3],
+                    velocity: [0.0; 3],
+                },
+                &mut held,
+            )?,
+            BoundaryCondition::Velocity {
+                velocity,
+                components,
+                ..
+            } => hold(
+                Held {
+                    mask: *components,
+                    velocity: *velocity,
+                },
+                &mut held,
+            )?,
+            BoundaryCondition::BodyForce { force_density, .. } => {
+                for &i in &selected {
+                    for c in 0..3 {
+                        nodes.body_force[i][c] += force_density[c];
+                    }
+                }
+            }
+            BoundaryCondition::InitialVelocity { velocity, .. } => {
+                for &i in &selected {
+                    nodes.velocity[i] = *velocity;
+                }
+            }
+        }
+    }
+    for i in 0..n {
+        if let Some(h) = held_of(&held, nodes.constraint[i]) {
+            for c in 0..3 {
+                if h.mask[c] {
+                    nodes.velocity[i][c] = h.velocity[c];
+                }
+            }
+        }
+    }
+
+    Ok(held)
 }
 
 /// Appends a ghost image of every owned node that lies within `reach` [m] of a periodic
