@@ -1,3 +1,3 @@
 //! peri-cli: the `peri` program, and the pieces of it other crates may reuse.
 
-pub mod demo;
+pub mod runner;

@@ -540,6 +540,17 @@ impl Simulation {
         &self.warnings
     }
 
+    /// Bytes held by the node and bond arrays (an estimate of the run's memory).
+    pub fn memory_bytes(&self) -> usize {
+        let per_node = 3 * 8 // reference
+            + 4 * 8 // state
+            + 3 * 8 * 3 // velocity, acceleration, body force
+            + 8 * 4 // density, s_min twice, family weight
+            + 8 // global id
+            + 1 + 2 + 2 + 1; // constraint, material, body, class
+        self.bonds.bytes() + self.nodes.len() * per_node
+    }
+
     /// Wall time spent building the bond families [s].
     pub fn family_build_seconds(&self) -> f64 {
         self.family_build_s

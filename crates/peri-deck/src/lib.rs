@@ -1,6 +1,102 @@
-//! peri-deck: the scenario language (deck files).
+//! peri-deck: the scenario language.
 //!
-//! Will hold the pest grammar, the spanned AST, unit-checked quantities, the validation
-//! pass and the lowering to a [`peri_core::Scenario`] (issue "The scenario language").
+//! A deck is text; it becomes a simulation in three steps, each testable alone:
+//!
+//! 1. [`parse`]: pest grammar (`deck.pest`) → spanned syntax tree ([`ast::Deck`]);
+//! 2. [`check`]: names, keys, units and physical ranges checked, and the tree lowered to a
+//!    peri-core [`peri_core::Scenario`] plus the run length and outputs ([`CheckedDeck`]);
+//! 3. the caller builds a [`peri_core::Simulation`] from the scenario; [`core_error`]
+//!    points what peri-core refuses back at the deck.
+//!
+//! Every error is a [`Diagnostic`] with a span, rendered by miette as a code frame.
+//! Numbers carry units (`14.9 GPa`, `2200 kg/m^3`, `0.5 mm`), converted to SI and checked
+//! by dimension ([`units`]); `let` variables, arithmetic, and `--set` overrides
+//! ([`Override`]) work with units.
 
-pub use peri_core::Scenario;
+pub mod ast;
+pub mod check;
+pub mod diagnostic;
+pub mod eval;
+mod nodes_file;
+pub mod parse;
+mod suggest;
+pub mod units;
+
+use std::path::Path;
+
+pub use check::{check, CheckedDeck, Every, Output, Override, RunLength};
+pub use diagnostic::{render_all, Diagnostic};
+pub use parse::parse;
+
+use ast::Span;
+
+/// A deck that failed, with what is needed to show why.
+#[derive(Debug, Clone)]
+pub struct DeckError {
+    /// The file as named by the user.
+    pub file: String,
+    /// Its text (empty when it could not be read).
+    pub source: String,
+    /// What is wrong, in deck order.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl DeckError {
+    /// All diagnostics rendered as text.
+    pub fn render(&self) -> String {
+        render_all(&self.diagnostics, &self.file, &self.source)
+    }
+}
+
+/// Reads, parses and checks the deck at `path` with `overrides`.
+pub fn load(path: &Path, overrides: &[Override]) -> Result<CheckedDeck, DeckError> {
+    let file = path.display().to_string();
+    let source = std::fs::read_to_string(path).map_err(|e| DeckError {
+        file: file.clone(),
+        source: String::new(),
+        diagnostics: vec![
+            Diagnostic::new(Span::default(), format!("cannot read {file}: {e}"), "")
+                .help("check the path; decks usually end in .peri"),
+        ],
+    })?;
+    load_str(
+        &source,
+        &file,
+        path.parent().unwrap_or(Path::new(".")),
+        overrides,
+    )
+}
+
+/// Parses and checks deck text; relative paths in it resolve against `base_dir`.
+pub fn load_str(
+    source: &str,
+    file: &str,
+    base_dir: &Path,
+    overrides: &[Override],
+) -> Result<CheckedDeck, DeckError> {
+    let fail = |diagnostics| DeckError {
+        file: file.to_owned(),
+        source: source.to_owned(),
+        diagnostics,
+    };
+    let deck = parse(source).map_err(|d| fail(vec![d]))?;
+    check(&deck, overrides, base_dir).map_err(fail)
+}
+
+/// Points an error of peri-core (raised while building the simulation) at the deck: at
+/// the block of the body it names, else at the start.
+pub fn core_error(e: &peri_core::CoreError, deck: &CheckedDeck) -> Diagnostic {
+    use peri_core::CoreError as E;
+    let body = match e {
+        E::EmptyBody { body, .. }
+        | E::HorizonBelowSpacing { body, .. }
+        | E::UnboundedShape { body } => Some(body),
+        _ => None,
+    };
+    let span = body
+        .and_then(|b| deck.scenario.bodies.iter().position(|x| &x.name == b))
+        .map(|i| deck.body_spans[i])
+        .unwrap_or_default();
+    Diagnostic::new(span, e.to_string(), "while building the simulation")
+        .help("fix the deck where it says; `peri check` shows the model it builds")
+}

@@ -1,0 +1,1715 @@
+//! Checking a parsed deck and lowering it to a peri-core [`Scenario`].
+//!
+//! Names resolve (materials, bodies), each key is known and given once, values have the
+//! right dimension and are physical; every error keeps the span of the text it is about.
+//! Block kinds and their keys:
+//!
+//! | block | keys |
+//! | --- | --- |
+//! | `material NAME` | `model = pmb`, `density`, `bulk_modulus` or `micromodulus`, `critical_stretch` or `fracture_energy` or `unbreakable = true`, `compression` |
+//! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
+//! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
+//! | `join A B` | (no keys) bonds bodies A and B to each other |
+//! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
+//! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
+//! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
+//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction` |
+//! | `output` | nested `vtk { every, to, fields }` and `history { every, to }` |
+//!
+//! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,
+//! height)`, `half_space(point, normal)`, `wedge(apex, opening, axis, angle, depth,
+//! length)`, `union(…)`, `intersection(…)`, `difference(a, b)`, `translate(shape, by)`.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use peri_core::{
+    Body, BoundaryCondition, Failure, Interface, NodeSource, PmbMaterial, PreCrack, Scenario,
+    Shape, Stiffness, Timestep, Vec3,
+};
+
+use crate::ast::{Block, Deck, Entry, Item, Name, Span};
+use crate::diagnostic::Diagnostic;
+use crate::eval::{Env, Val, Value};
+use crate::nodes_file;
+use crate::suggest::did_you_mean;
+use crate::units::{self, Dim};
+
+/// How long to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunLength {
+    /// Simulated time [s].
+    Duration(f64),
+    /// A number of steps.
+    Steps(u64),
+}
+
+/// When an output is written.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Every {
+    /// Every so much simulated time [s].
+    Time(f64),
+    /// Every so many steps.
+    Steps(u64),
+}
+
+/// Fields a VTK frame can hold.
+pub const VTK_FIELDS: [&str; 6] = [
+    "displacement",
+    "velocity",
+    "damage",
+    "material",
+    "body",
+    "broken_bonds",
+];
+
+/// One output of the deck.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Output {
+    /// VTK frames and a `.pvd` series in a directory.
+    Vtk {
+        /// Interval.
+        every: Every,
+        /// Directory (relative paths from where peri runs).
+        to: PathBuf,
+        /// Point fields to write.
+        fields: Vec<String>,
+    },
+    /// A CSV history of global observables.
+    History {
+        /// Interval.
+        every: Every,
+        /// File (relative paths from where peri runs).
+        to: PathBuf,
+    },
+}
+
+/// A checked deck: the scenario and what to do with it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckedDeck {
+    /// The physics, for peri-core.
+    pub scenario: Scenario,
+    /// How long to run.
+    pub run: RunLength,
+    /// Outputs, in deck order.
+    pub outputs: Vec<Output>,
+    /// The span of each body's block, by index, to point core errors at.
+    pub body_spans: Vec<Span>,
+}
+
+/// A `--set NAME=VALUE` override of a `let`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// The variable.
+    pub name: String,
+    /// The value's text (parsed as an expression with units).
+    pub value: String,
+}
+
+const BLOCKS: [&str; 13] = [
+    "material",
+    "body",
+    "interface",
+    "join",
+    "fixed",
+    "velocity",
+    "body_force",
+    "initial_velocity",
+    "pre_crack",
+    "periodic",
+    "run",
+    "output",
+    "let",
+];
+
+/// The checker's state: diagnostics so far and the names defined.
+struct Checker<'a> {
+    env: Env,
+    diags: Vec<Diagnostic>,
+    base_dir: &'a Path,
+    materials: Vec<(Name, PmbMaterial)>,
+    bodies: Vec<(Name, Body, Span)>,
+}
+
+/// Checks `deck` (read from a file in `base_dir`, against which relative paths resolve)
+/// with `overrides` applied; returns every diagnostic found, or the lowered deck.
+pub fn check(
+    deck: &Deck,
+    overrides: &[Override],
+    base_dir: &Path,
+) -> Result<CheckedDeck, Vec<Diagnostic>> {
+    let mut c = Checker {
+        env: Env::default(),
+        diags: Vec::new(),
+        base_dir,
+        materials: Vec::new(),
+        bodies: Vec::new(),
+    };
+    c.lets(deck, overrides);
+    let mut blocks: HashMap<&str, Vec<&Block>> = HashMap::new();
+    for item in &deck.items {
+        if let Item::Block(b) = item {
+            if !BLOCKS.contains(&b.kind.text.as_str()) || b.kind.text == "let" {
+                let mut d = Diagnostic::new(
+                    b.kind.span,
+                    format!("unknown block `{}`", b.kind.text),
+                    "not a block peri knows",
+                );
+                d = match did_you_mean(&b.kind.text, BLOCKS[..12].iter().copied()) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help(format!("blocks are: {}", BLOCKS[..12].join(", "))),
+                };
+                c.diags.push(d);
+                continue;
+            }
+            blocks.entry(b.kind.text.as_str()).or_default().push(b);
+        }
+    }
+    let get = |k: &str| blocks.get(k).cloned().unwrap_or_default();
+    for b in get("material") {
+        c.material(b);
+    }
+    for b in get("body") {
+        c.body(b);
+    }
+    let mut sc = Scenario::default();
+    for b in get("interface") {
+        if let Some(i) = c.interface(b) {
+            sc.interfaces.push(i);
+        }
+    }
+    for b in get("join") {
+        if let Some(j) = c.join(b) {
+            sc.joins.push(j);
+        }
+    }
+    // Boundary conditions keep deck order: a later kinematic one wins on overlap.
+    for item in &deck.items {
+        if let Item::Block(b) = item {
+            if let Some(bc) = match b.kind.text.as_str() {
+                "fixed" | "velocity" | "body_force" | "initial_velocity" => c.boundary(b),
+                _ => None,
+            } {
+                sc.boundary_conditions.push(bc);
+            }
+        }
+    }
+    for b in get("pre_crack") {
+        if let Some(p) = c.pre_crack(b) {
+            sc.pre_cracks.push(p);
+        }
+    }
+    for b in get("periodic") {
+        c.periodic(b, &mut sc.periodic);
+    }
+    let runs = get("run");
+    let run = match runs.as_slice() {
+        [] => {
+            c.diags.push(
+                Diagnostic::new(
+                    Span::default(),
+                    "the deck has no `run` block",
+                    "a deck needs one",
+                )
+                .help("add e.g. `run { duration = 30 us  timestep = auto(safety = 0.8) }`"),
+            );
+            None
+        }
+        [r, rest @ ..] => {
+            for extra in rest {
+                c.diags.push(
+                    Diagnostic::new(
+                        extra.kind.span,
+                        "a second `run` block",
+                        "only one is allowed",
+                    )
+                    .also(r.kind.span, "the first is here")
+                    .help("merge the two blocks"),
+                );
+            }
+            c.run(r, &mut sc)
+        }
+    };
+    let mut outputs = Vec::new();
+    for b in get("output") {
+        c.output(b, &mut outputs);
+    }
+    if c.bodies.is_empty() && c.diags.is_empty() {
+        c.diags.push(
+            Diagnostic::new(Span::default(), "the deck has no `body`", "nothing to simulate")
+                .help("add e.g. `body plate { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (10 mm, 10 mm, 2 mm)) }`"),
+        );
+    }
+    if !c.diags.is_empty() {
+        return Err(c.diags);
+    }
+    sc.materials = c.materials.into_iter().map(|(_, m)| m).collect();
+    let body_spans = c.bodies.iter().map(|(_, _, s)| *s).collect();
+    sc.bodies = c.bodies.into_iter().map(|(_, b, _)| b).collect();
+    Ok(CheckedDeck {
+        scenario: sc,
+        run: run.expect("no diagnostics means the run block was read"),
+        outputs,
+        body_spans,
+    })
+}
+
+/// The entries of one block, taken key by key; what is left over is an unknown key.
+struct Fields<'b> {
+    block: &'b Block,
+    vals: Vec<(Name, Val, bool)>,
+}
+
+impl Checker<'_> {
+    fn lets(&mut self, deck: &Deck, overrides: &[Override]) {
+        let mut seen: HashMap<&str, Span> = HashMap::new();
+        let mut used = vec![false; overrides.len()];
+        for item in &deck.items {
+            let Item::Let { name, value } = item else {
+                continue;
+            };
+            if units::is_unit_name(&name.text) {
+                self.diags.push(
+                    Diagnostic::new(
+                        name.span,
+                        format!("`{}` is a unit and cannot be a variable", name.text),
+                        "reserved",
+                    )
+                    .help("pick another name, e.g. `let dx = 0.5 mm`"),
+                );
+                continue;
+            }
+            if let Some(first) = seen.insert(&name.text, name.span) {
+                self.diags.push(
+                    Diagnostic::new(
+                        name.span,
+                        format!("`{}` is defined twice", name.text),
+                        "defined again here",
+                    )
+                    .also(first, "first defined here")
+                    .help("remove one, or use `--set` to change a value from the command line"),
+                );
+                continue;
+            }
+            let v = match overrides.iter().position(|o| o.name == name.text) {
+                Some(k) => {
+                    used[k] = true;
+                    self.override_value(&overrides[k], name)
+                }
+                None => self.env.eval(value, &mut self.diags),
+            };
+            self.env.bind(&name.text, v);
+        }
+        for (o, u) in overrides.iter().zip(used) {
+            if !u {
+                let known: Vec<&str> = seen.keys().copied().collect();
+                let mut d = Diagnostic::new(
+                    Span::default(),
+                    format!("--set {}: the deck defines no `let {}`", o.name, o.name),
+                    "the deck starts here",
+                );
+                d = match did_you_mean(&o.name, known.iter().copied()) {
+                    Some(s) => d.help(format!("did you mean `--set {s}=…`?")),
+                    None if known.is_empty() => d.help("the deck has no `let` variables to set"),
+                    None => d.help(format!("variables you can set: {}", sorted(known))),
+                };
+                self.diags.push(d);
+            }
+        }
+    }
+
+    fn override_value(&mut self, o: &Override, at: &Name) -> Val {
+        let bad = |msg: String| {
+            Diagnostic::new(
+                at.span,
+                format!("--set {}={}: {msg}", o.name, o.value),
+                "the variable set from the command line",
+            )
+            .help("give a value with its unit, e.g. `--set dx=0.5mm`")
+        };
+        match crate::parse::parse_expr(&o.value) {
+            Ok(e) => {
+                let mut inner = Vec::new();
+                let v = self.env.eval(&e, &mut inner);
+                if let Some(d) = inner.first() {
+                    self.diags.push(bad(d.message.clone()));
+                    return Val {
+                        v: Value::Poison,
+                        span: at.span,
+                    };
+                }
+                Val {
+                    v: v.v,
+                    span: at.span,
+                }
+            }
+            Err(d) => {
+                self.diags.push(bad(d.message));
+                Val {
+                    v: Value::Poison,
+                    span: at.span,
+                }
+            }
+        }
+    }
+
+    fn fields<'b>(&mut self, b: &'b Block, allow_blocks: bool) -> Fields<'b> {
+        let mut vals: Vec<(Name, Val, bool)> = Vec::new();
+        for e in &b.entries {
+            match e {
+                Entry::Assign { key, value } => {
+                    if let Some((first, _, _)) = vals.iter().find(|(k, _, _)| k.text == key.text) {
+                        self.diags.push(
+                            Diagnostic::new(
+                                key.span,
+                                format!(
+                                    "`{}` is given twice in this `{}` block",
+                                    key.text, b.kind.text
+                                ),
+                                "given again here",
+                            )
+                            .also(first.span, "first given here")
+                            .help("keep one of them"),
+                        );
+                        continue;
+                    }
+                    let v = self.env.eval(value, &mut self.diags);
+                    vals.push((key.clone(), v, false));
+                }
+                Entry::Block(inner) if !allow_blocks => self.diags.push(
+                    Diagnostic::new(
+                        inner.kind.span,
+                        format!("a `{}` block cannot hold blocks", b.kind.text),
+                        "nested block",
+                    )
+                    .help("write `key = value` entries here"),
+                ),
+                Entry::Block(_) => {}
+            }
+        }
+        Fields { block: b, vals }
+    }
+
+    /// Reports unused keys of `f` as unknown, suggesting the nearest of `allowed`.
+    fn finish(&mut self, f: Fields<'_>, allowed: &[&str]) {
+        for (k, _, used) in &f.vals {
+            if *used {
+                continue;
+            }
+            let mut d = Diagnostic::new(
+                k.span,
+                format!(
+                    "unknown key `{}` in a `{}` block",
+                    k.text, f.block.kind.text
+                ),
+                "not a key of this block",
+            );
+            d = match did_you_mean(&k.text, allowed.iter().copied()) {
+                Some(s) => d.help(format!("did you mean `{s}`?")),
+                None => d.help(format!(
+                    "keys of `{}`: {}",
+                    f.block.kind.text,
+                    allowed.join(", ")
+                )),
+            };
+            self.diags.push(d);
+        }
+    }
+
+    fn labels(&mut self, b: &Block, n: usize, what: &str) -> Option<Vec<Name>> {
+        if b.labels.len() == n {
+            return Some(b.labels.clone());
+        }
+        let span = b.labels.first().map_or(b.kind.span, |l| {
+            l.span.join(b.labels.last().expect("non-empty").span)
+        });
+        self.diags.push(
+            Diagnostic::new(
+                span,
+                format!("`{}` takes {what}", b.kind.text),
+                format!("{} name(s) given", b.labels.len()),
+            )
+            .help(format!(
+                "write `{} {} {{ … }}`",
+                b.kind.text,
+                example_labels(n)
+            )),
+        );
+        None
+    }
+
+    fn material(&mut self, b: &Block) {
+        let Some(l) = self.labels(b, 1, "one name: `material NAME { … }`") else {
+            return;
+        };
+        let name = l[0].clone();
+        if let Some((first, _)) = self.materials.iter().find(|(n, _)| n.text == name.text) {
+            let first = first.span;
+            self.diags.push(dup_name(&name, first, "material"));
+            return;
+        }
+        let mut f = self.fields(b, false);
+        if let Some(m) = f.take("model") {
+            if word(&m).as_deref() != Some("pmb") {
+                self.diags.push(
+                    Diagnostic::new(m.span, "unknown material model", "peri has `pmb` built in")
+                        .help("write `model = pmb`; plugin models arrive with the plugin loader"),
+                );
+            }
+        }
+        let density = match f.take("density") {
+            Some(v) => self.positive(&v, Dim::DENSITY, "density"),
+            None => {
+                self.missing(b, "density", "e.g. `density = 2200 kg/m^3`");
+                None
+            }
+        };
+        let stiffness = match (f.take("bulk_modulus"), f.take("micromodulus")) {
+            (Some(k), None) => self
+                .positive(&k, Dim::PRESSURE, "bulk_modulus")
+                .map(Stiffness::BulkModulus),
+            (None, Some(c)) => self
+                .positive(&c, Dim::MICROMODULUS, "micromodulus")
+                .map(Stiffness::Micromodulus),
+            (Some(k), Some(c)) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        c.span,
+                        "give `bulk_modulus` or `micromodulus`, not both",
+                        "second stiffness",
+                    )
+                    .also(k.span, "first stiffness")
+                    .help("the micromodulus follows from the bulk modulus: c = 18k/(πδ⁴)"),
+                );
+                None
+            }
+            (None, None) => {
+                self.missing(
+                    b,
+                    "bulk_modulus",
+                    "e.g. `bulk_modulus = 14.9 GPa` (or `micromodulus = … N/m^6`)",
+                );
+                None
+            }
+        };
+        let failure = self.failure(&mut f, b, true);
+        let compression = match f.take("compression") {
+            Some(a) => self.non_negative(&a, "compression"),
+            None => Some(0.0),
+        };
+        self.finish(
+            f,
+            &[
+                "model",
+                "density",
+                "bulk_modulus",
+                "micromodulus",
+                "critical_stretch",
+                "fracture_energy",
+                "unbreakable",
+                "compression",
+            ],
+        );
+        if let (Some(density), Some(stiffness), Some(failure), Some(compression)) =
+            (density, stiffness, failure, compression)
+        {
+            self.materials.push((
+                name.clone(),
+                PmbMaterial {
+                    name: name.text,
+                    density,
+                    stiffness,
+                    failure,
+                    compression,
+                },
+            ));
+        }
+    }
+
+    fn failure(&mut self, f: &mut Fields<'_>, b: &Block, required: bool) -> Option<Failure> {
+        let s = f.take("critical_stretch");
+        let g = f.take("fracture_energy");
+        let u = if required {
+            f.take("unbreakable")
+        } else {
+            None
+        };
+        let given: Vec<&Val> = [&s, &g, &u].into_iter().flatten().collect();
+        if given.len() > 1 {
+            self.diags.push(
+                Diagnostic::new(
+                    given[1].span,
+                    "give one of `critical_stretch`, `fracture_energy`, `unbreakable`",
+                    "second failure law",
+                )
+                .also(given[0].span, "first failure law")
+                .help(
+                    "the critical stretch follows from the fracture energy: s00 = sqrt(5G/(9kδ))",
+                ),
+            );
+            return None;
+        }
+        if let Some(s) = s {
+            return self
+                .positive(&s, Dim::NONE, "critical_stretch")
+                .map(Failure::CriticalStretch);
+        }
+        if let Some(g) = g {
+            return self
+                .positive(&g, Dim::ENERGY_PER_AREA, "fracture_energy")
+                .map(Failure::FractureEnergy);
+        }
+        if let Some(u) = u {
+            return match word(&u).as_deref() {
+                Some("true") => Some(Failure::Unbreakable),
+                _ => {
+                    self.diags.push(
+                        Diagnostic::new(u.span, "`unbreakable` takes `true`", "not `true`").help(
+                            "leave it out and give `critical_stretch` or `fracture_energy` instead",
+                        ),
+                    );
+                    None
+                }
+            };
+        }
+        if required {
+            self.missing(b, "critical_stretch", "e.g. `critical_stretch = 5e-4`, `fracture_energy = 10 J/m^2` or `unbreakable = true`");
+        }
+        None
+    }
+
+    fn body(&mut self, b: &Block) {
+        let Some(l) = self.labels(b, 1, "one name: `body NAME { … }`") else {
+            return;
+        };
+        let name = l[0].clone();
+        if let Some((first, _, _)) = self.bodies.iter().find(|(n, _, _)| n.text == name.text) {
+            let first = first.span;
+            self.diags.push(dup_name(&name, first, "body"));
+            return;
+        }
+        let mut f = self.fields(b, false);
+        let material = match f.take("material") {
+            Some(m) => self.material_ref(&m),
+            None => {
+                self.missing(b, "material", "e.g. `material = glass`");
+                None
+            }
+        };
+        let horizon_val = f.take("horizon");
+        let horizon = match &horizon_val {
+            Some(h) => self.positive(h, Dim::LENGTH, "horizon"),
+            None => {
+                self.missing(b, "horizon", "e.g. `horizon = 3 * dx`");
+                None
+            }
+        };
+        let velocity = match f.take("velocity") {
+            Some(v) => self.vector(&v, Dim::VELOCITY, "velocity"),
+            None => Some([0.0; 3]),
+        };
+        let lattice = f.take("lattice");
+        let shape = f.take("shape");
+        let file = f.take("nodes");
+        let nodes = match (lattice, shape, file) {
+            (Some(lat), Some(sh), None) => {
+                let spacing = self.lattice(&lat);
+                let shape = self.shape(&sh);
+                if let (Some((spacing, anchor, sp)), Some(h)) = (spacing, horizon) {
+                    if h < spacing {
+                        self.diags.push(
+                            Diagnostic::new(
+                                horizon_val.as_ref().expect("horizon was read").span,
+                                "the horizon is smaller than the lattice spacing",
+                                format!("{h:e} m < spacing {spacing:e} m"),
+                            )
+                            .also(sp, "the spacing")
+                            .help("no bonds would form; the usual horizon is 3 × spacing"),
+                        );
+                    }
+                    shape.map(|shape| NodeSource::Lattice {
+                        shape,
+                        spacing,
+                        anchor,
+                    })
+                } else {
+                    None
+                }
+            }
+            (None, None, Some(file)) => self.nodes_file(&file),
+            (None, None, None) => {
+                self.missing(b, "lattice", "give `lattice = cubic(spacing = …)` with `shape = …`, or `nodes = file(\"nodes.csv\")`");
+                None
+            }
+            (lat, sh, file) => {
+                if let (Some(x), Some(_)) = (&file, lat.as_ref().or(sh.as_ref())) {
+                    self.diags.push(
+                        Diagnostic::new(
+                            x.span,
+                            "`nodes = file(…)` replaces `lattice` and `shape`",
+                            "nodes from a file",
+                        )
+                        .help("give either a lattice with a shape, or a node file"),
+                    );
+                } else if lat.is_none() {
+                    self.missing(b, "lattice", "e.g. `lattice = cubic(spacing = dx)`");
+                } else {
+                    self.missing(
+                        b,
+                        "shape",
+                        "e.g. `shape = box(min = (0, 0, 0), max = (10 mm, 10 mm, 2 mm))`",
+                    );
+                }
+                None
+            }
+        };
+        self.finish(
+            f,
+            &[
+                "material", "horizon", "lattice", "shape", "nodes", "velocity",
+            ],
+        );
+        if let (Some(material), Some(horizon), Some(velocity), Some(nodes)) =
+            (material, horizon, velocity, nodes)
+        {
+            self.bodies.push((
+                name.clone(),
+                Body {
+                    name: name.text,
+                    material,
+                    horizon,
+                    nodes,
+                    initial_velocity: velocity,
+                },
+                b.span,
+            ));
+        }
+    }
+
+    fn lattice(&mut self, v: &Val) -> Option<(f64, Option<Vec3>, Span)> {
+        let Some((name, args)) = call(v) else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    "`lattice` takes `cubic(spacing = …)`",
+                    "not a lattice",
+                )
+                .help("write `lattice = cubic(spacing = 0.5 mm)`"),
+            );
+            return None;
+        };
+        if name.text != "cubic" {
+            self.diags.push(
+                Diagnostic::new(
+                    name.span,
+                    format!("unknown lattice `{}`", name.text),
+                    "peri fills simple cubic lattices",
+                )
+                .help("write `lattice = cubic(spacing = 0.5 mm)`"),
+            );
+            return None;
+        }
+        let mut a = self.args(name, args, &["spacing", "origin"]);
+        let spacing = self.required_arg(&mut a, name, "spacing").and_then(|s| {
+            self.positive(&s, Dim::LENGTH, "spacing")
+                .map(|x| (x, s.span))
+        });
+        let origin = match a.remove("origin") {
+            Some(o) => self
+                .vector(&o, Dim::LENGTH, "origin")
+                .map(|o| Some(Vec3::from(o))),
+            None => Some(None),
+        };
+        let (spacing, sp) = spacing?;
+        Some((spacing, origin?, sp))
+    }
+
+    fn nodes_file(&mut self, v: &Val) -> Option<NodeSource> {
+        let Some((name, args)) = call(v).filter(|(n, _)| n.text == "file") else {
+            self.diags.push(
+                Diagnostic::new(v.span, "`nodes` takes `file(\"PATH\")`", "not a file").help(
+                    "write `nodes = file(\"nodes.csv\", unit = mm)`; columns x, y, z, volume",
+                ),
+            );
+            return None;
+        };
+        let (name, args) = (name.clone(), args.to_vec());
+        let mut a = self.args(&name, &args, &["path", "unit"]);
+        let path = self.required_arg(&mut a, &name, "path")?;
+        let Value::Str(p) = &path.v else {
+            self.diags.push(
+                Diagnostic::new(path.span, "a file path is a string", "not a string")
+                    .help("write `file(\"nodes.csv\")`"),
+            );
+            return None;
+        };
+        let scale = match a.remove("unit") {
+            Some(u) => match &u.v {
+                Value::Num { si, dim } if *dim == Dim::LENGTH => *si,
+                _ => {
+                    self.diags.push(
+                        Diagnostic::new(
+                            u.span,
+                            "`unit` is the length unit of the file's coordinates",
+                            "not a length",
+                        )
+                        .help("write e.g. `unit = 1 mm`"),
+                    );
+                    return None;
+                }
+            },
+            None => 1.0,
+        };
+        let full = self.base_dir.join(p);
+        match nodes_file::read(&full, scale) {
+            Ok((positions, volumes)) => Some(NodeSource::Explicit { positions, volumes }),
+            Err(e) => {
+                self.diags.push(Diagnostic::new(path.span, format!("cannot read nodes from {}: {e}", full.display()), "this file").help(
+                    "a node file has one node per line: `x, y, z, volume` (CSV, or whitespace-separated .xyz), in metres unless `unit` says otherwise",
+                ));
+                None
+            }
+        }
+    }
+
+    fn interface(&mut self, b: &Block) -> Option<Interface> {
+        let l = self.labels(b, 2, "two material names: `interface A B { … }`")?;
+        let a = self.material_index(&l[0]);
+        let bb = self.material_index(&l[1]);
+        let mut f = self.fields(b, false);
+        let micromodulus = match f.take("micromodulus") {
+            Some(c) => Some(self.positive(&c, Dim::MICROMODULUS, "micromodulus")?),
+            None => None,
+        };
+        let failure = self.failure(&mut f, b, false);
+        let compression = match f.take("compression") {
+            Some(c) => Some(self.non_negative(&c, "compression")?),
+            None => None,
+        };
+        self.finish(
+            f,
+            &[
+                "micromodulus",
+                "critical_stretch",
+                "fracture_energy",
+                "compression",
+            ],
+        );
+        Some(Interface {
+            a: a?,
+            b: bb?,
+            micromodulus,
+            failure,
+            compression,
+        })
+    }
+
+    fn join(&mut self, b: &Block) -> Option<[usize; 2]> {
+        let l = self.labels(b, 2, "two body names: `join A B {}`")?;
+        let f = self.fields(b, false);
+        self.finish(f, &[]);
+        let idx =
+            |c: &mut Self, n: &Name| match c.bodies.iter().position(|(bn, _, _)| bn.text == n.text)
+            {
+                Some(i) => Some(i),
+                None => {
+                    let known: Vec<&str> =
+                        c.bodies.iter().map(|(bn, _, _)| bn.text.as_str()).collect();
+                    let d = unknown_name(n, "body", &known);
+                    c.diags.push(d);
+                    None
+                }
+            };
+        let (x, y) = (idx(self, &l[0]), idx(self, &l[1]));
+        Some([x?, y?])
+    }
+
+    fn boundary(&mut self, b: &Block) -> Option<BoundaryCondition> {
+        let mut f = self.fields(b, false);
+        let region = match f.take("region") {
+            Some(r) => self.shape(&r),
+            None => {
+                self.missing(
+                    b,
+                    "region",
+                    "e.g. `region = box(min = (0, 0, 0), max = (1 mm, 10 mm, 10 mm))`",
+                );
+                None
+            }
+        };
+        let kind = b.kind.text.as_str();
+        let value = if kind == "fixed" {
+            None
+        } else {
+            f.take("value")
+        };
+        if kind != "fixed" && value.is_none() {
+            let eg = match kind {
+                "velocity" => "e.g. `value = (free, 1 m/s, free)`",
+                "body_force" => "e.g. `value = (0, 0, -2e10 N/m^3)`",
+                _ => "e.g. `value = (0, 0, -35 m/s)`",
+            };
+            self.missing(b, "value", eg);
+        }
+        let allowed: &[&str] = if kind == "fixed" {
+            &["region"]
+        } else {
+            &["region", "value"]
+        };
+        self.finish(f, allowed);
+        let region = region?;
+        match kind {
+            "fixed" => Some(BoundaryCondition::Fixed { region }),
+            "velocity" => {
+                let v = value?;
+                let (velocity, components) = self.free_vector(&v)?;
+                Some(BoundaryCondition::Velocity {
+                    region,
+                    velocity,
+                    components,
+                })
+            }
+            "body_force" => Some(BoundaryCondition::BodyForce {
+                region,
+                force_density: self.vector(&value?, Dim::FORCE_DENSITY, "value")?,
+            }),
+            _ => Some(BoundaryCondition::InitialVelocity {
+                region,
+                velocity: self.vector(&value?, Dim::VELOCITY, "value")?,
+            }),
+        }
+    }
+
+    /// A velocity with `free` components: `(free, 1 m/s, free)`.
+    fn free_vector(&mut self, v: &Val) -> Option<([f64; 3], [bool; 3])> {
+        let Value::Tuple(items) = &v.v else {
+            return self
+                .vector(v, Dim::VELOCITY, "value")
+                .map(|x| (x, [true; 3]));
+        };
+        if items.len() != 3 {
+            return self
+                .vector(v, Dim::VELOCITY, "value")
+                .map(|x| (x, [true; 3]));
+        }
+        let (mut out, mut mask) = ([0.0; 3], [true; 3]);
+        for (k, it) in items.iter().enumerate() {
+            if word(it).as_deref() == Some("free") {
+                mask[k] = false;
+            } else {
+                out[k] = self.component(it, Dim::VELOCITY, "value")?;
+            }
+        }
+        Some((out, mask))
+    }
+
+    fn pre_crack(&mut self, b: &Block) -> Option<PreCrack> {
+        let mut f = self.fields(b, false);
+        let mut get = |c: &mut Self, k: &str| match f.take(k) {
+            Some(v) => c.vector(&v, Dim::LENGTH, k).map(Vec3::from),
+            None => {
+                c.missing(
+                    b,
+                    k,
+                    "a pre-crack is a parallelogram: `origin`, `edge_a`, `edge_b` (lengths)",
+                );
+                None
+            }
+        };
+        let (o, a, e) = (
+            get(self, "origin"),
+            get(self, "edge_a"),
+            get(self, "edge_b"),
+        );
+        self.finish(f, &["origin", "edge_a", "edge_b"]);
+        let (origin, edge_a, edge_b) = (o?, a?, e?);
+        if edge_a.cross(&edge_b).norm() == 0.0 {
+            self.diags.push(
+                Diagnostic::new(
+                    b.kind.span,
+                    "the pre-crack has no area",
+                    "edge_a and edge_b are parallel or zero",
+                )
+                .help("give two edges that span a plane"),
+            );
+            return None;
+        }
+        Some(PreCrack {
+            origin,
+            edge_a,
+            edge_b,
+        })
+    }
+
+    fn periodic(&mut self, b: &Block, out: &mut [Option<[f64; 2]>; 3]) {
+        let mut f = self.fields(b, false);
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            if let Some(v) = f.take(axis) {
+                let bounds = match &v.v {
+                    Value::Tuple(items) if items.len() == 2 => {
+                        let lo = self.component(&items[0], Dim::LENGTH, axis);
+                        let hi = self.component(&items[1], Dim::LENGTH, axis);
+                        lo.zip(hi)
+                    }
+                    _ => {
+                        self.diags.push(
+                            Diagnostic::new(
+                                v.span,
+                                format!("`{axis}` takes the period's bounds `(lo, hi)`"),
+                                "not two lengths",
+                            )
+                            .help(format!("write e.g. `{axis} = (0, 8 mm)`")),
+                        );
+                        None
+                    }
+                };
+                if let Some((lo, hi)) = bounds {
+                    if hi <= lo {
+                        self.diags.push(
+                            Diagnostic::new(v.span, "the period is empty", "hi must exceed lo")
+                                .help(format!("write e.g. `{axis} = (0, 8 mm)`")),
+                        );
+                    } else {
+                        out[k] = Some([lo, hi]);
+                    }
+                }
+            }
+        }
+        self.finish(f, &["x", "y", "z"]);
+    }
+
+    fn run(&mut self, b: &Block, sc: &mut Scenario) -> Option<RunLength> {
+        let mut f = self.fields(b, false);
+        let length = match (f.take("duration"), f.take("steps")) {
+            (Some(d), None) => self
+                .positive(&d, Dim::TIME, "duration")
+                .map(RunLength::Duration),
+            (None, Some(s)) => self.count(&s, "steps").map(RunLength::Steps),
+            (Some(d), Some(s)) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        s.span,
+                        "give `duration` or `steps`, not both",
+                        "second length",
+                    )
+                    .also(d.span, "first length"),
+                );
+                None
+            }
+            (None, None) => {
+                self.missing(b, "duration", "e.g. `duration = 30 us` or `steps = 1000`");
+                None
+            }
+        };
+        if let Some(t) = f.take("timestep") {
+            if let Some(ts) = self.timestep(&t) {
+                sc.timestep = ts;
+            }
+        }
+        if let Some(s) = f.take("surface_correction") {
+            match word(&s).as_deref() {
+                Some("true") => sc.surface_correction = true,
+                Some("false") => sc.surface_correction = false,
+                _ => self.diags.push(Diagnostic::new(
+                    s.span,
+                    "`surface_correction` is `true` or `false`",
+                    "not a truth value",
+                )),
+            }
+        }
+        self.finish(f, &["duration", "steps", "timestep", "surface_correction"]);
+        length
+    }
+
+    fn timestep(&mut self, v: &Val) -> Option<Timestep> {
+        if let Value::Num { .. } = v.v {
+            return self.positive(v, Dim::TIME, "timestep").map(Timestep::Fixed);
+        }
+        let Some((name, args)) = call(v).filter(|(n, _)| n.text == "auto") else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    "`timestep` is `auto(safety = …)` or a time",
+                    "neither",
+                )
+                .help("write `timestep = auto(safety = 0.8)` or `timestep = 10 ns`"),
+            );
+            return None;
+        };
+        let (name, args) = (name.clone(), args.to_vec());
+        let mut a = self.args(&name, &args, &["safety"]);
+        let safety = match a.remove("safety") {
+            Some(s) => {
+                let x = self.positive(&s, Dim::NONE, "safety")?;
+                if x > 1.0 {
+                    self.diags.push(
+                        Diagnostic::new(
+                            s.span,
+                            "the safety factor must be at most 1",
+                            format!("{x} > 1"),
+                        )
+                        .help("0.8 is usual; above 1 the step exceeds the stable estimate"),
+                    );
+                    return None;
+                }
+                x
+            }
+            None => 0.8,
+        };
+        Some(Timestep::Auto { safety })
+    }
+
+    fn output(&mut self, b: &Block, out: &mut Vec<Output>) {
+        let f = self.fields(b, true);
+        self.finish(f, &[]);
+        for e in &b.entries {
+            let Entry::Block(inner) = e else { continue };
+            let kind = inner.kind.text.as_str();
+            if kind != "vtk" && kind != "history" {
+                let mut d = Diagnostic::new(
+                    inner.kind.span,
+                    format!("unknown output `{kind}`"),
+                    "not an output peri writes",
+                );
+                d = match did_you_mean(kind, ["vtk", "history"]) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help("outputs are `vtk { … }` and `history { … }`"),
+                };
+                self.diags.push(d);
+                continue;
+            }
+            let mut f = self.fields(inner, false);
+            let every = match f.take("every") {
+                Some(v) => self.every(&v),
+                None => {
+                    self.missing(inner, "every", "e.g. `every = 1 us` or `every = 10 steps`");
+                    None
+                }
+            };
+            let to = match f.take("to") {
+                Some(Val {
+                    v: Value::Str(s), ..
+                }) => Some(PathBuf::from(s)),
+                Some(v) => {
+                    self.diags.push(
+                        Diagnostic::new(v.span, "`to` is a path in double quotes", "not a string")
+                            .help("write e.g. `to = \"out/run\"`"),
+                    );
+                    None
+                }
+                None => {
+                    self.missing(inner, "to", "e.g. `to = \"out/run\"`");
+                    None
+                }
+            };
+            if kind == "vtk" {
+                let fields = match f.take("fields") {
+                    Some(v) => self.field_list(&v),
+                    None => Some(VTK_FIELDS.iter().map(|s| s.to_string()).collect()),
+                };
+                self.finish(f, &["every", "to", "fields"]);
+                if let (Some(every), Some(to), Some(fields)) = (every, to, fields) {
+                    out.push(Output::Vtk { every, to, fields });
+                }
+            } else {
+                self.finish(f, &["every", "to"]);
+                if let (Some(every), Some(to)) = (every, to) {
+                    out.push(Output::History { every, to });
+                }
+            }
+        }
+    }
+
+    fn field_list(&mut self, v: &Val) -> Option<Vec<String>> {
+        let items: Vec<Val> = match &v.v {
+            Value::Tuple(items) => items.clone(),
+            _ => vec![v.clone()],
+        };
+        let mut out = Vec::new();
+        for it in items {
+            match word(&it) {
+                Some(w) if VTK_FIELDS.contains(&w.as_str()) => out.push(w),
+                Some(w) => {
+                    let mut d = Diagnostic::new(
+                        it.span,
+                        format!("unknown field `{w}`"),
+                        "not a field peri writes",
+                    );
+                    d = match did_you_mean(&w, VTK_FIELDS) {
+                        Some(s) => d.help(format!("did you mean `{s}`?")),
+                        None => d.help(format!("fields: {}", VTK_FIELDS.join(", "))),
+                    };
+                    self.diags.push(d);
+                    return None;
+                }
+                None => {
+                    self.diags.push(
+                        Diagnostic::new(it.span, "a field is a name", "not a name")
+                            .help(format!("fields: {}", VTK_FIELDS.join(", "))),
+                    );
+                    return None;
+                }
+            }
+        }
+        Some(out)
+    }
+
+    fn every(&mut self, v: &Val) -> Option<Every> {
+        match &v.v {
+            Value::Num { dim, .. } if *dim == Dim::STEPS => {
+                self.count(v, "every").map(Every::Steps)
+            }
+            Value::Num { .. } => self.positive(v, Dim::TIME, "every").map(Every::Time),
+            Value::Poison => None,
+            _ => {
+                self.diags.push(
+                    Diagnostic::new(v.span, "`every` is a time or a number of steps", "neither")
+                        .help("write `every = 1 us` or `every = 10 steps`"),
+                );
+                None
+            }
+        }
+    }
+
+    // ----- shapes -----
+
+    fn shape(&mut self, v: &Val) -> Option<Shape> {
+        if let Value::Poison = v.v {
+            return None;
+        }
+        let Some((name, args)) = call(v) else {
+            self.diags.push(
+                Diagnostic::new(v.span, "expected a shape", "not a shape")
+                    .help("shapes: box(min, max), sphere(centre, radius), cylinder(base, axis, radius, height), half_space(point, normal), wedge(…), union(…), intersection(…), difference(a, b), translate(shape, by)"),
+            );
+            return None;
+        };
+        let (name, args) = (name.clone(), args.to_vec());
+        let shape = match name.text.as_str() {
+            "box" => {
+                let mut a = self.args(&name, &args, &["min", "max"]);
+                let min = self.vec_arg(&mut a, &name, "min");
+                let max = self.vec_arg(&mut a, &name, "max");
+                let (min, max) = (min?, max?);
+                if (0..3).any(|k| max[k] <= min[k]) {
+                    self.diags.push(
+                        Diagnostic::new(
+                            v.span,
+                            "the box is empty",
+                            "max must exceed min in x, y and z",
+                        )
+                        .help("check the order of the corners"),
+                    );
+                    return None;
+                }
+                Shape::Box { min, max }
+            }
+            "sphere" => {
+                let mut a = self.args(&name, &args, &["centre", "radius"]);
+                let centre = self.vec_arg(&mut a, &name, "centre");
+                let radius = self.len_arg(&mut a, &name, "radius");
+                Shape::Sphere {
+                    centre: centre?,
+                    radius: radius?,
+                }
+            }
+            "cylinder" => {
+                let mut a = self.args(&name, &args, &["base", "axis", "radius", "height"]);
+                let base = self.vec_arg(&mut a, &name, "base");
+                let axis = self
+                    .required_arg(&mut a, &name, "axis")
+                    .and_then(|x| self.direction(&x));
+                let radius = self.len_arg(&mut a, &name, "radius");
+                let height = self.len_arg(&mut a, &name, "height");
+                Shape::Cylinder {
+                    base: base?,
+                    axis: axis?,
+                    radius: radius?,
+                    height: height?,
+                }
+            }
+            "half_space" => {
+                let mut a = self.args(&name, &args, &["point", "normal"]);
+                let point = self.vec_arg(&mut a, &name, "point");
+                let normal = self
+                    .required_arg(&mut a, &name, "normal")
+                    .and_then(|x| self.direction(&x));
+                Shape::HalfSpace {
+                    point: point?,
+                    normal: normal?,
+                }
+            }
+            "wedge" => {
+                let mut a = self.args(
+                    &name,
+                    &args,
+                    &["apex", "opening", "axis", "angle", "depth", "length"],
+                );
+                let apex = self.vec_arg(&mut a, &name, "apex");
+                let opening = self
+                    .required_arg(&mut a, &name, "opening")
+                    .and_then(|x| self.direction(&x));
+                let axis = self
+                    .required_arg(&mut a, &name, "axis")
+                    .and_then(|x| self.direction(&x));
+                let angle = self
+                    .required_arg(&mut a, &name, "angle")
+                    .and_then(|x| self.positive(&x, Dim::NONE, "angle"));
+                let depth = self.len_arg(&mut a, &name, "depth");
+                let length = self.len_arg(&mut a, &name, "length");
+                Shape::Wedge {
+                    apex: apex?,
+                    opening: opening?,
+                    axis: axis?,
+                    angle: angle?,
+                    depth: depth?,
+                    length: length?,
+                }
+            }
+            "union" | "intersection" => {
+                if args.is_empty() || args.iter().any(|(n, _)| n.is_some()) {
+                    self.diags.push(
+                        Diagnostic::new(
+                            v.span,
+                            format!("`{}` takes shapes, unnamed", name.text),
+                            "shapes expected",
+                        )
+                        .help(format!("write `{}(box(…), sphere(…))`", name.text)),
+                    );
+                    return None;
+                }
+                let parts: Vec<Option<Shape>> = args.iter().map(|(_, s)| self.shape(s)).collect();
+                let parts: Option<Vec<Shape>> = parts.into_iter().collect();
+                if name.text == "union" {
+                    Shape::Union(parts?)
+                } else {
+                    Shape::Intersection(parts?)
+                }
+            }
+            "difference" => {
+                if args.len() != 2 || args.iter().any(|(n, _)| n.is_some()) {
+                    self.diags.push(
+                        Diagnostic::new(
+                            v.span,
+                            "`difference` takes two shapes: what remains, and what is cut away",
+                            "two shapes expected",
+                        )
+                        .help("write `difference(box(…), wedge(…))`"),
+                    );
+                    return None;
+                }
+                let (a, b) = (self.shape(&args[0].1), self.shape(&args[1].1));
+                Shape::Difference(Box::new(a?), Box::new(b?))
+            }
+            "translate" => {
+                let Some((first, rest)) = args.split_first().filter(|(f, _)| f.0.is_none()) else {
+                    self.diags.push(
+                        Diagnostic::new(
+                            v.span,
+                            "`translate` takes a shape then `by = (…)`",
+                            "shape expected first",
+                        )
+                        .help("write `translate(sphere(…), by = (0, 0, 5 mm))`"),
+                    );
+                    return None;
+                };
+                let s = self.shape(&first.1);
+                let mut a = self.args(&name, rest, &["by"]);
+                let by = self.vec_arg(&mut a, &name, "by");
+                Shape::Translate(Box::new(s?), by?)
+            }
+            other => {
+                let shapes = [
+                    "box",
+                    "sphere",
+                    "cylinder",
+                    "half_space",
+                    "wedge",
+                    "union",
+                    "intersection",
+                    "difference",
+                    "translate",
+                ];
+                let mut d =
+                    Diagnostic::new(name.span, format!("unknown shape `{other}`"), "not a shape");
+                d = match did_you_mean(other, shapes) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help(format!("shapes: {}", shapes.join(", "))),
+                };
+                self.diags.push(d);
+                return None;
+            }
+        };
+        Some(shape)
+    }
+
+    /// Named arguments of a call, checked against `allowed`.
+    fn args(
+        &mut self,
+        call: &Name,
+        args: &[(Option<Name>, Val)],
+        allowed: &[&str],
+    ) -> HashMap<String, Val> {
+        let mut out: HashMap<String, Val> = HashMap::new();
+        for (k, (n, v)) in args.iter().enumerate() {
+            let key = match n {
+                Some(n) => n.clone(),
+                // Positional arguments fill the allowed names in order.
+                None => match allowed.get(k) {
+                    Some(a) => Name {
+                        text: a.to_string(),
+                        span: v.span,
+                    },
+                    None => {
+                        self.diags.push(
+                            Diagnostic::new(
+                                v.span,
+                                format!("too many arguments to `{}`", call.text),
+                                "extra",
+                            )
+                            .help(format!(
+                                "`{}` takes {}",
+                                call.text,
+                                allowed.join(", ")
+                            )),
+                        );
+                        continue;
+                    }
+                },
+            };
+            if !allowed.contains(&key.text.as_str()) {
+                let mut d = Diagnostic::new(
+                    key.span,
+                    format!("`{}` has no argument `{}`", call.text, key.text),
+                    "unknown argument",
+                );
+                d = match did_you_mean(&key.text, allowed.iter().copied()) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help(format!("`{}` takes {}", call.text, allowed.join(", "))),
+                };
+                self.diags.push(d);
+                continue;
+            }
+            if out.insert(key.text.clone(), v.clone()).is_some() {
+                self.diags.push(
+                    Diagnostic::new(key.span, format!("`{}` is given twice", key.text), "again")
+                        .help("keep one"),
+                );
+            }
+        }
+        out
+    }
+
+    fn required_arg(
+        &mut self,
+        a: &mut HashMap<String, Val>,
+        call: &Name,
+        key: &str,
+    ) -> Option<Val> {
+        let v = a.remove(key);
+        if v.is_none() {
+            self.diags.push(
+                Diagnostic::new(
+                    call.span,
+                    format!("`{}` needs `{key}`", call.text),
+                    format!("no `{key}` given"),
+                )
+                .help(format!("add `{key} = …` inside the parentheses")),
+            );
+        }
+        v
+    }
+
+    fn vec_arg(&mut self, a: &mut HashMap<String, Val>, call: &Name, key: &str) -> Option<Vec3> {
+        let v = self.required_arg(a, call, key)?;
+        self.vector(&v, Dim::LENGTH, key).map(Vec3::from)
+    }
+
+    fn len_arg(&mut self, a: &mut HashMap<String, Val>, call: &Name, key: &str) -> Option<f64> {
+        let v = self.required_arg(a, call, key)?;
+        self.positive(&v, Dim::LENGTH, key)
+    }
+
+    /// `x`, `y`, `z` or a tuple of plain numbers.
+    fn direction(&mut self, v: &Val) -> Option<Vec3> {
+        match word(v).as_deref() {
+            Some("x") => return Some(Vec3::x()),
+            Some("y") => return Some(Vec3::y()),
+            Some("z") => return Some(Vec3::z()),
+            _ => {}
+        }
+        let d = Vec3::from(self.vector(v, Dim::NONE, "direction")?);
+        if d.norm() == 0.0 {
+            self.diags.push(
+                Diagnostic::new(v.span, "a direction cannot be zero", "zero vector")
+                    .help("write `x`, `y`, `z` or e.g. `(1, 1, 0)`"),
+            );
+            return None;
+        }
+        Some(d)
+    }
+
+    // ----- scalar conversions -----
+
+    fn quantity(&mut self, v: &Val, dim: Dim, key: &str) -> Option<f64> {
+        match &v.v {
+            Value::Num { si, dim: d } if *d == dim => Some(*si),
+            Value::Num { dim: d, .. } if *d == Dim::NONE => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        format!("`{key}` needs a unit: it is {dim}"),
+                        "no unit",
+                    )
+                    .help(format!(
+                        "write the unit after the number, e.g. `{} {}`",
+                        v_text(v),
+                        dim.example()
+                    )),
+                );
+                None
+            }
+            Value::Num { dim: d, .. } => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        format!("`{key}` expects {dim}, found {d}"),
+                        format!("this is {d}"),
+                    )
+                    .help(format!("give `{key}` in {}", dim.example())),
+                );
+                None
+            }
+            Value::Poison => None,
+            Value::Word(w) => {
+                let d = Diagnostic::new(
+                    v.span,
+                    format!("`{key}` expects {dim}, found the name `{w}`"),
+                    "not a number",
+                );
+                let d = match did_you_mean(w, self.env.names()) {
+                    Some(s) => d.help(format!("did you mean the variable `{s}`?")),
+                    None => d.help(format!("give a number, e.g. `{key} = 1 {}`", dim.example())),
+                };
+                self.diags.push(d);
+                None
+            }
+            _ => {
+                self.diags.push(
+                    Diagnostic::new(v.span, format!("`{key}` expects {dim}"), "not a number")
+                        .help(format!("give a number with its unit ({})", dim.example())),
+                );
+                None
+            }
+        }
+    }
+
+    fn positive(&mut self, v: &Val, dim: Dim, key: &str) -> Option<f64> {
+        let x = self.quantity(v, dim, key)?;
+        if x > 0.0 {
+            Some(x)
+        } else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("`{key}` must be positive"),
+                    format!("{x:e} is not > 0"),
+                )
+                .help("a size, modulus or density cannot be zero or negative"),
+            );
+            None
+        }
+    }
+
+    fn non_negative(&mut self, v: &Val, key: &str) -> Option<f64> {
+        let x = self.quantity(v, Dim::NONE, key)?;
+        if x >= 0.0 {
+            Some(x)
+        } else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("`{key}` must be zero or positive"),
+                    format!("{x} < 0"),
+                )
+                .help("0 switches the compression effect off; the seed paper uses 0.25 for glass"),
+            );
+            None
+        }
+    }
+
+    fn count(&mut self, v: &Val, key: &str) -> Option<u64> {
+        let x = match &v.v {
+            Value::Num { si, dim } if *dim == Dim::STEPS || *dim == Dim::NONE => *si,
+            _ => {
+                self.quantity(v, Dim::STEPS, key);
+                return None;
+            }
+        };
+        if x >= 1.0 && x.fract() == 0.0 && x <= 1e15 {
+            Some(x as u64)
+        } else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("`{key}` must be a whole number of steps, at least 1"),
+                    format!("{x} steps"),
+                )
+                .help("write e.g. `10 steps`"),
+            );
+            None
+        }
+    }
+
+    fn component(&mut self, v: &Val, dim: Dim, key: &str) -> Option<f64> {
+        // A bare 0 stands for zero in any unit: `(0, 0, -25 mm)`.
+        if let Value::Num { si, dim: d } = v.v {
+            if si == 0.0 && d == Dim::NONE {
+                return Some(0.0);
+            }
+        }
+        self.quantity(v, dim, key)
+    }
+
+    fn vector(&mut self, v: &Val, dim: Dim, key: &str) -> Option<[f64; 3]> {
+        match &v.v {
+            Value::Tuple(items) if items.len() == 3 => {
+                let c: Vec<Option<f64>> =
+                    items.iter().map(|i| self.component(i, dim, key)).collect();
+                Some([c[0]?, c[1]?, c[2]?])
+            }
+            Value::Poison => None,
+            _ => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        format!("`{key}` is a vector of three components, each {dim}"),
+                        "not (x, y, z)",
+                    )
+                    .help(format!(
+                        "write e.g. `({0}, 0, 0)` — a bare 0 needs no unit",
+                        format_args!("1 {}", dim.example())
+                    )),
+                );
+                None
+            }
+        }
+    }
+
+    fn material_ref(&mut self, v: &Val) -> Option<usize> {
+        match word(v) {
+            Some(w) => self.material_index(&Name {
+                text: w,
+                span: v.span,
+            }),
+            None => {
+                if v.v != Value::Poison {
+                    self.diags.push(
+                        Diagnostic::new(v.span, "`material` names a material block", "not a name")
+                            .help("write e.g. `material = glass`"),
+                    );
+                }
+                None
+            }
+        }
+    }
+
+    fn material_index(&mut self, n: &Name) -> Option<usize> {
+        match self.materials.iter().position(|(m, _)| m.text == n.text) {
+            Some(i) => Some(i),
+            None => {
+                let known: Vec<&str> = self
+                    .materials
+                    .iter()
+                    .map(|(m, _)| m.text.as_str())
+                    .collect();
+                let d = unknown_name(n, "material", &known);
+                self.diags.push(d);
+                None
+            }
+        }
+    }
+
+    fn missing(&mut self, b: &Block, key: &str, eg: &str) {
+        let what = match b.labels.first() {
+            Some(l) => format!("`{} {}`", b.kind.text, l.text),
+            None => format!("this `{}` block", b.kind.text),
+        };
+        self.diags.push(
+            Diagnostic::new(
+                b.kind.span,
+                format!("{what} needs `{key}`"),
+                format!("no `{key}` in this block"),
+            )
+            .help(eg.to_owned()),
+        );
+    }
+}
+
+impl Fields<'_> {
+    fn take(&mut self, key: &str) -> Option<Val> {
+        self.vals
+            .iter_mut()
+            .find(|(k, _, _)| k.text == key)
+            .map(|(_, v, used)| {
+                *used = true;
+                v.clone()
+            })
+    }
+}
+
+fn word(v: &Val) -> Option<String> {
+    match &v.v {
+        Value::Word(w) => Some(w.clone()),
+        _ => None,
+    }
+}
+
+fn call(v: &Val) -> Option<(&Name, &[(Option<Name>, Val)])> {
+    match &v.v {
+        Value::Call { name, args } => Some((name, args)),
+        _ => None,
+    }
+}
+
+fn v_text(v: &Val) -> String {
+    match v.v {
+        Value::Num { si, .. } => format!("{si}"),
+        _ => "1".into(),
+    }
+}
+
+fn sorted(mut v: Vec<&str>) -> String {
+    v.sort_unstable();
+    v.join(", ")
+}
+
+fn example_labels(n: usize) -> &'static str {
+    match n {
+        1 => "NAME",
+        _ => "A B",
+    }
+}
+
+fn dup_name(name: &Name, first: Span, kind: &str) -> Diagnostic {
+    Diagnostic::new(
+        name.span,
+        format!("{kind} `{}` is defined twice", name.text),
+        "defined again here",
+    )
+    .also(first, "first defined here")
+    .help(format!("give each {kind} its own name"))
+}
+
+fn unknown_name(n: &Name, kind: &str, known: &[&str]) -> Diagnostic {
+    let d = Diagnostic::new(
+        n.span,
+        format!("unknown {kind} `{}`", n.text),
+        format!("no {kind} of this name"),
+    );
+    match did_you_mean(&n.text, known.iter().copied()) {
+        Some(s) => d.help(format!("did you mean `{s}`?")),
+        None if known.is_empty() => d.help(format!("define it first: `{kind} {} {{ … }}`", n.text)),
+        None => d.help(format!("{kind}s defined: {}", sorted(known.to_vec()))),
+    }
+}
