@@ -30,7 +30,7 @@ use peri_core::{
 
 use crate::ast::{Block, Deck, Entry, Item, Name, Span};
 use crate::diagnostic::Diagnostic;
-use crate::eval::{Env, Val, Value};
+use crate::eval::{CallArgs, Env, Val, Value};
 use crate::nodes_file;
 use crate::suggest::did_you_mean;
 use crate::units::{self, Dim};
@@ -127,8 +127,11 @@ struct Checker<'a> {
     env: Env,
     diags: Vec<Diagnostic>,
     base_dir: &'a Path,
-    materials: Vec<(Name, PmbMaterial)>,
-    bodies: Vec<(Name, Body, Span)>,
+    /// Every material declared; `None` where its block had errors (already reported), so
+    /// references to it resolve without a second, misleading error.
+    materials: Vec<(Name, Option<PmbMaterial>)>,
+    /// Every body declared, likewise, with its block's span.
+    bodies: Vec<(Name, Option<Body>, Span)>,
 }
 
 /// Checks `deck` (read from a file in `base_dir`, against which relative paths resolve)
@@ -243,9 +246,17 @@ pub fn check(
     if !c.diags.is_empty() {
         return Err(c.diags);
     }
-    sc.materials = c.materials.into_iter().map(|(_, m)| m).collect();
+    sc.materials = c
+        .materials
+        .into_iter()
+        .map(|(_, m)| m.expect("no diagnostics: every material was read"))
+        .collect();
     let body_spans = c.bodies.iter().map(|(_, _, s)| *s).collect();
-    sc.bodies = c.bodies.into_iter().map(|(_, b, _)| b).collect();
+    sc.bodies = c
+        .bodies
+        .into_iter()
+        .map(|(_, b, _)| b.expect("no diagnostics: every body was read"))
+        .collect();
     Ok(CheckedDeck {
         scenario: sc,
         run: run.expect("no diagnostics means the run block was read"),
@@ -510,20 +521,19 @@ impl Checker<'_> {
                 "compression",
             ],
         );
-        if let (Some(density), Some(stiffness), Some(failure), Some(compression)) =
-            (density, stiffness, failure, compression)
-        {
-            self.materials.push((
-                name.clone(),
-                PmbMaterial {
-                    name: name.text,
+        let m = match (density, stiffness, failure, compression) {
+            (Some(density), Some(stiffness), Some(failure), Some(compression)) => {
+                Some(PmbMaterial {
+                    name: name.text.clone(),
                     density,
                     stiffness,
                     failure,
                     compression,
-                },
-            ));
-        }
+                })
+            }
+            _ => None,
+        };
+        self.materials.push((name, m));
     }
 
     fn failure(&mut self, f: &mut Fields<'_>, b: &Block, required: bool) -> Option<Failure> {
@@ -669,21 +679,17 @@ impl Checker<'_> {
                 "material", "horizon", "lattice", "shape", "nodes", "velocity",
             ],
         );
-        if let (Some(material), Some(horizon), Some(velocity), Some(nodes)) =
-            (material, horizon, velocity, nodes)
-        {
-            self.bodies.push((
-                name.clone(),
-                Body {
-                    name: name.text,
-                    material,
-                    horizon,
-                    nodes,
-                    initial_velocity: velocity,
-                },
-                b.span,
-            ));
-        }
+        let body = match (material, horizon, velocity, nodes) {
+            (Some(material), Some(horizon), Some(velocity), Some(nodes)) => Some(Body {
+                name: name.text.clone(),
+                material,
+                horizon,
+                nodes,
+                initial_velocity: velocity,
+            }),
+            _ => None,
+        };
+        self.bodies.push((name, body, b.span));
     }
 
     fn lattice(&mut self, v: &Val) -> Option<(f64, Option<Vec3>, Span)> {
@@ -764,7 +770,7 @@ impl Checker<'_> {
         match nodes_file::read(&full, scale) {
             Ok((positions, volumes)) => Some(NodeSource::Explicit { positions, volumes }),
             Err(e) => {
-                self.diags.push(Diagnostic::new(path.span, format!("cannot read nodes from {}: {e}", full.display()), "this file").help(
+                self.diags.push(Diagnostic::new(path.span, format!("cannot read nodes from `{p}` (relative to the deck's directory): {e}"), "this file").help(
                     "a node file has one node per line: `x, y, z, volume` (CSV, or whitespace-separated .xyz), in metres unless `unit` says otherwise",
                 ));
                 None
@@ -992,7 +998,8 @@ impl Checker<'_> {
                         "give `duration` or `steps`, not both",
                         "second length",
                     )
-                    .also(d.span, "first length"),
+                    .also(d.span, "first length")
+                    .help("keep one of them"),
                 );
                 None
             }
@@ -1010,11 +1017,14 @@ impl Checker<'_> {
             match word(&s).as_deref() {
                 Some("true") => sc.surface_correction = true,
                 Some("false") => sc.surface_correction = false,
-                _ => self.diags.push(Diagnostic::new(
-                    s.span,
-                    "`surface_correction` is `true` or `false`",
-                    "not a truth value",
-                )),
+                _ => self.diags.push(
+                    Diagnostic::new(
+                        s.span,
+                        "`surface_correction` is `true` or `false`",
+                        "not a truth value",
+                    )
+                    .help("write `surface_correction = true` or leave it out"),
+                ),
             }
         }
         self.finish(f, &["duration", "steps", "timestep", "surface_correction"]);
@@ -1665,7 +1675,7 @@ fn word(v: &Val) -> Option<String> {
     }
 }
 
-fn call(v: &Val) -> Option<(&Name, &[(Option<Name>, Val)])> {
+fn call(v: &Val) -> Option<(&Name, &CallArgs)> {
     match &v.v {
         Value::Call { name, args } => Some((name, args)),
         _ => None,
@@ -1710,6 +1720,6 @@ fn unknown_name(n: &Name, kind: &str, known: &[&str]) -> Diagnostic {
     match did_you_mean(&n.text, known.iter().copied()) {
         Some(s) => d.help(format!("did you mean `{s}`?")),
         None if known.is_empty() => d.help(format!("define it first: `{kind} {} {{ … }}`", n.text)),
-        None => d.help(format!("{kind}s defined: {}", sorted(known.to_vec()))),
+        None => d.help(format!("defined: {}", sorted(known.to_vec()))),
     }
 }

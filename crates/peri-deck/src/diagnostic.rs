@@ -47,8 +47,30 @@ impl Diagnostic {
     /// Renders as text (no colour), with file name, line and column, a code frame and
     /// the help line.
     pub fn render(&self, file: &str, source: &str) -> String {
+        // Keep spans inside the text (an error at the very end points at its last character).
+        let clamp = |s: Span| {
+            let end = s.end.min(source.len());
+            let mut start = s.start.min(end.saturating_sub(1));
+            while start > 0 && !source.is_char_boundary(start) {
+                start -= 1;
+            }
+            let mut end = end.max(start);
+            while end < source.len() && !source.is_char_boundary(end) {
+                end += 1;
+            }
+            Span { start, end }
+        };
+        let clamped = Diagnostic {
+            span: clamp(self.span),
+            related: self
+                .related
+                .iter()
+                .map(|(s, l)| (clamp(*s), l.clone()))
+                .collect(),
+            ..self.clone()
+        };
         let report = Report {
-            diag: self,
+            diag: &clamped,
             source: NamedSource::new(file, source.to_owned()),
         };
         let mut out = String::new();

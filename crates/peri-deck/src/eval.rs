@@ -16,6 +16,9 @@ pub struct Val {
     pub span: Span,
 }
 
+/// Evaluated call arguments, in order, named or not.
+pub type CallArgs = [(Option<Name>, Val)];
+
 /// What an expression evaluates to.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
@@ -82,7 +85,7 @@ impl Env {
                     let (factor, d) = units::unit(&f.name.text);
                     let p = if f.divides { -f.power } else { f.power };
                     si *= factor.powi(p);
-                    dim = dim.mul(d.pow(p));
+                    dim = dim * d.pow(p);
                 }
                 Value::Num { si, dim }
             }
@@ -175,16 +178,17 @@ impl Env {
                         }
                         (if op == BinOp::Add { x + y } else { x - y }, dx)
                     }
-                    BinOp::Mul => (x * y, dx.mul(dy)),
+                    BinOp::Mul => (x * y, dx * dy),
                     BinOp::Div => {
                         if y == 0.0 {
                             return Err(Diagnostic::new(
                                 b.span,
                                 "division by zero",
                                 "this is zero",
-                            ));
+                            )
+                            .help("check the divisor"));
                         }
-                        (x / y, dx.mul(dy.inv()))
+                        (x / y, dx * dy.inv())
                     }
                     BinOp::Pow => {
                         if dy != Dim::NONE {
@@ -192,12 +196,13 @@ impl Env {
                                 b.span,
                                 "an exponent must be a plain number",
                                 format!("this is {dy}"),
-                            ));
+                            )
+                            .help("write a power without a unit, e.g. `dx^3`"));
                         }
-                        if dx != Dim::NONE && y.fract() != 0.0 {
+                        if dx != Dim::NONE && (y.fract() != 0.0 || y.abs() > 12.0) {
                             return Err(Diagnostic::new(
                                 b.span,
-                                "a quantity with a unit takes only whole powers",
+                                "a quantity with a unit takes only small whole powers",
                                 "not a whole number",
                             )
                             .help("write e.g. `(2 mm)^3`"));
@@ -210,7 +215,8 @@ impl Env {
                         span,
                         "this arithmetic overflows",
                         "not a finite number",
-                    ));
+                    )
+                    .help("check the magnitudes and units"));
                 }
                 Ok(Value::Num { si, dim })
             }

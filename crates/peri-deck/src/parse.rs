@@ -15,9 +15,22 @@ mod grammar {
 }
 use grammar::{DeckParser, Rule};
 
+/// Deepest nesting of `(` and `{` accepted, and most tokens in one value: generous for
+/// any real deck, and they keep the recursive steps after parsing within the stack.
+const MAX_NESTING: usize = 64;
+const MAX_TOKENS: usize = 4000;
+
 /// Parses a whole deck.
 pub fn parse(source: &str) -> Result<Deck, Diagnostic> {
-    let mut pairs = DeckParser::parse(Rule::deck, source).map_err(syntax_error)?;
+    check_nesting(source)?;
+    let mut pairs = DeckParser::parse(Rule::deck, source).map_err(|e| {
+        let at_end = matches!(e.location, pest::error::InputLocation::Pos(p) if source[p..].trim().is_empty());
+        match unclosed_brace(source).filter(|_| at_end) {
+            Some(open) => Diagnostic::new(open, "this block is never closed", "opened here")
+                .help("add the missing `}`"),
+            None => syntax_error(e),
+        }
+    })?;
     let deck = pairs
         .next()
         .expect("a successful parse yields the deck rule");
@@ -31,6 +44,7 @@ pub fn parse(source: &str) -> Result<Deck, Diagnostic> {
 
 /// Parses one expression (a `--set` value).
 pub fn parse_expr(source: &str) -> Result<Expr, Diagnostic> {
+    check_nesting(source)?;
     let mut pairs = DeckParser::parse(Rule::expr, source).map_err(syntax_error)?;
     let e = pairs
         .next()
@@ -47,7 +61,7 @@ pub fn parse_expr(source: &str) -> Result<Expr, Diagnostic> {
         )
         .help("give one value, e.g. `1 mm` or `3 * 0.5 mm`"));
     }
-    expr(e)
+    top_expr(e)
 }
 
 fn span(p: &Pair<'_, Rule>) -> Span {
@@ -68,9 +82,9 @@ fn name(p: Pair<'_, Rule>) -> Name {
 fn item(p: Pair<'_, Rule>) -> Result<Item, Diagnostic> {
     match p.as_rule() {
         Rule::let_stmt => {
-            let mut it = p.into_inner();
+            let mut it = p.into_inner().filter(|q| !is_punctuation(q.as_rule()));
             let n = name(it.next().expect("let has a name"));
-            let value = expr(it.next().expect("let has a value"))?;
+            let value = top_expr(it.next().expect("let has a value"))?;
             Ok(Item::Let { name: n, value })
         }
         Rule::block => Ok(Item::Block(block(p)?)),
@@ -83,14 +97,14 @@ fn block(p: Pair<'_, Rule>) -> Result<Block, Diagnostic> {
     let mut kind = None;
     let mut labels = Vec::new();
     let mut entries = Vec::new();
-    for c in p.into_inner() {
+    for c in p.into_inner().filter(|q| !is_punctuation(q.as_rule())) {
         match c.as_rule() {
             Rule::ident if kind.is_none() => kind = Some(name(c)),
             Rule::ident => labels.push(name(c)),
             Rule::assign => {
-                let mut it = c.into_inner();
+                let mut it = c.into_inner().filter(|q| !is_punctuation(q.as_rule()));
                 let key = name(it.next().expect("assignment has a key"));
-                let value = expr(it.next().expect("assignment has a value"))?;
+                let value = top_expr(it.next().expect("assignment has a value"))?;
                 entries.push(Entry::Assign { key, value });
             }
             Rule::block => entries.push(Entry::Block(block(c)?)),
@@ -158,20 +172,31 @@ fn primary(p: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
             let raw = p.into_inner().next().expect("a string has text").as_str();
             ExprKind::Str(unescape(raw))
         }
-        Rule::paren => {
-            return expr(
-                p.into_inner()
-                    .next()
-                    .expect("parentheses hold an expression"),
-            )
+        Rule::group => {
+            let trailing_comma = p
+                .clone()
+                .into_inner()
+                .filter(|q| q.as_rule() == Rule::comma)
+                .count();
+            let mut items: Vec<Expr> = p
+                .into_inner()
+                .filter(|q| !is_punctuation(q.as_rule()))
+                .map(expr)
+                .collect::<Result<_, _>>()?;
+            if items.len() == 1 && trailing_comma == 0 {
+                return Ok(items.pop().expect("one item"));
+            }
+            ExprKind::Tuple(items)
         }
-        Rule::tuple => ExprKind::Tuple(p.into_inner().map(expr).collect::<Result<_, _>>()?),
         Rule::call => {
-            let mut it = p.into_inner();
+            let mut it = p.into_inner().filter(|q| !is_punctuation(q.as_rule()));
             let n = name(it.next().expect("a call has a name"));
             let args = it
                 .map(|a| {
-                    let mut parts: Vec<Pair<'_, Rule>> = a.into_inner().collect();
+                    let mut parts: Vec<Pair<'_, Rule>> = a
+                        .into_inner()
+                        .filter(|q| !is_punctuation(q.as_rule()))
+                        .collect();
                     let value = expr(parts.pop().expect("an argument has a value"))?;
                     Ok(Arg {
                         name: parts.pop().map(name),
@@ -217,10 +242,15 @@ fn quantity(p: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
                     let mut a = part.into_inner();
                     let n = name(a.next().expect("a unit has a name"));
                     let power = match a.next() {
-                        Some(e) => e.as_str().parse().map_err(|_| {
-                            Diagnostic::new(span(&e), "this exponent is out of range", "here")
-                                .help("unit powers are small integers, like m^3")
-                        })?,
+                        Some(e) => e
+                            .as_str()
+                            .parse::<i32>()
+                            .ok()
+                            .filter(|p| p.abs() <= 12)
+                            .ok_or_else(|| {
+                                Diagnostic::new(span(&e), "this unit power is out of range", "here")
+                                    .help("unit powers are small integers, like m^3 or m^-6")
+                            })?,
                         None => 1,
                     };
                     unit.push(UnitFactor {
@@ -237,6 +267,13 @@ fn quantity(p: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
         kind: ExprKind::Number { value, unit },
         span: sp,
     })
+}
+
+fn is_punctuation(r: Rule) -> bool {
+    matches!(
+        r,
+        Rule::eq | Rule::lbrace | Rule::rbrace | Rule::lparen | Rule::rparen | Rule::comma
+    )
 }
 
 fn unescape(raw: &str) -> String {
@@ -270,6 +307,12 @@ fn phrase(rule: &Rule) -> &'static str {
         Rule::block => "a block (`KIND NAME { … }`)",
         Rule::entry => "`key = value` or a nested block",
         Rule::assign => "`key = value`",
+        Rule::eq => "`=`",
+        Rule::lbrace => "`{`",
+        Rule::rbrace => "`}`",
+        Rule::lparen => "`(`",
+        Rule::rparen => "`)`",
+        Rule::comma => "`,`",
         Rule::expr => "a value",
         Rule::infix => "an operator",
         Rule::add => "`+`",
@@ -280,8 +323,7 @@ fn phrase(rule: &Rule) -> &'static str {
         Rule::prefix => "`-`",
         Rule::neg => "`-`",
         Rule::primary => "a value",
-        Rule::paren => "`( value )`",
-        Rule::tuple => "a tuple `(a, b, c)`",
+        Rule::group => "`( value )` or a tuple `(a, b, c)`",
         Rule::call => "a call `name(…)`",
         Rule::arg => "an argument",
         Rule::quantity => "a number",
@@ -297,6 +339,74 @@ fn phrase(rule: &Rule) -> &'static str {
     }
 }
 
+/// Refuses nesting deeper than [`MAX_NESTING`] before pest sees the text.
+fn check_nesting(source: &str) -> Result<(), Diagnostic> {
+    let (mut depth, mut in_comment, mut in_string) = (0usize, false, false);
+    for (k, c) in source.char_indices() {
+        match c {
+            '\n' => in_comment = false,
+            _ if in_comment => {}
+            '"' => in_string = !in_string,
+            _ if in_string => {}
+            '#' => in_comment = true,
+            '(' | '{' => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Err(Diagnostic::new(
+                        Span {
+                            start: k,
+                            end: k + 1,
+                        },
+                        "nesting too deep",
+                        format!("more than {MAX_NESTING} levels"),
+                    )
+                    .help("no deck needs this many parentheses or blocks inside each other"));
+                }
+            }
+            ')' | '}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// A value of at most [`MAX_TOKENS`] tokens, as a tree.
+fn top_expr(p: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
+    if p.clone().into_inner().flatten().nth(MAX_TOKENS).is_some() {
+        return Err(Diagnostic::new(
+            span(&p),
+            "this value is too long",
+            format!("more than {MAX_TOKENS} tokens"),
+        )
+        .help("split it into `let` variables"));
+    }
+    expr(p)
+}
+
+/// The last `{` without its `}`, skipping comments and strings.
+fn unclosed_brace(source: &str) -> Option<Span> {
+    let mut open = Vec::new();
+    let (mut in_comment, mut in_string) = (false, false);
+    for (k, c) in source.char_indices() {
+        match c {
+            '\n' => in_comment = false,
+            _ if in_comment => {}
+            '"' => in_string = !in_string,
+            _ if in_string => {}
+            '#' => in_comment = true,
+            '{' => open.push(k),
+            '}' => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    open.pop().map(|k| Span {
+        start: k,
+        end: k + 1,
+    })
+}
+
 fn syntax_error(e: pest::error::Error<Rule>) -> Diagnostic {
     use pest::error::{ErrorVariant, InputLocation};
     let sp = match e.location {
@@ -307,7 +417,13 @@ fn syntax_error(e: pest::error::Error<Rule>) -> Diagnostic {
         InputLocation::Span((a, b)) => Span { start: a, end: b },
     };
     let list = |rules: &[Rule]| {
-        let mut words: Vec<&str> = rules.iter().map(phrase).collect();
+        // After a unit, `*` and `/` are offered both as unit and as arithmetic operators.
+        let arithmetic = rules.iter().any(|r| matches!(r, Rule::mul | Rule::div));
+        let mut words: Vec<&str> = rules
+            .iter()
+            .filter(|r| !(arithmetic && **r == Rule::unit_op))
+            .map(phrase)
+            .collect();
         words.sort_unstable();
         words.dedup();
         match words.len() {

@@ -56,16 +56,6 @@ impl Dim {
         Dim { l, m, t, steps: 0 }
     }
 
-    /// Product of quantities.
-    pub fn mul(self, o: Dim) -> Dim {
-        Dim {
-            l: self.l + o.l,
-            m: self.m + o.m,
-            t: self.t + o.t,
-            steps: self.steps + o.steps,
-        }
-    }
-
     /// Integer power.
     pub fn pow(self, p: i32) -> Dim {
         Dim {
@@ -138,6 +128,19 @@ impl Dim {
             "1".into()
         } else {
             parts.join(" ")
+        }
+    }
+}
+
+/// Product of quantities.
+impl std::ops::Mul for Dim {
+    type Output = Dim;
+    fn mul(self, o: Dim) -> Dim {
+        Dim {
+            l: self.l + o.l,
+            m: self.m + o.m,
+            t: self.t + o.t,
+            steps: self.steps + o.steps,
         }
     }
 }

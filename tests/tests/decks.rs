@@ -1,0 +1,135 @@
+//! Decks as fixtures: every `decks/ok/*.peri` parses, checks and builds, and its
+//! canonical text is snapshotted; every `decks/err/*.peri` fails with a diagnostic whose
+//! rendering is snapshotted; every deck in the repository's `decks/` checks clean.
+
+use std::path::Path;
+
+use peri_core::Simulation;
+use peri_deck::{load_str, parse, Override};
+
+fn file_label(path: &Path) -> String {
+    let dir = path
+        .parent()
+        .and_then(|p| p.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    format!("{dir}/{}", path.file_name().unwrap().to_string_lossy())
+}
+
+#[test]
+fn good_decks_parse_check_and_build() {
+    insta::glob!("..", "decks/ok/*.peri", |path| {
+        let source = std::fs::read_to_string(path).unwrap();
+        let ast =
+            parse(&source).unwrap_or_else(|d| panic!("{}", d.render(&file_label(path), &source)));
+        // The canonical text parses back to the same canonical text.
+        let text = ast.to_string();
+        let again = parse(&text).unwrap_or_else(|d| {
+            panic!(
+                "canonical text does not parse:\n{}",
+                d.render("canonical", &text)
+            )
+        });
+        assert_eq!(
+            again.to_string(),
+            text,
+            "canonical text is not a fixed point"
+        );
+        let checked = load_str(&source, &file_label(path), path.parent().unwrap(), &[])
+            .unwrap_or_else(|e| panic!("{}", e.render()));
+        let sim = Simulation::new(&checked.scenario, 1).unwrap_or_else(|e| panic!("{e}"));
+        let sc = &checked.scenario;
+        let summary = format!(
+            "materials: {}\nbodies: {}\nnodes: {}\nbond ends: {}\nboundary conditions: {}\npre-cracks: {}\ninterfaces: {}\njoins: {:?}\nperiodic: {:?}\nrun: {:?}\noutputs: {}\n",
+            sc.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "),
+            sc.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
+            sim.nodes().n_owned,
+            sim.bonds().len(),
+            sc.boundary_conditions.len(),
+            sc.pre_cracks.len(),
+            sc.interfaces.len(),
+            sc.joins,
+            sc.periodic,
+            checked.run,
+            checked.outputs.len(),
+        );
+        insta::assert_snapshot!(format!("## AST\n\n{text}\n## Model\n\n{summary}"));
+    });
+}
+
+#[test]
+fn bad_decks_fail_with_a_diagnostic() {
+    insta::glob!("..", "decks/err/*.peri", |path| {
+        let source = std::fs::read_to_string(path).unwrap();
+        let label = file_label(path);
+        let err = match load_str(&source, &label, path.parent().unwrap(), &[]) {
+            Ok(_) => panic!("{label} should fail"),
+            Err(e) => e,
+        };
+        assert!(!err.diagnostics.is_empty());
+        for d in &err.diagnostics {
+            assert!(
+                d.help.is_some(),
+                "{label}: every diagnostic says how to fix it: {}",
+                d.message
+            );
+        }
+        insta::assert_snapshot!(format!("## Diagnostics\n\n{}", err.render()));
+    });
+}
+
+#[test]
+fn every_deck_in_decks_checks_clean_and_builds_coarse() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../decks");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "peri") {
+            continue;
+        }
+        n += 1;
+        let full = peri_deck::load(&path, &[]).unwrap_or_else(|e| panic!("{}", e.render()));
+        assert!(!full.scenario.bodies.is_empty());
+        // Built at 2 mm spacing to keep the test quick.
+        let coarse = [Override {
+            name: "dx".into(),
+            value: "2 mm".into(),
+        }];
+        let checked = peri_deck::load(&path, &coarse).unwrap_or_else(|e| panic!("{}", e.render()));
+        Simulation::new(&checked.scenario, 1).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    }
+    assert!(n >= 4, "decks/ holds {n} decks");
+}
+
+#[test]
+fn set_overrides_a_let_with_units() {
+    let src = "let dx = 1 mm\nmaterial m { density = 1000 kg/m^3  bulk_modulus = 1 GPa  unbreakable = true }\n\
+               body b { material = m  lattice = cubic(spacing = dx)  horizon = 3 * dx  shape = box(min = (0, 0, 0), max = (6 mm, 6 mm, 6 mm)) }\n\
+               run { steps = 1 }\n";
+    let base = Path::new(".");
+    let plain = load_str(src, "x.peri", base, &[]).unwrap();
+    let set = [Override {
+        name: "dx".into(),
+        value: "2mm".into(),
+    }];
+    let coarse = load_str(src, "x.peri", base, &set).unwrap();
+    assert_eq!(plain.scenario.bodies[0].horizon, 3e-3);
+    assert!((coarse.scenario.bodies[0].horizon - 6e-3).abs() < 1e-15);
+    let bad = [Override {
+        name: "dx".into(),
+        value: "2 kg".into(),
+    }];
+    let e = load_str(src, "x.peri", base, &bad).unwrap_err().render();
+    assert!(e.contains("expects a length"), "{e}");
+    let unknown = [Override {
+        name: "dy".into(),
+        value: "2 mm".into(),
+    }];
+    let e = load_str(src, "x.peri", base, &unknown)
+        .unwrap_err()
+        .render();
+    assert!(
+        e.contains("--set dy") && e.contains("did you mean `--set dx=…`?"),
+        "{e}"
+    );
+}
