@@ -1,6 +1,7 @@
 //! `cargo xtask bench`: peri's benchmarks, one `key=value` line per case.
 //!
-//! Runs the PMB bench of peri-core, then, where gcc is found, the plain C loop of the same
+//! Runs the PMB bench of peri-core and the deck parse-and-check bench, then, where gcc is
+//! found, the plain C loop of the same
 //! arithmetic from `../shared/bench/pmb_kernel.c` at n = 31 for comparison.
 
 use std::path::Path;

@@ -1,8 +1,8 @@
 //! `cargo xtask …`: peri's repository automation.
 //!
 //! - `cargo xtask ci`: formatting, lints and the whole test suite, as CI runs them.
-//! - `cargo xtask bench [ARGS…]`: the benchmarks, with the plain C reference loop beside
-//!   them (ARGS go to the bench binary, e.g. `n=31 threads=1`).
+//! - `cargo xtask bench [ARGS…]`: the benchmarks (PMB stepping, deck parse and check), with
+//!   the plain C reference loop beside them (ARGS go to the PMB bench, e.g. `n=31 threads=1`).
 
 mod bench;
 mod ci;

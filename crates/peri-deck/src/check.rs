@@ -130,8 +130,13 @@ struct Checker<'a> {
     /// Every material declared; `None` where its block had errors (already reported), so
     /// references to it resolve without a second, misleading error.
     materials: Vec<(Name, Option<PmbMaterial>)>,
-    /// Every body declared, likewise, with its block's span.
+    /// Every body made, likewise, with its block's span.
     bodies: Vec<(Name, Option<Body>, Span)>,
+    /// Each `body` block's name and the bodies it made (several when a node file has a
+    /// material column: one per material, joined to each other).
+    groups: Vec<(Name, Vec<usize>)>,
+    /// Joins between the parts of one group.
+    part_joins: Vec<[usize; 2]>,
 }
 
 /// Checks `deck` (read from a file in `base_dir`, against which relative paths resolve)
@@ -147,6 +152,8 @@ pub fn check(
         base_dir,
         materials: Vec::new(),
         bodies: Vec::new(),
+        groups: Vec::new(),
+        part_joins: Vec::new(),
     };
     c.lets(deck, overrides);
     let mut blocks: HashMap<&str, Vec<&Block>> = HashMap::new();
@@ -183,9 +190,10 @@ pub fn check(
     }
     for b in get("join") {
         if let Some(j) = c.join(b) {
-            sc.joins.push(j);
+            sc.joins.extend(j);
         }
     }
+    sc.joins.extend(c.part_joins.iter().copied());
     // Boundary conditions keep deck order: a later kinematic one wins on overlap.
     for item in &deck.items {
         if let Item::Block(b) = item {
@@ -593,19 +601,13 @@ impl Checker<'_> {
             return;
         };
         let name = l[0].clone();
-        if let Some((first, _, _)) = self.bodies.iter().find(|(n, _, _)| n.text == name.text) {
+        if let Some((first, _)) = self.groups.iter().find(|(n, _)| n.text == name.text) {
             let first = first.span;
             self.diags.push(dup_name(&name, first, "body"));
             return;
         }
         let mut f = self.fields(b, false);
-        let material = match f.take("material") {
-            Some(m) => self.material_ref(&m),
-            None => {
-                self.missing(b, "material", "e.g. `material = glass`");
-                None
-            }
-        };
+        let material_val = f.take("material");
         let horizon_val = f.take("horizon");
         let horizon = match &horizon_val {
             Some(h) => self.positive(h, Dim::LENGTH, "horizon"),
@@ -646,7 +648,9 @@ impl Checker<'_> {
                     None
                 }
             }
-            (None, None, Some(file)) => self.nodes_file(&file),
+            (None, None, Some(file)) => {
+                return self.body_from_file(b, f, name, material_val, horizon, velocity, &file)
+            }
             (None, None, None) => {
                 self.missing(b, "lattice", "give `lattice = cubic(spacing = …)` with `shape = …`, or `nodes = file(\"nodes.csv\")`");
                 None
@@ -679,6 +683,13 @@ impl Checker<'_> {
                 "material", "horizon", "lattice", "shape", "nodes", "velocity",
             ],
         );
+        let material = match material_val {
+            Some(m) => self.material_ref(&m),
+            None => {
+                self.missing(b, "material", "e.g. `material = glass`");
+                None
+            }
+        };
         let body = match (material, horizon, velocity, nodes) {
             (Some(material), Some(horizon), Some(velocity), Some(nodes)) => Some(Body {
                 name: name.text.clone(),
@@ -689,7 +700,112 @@ impl Checker<'_> {
             }),
             _ => None,
         };
+        self.groups.push((name.clone(), vec![self.bodies.len()]));
         self.bodies.push((name, body, b.span));
+    }
+
+    /// A body whose nodes come from a file: one body, or with a material column one body
+    /// per material (`NAME/MATERIAL`), joined to each other.
+    #[allow(clippy::too_many_arguments)]
+    fn body_from_file(
+        &mut self,
+        b: &Block,
+        f: Fields<'_>,
+        name: Name,
+        material_val: Option<Val>,
+        horizon: Option<f64>,
+        velocity: Option<[f64; 3]>,
+        file: &Val,
+    ) {
+        self.finish(
+            f,
+            &[
+                "material", "horizon", "lattice", "shape", "nodes", "velocity",
+            ],
+        );
+        let parts = self.nodes_file(file);
+        let mut made = Vec::new();
+        match parts {
+            Some((positions, volumes, None)) => {
+                let material = match &material_val {
+                    Some(m) => self.material_ref(m),
+                    None => {
+                        self.missing(
+                            b,
+                            "material",
+                            "e.g. `material = glass` (or a fifth column in the node file)",
+                        );
+                        None
+                    }
+                };
+                made.push((
+                    name.text.clone(),
+                    material,
+                    NodeSource::Explicit { positions, volumes },
+                ));
+            }
+            Some((positions, volumes, Some(mats))) => {
+                if let Some(m) = &material_val {
+                    self.diags.push(
+                        Diagnostic::new(
+                            m.span,
+                            "the node file names each node's material",
+                            "not needed",
+                        )
+                        .help("leave `material` out, or drop the file's fifth column"),
+                    );
+                }
+                let mut order: Vec<&str> = Vec::new();
+                for m in &mats {
+                    if !order.contains(&m.as_str()) {
+                        order.push(m);
+                    }
+                }
+                for m in order {
+                    let material = self.material_index(&Name {
+                        text: m.to_owned(),
+                        span: file.span,
+                    });
+                    let (p, v): (Vec<[f64; 3]>, Vec<f64>) = positions
+                        .iter()
+                        .zip(&volumes)
+                        .zip(&mats)
+                        .filter(|(_, k)| k.as_str() == m)
+                        .map(|((p, v), _)| (*p, *v))
+                        .unzip();
+                    made.push((
+                        format!("{}/{m}", name.text),
+                        material,
+                        NodeSource::Explicit {
+                            positions: p,
+                            volumes: v,
+                        },
+                    ));
+                }
+            }
+            None => {}
+        }
+        let first = self.bodies.len();
+        for (n, material, nodes) in made {
+            let body = match (material, horizon, velocity) {
+                (Some(material), Some(horizon), Some(velocity)) => Some(Body {
+                    name: n,
+                    material,
+                    horizon,
+                    nodes,
+                    initial_velocity: velocity,
+                }),
+                _ => None,
+            };
+            self.bodies.push((name.clone(), body, b.span));
+        }
+        let ids: Vec<usize> = (first..self.bodies.len()).collect();
+        for (k, &a) in ids.iter().enumerate() {
+            for &c in &ids[k + 1..] {
+                self.part_joins.push([a, c]);
+            }
+        }
+        self.groups.push((name, ids));
     }
 
     fn lattice(&mut self, v: &Val) -> Option<(f64, Option<Vec3>, Span)> {
@@ -730,7 +846,7 @@ impl Checker<'_> {
         Some((spacing, origin?, sp))
     }
 
-    fn nodes_file(&mut self, v: &Val) -> Option<NodeSource> {
+    fn nodes_file(&mut self, v: &Val) -> Option<nodes_file::NodeList> {
         let Some((name, args)) = call(v).filter(|(n, _)| n.text == "file") else {
             self.diags.push(
                 Diagnostic::new(v.span, "`nodes` takes `file(\"PATH\")`", "not a file").help(
@@ -768,7 +884,7 @@ impl Checker<'_> {
         };
         let full = self.base_dir.join(p);
         match nodes_file::read(&full, scale) {
-            Ok((positions, volumes)) => Some(NodeSource::Explicit { positions, volumes }),
+            Ok(list) => Some(list),
             Err(e) => {
                 self.diags.push(Diagnostic::new(path.span, format!("cannot read nodes from `{p}` (relative to the deck's directory): {e}"), "this file").help(
                     "a node file has one node per line: `x, y, z, volume` (CSV, or whitespace-separated .xyz), in metres unless `unit` says otherwise",
@@ -810,24 +926,26 @@ impl Checker<'_> {
         })
     }
 
-    fn join(&mut self, b: &Block) -> Option<[usize; 2]> {
+    fn join(&mut self, b: &Block) -> Option<Vec<[usize; 2]>> {
         let l = self.labels(b, 2, "two body names: `join A B {}`")?;
         let f = self.fields(b, false);
         self.finish(f, &[]);
-        let idx =
-            |c: &mut Self, n: &Name| match c.bodies.iter().position(|(bn, _, _)| bn.text == n.text)
-            {
-                Some(i) => Some(i),
-                None => {
-                    let known: Vec<&str> =
-                        c.bodies.iter().map(|(bn, _, _)| bn.text.as_str()).collect();
-                    let d = unknown_name(n, "body", &known);
-                    c.diags.push(d);
-                    None
-                }
-            };
-        let (x, y) = (idx(self, &l[0]), idx(self, &l[1]));
-        Some([x?, y?])
+        let group = |c: &mut Self, n: &Name| match c.groups.iter().find(|(g, _)| g.text == n.text) {
+            Some((_, ids)) => Some(ids.clone()),
+            None => {
+                let known: Vec<&str> = c.groups.iter().map(|(g, _)| g.text.as_str()).collect();
+                let d = unknown_name(n, "body", &known);
+                c.diags.push(d);
+                None
+            }
+        };
+        let (x, y) = (group(self, &l[0]), group(self, &l[1]));
+        let (x, y) = (x?, y?);
+        Some(
+            x.iter()
+                .flat_map(|&a| y.iter().map(move |&c| [a, c]))
+                .collect(),
+        )
     }
 
     fn boundary(&mut self, b: &Block) -> Option<BoundaryCondition> {

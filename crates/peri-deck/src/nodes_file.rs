@@ -1,14 +1,20 @@
-//! Node lists from files: one node per line, `x y z volume`, separated by commas (CSV)
-//! or whitespace (.xyz). `#` starts a comment; a first line with letters is a header.
+//! Node lists from files: one node per line, `x y z volume [material]`, separated by
+//! commas (CSV) or whitespace (.xyz). `#` starts a comment; a first line with letters in
+//! its number columns is a header. The material column, if any line has it, names a
+//! material of the deck for that node; then every line must have it.
 
 use std::path::Path;
 
-/// Reads positions [m] and volumes [m³]; coordinates are multiplied by `scale` (the
-/// file's length unit in metres) and volumes by `scale³`.
-pub fn read(path: &Path, scale: f64) -> Result<(Vec<[f64; 3]>, Vec<f64>), String> {
+/// The nodes of a file: positions [m], volumes [m³], and material names if given.
+pub type NodeList = (Vec<[f64; 3]>, Vec<f64>, Option<Vec<String>>);
+
+/// Reads a node file; coordinates are multiplied by `scale` (the file's length unit in
+/// metres) and volumes by `scale³`.
+pub fn read(path: &Path, scale: f64) -> Result<NodeList, String> {
     let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
     let mut positions = Vec::new();
     let mut volumes = Vec::new();
+    let mut materials: Vec<String> = Vec::new();
     for (k, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
@@ -19,7 +25,7 @@ pub fn read(path: &Path, scale: f64) -> Result<(Vec<[f64; 3]>, Vec<f64>), String
             .filter(|s| !s.is_empty())
             .collect();
         if positions.is_empty()
-            && cols.iter().any(|c| {
+            && cols.iter().take(4).any(|c| {
                 c.chars()
                     .any(|ch| ch.is_ascii_alphabetic() && ch != 'e' && ch != 'E')
             })
@@ -48,11 +54,28 @@ pub fn read(path: &Path, scale: f64) -> Result<(Vec<[f64; 3]>, Vec<f64>), String
                 v[3]
             ));
         }
+        match (cols.get(4), positions.len() == materials.len()) {
+            (Some(m), true) => materials.push(m.to_string()),
+            (None, true) if !materials.is_empty() => {
+                return Err(format!(
+                    "line {}: the material column is missing (earlier lines have it)",
+                    k + 1
+                ))
+            }
+            (Some(_), false) => {
+                return Err(format!(
+                    "line {}: a material column, but earlier lines have none",
+                    k + 1
+                ))
+            }
+            _ => {}
+        }
         positions.push([v[0] * scale, v[1] * scale, v[2] * scale]);
         volumes.push(v[3] * scale.powi(3));
     }
     if positions.is_empty() {
         return Err("the file holds no nodes".into());
     }
-    Ok((positions, volumes))
+    let materials = (!materials.is_empty()).then_some(materials);
+    Ok((positions, volumes, materials))
 }
