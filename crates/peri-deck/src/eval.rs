@@ -153,6 +153,23 @@ impl Env {
         }
     }
 
+    /// A tuple from `op` applied to each (left, right, span).
+    fn componentwise(
+        &self,
+        op: BinOp,
+        parts: impl Iterator<Item = (Val, Val, Span)>,
+    ) -> Result<Value, Diagnostic> {
+        let items = parts
+            .map(|(p, q, span)| {
+                Ok(Val {
+                    v: self.binary(op, p, q, span)?,
+                    span,
+                })
+            })
+            .collect::<Result<_, Diagnostic>>()?;
+        Ok(Value::Tuple(items))
+    }
+
     fn binary(&self, op: BinOp, a: Val, b: Val, span: Span) -> Result<Value, Diagnostic> {
         let verb = match op {
             BinOp::Add => "add",
@@ -220,44 +237,21 @@ impl Env {
                 }
                 Ok(Value::Num { si, dim })
             }
-            (Value::Num { .. }, Value::Tuple(items)) if op == BinOp::Mul => Ok(Value::Tuple(
-                items
-                    .iter()
-                    .map(|i| {
-                        Ok(Val {
-                            v: self.binary(op, a.clone(), i.clone(), i.span)?,
-                            span: i.span,
-                        })
-                    })
-                    .collect::<Result<_, Diagnostic>>()?,
-            )),
+            (Value::Num { .. }, Value::Tuple(items)) if op == BinOp::Mul => {
+                self.componentwise(op, items.iter().map(|i| (a.clone(), i.clone(), i.span)))
+            }
             (Value::Tuple(items), Value::Num { .. }) if matches!(op, BinOp::Mul | BinOp::Div) => {
-                Ok(Value::Tuple(
-                    items
-                        .iter()
-                        .map(|i| {
-                            Ok(Val {
-                                v: self.binary(op, i.clone(), b.clone(), i.span)?,
-                                span: i.span,
-                            })
-                        })
-                        .collect::<Result<_, Diagnostic>>()?,
-                ))
+                self.componentwise(op, items.iter().map(|i| (i.clone(), b.clone(), i.span)))
             }
             (Value::Tuple(x), Value::Tuple(y))
                 if matches!(op, BinOp::Add | BinOp::Sub) && x.len() == y.len() =>
             {
-                Ok(Value::Tuple(
+                self.componentwise(
+                    op,
                     x.iter()
                         .zip(y)
-                        .map(|(p, q)| {
-                            Ok(Val {
-                                v: self.binary(op, p.clone(), q.clone(), p.span.join(q.span))?,
-                                span: p.span.join(q.span),
-                            })
-                        })
-                        .collect::<Result<_, Diagnostic>>()?,
-                ))
+                        .map(|(p, q)| (p.clone(), q.clone(), p.span.join(q.span))),
+                )
             }
             (Value::Num { .. }, _) => Err(self.not_a_number(&b, verb)),
             _ => Err(self.not_a_number(&a, verb)),

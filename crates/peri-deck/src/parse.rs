@@ -339,32 +339,42 @@ fn phrase(rule: &Rule) -> &'static str {
     }
 }
 
-/// Refuses nesting deeper than [`MAX_NESTING`] before pest sees the text.
-fn check_nesting(source: &str) -> Result<(), Diagnostic> {
-    let (mut depth, mut in_comment, mut in_string) = (0usize, false, false);
-    for (k, c) in source.char_indices() {
+/// The brackets `(){}` of `source` with their byte offsets, outside comments and strings.
+fn brackets(source: &str) -> impl Iterator<Item = (usize, char)> + '_ {
+    let (mut in_comment, mut in_string) = (false, false);
+    source.char_indices().filter(move |&(_, c)| {
         match c {
             '\n' => in_comment = false,
             _ if in_comment => {}
             '"' => in_string = !in_string,
             _ if in_string => {}
             '#' => in_comment = true,
-            '(' | '{' => {
-                depth += 1;
-                if depth > MAX_NESTING {
-                    return Err(Diagnostic::new(
-                        Span {
-                            start: k,
-                            end: k + 1,
-                        },
-                        "nesting too deep",
-                        format!("more than {MAX_NESTING} levels"),
-                    )
-                    .help("no deck needs this many parentheses or blocks inside each other"));
-                }
-            }
-            ')' | '}' => depth = depth.saturating_sub(1),
+            '(' | ')' | '{' | '}' => return true,
             _ => {}
+        }
+        false
+    })
+}
+
+/// Refuses nesting deeper than [`MAX_NESTING`] before pest sees the text.
+fn check_nesting(source: &str) -> Result<(), Diagnostic> {
+    let mut depth = 0usize;
+    for (k, c) in brackets(source) {
+        if c == '(' || c == '{' {
+            depth += 1;
+            if depth > MAX_NESTING {
+                return Err(Diagnostic::new(
+                    Span {
+                        start: k,
+                        end: k + 1,
+                    },
+                    "nesting too deep",
+                    format!("more than {MAX_NESTING} levels"),
+                )
+                .help("no deck needs this many parentheses or blocks inside each other"));
+            }
+        } else {
+            depth = depth.saturating_sub(1);
         }
     }
     Ok(())
@@ -386,14 +396,8 @@ fn top_expr(p: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
 /// The last `{` without its `}`, skipping comments and strings.
 fn unclosed_brace(source: &str) -> Option<Span> {
     let mut open = Vec::new();
-    let (mut in_comment, mut in_string) = (false, false);
-    for (k, c) in source.char_indices() {
+    for (k, c) in brackets(source) {
         match c {
-            '\n' => in_comment = false,
-            _ if in_comment => {}
-            '"' => in_string = !in_string,
-            _ if in_string => {}
-            '#' => in_comment = true,
             '{' => open.push(k),
             '}' => {
                 open.pop();
