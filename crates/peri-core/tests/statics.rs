@@ -44,6 +44,11 @@ fn bulk_modulus_is_recovered_at_an_interior_node() {
         let mut sc = block(n, n, n, dx, Failure::Unbreakable);
         sc.bodies[0].horizon = m * dx;
         let k = bulk_modulus_at_centre(&sc, n, dx);
+        eprintln!(
+            "bulk modulus at δ = {m}Δx: {:+.4} % (uncalibrated lattice sum: 1/κ = {:.4})",
+            100.0 * (k / 14.9e9 - 1.0),
+            1.0 / lattice_calibration(m)
+        );
         assert!((k / 14.9e9 - 1.0).abs() < 0.02, "δ = {m}Δx: k = {k:e} Pa");
 
         // Without the calibration (c = 18k/(πδ⁴) as given), the lattice sum with β falls
