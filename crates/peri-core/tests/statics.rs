@@ -119,6 +119,12 @@ fn work_to_separate_two_halves_equals_the_fracture_energy() {
     let (n1, n2) = (12.0, 24.0);
     let a = (w2 / n2 - w1 / n1) / (n2 - n1);
     let g_inf = a / (dx * dx);
+    eprintln!(
+        "fracture energy: {g_inf:.3} J/m² for G = {g} ({:+.2} %); 12² and 24² sections: {:.3}, {:.3}",
+        100.0 * (g_inf / g - 1.0),
+        w1 / a1,
+        w2 / a2
+    );
     assert!(
         (g_inf / g - 1.0).abs() < 0.05,
         "G = {g_inf} J/m² (finite sections: {} and {})",
