@@ -106,7 +106,8 @@ pub struct Override {
     pub value: String,
 }
 
-const BLOCKS: [&str; 13] = [
+/// The block kinds peri knows.
+const BLOCKS: [&str; 12] = [
     "material",
     "body",
     "interface",
@@ -119,7 +120,6 @@ const BLOCKS: [&str; 13] = [
     "periodic",
     "run",
     "output",
-    "let",
 ];
 
 /// The checker's state: diagnostics so far and the names defined.
@@ -159,15 +159,15 @@ pub fn check(
     let mut blocks: HashMap<&str, Vec<&Block>> = HashMap::new();
     for item in &deck.items {
         if let Item::Block(b) = item {
-            if !BLOCKS.contains(&b.kind.text.as_str()) || b.kind.text == "let" {
+            if !BLOCKS.contains(&b.kind.text.as_str()) {
                 let mut d = Diagnostic::new(
                     b.kind.span,
                     format!("unknown block `{}`", b.kind.text),
                     "not a block peri knows",
                 );
-                d = match did_you_mean(&b.kind.text, BLOCKS[..12].iter().copied()) {
+                d = match did_you_mean(&b.kind.text, BLOCKS.iter().copied()) {
                     Some(s) => d.help(format!("did you mean `{s}`?")),
-                    None => d.help(format!("blocks are: {}", BLOCKS[..12].join(", "))),
+                    None => d.help(format!("blocks are: {}", BLOCKS.join(", "))),
                 };
                 c.diags.push(d);
                 continue;
