@@ -1,8 +1,8 @@
 //! `cargo xtask bench`: peri's benchmarks, one `key=value` line per case.
 //!
-//! Runs the PMB bench of peri-core and the deck parse-and-check bench, then, where gcc is
-//! found, the plain C loop of the same
-//! arithmetic from `../shared/bench/pmb_kernel.c` at n = 31 for comparison.
+//! Runs the PMB bench of peri-core and the deck parse-and-check bench of peri-deck, then,
+//! where gcc is found, the plain C loop of the same arithmetic from
+//! `../shared/bench/pmb_kernel.c` at n = 31 for comparison.
 
 use std::path::Path;
 use std::process::Command;
@@ -15,6 +15,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     cmd.args(["bench", "-p", "peri-core", "--bench", "pmb", "--"])
         .args(args);
     run_in_root(&mut cmd)?;
+    run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "check"]))?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("workspace root");
