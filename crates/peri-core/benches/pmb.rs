@@ -2,13 +2,14 @@
 //! δ = 3.0001 Δx (122 bonds per interior node), k = 14.9 GPa, s00 = 5e-4, α = 0.25,
 //! Δt = 1e-7 s, small pseudo-random initial velocities.
 //!
-//! `cargo bench -p peri-core --bench pmb [-- n=31,100 threads=1,2]` prints one line per
-//! case of `key=value` pairs.
+//! `cargo bench -p peri-core --bench pmb [-- n=31,100 threads=1,2 contact=off,on]` prints
+//! one line per case of `key=value` pairs; by default contact runs on at n = 31 only.
 
 use std::time::Instant;
 
 use peri_core::{
-    Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
+    Body, ContactSettings, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep,
+    Vec3,
 };
 
 fn block(n: usize) -> Scenario {
@@ -45,35 +46,55 @@ fn list(args: &[String], key: &str, default: &[usize]) -> Vec<usize> {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    let contacts: Vec<bool> = args
+        .iter()
+        .find_map(|a| a.strip_prefix("contact="))
+        .map(|v| v.split(',').map(|x| x == "on").collect())
+        .unwrap_or_default();
     for n in list(&args, "n", &[31, 100]) {
-        for threads in list(&args, "threads", &[1, 2]) {
-            let mut sim = Simulation::new(&block(n), threads).expect("the bench block is valid");
-            let mut seed = 0x9e3779b97f4a7c15u64;
-            for v in sim.nodes_mut().velocity.iter_mut() {
-                for c in v.iter_mut() {
-                    seed ^= seed << 13;
-                    seed ^= seed >> 7;
-                    seed ^= seed << 17;
-                    *c = 1e-3 * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
-                }
+        let cases = if contacts.is_empty() {
+            if n == 31 {
+                vec![false, true]
+            } else {
+                vec![false]
             }
-            sim.refresh();
-            let ends = sim.bonds().len();
-            // About 3 s of stepping per case.
-            let steps = ((3.0e8 * threads as f64) / ends as f64).clamp(3.0, 200.0) as u64;
-            sim.run(1);
-            let t = Instant::now();
-            sim.run(steps);
-            let wall = t.elapsed().as_secs_f64();
-            println!(
-                "case=pmb material=pmb contact=off n={n} threads={threads} nodes={} bond_ends={ends} steps={steps} \
-                 wall_s={wall:.3} bond_ends_per_s={:.4e} bytes_per_bond_end={:.3} family_build_s={:.3} broken={}",
+        } else {
+            contacts.clone()
+        };
+        for contact in cases {
+            for threads in list(&args, "threads", &[1, 2]) {
+                let mut sc = block(n);
+                sc.contact = contact.then(ContactSettings::default);
+                let mut sim = Simulation::new(&sc, threads).expect("the bench block is valid");
+                let mut seed = 0x9e3779b97f4a7c15u64;
+                for v in sim.nodes_mut().velocity.iter_mut() {
+                    for c in v.iter_mut() {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 7;
+                        seed ^= seed << 17;
+                        *c = 1e-3 * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+                    }
+                }
+                sim.refresh();
+                let ends = sim.bonds().len();
+                // About 3 s of stepping per case.
+                let steps = ((3.0e8 * threads as f64) / ends as f64).clamp(3.0, 200.0) as u64;
+                sim.run(1);
+                let t = Instant::now();
+                sim.run(steps);
+                let wall = t.elapsed().as_secs_f64();
+                println!(
+                "case=pmb material=pmb contact={} n={n} threads={threads} nodes={} bond_ends={ends} steps={steps} \
+                 wall_s={wall:.3} bond_ends_per_s={:.4e} bytes_per_bond_end={:.3} family_build_s={:.3} broken={} contact_rebuilds={}",
+                if contact { "on" } else { "off" },
                 sim.nodes().len(),
                 ends as f64 * steps as f64 / wall,
                 sim.bonds().bytes() as f64 / ends as f64,
                 sim.family_build_seconds(),
                 sim.observables().broken_bond_ends,
+                sim.contact_rebuilds(),
             );
+            }
         }
     }
 }

@@ -10,6 +10,7 @@
 //! - [`neighbour_grid`], [`bond_family`], [`partial_volume`]: finding and storing bonds.
 //! - [`material`], `pmb`: bond properties per material pair and the PMB force.
 //! - `velocity_verlet`, [`boundary`]: time integration and boundary conditions.
+//! - [`short_range_contact`]: repulsion between nodes without a live bond.
 //! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
 //!
 //! Units are SI throughout ([`units`]).
@@ -25,6 +26,7 @@ pub mod nodes;
 pub mod partial_volume;
 mod pmb;
 pub mod scenario;
+pub mod short_range_contact;
 pub mod simulation;
 pub mod units;
 mod velocity_verlet;
@@ -35,4 +37,5 @@ pub use geometry::{Shape, Vec3};
 pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
 pub use nodes::Nodes;
 pub use scenario::{Body, NodeSource, Scenario, Timestep};
+pub use short_range_contact::ContactSettings;
 pub use simulation::{Held, Observables, Simulation};

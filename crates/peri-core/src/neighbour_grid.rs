@@ -29,6 +29,17 @@ impl NeighbourGrid {
         g
     }
 
+    /// An empty grid whose buffers already hold `n` points and the most cells `n` points
+    /// can use, so rebuilding it for up to `n` points never allocates.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            cell_start: Vec::with_capacity(MAX_CELLS_PER_POINT * n.max(1) + 65),
+            items: Vec::with_capacity(n),
+            cell_of: Vec::with_capacity(n),
+            ..Self::default()
+        }
+    }
+
     /// Re-buckets `n` points given by `point(i)`, reusing the buffers.
     pub fn rebuild(&mut self, n: usize, point: impl Fn(usize) -> [f64; 3], radius: f64) {
         let mut lo = [f64::INFINITY; 3];

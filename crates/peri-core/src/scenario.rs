@@ -83,6 +83,9 @@ pub struct Scenario {
     /// exceed twice the largest horizon. Nodes near a periodic face bond to ghost images of
     /// the nodes near the opposite face.
     pub periodic: [Option<[f64; 2]>; 3],
+    /// Short-range contact between nodes not joined by a live bond (crack faces,
+    /// fragments, separate bodies); `None` switches it off.
+    pub contact: Option<crate::short_range_contact::ContactSettings>,
     /// Energy-based surface correction: scales each bond by the mean of its ends' factors
     /// `g = W_bulk / W_i` under uniform expansion, restoring the bulk modulus of nodes near
     /// a free surface. Off by default, as in EMU.

@@ -20,6 +20,7 @@ use crate::nodes::Nodes;
 use crate::partial_volume::lattice_calibration;
 use crate::pmb::{family_force, Family, PairKernel};
 use crate::scenario::{NodeSource, Scenario, Timestep};
+use crate::short_range_contact::ShortRangeContact;
 use crate::velocity_verlet;
 
 /// A kinematic constraint: prescribed velocity [m/s] in the components marked `true`.
@@ -73,6 +74,9 @@ pub struct Simulation {
     step: u64,
     warnings: Vec<String>,
     family_build_s: f64,
+    contact: Option<ShortRangeContact>,
+    /// Contact force density per owned node [N/m³]; zeros with contact off.
+    contact_force: Vec<[f64; 3]>,
     pool: Arc<rayon::ThreadPool>,
 }
 
@@ -203,8 +207,13 @@ impl Simulation {
             step: 0,
             warnings: Vec::new(),
             family_build_s,
+            contact: None,
+            contact_force: vec![[0.0; 3]; n],
             pool,
         };
+        sim.contact = sc
+            .contact
+            .map(|s| ShortRangeContact::new(&sim.nodes, &sim.pairs, classes.len(), s));
         sim.stable_dt = sim.estimate_stable_dt();
         sim.dt = match sc.timestep {
             Timestep::Auto { safety } => {
@@ -298,6 +307,7 @@ impl Simulation {
     /// Forces at the current positions → accelerations; with `kick`, the second half kick.
     fn force_pass(&mut self, kick: bool) {
         self.nodes.update_ghost_positions();
+        self.contact_pass();
         let half_dt = 0.5 * self.dt;
         let Nodes {
             state,
@@ -322,7 +332,7 @@ impl Simulation {
         let cmax = Disjoint::new(&mut self.chunk_max);
         let (state, density, body_force, constraint, s_prev) =
             (&*state, &*density, &*body_force, &*constraint, &*s_min);
-        let (kernel, held) = (&self.kernel, &self.held);
+        let (kernel, held, contact_force) = (&self.kernel, &self.held, &self.contact_force);
         self.chunks.par_iter().enumerate().for_each(|(c, r)| {
             let b0 = off[r.start] as usize;
             let b1 = off[r.end] as usize;
@@ -350,11 +360,11 @@ impl Simulation {
                 sn[li] = smin;
                 m = m.max(smin);
                 let inv_rho = 1.0 / density[i];
-                let bf = body_force[i];
+                let (bf, cf) = (body_force[i], contact_force[i]);
                 let acc = [
-                    (f[0] + bf[0]) * inv_rho,
-                    (f[1] + bf[1]) * inv_rho,
-                    (f[2] + bf[2]) * inv_rho,
+                    (f[0] + cf[0] + bf[0]) * inv_rho,
+                    (f[1] + cf[1] + bf[1]) * inv_rho,
+                    (f[2] + cf[2] + bf[2]) * inv_rho,
                 ];
                 ac[li] = acc;
                 if kick {
@@ -371,6 +381,26 @@ impl Simulation {
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
         self.kernel.set_bounds(max_s_min);
+    }
+
+    /// Contact force densities [N/m³] at the current positions, with the bonds as they
+    /// were after the previous step (so contact between the ends of a bond that breaks
+    /// now begins one step later, the same at both ends).
+    fn contact_pass(&mut self) {
+        let Some(c) = &mut self.contact else { return };
+        if c.stale(&self.nodes) {
+            c.rebuild(&self.nodes, &self.bonds);
+        }
+        let c = &*c;
+        let (state, weight) = (&self.nodes.state, &self.bonds.weight);
+        let out = Disjoint::new(&mut self.contact_force);
+        self.chunks.par_iter().for_each(|r| {
+            // SAFETY: chunks are disjoint node ranges, one task each.
+            let out = unsafe { out.slice(r.clone()) };
+            for (li, i) in r.clone().enumerate() {
+                out[li] = c.force(i, state[i], state, weight, 0);
+            }
+        });
     }
 
     /// Recomputes accelerations after positions or velocities were edited from outside
@@ -554,6 +584,11 @@ impl Simulation {
     /// Wall time spent building the bond families [s].
     pub fn family_build_seconds(&self) -> f64 {
         self.family_build_s
+    }
+
+    /// How often the contact pair list was rebuilt (0 with contact off).
+    pub fn contact_rebuilds(&self) -> u64 {
+        self.contact.as_ref().map_or(0, |c| c.rebuilds)
     }
 
     /// Worker threads in use.

@@ -30,8 +30,9 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn stepping_allocates_nothing() {
-    // Breakage, constraints, body forces and periodic ghosts all on.
+    // Breakage, constraints, body forces, periodic ghosts and contact all on.
     let mut sc = block(12, 10, 8, 1e-3, Failure::CriticalStretch(5e-4));
+    sc.contact = Some(peri_core::ContactSettings::default());
     sc.materials[0].compression = 0.25;
     sc.periodic[2] = Some([0.0, 8e-3]);
     sc.boundary_conditions = vec![
@@ -53,6 +54,10 @@ fn stepping_allocates_nothing() {
     sim.run(500);
     let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
     assert!(sim.observables().broken_bond_ends > 0);
+    assert!(
+        sim.contact_rebuilds() > 1,
+        "contact lists were rebuilt while stepping"
+    );
     // One `run` may allocate a constant few in the thread pool's injector; none per step.
     eprintln!("allocations: {during} in 500 steps");
     assert!(during <= 2, "{during} allocations in 500 steps");
