@@ -13,7 +13,7 @@
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
-//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction` |
+//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default) |
 //! | `output` | nested `vtk { every, to, fields }` and `history { every, to }` |
 //!
 //! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,
@@ -1145,7 +1145,26 @@ impl Checker<'_> {
                 ),
             }
         }
-        self.finish(f, &["duration", "steps", "timestep", "surface_correction"]);
+        if let Some(s) = f.take("contact") {
+            match word(&s).as_deref() {
+                Some("true") => sc.contact = Some(peri_core::ContactSettings::default()),
+                Some("false") => sc.contact = None,
+                _ => self.diags.push(
+                    Diagnostic::new(s.span, "`contact` is `true` or `false`", "not a truth value")
+                        .help("write `contact = true` to keep fragments and bodies from passing through each other"),
+                ),
+            }
+        }
+        self.finish(
+            f,
+            &[
+                "duration",
+                "steps",
+                "timestep",
+                "surface_correction",
+                "contact",
+            ],
+        );
         length
     }
 
