@@ -62,8 +62,17 @@ fn bad_decks_fail_with_a_diagnostic() {
     insta::glob!("..", "decks/err/*.peri", |path| {
         let source = std::fs::read_to_string(path).unwrap();
         let label = file_label(path);
+        // A deck may check clean and still be refused by peri-core (an impactor inside a
+        // body): that refusal, pointed back at the deck, is the diagnostic then.
         let err = match load_str(&source, &label, path.parent().unwrap(), &[]) {
-            Ok(_) => panic!("{label} should fail"),
+            Ok(deck) => match Simulation::new(&deck.scenario, 1) {
+                Ok(_) => panic!("{label} should fail"),
+                Err(e) => peri_deck::DeckError {
+                    file: label.clone(),
+                    source: source.clone(),
+                    diagnostics: vec![peri_deck::core_error(&e, &deck)],
+                },
+            },
             Err(e) => e,
         };
         assert!(!err.diagnostics.is_empty());

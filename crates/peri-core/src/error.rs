@@ -108,6 +108,14 @@ pub enum CoreError {
     /// `timestep = auto` with no bond anywhere to estimate it from.
     #[error("no node has a bond, so no stable timestep can be estimated: give a fixed timestep")]
     NoStableStep,
+    /// An impactor whose volume holds nodes at the start.
+    #[error("impactor `{name}` starts inside a body ({nodes} nodes lie within it): move it clear of the target")]
+    ImpactorInsideBody {
+        /// Impactor name.
+        name: String,
+        /// How many nodes it holds.
+        nodes: usize,
+    },
     /// The worker threads could not be started.
     #[error("cannot start {threads} worker threads (0 = one per core): {reason}; ask for fewer")]
     ThreadPool {

@@ -11,6 +11,7 @@
 //! - [`material`], `pmb`: bond properties per material pair and the PMB force.
 //! - `velocity_verlet`, [`boundary`]: time integration and boundary conditions.
 //! - [`short_range_contact`]: repulsion between nodes without a live bond.
+//! - [`rigid_body`]: rigid impactors pushing nodes by penalty contact.
 //! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
 //!
 //! Units are SI throughout ([`units`]).
@@ -25,6 +26,7 @@ pub mod neighbour_grid;
 pub mod nodes;
 pub mod partial_volume;
 mod pmb;
+pub mod rigid_body;
 pub mod scenario;
 pub mod short_range_contact;
 pub mod simulation;
@@ -36,6 +38,7 @@ pub use error::{CoreError, Result};
 pub use geometry::{Shape, Vec3};
 pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
 pub use nodes::Nodes;
+pub use rigid_body::{Impactor, RigidShape, RigidState};
 pub use scenario::{Body, NodeSource, Scenario, Timestep};
 pub use short_range_contact::ContactSettings;
 pub use simulation::{Held, Observables, Simulation};

@@ -83,6 +83,8 @@ pub struct Scenario {
     /// exceed twice the largest horizon. Nodes near a periodic face bond to ghost images of
     /// the nodes near the opposite face.
     pub periodic: [Option<[f64; 2]>; 3],
+    /// Rigid impactors.
+    pub impactors: Vec<crate::rigid_body::Impactor>,
     /// Short-range contact between nodes not joined by a live bond (crack faces,
     /// fragments, separate bodies); `None` switches it off.
     pub contact: Option<crate::short_range_contact::ContactSettings>,

@@ -19,6 +19,7 @@ use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffne
 use crate::nodes::Nodes;
 use crate::partial_volume::lattice_calibration;
 use crate::pmb::{family_force, Family, PairKernel};
+use crate::rigid_body::{RigidShape, RigidState};
 use crate::scenario::{NodeSource, Scenario, Timestep};
 use crate::short_range_contact::ShortRangeContact;
 use crate::velocity_verlet;
@@ -48,8 +49,12 @@ pub struct Observables {
     pub kinetic_energy: f64,
     /// Bond strain energy Σ_i V_i Σ_j ¼ c s² |ξ| β V_j [J].
     pub strain_energy: f64,
-    /// Linear momentum Σ ρ V v [kg·m/s].
+    /// Linear momentum of nodes and impactors, Σ ρ V v + Σ m v [kg·m/s].
     pub momentum: [f64; 3],
+    /// Kinetic energy of the impactors [J].
+    pub rigid_kinetic_energy: f64,
+    /// Energy stored in impactor penalty contact, Σ K p²/2 [J].
+    pub contact_energy: f64,
     /// Broken bond ends (each broken bond counts twice).
     pub broken_bond_ends: u64,
     /// Mean damage over nodes (dimensionless, 0..1).
@@ -75,8 +80,12 @@ pub struct Simulation {
     warnings: Vec<String>,
     family_build_s: f64,
     contact: Option<ShortRangeContact>,
-    /// Contact force density per owned node [N/m³]; zeros with contact off.
+    /// Contact force density per owned node [N/m³] (node–node and impactors); zeros when
+    /// there is no contact.
     contact_force: Vec<[f64; 3]>,
+    rigid: Vec<RigidState>,
+    /// Reaction on each impactor from each chunk [N], summed in chunk order.
+    chunk_reaction: Vec<[f64; 3]>,
     pool: Arc<rayon::ThreadPool>,
 }
 
@@ -209,12 +218,16 @@ impl Simulation {
             family_build_s,
             contact: None,
             contact_force: vec![[0.0; 3]; n],
+            rigid: Vec::new(),
+            chunk_reaction: Vec::new(),
             pool,
         };
         sim.contact = sc
             .contact
             .map(|s| ShortRangeContact::new(&sim.nodes, &sim.pairs, classes.len(), s));
         sim.stable_dt = sim.estimate_stable_dt();
+        sim.rigid = sim.rigid_states(sc)?;
+        sim.chunk_reaction = vec![[0.0; 3]; sim.chunks.len() * sim.rigid.len()];
         sim.dt = match sc.timestep {
             Timestep::Auto { safety } => {
                 if !sim.stable_dt.is_finite() {
@@ -237,25 +250,66 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// Σ_j V_j c_ij β_ij / |ξ_ij| of node `i` [N/m⁴]: its bond stiffness per unit volume.
+    fn node_stiffness(&self, i: usize) -> f64 {
+        let (nodes, bonds, pairs) = (&self.nodes, &self.bonds, &self.pairs);
+        bonds
+            .range(i)
+            .map(|b| {
+                let j = bonds.neighbour[b] as usize;
+                pairs[bonds.pair[b] as usize].micromodulus
+                    * (bonds.weight[b] as f64 / WEIGHT_ONE)
+                    * bonds.inv_length[b] as f64
+                    * nodes.state[j][3]
+            })
+            .sum()
+    }
+
+    /// The impactors' initial states, with the default penalty where none is given.
+    fn rigid_states(&self, sc: &Scenario) -> Result<Vec<RigidState>> {
+        let n = self.nodes.n_owned;
+        // K = 2κ of the stiffest node (see `rigid_body`).
+        let k_default = (0..n)
+            .map(|i| 2.0 * self.nodes.state[i][3] * self.node_stiffness(i))
+            .fold(0.0, f64::max);
+        sc.impactors
+            .iter()
+            .map(|imp| {
+                imp.validate()?;
+                let RigidShape::Sphere { radius } = imp.shape;
+                let state = RigidState {
+                    position: imp.position,
+                    velocity: imp.velocity,
+                    acceleration: [0.0; 3],
+                    force: [0.0; 3],
+                    mass: imp.mass,
+                    radius,
+                    stiffness: imp.stiffness.unwrap_or(k_default),
+                };
+                let inside = (0..n)
+                    .filter(|&i| state.push(self.nodes.state[i]) != [0.0; 3])
+                    .count();
+                if inside > 0 {
+                    return Err(CoreError::ImpactorInsideBody {
+                        name: imp.name.clone(),
+                        nodes: inside,
+                    });
+                }
+                Ok(state)
+            })
+            .collect()
+    }
+
     /// Δt_crit = min_i sqrt(2ρ_i / Σ_j V_j c_ij β_ij / |ξ_ij|) [s] (Silling & Askari 2005);
     /// ∞ when no node has a bond.
     fn estimate_stable_dt(&self) -> f64 {
-        let (nodes, bonds, pairs) = (&self.nodes, &self.bonds, &self.pairs);
+        let nodes = &self.nodes;
         self.chunks
             .par_iter()
             .map(|r| {
                 r.clone()
                     .map(|i| {
-                        let stiff: f64 = bonds
-                            .range(i)
-                            .map(|b| {
-                                let j = bonds.neighbour[b] as usize;
-                                pairs[bonds.pair[b] as usize].micromodulus
-                                    * (bonds.weight[b] as f64 / WEIGHT_ONE)
-                                    * bonds.inv_length[b] as f64
-                                    * nodes.state[j][3]
-                            })
-                            .sum();
+                        let stiff = self.node_stiffness(i);
                         if stiff > 0.0 {
                             (2.0 * nodes.density[i] / stiff).sqrt()
                         } else {
@@ -282,9 +336,15 @@ impl Simulation {
         self.run(1);
     }
 
-    /// One velocity-Verlet step: kick-drift, forces, kick.
+    /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike).
     fn advance(&mut self) {
         let dt = self.dt;
+        for rb in &mut self.rigid {
+            for c in 0..3 {
+                rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
+                rb.position[c] += dt * rb.velocity[c];
+            }
+        }
         let Nodes {
             state,
             velocity,
@@ -300,6 +360,11 @@ impl Simulation {
             velocity_verlet::kick_drift(dt, st, ve, &acc[r.clone()], &con[r.clone()], held);
         });
         self.force_pass(true);
+        for rb in &mut self.rigid {
+            for c in 0..3 {
+                rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
+            }
+        }
         self.time += dt;
         self.step += 1;
     }
@@ -387,20 +452,49 @@ impl Simulation {
     /// were after the previous step (so contact between the ends of a bond that breaks
     /// now begins one step later, the same at both ends).
     fn contact_pass(&mut self) {
-        let Some(c) = &mut self.contact else { return };
-        if c.stale(&self.nodes) {
-            c.rebuild(&self.nodes, &self.bonds);
+        if self.contact.is_none() && self.rigid.is_empty() {
+            return;
         }
-        let c = &*c;
-        let (state, weight) = (&self.nodes.state, &self.bonds.weight);
+        if let Some(c) = &mut self.contact {
+            if c.stale(&self.nodes) {
+                c.rebuild(&self.nodes, &self.bonds);
+            }
+        }
+        let contact = self.contact.as_ref();
+        let (state, weight, rigid) = (&self.nodes.state, &self.bonds.weight, &self.rigid);
+        let nr = rigid.len();
         let out = Disjoint::new(&mut self.contact_force);
-        self.chunks.par_iter().for_each(|r| {
-            // SAFETY: chunks are disjoint node ranges, one task each.
-            let out = unsafe { out.slice(r.clone()) };
+        let reaction = Disjoint::new(&mut self.chunk_reaction);
+        self.chunks.par_iter().enumerate().for_each(|(ci, r)| {
+            // SAFETY: chunks are disjoint node ranges, and chunk ci alone writes its
+            // impactor reactions ci·nr..(ci+1)·nr.
+            let (out, reaction) =
+                unsafe { (out.slice(r.clone()), reaction.slice(ci * nr..(ci + 1) * nr)) };
+            reaction.iter_mut().for_each(|x| *x = [0.0; 3]);
             for (li, i) in r.clone().enumerate() {
-                out[li] = c.force(i, state[i], state, weight, 0);
+                let mut f = contact.map_or([0.0; 3], |c| c.force(i, state[i], state, weight, 0));
+                let inv_v = 1.0 / state[i][3];
+                for (k, rb) in rigid.iter().enumerate() {
+                    let p = rb.push(state[i]);
+                    for c in 0..3 {
+                        f[c] += p[c] * inv_v;
+                        reaction[k][c] -= p[c];
+                    }
+                }
+                out[li] = f;
             }
         });
+        for k in 0..nr {
+            let mut total = [0.0; 3];
+            for ci in 0..self.chunks.len() {
+                for c in 0..3 {
+                    total[c] += self.chunk_reaction[ci * nr + k][c];
+                }
+            }
+            let rb = &mut self.rigid[k];
+            rb.force = total;
+            rb.acceleration = total.map(|x| x / rb.mass);
+        }
     }
 
     /// Recomputes accelerations after positions or velocities were edited from outside
@@ -507,12 +601,37 @@ impl Simulation {
                 .map(|i| self.damage(i))
                 .reduce(|| 0.0, f64::max)
         });
+        let mut momentum = [px, py, pz];
+        let mut rigid_ke = 0.0;
+        for rb in &self.rigid {
+            for c in 0..3 {
+                momentum[c] += rb.mass * rb.velocity[c];
+            }
+            rigid_ke += rb.kinetic_energy();
+        }
+        let [contact_energy] = self.reduce(|i| {
+            let y = self.nodes.state[i];
+            [self
+                .rigid
+                .iter()
+                .map(|rb| {
+                    let d: f64 = (0..3)
+                        .map(|c| (y[c] - rb.position[c]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    let p = (rb.radius - d).max(0.0);
+                    0.5 * rb.stiffness * p * p
+                })
+                .sum()]
+        });
         Observables {
             time: self.time,
             step: self.step,
             kinetic_energy: ke,
             strain_energy: se,
-            momentum: [px, py, pz],
+            momentum,
+            rigid_kinetic_energy: rigid_ke,
+            contact_energy,
             broken_bond_ends: broken as u64,
             mean_damage: dsum / n as f64,
             max_damage,
@@ -584,6 +703,11 @@ impl Simulation {
     /// Wall time spent building the bond families [s].
     pub fn family_build_seconds(&self) -> f64 {
         self.family_build_s
+    }
+
+    /// The impactors now.
+    pub fn impactors(&self) -> &[RigidState] {
+        &self.rigid
     }
 
     /// How often the contact pair list was rebuilt (0 with contact off).

@@ -10,6 +10,7 @@
 //! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
+//! | `impactor NAME` | `shape = sphere(radius = …)`, `mass`, `position`, `velocity`, `stiffness` (N/m, default from the material) |
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
@@ -95,6 +96,8 @@ pub struct CheckedDeck {
     pub outputs: Vec<Output>,
     /// The span of each body's block, by index, to point core errors at.
     pub body_spans: Vec<Span>,
+    /// The span of each impactor's block, by index.
+    pub impactor_spans: Vec<Span>,
 }
 
 /// A `--set NAME=VALUE` override of a `let`.
@@ -107,8 +110,9 @@ pub struct Override {
 }
 
 /// The block kinds peri knows.
-const BLOCKS: [&str; 12] = [
+const BLOCKS: [&str; 13] = [
     "material",
+    "impactor",
     "body",
     "interface",
     "join",
@@ -205,6 +209,13 @@ pub fn check(
             }
         }
     }
+    let mut impactor_spans = Vec::new();
+    for b in get("impactor") {
+        if let Some(i) = c.impactor(b) {
+            sc.impactors.push(i);
+            impactor_spans.push(b.span);
+        }
+    }
     for b in get("pre_crack") {
         if let Some(p) = c.pre_crack(b) {
             sc.pre_cracks.push(p);
@@ -270,6 +281,7 @@ pub fn check(
         run: run.expect("no diagnostics means the run block was read"),
         outputs,
         body_spans,
+        impactor_spans,
     })
 }
 
@@ -1025,6 +1037,60 @@ impl Checker<'_> {
             }
         }
         Some((out, mask))
+    }
+
+    fn impactor(&mut self, b: &Block) -> Option<peri_core::Impactor> {
+        let l = self.labels(b, 1, "one name: `impactor NAME { … }`")?;
+        let mut f = self.fields(b, false);
+        let shape = match f.take("shape") {
+            Some(v) => match call(&v) {
+                Some((n, args)) if n.text == "sphere" => {
+                    let (n, args) = (n.clone(), args.to_vec());
+                    let mut a = self.args(&n, &args, &["radius"]);
+                    self.len_arg(&mut a, &n, "radius")
+                        .map(|radius| peri_core::RigidShape::Sphere { radius })
+                }
+                _ => {
+                    self.diags.push(
+                        Diagnostic::new(v.span, "an impactor's shape is `sphere(radius = …)`", "not a sphere")
+                            .help("cylinders and boxes are still to come; write `shape = sphere(radius = 5 mm)`"),
+                    );
+                    None
+                }
+            },
+            None => {
+                self.missing(b, "shape", "e.g. `shape = sphere(radius = 5 mm)`");
+                None
+            }
+        };
+        let mut req = |c: &mut Self, key: &str, eg: &str| {
+            let v = f.take(key);
+            if v.is_none() {
+                c.missing(b, key, eg);
+            }
+            v
+        };
+        let mass = req(self, "mass", "e.g. `mass = 4.16 g`")
+            .and_then(|v| self.positive(&v, Dim::MASS, "mass"));
+        let position = req(self, "position", "e.g. `position = (0, 0, 5.05 mm)`")
+            .and_then(|v| self.vector(&v, Dim::LENGTH, "position"));
+        let velocity = match f.take("velocity") {
+            Some(v) => self.vector(&v, Dim::VELOCITY, "velocity"),
+            None => Some([0.0; 3]),
+        };
+        let stiffness = match f.take("stiffness") {
+            Some(v) => Some(self.positive(&v, Dim::STIFFNESS, "stiffness")?),
+            None => None,
+        };
+        self.finish(f, &["shape", "mass", "position", "velocity", "stiffness"]);
+        Some(peri_core::Impactor {
+            name: l[0].text.clone(),
+            shape: shape?,
+            mass: mass?,
+            position: position?,
+            velocity: velocity?,
+            stiffness,
+        })
     }
 
     fn pre_crack(&mut self, b: &Block) -> Option<PreCrack> {

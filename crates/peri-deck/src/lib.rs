@@ -93,9 +93,16 @@ pub fn core_error(e: &peri_core::CoreError, deck: &CheckedDeck) -> Diagnostic {
         | E::UnboundedShape { body } => Some(body),
         _ => None,
     };
+    let impactor = match e {
+        E::ImpactorInsideBody { name, .. } => {
+            deck.scenario.impactors.iter().position(|x| &x.name == name)
+        }
+        _ => None,
+    };
     let span = body
         .and_then(|b| deck.scenario.bodies.iter().position(|x| &x.name == b))
         .map(|i| deck.body_spans[i])
+        .or_else(|| impactor.map(|i| deck.impactor_spans[i]))
         .unwrap_or_default();
     Diagnostic::new(span, e.to_string(), "while building the simulation")
         .help("fix the deck where it says; `peri check` shows the model it builds")

@@ -43,6 +43,8 @@ impl Dim {
     pub const FORCE_DENSITY: Dim = Dim::new(-2, 1, -2);
     /// Force [N].
     pub const FORCE: Dim = Dim::new(1, 1, -2);
+    /// Stiffness [N/m], the same dimension as an energy per area.
+    pub const STIFFNESS: Dim = Dim::ENERGY_PER_AREA;
     /// A count of time steps.
     pub const STEPS: Dim = Dim {
         l: 0,
@@ -81,7 +83,7 @@ impl Dim {
             Dim::VELOCITY => "a velocity",
             Dim::DENSITY => "a density",
             Dim::PRESSURE => "a pressure",
-            Dim::ENERGY_PER_AREA => "an energy per area",
+            Dim::ENERGY_PER_AREA => "an energy per area (or a stiffness)",
             Dim::MICROMODULUS => "a micromodulus",
             Dim::FORCE_DENSITY => "a force density",
             Dim::FORCE => "a force",

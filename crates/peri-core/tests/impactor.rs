@@ -1,0 +1,165 @@
+//! Rigid impactors: momentum, energy, and the Hertz contact force.
+
+mod common;
+
+use common::*;
+use peri_core::{
+    BoundaryCondition, CoreError, Failure, Impactor, RigidShape, Scenario, Simulation,
+};
+
+fn ball(mass: f64, radius: f64, position: [f64; 3], velocity: [f64; 3]) -> Impactor {
+    Impactor {
+        name: "ball".into(),
+        shape: RigidShape::Sphere { radius },
+        mass,
+        position,
+        velocity,
+        stiffness: None,
+    }
+}
+
+/// A block of n × n × h nodes (Δx = 1 mm) with a ball of radius R dropping on its top.
+fn target(n: usize, h: usize, failure: Failure, imp: Impactor) -> Scenario {
+    let mut sc = block(n, n, h, 1e-3, failure);
+    sc.impactors.push(imp);
+    sc
+}
+
+fn total_energy(sim: &Simulation) -> f64 {
+    let o = sim.observables();
+    o.kinetic_energy + o.strain_energy + o.rigid_kinetic_energy + o.contact_energy
+}
+
+#[test]
+fn a_ball_hitting_a_free_block_conserves_momentum() {
+    // Law: the impactor takes minus the sum of the forces it puts on nodes, so total
+    // momentum is constant; tolerance 1e-10 relative (the issue's), round-off in fact.
+    let (n, h) = (12, 8);
+    let top = h as f64 * 1e-3;
+    let sc = target(
+        n,
+        h,
+        Failure::CriticalStretch(1e-3),
+        ball(0.02, 4e-3, [6e-3, 6e-3, top + 4.2e-3], [0.0, 0.0, -40.0]),
+    );
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let p0 = sim.observables().momentum;
+    let scale = 0.02 * 40.0;
+    let mut touched = false;
+    for _ in 0..60 {
+        sim.run(5);
+        touched |= sim.impactors()[0].force[2] != 0.0;
+    }
+    assert!(touched, "the ball never touched the block");
+    let o = sim.observables();
+    assert!(o.broken_bond_ends > 0, "the impact should break bonds");
+    for k in 0..3 {
+        let err = (o.momentum[k] - p0[k]).abs() / scale;
+        eprintln!("impact momentum {k}: relative change {err:e}");
+        assert!(err < 1e-10, "component {k}: {err:e}");
+    }
+    assert!(
+        sim.impactors()[0].velocity[2] > -40.0,
+        "the block slowed the ball"
+    );
+}
+
+#[test]
+fn an_elastic_impact_keeps_its_energy_and_matches_hertz() {
+    // Breakage off. Energy: KE (ball + nodes) + bond energy + penalty energy is conserved
+    // by the symplectic step; tolerance 2 % (the issue asks that ≥ 90 % be accounted for).
+    // Hertz: a rigid sphere of radius R pressed to depth d into an elastic half-space
+    // carries F = (4/3) E* √R d^{3/2}, with E* = E/(1 − ν²) = 1.6 k for ν = 1/4
+    // (E = 3k(1 − 2ν) = 1.5 k). d is measured as the depth of the sphere's lowest point
+    // below the undeformed top surface at the moment of peak force. Tolerance 25 %.
+    let (n, h) = (40, 20);
+    let dx = 1e-3;
+    let top = h as f64 * dx;
+    let radius = 10e-3;
+    let mut sc = target(
+        n,
+        h,
+        Failure::Unbreakable,
+        ball(
+            0.01,
+            radius,
+            [20e-3, 20e-3, top + radius + 0.2e-3],
+            [0.0, 0.0, -150.0],
+        ),
+    );
+    sc.boundary_conditions.push(BoundaryCondition::Fixed {
+        region: cuboid([-1.0; 3], [1.0, 1.0, 1e-3]),
+    });
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let e0 = total_energy(&sim);
+    let (mut peak, mut depth_at_peak) = (0.0f64, 0.0);
+    while sim.time() < 60e-6 {
+        sim.run(2);
+        let rb = sim.impactors()[0];
+        if rb.force[2] > peak {
+            peak = rb.force[2];
+            depth_at_peak = top - (rb.position[2] - radius);
+        }
+        if rb.velocity[2] > 0.0 && rb.force[2] == 0.0 {
+            break;
+        }
+    }
+    let o = sim.observables();
+    let e1 = total_energy(&sim);
+    eprintln!(
+        "energy split after the impact: ball {:.1} %, block kinetic {:.1} %, block strain {:.1} %, contact {:.1} % (total {:+.3} %)",
+        100.0 * o.rigid_kinetic_energy / e0,
+        100.0 * o.kinetic_energy / e0,
+        100.0 * o.strain_energy / e0,
+        100.0 * o.contact_energy / e0,
+        100.0 * (e1 / e0 - 1.0)
+    );
+    assert!(
+        (e1 / e0 - 1.0).abs() < 0.02,
+        "energy changed by {:+.3} %",
+        100.0 * (e1 / e0 - 1.0)
+    );
+    let e_star = 1.6 * 14.9e9;
+    let hertz = 4.0 / 3.0 * e_star * radius.sqrt() * depth_at_peak.powf(1.5);
+    eprintln!(
+        "peak force {peak:.4e} N at depth {:.3} mm; Hertz {hertz:.4e} N ({:+.1} %)",
+        depth_at_peak * 1e3,
+        100.0 * (peak / hertz - 1.0)
+    );
+    assert!(
+        (peak / hertz - 1.0).abs() < 0.25,
+        "peak {peak} N vs Hertz {hertz} N"
+    );
+}
+
+#[test]
+fn bad_impactors_are_refused() {
+    let ok = || {
+        target(
+            6,
+            6,
+            Failure::Unbreakable,
+            ball(0.01, 2e-3, [3e-3, 3e-3, 9e-3], [0.0, 0.0, -1.0]),
+        )
+    };
+    let mut sc = ok();
+    sc.impactors[0].mass = 0.0;
+    assert!(Simulation::new(&sc, 1)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("mass of impactor `ball`"));
+    let mut sc = ok();
+    sc.impactors[0].shape = RigidShape::Sphere { radius: -1e-3 };
+    assert!(Simulation::new(&sc, 1)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("radius of impactor `ball`"));
+    let mut sc = ok();
+    sc.impactors[0].position = [3e-3, 3e-3, 3e-3];
+    assert!(matches!(
+        Simulation::new(&sc, 1),
+        Err(CoreError::ImpactorInsideBody { .. })
+    ));
+}
