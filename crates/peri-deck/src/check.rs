@@ -209,11 +209,12 @@ pub fn check(
             }
         }
     }
-    let mut impactor_spans = Vec::new();
+    let (mut impactor_spans, mut impactor_names) = (Vec::new(), Vec::new());
     for b in get("impactor") {
-        if let Some(i) = c.impactor(b) {
+        if let Some((name, i)) = c.impactor(b, impactor_names.clone()) {
             sc.impactors.push(i);
             impactor_spans.push(b.span);
+            impactor_names.push(name);
         }
     }
     for b in get("pre_crack") {
@@ -469,16 +470,24 @@ impl Checker<'_> {
         None
     }
 
+    /// The one name of block `b` (`KIND NAME { … }`), unless it is missing or repeats one
+    /// of `taken`.
+    fn unique_name(&mut self, b: &Block, taken: Vec<Name>) -> Option<Name> {
+        let kind = b.kind.text.clone();
+        let l = self.labels(b, 1, &format!("one name: `{kind} NAME {{ … }}`"))?;
+        let name = l[0].clone();
+        if let Some(first) = taken.iter().find(|n| n.text == name.text) {
+            self.diags.push(dup_name(&name, first.span, &kind));
+            return None;
+        }
+        Some(name)
+    }
+
     fn material(&mut self, b: &Block) {
-        let Some(l) = self.labels(b, 1, "one name: `material NAME { … }`") else {
+        let taken = self.materials.iter().map(|(n, _)| n.clone()).collect();
+        let Some(name) = self.unique_name(b, taken) else {
             return;
         };
-        let name = l[0].clone();
-        if let Some((first, _)) = self.materials.iter().find(|(n, _)| n.text == name.text) {
-            let first = first.span;
-            self.diags.push(dup_name(&name, first, "material"));
-            return;
-        }
         let mut f = self.fields(b, false);
         if let Some(m) = f.take("model") {
             if word(&m).as_deref() != Some("pmb") {
@@ -609,15 +618,10 @@ impl Checker<'_> {
     }
 
     fn body(&mut self, b: &Block) {
-        let Some(l) = self.labels(b, 1, "one name: `body NAME { … }`") else {
+        let taken = self.groups.iter().map(|(n, _)| n.clone()).collect();
+        let Some(name) = self.unique_name(b, taken) else {
             return;
         };
-        let name = l[0].clone();
-        if let Some((first, _)) = self.groups.iter().find(|(n, _)| n.text == name.text) {
-            let first = first.span;
-            self.diags.push(dup_name(&name, first, "body"));
-            return;
-        }
         let mut f = self.fields(b, false);
         let material_val = f.take("material");
         let horizon_val = f.take("horizon");
@@ -1039,8 +1043,8 @@ impl Checker<'_> {
         Some((out, mask))
     }
 
-    fn impactor(&mut self, b: &Block) -> Option<peri_core::Impactor> {
-        let l = self.labels(b, 1, "one name: `impactor NAME { … }`")?;
+    fn impactor(&mut self, b: &Block, taken: Vec<Name>) -> Option<(Name, peri_core::Impactor)> {
+        let name = self.unique_name(b, taken)?;
         let mut f = self.fields(b, false);
         let shape = match f.take("shape") {
             Some(v) => match call(&v) {
@@ -1083,14 +1087,15 @@ impl Checker<'_> {
             None => None,
         };
         self.finish(f, &["shape", "mass", "position", "velocity", "stiffness"]);
-        Some(peri_core::Impactor {
-            name: l[0].text.clone(),
+        let imp = peri_core::Impactor {
+            name: name.text.clone(),
             shape: shape?,
             mass: mass?,
             position: position?,
             velocity: velocity?,
             stiffness,
-        })
+        };
+        Some((name, imp))
     }
 
     fn pre_crack(&mut self, b: &Block) -> Option<PreCrack> {
