@@ -229,6 +229,22 @@ pub fn run(deck: &CheckedDeck, path: &Path, threads: usize, quiet: bool) -> Resu
             .map_err(|e| io(format!("{}: {e}", to.display())))?;
     }
     let wall = clock.elapsed().as_secs_f64();
+    if !quiet && !sim.impact_records().is_empty() {
+        println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
+        for r in sim.impact_records() {
+            println!(
+                "  {:>6}  {:.4e}  {:.4e}      {:.4e}         {:>9.3}      {:.3e}  {:>8}  {:.3}",
+                r.index,
+                r.start_time,
+                r.peak_force,
+                r.peak_acceleration,
+                r.rebound_speed,
+                r.energy_lost,
+                r.broken_bond_ends,
+                r.max_damage
+            );
+        }
+    }
     if !quiet {
         println!(
             "done: {} steps in {:.1} s ({:.3e} bond ends/s)",

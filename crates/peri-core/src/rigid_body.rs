@@ -10,8 +10,8 @@
 //! made fast impacts unstable.) Impactors integrate with the same velocity Verlet as the
 //! nodes.
 //!
-//! (Cylinders, boxes, fixed supports, the prescribed-path indenter and multi-impact
-//! schedules are still to come.)
+//! An impactor may repeat on a [`crate::impact_schedule::Schedule`]. (Cylinders, boxes,
+//! fixed supports and the prescribed-path indenter are still to come.)
 
 use crate::error::{finite3, positive, Result};
 
@@ -40,6 +40,8 @@ pub struct Impactor {
     pub velocity: [f64; 3],
     /// Penalty stiffness K [N/m] of `F = K p`; `None` derives it from the material.
     pub stiffness: Option<f64>,
+    /// Repeat the impact on a schedule; `None` for a single flight.
+    pub schedule: Option<crate::impact_schedule::Schedule>,
 }
 
 impl Impactor {
@@ -56,6 +58,9 @@ impl Impactor {
             || format!("velocity of impactor `{n}` [m/s]"),
             self.velocity,
         )?;
+        if let Some(s) = &self.schedule {
+            s.validate(n)?;
+        }
         if let Some(k) = self.stiffness {
             positive(|| format!("contact stiffness of impactor `{n}` [N/m]"), k)?;
         }

@@ -14,6 +14,7 @@ use crate::bond_family::{self, BondFamilies, FamilyInput, WEIGHT_ONE};
 use crate::boundary::BoundaryCondition;
 use crate::error::{positive, CoreError, Result};
 use crate::geometry::Vec3;
+use crate::impact_schedule::{ImpactRecord, Tracker};
 use crate::lattice::fill_cubic;
 use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffness};
 use crate::nodes::Nodes;
@@ -86,6 +87,8 @@ pub struct Simulation {
     rigid: Vec<RigidState>,
     /// Reaction on each impactor from each chunk [N], summed in chunk order.
     chunk_reaction: Vec<[f64; 3]>,
+    trackers: Vec<Tracker>,
+    records: Vec<ImpactRecord>,
     pool: Arc<rayon::ThreadPool>,
 }
 
@@ -220,6 +223,8 @@ impl Simulation {
             contact_force: vec![[0.0; 3]; n],
             rigid: Vec::new(),
             chunk_reaction: Vec::new(),
+            trackers: Vec::new(),
+            records: Vec::new(),
             pool,
         };
         sim.contact = sc
@@ -228,6 +233,12 @@ impl Simulation {
         sim.stable_dt = sim.estimate_stable_dt();
         sim.rigid = sim.rigid_states(sc)?;
         sim.chunk_reaction = vec![[0.0; 3]; sim.chunks.len() * sim.rigid.len()];
+        sim.trackers = sc
+            .impactors
+            .iter()
+            .enumerate()
+            .filter_map(|(k, imp)| imp.schedule.map(|s| Tracker::new(k, s, &sim.rigid[k])))
+            .collect();
         sim.dt = match sc.timestep {
             Timestep::Auto { safety } => {
                 if !sim.stable_dt.is_finite() {
@@ -367,6 +378,7 @@ impl Simulation {
         }
         self.time += dt;
         self.step += 1;
+        self.follow_schedules();
     }
 
     /// Forces at the current positions → accelerations; with `kick`, the second half kick.
@@ -446,6 +458,31 @@ impl Simulation {
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
         self.kernel.set_bounds(max_s_min);
+    }
+
+    /// Ends impacts that are over, records them, and puts repeating impactors back.
+    /// (Recording sums the target's damage, which allocates: once per impact, not per step.)
+    fn follow_schedules(&mut self) {
+        for k in 0..self.trackers.len() {
+            let i = self.trackers[k].impactor;
+            let Some(e) = self.trackers[k].update(&mut self.rigid[i], self.time) else {
+                continue;
+            };
+            let o = self.observables();
+            self.records.push(ImpactRecord {
+                impactor: i,
+                index: self.trackers[k].done,
+                start_time: e.start_time,
+                end_time: self.time,
+                peak_force: e.peak_force,
+                peak_acceleration: e.peak_acceleration,
+                rebound_speed: e.rebound_speed,
+                energy_lost: e.energy_lost,
+                broken_bond_ends: o.broken_bond_ends,
+                mean_damage: o.mean_damage,
+                max_damage: o.max_damage,
+            });
+        }
     }
 
     /// Contact force densities [N/m³] at the current positions, with the bonds as they
@@ -703,6 +740,16 @@ impl Simulation {
     /// Wall time spent building the bond families [s].
     pub fn family_build_seconds(&self) -> f64 {
         self.family_build_s
+    }
+
+    /// The records of the impacts finished so far, in the order they ended.
+    pub fn impact_records(&self) -> &[ImpactRecord] {
+        &self.records
+    }
+
+    /// Whether every scheduled impactor has made all its impacts (true with none).
+    pub fn schedules_finished(&self) -> bool {
+        self.trackers.iter().all(Tracker::finished)
     }
 
     /// The impactors now.

@@ -15,6 +15,7 @@ fn ball(mass: f64, radius: f64, position: [f64; 3], velocity: [f64; 3]) -> Impac
         position,
         velocity,
         stiffness: None,
+        schedule: None,
     }
 }
 
@@ -162,4 +163,51 @@ fn bad_impactors_are_refused() {
         Simulation::new(&sc, 1),
         Err(CoreError::ImpactorInsideBody { .. })
     ));
+}
+
+#[test]
+fn a_five_impact_schedule_records_falling_peak_acceleration() {
+    // Seed example 2 in small: a ball strikes a weak block again and again. Each impact is
+    // recorded; as damage accumulates the target softens, so the peak acceleration of the
+    // ball falls (the seed reports about half after 125 impacts).
+    let (n, h) = (14, 8);
+    let top = h as f64 * 1e-3;
+    let mut imp = ball(0.002, 3e-3, [7e-3, 7e-3, top + 3.3e-3], [0.0, 0.0, -15.0]);
+    imp.schedule = Some(peri_core::Schedule::new(5));
+    let mut sc = target(n, h, Failure::CriticalStretch(2.5e-3), imp);
+    sc.boundary_conditions.push(BoundaryCondition::Fixed {
+        region: cuboid([-1.0; 3], [1.0, 1.0, 1e-3]),
+    });
+    sc.contact = Some(peri_core::ContactSettings::default());
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let mut steps = 0;
+    while !sim.schedules_finished() && steps < 40_000 {
+        sim.run(50);
+        steps += 50;
+    }
+    let r = sim.impact_records();
+    for x in r {
+        eprintln!(
+            "impact {}: {:.1}–{:.1} µs, peak force {:.3e} N, peak acceleration {:.3e} m/s², rebound {:.2} m/s, lost {:.3e} J, broken {}, mean damage {:.4}",
+            x.index, x.start_time * 1e6, x.end_time * 1e6, x.peak_force, x.peak_acceleration, x.rebound_speed, x.energy_lost, x.broken_bond_ends, x.mean_damage
+        );
+    }
+    assert_eq!(r.len(), 5, "five impacts, five records");
+    assert!(
+        r.windows(2)
+            .all(|w| w[1].start_time > w[0].end_time
+                && w[1].broken_bond_ends >= w[0].broken_bond_ends)
+    );
+    assert!(
+        r[0].broken_bond_ends > 0,
+        "the first impact damages the block"
+    );
+    assert!(
+        r[4].peak_acceleration < r[0].peak_acceleration,
+        "peak acceleration falls as damage accumulates"
+    );
+    for x in r {
+        assert!((x.peak_acceleration - x.peak_force / 0.002).abs() <= 1e-9 * x.peak_acceleration);
+        assert!(x.energy_lost > 0.0 && x.rebound_speed < 15.0);
+    }
 }

@@ -10,7 +10,7 @@
 //! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
-//! | `impactor NAME` | `shape = sphere(radius = …)`, `mass`, `position`, `velocity`, `stiffness` (N/m, default from the material) |
+//! | `impactor NAME` | `shape = sphere(radius = …)`, `mass`, `position`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times) |
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
@@ -1086,7 +1086,23 @@ impl Checker<'_> {
             Some(v) => Some(self.positive(&v, Dim::STIFFNESS, "stiffness")?),
             None => None,
         };
-        self.finish(f, &["shape", "mass", "position", "velocity", "stiffness"]);
+        let schedule = match f.take("impacts") {
+            Some(v) => Some(peri_core::Schedule::new(
+                self.count(&v, "impacts")?.min(u32::MAX as u64) as u32,
+            )),
+            None => None,
+        };
+        self.finish(
+            f,
+            &[
+                "shape",
+                "mass",
+                "position",
+                "velocity",
+                "stiffness",
+                "impacts",
+            ],
+        );
         let imp = peri_core::Impactor {
             name: name.text.clone(),
             shape: shape?,
@@ -1094,6 +1110,7 @@ impl Checker<'_> {
             position: position?,
             velocity: velocity?,
             stiffness,
+            schedule,
         };
         Some((name, imp))
     }

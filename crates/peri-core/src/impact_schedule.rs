@@ -1,0 +1,172 @@
+//! Multi-impact schedules (Silling & Askari 2004, example 2: a hammer striking a slab 125
+//! times): an impactor that, when one impact is over, is put back at its starting point
+//! with its starting velocity, N times in all, while the target keeps its damage.
+//!
+//! An impact starts with the first step of contact force and is over when, after that,
+//! the impactor has either separated — no contact force for `settle_steps` steps running —
+//! or come to rest — speed below `rest_fraction` of its initial speed for `settle_steps`
+//! steps running. Each impact leaves an [`ImpactRecord`].
+
+use crate::error::{CoreError, Result};
+use crate::rigid_body::RigidState;
+
+/// When an impactor repeats.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    /// Number of impacts, ≥ 1.
+    pub impacts: u32,
+    /// Steps without contact (or at rest) that end an impact; default 20.
+    pub settle_steps: u32,
+    /// Speed, as a fraction of the initial speed, below which the impactor is at rest;
+    /// default 0.01.
+    pub rest_fraction: f64,
+}
+
+impl Schedule {
+    /// `impacts` impacts with the default end criterion.
+    pub fn new(impacts: u32) -> Self {
+        Self {
+            impacts,
+            settle_steps: 20,
+            rest_fraction: 0.01,
+        }
+    }
+
+    pub(crate) fn validate(&self, name: &str) -> Result<()> {
+        if self.impacts == 0 || self.settle_steps == 0 {
+            return Err(CoreError::OutOfRange {
+                what: format!("impacts and settle steps of the schedule of impactor `{name}`"),
+                range: "at least 1",
+                value: self.impacts.min(self.settle_steps) as f64,
+            });
+        }
+        if !(self.rest_fraction >= 0.0 && self.rest_fraction < 1.0) {
+            return Err(CoreError::OutOfRange {
+                what: format!("rest fraction of the schedule of impactor `{name}`"),
+                range: "in [0, 1)",
+                value: self.rest_fraction,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What one impact did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImpactRecord {
+    /// Which impactor (index in the scenario).
+    pub impactor: usize,
+    /// Impact number, from 1.
+    pub index: u32,
+    /// First step with contact [s].
+    pub start_time: f64,
+    /// When the impact was judged over [s].
+    pub end_time: f64,
+    /// Largest contact force on the impactor [N].
+    pub peak_force: f64,
+    /// Largest acceleration of the impactor [m/s²].
+    pub peak_acceleration: f64,
+    /// Speed of the impactor at the end [m/s].
+    pub rebound_speed: f64,
+    /// Kinetic energy of the impactor lost in the impact [J].
+    pub energy_lost: f64,
+    /// Broken bond ends in the target after the impact.
+    pub broken_bond_ends: u64,
+    /// Mean damage after the impact.
+    pub mean_damage: f64,
+    /// Largest damage after the impact.
+    pub max_damage: f64,
+}
+
+/// Follows one scheduled impactor.
+#[derive(Debug, Clone)]
+pub(crate) struct Tracker {
+    pub impactor: usize,
+    schedule: Schedule,
+    start_position: [f64; 3],
+    start_velocity: [f64; 3],
+    /// Impacts finished.
+    pub done: u32,
+    contact_since: Option<f64>,
+    peak_force: f64,
+    quiet: u32,
+    slow: u32,
+}
+
+/// An impact that has just ended, before the target's damage is added.
+pub(crate) struct Ended {
+    pub start_time: f64,
+    pub peak_force: f64,
+    pub peak_acceleration: f64,
+    pub rebound_speed: f64,
+    pub energy_lost: f64,
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+impl Tracker {
+    pub fn new(impactor: usize, schedule: Schedule, start: &RigidState) -> Self {
+        Self {
+            impactor,
+            schedule,
+            start_position: start.position,
+            start_velocity: start.velocity,
+            done: 0,
+            contact_since: None,
+            peak_force: 0.0,
+            quiet: 0,
+            slow: 0,
+        }
+    }
+
+    /// Whether every impact is over.
+    pub fn finished(&self) -> bool {
+        self.done >= self.schedule.impacts
+    }
+
+    /// Looks at the impactor after a step at time `t` [s]; when an impact ends, returns
+    /// it and (unless it was the last) puts the impactor back at its start.
+    pub fn update(&mut self, rb: &mut RigidState, t: f64) -> Option<Ended> {
+        if self.finished() {
+            return None;
+        }
+        let f = norm(rb.force);
+        if f > 0.0 && self.contact_since.is_none() {
+            self.contact_since = Some(t);
+        }
+        let start = self.contact_since?;
+        self.peak_force = self.peak_force.max(f);
+        let v = norm(rb.velocity);
+        self.quiet = if f == 0.0 { self.quiet + 1 } else { 0 };
+        self.slow = if v <= self.schedule.rest_fraction * norm(self.start_velocity) {
+            self.slow + 1
+        } else {
+            0
+        };
+        if self.quiet < self.schedule.settle_steps && self.slow < self.schedule.settle_steps {
+            return None;
+        }
+        let v0 = norm(self.start_velocity);
+        let ended = Ended {
+            start_time: start,
+            peak_force: self.peak_force,
+            peak_acceleration: self.peak_force / rb.mass,
+            rebound_speed: v,
+            energy_lost: 0.5 * rb.mass * (v0 * v0 - v * v),
+        };
+        self.done += 1;
+        self.contact_since = None;
+        self.peak_force = 0.0;
+        self.quiet = 0;
+        self.slow = 0;
+        if !self.finished() {
+            rb.position = self.start_position;
+            rb.velocity = self.start_velocity;
+            rb.acceleration = [0.0; 3];
+            rb.force = [0.0; 3];
+        }
+        Some(ended)
+    }
+}
