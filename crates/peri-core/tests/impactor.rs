@@ -165,6 +165,37 @@ fn bad_impactors_are_refused() {
     ));
 }
 
+/// The five-impact scenario of the next test.
+fn five_impacts() -> Scenario {
+    let (n, h) = (14, 8);
+    let top = h as f64 * 1e-3;
+    let mut imp = ball(0.002, 3e-3, [7e-3, 7e-3, top + 3.3e-3], [0.0, 0.0, -15.0]);
+    imp.schedule = Some(peri_core::Schedule::new(5));
+    let mut sc = target(n, h, Failure::CriticalStretch(2.5e-3), imp);
+    sc.boundary_conditions.push(BoundaryCondition::Fixed {
+        region: cuboid([-1.0; 3], [1.0, 1.0, 1e-3]),
+    });
+    sc.contact = Some(peri_core::ContactSettings::default());
+    sc
+}
+
+fn run_schedule(threads: usize) -> Simulation {
+    let mut sim = Simulation::new(&five_impacts(), threads).unwrap();
+    let mut steps = 0;
+    while !sim.schedules_finished() && steps < 40_000 {
+        sim.run(50);
+        steps += 50;
+    }
+    sim
+}
+
+#[test]
+fn impact_records_are_identical_for_one_and_two_threads() {
+    let (a, b) = (run_schedule(1), run_schedule(2));
+    assert_eq!(a.impact_records().len(), 5);
+    assert_eq!(a.impact_records(), b.impact_records());
+}
+
 #[test]
 fn a_five_impact_schedule_records_falling_peak_acceleration() {
     // Seed example 2 in small: a ball strikes a weak block again and again. Each impact is
