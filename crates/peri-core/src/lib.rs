@@ -40,7 +40,7 @@ pub use geometry::{Shape, Vec3};
 pub use impact_schedule::{ImpactRecord, Schedule};
 pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
 pub use nodes::Nodes;
-pub use rigid_body::{Impactor, RigidShape, RigidState};
+pub use rigid_body::{Impactor, RigidShape, RigidState, Support, SupportShape};
 pub use scenario::{Body, NodeSource, Scenario, Timestep};
 pub use short_range_contact::ContactSettings;
 pub use simulation::{Held, Observables, Simulation};

@@ -10,8 +10,9 @@
 //! made fast impacts unstable.) Impactors integrate with the same velocity Verlet as the
 //! nodes.
 //!
-//! An impactor may repeat on a [`crate::impact_schedule::Schedule`]. (Cylinders, boxes,
-//! fixed supports and the prescribed-path indenter are still to come.)
+//! An impactor may repeat on a [`crate::impact_schedule::Schedule`]. Fixed [`Support`]s
+//! (half-space, box) push nodes by the same penalty and do not move. (Cylinder and box
+//! impactors and the prescribed-path indenter are still to come.)
 
 use crate::error::{finite3, positive, Result};
 
@@ -109,5 +110,130 @@ impl RigidState {
     pub fn kinetic_energy(&self) -> f64 {
         let v = self.velocity;
         0.5 * self.mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    }
+}
+
+/// The shape of a fixed support.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SupportShape {
+    /// The solid side `(x − point)·normal ≤ 0` of a plane; `normal` points out of it.
+    HalfSpace {
+        /// A point on the surface [m].
+        point: [f64; 3],
+        /// Outward normal (any length, not zero).
+        normal: [f64; 3],
+    },
+    /// An axis-aligned box.
+    Box {
+        /// Lower corner [m].
+        min: [f64; 3],
+        /// Upper corner [m].
+        max: [f64; 3],
+    },
+}
+
+/// A fixed rigid support (infinite mass): nodes inside it are pushed out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Support {
+    /// Name, for messages.
+    pub name: String,
+    /// Shape.
+    pub shape: SupportShape,
+    /// Penalty stiffness K [N/m] of `F = K p`; `None` derives it as for impactors.
+    pub stiffness: Option<f64>,
+}
+
+impl Support {
+    pub(crate) fn validate(&self) -> Result<()> {
+        let n = &self.name;
+        match self.shape {
+            SupportShape::HalfSpace { point, normal } => {
+                finite3(|| format!("point of support `{n}` [m]"), point)?;
+                finite3(|| format!("normal of support `{n}`"), normal)?;
+                let len =
+                    (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+                positive(|| format!("length of the normal of support `{n}`"), len)?;
+            }
+            SupportShape::Box { min, max } => {
+                finite3(|| format!("corner of support `{n}` [m]"), min)?;
+                finite3(|| format!("corner of support `{n}` [m]"), max)?;
+                for k in 0..3 {
+                    positive(
+                        || format!("extent along axis {k} of support `{n}` [m]"),
+                        max[k] - min[k],
+                    )?;
+                }
+            }
+        }
+        if let Some(k) = self.stiffness {
+            positive(|| format!("contact stiffness of support `{n}` [N/m]"), k)?;
+        }
+        Ok(())
+    }
+}
+
+/// A support ready for the step: unit normals, the penalty resolved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SupportState {
+    pub shape: SupportShape,
+    pub stiffness: f64,
+}
+
+impl SupportState {
+    pub fn new(s: &Support, default_stiffness: f64) -> Self {
+        let shape = match s.shape {
+            SupportShape::HalfSpace { point, normal } => {
+                let len =
+                    (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+                SupportShape::HalfSpace {
+                    point,
+                    normal: normal.map(|c| c / len),
+                }
+            }
+            b => b,
+        };
+        Self {
+            shape,
+            stiffness: s.stiffness.unwrap_or(default_stiffness),
+        }
+    }
+
+    /// Penetration depth [m] and outward unit normal of a point inside, if it is.
+    #[inline]
+    pub fn penetration(&self, y: [f64; 4]) -> Option<(f64, [f64; 3])> {
+        match self.shape {
+            SupportShape::HalfSpace { point, normal } => {
+                let h = (y[0] - point[0]) * normal[0]
+                    + (y[1] - point[1]) * normal[1]
+                    + (y[2] - point[2]) * normal[2];
+                (h < 0.0).then_some((-h, normal))
+            }
+            SupportShape::Box { min, max } => {
+                if (0..3).any(|k| y[k] <= min[k] || y[k] >= max[k]) {
+                    return None;
+                }
+                // Out through the nearest face.
+                let mut best = (f64::INFINITY, [0.0; 3]);
+                for k in 0..3 {
+                    for (depth, sign) in [(y[k] - min[k], -1.0), (max[k] - y[k], 1.0)] {
+                        if depth < best.0 {
+                            let mut n = [0.0; 3];
+                            n[k] = sign;
+                            best = (depth, n);
+                        }
+                    }
+                }
+                Some(best)
+            }
+        }
+    }
+
+    /// The force [N] on a node at `y`.
+    #[inline]
+    pub fn push(&self, y: [f64; 4]) -> [f64; 3] {
+        match self.penetration(y) {
+            Some((p, n)) => n.map(|c| self.stiffness * p * c),
+            None => [0.0; 3],
+        }
     }
 }

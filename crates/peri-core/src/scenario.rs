@@ -85,6 +85,8 @@ pub struct Scenario {
     pub periodic: [Option<[f64; 2]>; 3],
     /// Rigid impactors.
     pub impactors: Vec<crate::rigid_body::Impactor>,
+    /// Fixed rigid supports.
+    pub supports: Vec<crate::rigid_body::Support>,
     /// Short-range contact between nodes not joined by a live bond (crack faces,
     /// fragments, separate bodies); `None` switches it off.
     pub contact: Option<crate::short_range_contact::ContactSettings>,

@@ -20,7 +20,7 @@ use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffne
 use crate::nodes::Nodes;
 use crate::partial_volume::lattice_calibration;
 use crate::pmb::{family_force, Family, PairKernel};
-use crate::rigid_body::{RigidShape, RigidState};
+use crate::rigid_body::{RigidShape, RigidState, SupportState};
 use crate::scenario::{NodeSource, Scenario, Timestep};
 use crate::short_range_contact::ShortRangeContact;
 use crate::velocity_verlet;
@@ -54,7 +54,7 @@ pub struct Observables {
     pub momentum: [f64; 3],
     /// Kinetic energy of the impactors [J].
     pub rigid_kinetic_energy: f64,
-    /// Energy stored in impactor penalty contact, Σ K p²/2 [J].
+    /// Energy stored in impactor and support penalty contact, Σ K p²/2 [J].
     pub contact_energy: f64,
     /// Broken bond ends (each broken bond counts twice).
     pub broken_bond_ends: u64,
@@ -89,6 +89,7 @@ pub struct Simulation {
     chunk_reaction: Vec<[f64; 3]>,
     trackers: Vec<Tracker>,
     records: Vec<ImpactRecord>,
+    supports: Vec<SupportState>,
     pool: Arc<rayon::ThreadPool>,
 }
 
@@ -225,6 +226,7 @@ impl Simulation {
             chunk_reaction: Vec::new(),
             trackers: Vec::new(),
             records: Vec::new(),
+            supports: Vec::new(),
             pool,
         };
         sim.contact = sc
@@ -232,6 +234,12 @@ impl Simulation {
             .map(|s| ShortRangeContact::new(&sim.nodes, &sim.pairs, classes.len(), s));
         sim.stable_dt = sim.estimate_stable_dt();
         sim.rigid = sim.rigid_states(sc)?;
+        let k_default = sim.default_penalty();
+        sim.supports = sc
+            .supports
+            .iter()
+            .map(|s| s.validate().map(|_| SupportState::new(s, k_default)))
+            .collect::<Result<_>>()?;
         sim.chunk_reaction = vec![[0.0; 3]; sim.chunks.len() * sim.rigid.len()];
         sim.trackers = sc
             .impactors
@@ -276,13 +284,17 @@ impl Simulation {
             .sum()
     }
 
+    /// The default penalty stiffness K = 2κ of the stiffest node [N/m] (see `rigid_body`).
+    fn default_penalty(&self) -> f64 {
+        (0..self.nodes.n_owned)
+            .map(|i| 2.0 * self.nodes.state[i][3] * self.node_stiffness(i))
+            .fold(0.0, f64::max)
+    }
+
     /// The impactors' initial states, with the default penalty where none is given.
     fn rigid_states(&self, sc: &Scenario) -> Result<Vec<RigidState>> {
         let n = self.nodes.n_owned;
-        // K = 2κ of the stiffest node (see `rigid_body`).
-        let k_default = (0..n)
-            .map(|i| 2.0 * self.nodes.state[i][3] * self.node_stiffness(i))
-            .fold(0.0, f64::max);
+        let k_default = self.default_penalty();
         sc.impactors
             .iter()
             .map(|imp| {
@@ -489,7 +501,7 @@ impl Simulation {
     /// were after the previous step (so contact between the ends of a bond that breaks
     /// now begins one step later, the same at both ends).
     fn contact_pass(&mut self) {
-        if self.contact.is_none() && self.rigid.is_empty() {
+        if self.contact.is_none() && self.rigid.is_empty() && self.supports.is_empty() {
             return;
         }
         if let Some(c) = &mut self.contact {
@@ -498,7 +510,12 @@ impl Simulation {
             }
         }
         let contact = self.contact.as_ref();
-        let (state, weight, rigid) = (&self.nodes.state, &self.bonds.weight, &self.rigid);
+        let (state, weight, rigid, supports) = (
+            &self.nodes.state,
+            &self.bonds.weight,
+            &self.rigid,
+            &self.supports,
+        );
         let nr = rigid.len();
         let out = Disjoint::new(&mut self.contact_force);
         let reaction = Disjoint::new(&mut self.chunk_reaction);
@@ -516,6 +533,12 @@ impl Simulation {
                     for c in 0..3 {
                         f[c] += p[c] * inv_v;
                         reaction[k][c] -= p[c];
+                    }
+                }
+                for s in supports {
+                    let p = s.push(state[i]);
+                    for c in 0..3 {
+                        f[c] += p[c] * inv_v;
                     }
                 }
                 out[li] = f;
@@ -648,7 +671,7 @@ impl Simulation {
         }
         let [contact_energy] = self.reduce(|i| {
             let y = self.nodes.state[i];
-            [self
+            let impactors: f64 = self
                 .rigid
                 .iter()
                 .map(|rb| {
@@ -659,7 +682,13 @@ impl Simulation {
                     let p = (rb.radius - d).max(0.0);
                     0.5 * rb.stiffness * p * p
                 })
-                .sum()]
+                .sum();
+            let supports: f64 = self
+                .supports
+                .iter()
+                .filter_map(|s| s.penetration(y).map(|(p, _)| 0.5 * s.stiffness * p * p))
+                .sum();
+            [impactors + supports]
         });
         Observables {
             time: self.time,

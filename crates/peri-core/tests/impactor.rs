@@ -242,3 +242,73 @@ fn a_five_impact_schedule_records_falling_peak_acceleration() {
         assert!(x.energy_lost > 0.0 && x.rebound_speed < 15.0);
     }
 }
+
+#[test]
+fn a_block_resting_on_a_support_stays_put() {
+    // A free block whose lowest layer sits exactly on a half-space support, under a body
+    // force b = ρ·1000 g. The penalty carries the weight W over the bottom layer's nodes
+    // with p = W/(N K), here about 1e-6 Δx; undamped, the block oscillates about that
+    // depth. Tolerances: no node deeper than 0.05 Δx, and the centre of mass's mean height
+    // over the second half of 2000 steps within 0.02 Δx of the first half's. Without the
+    // support the block falls ½ b/ρ t² = 0.78 Δx in that time (checked too).
+    let (n, dx) = (8usize, 1e-3);
+    let mut sc = block(n, n, n, dx, Failure::Unbreakable);
+    let b = 2200.0 * 9.81e3;
+    sc.boundary_conditions.push(BoundaryCondition::BodyForce {
+        region: cuboid([-1.0; 3], [1.0; 3]),
+        force_density: [0.0, 0.0, -b],
+    });
+    // The bottom layer is at z = Δx/2; the support's surface there.
+    sc.supports.push(peri_core::Support {
+        name: "floor".into(),
+        shape: peri_core::SupportShape::HalfSpace {
+            point: [0.0, 0.0, 0.5 * dx],
+            normal: [0.0, 0.0, 1.0],
+        },
+        stiffness: None,
+    });
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let nodes = n * n * n;
+    let z_cm =
+        |sim: &Simulation| (0..nodes).map(|i| sim.nodes().state[i][2]).sum::<f64>() / nodes as f64;
+    let lowest = |sim: &Simulation| {
+        (0..nodes)
+            .map(|i| sim.nodes().state[i][2])
+            .fold(f64::INFINITY, f64::min)
+    };
+    let z0 = z_cm(&sim);
+    let mut heights = Vec::new();
+    let mut deepest: f64 = 0.0;
+    for _ in 0..400 {
+        sim.run(5);
+        heights.push(z_cm(&sim));
+        deepest = deepest.max(0.5 * dx - lowest(&sim));
+    }
+    let w = b * dx.powi(3) * nodes as f64;
+    assert!(
+        sim.observables().contact_energy > 0.0,
+        "the support carries the block"
+    );
+    let half = heights.len() / 2;
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let drift = (mean(&heights[half..]) - mean(&heights[..half])).abs();
+    eprintln!(
+        "resting block: weight {w:.3} N, deepest node {:.4} Δx below the support surface, centre of mass drift {:.3e} Δx (start {:.4} mm)",
+        deepest / dx,
+        drift / dx,
+        z0 * 1e3
+    );
+    assert!(deepest < 0.05 * dx, "penetration {:.4} Δx", deepest / dx);
+    assert!(
+        drift < 0.02 * dx,
+        "centre of mass drifted {:.4} Δx",
+        drift / dx
+    );
+    sc.supports.clear();
+    let mut falling = Simulation::new(&sc, 2).unwrap();
+    falling.run(2000);
+    assert!(
+        z0 - z_cm(&falling) > 0.5 * dx,
+        "without the support the block falls"
+    );
+}

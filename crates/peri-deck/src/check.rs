@@ -10,6 +10,7 @@
 //! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
+//! | `support NAME` | `shape = half_space(point, normal)` or `box(min, max)`, `stiffness`; fixed, pushes nodes out |
 //! | `impactor NAME` | `shape = sphere(radius = …)`, `mass`, `position`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times) |
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
@@ -110,9 +111,10 @@ pub struct Override {
 }
 
 /// The block kinds peri knows.
-const BLOCKS: [&str; 13] = [
+const BLOCKS: [&str; 14] = [
     "material",
     "impactor",
+    "support",
     "body",
     "interface",
     "join",
@@ -215,6 +217,11 @@ pub fn check(
             sc.impactors.push(i);
             impactor_spans.push(b.span);
             impactor_names.push(name);
+        }
+    }
+    for b in get("support") {
+        if let Some(s) = c.support(b) {
+            sc.supports.push(s);
         }
     }
     for b in get("pre_crack") {
@@ -1113,6 +1120,52 @@ impl Checker<'_> {
             schedule,
         };
         Some((name, imp))
+    }
+
+    fn support(&mut self, b: &Block) -> Option<peri_core::Support> {
+        let l = self.labels(b, 1, "one name: `support NAME { … }`")?;
+        let mut f = self.fields(b, false);
+        let shape = match f.take("shape") {
+            Some(v) => match self.shape(&v)? {
+                Shape::HalfSpace { point, normal } => Some(peri_core::SupportShape::HalfSpace {
+                    point: point.into(),
+                    normal: normal.into(),
+                }),
+                Shape::Box { min, max } => Some(peri_core::SupportShape::Box {
+                    min: min.into(),
+                    max: max.into(),
+                }),
+                _ => {
+                    self.diags.push(
+                        Diagnostic::new(
+                            v.span,
+                            "a support is a `half_space(point, normal)` or a `box(min, max)`",
+                            "not a support shape",
+                        )
+                        .help("write e.g. `shape = half_space(point = (0, 0, 0), normal = z)`"),
+                    );
+                    None
+                }
+            },
+            None => {
+                self.missing(
+                    b,
+                    "shape",
+                    "e.g. `shape = half_space(point = (0, 0, 0), normal = z)`",
+                );
+                None
+            }
+        };
+        let stiffness = match f.take("stiffness") {
+            Some(v) => Some(self.positive(&v, Dim::STIFFNESS, "stiffness")?),
+            None => None,
+        };
+        self.finish(f, &["shape", "stiffness"]);
+        Some(peri_core::Support {
+            name: l[0].text.clone(),
+            shape: shape?,
+            stiffness,
+        })
     }
 
     fn pre_crack(&mut self, b: &Block) -> Option<PreCrack> {
