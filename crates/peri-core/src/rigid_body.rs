@@ -89,9 +89,9 @@ pub struct RigidState {
 }
 
 impl RigidState {
-    /// The force [N] on a node at `y` (zero outside the ball).
+    /// Penetration depth [m] and outward unit normal of a point inside the ball, if it is.
     #[inline]
-    pub fn push(&self, y: [f64; 4]) -> [f64; 3] {
+    pub fn penetration(&self, y: [f64; 4]) -> Option<(f64, [f64; 3])> {
         let d = [
             y[0] - self.position[0],
             y[1] - self.position[1],
@@ -99,11 +99,19 @@ impl RigidState {
         ];
         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         if r2 >= self.radius * self.radius || r2 == 0.0 {
-            return [0.0; 3];
+            return None;
         }
         let r = r2.sqrt();
-        let s = self.stiffness * (self.radius - r) / r;
-        [s * d[0], s * d[1], s * d[2]]
+        Some((self.radius - r, d.map(|c| c / r)))
+    }
+
+    /// The force [N] on a node at `y` (zero outside the ball).
+    #[inline]
+    pub fn push(&self, y: [f64; 4]) -> [f64; 3] {
+        match self.penetration(y) {
+            Some((p, n)) => n.map(|c| self.stiffness * p * c),
+            None => [0.0; 3],
+        }
     }
 
     /// Kinetic energy ½ m |v|² [J].

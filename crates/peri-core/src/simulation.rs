@@ -674,14 +674,7 @@ impl Simulation {
             let impactors: f64 = self
                 .rigid
                 .iter()
-                .map(|rb| {
-                    let d: f64 = (0..3)
-                        .map(|c| (y[c] - rb.position[c]).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    let p = (rb.radius - d).max(0.0);
-                    0.5 * rb.stiffness * p * p
-                })
+                .filter_map(|rb| rb.penetration(y).map(|(p, _)| 0.5 * rb.stiffness * p * p))
                 .sum();
             let supports: f64 = self
                 .supports

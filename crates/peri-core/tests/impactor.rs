@@ -165,7 +165,7 @@ fn bad_impactors_are_refused() {
     ));
 }
 
-/// The five-impact scenario of the next test.
+/// Five impacts of a 2 g ball at 15 m/s on a weak block fixed at its base.
 fn five_impacts() -> Scenario {
     let (n, h) = (14, 8);
     let top = h as f64 * 1e-3;
@@ -201,21 +201,7 @@ fn a_five_impact_schedule_records_falling_peak_acceleration() {
     // Seed example 2 in small: a ball strikes a weak block again and again. Each impact is
     // recorded; as damage accumulates the target softens, so the peak acceleration of the
     // ball falls (the seed reports about half after 125 impacts).
-    let (n, h) = (14, 8);
-    let top = h as f64 * 1e-3;
-    let mut imp = ball(0.002, 3e-3, [7e-3, 7e-3, top + 3.3e-3], [0.0, 0.0, -15.0]);
-    imp.schedule = Some(peri_core::Schedule::new(5));
-    let mut sc = target(n, h, Failure::CriticalStretch(2.5e-3), imp);
-    sc.boundary_conditions.push(BoundaryCondition::Fixed {
-        region: cuboid([-1.0; 3], [1.0, 1.0, 1e-3]),
-    });
-    sc.contact = Some(peri_core::ContactSettings::default());
-    let mut sim = Simulation::new(&sc, 2).unwrap();
-    let mut steps = 0;
-    while !sim.schedules_finished() && steps < 40_000 {
-        sim.run(50);
-        steps += 50;
-    }
+    let sim = run_schedule(2);
     let r = sim.impact_records();
     for x in r {
         eprintln!(
