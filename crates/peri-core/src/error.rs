@@ -116,6 +116,14 @@ pub enum CoreError {
         /// How many nodes it holds.
         nodes: usize,
     },
+    /// A rigid body that cannot be used as given.
+    #[error("{what}: {why}")]
+    BadRigidBody {
+        /// The rigid body, e.g. "impactor `hammer`".
+        what: String,
+        /// What is wrong, with the fix.
+        why: &'static str,
+    },
     /// The worker threads could not be started.
     #[error("cannot start {threads} worker threads (0 = one per core): {reason}; ask for fewer")]
     ThreadPool {

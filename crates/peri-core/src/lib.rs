@@ -11,7 +11,8 @@
 //! - [`material`], `pmb`: bond properties per material pair and the PMB force.
 //! - `velocity_verlet`, [`boundary`]: time integration and boundary conditions.
 //! - [`short_range_contact`]: repulsion between nodes without a live bond.
-//! - [`rigid_body`]: rigid impactors pushing nodes by penalty contact.
+//! - [`rigid_body`]: rigid impactors, supports and indenters pushing nodes by penalty
+//!   contact; [`impact_schedule`]: repeated impacts.
 //! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
 //!
 //! Units are SI throughout ([`units`]).
@@ -40,7 +41,9 @@ pub use geometry::{Shape, Vec3};
 pub use impact_schedule::{ImpactRecord, Schedule};
 pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
 pub use nodes::Nodes;
-pub use rigid_body::{Impactor, RigidShape, RigidState, Support, SupportShape};
+pub use rigid_body::{
+    Impactor, Indenter, IndenterState, RigidShape, RigidState, Support, Waypoint,
+};
 pub use scenario::{Body, NodeSource, Scenario, Timestep};
 pub use short_range_contact::ContactSettings;
 pub use simulation::{Held, Observables, Simulation};

@@ -66,8 +66,8 @@ pub(crate) struct Family<'a> {
 const LANES: usize = 8;
 
 /// Force density [N/m³] on a node at `yi` from its family, breaking bonds past their
-/// threshold; returns the force and the least stretch of the bonds still alive
-/// (0 when none is).
+/// threshold; returns the force, the least stretch of the bonds still alive (0 when none
+/// is) and whether a bond broke now.
 #[inline]
 pub(crate) fn family_force(
     yi: [f64; 4],
@@ -76,7 +76,7 @@ pub(crate) fn family_force(
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
-) -> ([f64; 3], f64) {
+) -> ([f64; 3], f64, bool) {
     let n = fam.neighbour.len();
     let (nb, il, wt, pr) = (
         &fam.neighbour[..n],
@@ -88,6 +88,7 @@ pub(crate) fn family_force(
     let mut fy = [0.0; LANES];
     let mut fz = [0.0; LANES];
     let mut s_min = [f64::INFINITY; LANES];
+    let mut broke = false;
     let lower = k.lowest;
     let full = n / LANES * LANES;
     let mut base = 0;
@@ -126,6 +127,7 @@ pub(crate) fn family_force(
                 {
                     wt[b] = 0;
                     w[l] = 0.0;
+                    broke = true;
                 }
             }
         }
@@ -155,6 +157,7 @@ pub(crate) fn family_force(
         let p = pr[b] as usize;
         if s > lower && breaks(s, p, s_min_i, j, s_min_prev, k) {
             wt[b] = 0;
+            broke = true;
             continue;
         }
         let f = k.c_scaled[p] * s * wt[b] as f64 * yj[3] / r;
@@ -166,7 +169,7 @@ pub(crate) fn family_force(
     let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
     let s_min = s_min.iter().cloned().fold(f64::INFINITY, f64::min);
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    ([sum(fx), sum(fy), sum(fz)], s_min)
+    ([sum(fx), sum(fy), sum(fz)], s_min, broke)
 }
 
 /// The exact test: `s > min(s0_i, s0_j)` with `s0 = s00 − α s_min` of the bond's pair.

@@ -87,6 +87,8 @@ pub struct Scenario {
     pub impactors: Vec<crate::rigid_body::Impactor>,
     /// Fixed rigid supports.
     pub supports: Vec<crate::rigid_body::Support>,
+    /// Rigid bodies moved along a prescribed path.
+    pub indenters: Vec<crate::rigid_body::Indenter>,
     /// Short-range contact between nodes not joined by a live bond (crack faces,
     /// fragments, separate bodies); `None` switches it off.
     pub contact: Option<crate::short_range_contact::ContactSettings>,

@@ -7,18 +7,24 @@
 //!
 //! Candidates come from a Verlet list built on the neighbour grid in the current
 //! configuration with a skin: every pair closer than `max d + skin` at the last build.
-//! The list stays valid until some node has moved half a skin, then it is rebuilt into
-//! buffers reserved at the start (48 candidates a node, and every cell the grid can
-//! use), so rebuilds allocate only if a node gathers more than 48 close neighbours. The
-//! list is stored from both ends, like the bond families, so the force is a gather.
+//! The list stays valid until some node has moved half a skin, then it is rebuilt, chunk
+//! by chunk in parallel, into buffers reserved at the start (48 candidates a node), so
+//! rebuilds allocate only if a node gathers more than 48 close neighbours.
+//!
+//! Each node's candidates are stored in two runs: those without a live bond at the last
+//! build, then those with one (and the bond's place in the node's family). Inside an
+//! intact body every candidate is bonded, so the second run is read only for a node that
+//! has lost a bond since the last build: contact costs next to nothing until things break.
+
+use std::ops::Range;
+use std::sync::Mutex;
+
+use rayon::prelude::*;
 
 use crate::bond_family::BondFamilies;
 use crate::material::{pair_index, PairProperties};
 use crate::neighbour_grid::NeighbourGrid;
 use crate::nodes::Nodes;
-
-/// "No bond" in [`ShortRangeContact::bond`].
-const NO_BOND: u32 = u32::MAX;
 
 /// Contact settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,27 +44,65 @@ impl Default for ContactSettings {
     }
 }
 
-/// The contact pair list and what rebuilding it needs.
+/// The candidates of one chunk of owned nodes, CSR by node of the chunk.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct ShortRangeContact {
-    grid: NeighbourGrid,
-    /// CSR over owned nodes.
+pub(crate) struct ChunkList {
+    /// Start of each node's candidates; one more entry than nodes.
     offsets: Vec<u32>,
+    /// Start of each node's bonded candidates, between its two offsets.
+    bonded: Vec<u32>,
     neighbour: Vec<u32>,
     /// d_ij [m].
     distance: Vec<f32>,
-    /// The bond end of i whose far end is j, or [`NO_BOND`].
+    /// For a bonded candidate, the bond's place in node i's family.
     bond: Vec<u32>,
-    /// c_s/δ of the pair [N/m⁷].
-    coefficient: Vec<f64>,
     pair: Vec<u8>,
-    /// Current positions at the last build [m].
+}
+
+/// `stamp_bond` of a neighbour whose bond is broken.
+const NO_BOND: u32 = u32::MAX;
+
+/// One candidate, as stored.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    neighbour: u32,
+    distance: f32,
+    bond: u32,
+    pair: u8,
+}
+
+impl ChunkList {
+    fn push(&mut self, c: Candidate) {
+        self.neighbour.push(c.neighbour);
+        self.distance.push(c.distance);
+        self.bond.push(c.bond);
+        self.pair.push(c.pair);
+    }
+}
+
+/// Rebuild scratch of one worker thread.
+#[derive(Debug, Default)]
+struct Scratch {
+    /// `stamp[j] == i` when j is in i's family, at place `stamp_bond[j]`.
+    stamp: Vec<u32>,
+    stamp_bond: Vec<u32>,
+    /// The bonded candidates of the node being built.
+    bonded: Vec<Candidate>,
+}
+
+/// The contact pair list and what rebuilding it needs.
+#[derive(Debug, Default)]
+pub(crate) struct ShortRangeContact {
+    grid: NeighbourGrid,
+    lists: Vec<ChunkList>,
+    scratch: Vec<Mutex<Scratch>>,
+    /// c_s/δ of each pair [N/m⁷].
+    coefficient: Vec<f64>,
+    /// Current positions of the owned nodes at the last build [m].
     built_at: Vec<[f64; 3]>,
     reach: f64,
     skin: f64,
     n_classes: usize,
-    stamp: Vec<u32>,
-    stamp_bond: Vec<u32>,
     /// Rebuilds so far.
     pub rebuilds: u64,
 }
@@ -69,144 +113,258 @@ impl ShortRangeContact {
         pairs: &[PairProperties],
         n_classes: usize,
         s: ContactSettings,
+        chunks: &[Range<usize>],
+        threads: usize,
     ) -> Self {
         let max_h = nodes.state.iter().map(|y| y[3].cbrt()).fold(0.0, f64::max);
         let n = nodes.len();
-        let mut c = Self {
+        // Room for ~48 candidates a node (about 27 within 1.85 spacings on an undeformed
+        // lattice), so that rebuilds under compression rarely need to grow the lists.
+        let lists = chunks
+            .iter()
+            .map(|r| {
+                let m = 48 * r.len();
+                ChunkList {
+                    offsets: Vec::with_capacity(r.len() + 1),
+                    bonded: Vec::with_capacity(r.len()),
+                    neighbour: Vec::with_capacity(m),
+                    distance: Vec::with_capacity(m),
+                    bond: Vec::with_capacity(m),
+                    pair: Vec::with_capacity(m),
+                }
+            })
+            .collect();
+        let scratch = (0..threads.max(1))
+            .map(|_| {
+                Mutex::new(Scratch {
+                    stamp: vec![u32::MAX; n],
+                    stamp_bond: vec![0; n],
+                    bonded: Vec::with_capacity(256),
+                })
+            })
+            .collect();
+        Self {
+            grid: NeighbourGrid::with_capacity(n),
+            lists,
+            scratch,
             coefficient: pairs
                 .iter()
                 .map(|p| s.stiffness_factor * p.micromodulus / p.horizon)
                 .collect(),
+            built_at: Vec::with_capacity(nodes.n_owned),
             reach: 1.35 * max_h,
             skin: s.skin * max_h,
             n_classes,
-            stamp: vec![u32::MAX; n],
-            stamp_bond: vec![NO_BOND; n],
-            grid: NeighbourGrid::with_capacity(n),
-            ..Default::default()
-        };
-        c.offsets.reserve(nodes.n_owned + 1);
-        // Room for ~48 candidates a node (about 27 within 1.85 spacings on an undeformed
-        // lattice), so that rebuilds under compression rarely need to grow the list.
-        let guess = 48 * nodes.n_owned;
-        c.neighbour.reserve(guess);
-        c.distance.reserve(guess);
-        c.bond.reserve(guess);
-        c.pair.reserve(guess);
-        c.built_at.reserve(n);
-        c
+            rebuilds: 0,
+        }
     }
 
-    /// Whether some node moved more than half a skin since the last build.
-    pub fn stale(&self, nodes: &Nodes) -> bool {
-        if self.built_at.len() != nodes.len() {
+    /// Whether some owned node moved more than half a skin since the last build (ghosts
+    /// move with their owners).
+    pub fn stale(&self, nodes: &Nodes, chunks: &[Range<usize>]) -> bool {
+        if self.built_at.len() != nodes.n_owned {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin;
-        nodes.state.iter().zip(&self.built_at).any(|(y, b)| {
-            let d = [y[0] - b[0], y[1] - b[1], y[2] - b[2]];
-            d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit
+        chunks.par_iter().any(|r| {
+            r.clone().any(|i| {
+                let (y, b) = (nodes.state[i], self.built_at[i]);
+                let d = [y[0] - b[0], y[1] - b[1], y[2] - b[2]];
+                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit
+            })
         })
     }
 
-    /// Rebuilds the pair list in the current configuration.
-    pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies) {
-        let n = nodes.len();
+    /// Rebuilds the candidate lists in the current configuration; bonds broken by now
+    /// count as absent.
+    pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies, chunks: &[Range<usize>]) {
         let radius = self.reach + self.skin;
         self.grid.rebuild(
-            n,
+            nodes.len(),
             |i| [nodes.state[i][0], nodes.state[i][1], nodes.state[i][2]],
             radius,
         );
-        self.offsets.clear();
-        self.neighbour.clear();
-        self.distance.clear();
-        self.bond.clear();
-        self.pair.clear();
-        self.offsets.push(0);
-        let r2 = radius * radius;
-        for i in 0..nodes.n_owned {
-            for k in bonds.range(i) {
-                let j = bonds.neighbour[k] as usize;
-                self.stamp[j] = i as u32;
-                self.stamp_bond[j] = k as u32;
-            }
-            let yi = nodes.state[i];
-            let (xi, hi) = (nodes.reference[i], yi[3].cbrt());
-            let (grid, stamp, stamp_bond) = (&self.grid, &self.stamp, &self.stamp_bond);
-            let (neighbour, distance, bond, pair) = (
-                &mut self.neighbour,
-                &mut self.distance,
-                &mut self.bond,
-                &mut self.pair,
+        let (grid, scratch, n_classes) = (&self.grid, &self.scratch, self.n_classes);
+        self.lists.par_iter_mut().zip(chunks).for_each(|(list, r)| {
+            let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+            // Each thread takes its own scratch, so the lock is never contended.
+            let mut guard = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
+            build_chunk(
+                list,
+                r.clone(),
+                nodes,
+                bonds,
+                grid,
+                radius,
+                n_classes,
+                &mut guard,
             );
-            grid.for_each_in_ball([yi[0], yi[1], yi[2]], radius, |j| {
-                let ju = j as usize;
-                if ju == i {
-                    return;
-                }
-                let yj = nodes.state[ju];
-                let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
-                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > r2 {
-                    return;
-                }
-                let xj = nodes.reference[ju];
-                let xi_len =
-                    ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
-                        .sqrt();
-                let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + yj[3].cbrt()));
-                neighbour.push(j);
-                distance.push(dij as f32);
-                bond.push(if stamp[ju] == i as u32 {
-                    stamp_bond[ju]
-                } else {
-                    NO_BOND
-                });
-                pair.push(pair_index(
-                    nodes.class[i] as usize,
-                    nodes.class[ju] as usize,
-                    self.n_classes,
-                ) as u8);
-            });
-            self.offsets.push(self.neighbour.len() as u32);
-        }
-        // (Stamps need no reset: stamp[j] == i only ever for j in i's family, which is fixed.)
+        });
         self.built_at.clear();
-        self.built_at
-            .extend(nodes.state.iter().map(|y| [y[0], y[1], y[2]]));
+        self.built_at.extend(
+            nodes.state[..nodes.n_owned]
+                .iter()
+                .map(|y| [y[0], y[1], y[2]]),
+        );
         self.rebuilds += 1;
     }
 
-    /// Contact force density [N/m³] on owned node `i` at `yi`; `weight` holds node i's
-    /// bond weights (a live bond suppresses contact between its ends), indexed from
-    /// `weight_base`.
+    /// The candidate list of chunk `c`.
     #[inline]
-    pub fn force(
+    pub fn list(&self, c: usize) -> &ChunkList {
+        &self.lists[c]
+    }
+
+    /// Visits the active contacts of node `li` of `list` (at `yi`): calls `f(j, overlap
+    /// d − r [m], coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`. `weight` holds node i's
+    /// bond weights; `broke` says whether it lost a bond since the last build (else its
+    /// bonded candidates are skipped unread).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn for_each_active(
         &self,
-        i: usize,
+        list: &ChunkList,
+        li: usize,
         yi: [f64; 4],
         state: &[[f64; 4]],
         weight: &[u16],
-        weight_base: usize,
-    ) -> [f64; 3] {
-        let mut f = [0.0; 3];
-        for k in self.offsets[i] as usize..self.offsets[i + 1] as usize {
-            let b = self.bond[k];
-            if b != NO_BOND && weight[b as usize - weight_base] != 0 {
+        broke: bool,
+        mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
+    ) {
+        let a = list.offsets[li] as usize;
+        let m = list.bonded[li] as usize;
+        let e = if broke {
+            list.offsets[li + 1] as usize
+        } else {
+            m
+        };
+        for k in a..e {
+            if k >= m && weight[list.bond[k] as usize] != 0 {
                 continue;
             }
-            let yj = state[self.neighbour[k] as usize];
+            let j = list.neighbour[k] as usize;
+            let yj = state[j];
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let dij = self.distance[k] as f64;
+            let dij = list.distance[k] as f64;
             if r >= dij || r == 0.0 {
                 continue;
             }
-            let s = -self.coefficient[self.pair[k] as usize] * (dij - r) * yj[3] / r;
-            for c in 0..3 {
-                f[c] += s * d[c];
-            }
+            f(j, dij - r, self.coefficient[list.pair[k] as usize], d, r);
         }
+    }
+
+    /// Contact force density [N/m³] on node `li` of `list` at `yi` (see
+    /// [`Self::for_each_active`] for `weight` and `broke`).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn force(
+        &self,
+        list: &ChunkList,
+        li: usize,
+        yi: [f64; 4],
+        state: &[[f64; 4]],
+        weight: &[u16],
+        broke: bool,
+    ) -> [f64; 3] {
+        let mut f = [0.0; 3];
+        self.for_each_active(list, li, yi, state, weight, broke, |j, o, c, d, r| {
+            let s = -c * o * state[j][3] / r;
+            for k in 0..3 {
+                f[k] += s * d[k];
+            }
+        });
         f
     }
+
+    /// Σ_j ½ (c_s/δ) (d_ij − r)² V_j [J/m³] over node `li`'s active contacts: times V_i and
+    /// halved (each pair is seen from both ends), node i's share of the contact energy.
+    pub fn energy_density(
+        &self,
+        list: &ChunkList,
+        li: usize,
+        yi: [f64; 4],
+        state: &[[f64; 4]],
+        weight: &[u16],
+    ) -> f64 {
+        let mut e = 0.0;
+        self.for_each_active(list, li, yi, state, weight, true, |j, o, c, _, _| {
+            e += 0.5 * c * o * o * state[j][3];
+        });
+        e
+    }
+}
+
+/// Builds one chunk's list: for each node, its unbonded candidates, then its bonded ones.
+#[allow(clippy::too_many_arguments)]
+fn build_chunk(
+    list: &mut ChunkList,
+    r: Range<usize>,
+    nodes: &Nodes,
+    bonds: &BondFamilies,
+    grid: &NeighbourGrid,
+    radius: f64,
+    n_classes: usize,
+    s: &mut Scratch,
+) {
+    list.offsets.clear();
+    list.bonded.clear();
+    list.neighbour.clear();
+    list.distance.clear();
+    list.bond.clear();
+    list.pair.clear();
+    list.offsets.push(0);
+    let r2 = radius * radius;
+    for i in r {
+        let base = bonds.offsets[i] as usize;
+        for k in bonds.range(i) {
+            let j = bonds.neighbour[k] as usize;
+            s.stamp[j] = i as u32;
+            // A broken bond is as good as none.
+            s.stamp_bond[j] = if bonds.weight[k] != 0 {
+                (k - base) as u32
+            } else {
+                NO_BOND
+            };
+        }
+        let yi = nodes.state[i];
+        let (xi, hi) = (nodes.reference[i], yi[3].cbrt());
+        s.bonded.clear();
+        let (stamp, stamp_bond, bonded) = (&s.stamp, &s.stamp_bond, &mut s.bonded);
+        grid.for_each_in_ball([yi[0], yi[1], yi[2]], radius, |j| {
+            let ju = j as usize;
+            if ju == i {
+                return;
+            }
+            let yj = nodes.state[ju];
+            let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > r2 {
+                return;
+            }
+            let xj = nodes.reference[ju];
+            let xi_len =
+                ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
+                    .sqrt();
+            let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + yj[3].cbrt()));
+            let c = Candidate {
+                neighbour: j,
+                distance: dij as f32,
+                bond: stamp_bond[ju],
+                pair: pair_index(nodes.class[i] as usize, nodes.class[ju] as usize, n_classes)
+                    as u8,
+            };
+            if stamp[ju] == i as u32 && stamp_bond[ju] != NO_BOND {
+                bonded.push(c);
+            } else {
+                list.push(c);
+            }
+        });
+        list.bonded.push(list.neighbour.len() as u32);
+        for &c in s.bonded.iter() {
+            list.push(c);
+        }
+        list.offsets.push(list.neighbour.len() as u32);
+    }
+    // (Stamps need no reset: stamp[j] == i only ever for j in i's family, which is fixed,
+    // and the thread that builds node i stamps all of its family first.)
 }

@@ -20,7 +20,7 @@ use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffne
 use crate::nodes::Nodes;
 use crate::partial_volume::lattice_calibration;
 use crate::pmb::{family_force, Family, PairKernel};
-use crate::rigid_body::{RigidShape, RigidState, SupportState};
+use crate::rigid_body::{IndenterState, RigidState, SupportState};
 use crate::scenario::{NodeSource, Scenario, Timestep};
 use crate::short_range_contact::ShortRangeContact;
 use crate::velocity_verlet;
@@ -54,7 +54,8 @@ pub struct Observables {
     pub momentum: [f64; 3],
     /// Kinetic energy of the impactors [J].
     pub rigid_kinetic_energy: f64,
-    /// Energy stored in impactor and support penalty contact, Σ K p²/2 [J].
+    /// Energy stored in contact: node–node (Σ over pairs ½ (c_s/δ) (d − r)² V_i V_j),
+    /// impactors and supports (Σ K p²/2) and indenters (Σ K p³/3) [J].
     pub contact_energy: f64,
     /// Broken bond ends (each broken bond counts twice).
     pub broken_bond_ends: u64,
@@ -81,11 +82,12 @@ pub struct Simulation {
     warnings: Vec<String>,
     family_build_s: f64,
     contact: Option<ShortRangeContact>,
-    /// Contact force density per owned node [N/m³] (node–node and impactors); zeros when
-    /// there is no contact.
-    contact_force: Vec<[f64; 3]>,
+    /// Per owned node: whether it lost a bond since the contact list was last built.
+    broke: Vec<bool>,
     rigid: Vec<RigidState>,
-    /// Reaction on each impactor from each chunk [N], summed in chunk order.
+    indenters: Vec<IndenterState>,
+    /// Reaction on each impactor, then each indenter, from each chunk [N], summed in
+    /// chunk order.
     chunk_reaction: Vec<[f64; 3]>,
     trackers: Vec<Tracker>,
     records: Vec<ImpactRecord>,
@@ -221,17 +223,26 @@ impl Simulation {
             warnings: Vec::new(),
             family_build_s,
             contact: None,
-            contact_force: vec![[0.0; 3]; n],
+            broke: vec![false; n],
             rigid: Vec::new(),
+            indenters: Vec::new(),
             chunk_reaction: Vec::new(),
             trackers: Vec::new(),
             records: Vec::new(),
             supports: Vec::new(),
             pool,
         };
-        sim.contact = sc
-            .contact
-            .map(|s| ShortRangeContact::new(&sim.nodes, &sim.pairs, classes.len(), s));
+        let threads = sim.pool.current_num_threads();
+        sim.contact = sc.contact.map(|s| {
+            ShortRangeContact::new(
+                &sim.nodes,
+                &sim.pairs,
+                classes.len(),
+                s,
+                &sim.chunks,
+                threads,
+            )
+        });
         sim.stable_dt = sim.estimate_stable_dt();
         sim.rigid = sim.rigid_states(sc)?;
         let k_default = sim.default_penalty();
@@ -240,7 +251,23 @@ impl Simulation {
             .iter()
             .map(|s| s.validate().map(|_| SupportState::new(s, k_default)))
             .collect::<Result<_>>()?;
-        sim.chunk_reaction = vec![[0.0; 3]; sim.chunks.len() * sim.rigid.len()];
+        // K p² with K = (linear default)/h: the same tangent stiffness at p = h/2.
+        let h_max = sim
+            .nodes
+            .state
+            .iter()
+            .map(|y| y[3].cbrt())
+            .fold(0.0, f64::max);
+        sim.indenters = sc
+            .indenters
+            .iter()
+            .map(|ind| {
+                ind.validate()
+                    .map(|_| IndenterState::new(ind, k_default / h_max, 0.0))
+            })
+            .collect::<Result<_>>()?;
+        let bodies = sim.rigid.len() + sim.indenters.len();
+        sim.chunk_reaction = vec![[0.0; 3]; sim.chunks.len() * bodies];
         sim.trackers = sc
             .impactors
             .iter()
@@ -299,16 +326,7 @@ impl Simulation {
             .iter()
             .map(|imp| {
                 imp.validate()?;
-                let RigidShape::Sphere { radius } = imp.shape;
-                let state = RigidState {
-                    position: imp.position,
-                    velocity: imp.velocity,
-                    acceleration: [0.0; 3],
-                    force: [0.0; 3],
-                    mass: imp.mass,
-                    radius,
-                    stiffness: imp.stiffness.unwrap_or(k_default),
-                };
+                let state = RigidState::new(imp, k_default);
                 let inside = (0..n)
                     .filter(|&i| state.push(self.nodes.state[i]) != [0.0; 3])
                     .count();
@@ -382,6 +400,9 @@ impl Simulation {
             let (st, ve) = unsafe { (st.slice(r.clone()), ve.slice(r.clone())) };
             velocity_verlet::kick_drift(dt, st, ve, &acc[r.clone()], &con[r.clone()], held);
         });
+        for ind in &mut self.indenters {
+            ind.move_to(self.time + dt);
+        }
         self.force_pass(true);
         for rb in &mut self.rigid {
             for c in 0..3 {
@@ -394,9 +415,19 @@ impl Simulation {
     }
 
     /// Forces at the current positions → accelerations; with `kick`, the second half kick.
+    ///
+    /// One pass over the nodes: each node's bond force (breaking bonds past their
+    /// threshold), then its contact force — node–node with the bonds as they are after this
+    /// step's breaks at its own end, which both ends of a bond see alike — and the pushes
+    /// of the rigid bodies, whose reactions each chunk sums for itself.
     fn force_pass(&mut self, kick: bool) {
         self.nodes.update_ghost_positions();
-        self.contact_pass();
+        if let Some(c) = &mut self.contact {
+            if c.stale(&self.nodes, &self.chunks) {
+                c.rebuild(&self.nodes, &self.bonds, &self.chunks);
+                self.broke.iter_mut().for_each(|b| *b = false);
+            }
+        }
         let half_dt = 0.5 * self.dt;
         let Nodes {
             state,
@@ -419,41 +450,85 @@ impl Simulation {
         let (ve, ac) = (Disjoint::new(velocity), Disjoint::new(acceleration));
         let s_next = Disjoint::new(&mut self.s_min_next);
         let cmax = Disjoint::new(&mut self.chunk_max);
+        let broke = Disjoint::new(&mut self.broke);
+        let reaction = Disjoint::new(&mut self.chunk_reaction);
         let (state, density, body_force, constraint, s_prev) =
             (&*state, &*density, &*body_force, &*constraint, &*s_min);
-        let (kernel, held, contact_force) = (&self.kernel, &self.held, &self.contact_force);
+        let (kernel, held) = (&self.kernel, &self.held);
+        let (contact, rigid, supports, indenters) = (
+            self.contact.as_ref(),
+            &self.rigid,
+            &self.supports,
+            &self.indenters,
+        );
+        let nr = rigid.len() + indenters.len();
+        let any_rigid = nr > 0 || !supports.is_empty();
         self.chunks.par_iter().enumerate().for_each(|(c, r)| {
             let b0 = off[r.start] as usize;
             let b1 = off[r.end] as usize;
             // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task
-            // touches them, and chunk c alone writes chunk_max[c].
-            let (w, ve, ac, sn, cm) = unsafe {
+            // touches them, and chunk c alone writes chunk_max[c] and its reactions
+            // c·nr..(c+1)·nr.
+            let (w, ve, ac, sn, cm, br, re) = unsafe {
                 (
                     weight.slice(b0..b1),
                     ve.slice(r.clone()),
                     ac.slice(r.clone()),
                     s_next.slice(r.clone()),
                     cmax.slice(c..c + 1),
+                    broke.slice(r.clone()),
+                    reaction.slice(c * nr..(c + 1) * nr),
                 )
             };
+            re.iter_mut().for_each(|x| *x = [0.0; 3]);
+            let list = contact.map(|ct| ct.list(c));
             let mut m = f64::NEG_INFINITY;
             for (li, i) in r.clone().enumerate() {
                 let (a, b) = (off[i] as usize, off[i + 1] as usize);
+                let wi = &mut w[a - b0..b - b0];
                 let fam = Family {
                     neighbour: &nbr[a..b],
                     inv_length: &il[a..b],
-                    weight: &mut w[a - b0..b - b0],
+                    weight: wi,
                     pair: &pair[a..b],
                 };
-                let (f, smin) = family_force(state[i], s_prev[i], fam, state, s_prev, kernel);
+                let yi = state[i];
+                let (mut f, smin, broke_now) =
+                    family_force(yi, s_prev[i], fam, state, s_prev, kernel);
                 sn[li] = smin;
                 m = m.max(smin);
+                br[li] |= broke_now;
+                if let (Some(ct), Some(list)) = (contact, list) {
+                    let cf = ct.force(list, li, yi, state, &w[a - b0..b - b0], br[li]);
+                    for k in 0..3 {
+                        f[k] += cf[k];
+                    }
+                }
+                if any_rigid {
+                    let inv_v = 1.0 / yi[3];
+                    let pushes = rigid
+                        .iter()
+                        .map(|rb| rb.push(yi))
+                        .chain(indenters.iter().map(|ind| ind.push(yi)));
+                    for (k, p) in pushes.enumerate() {
+                        for d in 0..3 {
+                            f[d] += p[d] * inv_v;
+                            re[k][d] -= p[d];
+                        }
+                    }
+                    for s in supports {
+                        let p = s.push(yi);
+                        for d in 0..3 {
+                            f[d] += p[d] * inv_v;
+                        }
+                    }
+                }
                 let inv_rho = 1.0 / density[i];
-                let (bf, cf) = (body_force[i], contact_force[i]);
+                let bf = body_force[i];
                 let acc = [
-                    (f[0] + cf[0] + bf[0]) * inv_rho,
-                    (f[1] + cf[1] + bf[1]) * inv_rho,
-                    (f[2] + cf[2] + bf[2]) * inv_rho,
+                    (f[0] + bf[0]) * inv_rho,
+                    (f[1] + bf[1]) * inv_rho,
+                    (f[2] + bf[2]) * inv_rho,
                 ];
                 ac[li] = acc;
                 if kick {
@@ -470,6 +545,26 @@ impl Simulation {
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
         self.kernel.set_bounds(max_s_min);
+        self.sum_reactions();
+    }
+
+    /// Adds the chunks' reactions on each impactor and indenter, in chunk order.
+    fn sum_reactions(&mut self) {
+        let nr = self.rigid.len() + self.indenters.len();
+        for k in 0..nr {
+            let mut total = [0.0; 3];
+            for ci in 0..self.chunks.len() {
+                for d in 0..3 {
+                    total[d] += self.chunk_reaction[ci * nr + k][d];
+                }
+            }
+            if let Some(rb) = self.rigid.get_mut(k) {
+                rb.force = total;
+                rb.acceleration = total.map(|x| x / rb.mass);
+            } else {
+                self.indenters[k - self.rigid.len()].force = total;
+            }
+        }
     }
 
     /// Ends impacts that are over, records them, and puts repeating impactors back.
@@ -494,66 +589,6 @@ impl Simulation {
                 mean_damage: o.mean_damage,
                 max_damage: o.max_damage,
             });
-        }
-    }
-
-    /// Contact force densities [N/m³] at the current positions, with the bonds as they
-    /// were after the previous step (so contact between the ends of a bond that breaks
-    /// now begins one step later, the same at both ends).
-    fn contact_pass(&mut self) {
-        if self.contact.is_none() && self.rigid.is_empty() && self.supports.is_empty() {
-            return;
-        }
-        if let Some(c) = &mut self.contact {
-            if c.stale(&self.nodes) {
-                c.rebuild(&self.nodes, &self.bonds);
-            }
-        }
-        let contact = self.contact.as_ref();
-        let (state, weight, rigid, supports) = (
-            &self.nodes.state,
-            &self.bonds.weight,
-            &self.rigid,
-            &self.supports,
-        );
-        let nr = rigid.len();
-        let out = Disjoint::new(&mut self.contact_force);
-        let reaction = Disjoint::new(&mut self.chunk_reaction);
-        self.chunks.par_iter().enumerate().for_each(|(ci, r)| {
-            // SAFETY: chunks are disjoint node ranges, and chunk ci alone writes its
-            // impactor reactions ci·nr..(ci+1)·nr.
-            let (out, reaction) =
-                unsafe { (out.slice(r.clone()), reaction.slice(ci * nr..(ci + 1) * nr)) };
-            reaction.iter_mut().for_each(|x| *x = [0.0; 3]);
-            for (li, i) in r.clone().enumerate() {
-                let mut f = contact.map_or([0.0; 3], |c| c.force(i, state[i], state, weight, 0));
-                let inv_v = 1.0 / state[i][3];
-                for (k, rb) in rigid.iter().enumerate() {
-                    let p = rb.push(state[i]);
-                    for c in 0..3 {
-                        f[c] += p[c] * inv_v;
-                        reaction[k][c] -= p[c];
-                    }
-                }
-                for s in supports {
-                    let p = s.push(state[i]);
-                    for c in 0..3 {
-                        f[c] += p[c] * inv_v;
-                    }
-                }
-                out[li] = f;
-            }
-        });
-        for k in 0..nr {
-            let mut total = [0.0; 3];
-            for ci in 0..self.chunks.len() {
-                for c in 0..3 {
-                    total[c] += self.chunk_reaction[ci * nr + k][c];
-                }
-            }
-            let rb = &mut self.rigid[k];
-            rb.force = total;
-            rb.acceleration = total.map(|x| x / rb.mass);
         }
     }
 
@@ -681,8 +716,14 @@ impl Simulation {
                 .iter()
                 .filter_map(|s| s.penetration(y).map(|(p, _)| 0.5 * s.stiffness * p * p))
                 .sum();
-            [impactors + supports]
+            let indenters: f64 = self
+                .indenters
+                .iter()
+                .filter_map(|d| d.penetration(y).map(|(p, _)| d.stiffness * p * p * p / 3.0))
+                .sum();
+            [impactors + supports + indenters]
         });
+        let contact_energy = contact_energy + self.node_contact_energy();
         Observables {
             time: self.time,
             step: self.step,
@@ -695,6 +736,31 @@ impl Simulation {
             mean_damage: dsum / n as f64,
             max_damage,
         }
+    }
+
+    /// Energy in node–node contact [J], Σ over pairs ½ (c_s/δ) (d − r)² V_i V_j, summed
+    /// chunk by chunk in chunk order.
+    fn node_contact_energy(&self) -> f64 {
+        let Some(ct) = &self.contact else {
+            return 0.0;
+        };
+        let (st, b) = (&self.nodes.state, &self.bonds);
+        let parts: Vec<f64> = self.pool.install(|| {
+            self.chunks
+                .par_iter()
+                .enumerate()
+                .map(|(c, r)| {
+                    r.clone()
+                        .enumerate()
+                        .map(|(li, i)| {
+                            let w = &b.weight[b.range(i)];
+                            0.5 * st[i][3] * ct.energy_density(ct.list(c), li, st[i], st, w)
+                        })
+                        .sum::<f64>()
+                })
+                .collect()
+        });
+        parts.iter().sum()
     }
 
     /// The node arrays.
@@ -777,6 +843,11 @@ impl Simulation {
     /// The impactors now.
     pub fn impactors(&self) -> &[RigidState] {
         &self.rigid
+    }
+
+    /// The indenters now, with their reactions.
+    pub fn indenters(&self) -> &[IndenterState] {
+        &self.indenters
     }
 
     /// How often the contact pair list was rebuilt (0 with contact off).

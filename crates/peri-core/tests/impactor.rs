@@ -32,37 +32,63 @@ fn total_energy(sim: &Simulation) -> f64 {
 }
 
 #[test]
-fn a_ball_hitting_a_free_block_conserves_momentum() {
+fn impactors_of_every_shape_hitting_a_free_block_conserve_momentum() {
     // Law: the impactor takes minus the sum of the forces it puts on nodes, so total
     // momentum is constant; tolerance 1e-10 relative (the issue's), round-off in fact.
+    // A ball, a cylinder lying along x (so it strikes with its side) and a box tilted by
+    // nothing but striking with a face, each at 40 m/s, oblique so all components move.
     let (n, h) = (12, 8);
     let top = h as f64 * 1e-3;
-    let sc = target(
-        n,
-        h,
-        Failure::CriticalStretch(1e-3),
-        ball(0.02, 4e-3, [6e-3, 6e-3, top + 4.2e-3], [0.0, 0.0, -40.0]),
-    );
-    let mut sim = Simulation::new(&sc, 2).unwrap();
-    let p0 = sim.observables().momentum;
-    let scale = 0.02 * 40.0;
-    let mut touched = false;
-    for _ in 0..60 {
-        sim.run(5);
-        touched |= sim.impactors()[0].force[2] != 0.0;
+    let shapes = [
+        (RigidShape::Sphere { radius: 4e-3 }, 4e-3),
+        (
+            RigidShape::Cylinder {
+                radius: 3e-3,
+                length: 8e-3,
+                axis: [1.0, 0.0, 0.0],
+            },
+            3e-3,
+        ),
+        (
+            RigidShape::Box {
+                size: [5e-3, 5e-3, 4e-3],
+            },
+            2e-3,
+        ),
+    ];
+    for (shape, half_height) in shapes {
+        let mut imp = ball(
+            0.02,
+            1.0,
+            [6e-3, 6e-3, top + half_height + 0.2e-3],
+            [3.0, -2.0, -40.0],
+        );
+        imp.shape = shape;
+        let sc = target(n, h, Failure::CriticalStretch(1e-3), imp);
+        let mut sim = Simulation::new(&sc, 2).unwrap();
+        let p0 = sim.observables().momentum;
+        let scale = 0.02 * 40.0;
+        let mut touched = false;
+        for _ in 0..60 {
+            sim.run(5);
+            touched |= sim.impactors()[0].force[2] != 0.0;
+        }
+        assert!(touched, "{shape:?} never touched the block");
+        let o = sim.observables();
+        assert!(
+            o.broken_bond_ends > 0,
+            "{shape:?}: the impact should break bonds"
+        );
+        for k in 0..3 {
+            let err = (o.momentum[k] - p0[k]).abs() / scale;
+            eprintln!("{shape:?} momentum {k}: relative change {err:e}");
+            assert!(err < 1e-10, "{shape:?} component {k}: {err:e}");
+        }
+        assert!(
+            sim.impactors()[0].velocity[2] > -40.0,
+            "{shape:?}: the block slowed the impactor"
+        );
     }
-    assert!(touched, "the ball never touched the block");
-    let o = sim.observables();
-    assert!(o.broken_bond_ends > 0, "the impact should break bonds");
-    for k in 0..3 {
-        let err = (o.momentum[k] - p0[k]).abs() / scale;
-        eprintln!("impact momentum {k}: relative change {err:e}");
-        assert!(err < 1e-10, "component {k}: {err:e}");
-    }
-    assert!(
-        sim.impactors()[0].velocity[2] > -40.0,
-        "the block slowed the ball"
-    );
 }
 
 #[test]
@@ -158,6 +184,26 @@ fn bad_impactors_are_refused() {
         .to_string()
         .contains("radius of impactor `ball`"));
     let mut sc = ok();
+    sc.impactors[0].shape = RigidShape::Plane {
+        normal: [0.0, 0.0, 1.0],
+    };
+    assert!(Simulation::new(&sc, 1)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("impactor `ball`: a plane is unbounded"));
+    let mut sc = ok();
+    sc.impactors[0].shape = RigidShape::Cylinder {
+        radius: 1e-3,
+        length: 2e-3,
+        axis: [0.0; 3],
+    };
+    assert!(Simulation::new(&sc, 1)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("axis of impactor `ball`"));
+    let mut sc = ok();
     sc.impactors[0].position = [3e-3, 3e-3, 3e-3];
     assert!(matches!(
         Simulation::new(&sc, 1),
@@ -231,6 +277,37 @@ fn a_five_impact_schedule_records_falling_peak_acceleration() {
 
 #[test]
 fn a_block_resting_on_a_support_stays_put() {
+    // The same floor as a half-space, a box under the block and a cylinder standing on
+    // its axis (the block on its flat end face).
+    let dx = 1e-3;
+    let floors = [
+        (
+            RigidShape::Plane {
+                normal: [0.0, 0.0, 1.0],
+            },
+            [0.0, 0.0, 0.5 * dx],
+        ),
+        (
+            RigidShape::Box {
+                size: [20e-3, 20e-3, 4e-3],
+            },
+            [4e-3, 4e-3, 0.5 * dx - 2e-3],
+        ),
+        (
+            RigidShape::Cylinder {
+                radius: 8e-3,
+                length: 4e-3,
+                axis: [0.0, 0.0, 1.0],
+            },
+            [4e-3, 4e-3, 0.5 * dx - 2e-3],
+        ),
+    ];
+    for (k, (shape, position)) in floors.into_iter().enumerate() {
+        rests_on(shape, position, k == 0);
+    }
+}
+
+fn rests_on(shape: RigidShape, position: [f64; 3], check_fall: bool) {
     // A free block whose lowest layer sits exactly on a half-space support, under a body
     // force b = ρ·1000 g. The penalty carries the weight W over the bottom layer's nodes
     // with p = W/(N K), here about 1e-6 Δx; undamped, the block oscillates about that
@@ -247,10 +324,8 @@ fn a_block_resting_on_a_support_stays_put() {
     // The bottom layer is at z = Δx/2; the support's surface there.
     sc.supports.push(peri_core::Support {
         name: "floor".into(),
-        shape: peri_core::SupportShape::HalfSpace {
-            point: [0.0, 0.0, 0.5 * dx],
-            normal: [0.0, 0.0, 1.0],
-        },
+        shape,
+        position,
         stiffness: None,
     });
     let mut sim = Simulation::new(&sc, 2).unwrap();
@@ -279,7 +354,7 @@ fn a_block_resting_on_a_support_stays_put() {
     let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
     let drift = (mean(&heights[half..]) - mean(&heights[..half])).abs();
     eprintln!(
-        "resting block: weight {w:.3} N, deepest node {:.4} Δx below the support surface, centre of mass drift {:.3e} Δx (start {:.4} mm)",
+        "resting block on {shape:?}: weight {w:.3} N, deepest node {:.4} Δx below the support surface, centre of mass drift {:.3e} Δx (start {:.4} mm)",
         deepest / dx,
         drift / dx,
         z0 * 1e3
@@ -290,6 +365,9 @@ fn a_block_resting_on_a_support_stays_put() {
         "centre of mass drifted {:.4} Δx",
         drift / dx
     );
+    if !check_fall {
+        return;
+    }
     sc.supports.clear();
     let mut falling = Simulation::new(&sc, 2).unwrap();
     falling.run(2000);

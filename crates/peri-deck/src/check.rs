@@ -10,8 +10,9 @@
 //! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
-//! | `support NAME` | `shape = half_space(point, normal)` or `box(min, max)`, `stiffness`; fixed, pushes nodes out |
-//! | `impactor NAME` | `shape = sphere(radius = …)`, `mass`, `position`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times) |
+//! | `support NAME` | `shape` = `half_space(point, normal)`, `box(min, max)`, `sphere(centre, radius)` or `cylinder(base, axis, radius, height)`; `stiffness` (N/m); fixed, pushes nodes out |
+//! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times) |
+//! | `indenter NAME` | `shape` as for an impactor, or `plane(normal)`; `path = ((t, (x, y, z)), …)`, moving at constant velocity between waypoints; `stiffness` (N/m² of F = K p², default from the material) |
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
@@ -26,8 +27,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use peri_core::{
-    Body, BoundaryCondition, Failure, Interface, NodeSource, PmbMaterial, PreCrack, Scenario,
-    Shape, Stiffness, Timestep, Vec3,
+    Body, BoundaryCondition, Failure, Interface, NodeSource, PmbMaterial, PreCrack, RigidShape,
+    Scenario, Shape, Stiffness, Timestep, Vec3, Waypoint,
 };
 
 use crate::ast::{Block, Deck, Entry, Item, Name, Span};
@@ -111,10 +112,11 @@ pub struct Override {
 }
 
 /// The block kinds peri knows.
-const BLOCKS: [&str; 14] = [
+const BLOCKS: [&str; 15] = [
     "material",
     "impactor",
     "support",
+    "indenter",
     "body",
     "interface",
     "join",
@@ -222,6 +224,11 @@ pub fn check(
     for b in get("support") {
         if let Some(s) = c.support(b) {
             sc.supports.push(s);
+        }
+    }
+    for b in get("indenter") {
+        if let Some(i) = c.indenter(b) {
+            sc.indenters.push(i);
         }
     }
     for b in get("pre_crack") {
@@ -1054,21 +1061,7 @@ impl Checker<'_> {
         let name = self.unique_name(b, taken)?;
         let mut f = self.fields(b, false);
         let shape = match f.take("shape") {
-            Some(v) => match call(&v) {
-                Some((n, args)) if n.text == "sphere" => {
-                    let (n, args) = (n.clone(), args.to_vec());
-                    let mut a = self.args(&n, &args, &["radius"]);
-                    self.len_arg(&mut a, &n, "radius")
-                        .map(|radius| peri_core::RigidShape::Sphere { radius })
-                }
-                _ => {
-                    self.diags.push(
-                        Diagnostic::new(v.span, "an impactor's shape is `sphere(radius = …)`", "not a sphere")
-                            .help("cylinders and boxes are still to come; write `shape = sphere(radius = 5 mm)`"),
-                    );
-                    None
-                }
-            },
+            Some(v) => self.rigid_shape(&v, false),
             None => {
                 self.missing(b, "shape", "e.g. `shape = sphere(radius = 5 mm)`");
                 None
@@ -1125,21 +1118,39 @@ impl Checker<'_> {
     fn support(&mut self, b: &Block) -> Option<peri_core::Support> {
         let l = self.labels(b, 1, "one name: `support NAME { … }`")?;
         let mut f = self.fields(b, false);
-        let shape = match f.take("shape") {
+        let placed = match f.take("shape") {
             Some(v) => match self.shape(&v)? {
-                Shape::HalfSpace { point, normal } => Some(peri_core::SupportShape::HalfSpace {
-                    point: point.into(),
-                    normal: normal.into(),
-                }),
-                Shape::Box { min, max } => Some(peri_core::SupportShape::Box {
-                    min: min.into(),
-                    max: max.into(),
-                }),
+                Shape::HalfSpace { point, normal } => Some((
+                    RigidShape::Plane {
+                        normal: normal.into(),
+                    },
+                    point,
+                )),
+                Shape::Box { min, max } => Some((
+                    RigidShape::Box {
+                        size: (max - min).into(),
+                    },
+                    0.5 * (min + max),
+                )),
+                Shape::Sphere { centre, radius } => Some((RigidShape::Sphere { radius }, centre)),
+                Shape::Cylinder {
+                    base,
+                    axis,
+                    radius,
+                    height,
+                } => Some((
+                    RigidShape::Cylinder {
+                        radius,
+                        length: height,
+                        axis: axis.into(),
+                    },
+                    base + 0.5 * height * axis.normalize(),
+                )),
                 _ => {
                     self.diags.push(
                         Diagnostic::new(
                             v.span,
-                            "a support is a `half_space(point, normal)` or a `box(min, max)`",
+                            "a support is a `half_space`, `box`, `sphere` or `cylinder`",
                             "not a support shape",
                         )
                         .help("write e.g. `shape = half_space(point = (0, 0, 0), normal = z)`"),
@@ -1161,11 +1172,223 @@ impl Checker<'_> {
             None => None,
         };
         self.finish(f, &["shape", "stiffness"]);
+        let (shape, position) = placed?;
         Some(peri_core::Support {
             name: l[0].text.clone(),
-            shape: shape?,
+            shape,
+            position: position.into(),
             stiffness,
         })
+    }
+
+    /// A rigid body's shape, centred on its position: `sphere(radius)`, `cylinder(radius,
+    /// height, axis)`, `box(size)`, and with `plane`, `plane(normal)`.
+    fn rigid_shape(&mut self, v: &Val, plane: bool) -> Option<RigidShape> {
+        let choices = if plane {
+            "`sphere(radius)`, `cylinder(radius, height, axis)`, `box(size)` or `plane(normal)`"
+        } else {
+            "`sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`"
+        };
+        let Some((n, args)) = call(v) else {
+            if v.v != Value::Poison {
+                self.diags.push(
+                    Diagnostic::new(v.span, format!("a rigid shape is {choices}"), "not a shape")
+                        .help(
+                        "write e.g. `shape = sphere(radius = 5 mm)`; it is centred on `position`",
+                    ),
+                );
+            }
+            return None;
+        };
+        let (n, args) = (n.clone(), args.to_vec());
+        match n.text.as_str() {
+            "sphere" => {
+                let mut a = self.args(&n, &args, &["radius"]);
+                let radius = self.len_arg(&mut a, &n, "radius")?;
+                Some(RigidShape::Sphere { radius })
+            }
+            "cylinder" => {
+                let mut a = self.args(&n, &args, &["radius", "height", "axis"]);
+                let radius = self.len_arg(&mut a, &n, "radius");
+                let height = self.len_arg(&mut a, &n, "height");
+                let axis = self
+                    .required_arg(&mut a, &n, "axis")
+                    .and_then(|x| self.direction(&x));
+                Some(RigidShape::Cylinder {
+                    radius: radius?,
+                    length: height?,
+                    axis: axis?.into(),
+                })
+            }
+            "box" => {
+                let mut a = self.args(&n, &args, &["size"]);
+                let size = self.required_arg(&mut a, &n, "size")?;
+                let size = self.vector(&size, Dim::LENGTH, "size")?;
+                if size.iter().any(|&x| x <= 0.0) {
+                    self.diags.push(
+                        Diagnostic::new(
+                            args[0].1.span,
+                            "every edge of a box must be positive",
+                            "not a box",
+                        )
+                        .help("write e.g. `box(size = (10 mm, 10 mm, 5 mm))`"),
+                    );
+                    return None;
+                }
+                Some(RigidShape::Box { size })
+            }
+            "plane" if plane => {
+                let mut a = self.args(&n, &args, &["normal"]);
+                let normal = self
+                    .required_arg(&mut a, &n, "normal")
+                    .and_then(|x| self.direction(&x))?;
+                Some(RigidShape::Plane {
+                    normal: normal.into(),
+                })
+            }
+            other => {
+                let d = Diagnostic::new(
+                    n.span,
+                    format!("`{other}` is not a rigid shape"),
+                    "unknown shape",
+                );
+                let known: &[&str] = if plane {
+                    &["sphere", "cylinder", "box", "plane"]
+                } else {
+                    &["sphere", "cylinder", "box"]
+                };
+                self.diags
+                    .push(match did_you_mean(other, known.iter().copied()) {
+                        Some(s) if s != other => {
+                            d.help(format!("did you mean `{s}`? shapes are {choices}"))
+                        }
+                        _ if other == "plane" => {
+                            d.help(format!("an impactor must be bounded: {choices}"))
+                        }
+                        _ => d.help(format!("shapes are {choices}")),
+                    });
+                None
+            }
+        }
+    }
+
+    fn indenter(&mut self, b: &Block) -> Option<peri_core::Indenter> {
+        let l = self.labels(b, 1, "one name: `indenter NAME { … }`")?;
+        let mut f = self.fields(b, false);
+        let shape = match f.take("shape") {
+            Some(v) => self.rigid_shape(&v, true),
+            None => {
+                self.missing(b, "shape", "e.g. `shape = sphere(radius = 2 mm)`");
+                None
+            }
+        };
+        let path = match f.take("path") {
+            Some(v) => self.path(&v),
+            None => {
+                self.missing(
+                    b,
+                    "path",
+                    "e.g. `path = ((0 s, (0, 0, 2 mm)), (1 ms, (0, 0, 1 mm)))`",
+                );
+                None
+            }
+        };
+        let stiffness = match f.take("stiffness") {
+            Some(v) => match v.v {
+                Value::Num { dim, .. } if dim != Dim::QUADRATIC_STIFFNESS && dim != Dim::NONE => {
+                    self.diags.push(
+                        Diagnostic::new(
+                            v.span,
+                            "an indenter's `stiffness` is K of F = K p², in N/m^2",
+                            format!("this is {}", dim.name().unwrap_or("another quantity")),
+                        )
+                        .help("write e.g. `stiffness = 1e12 N/m^2`, or leave it out for the default from the material"),
+                    );
+                    None
+                }
+                _ => Some(self.positive(&v, Dim::QUADRATIC_STIFFNESS, "stiffness")?),
+            },
+            None => None,
+        };
+        self.finish(f, &["shape", "path", "stiffness"]);
+        Some(peri_core::Indenter {
+            name: l[0].text.clone(),
+            shape: shape?,
+            path: path?,
+            stiffness,
+        })
+    }
+
+    /// `((t, (x, y, z)), …)`: waypoints with strictly increasing times.
+    fn path(&mut self, v: &Val) -> Option<Vec<Waypoint>> {
+        let eg = "write e.g. `path = ((0 s, (0, 0, 2 mm)), (1 ms, (0, 0, 1 mm)))`: (time, position) pairs";
+        let items = match &v.v {
+            Value::Tuple(items) => items.clone(),
+            Value::Poison => return None,
+            _ => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        "a path is a list of (time, position) waypoints",
+                        "not a path",
+                    )
+                    .help(eg),
+                );
+                return None;
+            }
+        };
+        // One waypoint alone reads as the pair itself: `((0 s, (0, 0, 0)))` is `(0 s, (…))`.
+        let points: Vec<Val> = match items.as_slice() {
+            [t, p]
+                if matches!(p.v, Value::Tuple(ref c) if c.len() == 3)
+                    && !matches!(t.v, Value::Tuple(_)) =>
+            {
+                vec![v.clone()]
+            }
+            _ => items,
+        };
+        let mut out: Vec<Waypoint> = Vec::new();
+        let mut ok = true;
+        for w in &points {
+            let Value::Tuple(pair) = &w.v else {
+                self.diags.push(
+                    Diagnostic::new(w.span, "a waypoint is (time, position)", "not a waypoint")
+                        .help(eg),
+                );
+                ok = false;
+                continue;
+            };
+            let [t, p] = pair.as_slice() else {
+                self.diags.push(
+                    Diagnostic::new(w.span, "a waypoint is (time, position)", "not two items")
+                        .help(eg),
+                );
+                ok = false;
+                continue;
+            };
+            let (Some(time), Some(position)) = (
+                self.quantity(t, Dim::TIME, "time"),
+                self.vector(p, Dim::LENGTH, "position"),
+            ) else {
+                ok = false;
+                continue;
+            };
+            if let Some(last) = out.last() {
+                if time <= last.time {
+                    self.diags.push(
+                        Diagnostic::new(
+                            t.span,
+                            "waypoint times must increase",
+                            "not after the one before",
+                        )
+                        .help("list the waypoints in time order, each later than the last"),
+                    );
+                    ok = false;
+                }
+            }
+            out.push(Waypoint { time, position });
+        }
+        (ok && !out.is_empty()).then_some(out)
     }
 
     fn pre_crack(&mut self, b: &Block) -> Option<PreCrack> {

@@ -45,6 +45,8 @@ impl Dim {
     pub const FORCE: Dim = Dim::new(1, 1, -2);
     /// Stiffness [N/m], the same dimension as an energy per area.
     pub const STIFFNESS: Dim = Dim::ENERGY_PER_AREA;
+    /// Stiffness of a quadratic penalty F = K p² [N/m²], the same dimension as a pressure.
+    pub const QUADRATIC_STIFFNESS: Dim = Dim::PRESSURE;
     /// A count of time steps.
     pub const STEPS: Dim = Dim {
         l: 0,
