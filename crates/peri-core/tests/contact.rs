@@ -113,3 +113,37 @@ fn contact_conserves_momentum_and_is_thread_independent() {
         "contact results differ between 1 and 2 threads"
     );
 }
+
+#[test]
+fn an_elastic_contact_collision_keeps_its_energy() {
+    // Unbreakable blocks at 2 × 5 m/s: contact is a conservative pair potential, so
+    // KE + bond energy + contact energy Σ ½ (c_s/δ)(d − r)² V_i V_j stays constant up to
+    // the Verlet step's O(Δt²) oscillation; tolerance 1 % of the initial kinetic energy
+    // at every sample through the collision and the rebound.
+    let mut sc = collision(true);
+    sc.materials[0].failure = Failure::Unbreakable;
+    for bc in &mut sc.boundary_conditions {
+        if let BoundaryCondition::InitialVelocity { velocity, .. } = bc {
+            velocity[0] = velocity[0].signum() * 5.0;
+        }
+    }
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let total = |s: &Simulation| {
+        let o = s.observables();
+        o.kinetic_energy + o.strain_energy + o.contact_energy
+    };
+    let e0 = total(&sim);
+    let (mut worst, mut peak_contact) = (0.0f64, 0.0f64);
+    // The 1 mm gap closes in 100 µs; follow the contact and the rebound.
+    while sim.time() < 200e-6 {
+        sim.run(10);
+        worst = worst.max((total(&sim) - e0).abs() / e0);
+        peak_contact = peak_contact.max(sim.observables().contact_energy / e0);
+    }
+    eprintln!(
+        "elastic collision: worst energy error {:.3e} of KE0, peak contact energy {:.3} KE0",
+        worst, peak_contact
+    );
+    assert!(peak_contact > 0.01, "the blocks must actually press on each other");
+    assert!(worst < 0.01, "energy drifted by {worst:e} of KE0");
+}
