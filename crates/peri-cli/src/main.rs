@@ -49,6 +49,13 @@ enum Command {
         /// Print nothing but errors.
         #[arg(long)]
         quiet: bool,
+        /// Also write the run summary (JSON) to this file.
+        #[arg(long, value_name = "FILE")]
+        summary: Option<PathBuf>,
+        /// Write the deck's outputs under this directory (its relative paths resolve
+        /// against it instead of the working directory).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -85,7 +92,22 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Check { .. } => runner::check(&checked, deck),
-        Command::Run { threads, quiet, .. } => runner::run(&checked, deck, threads, quiet),
+        Command::Run {
+            threads,
+            quiet,
+            ref summary,
+            ref out,
+            ..
+        } => runner::run(
+            &checked,
+            deck,
+            &runner::RunOptions {
+                threads,
+                quiet,
+                summary: summary.clone(),
+                out_dir: out.clone(),
+            },
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,11 +1,13 @@
 //! `peri check` and `peri run` on a checked deck.
 
-use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use peri_core::{Observables, Simulation, Timestep};
+use peri_core::{Simulation, Timestep};
 use peri_deck::{CheckedDeck, Every, Output, RunLength};
+use peri_vtk::history::{self, History};
+use peri_vtk::summary::Timing;
+use peri_vtk::{Compression, Field, Frame, Summary};
 
 /// Why a command failed.
 #[derive(Debug)]
@@ -62,8 +64,13 @@ pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
     }
     for o in &deck.outputs {
         match o {
-            Output::Vtk { every, to, fields } => println!(
-                "  output     vtk every {} → {} ({})",
+            Output::Vtk {
+                every,
+                to,
+                fields,
+                compression,
+            } => println!(
+                "  output     vtk every {} → {} ({}; {compression})",
                 every_text(*every),
                 to.display(),
                 fields.join(", ")
@@ -73,6 +80,8 @@ pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
                 every_text(*every),
                 to.display()
             ),
+            Output::Impacts { to } => println!("  output     impacts → {}", to.display()),
+            Output::Summary { to } => println!("  output     summary → {}", to.display()),
         }
     }
     Ok(())
@@ -93,6 +102,13 @@ struct Schedule {
 }
 
 impl Schedule {
+    fn new(every: Every) -> Self {
+        Self {
+            every,
+            next_time: 0.0,
+        }
+    }
+
     fn due(&mut self, step: u64, t: f64, dt: f64) -> bool {
         match self.every {
             Every::Steps(n) => step % n == 0,
@@ -109,72 +125,242 @@ impl Schedule {
     }
 }
 
-const HISTORY_HEADER: &str = "time_s,step,kinetic_energy_J,strain_energy_J,momentum_x,momentum_y,momentum_z,broken_bond_ends,mean_damage,max_damage";
+/// The open outputs of a run.
+struct Outputs {
+    series: Vec<(Schedule, peri_vtk::Series, Vec<Field>)>,
+    histories: Vec<(Schedule, History)>,
+    impacts: Vec<PathBuf>,
+    summaries: Vec<PathBuf>,
+    /// Plane size [m] and model centre for drawing rigid bodies.
+    view: (f64, [f64; 3]),
+    impactor_names: Vec<String>,
+    written_impacts: usize,
+}
 
-fn history_row(o: &Observables) -> String {
-    format!(
-        "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}",
-        o.time,
-        o.step,
-        o.kinetic_energy,
-        o.strain_energy,
-        o.momentum[0],
-        o.momentum[1],
-        o.momentum[2],
-        o.broken_bond_ends,
-        o.mean_damage,
-        o.max_damage
+fn io(e: peri_vtk::OutputError) -> Failure {
+    Failure::Io(e.to_string())
+}
+
+impl Outputs {
+    /// Opens every output of the deck (creating and checking their directories), so a run
+    /// that cannot write refuses before its first step.
+    fn open(
+        deck: &CheckedDeck,
+        outputs: &[Output],
+        sim: &Simulation,
+        summary: Option<&Path>,
+    ) -> Result<Self, Failure> {
+        let sc = &deck.scenario;
+        let impactor_names: Vec<String> = sc.impactors.iter().map(|i| i.name.clone()).collect();
+        let indenter_names: Vec<String> = sc.indenters.iter().map(|i| i.name.clone()).collect();
+        let mut out = Outputs {
+            series: Vec::new(),
+            histories: Vec::new(),
+            impacts: Vec::new(),
+            summaries: summary.map(Path::to_owned).into_iter().collect(),
+            view: view(sim),
+            impactor_names,
+            written_impacts: 0,
+        };
+        for o in outputs {
+            match o {
+                Output::Vtk {
+                    every,
+                    to,
+                    fields,
+                    compression,
+                } => {
+                    let name = to
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_else(|| "frame".into());
+                    let compression = match compression.as_str() {
+                        "none" => Compression::None,
+                        "zlib" => Compression::Zlib,
+                        _ => Compression::Lz4,
+                    };
+                    let fields = fields.iter().filter_map(|f| Field::from_name(f)).collect();
+                    let s = peri_vtk::Series::create(to, &name, compression).map_err(io)?;
+                    out.series.push((Schedule::new(*every), s, fields));
+                }
+                Output::History { every, to } => {
+                    let h =
+                        History::create(to, &out.impactor_names, &indenter_names).map_err(io)?;
+                    out.histories.push((Schedule::new(*every), h));
+                }
+                Output::Impacts { to } => {
+                    peri_vtk::prepare_dir(parent(to)).map_err(io)?;
+                    out.impacts.push(to.clone());
+                }
+                Output::Summary { to } => out.summaries.push(to.clone()),
+            }
+        }
+        for s in &out.summaries {
+            peri_vtk::prepare_dir(parent(s)).map_err(io)?;
+        }
+        Ok(out)
+    }
+
+    /// Writes whatever is due at the current step.
+    fn write_due(&mut self, sim: &Simulation) -> Result<bool, Failure> {
+        let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
+        let mut wrote_frame = false;
+        for (sched, s, fields) in &mut self.series {
+            if sched.due(step, t, dt) {
+                let frame = Frame::capture(sim, fields);
+                let bodies = sim.rigid_bodies();
+                let rigid = (!bodies.is_empty())
+                    .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1));
+                s.submit(frame, rigid).map_err(io)?;
+                wrote_frame = true;
+            }
+        }
+        let mut observed = None;
+        for (sched, h) in &mut self.histories {
+            if sched.due(step, t, dt) {
+                let o = *observed.get_or_insert_with(|| sim.observables());
+                h.record(sim, &o).map_err(io)?;
+            }
+        }
+        let records = sim.impact_records();
+        if records.len() > self.written_impacts {
+            for to in &self.impacts {
+                history::write_impacts(to, records, &self.impactor_names).map_err(io)?;
+            }
+            self.written_impacts = records.len();
+        }
+        Ok(wrote_frame)
+    }
+
+    /// Steps until the next periodic output is due (at least 1).
+    fn steps_to_next(&self, sim: &Simulation) -> u64 {
+        let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
+        let scheds = self
+            .series
+            .iter()
+            .map(|(s, _, _)| s)
+            .chain(self.histories.iter().map(|(s, _)| s));
+        scheds
+            .map(|s| steps_to_next(s, step, t, dt))
+            .min()
+            .unwrap_or(u64::MAX)
+    }
+
+    /// Waits for the frames, closes the histories, draws the plots and writes the
+    /// summaries.
+    fn finish(
+        self,
+        sim: &Simulation,
+        deck: &Path,
+        timing: Timing,
+    ) -> Result<Vec<PathBuf>, Failure> {
+        let mut pvds = Vec::new();
+        for (_, s, _) in self.series {
+            pvds.push(s.pvd_path());
+            s.finish().map_err(io)?;
+        }
+        for (_, h) in self.histories {
+            let samples = h.samples.clone();
+            let path = h.finish().map_err(io)?;
+            peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
+        }
+        for to in &self.impacts {
+            history::write_impacts(to, sim.impact_records(), &self.impactor_names).map_err(io)?;
+            if !sim.impact_records().is_empty() {
+                peri_vtk::plot::impacts(&to.with_extension("svg"), sim.impact_records())
+                    .map_err(io)?;
+            }
+        }
+        let summary = Summary::new(
+            sim,
+            &deck.display().to_string(),
+            &self.impactor_names,
+            timing,
+        );
+        for to in &self.summaries {
+            summary.write(to).map_err(io)?;
+        }
+        Ok(pvds)
+    }
+}
+
+fn parent(p: &Path) -> &Path {
+    p.parent().unwrap_or(Path::new("."))
+}
+
+/// Plane size (twice the model's diagonal) [m] and the model's centre [m], to draw planes.
+fn view(sim: &Simulation) -> (f64, [f64; 3]) {
+    let nodes = sim.nodes();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for x in &nodes.reference[..nodes.n_owned] {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k]);
+            hi[k] = hi[k].max(x[k]);
+        }
+    }
+    let diag = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+    (
+        2.0 * diag.max(1e-9),
+        [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k])),
     )
 }
 
+/// How to run a deck.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads (0 = one per core).
+    pub threads: usize,
+    /// Print nothing but errors.
+    pub quiet: bool,
+    /// Also write the summary here.
+    pub summary: Option<PathBuf>,
+    /// Resolve the deck's relative output paths against this directory instead of the
+    /// working directory.
+    pub out_dir: Option<PathBuf>,
+}
+
+/// The deck's outputs with relative paths moved under `dir`.
+fn relocate(outputs: &[Output], dir: &Path) -> Vec<Output> {
+    let at = |p: &PathBuf| dir.join(p);
+    outputs
+        .iter()
+        .map(|o| match o {
+            Output::Vtk {
+                every,
+                to,
+                fields,
+                compression,
+            } => Output::Vtk {
+                every: *every,
+                to: at(to),
+                fields: fields.clone(),
+                compression: compression.clone(),
+            },
+            Output::History { every, to } => Output::History {
+                every: *every,
+                to: at(to),
+            },
+            Output::Impacts { to } => Output::Impacts { to: at(to) },
+            Output::Summary { to } => Output::Summary { to: at(to) },
+        })
+        .collect()
+}
+
 /// Runs the deck, writing its outputs.
-pub fn run(deck: &CheckedDeck, path: &Path, threads: usize, quiet: bool) -> Result<(), Failure> {
+pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Failure> {
+    let quiet = opt.quiet;
     let clock = Instant::now();
-    let mut sim = build(deck, path, threads)?;
+    let mut sim = build(deck, path, opt.threads)?;
     for w in sim.warnings() {
         eprintln!("warning: {w}");
     }
-    let io = |e: String| Failure::Io(e);
-    let mut series = Vec::new();
-    let mut histories = Vec::new();
-    for o in &deck.outputs {
-        match o {
-            Output::Vtk { every, to, .. } => {
-                let name = to
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| "frame".into());
-                let s = peri_vtk::Series::create(to, &name).map_err(|e| io(e.to_string()))?;
-                series.push((
-                    Schedule {
-                        every: *every,
-                        next_time: 0.0,
-                    },
-                    s,
-                ));
-            }
-            Output::History { every, to } => {
-                if let Some(dir) = to.parent() {
-                    std::fs::create_dir_all(dir)
-                        .map_err(|e| io(format!("cannot create {}: {e}", dir.display())))?;
-                }
-                let mut f = std::io::BufWriter::new(
-                    std::fs::File::create(to)
-                        .map_err(|e| io(format!("cannot create {}: {e}", to.display())))?,
-                );
-                writeln!(f, "{HISTORY_HEADER}").map_err(|e| io(e.to_string()))?;
-                histories.push((
-                    Schedule {
-                        every: *every,
-                        next_time: 0.0,
-                    },
-                    f,
-                    to.clone(),
-                ));
-            }
-        }
-    }
+    let outputs = match &opt.out_dir {
+        Some(d) => relocate(&deck.outputs, d),
+        None => deck.outputs.clone(),
+    };
+    let mut out = Outputs::open(deck, &outputs, &sim, opt.summary.as_deref())?;
     let total = steps(deck.run, sim.dt());
+    let setup_s = clock.elapsed().as_secs_f64();
     if !quiet {
         println!(
             "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads (set up in {:.2} s)",
@@ -184,26 +370,12 @@ pub fn run(deck: &CheckedDeck, path: &Path, threads: usize, quiet: bool) -> Resu
             sim.dt(),
             total,
             sim.threads(),
-            clock.elapsed().as_secs_f64()
+            setup_s
         );
     }
     let clock = Instant::now();
-    let dt = sim.dt();
     loop {
-        let (step, t) = (sim.step_count(), sim.time());
-        let mut wrote_frame = false;
-        for (sched, s) in &mut series {
-            if sched.due(step, t, dt) {
-                s.write(&sim).map_err(|e| io(e.to_string()))?;
-                wrote_frame = true;
-            }
-        }
-        for (sched, f, to) in &mut histories {
-            if sched.due(step, t, dt) {
-                writeln!(f, "{}", history_row(&sim.observables()))
-                    .map_err(|e| io(format!("{}: {e}", to.display())))?;
-            }
-        }
+        let wrote_frame = out.write_due(&sim)?;
         if wrote_frame && !quiet {
             let o = sim.observables();
             println!(
@@ -211,24 +383,21 @@ pub fn run(deck: &CheckedDeck, path: &Path, threads: usize, quiet: bool) -> Resu
                 o.time, o.step, o.kinetic_energy, o.strain_energy, o.broken_bond_ends, o.max_damage
             );
         }
+        let step = sim.step_count();
         if step >= total {
             break;
         }
         // Step up to the next output in one call to keep the pool busy.
-        let mut chunk = total - step;
-        for (sched, _) in &series {
-            chunk = chunk.min(steps_to_next(sched, step, t, dt));
-        }
-        for (sched, _, _) in &histories {
-            chunk = chunk.min(steps_to_next(sched, step, t, dt));
-        }
-        sim.run(chunk.max(1));
+        sim.run((total - step).min(out.steps_to_next(&sim)).max(1));
     }
-    for (_, f, to) in &mut histories {
-        f.flush()
-            .map_err(|e| io(format!("{}: {e}", to.display())))?;
-    }
-    let wall = clock.elapsed().as_secs_f64();
+    let wall_s = clock.elapsed().as_secs_f64();
+    let timing = Timing {
+        setup_s,
+        wall_s,
+        bond_ends_per_s: sim.bonds().len() as f64 * sim.step_count() as f64 / wall_s.max(1e-9),
+    };
+    let rate = timing.bond_ends_per_s;
+    let pvds = out.finish(&sim, path, timing)?;
     if !quiet && !sim.impact_records().is_empty() {
         println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
         for r in sim.impact_records() {
@@ -249,11 +418,11 @@ pub fn run(deck: &CheckedDeck, path: &Path, threads: usize, quiet: bool) -> Resu
         println!(
             "done: {} steps in {:.1} s ({:.3e} bond ends/s)",
             sim.step_count(),
-            wall,
-            sim.bonds().len() as f64 * sim.step_count() as f64 / wall.max(1e-9)
+            wall_s,
+            rate
         );
-        for (_, s) in &series {
-            println!("  open {} in ParaView", s.pvd_path().display());
+        for p in pvds {
+            println!("  open {} in ParaView", p.display());
         }
     }
     Ok(())

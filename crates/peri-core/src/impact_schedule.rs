@@ -3,8 +3,8 @@
 //! with its starting velocity, N times in all, while the target keeps its damage.
 //!
 //! An impact starts with the first step of contact force and is over when, after that,
-//! the impactor has either separated — no contact force for `settle_steps` steps running —
-//! or come to rest — speed below `rest_fraction` of its initial speed for `settle_steps`
+//! the impactor has either separated — no contact force and a velocity no longer along its
+//! initial direction, for `settle_steps` steps running — or come to rest — speed below `rest_fraction` of its initial speed for `settle_steps`
 //! steps running. Each impact leaves an [`ImpactRecord`].
 
 use crate::error::{CoreError, Result};
@@ -139,7 +139,16 @@ impl Tracker {
         let start = self.contact_since?;
         self.peak_force = self.peak_force.max(f);
         let v = norm(rb.velocity);
-        self.quiet = if f == 0.0 { self.quiet + 1 } else { 0 };
+        // Separating: no contact, and not moving on in the direction it came (so that
+        // grazing a loose fragment on the way in does not end the impact).
+        let v_in = self.start_velocity;
+        let receding =
+            rb.velocity[0] * v_in[0] + rb.velocity[1] * v_in[1] + rb.velocity[2] * v_in[2] <= 0.0;
+        self.quiet = if f == 0.0 && receding {
+            self.quiet + 1
+        } else {
+            0
+        };
         self.slow = if v <= self.schedule.rest_fraction * norm(self.start_velocity) {
             self.slow + 1
         } else {

@@ -20,9 +20,9 @@ use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffne
 use crate::nodes::Nodes;
 use crate::partial_volume::lattice_calibration;
 use crate::pmb::{family_force, Family, PairKernel};
-use crate::rigid_body::{IndenterState, RigidState, SupportState};
+use crate::rigid_body::{IndenterState, RigidShape, RigidState, SupportState};
 use crate::scenario::{NodeSource, Scenario, Timestep};
-use crate::short_range_contact::ShortRangeContact;
+use crate::short_range_contact::{ContactSettings, ShortRangeContact};
 use crate::velocity_verlet;
 
 /// A kinematic constraint: prescribed velocity [m/s] in the components marked `true`.
@@ -243,7 +243,7 @@ impl Simulation {
                 threads,
             )
         });
-        sim.stable_dt = sim.estimate_stable_dt();
+        sim.stable_dt = sim.estimate_stable_dt(sc.contact);
         sim.rigid = sim.rigid_states(sc)?;
         let k_default = sim.default_penalty();
         sim.supports = sc
@@ -311,6 +311,30 @@ impl Simulation {
             .sum()
     }
 
+    /// The stiffness per unit volume [N/m⁴] node `i` can reach with contact on: each of
+    /// its nearest neighbours (|ξ| < 1.5 h, the 18 that fit within contact reach on a
+    /// cubic lattice) counted at the stiffer of its bond, c β/|ξ|, and its contact spring,
+    /// c_s/δ, which replaces the bond once it is broken.
+    fn node_stiffness_with_contact(&self, i: usize, factor: f64) -> f64 {
+        let (nodes, bonds, pairs) = (&self.nodes, &self.bonds, &self.pairs);
+        let near = 1.5 * nodes.state[i][3].cbrt();
+        bonds
+            .range(i)
+            .map(|b| {
+                let j = bonds.neighbour[b] as usize;
+                let p = &pairs[bonds.pair[b] as usize];
+                let inv = bonds.inv_length[b] as f64;
+                let bond = p.micromodulus * (bonds.weight[b] as f64 / WEIGHT_ONE) * inv;
+                let k = if 1.0 / inv < near {
+                    bond.max(factor * p.micromodulus / p.horizon)
+                } else {
+                    bond
+                };
+                k * nodes.state[j][3]
+            })
+            .sum()
+    }
+
     /// The default penalty stiffness K = 2κ of the stiffest node [N/m] (see `rigid_body`).
     fn default_penalty(&self) -> f64 {
         (0..self.nodes.n_owned)
@@ -342,15 +366,21 @@ impl Simulation {
     }
 
     /// Δt_crit = min_i sqrt(2ρ_i / Σ_j V_j c_ij β_ij / |ξ_ij|) [s] (Silling & Askari 2005);
-    /// ∞ when no node has a bond.
-    fn estimate_stable_dt(&self) -> f64 {
+    /// ∞ when no node has a bond. With short-range contact on, the sum counts the contact
+    /// springs a node's nearest neighbours can press on it with once their bonds are
+    /// broken (see `node_stiffness_with_contact`): in compacted debris they are up to five
+    /// times stiffer than the bonds they replace, and a step that ignores them blows up.
+    fn estimate_stable_dt(&self, contact: Option<ContactSettings>) -> f64 {
         let nodes = &self.nodes;
         self.chunks
             .par_iter()
             .map(|r| {
                 r.clone()
                     .map(|i| {
-                        let stiff = self.node_stiffness(i);
+                        let stiff = match contact {
+                            Some(c) => self.node_stiffness_with_contact(i, c.stiffness_factor),
+                            None => self.node_stiffness(i),
+                        };
                         if stiff > 0.0 {
                             (2.0 * nodes.density[i] / stiff).sqrt()
                         } else {
@@ -650,6 +680,41 @@ impl Simulation {
             .sum()
     }
 
+    /// Bond-based stress of node `i` [Pa], row-major 3 × 3: σ_i = ½ Σ_j f_ij ⊗ ξ_ij V_j,
+    /// with f_ij the bond force density [N/m⁶·m³] and ξ_ij = x_j − x_i. For a homogeneous
+    /// deformation this equals the force flux through a plane of seed eq. 6 (the integral
+    /// over bonds crossing a small area, per area); near surfaces and cracks it is the
+    /// usual nodal (virial) estimate. Tension is positive; symmetric up to the rotation
+    /// of the bonds.
+    pub fn stress(&self, i: usize) -> [f64; 9] {
+        let (b, nd) = (&self.bonds, &self.nodes);
+        let (yi, xi) = (nd.state[i], nd.reference[i]);
+        let mut sigma = [0.0; 9];
+        for k in b.range(i) {
+            if b.weight[k] == 0 {
+                continue;
+            }
+            let j = b.neighbour[k] as usize;
+            let (yj, xj) = (nd.state[j], nd.reference[j]);
+            let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+            let xi_ij = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let s = r * b.inv_length[k] as f64 - 1.0;
+            let f = 0.5
+                * self.pairs[b.pair[k] as usize].micromodulus
+                * s
+                * (b.weight[k] as f64 / WEIGHT_ONE)
+                * yj[3]
+                / r;
+            for p in 0..3 {
+                for q in 0..3 {
+                    sigma[3 * p + q] += f * d[p] * xi_ij[q];
+                }
+            }
+        }
+        sigma
+    }
+
     /// Damage φ_i = 1 − Σ_j μ_ij β_ij V_j / Σ_j β_ij V_j of node `i` (seed eq. 13); 0 for a
     /// node that never had bonds.
     pub fn damage(&self, i: usize) -> f64 {
@@ -843,6 +908,15 @@ impl Simulation {
     /// The impactors now.
     pub fn impactors(&self) -> &[RigidState] {
         &self.rigid
+    }
+
+    /// Every rigid body's shape and position now [m], for drawing: the impactors, then
+    /// the supports, then the indenters, each in scenario order.
+    pub fn rigid_bodies(&self) -> Vec<(RigidShape, [f64; 3])> {
+        let impactors = self.rigid.iter().map(|r| (r.shape, r.position));
+        let supports = self.supports.iter().map(|s| (s.shape, s.position));
+        let indenters = self.indenters.iter().map(|d| (d.shape, d.position));
+        impactors.chain(supports).chain(indenters).collect()
     }
 
     /// The indenters now, with their reactions.

@@ -144,6 +144,9 @@ fn an_elastic_contact_collision_keeps_its_energy() {
         "elastic collision: worst energy error {:.3e} of KE0, peak contact energy {:.3} KE0",
         worst, peak_contact
     );
-    assert!(peak_contact > 0.01, "the blocks must actually press on each other");
+    assert!(
+        peak_contact > 0.01,
+        "the blocks must actually press on each other"
+    );
     assert!(worst < 0.01, "energy drifted by {worst:e} of KE0");
 }

@@ -361,3 +361,46 @@ fn a_pre_crack_stops_force_transmission_across_its_patch() {
         "{half} of {intact}"
     );
 }
+
+#[test]
+fn the_bond_stress_is_the_continuum_stress_of_a_homogeneous_strain() {
+    // Uniform expansion ε: σ = 3kε·I. Simple shear u_x = γ y: PMB's shear modulus is
+    // μ = 3k(1 − 2ν)/(2(1 + ν)) = 0.6 k for ν = 1/4, so σ_xy = σ_yx = μγ and the normal
+    // stresses vanish (to second order). Interior node of a 13³ block. Tolerances: 2 %
+    // for dilatation (the lattice calibration makes it exact but for the u16 weights);
+    // 7 % for shear along the lattice axes, where the simple-cubic lattice is stiffer
+    // than the isotropic continuum (measured C44 = 1.059 μ); normal stresses under shear
+    // below 2 % of μγ.
+    let (n, dx, k) = (13usize, 1e-3, 14.9e9);
+    let sc = block(n, n, n, dx, Failure::Unbreakable);
+    let mut sim = Simulation::new(&sc, 1).unwrap();
+    let c = n as f64 * dx / 2.0;
+    let centre = nearest(&sim.nodes().reference, [c, c, c]);
+    let eps = 1e-4;
+    impose(&mut sim, |x| [eps * x[0], eps * x[1], eps * x[2]]);
+    let s = sim.stress(centre);
+    let p = 3.0 * k * eps;
+    eprintln!("dilatation: σ = {:?} Pa, 3kε = {p:e}", s);
+    for a in 0..3 {
+        assert!(
+            (s[4 * a] / p - 1.0).abs() < 0.02,
+            "σ_{a}{a} = {:e}",
+            s[4 * a]
+        );
+        for b in 0..3 {
+            if a != b {
+                assert!(s[3 * a + b].abs() < 1e-6 * p);
+            }
+        }
+    }
+    let gamma = 1e-4;
+    impose(&mut sim, |x| [gamma * x[1], 0.0, 0.0]);
+    let s = sim.stress(centre);
+    let tau = 0.6 * k * gamma;
+    eprintln!("shear: σ = {:?} Pa, μγ = {tau:e}", s);
+    assert!((s[1] / tau - 1.0).abs() < 0.07, "σ_xy = {:e}", s[1]);
+    assert!((s[3] / tau - 1.0).abs() < 0.07, "σ_yx = {:e}", s[3]);
+    for a in 0..3 {
+        assert!(s[4 * a].abs() < 0.02 * tau, "σ_{a}{a} = {:e}", s[4 * a]);
+    }
+}

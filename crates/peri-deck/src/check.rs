@@ -17,7 +17,7 @@
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
 //! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default) |
-//! | `output` | nested `vtk { every, to, fields }` and `history { every, to }` |
+//! | `output` | nested `vtk { every, to, fields, compression }` (frames and `.pvd` in directory `to`; `compression = lz4`, `zlib` or `none`), `history { every, to }` (CSV, with an energy plot `.svg` beside it), `impacts { to }` (per-impact CSV and plot), `summary { to }` (JSON) |
 //!
 //! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,
 //! height)`, `half_space(point, normal)`, `wedge(apex, opening, axis, angle, depth,
@@ -57,14 +57,22 @@ pub enum Every {
 }
 
 /// Fields a VTK frame can hold.
-pub const VTK_FIELDS: [&str; 6] = [
+pub const VTK_FIELDS: [&str; 8] = [
     "displacement",
     "velocity",
     "damage",
     "material",
     "body",
     "broken_bonds",
+    "stress",
+    "von_mises",
 ];
+
+/// Compressors a VTK output can use.
+pub const VTK_COMPRESSION: [&str; 3] = ["lz4", "zlib", "none"];
+
+/// The output kinds, as nested blocks of `output`.
+const OUTPUTS: [&str; 4] = ["vtk", "history", "impacts", "summary"];
 
 /// One output of the deck.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,12 +85,24 @@ pub enum Output {
         to: PathBuf,
         /// Point fields to write.
         fields: Vec<String>,
+        /// One of [`VTK_COMPRESSION`].
+        compression: String,
     },
-    /// A CSV history of global observables.
+    /// A CSV history of global observables (and an SVG plot of the energies beside it).
     History {
         /// Interval.
         every: Every,
         /// File (relative paths from where peri runs).
+        to: PathBuf,
+    },
+    /// The per-impact table as CSV (and an SVG plot beside it).
+    Impacts {
+        /// File.
+        to: PathBuf,
+    },
+    /// The run summary as JSON.
+    Summary {
+        /// File.
         to: PathBuf,
     },
 }
@@ -1576,26 +1596,29 @@ impl Checker<'_> {
         for e in &b.entries {
             let Entry::Block(inner) = e else { continue };
             let kind = inner.kind.text.as_str();
-            if kind != "vtk" && kind != "history" {
+            if !OUTPUTS.contains(&kind) {
                 let mut d = Diagnostic::new(
                     inner.kind.span,
                     format!("unknown output `{kind}`"),
                     "not an output peri writes",
                 );
-                d = match did_you_mean(kind, ["vtk", "history"]) {
+                d = match did_you_mean(kind, OUTPUTS) {
                     Some(s) => d.help(format!("did you mean `{s}`?")),
-                    None => d.help("outputs are `vtk { … }` and `history { … }`"),
+                    None => d.help("outputs are `vtk`, `history`, `impacts` and `summary`"),
                 };
                 self.diags.push(d);
                 continue;
             }
             let mut f = self.fields(inner, false);
-            let every = match f.take("every") {
-                Some(v) => self.every(&v),
-                None => {
+            let periodic = kind == "vtk" || kind == "history";
+            // (`impacts` and `summary` are written when due: `every` there is unknown.)
+            let every = match periodic.then(|| f.take("every")) {
+                Some(Some(v)) => self.every(&v),
+                Some(None) => {
                     self.missing(inner, "every", "e.g. `every = 1 us` or `every = 10 steps`");
                     None
                 }
+                None => None,
             };
             let to = match f.take("to") {
                 Some(Val {
@@ -1613,19 +1636,52 @@ impl Checker<'_> {
                     None
                 }
             };
-            if kind == "vtk" {
-                let fields = match f.take("fields") {
-                    Some(v) => self.field_list(&v),
-                    None => Some(VTK_FIELDS.iter().map(|s| s.to_string()).collect()),
-                };
-                self.finish(f, &["every", "to", "fields"]);
-                if let (Some(every), Some(to), Some(fields)) = (every, to, fields) {
-                    out.push(Output::Vtk { every, to, fields });
+            match kind {
+                "vtk" => {
+                    let fields = match f.take("fields") {
+                        Some(v) => self.field_list(&v),
+                        None => Some(VTK_FIELDS.iter().map(|s| s.to_string()).collect()),
+                    };
+                    let compression = match f.take("compression") {
+                        Some(v) => match word(&v) {
+                            Some(w) if VTK_COMPRESSION.contains(&w.as_str()) => Some(w),
+                            _ => {
+                                self.diags.push(
+                                    Diagnostic::new(v.span, "unknown compression", "not a compressor")
+                                        .help("write `compression = lz4` (fast, the default), `zlib` (smaller) or `none`"),
+                                );
+                                None
+                            }
+                        },
+                        None => Some("lz4".to_owned()),
+                    };
+                    self.finish(f, &["every", "to", "fields", "compression"]);
+                    if let (Some(every), Some(to), Some(fields), Some(compression)) =
+                        (every, to, fields, compression)
+                    {
+                        out.push(Output::Vtk {
+                            every,
+                            to,
+                            fields,
+                            compression,
+                        });
+                    }
                 }
-            } else {
-                self.finish(f, &["every", "to"]);
-                if let (Some(every), Some(to)) = (every, to) {
-                    out.push(Output::History { every, to });
+                "history" => {
+                    self.finish(f, &["every", "to"]);
+                    if let (Some(every), Some(to)) = (every, to) {
+                        out.push(Output::History { every, to });
+                    }
+                }
+                _ => {
+                    self.finish(f, &["to"]);
+                    if let Some(to) = to {
+                        out.push(if kind == "impacts" {
+                            Output::Impacts { to }
+                        } else {
+                            Output::Summary { to }
+                        });
+                    }
                 }
             }
         }

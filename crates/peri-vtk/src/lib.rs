@@ -1,34 +1,39 @@
-//! peri-vtk: output for ParaView.
+//! peri-vtk: what a run leaves behind.
 //!
-//! Frames are VTK XML UnstructuredGrid files (`.vtu`, one vertex cell per node), written
-//! through vtkio; a [`Series`] lists them with their times in a `.pvd` collection, so
-//! ParaView opens a run as one animated dataset. Every file is written under a temporary
-//! name and renamed into place, so a file that exists is complete.
+//! - [`frame`]: VTK XML UnstructuredGrid frames (`.vtu`, one vertex cell per node),
+//!   binary (base64) and compressed (LZ4 or zlib) through vtkio, with the point fields of
+//!   [`Field`]; [`rigid`]: the rigid bodies as triangulated surfaces in their own `.vtu`.
+//! - [`series`]: a `.pvd` collection of frames with their times, written off the stepping
+//!   thread, so ParaView opens a run as one animated dataset (nodes as part 0, rigid
+//!   bodies as part 1).
+//! - [`history`]: the CSV history of global observables and rigid-body states, and the
+//!   per-impact table; [`plot`]: SVG plots of both; [`summary`]: the run summary in JSON.
 //!
-//! Point data: `displacement` [m], `velocity` [m/s], `damage` (0..1), `material`,
-//! `body`, `broken_bonds` (bond ends broken at the node). Points are the current
-//! positions [m].
-//!
-//! (This is the first cut of the output crate; histories, the per-impact table, the run
-//! summary, rigid-body surfaces and parallel encoding belong to the output issue.)
+//! Every file is written under a temporary name in its directory and renamed into place,
+//! so a file that exists is complete, and a run that dies leaves every earlier file valid.
+
+pub mod frame;
+pub mod history;
+pub mod plot;
+pub mod rigid;
+pub mod series;
+pub mod summary;
 
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use peri_core::Simulation;
-use vtkio::model::{
-    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version,
-    VertexNumbers, Vtk,
-};
-
-pub use peri_core::Observables;
+pub use frame::{Compression, Field, Frame};
+pub use series::Series;
+pub use summary::Summary;
+/// The VTK library in use, so readers of our files need not pin its version twice.
+pub use vtkio;
 
 /// Why output could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     /// A directory or file could not be created or written.
-    #[error("cannot write {path}: {source}; check that the directory exists and is writable")]
+    #[error("cannot write {path}: {source}; check that the directory exists, is writable and the disk is not full")]
     Io {
         /// The path involved.
         path: PathBuf,
@@ -36,136 +41,74 @@ pub enum OutputError {
         source: std::io::Error,
     },
     /// vtkio refused the data.
-    #[error("cannot write the VTK frame {path}: {message}")]
+    #[error("cannot encode the VTK file {path}: {message}")]
     Vtk {
-        /// The frame's path.
+        /// The file's path.
         path: PathBuf,
         /// vtkio's message.
         message: String,
     },
+    /// A plot could not be drawn.
+    #[error("cannot draw the plot {path}: {message}")]
+    Plot {
+        /// The plot's path.
+        path: PathBuf,
+        /// The plotting library's message.
+        message: String,
+    },
+    /// The frame writer thread stopped without saying why.
+    #[error(
+        "the frame writer for {dir} stopped unexpectedly; earlier frames and the .pvd are intact"
+    )]
+    WriterGone {
+        /// The series' directory.
+        dir: PathBuf,
+    },
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io {
         path: path.to_owned(),
         source,
     }
 }
 
-/// A temporary sibling of `path` with the same extension (vtkio picks the format by it).
-fn temporary(path: &Path) -> PathBuf {
+/// A hidden temporary sibling of `path`.
+pub(crate) fn temporary(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy())
         .unwrap_or_default();
-    path.with_file_name(format!(
-        ".{name}.partial.{}",
-        path.extension()
-            .map(|e| e.to_string_lossy())
-            .unwrap_or_default()
-    ))
+    path.with_file_name(format!(".{name}.partial"))
 }
 
-/// Writes the owned nodes of `sim` as one `.vtu` frame at `path`, atomically.
-pub fn write_frame(path: &Path, sim: &Simulation) -> Result<(), OutputError> {
-    let nodes = sim.nodes();
-    let n = nodes.n_owned;
-    let mut points = Vec::with_capacity(3 * n);
-    let mut displacement = Vec::with_capacity(3 * n);
-    let mut velocity = Vec::with_capacity(3 * n);
-    for i in 0..n {
-        points.extend_from_slice(&nodes.state[i][..3]);
-        displacement.extend_from_slice(&nodes.displacement(i));
-        velocity.extend_from_slice(&nodes.velocity[i]);
-    }
-    let damage: Vec<f64> = (0..n).map(|i| sim.damage(i)).collect();
-    let broken: Vec<u32> = (0..n).map(|i| sim.broken_bond_ends(i)).collect();
-    let material: Vec<u32> = nodes.material[..n].iter().map(|&m| m as u32).collect();
-    let body: Vec<u32> = nodes.body[..n].iter().map(|&b| b as u32).collect();
-    let vtk = Vtk {
-        version: Version::new((1, 0)),
-        title: String::new(),
-        byte_order: ByteOrder::LittleEndian,
-        file_path: None,
-        data: DataSet::inline(UnstructuredGridPiece {
-            points: points.into(),
-            cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity: (0..n as u64).collect(),
-                    offsets: (1..=n as u64).collect(),
-                },
-                types: vec![CellType::Vertex; n],
-            },
-            data: Attributes {
-                point: vec![
-                    Attribute::vectors("displacement").with_data(displacement),
-                    Attribute::vectors("velocity").with_data(velocity),
-                    Attribute::scalars("damage", 1).with_data(damage),
-                    Attribute::scalars("material", 1).with_data(material),
-                    Attribute::scalars("body", 1).with_data(body),
-                    Attribute::scalars("broken_bonds", 1).with_data(broken),
-                ],
-                cell: vec![],
-            },
-        }),
-    };
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, flushed
+/// to disk, then renamed over `path`. On failure the temporary is removed and `path` is
+/// left as it was.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let tmp = temporary(path);
-    vtk.export(&tmp).map_err(|e| OutputError::Vtk {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })?;
-    fs::rename(&tmp, path).map_err(io_err(path))
-}
-
-/// A series of frames in one directory with its `.pvd` collection.
-#[derive(Debug)]
-pub struct Series {
-    dir: PathBuf,
-    name: String,
-    frames: Vec<(f64, String)>,
-}
-
-impl Series {
-    /// A series `NAME_000000.vtu …` plus `NAME.pvd` in `dir`, created if missing.
-    pub fn create(dir: &Path, name: &str) -> Result<Self, OutputError> {
-        fs::create_dir_all(dir).map_err(io_err(dir))?;
-        Ok(Self {
-            dir: dir.to_owned(),
-            name: name.to_owned(),
-            frames: Vec::new(),
-        })
-    }
-
-    /// Writes a frame of `sim` at its current time and rewrites the `.pvd` to include it.
-    pub fn write(&mut self, sim: &Simulation) -> Result<PathBuf, OutputError> {
-        let file = format!("{}_{:06}.vtu", self.name, self.frames.len());
-        let path = self.dir.join(&file);
-        write_frame(&path, sim)?;
-        self.frames.push((sim.time(), file));
-        self.write_pvd()?;
-        Ok(path)
-    }
-
-    /// Path of the `.pvd` collection.
-    pub fn pvd_path(&self) -> PathBuf {
-        self.dir.join(format!("{}.pvd", self.name))
-    }
-
-    fn write_pvd(&self) -> Result<(), OutputError> {
-        let path = self.pvd_path();
-        let tmp = temporary(&path);
-        let mut text = String::from(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-        );
-        for (t, file) in &self.frames {
-            text.push_str(&format!(
-                "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n"
-            ));
-        }
-        text.push_str("  </Collection>\n</VTKFile>\n");
+    let result = (|| {
         let mut f = fs::File::create(&tmp).map_err(io_err(&tmp))?;
-        f.write_all(text.as_bytes()).map_err(io_err(&tmp))?;
+        f.write_all(bytes).map_err(io_err(&tmp))?;
         f.sync_all().map_err(io_err(&tmp))?;
-        fs::rename(&tmp, &path).map_err(io_err(&path))
+        fs::rename(&tmp, path).map_err(io_err(path))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
     }
+    result
+}
+
+/// Creates `dir` and checks that a file can be written in it, so that a run refuses to
+/// start rather than fail at its first output.
+pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let probe = dir.join(".peri-write-test");
+    fs::write(&probe, b"").map_err(io_err(dir))?;
+    fs::remove_file(&probe).map_err(io_err(dir))
 }

@@ -1,11 +1,24 @@
-//! Frames read back with vtkio's own reader hold what was written.
+//! Frames, rigid surfaces, histories and summaries read back with real readers (vtkio,
+//! and VTK's own through Python where it is installed) hold what was written.
 
-use peri_core::{Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Vec3};
-use peri_vtk::Series;
+use std::path::{Path, PathBuf};
+
+use peri_core::{
+    Body, Failure, Impactor, NodeSource, PmbMaterial, RigidShape, Scenario, Shape, Simulation,
+    Support, Vec3,
+};
+use peri_vtk::history::History;
+use peri_vtk::{Compression, Field, Frame, Series};
 use vtkio::model::{Attribute, DataSet, Piece, Vtk};
 
-#[test]
-fn a_frame_reads_back_with_the_values_written() {
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("peri-vtk-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small damaged block with a ball resting above it and a floor below.
+fn damaged() -> Simulation {
     let dx = 1e-3;
     let sc = Scenario {
         materials: vec![PmbMaterial::new(
@@ -28,6 +41,23 @@ fn a_frame_reads_back_with_the_values_written() {
             },
             initial_velocity: [0.0; 3],
         }],
+        impactors: vec![Impactor {
+            name: "ball".into(),
+            shape: RigidShape::Sphere { radius: 2e-3 },
+            mass: 1e-3,
+            position: [4e-3, 3e-3, 8e-3],
+            velocity: [0.0; 3],
+            stiffness: None,
+            schedule: None,
+        }],
+        supports: vec![Support {
+            name: "floor".into(),
+            shape: RigidShape::Plane {
+                normal: [0.0, 0.0, 1.0],
+            },
+            position: [0.0, 0.0, -1e-3],
+            stiffness: None,
+        }],
         ..Default::default()
     };
     let mut sim = Simulation::new(&sc, 1).unwrap();
@@ -35,55 +65,192 @@ fn a_frame_reads_back_with_the_values_written() {
         *v = [if k < 48 { 50.0 } else { 0.0 }, 1e-3 * k as f64, 0.0];
     }
     sim.run(40);
-    let dir = std::env::temp_dir().join(format!("peri-vtk-roundtrip-{}", std::process::id()));
-    let mut series = Series::create(&dir, "frame").unwrap();
-    let path = series.write(&sim).unwrap();
-    series.write(&sim).unwrap();
-    assert!(series.pvd_path().exists());
+    sim
+}
 
-    let vtk = Vtk::import(&path).expect("vtkio reads our frame");
+fn piece_of(path: &Path) -> vtkio::model::UnstructuredGridPiece {
+    let vtk = Vtk::import(path).expect("vtkio reads our file");
     let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
         panic!("not an unstructured grid")
     };
-    let Piece::Inline(piece) = &pieces[0] else {
+    let Piece::Inline(piece) = pieces.into_iter().next().unwrap() else {
         panic!("piece not inline")
     };
+    *piece
+}
+
+fn array(attrs: &[Attribute], name: &str) -> Vec<f64> {
+    attrs
+        .iter()
+        .find_map(|a| match a {
+            Attribute::DataArray(d) if d.name == name => {
+                Some(d.data.clone().cast_into::<f64>().unwrap())
+            }
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("no array {name}"))
+}
+
+#[test]
+fn frames_read_back_with_the_values_written_for_every_compression() {
+    let sim = damaged();
     let n = sim.nodes().n_owned;
-    assert_eq!(piece.num_points(), n);
-    let points: Vec<f64> = piece.points.clone().cast_into().unwrap();
-    let field = |name: &str| -> Vec<f64> {
-        piece
-            .data
-            .point
-            .iter()
-            .find_map(|a| match a {
-                Attribute::DataArray(d) if d.name == name => {
-                    Some(d.data.clone().cast_into::<f64>().unwrap())
-                }
-                _ => None,
-            })
-            .unwrap_or_else(|| panic!("no field {name}"))
-    };
-    let (damage, velocity) = (field("damage"), field("velocity"));
-    let broken = field("broken_bonds");
     assert!(
-        damage.iter().any(|&d| d > 0.0),
+        (0..n).any(|i| sim.damage(i) > 0.0),
         "the frame should show damage"
     );
-    for i in 0..n {
-        for k in 0..3 {
-            assert_eq!(points[3 * i + k], sim.nodes().state[i][k]);
-            assert_eq!(velocity[3 * i + k], sim.nodes().velocity[i][k]);
+    for compression in [Compression::None, Compression::Lz4, Compression::Zlib] {
+        let dir = scratch(&format!("{compression:?}"));
+        let mut series = Series::create(&dir, "frame", compression).unwrap();
+        let bodies = sim.rigid_bodies();
+        for _ in 0..2 {
+            let frame = Frame::capture(&sim, &Field::ALL);
+            let rigid = peri_vtk::rigid::surfaces(&bodies, 0.05, [4e-3, 3e-3, 2e-3]);
+            series.submit(frame, Some(rigid)).unwrap();
         }
-        assert_eq!(damage[i], sim.damage(i));
-        assert_eq!(broken[i], sim.broken_bond_ends(i) as f64);
+        let pvd_path = series.pvd_path();
+        series.finish().unwrap();
+
+        let piece = piece_of(&dir.join("frame_000001.vtu"));
+        assert_eq!(piece.num_points(), n);
+        let points: Vec<f64> = piece.points.clone().cast_into().unwrap();
+        let p = &piece.data.point;
+        let (damage, velocity) = (array(p, "damage"), array(p, "velocity"));
+        let (broken, stress) = (array(p, "broken_bonds"), array(p, "stress"));
+        let (vm, body) = (array(p, "von_mises"), array(p, "body"));
+        for i in 0..n {
+            for k in 0..3 {
+                assert_eq!(points[3 * i + k], sim.nodes().state[i][k]);
+                assert_eq!(
+                    velocity[3 * i + k],
+                    sim.nodes().velocity[i][k] as f32 as f64
+                );
+            }
+            assert_eq!(damage[i], sim.damage(i) as f32 as f64);
+            assert_eq!(broken[i], sim.broken_bond_ends(i) as f64);
+            let s = sim.stress(i);
+            for k in 0..9 {
+                assert_eq!(stress[9 * i + k], s[k] as f32 as f64);
+            }
+            assert_eq!(vm[i], peri_vtk::frame::von_mises(&s) as f32 as f64);
+            assert_eq!(body[i], 0.0);
+        }
+        // The ball (32 × 16 × 2 triangles) and the floor (2) with their ids.
+        let rigid = piece_of(&dir.join("frame_rigid_000001.vtu"));
+        let ids = array(&rigid.data.cell, "rigid_body");
+        assert_eq!(ids.len(), 32 * 16 * 2 + 2);
+        assert_eq!(ids.iter().filter(|&&k| k == 1.0).count(), 2);
+        let pvd = std::fs::read_to_string(pvd_path).unwrap();
+        assert_eq!(pvd.matches("part=\"0\"").count(), 2);
+        assert_eq!(pvd.matches("part=\"1\"").count(), 2);
+        assert!(!std::fs::read_dir(&dir).unwrap().any(|e| e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains("partial")));
+        if compression != Compression::None {
+            let plain = std::fs::metadata(dir.join("frame_000000.vtu"))
+                .unwrap()
+                .len();
+            eprintln!("{compression:?}: {plain} bytes for {n} nodes");
+        }
+        check_with_vtk(&dir, n);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
-    let pvd = std::fs::read_to_string(series.pvd_path()).unwrap();
-    assert_eq!(pvd.matches("<DataSet ").count(), 2);
-    assert!(!std::fs::read_dir(&dir).unwrap().any(|e| e
+}
+
+/// Loads every `.vtu` in `dir` with VTK's own XML reader (Debian's python3-vtk9) and
+/// checks point counts and array names. Where VTK for Python is missing the check is
+/// skipped, unless `PERI_REQUIRE_VTK_PYTHON=1` (as CI sets) makes that a failure.
+fn check_with_vtk(dir: &Path, n: usize) {
+    let script = r#"
+import sys, glob, vtk
+from vtk.util.numpy_support import vtk_to_numpy
+n = int(sys.argv[2])
+for f in sorted(glob.glob(sys.argv[1] + "/*.vtu")):
+    r = vtk.vtkXMLUnstructuredGridReader()
+    r.SetFileName(f)
+    r.Update()
+    g = r.GetOutput()
+    if "_rigid_" in f:
+        assert g.GetNumberOfCells() == 32 * 16 * 2 + 2, f
+        assert g.GetCellData().GetArray("rigid_body") is not None, f
+        continue
+    assert g.GetNumberOfPoints() == n, (f, g.GetNumberOfPoints())
+    pd = g.GetPointData()
+    names = sorted(pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays()))
+    assert names == sorted(["displacement", "velocity", "damage", "material", "body",
+                            "broken_bonds", "stress", "von_mises"]), names
+    d = vtk_to_numpy(pd.GetArray("damage"))
+    assert 0.0 <= d.min() and d.max() <= 1.0 and d.max() > 0.0, (d.min(), d.max())
+    assert vtk_to_numpy(pd.GetArray("stress")).shape == (n, 9)
+print("vtk ok")
+"#;
+    let out = std::process::Command::new("/usr/bin/python3")
+        .args(["-c", script, &dir.display().to_string(), &n.to_string()])
+        .output();
+    let required = std::env::var("PERI_REQUIRE_VTK_PYTHON").is_ok_and(|v| v == "1");
+    match out {
+        Ok(o) if o.status.success() => {
+            assert!(String::from_utf8_lossy(&o.stdout).contains("vtk ok"))
+        }
+        Ok(o) if !required && String::from_utf8_lossy(&o.stderr).contains("No module named") => {
+            eprintln!("VTK for Python not installed: reader check skipped")
+        }
+        Ok(o) => panic!(
+            "VTK's reader refused our files:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        ),
+        Err(e) if !required => eprintln!("no /usr/bin/python3 ({e}): reader check skipped"),
+        Err(e) => panic!("cannot run /usr/bin/python3: {e}"),
+    }
+}
+
+#[test]
+fn a_history_is_complete_under_its_name_only_when_finished() {
+    let sim = damaged();
+    let dir = scratch("history");
+    let path = dir.join("h.csv");
+    let mut h = History::create(&path, &["ball".into()], &[]).unwrap();
+    let o = sim.observables();
+    h.record(&sim, &o).unwrap();
+    h.record(&sim, &o).unwrap();
+    assert!(!path.exists(), "not under its name before it is finished");
+    let partial = dir.join(".h.csv.partial");
+    assert_eq!(
+        std::fs::read_to_string(&partial).unwrap().lines().count(),
+        3
+    );
+    h.finish().unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 13 + 9);
+    assert_eq!(header[13], "ball_x_m");
+    let row: Vec<f64> = text
+        .lines()
+        .nth(1)
         .unwrap()
-        .file_name()
-        .to_string_lossy()
-        .contains("partial")));
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let printed = |x: f64| format!("{x:.9e}").parse::<f64>().unwrap();
+    assert_eq!(row[2], printed(o.kinetic_energy));
+    assert_eq!(row[10], o.broken_bond_ends as f64);
+    assert_eq!(row[15], 8e-3, "the ball's z");
+    assert!(!partial.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_unwritable_directory_is_refused_before_anything_is_written() {
+    let dir = scratch("blocked");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let e = Series::create(&file.join("frames"), "f", Compression::Lz4).unwrap_err();
+    assert!(e.to_string().contains("a-file"), "{e}");
+    let e = History::create(&file.join("h.csv"), &[], &[]).unwrap_err();
+    assert!(e.to_string().contains("cannot write"), "{e}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"x", "nothing overwritten");
     std::fs::remove_dir_all(&dir).unwrap();
 }

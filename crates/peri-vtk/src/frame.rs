@@ -1,0 +1,297 @@
+//! One frame of the nodes: captured from the simulation (cheap, in parallel), encoded
+//! and written later (see [`crate::series`]).
+//!
+//! Points are the current positions [m] in Float64; point fields are Float32 (ParaView
+//! needs no more, and it halves the files) or UInt32 for ids and counts:
+//!
+//! | field | meaning |
+//! | --- | --- |
+//! | `displacement` | u = y − x [m] |
+//! | `velocity` | [m/s] |
+//! | `damage` | φ of seed eq. 13 (0..1) |
+//! | `material`, `body` | indices in the deck's order |
+//! | `broken_bonds` | broken bond ends at the node |
+//! | `stress` | bond-based stress σ = ½ Σ f ⊗ ξ V [Pa], 3 × 3 (seed eq. 6 for a homogeneous deformation; see `Simulation::stress`) |
+//! | `von_mises` | √(3/2 s:s) of the symmetric part of `stress`, s its deviator [Pa] |
+
+use std::path::Path;
+
+use peri_core::Simulation;
+use rayon::prelude::*;
+use vtkio::model::{
+    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version,
+    VertexNumbers, Vtk,
+};
+use vtkio::xml::Compressor;
+
+use crate::{write_atomic, OutputError};
+
+/// A point field a frame may carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// Displacement [m].
+    Displacement,
+    /// Velocity [m/s].
+    Velocity,
+    /// Damage (0..1).
+    Damage,
+    /// Material index.
+    Material,
+    /// Body index.
+    Body,
+    /// Broken bond ends.
+    BrokenBonds,
+    /// Bond-based stress tensor [Pa].
+    Stress,
+    /// Von Mises equivalent of the stress [Pa].
+    VonMises,
+}
+
+impl Field {
+    /// Every field, in the order frames hold them.
+    pub const ALL: [Field; 8] = [
+        Field::Displacement,
+        Field::Velocity,
+        Field::Damage,
+        Field::Material,
+        Field::Body,
+        Field::BrokenBonds,
+        Field::Stress,
+        Field::VonMises,
+    ];
+
+    /// The array name in the file (and in decks).
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Displacement => "displacement",
+            Field::Velocity => "velocity",
+            Field::Damage => "damage",
+            Field::Material => "material",
+            Field::Body => "body",
+            Field::BrokenBonds => "broken_bonds",
+            Field::Stress => "stress",
+            Field::VonMises => "von_mises",
+        }
+    }
+
+    /// The field called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Field> {
+        Field::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
+
+/// How frame data are compressed (all are binary, base64 in the XML).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    /// Plain binary.
+    None,
+    /// LZ4: fast, about 2× smaller on typical frames. The default.
+    #[default]
+    Lz4,
+    /// zlib (level 1): smaller, slower.
+    Zlib,
+}
+
+/// The data of one field.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Values {
+    /// Float32 with this many components per point.
+    F32(Vec<f32>, u32),
+    /// UInt32, one per point.
+    U32(Vec<u32>),
+}
+
+impl Values {
+    fn bytes(&self) -> usize {
+        match self {
+            Values::F32(v, _) => 4 * v.len(),
+            Values::U32(v) => 4 * v.len(),
+        }
+    }
+}
+
+/// A snapshot of the nodes at one instant, ready to encode on another thread.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Simulated time [s].
+    pub time: f64,
+    /// Current positions, x y z per node [m].
+    pub points: Vec<f64>,
+    /// The fields, in the order asked for.
+    pub fields: Vec<(Field, Values)>,
+}
+
+/// Von Mises stress of a 3 × 3 row-major tensor (its symmetric part) [Pa].
+pub fn von_mises(s: &[f64; 9]) -> f64 {
+    let (xx, yy, zz) = (s[0], s[4], s[8]);
+    let xy = 0.5 * (s[1] + s[3]);
+    let yz = 0.5 * (s[5] + s[7]);
+    let zx = 0.5 * (s[2] + s[6]);
+    (0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
+        + 3.0 * (xy * xy + yz * yz + zx * zx))
+        .sqrt()
+}
+
+impl Frame {
+    /// Captures the owned nodes of `sim` with `fields` (computed per node in parallel; the
+    /// values do not depend on the thread count).
+    pub fn capture(sim: &Simulation, fields: &[Field]) -> Frame {
+        let nodes = sim.nodes();
+        let n = nodes.n_owned;
+        let points: Vec<f64> = nodes.state[..n]
+            .iter()
+            .flat_map(|y| [y[0], y[1], y[2]])
+            .collect();
+        let per_node_f32 = |k: u32, f: &(dyn Fn(usize, &mut [f32]) + Sync)| {
+            let mut v = vec![0.0f32; k as usize * n];
+            v.par_chunks_mut(k as usize)
+                .enumerate()
+                .for_each(|(i, out)| f(i, out));
+            Values::F32(v, k)
+        };
+        let fields = fields
+            .iter()
+            .map(|&field| {
+                let values = match field {
+                    Field::Displacement => per_node_f32(3, &|i, o| {
+                        let u = nodes.displacement(i);
+                        o.iter_mut().zip(u).for_each(|(o, u)| *o = u as f32);
+                    }),
+                    Field::Velocity => per_node_f32(3, &|i, o| {
+                        let v = nodes.velocity[i];
+                        o.iter_mut().zip(v).for_each(|(o, v)| *o = v as f32);
+                    }),
+                    Field::Damage => per_node_f32(1, &|i, o| o[0] = sim.damage(i) as f32),
+                    Field::Stress => per_node_f32(9, &|i, o| {
+                        let s = sim.stress(i);
+                        o.iter_mut().zip(s).for_each(|(o, s)| *o = s as f32);
+                    }),
+                    Field::VonMises => {
+                        per_node_f32(1, &|i, o| o[0] = von_mises(&sim.stress(i)) as f32)
+                    }
+                    Field::Material => {
+                        Values::U32(nodes.material[..n].iter().map(|&m| m as u32).collect())
+                    }
+                    Field::Body => Values::U32(nodes.body[..n].iter().map(|&b| b as u32).collect()),
+                    Field::BrokenBonds => Values::U32(
+                        (0..n)
+                            .into_par_iter()
+                            .map(|i| sim.broken_bond_ends(i))
+                            .collect(),
+                    ),
+                };
+                (field, values)
+            })
+            .collect();
+        Frame {
+            time: sim.time(),
+            points,
+            fields,
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len() / 3
+    }
+
+    /// Whether the frame has no points.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Bytes of array data the frame holds (points, fields and vertex cells): the measure
+    /// of output throughput.
+    pub fn data_bytes(&self) -> usize {
+        let n = self.len();
+        8 * self.points.len()
+            + self.fields.iter().map(|(_, v)| v.bytes()).sum::<usize>()
+            + n * (8 + 8 + 1)
+    }
+
+    /// The frame as a vtkio model: one vertex cell per point.
+    pub fn into_vtk(self) -> Vtk {
+        let n = self.len();
+        let point = self
+            .fields
+            .into_iter()
+            .map(|(f, v)| {
+                let name = f.name();
+                match v {
+                    Values::F32(v, 3) => Attribute::vectors(name).with_data(v),
+                    Values::F32(v, 9) => Attribute::tensors(name).with_data(v),
+                    Values::F32(v, k) => Attribute::scalars(name, k).with_data(v),
+                    Values::U32(v) => Attribute::scalars(name, 1).with_data(v),
+                }
+            })
+            .collect();
+        unstructured(
+            self.points,
+            VertexNumbers::XML {
+                connectivity: (0..n as u64).collect(),
+                offsets: (1..=n as u64).collect(),
+            },
+            vec![CellType::Vertex; n],
+            Attributes {
+                point,
+                cell: vec![],
+            },
+        )
+    }
+}
+
+/// An UnstructuredGrid model from its parts.
+pub(crate) fn unstructured(
+    points: Vec<f64>,
+    cells: VertexNumbers,
+    types: Vec<CellType>,
+    data: Attributes,
+) -> Vtk {
+    Vtk {
+        version: Version::XML { major: 1, minor: 0 },
+        title: String::new(),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: points.into(),
+            cells: Cells {
+                cell_verts: cells,
+                types,
+            },
+            data,
+        }),
+    }
+}
+
+/// Encodes `vtk` as a binary XML file with `compression` and writes it to `path`
+/// atomically.
+pub fn write_vtk(path: &Path, vtk: Vtk, compression: Compression) -> Result<(), OutputError> {
+    let (compressor, level) = match compression {
+        Compression::None => (Compressor::None, 0),
+        Compression::Lz4 => (Compressor::LZ4, 1),
+        Compression::Zlib => (Compressor::ZLib, 1),
+    };
+    let fail = |e: vtkio::xml::Error| OutputError::Vtk {
+        path: path.to_owned(),
+        message: e.to_string(),
+    };
+    let file = vtk.try_into_xml_format(compressor, level).map_err(fail)?;
+    let text = file.to_string();
+    if text.is_empty() {
+        return Err(OutputError::Vtk {
+            path: path.to_owned(),
+            message: "the XML serialiser produced nothing".into(),
+        });
+    }
+    write_atomic(path, text.as_bytes())
+}
+
+/// Captures and writes one frame of `sim` at `path` (`.vtu`) on this thread.
+pub fn write_frame(
+    path: &Path,
+    sim: &Simulation,
+    fields: &[Field],
+    compression: Compression,
+) -> Result<(), OutputError> {
+    write_vtk(path, Frame::capture(sim, fields).into_vtk(), compression)
+}

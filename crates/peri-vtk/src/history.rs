@@ -1,0 +1,190 @@
+//! CSV histories and the per-impact table.
+//!
+//! A history is appended to a hidden `.NAME.partial` beside its final name while the run
+//! goes, each row flushed whole, and renamed into place by [`History::finish`]: a file
+//! under the final name is complete, and a run that dies leaves its rows so far in the
+//! `.partial`.
+//!
+//! History columns: `time_s, step, kinetic_energy_J, strain_energy_J,
+//! rigid_kinetic_energy_J, contact_energy_J, total_energy_J, momentum_{x,y,z}_kg_m_s,
+//! broken_bond_ends, mean_damage, max_damage`, then for each impactor `NAME_{x,y,z}_m,
+//! NAME_v{x,y,z}_m_s, NAME_f{x,y,z}_N` (contact force on it) and for each indenter
+//! `NAME_{x,y,z}_m, NAME_f{x,y,z}_N` (its reaction).
+
+use std::fmt::Write as _;
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use peri_core::{ImpactRecord, Observables, Simulation};
+
+use crate::{io_err, prepare_dir, temporary, write_atomic, OutputError};
+
+/// The energies of one history row, kept for the energy plot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnergySample {
+    /// Time [s].
+    pub time: f64,
+    /// Kinetic energy of the nodes [J].
+    pub kinetic: f64,
+    /// Bond strain energy [J].
+    pub strain: f64,
+    /// Kinetic energy of the impactors [J].
+    pub rigid_kinetic: f64,
+    /// Contact energy [J].
+    pub contact: f64,
+}
+
+impl EnergySample {
+    /// Their sum [J].
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.strain + self.rigid_kinetic + self.contact
+    }
+}
+
+/// An open CSV history.
+#[derive(Debug)]
+pub struct History {
+    path: PathBuf,
+    partial: PathBuf,
+    out: Option<BufWriter<fs::File>>,
+    row: String,
+    /// The energies of every row so far.
+    pub samples: Vec<EnergySample>,
+}
+
+impl History {
+    /// Opens the history at `path` with a column group for each named impactor and
+    /// indenter.
+    pub fn create(
+        path: &Path,
+        impactors: &[String],
+        indenters: &[String],
+    ) -> Result<Self, OutputError> {
+        prepare_dir(path.parent().unwrap_or(Path::new(".")))?;
+        let partial = temporary(path);
+        let f = fs::File::create(&partial).map_err(io_err(&partial))?;
+        let mut h = Self {
+            path: path.to_owned(),
+            partial,
+            out: Some(BufWriter::new(f)),
+            row: String::new(),
+            samples: Vec::new(),
+        };
+        let mut header = String::from(
+            "time_s,step,kinetic_energy_J,strain_energy_J,rigid_kinetic_energy_J,contact_energy_J,total_energy_J,momentum_x_kg_m_s,momentum_y_kg_m_s,momentum_z_kg_m_s,broken_bond_ends,mean_damage,max_damage",
+        );
+        for n in impactors {
+            for q in [
+                "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "fx_N", "fy_N", "fz_N",
+            ] {
+                let _ = write!(header, ",{n}_{q}");
+            }
+        }
+        for n in indenters {
+            for q in ["x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"] {
+                let _ = write!(header, ",{n}_{q}");
+            }
+        }
+        header.push('\n');
+        h.write(&header)?;
+        Ok(h)
+    }
+
+    fn write(&mut self, text: &str) -> Result<(), OutputError> {
+        let partial = &self.partial;
+        let out = self.out.as_mut().expect("open until finished");
+        out.write_all(text.as_bytes())
+            .and_then(|_| out.flush())
+            .map_err(io_err(partial))
+    }
+
+    /// Appends the row of `sim` now, with its observables `o`.
+    pub fn record(&mut self, sim: &Simulation, o: &Observables) -> Result<(), OutputError> {
+        let e = EnergySample {
+            time: o.time,
+            kinetic: o.kinetic_energy,
+            strain: o.strain_energy,
+            rigid_kinetic: o.rigid_kinetic_energy,
+            contact: o.contact_energy,
+        };
+        self.samples.push(e);
+        let mut r = std::mem::take(&mut self.row);
+        r.clear();
+        let _ = write!(
+            r,
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}",
+            o.time,
+            o.step,
+            e.kinetic,
+            e.strain,
+            e.rigid_kinetic,
+            e.contact,
+            e.total(),
+            o.momentum[0],
+            o.momentum[1],
+            o.momentum[2],
+            o.broken_bond_ends,
+            o.mean_damage,
+            o.max_damage
+        );
+        for rb in sim.impactors() {
+            for v in rb.position.iter().chain(&rb.velocity).chain(&rb.force) {
+                let _ = write!(r, ",{v:.9e}");
+            }
+        }
+        for d in sim.indenters() {
+            for v in d.position.iter().chain(&d.force) {
+                let _ = write!(r, ",{v:.9e}");
+            }
+        }
+        r.push('\n');
+        let result = self.write(&r);
+        self.row = r;
+        result
+    }
+
+    /// Closes the file and moves it to its final name; returns that path.
+    pub fn finish(mut self) -> Result<PathBuf, OutputError> {
+        if let Some(out) = self.out.take() {
+            let f = out
+                .into_inner()
+                .map_err(|e| io_err(&self.partial)(e.into_error()))?;
+            f.sync_all().map_err(io_err(&self.partial))?;
+        }
+        fs::rename(&self.partial, &self.path).map_err(io_err(&self.path))?;
+        Ok(self.path.clone())
+    }
+}
+
+/// The per-impact table's header.
+pub const IMPACTS_HEADER: &str = "impactor,impact,start_time_s,end_time_s,peak_force_N,peak_acceleration_m_s2,rebound_speed_m_s,energy_lost_J,broken_bond_ends,mean_damage,max_damage";
+
+/// Writes the per-impact table (one row per record; `names` by impactor index) to
+/// `path`, atomically: call it after each impact and the file is always whole.
+pub fn write_impacts(
+    path: &Path,
+    records: &[ImpactRecord],
+    names: &[String],
+) -> Result<(), OutputError> {
+    let mut t = String::from(IMPACTS_HEADER);
+    t.push('\n');
+    for r in records {
+        let name = names.get(r.impactor).map_or("?", |s| s.as_str());
+        let _ = writeln!(
+            t,
+            "{name},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}",
+            r.index,
+            r.start_time,
+            r.end_time,
+            r.peak_force,
+            r.peak_acceleration,
+            r.rebound_speed,
+            r.energy_lost,
+            r.broken_bond_ends,
+            r.mean_damage,
+            r.max_damage
+        );
+    }
+    write_atomic(path, t.as_bytes())
+}

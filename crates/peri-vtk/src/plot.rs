@@ -1,0 +1,147 @@
+//! SVG plots beside the CSVs: energies against time, and for impact schedules the peak
+//! acceleration and the energy lost against the impact number.
+
+use std::path::Path;
+
+use peri_core::ImpactRecord;
+use plotters::prelude::*;
+
+use crate::history::EnergySample;
+use crate::{write_atomic, OutputError};
+
+const SIZE: (u32, u32) = (900, 540);
+
+/// A curve: its legend, what it plots, its colour.
+type Curve<T> = (&'static str, fn(&T) -> f64, RGBColor);
+/// A panel of the impact plot: caption, axis label, quantity, colour.
+type Panel = (&'static str, &'static str, fn(&ImpactRecord) -> f64, RGBColor);
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        lo.abs().max(1e-30)
+    };
+    (lo - pad, hi + pad)
+}
+
+fn fail(path: &Path) -> impl Fn(String) -> OutputError + '_ {
+    move |message| OutputError::Plot {
+        path: path.to_owned(),
+        message,
+    }
+}
+
+/// Energies [J] against time [µs]: kinetic, strain, rigid kinetic, contact and total.
+pub fn energy(path: &Path, samples: &[EnergySample]) -> Result<(), OutputError> {
+    let err = fail(path);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let t = |s: &EnergySample| s.time * 1e6;
+        let series: [Curve<EnergySample>; 5] = [
+            ("kinetic (nodes)", |s| s.kinetic, BLUE),
+            ("bond strain", |s| s.strain, RED),
+            ("impactors", |s| s.rigid_kinetic, GREEN),
+            ("contact", |s| s.contact, MAGENTA),
+            ("total", |s| s.total(), BLACK),
+        ];
+        let (x0, x1) = range(samples.iter().map(t));
+        let (y0, y1) = range(
+            samples
+                .iter()
+                .flat_map(|s| series.iter().map(move |(_, f, _)| f(s))),
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Energy", ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("time [µs]")
+            .y_desc("energy [J]")
+            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        for (name, f, color) in series {
+            chart
+                .draw_series(LineSeries::new(
+                    samples.iter().map(|s| (t(s), f(s))),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| err(e.to_string()))?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// Peak acceleration [m/s²] and energy lost [J] against the impact number, one panel each.
+pub fn impacts(path: &Path, records: &[ImpactRecord]) -> Result<(), OutputError> {
+    let err = fail(path);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (SIZE.0, 2 * SIZE.1 - 200)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let panels = root.split_evenly((2, 1));
+        let (n0, n1) = range(records.iter().map(|r| r.index as f64));
+        let quantities: [Panel; 2] = [
+            (
+                "Peak acceleration",
+                "peak acceleration [m/s²]",
+                |r| r.peak_acceleration,
+                BLUE,
+            ),
+            ("Energy lost", "energy lost [J]", |r| r.energy_lost, RED),
+        ];
+        for (panel, (caption, desc, f, color)) in panels.iter().zip(quantities) {
+            let (y0, y1) = range(records.iter().map(f));
+            let mut chart = ChartBuilder::on(panel)
+                .caption(caption, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(80)
+                .build_cartesian_2d(n0..n1, y0..y1)
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc("impact")
+                .y_desc(desc)
+                .y_label_formatter(&|v| format!("{v:.3e}"))
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            let points = records.iter().map(|r| (r.index as f64, f(r)));
+            chart
+                .draw_series(LineSeries::new(points.clone(), color.stroke_width(1)))
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .draw_series(points.map(|p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    write_atomic(path, svg.as_bytes())
+}

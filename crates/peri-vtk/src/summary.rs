@@ -1,0 +1,162 @@
+//! The run summary in JSON: what was run and what came of it. Everything but the
+//! `timing` group is deterministic (the same for any thread count and machine), so a
+//! snapshot test redacts `.timing` alone.
+
+use std::path::Path;
+
+use peri_core::{ImpactRecord, Simulation};
+use serde::Serialize;
+
+use crate::{prepare_dir, write_atomic, OutputError};
+
+/// Energies at the end [J].
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[allow(non_snake_case)]
+pub struct Energies {
+    /// Kinetic energy of the nodes [J].
+    pub kinetic_J: f64,
+    /// Bond strain energy [J].
+    pub strain_J: f64,
+    /// Kinetic energy of the impactors [J].
+    pub rigid_kinetic_J: f64,
+    /// Contact energy [J].
+    pub contact_J: f64,
+    /// Their sum [J].
+    pub total_J: f64,
+}
+
+/// One impact, as in the per-impact table.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[allow(non_snake_case)]
+pub struct Impact {
+    /// Impactor name.
+    pub impactor: String,
+    /// Impact number, from 1.
+    pub index: u32,
+    /// First step with contact [s].
+    pub start_time_s: f64,
+    /// When the impact was judged over [s].
+    pub end_time_s: f64,
+    /// Largest contact force [N].
+    pub peak_force_N: f64,
+    /// Largest acceleration of the impactor [m/s²].
+    pub peak_acceleration_m_s2: f64,
+    /// Speed at the end [m/s].
+    pub rebound_speed_m_s: f64,
+    /// Kinetic energy lost [J].
+    pub energy_lost_J: f64,
+    /// Broken bond ends after the impact.
+    pub broken_bond_ends: u64,
+    /// Mean damage after the impact.
+    pub mean_damage: f64,
+    /// Largest damage after the impact.
+    pub max_damage: f64,
+}
+
+impl Impact {
+    /// The record `r` of the impactor called `name`.
+    pub fn new(r: &ImpactRecord, name: &str) -> Self {
+        Self {
+            impactor: name.to_owned(),
+            index: r.index,
+            start_time_s: r.start_time,
+            end_time_s: r.end_time,
+            peak_force_N: r.peak_force,
+            peak_acceleration_m_s2: r.peak_acceleration,
+            rebound_speed_m_s: r.rebound_speed,
+            energy_lost_J: r.energy_lost,
+            broken_bond_ends: r.broken_bond_ends,
+            mean_damage: r.mean_damage,
+            max_damage: r.max_damage,
+        }
+    }
+}
+
+/// Wall-clock measures: the one part that differs between runs.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Timing {
+    /// Building the model [s].
+    pub setup_s: f64,
+    /// Stepping and output [s].
+    pub wall_s: f64,
+    /// Bond ends × steps per second of `wall_s`.
+    pub bond_ends_per_s: f64,
+}
+
+/// The summary of a run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// The deck's path as given.
+    pub deck: String,
+    /// peri's version.
+    pub peri_version: String,
+    /// Nodes (owned).
+    pub nodes: usize,
+    /// Bond ends (each bond counts twice).
+    pub bond_ends: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// The step Δt [s].
+    pub timestep_s: f64,
+    /// Simulated time [s].
+    pub simulated_time_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Largest damage of any node.
+    pub max_damage: f64,
+    /// Mean damage.
+    pub mean_damage: f64,
+    /// Broken bond ends.
+    pub broken_bond_ends: u64,
+    /// Energies at the end.
+    pub energies: Energies,
+    /// Every impact, in the order they ended.
+    pub impacts: Vec<Impact>,
+    /// Wall-clock measures.
+    pub timing: Timing,
+}
+
+impl Summary {
+    /// The summary of `sim` now; `names` are the impactors' names by index.
+    pub fn new(sim: &Simulation, deck: &str, names: &[String], timing: Timing) -> Self {
+        let o = sim.observables();
+        let total = o.kinetic_energy + o.strain_energy + o.rigid_kinetic_energy + o.contact_energy;
+        Self {
+            deck: deck.to_owned(),
+            peri_version: env!("CARGO_PKG_VERSION").to_owned(),
+            nodes: sim.nodes().n_owned,
+            bond_ends: sim.bonds().len(),
+            steps: sim.step_count(),
+            timestep_s: sim.dt(),
+            simulated_time_s: sim.time(),
+            threads: sim.threads(),
+            max_damage: o.max_damage,
+            mean_damage: o.mean_damage,
+            broken_bond_ends: o.broken_bond_ends,
+            energies: Energies {
+                kinetic_J: o.kinetic_energy,
+                strain_J: o.strain_energy,
+                rigid_kinetic_J: o.rigid_kinetic_energy,
+                contact_J: o.contact_energy,
+                total_J: total,
+            },
+            impacts: sim
+                .impact_records()
+                .iter()
+                .map(|r| Impact::new(r, names.get(r.impactor).map_or("?", |s| s.as_str())))
+                .collect(),
+            timing,
+        }
+    }
+
+    /// Pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a summary is plain data") + "\n"
+    }
+
+    /// Writes the summary to `path` atomically.
+    pub fn write(&self, path: &Path) -> Result<(), OutputError> {
+        prepare_dir(path.parent().unwrap_or(Path::new(".")))?;
+        write_atomic(path, self.to_json().as_bytes())
+    }
+}

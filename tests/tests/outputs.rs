@@ -1,0 +1,154 @@
+//! A real deck run through the CLI's runner: frames, rigid surfaces, history, per-impact
+//! table, plots and summary, read back and checked; the summary is the same for 1 and 2
+//! threads and is snapshotted with its timing redacted.
+
+use std::path::{Path, PathBuf};
+
+use peri_cli::runner::{self, RunOptions};
+use serde_json::Value;
+
+fn deck_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/run/three-impacts.peri")
+}
+
+fn run(threads: usize) -> PathBuf {
+    let out = std::env::temp_dir().join(format!("peri-outputs-{threads}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let path = deck_path();
+    let deck = peri_deck::load(&path, &[]).unwrap_or_else(|e| panic!("{}", e.render()));
+    let opt = RunOptions {
+        threads,
+        quiet: true,
+        summary: None,
+        out_dir: Some(out.clone()),
+    };
+    if let Err(e) = runner::run(&deck, &path, &opt) {
+        panic!("the run failed: {e:?}");
+    }
+    out.join("out")
+}
+
+fn summary(dir: &Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    v["timing"] = Value::String("[redacted]".into());
+    v["deck"] = Value::String("three-impacts.peri".into());
+    v
+}
+
+fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn a_multi_impact_run_leaves_complete_consistent_outputs() {
+    let (one, two) = (run(1), run(2));
+    let (s1, mut s2) = (summary(&one), summary(&two));
+    assert_eq!(s2["threads"], 2);
+    s2["threads"] = s1["threads"].clone();
+    assert_eq!(s1, s2, "the summary must not depend on the thread count");
+    insta::assert_snapshot!(serde_json::to_string_pretty(&s1).unwrap());
+
+    // Per-impact table: three rows, the same numbers as the summary.
+    let (header, rows) = csv(&one.join("impacts.csv"));
+    assert_eq!(header[4], "peak_force_N");
+    assert_eq!(rows.len(), 3);
+    let impacts = s1["impacts"].as_array().unwrap();
+    for (row, imp) in rows.iter().zip(impacts) {
+        let peak: f64 = row[4].parse().unwrap();
+        let want = imp["peak_force_N"].as_f64().unwrap();
+        assert!((peak / want - 1.0).abs() < 1e-9, "{peak} vs {want}");
+    }
+
+    // History: one row per 50 steps plus the start; energy never grows by more than
+    // 2 % of the ball's 0.225 J (penalty and contact switching on and off; a step too
+    // long for the contact springs gained 60 % here before the stable step counted them).
+    let (header, rows) = csv(&one.join("history.csv"));
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert_eq!(rows.len(), 3000 / 50 + 1);
+    let e0: f64 = rows[0][col("total_energy_J")].parse().unwrap();
+    assert!((e0 - 0.225).abs() < 1e-6, "{e0}");
+    let worst = rows
+        .iter()
+        .map(|r| r[col("total_energy_J")].parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    eprintln!("energy: start {e0:.4e} J, largest {worst:.4e} J");
+    assert!(worst < 1.02 * e0, "energy grew to {worst} J");
+    let z: f64 = rows[0][col("ball_z_m")].parse().unwrap();
+    assert_eq!(z, 11.3e-3);
+
+    // Plots beside the CSVs.
+    for svg in ["history.svg", "impacts.svg"] {
+        let text = std::fs::read_to_string(one.join(svg)).unwrap();
+        assert!(
+            text.starts_with("<svg") && text.trim_end().ends_with("</svg>"),
+            "{svg}"
+        );
+        assert!(text.contains("<polyline"), "{svg} has no curve");
+    }
+
+    // Frames every 500 steps (0…3000) with the ball, listed in the .pvd.
+    let pvd = std::fs::read_to_string(one.join("frames/frames.pvd")).unwrap();
+    assert_eq!(pvd.matches("part=\"0\"").count(), 7);
+    assert_eq!(pvd.matches("part=\"1\"").count(), 7);
+    for k in 0..7 {
+        for name in [
+            format!("frames_{k:06}.vtu"),
+            format!("frames_rigid_{k:06}.vtu"),
+        ] {
+            let vtk = vtkio_import(&one.join("frames").join(&name));
+            assert!(vtk > 0, "{name} is empty");
+        }
+    }
+    for d in [one, two] {
+        std::fs::remove_dir_all(d.parent().unwrap()).unwrap();
+    }
+}
+
+/// Points in a `.vtu`, read with vtkio.
+fn vtkio_import(path: &Path) -> usize {
+    use peri_vtk::vtkio::model::{DataSet, Piece, Vtk};
+    let vtk = Vtk::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+        panic!("not an unstructured grid")
+    };
+    match &pieces[0] {
+        Piece::Inline(p) => p.num_points(),
+        _ => panic!("piece not inline"),
+    }
+}
+
+#[test]
+fn an_unwritable_output_directory_stops_the_run_before_it_starts() {
+    let base = std::env::temp_dir().join(format!("peri-outputs-blocked-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    std::fs::create_dir_all(&base).unwrap();
+    // `out` is a file, so no output directory can be made under it.
+    std::fs::write(base.join("out"), b"keep me").unwrap();
+    let path = deck_path();
+    let deck = peri_deck::load(&path, &[]).unwrap();
+    let opt = RunOptions {
+        threads: 1,
+        quiet: true,
+        summary: None,
+        out_dir: Some(base.clone()),
+    };
+    match runner::run(&deck, &path, &opt) {
+        Err(runner::Failure::Io(msg)) => {
+            assert!(msg.contains("out"), "{msg}");
+            assert!(
+                msg.contains("writable"),
+                "the message says what to check: {msg}"
+            );
+        }
+        other => panic!("expected an I/O failure, got {other:?}"),
+    }
+    assert_eq!(std::fs::read(base.join("out")).unwrap(), b"keep me");
+    std::fs::remove_dir_all(&base).unwrap();
+}
