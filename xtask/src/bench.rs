@@ -1,6 +1,7 @@
 //! `cargo xtask bench`: peri's benchmarks, one `key=value` line per case.
 //!
-//! Runs the PMB bench of peri-core and the deck parse-and-check bench of peri-deck, then,
+//! Runs the PMB bench of peri-core, the deck parse-and-check bench of peri-deck and the
+//! frame output bench of peri-vtk (`case=vtk`), then,
 //! where gcc is found, the plain C loop of the same arithmetic from
 //! `../shared/bench/pmb_kernel.c` at n = 31 for comparison.
 
@@ -16,6 +17,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .args(args);
     run_in_root(&mut cmd)?;
     run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "check"]))?;
+    run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("workspace root");

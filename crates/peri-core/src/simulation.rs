@@ -688,31 +688,36 @@ impl Simulation {
     /// of the bonds.
     pub fn stress(&self, i: usize) -> [f64; 9] {
         let (b, nd) = (&self.bonds, &self.nodes);
+        let r = b.range(i);
+        let (nbr, il, wt, pr) = (
+            &b.neighbour[r.clone()],
+            &b.inv_length[r.clone()],
+            &b.weight[r.clone()],
+            &b.pair[r],
+        );
         let (yi, xi) = (nd.state[i], nd.reference[i]);
+        let c = &self.kernel.c_scaled;
         let mut sigma = [0.0; 9];
-        for k in b.range(i) {
-            if b.weight[k] == 0 {
+        for k in 0..nbr.len() {
+            if wt[k] == 0 {
                 continue;
             }
-            let j = b.neighbour[k] as usize;
+            let j = nbr[k] as usize;
             let (yj, xj) = (nd.state[j], nd.reference[j]);
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
-            let xi_ij = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
-            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let s = r * b.inv_length[k] as f64 - 1.0;
-            let f = 0.5
-                * self.pairs[b.pair[k] as usize].micromodulus
-                * s
-                * (b.weight[k] as f64 / WEIGHT_ONE)
-                * yj[3]
-                / r;
+            let x = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let s = len * il[k] as f64 - 1.0;
+            // c/WEIGHT_ONE · weight: the fixed-point β folded in, as in the force.
+            let f = c[pr[k] as usize] * wt[k] as f64 * s * yj[3] / len;
             for p in 0..3 {
-                for q in 0..3 {
-                    sigma[3 * p + q] += f * d[p] * xi_ij[q];
-                }
+                let fd = f * d[p];
+                sigma[3 * p] += fd * x[0];
+                sigma[3 * p + 1] += fd * x[1];
+                sigma[3 * p + 2] += fd * x[2];
             }
         }
-        sigma
+        sigma.map(|v| 0.5 * v)
     }
 
     /// Damage φ_i = 1 − Σ_j μ_ij β_ij V_j / Σ_j β_ij V_j of node `i` (seed eq. 13); 0 for a

@@ -139,36 +139,36 @@ impl Frame {
         let nodes = sim.nodes();
         let n = nodes.n_owned;
         let points: Vec<f64> = nodes.state[..n]
-            .iter()
-            .flat_map(|y| [y[0], y[1], y[2]])
+            .par_iter()
+            .flat_map_iter(|y| [y[0], y[1], y[2]])
             .collect();
-        let per_node_f32 = |k: u32, f: &(dyn Fn(usize, &mut [f32]) + Sync)| {
-            let mut v = vec![0.0f32; k as usize * n];
-            v.par_chunks_mut(k as usize)
-                .enumerate()
-                .for_each(|(i, out)| f(i, out));
-            Values::F32(v, k)
+        // The stress is the costly field: computed once for `stress` and `von_mises`.
+        let wants = |f| fields.contains(&f);
+        let stress: Vec<[f64; 9]> = if wants(Field::Stress) || wants(Field::VonMises) {
+            (0..n).into_par_iter().map(|i| sim.stress(i)).collect()
+        } else {
+            Vec::new()
         };
+        let f32s = |k: usize, f: &(dyn Fn(usize) -> [f64; 9] + Sync)| {
+            let v: Vec<f32> = (0..n)
+                .into_par_iter()
+                .flat_map_iter(|i| {
+                    let x = f(i);
+                    (0..k).map(move |c| x[c] as f32)
+                })
+                .collect();
+            Values::F32(v, k as u32)
+        };
+        let pad = |x: [f64; 3]| [x[0], x[1], x[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let fields = fields
             .iter()
             .map(|&field| {
                 let values = match field {
-                    Field::Displacement => per_node_f32(3, &|i, o| {
-                        let u = nodes.displacement(i);
-                        o.iter_mut().zip(u).for_each(|(o, u)| *o = u as f32);
-                    }),
-                    Field::Velocity => per_node_f32(3, &|i, o| {
-                        let v = nodes.velocity[i];
-                        o.iter_mut().zip(v).for_each(|(o, v)| *o = v as f32);
-                    }),
-                    Field::Damage => per_node_f32(1, &|i, o| o[0] = sim.damage(i) as f32),
-                    Field::Stress => per_node_f32(9, &|i, o| {
-                        let s = sim.stress(i);
-                        o.iter_mut().zip(s).for_each(|(o, s)| *o = s as f32);
-                    }),
-                    Field::VonMises => {
-                        per_node_f32(1, &|i, o| o[0] = von_mises(&sim.stress(i)) as f32)
-                    }
+                    Field::Displacement => f32s(3, &|i| pad(nodes.displacement(i))),
+                    Field::Velocity => f32s(3, &|i| pad(nodes.velocity[i])),
+                    Field::Damage => f32s(1, &|i| pad([sim.damage(i), 0.0, 0.0])),
+                    Field::Stress => f32s(9, &|i| stress[i]),
+                    Field::VonMises => f32s(1, &|i| pad([von_mises(&stress[i]), 0.0, 0.0])),
                     Field::Material => {
                         Values::U32(nodes.material[..n].iter().map(|&m| m as u32).collect())
                     }

@@ -14,7 +14,12 @@ const SIZE: (u32, u32) = (900, 540);
 /// A curve: its legend, what it plots, its colour.
 type Curve<T> = (&'static str, fn(&T) -> f64, RGBColor);
 /// A panel of the impact plot: caption, axis label, quantity, colour.
-type Panel = (&'static str, &'static str, fn(&ImpactRecord) -> f64, RGBColor);
+type Panel = (
+    &'static str,
+    &'static str,
+    fn(&ImpactRecord) -> f64,
+    RGBColor,
+);
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
