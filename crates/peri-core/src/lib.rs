@@ -8,7 +8,8 @@
 //! - [`scenario`]: the input, plain data ([`Scenario`]).
 //! - [`geometry`], [`lattice`]: shapes and filling them with nodes.
 //! - [`neighbour_grid`], [`bond_family`], [`partial_volume`]: finding and storing bonds.
-//! - [`material`], `pmb`: bond properties per material pair and the PMB force.
+//! - [`material`], `pmb`: bond properties per material pair and the PMB force;
+//!   [`bond_law`]: other bond laws and fatigue (how plugins reach the step).
 //! - `velocity_verlet`, [`boundary`]: time integration and boundary conditions.
 //! - [`short_range_contact`]: repulsion between nodes without a live bond.
 //! - [`rigid_body`]: rigid impactors, supports and indenters pushing nodes by penalty
@@ -18,12 +19,14 @@
 //! Units are SI throughout ([`units`]).
 
 pub mod bond_family;
+pub mod bond_law;
 pub mod boundary;
 pub mod error;
 pub mod geometry;
 pub mod impact_schedule;
 pub mod lattice;
 pub mod material;
+mod mixed;
 pub mod neighbour_grid;
 pub mod nodes;
 pub mod partial_volume;
@@ -35,6 +38,7 @@ pub mod simulation;
 pub mod units;
 mod velocity_verlet;
 
+pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
 pub use boundary::{BoundaryCondition, PreCrack};
 pub use error::{CoreError, Result};
 pub use geometry::{Shape, Vec3};

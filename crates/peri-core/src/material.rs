@@ -17,6 +17,7 @@
 
 use std::f64::consts::PI;
 
+use crate::bond_law::{BondLaw, Fatigue, FatigueLaw, Law};
 use crate::error::{finite, positive, CoreError, Result};
 
 /// How a bond fails.
@@ -39,7 +40,8 @@ pub enum Stiffness {
     Micromodulus(f64),
 }
 
-/// A PMB material.
+/// A material: PMB bonds, or bonds of another [`BondLaw`] (a plugin's), optionally
+/// fatiguing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PmbMaterial {
     /// Name, for messages.
@@ -50,8 +52,13 @@ pub struct PmbMaterial {
     pub stiffness: Stiffness,
     /// Failure law.
     pub failure: Failure,
-    /// Compression factor α (dimensionless), ≥ 0; 0 switches the effect off.
+    /// Compression factor α (dimensionless), ≥ 0; 0 switches the effect off. PMB only.
     pub compression: f64,
+    /// The bond law; `None` is the built-in PMB. Another law gets the micromodulus from
+    /// `stiffness` and decides breakage itself (`failure` is then ignored).
+    pub law: Option<Law<dyn BondLaw>>,
+    /// Bond fatigue, if any.
+    pub fatigue: Option<Fatigue>,
 }
 
 impl PmbMaterial {
@@ -63,6 +70,8 @@ impl PmbMaterial {
             stiffness: Stiffness::BulkModulus(bulk_modulus),
             failure,
             compression: 0.0,
+            law: None,
+            fatigue: None,
         }
     }
 
@@ -77,6 +86,15 @@ impl PmbMaterial {
             Stiffness::Micromodulus(c) => positive(|| format!("micromodulus of `{n}` [N/m^6]"), c)?,
         };
         validate_failure(self.failure, &format!("material `{n}`"))?;
+        if let Some(f) = &self.fatigue {
+            if !(f.cycles_per_impact >= 1.0 && f.cycles_per_impact.is_finite()) {
+                return Err(CoreError::OutOfRange {
+                    what: format!("cycles per impact of the fatigue of `{n}`"),
+                    range: "a finite number ≥ 1",
+                    value: f.cycles_per_impact,
+                });
+            }
+        }
         validate_alpha(self.compression, &format!("material `{n}`"))
     }
 }
@@ -167,6 +185,57 @@ pub struct PairProperties {
     pub compression: f64,
     /// Horizon δ [m] of bonds of this pair.
     pub horizon: f64,
+    /// The bond law: 0 for PMB, k for entry k − 1 of [`PairLaws::bond`].
+    pub law: u8,
+    /// The fatigue law: 0 for none, k for entry k − 1 of [`PairLaws::fatigue`].
+    pub fatigue: u8,
+}
+
+/// The distinct laws the pairs refer to.
+#[derive(Debug, Clone, Default)]
+pub struct PairLaws {
+    /// Bond laws other than PMB.
+    pub bond: Vec<Law<dyn BondLaw>>,
+    /// Fatigue laws with the cycles each impact stands for.
+    pub fatigue: Vec<(Law<dyn FatigueLaw>, f64)>,
+}
+
+impl PairLaws {
+    /// Per material: its bond-law and fatigue numbers as in [`PairProperties`], with the
+    /// distinct laws collected.
+    fn collect(materials: &[PmbMaterial]) -> (Self, Vec<(u8, u8)>) {
+        let mut laws = PairLaws::default();
+        let numbers = materials
+            .iter()
+            .map(|m| {
+                let b = m
+                    .law
+                    .as_ref()
+                    .map_or(0, |l| match laws.bond.iter().position(|x| x == l) {
+                        Some(k) => k + 1,
+                        None => {
+                            laws.bond.push(l.clone());
+                            laws.bond.len()
+                        }
+                    });
+                let f = m.fatigue.as_ref().map_or(0, |f| {
+                    match laws
+                        .fatigue
+                        .iter()
+                        .position(|x| x.0 == f.law && x.1 == f.cycles_per_impact)
+                    {
+                        Some(k) => k + 1,
+                        None => {
+                            laws.fatigue.push((f.law.clone(), f.cycles_per_impact));
+                            laws.fatigue.len()
+                        }
+                    }
+                });
+                (b as u8, f as u8)
+            })
+            .collect();
+        (laws, numbers)
+    }
 }
 
 /// Properties of a class alone: calibrated c, continuum-equivalent c, and G [J/m²].
@@ -197,12 +266,15 @@ fn stretch_from_energy(g: f64, c_cont: f64, delta: f64) -> f64 {
     (10.0 * g / (PI * c_cont * delta.powi(5))).sqrt()
 }
 
-/// The upper-triangular table of pair properties, indexed by [`pair_index`].
+/// The upper-triangular table of pair properties, indexed by [`pair_index`], and the
+/// laws they use. A pair of two materials with different bond (or fatigue) laws is PMB
+/// (without fatigue), with the interface's or the default properties.
 pub(crate) fn pair_table(
     classes: &[BondClass],
     materials: &[PmbMaterial],
     interfaces: &[Interface],
-) -> Vec<PairProperties> {
+) -> (Vec<PairProperties>, PairLaws) {
+    let (laws, numbers) = PairLaws::collect(materials);
     let mut out = Vec::with_capacity(classes.len() * (classes.len() + 1) / 2);
     for (ia, a) in classes.iter().enumerate() {
         for b in &classes[ia..] {
@@ -241,15 +313,18 @@ pub(crate) fn pair_table(
                 _ if g.is_infinite() => f64::INFINITY,
                 _ => stretch_from_energy(g, c_cont, horizon),
             };
+            let (na, nb) = (numbers[a.material], numbers[b.material]);
             out.push(PairProperties {
                 micromodulus: c,
                 critical_stretch,
                 compression: alpha,
                 horizon,
+                law: if na.0 == nb.0 { na.0 } else { 0 },
+                fatigue: if na.1 == nb.1 { na.1 } else { 0 },
             });
         }
     }
-    out
+    (out, laws)
 }
 
 /// Index of the unordered pair (a, b) of `n` classes in the upper-triangular table.
@@ -272,7 +347,7 @@ mod tests {
             horizon: 1.5e-3,
             kappa: 1.11,
         };
-        let p = pair_table(&[cl], &[m], &[])[0];
+        let p = pair_table(&[cl], &[m], &[]).0[0];
         let expect = (5.0 * 10.0 / (9.0 * 14.9e9 * 1.5e-3f64)).sqrt();
         assert!((p.critical_stretch / expect - 1.0).abs() < 1e-12);
         assert!(

@@ -174,7 +174,14 @@ pub(crate) fn family_force(
 
 /// The exact test: `s > min(s0_i, s0_j)` with `s0 = s00 − α s_min` of the bond's pair.
 #[inline]
-fn breaks(s: f64, p: usize, s_min_i: f64, j: usize, s_min_prev: &[f64], k: &PairKernel) -> bool {
+pub(crate) fn breaks(
+    s: f64,
+    p: usize,
+    s_min_i: f64,
+    j: usize,
+    s_min_prev: &[f64],
+    k: &PairKernel,
+) -> bool {
     if s <= k.lower[p] {
         return false;
     }

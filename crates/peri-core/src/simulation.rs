@@ -6,17 +6,19 @@
 //! identical for any number of threads. After construction the step allocates nothing.
 
 use std::ops::Range;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
 use crate::bond_family::{self, BondFamilies, FamilyInput, WEIGHT_ONE};
+use crate::bond_law::CycleBatch;
 use crate::boundary::BoundaryCondition;
 use crate::error::{positive, CoreError, Result};
 use crate::geometry::Vec3;
 use crate::impact_schedule::{ImpactRecord, Tracker};
 use crate::lattice::fill_cubic;
-use crate::material::{pair_index, pair_table, BondClass, PairProperties, Stiffness};
+use crate::material::{pair_index, pair_table, BondClass, PairLaws, PairProperties, Stiffness};
+use crate::mixed::{mixed_family_force, Extremes, LawScratch, MixedContext};
 use crate::nodes::Nodes;
 use crate::partial_volume::lattice_calibration;
 use crate::pmb::{family_force, Family, PairKernel};
@@ -93,6 +95,25 @@ pub struct Simulation {
     records: Vec<ImpactRecord>,
     supports: Vec<SupportState>,
     pool: Arc<rayon::ThreadPool>,
+    laws: PairLaws,
+    /// Whether any pair has another law than PMB or fatigues: every family then takes
+    /// the general path (`mixed`).
+    general: bool,
+    /// Bond-law state, `stride` slots per bond end.
+    law_state: Vec<f64>,
+    /// Reference length of each bond end [m] (general path only).
+    bond_length: Vec<f64>,
+    stride: usize,
+    /// Per bond end: stretch extremes over this cycle, and remaining life (fatigue only).
+    cycle_hi: Vec<f64>,
+    cycle_lo: Vec<f64>,
+    life: Vec<f64>,
+    pair_fatigues: Vec<bool>,
+    law_scratch: Vec<Mutex<LawScratch>>,
+    /// The first error a bond or fatigue law reported; the run stops there.
+    failure: Option<String>,
+    failure_slot: Mutex<Option<String>>,
+    cycles: u64,
 }
 
 /// Raw access to a slice shared among tasks that touch disjoint ranges of it.
@@ -152,7 +173,7 @@ impl Simulation {
             });
         }
         nodes.n_owned = n;
-        let pairs = pair_table(&classes, &sc.materials, &sc.interfaces);
+        let (pairs, laws) = pair_table(&classes, &sc.materials, &sc.interfaces);
         let pair_horizon: Vec<f64> = pairs.iter().map(|p| p.horizon).collect();
         let max_horizon = pair_horizon.iter().cloned().fold(0.0, f64::max);
         add_periodic_ghosts(&mut nodes, &sc.periodic, max_horizon)?;
@@ -222,6 +243,19 @@ impl Simulation {
             step: 0,
             warnings: Vec::new(),
             family_build_s,
+            laws: PairLaws::default(),
+            general: false,
+            law_state: Vec::new(),
+            bond_length: Vec::new(),
+            stride: 0,
+            cycle_hi: Vec::new(),
+            cycle_lo: Vec::new(),
+            life: Vec::new(),
+            pair_fatigues: Vec::new(),
+            law_scratch: Vec::new(),
+            failure: None,
+            failure_slot: Mutex::new(None),
+            cycles: 0,
             contact: None,
             broke: vec![false; n],
             rigid: Vec::new(),
@@ -233,6 +267,7 @@ impl Simulation {
             pool,
         };
         let threads = sim.pool.current_num_threads();
+        sim.set_up_laws(laws, threads);
         sim.contact = sc.contact.map(|s| {
             ShortRangeContact::new(
                 &sim.nodes,
@@ -294,6 +329,162 @@ impl Simulation {
         };
         sim.force_pass(false);
         Ok(sim)
+    }
+
+    /// Storage and scratch for bond laws other than PMB and for fatigue.
+    fn set_up_laws(&mut self, laws: PairLaws, threads: usize) {
+        self.general = self.pairs.iter().any(|p| p.law != 0 || p.fatigue != 0);
+        self.stride = laws
+            .bond
+            .iter()
+            .map(|l| l.0.state_slots())
+            .max()
+            .unwrap_or(0);
+        let ends = self.bonds.len();
+        self.law_state = vec![0.0; ends * self.stride];
+        if !laws.fatigue.is_empty() {
+            self.cycle_hi = vec![f64::NEG_INFINITY; ends];
+            self.cycle_lo = vec![f64::INFINITY; ends];
+            self.life = vec![1.0; ends];
+        }
+        self.pair_fatigues = self.pairs.iter().map(|p| p.fatigue != 0).collect();
+        if self.general {
+            self.bond_length = self
+                .bonds
+                .inv_length
+                .iter()
+                .map(|&x| 1.0 / x as f64)
+                .collect();
+            let max_family = (0..self.nodes.n_owned)
+                .map(|i| self.bonds.range(i).len())
+                .max()
+                .unwrap_or(0);
+            self.law_scratch = (0..threads.max(1))
+                .map(|_| Mutex::new(LawScratch::new(max_family, self.stride)))
+                .collect();
+        }
+        self.laws = laws;
+    }
+
+    /// Ends a load cycle for fatigue: each fatiguing bond's stretch range over the cycle
+    /// goes to its fatigue law (with the cycles the material says one stands for), bonds
+    /// whose life is spent break, and the next cycle starts. Called at the end of each
+    /// impact of a schedule; call it yourself for other loadings. Nothing happens without
+    /// fatigue.
+    pub fn end_cycle(&mut self) {
+        if self.laws.fatigue.is_empty() || self.failure.is_some() {
+            return;
+        }
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.cycle_pass());
+        if let Some(e) = self
+            .failure_slot
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
+        {
+            self.failure = Some(e);
+        }
+        self.cycles += 1;
+    }
+
+    fn cycle_pass(&mut self) {
+        let bonds = &mut self.bonds;
+        let off = &bonds.offsets;
+        let pair = &bonds.pair;
+        let weight = Disjoint::new(&mut bonds.weight);
+        let (hi, lo, life) = (
+            Disjoint::new(&mut self.cycle_hi),
+            Disjoint::new(&mut self.cycle_lo),
+            Disjoint::new(&mut self.life),
+        );
+        let (pairs, laws, scratch, slot) = (
+            &self.pairs,
+            &self.laws.fatigue,
+            &self.law_scratch,
+            &self.failure_slot,
+        );
+        self.chunks.par_iter().for_each(|r| {
+            let (b0, b1) = (off[r.start] as usize, off[r.end] as usize);
+            // SAFETY: chunk r owns its bond ends b0..b1, one task each.
+            let (w, hi, lo, life) = unsafe {
+                (
+                    weight.slice(b0..b1),
+                    hi.slice(b0..b1),
+                    lo.slice(b0..b1),
+                    life.slice(b0..b1),
+                )
+            };
+            let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+            let mut guard = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
+            let sc = &mut *guard;
+            for i in r.clone() {
+                let (a, b) = (off[i] as usize - b0, off[i + 1] as usize - b0);
+                for (pi, p) in pairs.iter().enumerate() {
+                    if p.fatigue == 0 {
+                        continue;
+                    }
+                    let idx: &mut Vec<u32> = &mut sc.index;
+                    idx.clear();
+                    idx.extend(
+                        (a..b)
+                            .filter(|&k| w[k] != 0 && pair[b0 + k] as usize == pi && hi[k] >= lo[k])
+                            .map(|k| k as u32),
+                    );
+                    if idx.is_empty() {
+                        continue;
+                    }
+                    sc.stretch.clear();
+                    sc.length.clear();
+                    sc.state.clear();
+                    for &k in idx.iter() {
+                        sc.stretch.push(hi[k as usize]);
+                        sc.length.push(lo[k as usize]);
+                        sc.state.push(life[k as usize]);
+                    }
+                    sc.broken.clear();
+                    sc.broken.resize(idx.len(), 0);
+                    let (law, cycles) = &laws[p.fatigue as usize - 1];
+                    let result = law.0.cycle(&mut CycleBatch {
+                        cycles: *cycles,
+                        stretch_max: &sc.stretch,
+                        stretch_min: &sc.length,
+                        life: &mut sc.state,
+                        broken: &mut sc.broken,
+                    });
+                    if let Err(e) = result {
+                        let mut s = slot.lock().unwrap_or_else(|e| e.into_inner());
+                        s.get_or_insert(format!("fatigue law `{}`: {e}", law.0.name()));
+                        return;
+                    }
+                    for (t, &k) in sc.index.iter().enumerate() {
+                        let k = k as usize;
+                        life[k] = sc.state[t];
+                        if sc.broken[t] != 0 {
+                            w[k] = 0;
+                        }
+                    }
+                }
+            }
+            hi.iter_mut().for_each(|x| *x = f64::NEG_INFINITY);
+            lo.iter_mut().for_each(|x| *x = f64::INFINITY);
+        });
+    }
+
+    /// Why the run stopped early, if a bond or fatigue law failed: `run` then does
+    /// nothing more.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
+    }
+
+    /// Load cycles ended so far (see [`Simulation::end_cycle`]).
+    pub fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// Remaining fatigue life λ of each bond end (empty without fatigue).
+    pub fn bond_life(&self) -> &[f64] {
+        &self.life
     }
 
     /// Σ_j V_j c_ij β_ij / |ξ_ij| of node `i` [N/m⁴]: its bond stiffness per unit volume.
@@ -397,6 +588,9 @@ impl Simulation {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
             for _ in 0..steps {
+                if self.failure.is_some() {
+                    break;
+                }
                 self.advance();
             }
         });
@@ -493,6 +687,26 @@ impl Simulation {
         );
         let nr = rigid.len() + indenters.len();
         let any_rigid = nr > 0 || !supports.is_empty();
+        let general = self.general;
+        let stride = self.stride;
+        let mixed = MixedContext {
+            pairs: &self.pairs,
+            laws: &self.laws.bond,
+            kernel,
+            stride,
+        };
+        let law_state = Disjoint::new(&mut self.law_state);
+        let (cycle_hi, cycle_lo) = (
+            Disjoint::new(&mut self.cycle_hi),
+            Disjoint::new(&mut self.cycle_lo),
+        );
+        let fatigue = !self.laws.fatigue.is_empty();
+        let (pair_fatigues, scratch, slot, bond_length) = (
+            &self.pair_fatigues,
+            &self.law_scratch,
+            &self.failure_slot,
+            &self.bond_length,
+        );
         self.chunks.par_iter().enumerate().for_each(|(c, r)| {
             let b0 = off[r.start] as usize;
             let b1 = off[r.end] as usize;
@@ -512,6 +726,32 @@ impl Simulation {
             };
             re.iter_mut().for_each(|x| *x = [0.0; 3]);
             let list = contact.map(|ct| ct.list(c));
+            // The general path: this chunk's law state and cycle extremes, and the
+            // thread's scratch (one lock a chunk, never contended).
+            // SAFETY: as above, bond ends b0..b1 are this chunk's alone.
+            let (ls, hi, lo) = unsafe {
+                if general {
+                    (
+                        law_state.slice(b0 * stride..b1 * stride),
+                        if fatigue {
+                            cycle_hi.slice(b0..b1)
+                        } else {
+                            &mut [][..]
+                        },
+                        if fatigue {
+                            cycle_lo.slice(b0..b1)
+                        } else {
+                            &mut [][..]
+                        },
+                    )
+                } else {
+                    (&mut [][..], &mut [][..], &mut [][..])
+                }
+            };
+            let mut guard = general.then(|| {
+                let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                scratch[t].lock().unwrap_or_else(|e| e.into_inner())
+            });
             let mut m = f64::NEG_INFINITY;
             for (li, i) in r.clone().enumerate() {
                 let (a, b) = (off[i] as usize, off[i + 1] as usize);
@@ -523,8 +763,29 @@ impl Simulation {
                     pair: &pair[a..b],
                 };
                 let yi = state[i];
-                let (mut f, smin, broke_now) =
-                    family_force(yi, s_prev[i], fam, state, s_prev, kernel);
+                let (mut f, smin, broke_now) = match guard.as_deref_mut() {
+                    None => family_force(yi, s_prev[i], fam, state, s_prev, kernel),
+                    Some(sc) => {
+                        let (ea, eb) = (a - b0, b - b0);
+                        let ext = fatigue.then(|| Extremes {
+                            hi: &mut hi[ea..eb],
+                            lo: &mut lo[ea..eb],
+                            pair_fatigues,
+                        });
+                        let st = &mut ls[ea * stride..eb * stride];
+                        let len = &bond_length[a..b];
+                        match mixed_family_force(
+                            yi, s_prev[i], fam, state, s_prev, &mixed, len, st, ext, sc,
+                        ) {
+                            Ok(x) => x,
+                            Err(e) => {
+                                let mut s = slot.lock().unwrap_or_else(|e| e.into_inner());
+                                s.get_or_insert(e);
+                                ([0.0; 3], 0.0, false)
+                            }
+                        }
+                    }
+                };
                 sn[li] = smin;
                 m = m.max(smin);
                 br[li] |= broke_now;
@@ -576,6 +837,16 @@ impl Simulation {
             .fold(f64::NEG_INFINITY, f64::max);
         self.kernel.set_bounds(max_s_min);
         self.sum_reactions();
+        if self.general {
+            if let Some(e) = self
+                .failure_slot
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .take()
+            {
+                self.failure = Some(e);
+            }
+        }
     }
 
     /// Adds the chunks' reactions on each impactor and indenter, in chunk order.

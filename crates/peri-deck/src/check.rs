@@ -27,16 +27,31 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use peri_core::{
-    Body, BoundaryCondition, Failure, Interface, NodeSource, PmbMaterial, PreCrack, RigidShape,
-    Scenario, Shape, Stiffness, Timestep, Vec3, Waypoint,
+    Body, BondLaw, BoundaryCondition, Failure, Interface, Law, NodeSource, PmbMaterial, PreCrack,
+    RigidShape, Scenario, Shape, Stiffness, Timestep, Vec3, Waypoint,
 };
 
 use crate::ast::{Block, Deck, Entry, Item, Name, Span};
 use crate::diagnostic::Diagnostic;
 use crate::eval::{CallArgs, Env, Val, Value};
 use crate::nodes_file;
+use crate::plugins::{self, Made};
 use crate::suggest::did_you_mean;
 use crate::units::{self, Dim};
+use peri_plugin::host::Kind;
+
+/// The dimension of a plugin parameter's unit (`1`, or an expression such as `J/m^2`).
+fn unit_dim(unit: &str) -> Option<Dim> {
+    if unit.trim() == "1" {
+        return Some(Dim::NONE);
+    }
+    let e = crate::parse::parse_expr(&format!("1 {unit}")).ok()?;
+    let mut diags = Vec::new();
+    match Env::default().eval(&e, &mut diags).v {
+        Value::Num { dim, .. } if diags.is_empty() => Some(dim),
+        _ => None,
+    }
+}
 
 /// How long to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -523,14 +538,45 @@ impl Checker<'_> {
             return;
         };
         let mut f = self.fields(b, false);
+        // `None`: PMB; `Some(None)`: a plugin that failed (reported).
+        let mut law: Option<Option<Law<dyn BondLaw>>> = None;
         if let Some(m) = f.take("model") {
-            if word(&m).as_deref() != Some("pmb") {
-                self.diags.push(
-                    Diagnostic::new(m.span, "unknown material model", "peri has `pmb` built in")
-                        .help("write `model = pmb`; plugin models arrive with the plugin loader"),
-                );
+            match call(&m) {
+                Some((n, _)) if n.text == "plugin" => {
+                    law = Some(match self.plugin(&m, Kind::Material) {
+                        Some(Made::Material(l)) => Some(l),
+                        _ => None,
+                    });
+                }
+                _ if word(&m).as_deref() == Some("pmb") => {}
+                _ => self.diags.push(
+                    Diagnostic::new(m.span, "unknown material model", "not `pmb` or a plugin")
+                        .help("write `model = pmb` (built in) or `model = plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`; `peri plugins` lists the plugins found"),
+                ),
             }
         }
+        let fatigue = match f.take("fatigue") {
+            Some(v) => match self.plugin(&v, Kind::Fatigue) {
+                Some(Made::Fatigue(l)) => Some(Some(l)),
+                _ => Some(None),
+            },
+            None => None,
+        };
+        let cycles = match f.take("cycles_per_impact") {
+            Some(v) if fatigue.is_some() => self.positive(&v, Dim::NONE, "cycles_per_impact"),
+            Some(v) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        "`cycles_per_impact` needs a `fatigue` model",
+                        "no fatigue here",
+                    )
+                    .help("add `fatigue = plugin(\"fatigue\", A = …, m = …)` or drop this key"),
+                );
+                None
+            }
+            None => Some(1.0),
+        };
         let density = match f.take("density") {
             Some(v) => self.positive(&v, Dim::DENSITY, "density"),
             None => {
@@ -566,10 +612,29 @@ impl Checker<'_> {
                 None
             }
         };
-        let failure = self.failure(&mut f, b, true);
-        let compression = match f.take("compression") {
-            Some(a) => self.non_negative(&a, "compression"),
-            None => Some(0.0),
+        let (failure, compression) = if law.is_some() {
+            // A plugin breaks its bonds by its own law.
+            for key in [
+                "critical_stretch",
+                "fracture_energy",
+                "unbreakable",
+                "compression",
+            ] {
+                if let Some(v) = f.take(key) {
+                    self.diags.push(
+                        Diagnostic::new(v.span, format!("`{key}` is for PMB materials"), "not for a plugin model")
+                            .help("a plugin model breaks its bonds by its own parameters: give them inside `plugin(…)`"),
+                    );
+                }
+            }
+            (Some(Failure::Unbreakable), Some(0.0))
+        } else {
+            let failure = self.failure(&mut f, b, true);
+            let compression = match f.take("compression") {
+                Some(a) => self.non_negative(&a, "compression"),
+                None => Some(0.0),
+            };
+            (failure, compression)
         };
         self.finish(
             f,
@@ -582,21 +647,191 @@ impl Checker<'_> {
                 "fracture_energy",
                 "unbreakable",
                 "compression",
+                "fatigue",
+                "cycles_per_impact",
             ],
         );
-        let m = match (density, stiffness, failure, compression) {
-            (Some(density), Some(stiffness), Some(failure), Some(compression)) => {
+        let m = match (density, stiffness, failure, compression, cycles) {
+            (Some(density), Some(stiffness), Some(failure), Some(compression), Some(cycles)) => {
+                let law = match law {
+                    Some(Some(l)) => Some(l),
+                    Some(None) => return self.materials.push((name, None)),
+                    None => None,
+                };
+                let fatigue = match fatigue {
+                    Some(Some(l)) => Some(peri_core::Fatigue {
+                        law: l,
+                        cycles_per_impact: cycles,
+                    }),
+                    Some(None) => return self.materials.push((name, None)),
+                    None => None,
+                };
                 Some(PmbMaterial {
                     name: name.text.clone(),
                     density,
                     stiffness,
                     failure,
                     compression,
+                    law,
+                    fatigue,
                 })
             }
             _ => None,
         };
         self.materials.push((name, m));
+    }
+
+    /// `plugin("NAME" or "PATH", param = value, …)`: found, opened, checked and made.
+    fn plugin(&mut self, v: &Val, want: Kind) -> Option<Made> {
+        let what = match want {
+            Kind::Material => "material",
+            Kind::Fatigue => "fatigue",
+        };
+        let eg = match want {
+            Kind::Material => {
+                "`plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`"
+            }
+            Kind::Fatigue => "`plugin(\"fatigue\", A = 1e3, m = 2)`",
+        };
+        let Some((call_name, args)) = call(v) else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("a {what} plugin is `plugin(\"NAME\", …)`"),
+                    "not a plugin",
+                )
+                .help(format!("write e.g. {eg}")),
+            );
+            return None;
+        };
+        let (call_name, args) = (call_name.clone(), args.to_vec());
+        let Some((
+            None,
+            Val {
+                v: Value::Str(name),
+                span,
+            },
+        )) = args.first().cloned()
+        else {
+            self.diags.push(
+                Diagnostic::new(
+                    call_name.span,
+                    "`plugin` needs the plugin's name first, in quotes",
+                    "no name",
+                )
+                .help(format!("write e.g. {eg}")),
+            );
+            return None;
+        };
+        let plugin = match plugins::open(&name, self.base_dir) {
+            Ok(p) => p,
+            Err(e) => {
+                self.diags.push(
+                    Diagnostic::new(span, e, "this plugin")
+                        .help("`peri plugins` lists the plugins found and where it looks"),
+                );
+                return None;
+            }
+        };
+        if plugin.kind != want {
+            self.diags.push(
+                Diagnostic::new(
+                    span,
+                    format!("`{}` is not a {what} plugin", plugin.name),
+                    "wrong kind",
+                )
+                .help(format!("a {what} model goes here, e.g. {eg}")),
+            );
+            return None;
+        }
+        let mut values: Vec<Option<f64>> = plugin.params.iter().map(|p| p.default).collect();
+        let mut ok = true;
+        let names: Vec<&str> = plugin.params.iter().map(|p| p.name.as_str()).collect();
+        let listing = plugin
+            .params
+            .iter()
+            .map(|p| match p.default {
+                Some(d) => format!("{} [{}] = {d}", p.name, p.unit),
+                None => format!("{} [{}] (required)", p.name, p.unit),
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        for (key, val) in &args[1..] {
+            let Some(key) = key else {
+                self.diags.push(
+                    Diagnostic::new(val.span, "plugin parameters are named", "which parameter?")
+                        .help(format!("`{}` takes {listing}", plugin.name)),
+                );
+                ok = false;
+                continue;
+            };
+            let Some(k) = names.iter().position(|n| *n == key.text) else {
+                let d = Diagnostic::new(
+                    key.span,
+                    format!("`{}` has no parameter `{}`", plugin.name, key.text),
+                    "unknown parameter",
+                );
+                self.diags
+                    .push(match did_you_mean(&key.text, names.iter().copied()) {
+                        Some(s) => d.help(format!(
+                            "did you mean `{s}`? `{}` takes {listing}",
+                            plugin.name
+                        )),
+                        None => d.help(format!("`{}` takes {listing}", plugin.name)),
+                    });
+                ok = false;
+                continue;
+            };
+            let unit = plugin.params[k].unit.clone();
+            let Some(dim) = unit_dim(&unit) else {
+                self.diags.push(
+                    Diagnostic::new(key.span, format!("the plugin gives `{}` the unit `{unit}`, which peri does not know", key.text), "unknown unit")
+                        .help("ask the plugin's author for an SI unit peri reads (`1`, `m`, `Pa`, `J/m^2`, …)"),
+                );
+                ok = false;
+                continue;
+            };
+            match self.quantity(val, dim, &key.text) {
+                Some(x) => values[k] = Some(x),
+                None => ok = false,
+            }
+        }
+        let missing: Vec<&str> = plugin
+            .params
+            .iter()
+            .zip(&values)
+            .filter(|(_, v)| v.is_none())
+            .map(|(p, _)| p.name.as_str())
+            .collect();
+        if !missing.is_empty() {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("`{}` needs {}", plugin.name, missing.join(", ")),
+                    "missing parameters",
+                )
+                .help(format!("`{}` takes {listing}", plugin.name)),
+            );
+            return None;
+        }
+        if !ok {
+            return None;
+        }
+        let values: Vec<f64> = values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+        match plugin.create(&values) {
+            Ok(i) => Some(plugins::wrap(i)),
+            Err(e) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        format!("the plugin refused its parameters: {e}"),
+                        "here",
+                    )
+                    .help(format!("`{}` takes {listing}", plugin.name)),
+                );
+                None
+            }
+        }
     }
 
     fn failure(&mut self, f: &mut Fields<'_>, b: &Block, required: bool) -> Option<Failure> {

@@ -19,6 +19,7 @@ pub mod diagnostic;
 pub mod eval;
 mod nodes_file;
 pub mod parse;
+pub mod plugins;
 mod suggest;
 pub mod units;
 

@@ -1,5 +1,74 @@
-//! Microplastic bonds: linear to a yield stretch, then constant force, unloading
-//! elastically with a permanent set (seed §3, Fig. 3). Built in the plugins issue.
+//! Microplastic bonds (Silling & Askari 2004, §3 and Fig. 3): a bond is linear up to
+//! the yield stretch s_y, then carries the constant force c·s_y; unloading follows the
+//! elastic slope from wherever it yielded, leaving a permanent set s_p; the bond breaks
+//! for good when its stretch passes s0. Yield is symmetric in compression.
+//!
+//! Bond force density `f = c (s − s_p)` clamped to `[−c s_y, c s_y]`, with s_p moved so
+//! that the clamp holds: one state value per bond, s_p (0 when new).
 
-/// The plugin ABI this crate will export.
-pub use peri_plugin::ABI_VERSION;
+use peri_plugin::{Bonds, Material, Param};
+
+/// The microplastic law with its two stretches.
+pub struct Microplastic {
+    yield_stretch: f64,
+    break_stretch: f64,
+}
+
+impl Material for Microplastic {
+    const NAME: &'static str = "microplastic";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+    const DOC: &'static str =
+        "elastic to the yield stretch, then constant force, unloading with a permanent set; breaks past break_stretch";
+    const PARAMS: &'static [Param] = &[
+        Param::required(
+            "yield_stretch",
+            "1",
+            "s_y: the bond yields past this stretch (> 0)",
+        ),
+        Param::required(
+            "break_stretch",
+            "1",
+            "s0: the bond breaks past this stretch (> s_y)",
+        ),
+    ];
+    const STATE_SLOTS: usize = 1;
+
+    fn create(p: &[f64]) -> Result<Self, String> {
+        let (sy, s0) = (p[0], p[1]);
+        if !(sy > 0.0 && sy.is_finite()) {
+            return Err(format!("yield_stretch must be positive, got {sy}"));
+        }
+        if s0.is_nan() || s0 <= sy {
+            return Err(format!(
+                "break_stretch ({s0}) must exceed yield_stretch ({sy})"
+            ));
+        }
+        Ok(Self {
+            yield_stretch: sy,
+            break_stretch: s0,
+        })
+    }
+
+    fn forces(&self, b: &mut Bonds<'_>) {
+        let (c, sy) = (b.micromodulus, self.yield_stretch);
+        for k in 0..b.stretch.len() {
+            let s = b.stretch[k];
+            if s > self.break_stretch {
+                b.broken[k] = 1;
+                b.force[k] = 0.0;
+                continue;
+            }
+            let sp = &mut b.state[k];
+            let elastic = s - *sp;
+            if elastic > sy {
+                *sp = s - sy;
+            } else if elastic < -sy {
+                *sp = s + sy;
+            }
+            b.force[k] = c * (s - *sp);
+            b.broken[k] = 0;
+        }
+    }
+}
+
+peri_plugin::export_material!(Microplastic);

@@ -1,0 +1,309 @@
+//! The bond force of a family whose pairs use other [`BondLaw`]s than PMB (or fatigue):
+//! the general path, taken only when a scenario has such a material.
+//!
+//! The host computes each live bond's stretch, as the PMB kernel does; PMB bonds are
+//! summed at once, and the bonds of each other pair are gathered into one batch per pair
+//! — a node's family is one call, not one per bond — whose scalar forces are then
+//! applied along the deformed bonds. The order of every sum is fixed by the family, so
+//! results do not depend on threads.
+
+use crate::bond_family::WEIGHT_ONE;
+use crate::bond_law::{BondBatch, BondLaw, Law};
+use crate::material::PairProperties;
+use crate::pmb::{breaks, Family, PairKernel};
+
+/// What the general path needs besides the family.
+pub(crate) struct MixedContext<'a> {
+    pub pairs: &'a [PairProperties],
+    pub laws: &'a [Law<dyn BondLaw>],
+    pub kernel: &'a PairKernel,
+    /// State slots per bond end in the host's state array.
+    pub stride: usize,
+}
+
+/// Per-thread buffers of the general path, sized for the largest family up front, each
+/// on cache lines of its own (threads write their vectors' lengths on every call).
+#[derive(Debug, Default)]
+#[repr(align(128))]
+pub(crate) struct LawScratch {
+    /// (y_j − y_i) V_j/|y_j − y_i| [m³], by component.
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+    s: Vec<f64>,
+
+    pub index: Vec<u32>,
+    pub stretch: Vec<f64>,
+    pub length: Vec<f64>,
+    pub state: Vec<f64>,
+    force: Vec<f64>,
+    pub broken: Vec<u8>,
+}
+
+impl LawScratch {
+    pub fn new(max_family: usize, stride: usize) -> Self {
+        let v = || Vec::with_capacity(max_family);
+        Self {
+            dx: v(),
+            dy: v(),
+            dz: v(),
+            s: v(),
+            index: Vec::with_capacity(max_family),
+            stretch: v(),
+            length: v(),
+            state: Vec::with_capacity(max_family * stride),
+            force: v(),
+            broken: Vec::with_capacity(max_family),
+        }
+    }
+}
+
+/// The family's stretch extremes over the current cycle, for fatigue.
+pub(crate) struct Extremes<'a> {
+    pub hi: &'a mut [f64],
+    pub lo: &'a mut [f64],
+    /// Whether each pair fatigues.
+    pub pair_fatigues: &'a [bool],
+}
+
+/// Force density [N/m³] on a node at `yi` from its family, as `family_force` returns
+/// it (force, least live stretch, whether a bond broke), with `length` the family's
+/// reference bond lengths [m], `law_state` its slots (`stride` per bond end) and
+/// `extremes` updated when fatigue is on.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+pub(crate) fn mixed_family_force(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: Family<'_>,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    cx: &MixedContext<'_>,
+    length: &[f64],
+    law_state: &mut [f64],
+    mut extremes: Option<Extremes<'_>>,
+    sc: &mut LawScratch,
+) -> Result<([f64; 3], f64, bool), String> {
+    let n = fam.neighbour.len();
+    // Every entry below n is written before it is read: grow only, never clear.
+    for v in [&mut sc.dx, &mut sc.dy, &mut sc.dz, &mut sc.s] {
+        if v.len() < n {
+            v.resize(n, 0.0);
+        }
+    }
+    // Geometry of every bond, eight at a time so that the square roots and divisions
+    // vectorise, as in the PMB kernel.
+    const L: usize = 8;
+    let full = n / L * L;
+    let (nb, il) = (&fam.neighbour[..n], &fam.inv_length[..n]);
+    let mut base = 0;
+    while base < full {
+        let mut dx = [0.0; L];
+        let mut dy = [0.0; L];
+        let mut dz = [0.0; L];
+        let mut vj = [0.0; L];
+        let mut inv = [0.0; L];
+        for l in 0..L {
+            let yj = state[nb[base + l] as usize];
+            dx[l] = yj[0] - yi[0];
+            dy[l] = yj[1] - yi[1];
+            dz[l] = yj[2] - yi[2];
+            vj[l] = yj[3];
+            inv[l] = il[base + l] as f64;
+        }
+        let mut s = [0.0; L];
+        let mut g = [0.0; L];
+        for l in 0..L {
+            let r = (dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l]).sqrt();
+            s[l] = r * inv[l] - 1.0;
+            g[l] = vj[l] / r;
+        }
+        for l in 0..L {
+            dx[l] *= g[l];
+            dy[l] *= g[l];
+            dz[l] *= g[l];
+        }
+        let w = base..base + L;
+        sc.dx[w.clone()].copy_from_slice(&dx);
+        sc.dy[w.clone()].copy_from_slice(&dy);
+        sc.dz[w.clone()].copy_from_slice(&dz);
+        sc.s[w].copy_from_slice(&s);
+        base += L;
+    }
+    for b in full..n {
+        let yj = state[nb[b] as usize];
+        let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let g = yj[3] / r;
+        sc.dx[b] = d[0] * g;
+        sc.dy[b] = d[1] * g;
+        sc.dz[b] = d[2] * g;
+        sc.s[b] = r * il[b] as f64 - 1.0;
+    }
+    // The usual case: one plugin pair for the whole family and no fatigue. The family's
+    // arrays go to the plugin as they are (dead bonds ride along, their results unused)
+    // and its state slots are the host's own, uncopied.
+    let p0 = fam.pair.first().map_or(0, |&p| p as usize);
+    let uniform = n > 0
+        && extremes.is_none()
+        && cx.pairs[p0].law != 0
+        && cx.laws[cx.pairs[p0].law as usize - 1].0.state_slots() == cx.stride
+        && fam.pair.iter().all(|&p| p as usize == p0);
+    if uniform {
+        let p = &cx.pairs[p0];
+        // (The plugin writes every force; only the flags need clearing.)
+        sc.force.resize(n, 0.0);
+        sc.broken.clear();
+        sc.broken.resize(n, 0);
+        cx.laws[p.law as usize - 1].0.forces(&mut BondBatch {
+            micromodulus: p.micromodulus,
+            horizon: p.horizon,
+            stretch: &sc.s[..n],
+            length,
+            state: &mut law_state[..n * cx.stride],
+            force: &mut sc.force,
+            broken: &mut sc.broken,
+        })?;
+        let w = &mut fam.weight[..n];
+        let (force, brk) = (&sc.force[..n], &sc.broken[..n]);
+        let (dx, dy, dz, st) = (&sc.dx[..n], &sc.dy[..n], &sc.dz[..n], &sc.s[..n]);
+        // Eight lanes of sums, added in a fixed order (the dependency chains of one sum
+        // would cost more than the arithmetic); a bond the law breaks gets weight 0.
+        let (mut fx, mut fy, mut fz) = ([0.0; L], [0.0; L], [0.0; L]);
+        let mut smin = [f64::INFINITY; L];
+        let mut broke = false;
+        for b in 0..n {
+            if brk[b] != 0 && w[b] != 0 {
+                w[b] = 0;
+                broke = true;
+            }
+        }
+        let mut base = 0;
+        while base < full {
+            let r = base..base + L;
+            let (f8, w8) = (&force[r.clone()], &w[r.clone()]);
+            let (x8, y8, z8, s8) = (&dx[r.clone()], &dy[r.clone()], &dz[r.clone()], &st[r]);
+            for l in 0..L {
+                let c = f8[l] * w8[l] as f64;
+                fx[l] += c * x8[l];
+                fy[l] += c * y8[l];
+                fz[l] += c * z8[l];
+                smin[l] = if w8[l] != 0 {
+                    smin[l].min(s8[l])
+                } else {
+                    smin[l]
+                };
+            }
+            base += L;
+        }
+        for (l, b) in (full..n).enumerate() {
+            let c = force[b] * w[b] as f64;
+            fx[l] += c * dx[b];
+            fy[l] += c * dy[b];
+            fz[l] += c * dz[b];
+            smin[l] = if w[b] != 0 {
+                smin[l].min(st[b])
+            } else {
+                smin[l]
+            };
+        }
+        let sum = |a: [f64; L]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+        let s_min = smin.iter().cloned().fold(f64::INFINITY, f64::min);
+        let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+        let f = [sum(fx), sum(fy), sum(fz)];
+        return Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke));
+    }
+    let (f_total, s_min, broke) = {
+        let mut f = [0.0; 3];
+        let mut s_min = f64::INFINITY;
+        let mut broke = false;
+        let k = cx.kernel;
+        for b in 0..n {
+            if fam.weight[b] == 0 {
+                continue;
+            }
+            let s = sc.s[b];
+            let p = fam.pair[b] as usize;
+            if let Some(e) = extremes.as_mut() {
+                if e.pair_fatigues[p] {
+                    e.hi[b] = e.hi[b].max(s);
+                    e.lo[b] = e.lo[b].min(s);
+                }
+            }
+            if cx.pairs[p].law != 0 {
+                continue;
+            }
+            let j = fam.neighbour[b] as usize;
+            if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+                fam.weight[b] = 0;
+                broke = true;
+                continue;
+            }
+            let c = k.c_scaled[p] * s * fam.weight[b] as f64;
+            f[0] += c * sc.dx[b];
+            f[1] += c * sc.dy[b];
+            f[2] += c * sc.dz[b];
+            s_min = s_min.min(s);
+        }
+        (f, s_min, broke)
+    };
+    let (mut f, mut s_min, mut broke) = (f_total, s_min, broke);
+    // One batch per pair (a law's pairs differ in c and δ), pairs in table order.
+    for (pi, p) in cx.pairs.iter().enumerate() {
+        if p.law == 0 {
+            continue;
+        }
+        sc.index.clear();
+        sc.index.extend(
+            (0..n)
+                .filter(|&b| fam.weight[b] != 0 && fam.pair[b] as usize == pi)
+                .map(|b| b as u32),
+        );
+        if sc.index.is_empty() {
+            continue;
+        }
+        let law = &cx.laws[p.law as usize - 1];
+        let slots = law.0.state_slots();
+        sc.stretch.clear();
+        sc.length.clear();
+        sc.state.clear();
+        for &b in &sc.index {
+            let b = b as usize;
+            sc.stretch.push(sc.s[b]);
+            sc.length.push(length[b]);
+            sc.state
+                .extend_from_slice(&law_state[b * cx.stride..b * cx.stride + slots]);
+        }
+        let m = sc.index.len();
+        sc.force.clear();
+        sc.force.resize(m, 0.0);
+        sc.broken.clear();
+        sc.broken.resize(m, 0);
+        law.0.forces(&mut BondBatch {
+            micromodulus: p.micromodulus,
+            horizon: p.horizon,
+            stretch: &sc.stretch,
+            length: &sc.length,
+            state: &mut sc.state,
+            force: &mut sc.force,
+            broken: &mut sc.broken,
+        })?;
+        for (t, &b) in sc.index.iter().enumerate() {
+            let b = b as usize;
+            law_state[b * cx.stride..b * cx.stride + slots]
+                .copy_from_slice(&sc.state[t * slots..(t + 1) * slots]);
+            if sc.broken[t] != 0 {
+                fam.weight[b] = 0;
+                broke = true;
+                continue;
+            }
+            let c = sc.force[t] * (fam.weight[b] as f64 / WEIGHT_ONE);
+            f[0] += c * sc.dx[b];
+            f[1] += c * sc.dy[b];
+            f[2] += c * sc.dz[b];
+            s_min = s_min.min(sc.s[b]);
+        }
+    }
+    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+    Ok((f, s_min, broke))
+}

@@ -1,0 +1,90 @@
+//! The plugin path's throughput against the built-in PMB on the reference block of the
+//! core's PMB bench (n³ glass nodes, Δx = 0.5 mm, δ = 3.0001 Δx, Δt = 1e-7 s), breakage
+//! off so both do the same work: `material=pmb` is the built-in kernel, `material=plugin-pmb`
+//! the PMB plugin (`plugins/pmb`, loaded through libloading; build it first with
+//! `cargo build --release -p peri-pmb`, as `cargo xtask bench` does).
+//!
+//! `cargo bench -p peri-deck --bench plugin [-- n=31 threads=1,2]`
+
+use std::time::Instant;
+
+use peri_core::{
+    Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
+};
+use peri_deck::plugins::wrap_material;
+
+fn list(args: &[String], key: &str, default: &[usize]) -> Vec<usize> {
+    args.iter()
+        .find_map(|a| a.strip_prefix(&format!("{key}=")))
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or_else(|| default.to_vec())
+}
+
+fn block(n: usize, material: PmbMaterial) -> Scenario {
+    let dx = 0.5e-3;
+    Scenario {
+        materials: vec![material],
+        bodies: vec![Body {
+            name: "block".into(),
+            material: 0,
+            horizon: 3.0001 * dx,
+            nodes: NodeSource::Lattice {
+                shape: Shape::Box {
+                    min: Vec3::zeros(),
+                    max: Vec3::repeat(n as f64 * dx),
+                },
+                spacing: dx,
+                anchor: None,
+            },
+            initial_velocity: [0.0; 3],
+        }],
+        timestep: Timestep::Fixed(1e-7),
+        ..Default::default()
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let plugin = match wrap_material("pmb", &[f64::INFINITY]) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("skipping material=plugin-pmb: {e}");
+            return;
+        }
+    };
+    for n in list(&args, "n", &[31]) {
+        for threads in list(&args, "threads", &[1, 2]) {
+            for label in ["pmb", "plugin-pmb"] {
+                if args.iter().any(|a| a == &format!("skip={label}")) {
+                    continue;
+                }
+                let mut m = PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::Unbreakable);
+                if label == "plugin-pmb" {
+                    m.law = Some(plugin.clone());
+                }
+                let mut sim = Simulation::new(&block(n, m), threads).expect("valid block");
+                let mut seed = 0x9e3779b97f4a7c15u64;
+                for v in sim.nodes_mut().velocity.iter_mut() {
+                    for c in v.iter_mut() {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 7;
+                        seed ^= seed << 17;
+                        *c = 1e-3 * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+                    }
+                }
+                sim.refresh();
+                let ends = sim.bonds().len();
+                sim.run(5);
+                let steps = ((3.0 * 2.0e8 * threads as f64 / ends as f64) as u64).max(10);
+                let t = Instant::now();
+                sim.run(steps);
+                let wall = t.elapsed().as_secs_f64();
+                assert!(sim.failure().is_none(), "{:?}", sim.failure());
+                println!(
+                    "case=pmb material={label} n={n} threads={threads} bond_ends={ends} steps={steps} wall_s={wall:.3} bond_ends_per_s={:.4e}",
+                    ends as f64 * steps as f64 / wall
+                );
+            }
+        }
+    }
+}

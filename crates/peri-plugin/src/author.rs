@@ -1,0 +1,422 @@
+//! What a plugin author writes: a type implementing [`Material`] (or [`Fatigue`]) and one
+//! line, `peri_plugin::export_material!(MyLaw);`. Everything unsafe — the descriptor,
+//! the C strings, the `extern "C"` shims, catching panics — is here.
+//!
+//! ```
+//! use peri_plugin::{Bonds, Material, Param};
+//!
+//! /// Linear bonds that break past a critical stretch: PMB without compression.
+//! pub struct Linear { s0: f64 }
+//!
+//! impl Material for Linear {
+//!     const NAME: &'static str = "linear";
+//!     const VERSION: &'static str = "1.0.0";
+//!     const DOC: &'static str = "f = c s, breaks for good past s0";
+//!     const PARAMS: &'static [Param] = &[Param::required("s0", "1", "critical stretch")];
+//!     const STATE_SLOTS: usize = 0;
+//!     fn create(p: &[f64]) -> Result<Self, String> {
+//!         if p[0] > 0.0 { Ok(Linear { s0: p[0] }) } else { Err("s0 must be positive".into()) }
+//!     }
+//!     fn forces(&self, b: &mut Bonds<'_>) {
+//!         for k in 0..b.stretch.len() {
+//!             b.force[k] = b.micromodulus * b.stretch[k];
+//!             b.broken[k] = (b.stretch[k] > self.s0) as u8;
+//!         }
+//!     }
+//! }
+//! peri_plugin::export_material!(Linear);
+//! ```
+
+use std::ffi::{c_char, c_void, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crate::abi::{self, Descriptor, FatigueCall, MaterialCall, Message, ParamSpec};
+
+/// A parameter as the author declares it.
+#[derive(Debug, Clone, Copy)]
+pub struct Param {
+    /// Name, as written in a deck.
+    pub name: &'static str,
+    /// SI unit of the value, as a deck writes it: `1` for a plain number, `Pa`, `m`, `J/m^2`…
+    pub unit: &'static str,
+    /// Default; `None` makes the parameter required.
+    pub default: Option<f64>,
+    /// One-line description.
+    pub doc: &'static str,
+}
+
+impl Param {
+    /// A parameter the deck must give.
+    pub const fn required(name: &'static str, unit: &'static str, doc: &'static str) -> Self {
+        Self {
+            name,
+            unit,
+            default: None,
+            doc,
+        }
+    }
+
+    /// A parameter with a default.
+    pub const fn optional(
+        name: &'static str,
+        unit: &'static str,
+        default: f64,
+        doc: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            unit,
+            default: Some(default),
+            doc,
+        }
+    }
+}
+
+/// A batch of bonds of one pair, as a material sees it.
+pub struct Bonds<'a> {
+    /// Micromodulus c of the pair [N/m⁶].
+    pub micromodulus: f64,
+    /// Horizon δ of the pair [m].
+    pub horizon: f64,
+    /// Stretch of each bond.
+    pub stretch: &'a [f64],
+    /// Reference length of each bond [m].
+    pub length: &'a [f64],
+    /// `STATE_SLOTS` values per bond, bond after bond (0 for a new bond): update them.
+    pub state: &'a mut [f64],
+    /// Write the bond force density f [N/m⁶] of each bond here (tension positive).
+    pub force: &'a mut [f64],
+    /// Write 1 where a bond breaks now.
+    pub broken: &'a mut [u8],
+}
+
+/// A bond law. Called from many threads at once on disjoint batches: `&self` only, so
+/// keep the instance immutable. Be deterministic: both ends of a bond are evaluated
+/// separately and must agree.
+pub trait Material: Send + Sync + Sized + 'static {
+    /// Model name, as decks name it.
+    const NAME: &'static str;
+    /// Plugin version.
+    const VERSION: &'static str;
+    /// One-line description.
+    const DOC: &'static str;
+    /// Parameters, in the order `create` receives them.
+    const PARAMS: &'static [Param];
+    /// State values per bond.
+    const STATE_SLOTS: usize;
+    /// Makes an instance from the parameter values (SI, in `PARAMS` order, defaults
+    /// filled in), or says what is wrong with them.
+    fn create(params: &[f64]) -> Result<Self, String>;
+    /// Fills `force` and `broken`, updating `state`.
+    fn forces(&self, bonds: &mut Bonds<'_>);
+}
+
+/// A batch of bonds at the end of a cycle, as a fatigue law sees it.
+pub struct Cycle<'a> {
+    /// Real load cycles the simulated one stands for.
+    pub cycles: f64,
+    /// Largest stretch of each bond over the cycle.
+    pub stretch_max: &'a [f64],
+    /// Least stretch of each bond over the cycle.
+    pub stretch_min: &'a [f64],
+    /// Remaining life λ of each bond (1 when new): update it.
+    pub life: &'a mut [f64],
+    /// Write 1 where a bond breaks now.
+    pub broken: &'a mut [u8],
+}
+
+/// A fatigue law; the same thread rules as [`Material`].
+pub trait Fatigue: Send + Sync + Sized + 'static {
+    /// Model name, as decks name it.
+    const NAME: &'static str;
+    /// Plugin version.
+    const VERSION: &'static str;
+    /// One-line description.
+    const DOC: &'static str;
+    /// Parameters, in the order `create` receives them.
+    const PARAMS: &'static [Param];
+    /// Makes an instance from the parameter values, or says what is wrong with them.
+    fn create(params: &[f64]) -> Result<Self, String>;
+    /// Updates `life` and marks the bonds that break.
+    fn cycle(&self, bonds: &mut Cycle<'_>);
+}
+
+/// The descriptor and everything it points at, owned for the life of the library.
+pub struct Exported {
+    _strings: Vec<CString>,
+    _params: Vec<ParamSpec>,
+    descriptor: Descriptor,
+}
+
+// SAFETY: the raw pointers in `descriptor` point into `_strings` and `_params`, which
+// are never changed after construction; sharing them read-only between threads is safe.
+unsafe impl Sync for Exported {}
+// SAFETY: as above; moving the owner moves no pointee (heap buffers stay put).
+unsafe impl Send for Exported {}
+
+fn c(strings: &mut Vec<CString>, s: &str) -> *const c_char {
+    let cs = CString::new(s.replace('\0', " ")).expect("NULs replaced");
+    let p = cs.as_ptr();
+    strings.push(cs);
+    p
+}
+
+impl Exported {
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        kind: u32,
+        name: &str,
+        version: &str,
+        doc: &str,
+        params: &[Param],
+        slots: usize,
+        create: abi::CreateFn,
+        destroy: abi::DestroyFn,
+    ) -> Self {
+        let mut strings = Vec::new();
+        let specs: Vec<ParamSpec> = params
+            .iter()
+            .map(|p| ParamSpec {
+                name: c(&mut strings, p.name),
+                unit: c(&mut strings, p.unit),
+                doc: c(&mut strings, p.doc),
+                default: p.default.unwrap_or(f64::NAN),
+                required: p.default.is_none() as u8,
+            })
+            .collect();
+        let descriptor = Descriptor {
+            abi_version: crate::ABI_VERSION,
+            size: std::mem::size_of::<Descriptor>() as u32,
+            kind,
+            name: c(&mut strings, name),
+            version: c(&mut strings, version),
+            doc: c(&mut strings, doc),
+            params: specs.as_ptr(),
+            n_params: specs.len(),
+            state_slots: slots,
+            create,
+            destroy,
+            material: None,
+            fatigue: None,
+        };
+        Self {
+            _strings: strings,
+            _params: specs,
+            descriptor,
+        }
+    }
+
+    /// The export of material `T` (used by [`crate::export_material!`]).
+    pub fn material<T: Material>() -> Self {
+        let mut e = Self::build(
+            abi::KIND_MATERIAL,
+            T::NAME,
+            T::VERSION,
+            T::DOC,
+            T::PARAMS,
+            T::STATE_SLOTS,
+            create_material::<T>,
+            destroy::<T>,
+        );
+        e.descriptor.material = Some(material_call::<T>);
+        e
+    }
+
+    /// The export of fatigue law `T` (used by [`crate::export_fatigue!`]).
+    pub fn fatigue<T: Fatigue>() -> Self {
+        let mut e = Self::build(
+            abi::KIND_FATIGUE,
+            T::NAME,
+            T::VERSION,
+            T::DOC,
+            T::PARAMS,
+            0,
+            create_fatigue::<T>,
+            destroy::<T>,
+        );
+        e.descriptor.fatigue = Some(fatigue_call::<T>);
+        e
+    }
+
+    /// The descriptor, for the entry symbol to return.
+    pub fn descriptor(&self) -> *const Descriptor {
+        &self.descriptor
+    }
+}
+
+/// Writes `text` into the host's buffer, truncated at a character boundary.
+fn say(msg: *mut Message, text: &str) {
+    // SAFETY: the host passes a valid buffer of `cap` bytes (or a null pointer).
+    unsafe {
+        if msg.is_null() || (*msg).buf.is_null() || (*msg).cap == 0 {
+            return;
+        }
+        let cap = (*msg).cap - 1;
+        let mut end = text.len().min(cap);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        std::ptr::copy_nonoverlapping(text.as_ptr(), (*msg).buf as *mut u8, end);
+        *(*msg).buf.add(end) = 0;
+    }
+}
+
+fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
+    let what = p
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(no message)".into());
+    format!("the plugin panicked: {what}")
+}
+
+/// Runs `f`, turning an error or a panic into a status code and a message.
+fn guarded(msg: *mut Message, f: impl FnOnce() -> Result<(), String>) -> i32 {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => abi::OK,
+        Ok(Err(e)) => {
+            say(msg, &e);
+            abi::ERROR
+        }
+        Err(p) => {
+            say(msg, &panic_text(p));
+            abi::PANIC
+        }
+    }
+}
+
+unsafe extern "C" fn create_material<T: Material>(
+    values: *const f64,
+    n: usize,
+    out: *mut *mut c_void,
+    msg: *mut Message,
+) -> i32 {
+    guarded(msg, || {
+        if n != T::PARAMS.len() {
+            return Err(format!("expected {} parameters, got {n}", T::PARAMS.len()));
+        }
+        let v = if n == 0 {
+            &[][..]
+        } else {
+            // SAFETY: the host passes `n` values (checked against PARAMS above).
+            unsafe { std::slice::from_raw_parts(values, n) }
+        };
+        let inst = Box::new(T::create(v)?);
+        // SAFETY: `out` is a valid pointer from the host.
+        unsafe { *out = Box::into_raw(inst) as *mut c_void };
+        Ok(())
+    })
+}
+
+unsafe extern "C" fn create_fatigue<T: Fatigue>(
+    values: *const f64,
+    n: usize,
+    out: *mut *mut c_void,
+    msg: *mut Message,
+) -> i32 {
+    guarded(msg, || {
+        if n != T::PARAMS.len() {
+            return Err(format!("expected {} parameters, got {n}", T::PARAMS.len()));
+        }
+        let v = if n == 0 {
+            &[][..]
+        } else {
+            // SAFETY: as in `create_material`.
+            unsafe { std::slice::from_raw_parts(values, n) }
+        };
+        let inst = Box::new(T::create(v)?);
+        // SAFETY: `out` is a valid pointer from the host.
+        unsafe { *out = Box::into_raw(inst) as *mut c_void };
+        Ok(())
+    })
+}
+
+unsafe extern "C" fn destroy<T>(instance: *mut c_void) {
+    if !instance.is_null() {
+        // SAFETY: made by `Box::into_raw` in our create, freed once by the host's drop.
+        drop(unsafe { Box::from_raw(instance as *mut T) });
+    }
+}
+
+unsafe extern "C" fn material_call<T: Material>(
+    instance: *const c_void,
+    call: *const MaterialCall,
+    msg: *mut Message,
+) -> i32 {
+    guarded(msg, || {
+        // SAFETY: the host passes an instance from our create and arrays of the stated
+        // lengths, disjoint from every other call's.
+        let (t, c) = unsafe { (&*(instance as *const T), &*call) };
+        let n = c.n;
+        // SAFETY: arrays of `n` (state: `n × STATE_SLOTS`) values, as the ABI says.
+        let mut b = unsafe {
+            Bonds {
+                micromodulus: c.micromodulus,
+                horizon: c.horizon,
+                stretch: std::slice::from_raw_parts(c.stretch, n),
+                length: std::slice::from_raw_parts(c.length, n),
+                state: std::slice::from_raw_parts_mut(c.state, n * T::STATE_SLOTS),
+                force: std::slice::from_raw_parts_mut(c.force, n),
+                broken: std::slice::from_raw_parts_mut(c.broken, n),
+            }
+        };
+        t.forces(&mut b);
+        Ok(())
+    })
+}
+
+unsafe extern "C" fn fatigue_call<T: Fatigue>(
+    instance: *const c_void,
+    call: *const FatigueCall,
+    msg: *mut Message,
+) -> i32 {
+    guarded(msg, || {
+        // SAFETY: as in `material_call`.
+        let (t, c) = unsafe { (&*(instance as *const T), &*call) };
+        let n = c.n;
+        // SAFETY: arrays of `n` values, as the ABI says.
+        let mut b = unsafe {
+            Cycle {
+                cycles: c.cycles,
+                stretch_max: std::slice::from_raw_parts(c.stretch_max, n),
+                stretch_min: std::slice::from_raw_parts(c.stretch_min, n),
+                life: std::slice::from_raw_parts_mut(c.life, n),
+                broken: std::slice::from_raw_parts_mut(c.broken, n),
+            }
+        };
+        t.cycle(&mut b);
+        Ok(())
+    })
+}
+
+/// Exports a [`Material`] type as this library's plugin: `peri_plugin::export_material!(MyLaw);`
+#[macro_export]
+macro_rules! export_material {
+    ($t:ty) => {
+        /// The peri plugin entry point (ABI v1).
+        #[no_mangle]
+        pub extern "C" fn peri_plugin_v1() -> *const $crate::abi::Descriptor {
+            static EXPORT: ::std::sync::OnceLock<$crate::author::Exported> =
+                ::std::sync::OnceLock::new();
+            EXPORT
+                .get_or_init($crate::author::Exported::material::<$t>)
+                .descriptor()
+        }
+    };
+}
+
+/// Exports a [`Fatigue`] type as this library's plugin: `peri_plugin::export_fatigue!(MyLaw);`
+#[macro_export]
+macro_rules! export_fatigue {
+    ($t:ty) => {
+        /// The peri plugin entry point (ABI v1).
+        #[no_mangle]
+        pub extern "C" fn peri_plugin_v1() -> *const $crate::abi::Descriptor {
+            static EXPORT: ::std::sync::OnceLock<$crate::author::Exported> =
+                ::std::sync::OnceLock::new();
+            EXPORT
+                .get_or_init($crate::author::Exported::fatigue::<$t>)
+                .descriptor()
+        }
+    };
+}

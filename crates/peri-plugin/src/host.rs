@@ -1,0 +1,460 @@
+//! The host side: finding, opening and checking plugins, and calling them.
+//!
+//! A plugin named `NAME` is the file `libperi_NAME.so` (`peri_NAME.dll`,
+//! `libperi_NAME.dylib`), searched for in order: the extra directories the caller gives
+//! (the deck's own), each directory of `PERI_PLUGIN_PATH` (`:`-separated), the directory
+//! of the running program, and `target/release` and `target/debug` beside it. A path
+//! (anything with a `/` or the library suffix) is used as given.
+//!
+//! Opening checks, in order, each with its own message: the file is a shared library;
+//! it exports `peri_plugin_v1` (or else which other version it exports); its descriptor
+//! says ABI version 1 and is at least as large as this host's; its kind is known and its
+//! functions are there. Libraries are leaked on purpose: never unloaded, so nothing a
+//! plugin handed out can dangle.
+
+use std::ffi::{c_char, c_void, CStr};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::abi::{self, Descriptor, FatigueCall, MaterialCall, Message};
+use crate::{ABI_VERSION, ENTRY_SYMBOL};
+
+/// Why a plugin could not be used: always names the file (or the name searched for).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PluginError {
+    /// The file, or the name looked for.
+    pub what: String,
+    /// What went wrong, with the fix.
+    pub why: String,
+}
+
+impl fmt::Display for PluginError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "plugin {}: {}", self.what, self.why)
+    }
+}
+
+impl std::error::Error for PluginError {}
+
+fn err(what: impl fmt::Display, why: impl Into<String>) -> PluginError {
+    PluginError {
+        what: what.to_string(),
+        why: why.into(),
+    }
+}
+
+/// What kind of model a plugin provides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A bond law.
+    Material,
+    /// A fatigue law.
+    Fatigue,
+}
+
+/// A parameter as the host reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamInfo {
+    /// Name.
+    pub name: String,
+    /// SI unit, as a deck writes it (`1` for a plain number).
+    pub unit: String,
+    /// Description.
+    pub doc: String,
+    /// Default, `None` when required.
+    pub default: Option<f64>,
+}
+
+/// An opened, checked plugin library.
+#[derive(Debug)]
+pub struct Plugin {
+    /// The file.
+    pub path: PathBuf,
+    /// Model name.
+    pub name: String,
+    /// Plugin version.
+    pub version: String,
+    /// Description.
+    pub doc: String,
+    /// Kind.
+    pub kind: Kind,
+    /// Parameters, in the order `create` takes them.
+    pub params: Vec<ParamInfo>,
+    /// State values per bond (materials).
+    pub state_slots: usize,
+    descriptor: &'static Descriptor,
+}
+
+/// The library file name of plugin `name` on this platform.
+pub fn file_name(name: &str) -> String {
+    format!(
+        "{}peri_{name}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    )
+}
+
+/// The directories searched for plugins, `extra` first.
+pub fn search_path(extra: &[PathBuf]) -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = extra.to_vec();
+    if let Some(p) = std::env::var_os("PERI_PLUGIN_PATH") {
+        dirs.extend(std::env::split_paths(&p).filter(|d| !d.as_os_str().is_empty()));
+    }
+    if let Some(exe_dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_owned))
+    {
+        // A test or bench binary lives in target/PROFILE/deps, peri in target/PROFILE;
+        // plugins built in the same workspace sit in target/PROFILE.
+        let profile_dir = if exe_dir.ends_with("deps") {
+            exe_dir
+                .parent()
+                .map(Path::to_owned)
+                .unwrap_or(exe_dir.clone())
+        } else {
+            exe_dir.clone()
+        };
+        dirs.push(profile_dir.clone());
+        if let Some(target) = profile_dir.parent() {
+            for profile in ["release", "debug"] {
+                dirs.push(target.join(profile));
+            }
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    dirs.retain(|d| seen.insert(d.clone()));
+    dirs
+}
+
+/// Finds plugin `name_or_path`: a path (with a separator or the library suffix) as given
+/// (relative to `base`), a name along [`search_path`].
+pub fn find(name_or_path: &str, base: &Path, extra: &[PathBuf]) -> Result<PathBuf, PluginError> {
+    let looks_like_path = name_or_path.contains('/')
+        || name_or_path.contains('\\')
+        || name_or_path.ends_with(std::env::consts::DLL_SUFFIX);
+    if looks_like_path {
+        let p = base.join(name_or_path);
+        return if p.is_file() {
+            Ok(p)
+        } else {
+            Err(err(
+                p.display(),
+                "no such file; check the path (relative paths start at the deck's directory)",
+            ))
+        };
+    }
+    let file = file_name(name_or_path);
+    let dirs = search_path(extra);
+    dirs.iter()
+        .map(|d| d.join(&file))
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            err(
+                format!("`{name_or_path}`"),
+                format!(
+                    "{file} is not in any of {}; build it (`cargo build --release -p peri-{name_or_path}` in the workspace) or add its directory to PERI_PLUGIN_PATH",
+                    dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })
+}
+
+/// Every plugin found along [`search_path`], opened and checked (or why not).
+pub fn discover(extra: &[PathBuf]) -> Vec<Result<Plugin, PluginError>> {
+    let (prefix, suffix) = (
+        format!("{}peri_", std::env::consts::DLL_PREFIX),
+        std::env::consts::DLL_SUFFIX,
+    );
+    let mut seen = std::collections::BTreeSet::new();
+    let mut out = Vec::new();
+    for d in search_path(extra) {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        let mut files: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with(&prefix) && n.ends_with(suffix))
+            })
+            .collect();
+        files.sort();
+        for f in files {
+            let name = f.file_name().map(|n| n.to_owned());
+            if seen.insert(name) {
+                out.push(open(&f));
+            }
+        }
+    }
+    out
+}
+
+/// # Safety
+/// `p` must be null or a NUL-terminated string that lives as long as the library.
+unsafe fn text(p: *const c_char) -> String {
+    if p.is_null() {
+        String::new()
+    } else {
+        // SAFETY: per the contract above.
+        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    }
+}
+
+/// Opens and checks the plugin library at `path`.
+pub fn open(path: &Path) -> Result<Plugin, PluginError> {
+    let shown = path.display();
+    // SAFETY: loading a library runs its initialisers; a peri plugin has none beyond
+    // Rust's. That is the trust a user extends by naming the file.
+    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| {
+        err(&shown, format!("cannot be loaded as a shared library ({e}); is it a plugin built with `crate-type = [\"cdylib\"]`?"))
+    })?;
+    // Never unloaded: leak the handle.
+    let lib: &'static libloading::Library = Box::leak(Box::new(lib));
+    // SAFETY: the symbol's type is the ABI's entry type by the plugin contract; if the
+    // file is not a peri plugin, the symbol is missing and we stop here.
+    let entry = match unsafe { lib.get::<abi::EntryFn>(ENTRY_SYMBOL.as_bytes()) } {
+        Ok(f) => *f,
+        Err(_) => {
+            let other = (0..16)
+                .filter(|&v| v != ABI_VERSION)
+                // SAFETY: only probing whether the symbol exists.
+                .find(|v| {
+                    unsafe { lib.get::<*const c_void>(format!("peri_plugin_v{v}").as_bytes()) }
+                        .is_ok()
+                });
+            return Err(err(
+                &shown,
+                match other {
+                    Some(v) => format!("built for plugin ABI v{v}, but this peri speaks v{ABI_VERSION}: rebuild it against this peri's peri-plugin"),
+                    None => format!("exports no `{ENTRY_SYMBOL}`: not a peri plugin (export it with `peri_plugin::export_material!(YourType)`)"),
+                },
+            ));
+        }
+    };
+    // SAFETY: the entry function takes nothing and returns the plugin's static descriptor.
+    let d = unsafe { entry() };
+    if d.is_null() {
+        return Err(err(&shown, "its entry returned no descriptor"));
+    }
+    // The first two fields are the same in every ABI version: read them before trusting
+    // the rest of the layout.
+    // SAFETY: every descriptor starts with `abi_version: u32, size: u32`.
+    let (version, size) = unsafe { (*(d as *const u32), *(d as *const u32).add(1)) };
+    if version != ABI_VERSION {
+        return Err(err(
+            &shown,
+            format!("its descriptor says plugin ABI v{version}, but this peri speaks v{ABI_VERSION}: rebuild it against this peri's peri-plugin"),
+        ));
+    }
+    if (size as usize) < std::mem::size_of::<Descriptor>() {
+        return Err(err(
+            &shown,
+            format!("its descriptor has {size} bytes, fewer than the {} of ABI v{ABI_VERSION}: rebuild it against this peri's peri-plugin", std::mem::size_of::<Descriptor>()),
+        ));
+    }
+    // SAFETY: version and size checked; the descriptor is static in the library.
+    let d: &'static Descriptor = unsafe { &*d };
+    let kind = match (d.kind, d.material.is_some(), d.fatigue.is_some()) {
+        (abi::KIND_MATERIAL, true, _) => Kind::Material,
+        (abi::KIND_FATIGUE, _, true) => Kind::Fatigue,
+        (k, _, _) => {
+            return Err(err(
+                &shown,
+                format!("its descriptor has kind {k} without the matching function"),
+            ))
+        }
+    };
+    let params = (0..d.n_params)
+        .map(|k| {
+            // SAFETY: `params` holds `n_params` entries with static strings.
+            let p = unsafe { &*d.params.add(k) };
+            // SAFETY: as above.
+            unsafe {
+                ParamInfo {
+                    name: text(p.name),
+                    unit: text(p.unit),
+                    doc: text(p.doc),
+                    default: (p.required == 0).then_some(p.default),
+                }
+            }
+        })
+        .collect();
+    // SAFETY: static strings of the descriptor.
+    let (name, version, doc) = unsafe { (text(d.name), text(d.version), text(d.doc)) };
+    Ok(Plugin {
+        path: path.to_owned(),
+        name,
+        version,
+        doc,
+        kind,
+        params,
+        state_slots: d.state_slots,
+        descriptor: d,
+    })
+}
+
+/// A message buffer for one call; left uninitialised but for its first byte, since it is
+/// read only up to the NUL the plugin writes (or that first byte) and calls are many.
+struct Buffer([std::mem::MaybeUninit<u8>; 512]);
+
+impl Buffer {
+    fn new() -> Self {
+        let mut b = Buffer([std::mem::MaybeUninit::uninit(); 512]);
+        b.0[0] = std::mem::MaybeUninit::new(0);
+        b
+    }
+    fn message(&mut self) -> Message {
+        Message {
+            buf: self.0.as_mut_ptr() as *mut c_char,
+            cap: self.0.len(),
+        }
+    }
+    fn text(&self) -> String {
+        // SAFETY: byte 0 is initialised, and the plugin writes a NUL-terminated string
+        // from byte 0 within the buffer, so every byte up to the NUL is initialised.
+        unsafe { CStr::from_ptr(self.0.as_ptr() as *const c_char) }
+            .to_string_lossy()
+            .into_owned()
+    }
+}
+
+fn status(code: i32, buf: &Buffer, plugin: &Plugin) -> Result<(), String> {
+    match code {
+        abi::OK => Ok(()),
+        abi::PANIC => Err(format!(
+            "{} ({}): {}",
+            plugin.name,
+            plugin.path.display(),
+            buf.text()
+        )),
+        _ => Err(format!(
+            "{} ({}): {}",
+            plugin.name,
+            plugin.path.display(),
+            buf.text()
+        )),
+    }
+}
+
+/// A plugin model made with parameter values.
+#[derive(Debug)]
+pub struct Instance {
+    /// Its plugin.
+    pub plugin: Arc<Plugin>,
+    ptr: *mut c_void,
+}
+
+// SAFETY: the ABI requires instances to be immutable after create and callable from
+// several threads at once.
+unsafe impl Send for Instance {}
+// SAFETY: as above.
+unsafe impl Sync for Instance {}
+
+impl Plugin {
+    /// Makes an instance from `values` (SI, in `params` order, every one given).
+    pub fn create(self: &Arc<Self>, values: &[f64]) -> Result<Instance, String> {
+        let mut buf = Buffer::new();
+        let mut msg = buf.message();
+        let mut out: *mut c_void = std::ptr::null_mut();
+        // SAFETY: arrays of the stated lengths; `out` and `msg` valid for the call.
+        let code =
+            unsafe { (self.descriptor.create)(values.as_ptr(), values.len(), &mut out, &mut msg) };
+        status(code, &buf, self)?;
+        if out.is_null() {
+            return Err(format!("{}: create returned no instance", self.name));
+        }
+        Ok(Instance {
+            plugin: Arc::clone(self),
+            ptr: out,
+        })
+    }
+}
+
+impl Instance {
+    /// Evaluates a material batch (see [`crate::Bonds`] for the arrays' meaning).
+    #[allow(clippy::too_many_arguments)]
+    pub fn forces(
+        &self,
+        micromodulus: f64,
+        horizon: f64,
+        stretch: &[f64],
+        length: &[f64],
+        state: &mut [f64],
+        force: &mut [f64],
+        broken: &mut [u8],
+    ) -> Result<(), String> {
+        let n = stretch.len();
+        let slots = self.plugin.state_slots;
+        if length.len() != n || force.len() != n || broken.len() != n || state.len() != n * slots {
+            return Err(format!(
+                "{}: batch arrays of unequal lengths",
+                self.plugin.name
+            ));
+        }
+        let f = self
+            .plugin
+            .descriptor
+            .material
+            .ok_or_else(|| format!("{} is not a material", self.plugin.name))?;
+        let call = MaterialCall {
+            n,
+            micromodulus,
+            horizon,
+            stretch: stretch.as_ptr(),
+            length: length.as_ptr(),
+            state: state.as_mut_ptr(),
+            force: force.as_mut_ptr(),
+            broken: broken.as_mut_ptr(),
+        };
+        let mut buf = Buffer::new();
+        let mut msg = buf.message();
+        // SAFETY: lengths checked above; the arrays are ours and live for the call.
+        let code = unsafe { f(self.ptr, &call, &mut msg) };
+        status(code, &buf, &self.plugin)
+    }
+
+    /// Evaluates a fatigue batch at the end of a cycle.
+    pub fn cycle(
+        &self,
+        cycles: f64,
+        stretch_max: &[f64],
+        stretch_min: &[f64],
+        life: &mut [f64],
+        broken: &mut [u8],
+    ) -> Result<(), String> {
+        let n = stretch_max.len();
+        if stretch_min.len() != n || life.len() != n || broken.len() != n {
+            return Err(format!(
+                "{}: batch arrays of unequal lengths",
+                self.plugin.name
+            ));
+        }
+        let f = self
+            .plugin
+            .descriptor
+            .fatigue
+            .ok_or_else(|| format!("{} is not a fatigue law", self.plugin.name))?;
+        let call = FatigueCall {
+            n,
+            cycles,
+            stretch_max: stretch_max.as_ptr(),
+            stretch_min: stretch_min.as_ptr(),
+            life: life.as_mut_ptr(),
+            broken: broken.as_mut_ptr(),
+        };
+        let mut buf = Buffer::new();
+        let mut msg = buf.message();
+        // SAFETY: lengths checked above.
+        let code = unsafe { f(self.ptr, &call, &mut msg) };
+        status(code, &buf, &self.plugin)
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        // SAFETY: made by this plugin's create, freed once, by the plugin.
+        unsafe { (self.plugin.descriptor.destroy)(self.ptr) }
+    }
+}
