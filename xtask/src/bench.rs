@@ -1,7 +1,8 @@
 //! `cargo xtask bench`: peri's benchmarks, one `key=value` line per case.
 //!
 //! Runs the PMB bench of peri-core, the deck parse-and-check bench of peri-deck and the
-//! frame output bench of peri-vtk (`case=vtk`), then,
+//! frame output bench of peri-vtk (`case=vtk`), the plugin-path bench of peri-deck
+//! (`material=plugin-pmb` beside the built-in PMB), then,
 //! where gcc is found, the plain C loop of the same arithmetic from
 //! `../shared/bench/pmb_kernel.c` at n = 31 for comparison.
 
@@ -18,6 +19,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
     run_in_root(&mut cmd)?;
     run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "check"]))?;
     run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;
+    // The plugin path needs the PMB plugin built where the loader looks.
+    run_in_root(cargo().args(["build", "--release", "-p", "peri-pmb"]))?;
+    run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "plugin"]))?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("workspace root");

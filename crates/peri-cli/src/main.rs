@@ -57,6 +57,73 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// The plugins peri finds, and what their models do.
+    ///
+    /// Example: peri plugins
+    Plugins {
+        #[command(subcommand)]
+        command: Option<PluginCommand>,
+    },
+    /// Start something new: a deck or a plugin.
+    New {
+        #[command(subcommand)]
+        command: NewCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum PluginCommand {
+    /// List the plugins found, with versions and parameters (the default).
+    List,
+    /// Print a model's response along a path, as CSV.
+    ///
+    /// A material: `--path` lists stretches visited in turn; prints stretch, force/c,
+    /// state, broken. A fatigue law: each `--path` entry is one cycle's strain range;
+    /// prints cycle, range, life, broken.
+    ///
+    /// Example: peri plugins curve microplastic --param yield_stretch=0.00164 --param break_stretch=0.25 --path 0,0.01,-0.005,0.02
+    Curve {
+        /// The plugin's name (or the path of its library).
+        name: String,
+        /// A parameter, NAME=VALUE in SI units; repeat for each.
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+        /// Comma-separated stretches (material) or strain ranges (fatigue).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            required = true
+        )]
+        path: Vec<f64>,
+        /// Points on each leg of a material's path.
+        #[arg(long, default_value_t = 20)]
+        steps: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum NewCommand {
+    /// A commented starter deck, NAME.peri, that runs in seconds.
+    ///
+    /// Example: peri new deck first
+    Deck {
+        /// The deck's name.
+        name: String,
+        /// Where to write it.
+        #[arg(long, default_value = ".")]
+        dir: PathBuf,
+    },
+    /// A material plugin crate, peri-NAME/, that builds with `cargo build --release`.
+    ///
+    /// Example: peri new plugin softening --dir ~/src
+    Plugin {
+        /// The model's name.
+        name: String,
+        /// Where to make the crate.
+        #[arg(long, default_value = ".")]
+        dir: PathBuf,
+    },
 }
 
 fn overrides(set: &[String]) -> Result<Vec<Override>, String> {
@@ -71,11 +138,76 @@ fn overrides(set: &[String]) -> Result<Vec<Override>, String> {
         .collect()
 }
 
+fn plugins(command: Option<PluginCommand>) -> ExitCode {
+    match command.unwrap_or(PluginCommand::List) {
+        PluginCommand::List => {
+            print!("{}", peri_cli::plugins::list(&[]));
+            ExitCode::SUCCESS
+        }
+        PluginCommand::Curve {
+            name,
+            params,
+            path,
+            steps,
+        } => {
+            let result = peri_cli::plugins::open(&name).and_then(|p| {
+                let v = peri_cli::plugins::values(&p, &params)?;
+                peri_cli::plugins::curve(&p, &v, &path, steps.max(1))
+            });
+            match result {
+                Ok(csv) => {
+                    print!("{csv}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(3)
+                }
+            }
+        }
+    }
+}
+
+fn new(command: NewCommand) -> ExitCode {
+    let made = match command {
+        NewCommand::Deck { name, dir } => peri_cli::new::deck(&name, &dir).map(|p| {
+            format!(
+                "wrote {}; run it with `peri run {}`",
+                p.display(),
+                p.display()
+            )
+        }),
+        NewCommand::Plugin { name, dir } => peri_cli::new::plugin(&name, &dir).map(|p| {
+            format!(
+                "made {}; build it with `cd {} && cargo build --release` (see its README.md)",
+                p.display(),
+                p.display()
+            )
+        }),
+    };
+    match made {
+        Ok(m) => {
+            println!("{m}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (deck, set) = match &cli.command {
-        Command::Check { deck, set } | Command::Run { deck, set, .. } => (deck, set),
+    let (deck, set) = match cli.command {
+        Command::Check { ref deck, ref set }
+        | Command::Run {
+            ref deck, ref set, ..
+        } => (deck.clone(), set.clone()),
+        Command::Plugins { command } => return plugins(command),
+        Command::New { command } => return new(command),
     };
+    let (deck, set) = (&deck, &set);
     let ov = match overrides(set) {
         Ok(o) => o,
         Err(e) => {
@@ -92,6 +224,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Check { .. } => runner::check(&checked, deck),
+        Command::Plugins { .. } | Command::New { .. } => unreachable!("handled above"),
         Command::Run {
             threads,
             quiet,
@@ -118,6 +251,10 @@ fn main() -> ExitCode {
         Err(runner::Failure::Io(text)) => {
             eprintln!("error: {text}");
             ExitCode::from(4)
+        }
+        Err(runner::Failure::Plugin(text)) => {
+            eprintln!("error: {text}");
+            ExitCode::from(3)
         }
     }
 }

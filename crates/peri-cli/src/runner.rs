@@ -16,6 +16,8 @@ pub enum Failure {
     Deck(String),
     /// Output could not be written.
     Io(String),
+    /// A plugin failed during the run (outputs written up to then are intact).
+    Plugin(String),
 }
 
 fn build(deck: &CheckedDeck, path: &Path, threads: usize) -> Result<Simulation, Failure> {
@@ -389,6 +391,21 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
         }
         // Step up to the next output in one call to keep the pool busy.
         sim.run((total - step).min(out.steps_to_next(&sim)).max(1));
+        if let Some(why) = sim.failure() {
+            // Close what is open (frames, history, summary so far), then report.
+            let why = why.to_owned();
+            let timing = Timing {
+                setup_s,
+                wall_s: clock.elapsed().as_secs_f64(),
+                bond_ends_per_s: 0.0,
+            };
+            let _ = out.finish(&sim, path, timing);
+            return Err(Failure::Plugin(format!(
+                "the run stopped at step {} (t = {:.4e} s): {why}; the outputs written until then are complete",
+                sim.step_count(),
+                sim.time()
+            )));
+        }
     }
     let wall_s = clock.elapsed().as_secs_f64();
     let timing = Timing {

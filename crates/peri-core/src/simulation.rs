@@ -6,6 +6,7 @@
 //! identical for any number of threads. After construction the step allocates nothing.
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
@@ -701,6 +702,7 @@ impl Simulation {
             Disjoint::new(&mut self.cycle_lo),
         );
         let fatigue = !self.laws.fatigue.is_empty();
+        let failed = AtomicBool::new(false);
         let (pair_fatigues, scratch, slot, bond_length) = (
             &self.pair_fatigues,
             &self.law_scratch,
@@ -774,14 +776,20 @@ impl Simulation {
                         });
                         let st = &mut ls[ea * stride..eb * stride];
                         let len = &bond_length[a..b];
-                        match mixed_family_force(
-                            yi, s_prev[i], fam, state, s_prev, &mixed, len, st, ext, sc,
-                        ) {
-                            Ok(x) => x,
-                            Err(e) => {
-                                let mut s = slot.lock().unwrap_or_else(|e| e.into_inner());
-                                s.get_or_insert(e);
-                                ([0.0; 3], 0.0, false)
+                        // After a law has failed the step is lost anyway: call no more.
+                        if failed.load(Ordering::Relaxed) {
+                            ([0.0; 3], 0.0, false)
+                        } else {
+                            match mixed_family_force(
+                                yi, s_prev[i], fam, state, s_prev, &mixed, len, st, ext, sc,
+                            ) {
+                                Ok(x) => x,
+                                Err(e) => {
+                                    failed.store(true, Ordering::Relaxed);
+                                    let mut s = slot.lock().unwrap_or_else(|e| e.into_inner());
+                                    s.get_or_insert(e);
+                                    ([0.0; 3], 0.0, false)
+                                }
                             }
                         }
                     }

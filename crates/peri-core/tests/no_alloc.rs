@@ -28,8 +28,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The counter is global: the tests take turns.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn stepping_allocates_nothing() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     // Breakage, constraints, body forces, periodic ghosts and contact all on.
     let mut sc = block(12, 10, 8, 1e-3, Failure::CriticalStretch(5e-4));
     sc.contact = Some(peri_core::ContactSettings::default());
@@ -65,4 +69,70 @@ fn stepping_allocates_nothing() {
     sim.run(2000);
     let during_long = ALLOCATIONS.load(Ordering::SeqCst) - before;
     assert!(during_long <= 2, "{during_long} allocations in 2000 steps");
+}
+
+/// A bond law written against the core's trait: linear bonds with a permanent set past
+/// a yield stretch (one state slot), breaking at 1e-3.
+struct Yielding;
+
+impl peri_core::BondLaw for Yielding {
+    fn name(&self) -> &str {
+        "yielding"
+    }
+    fn state_slots(&self) -> usize {
+        1
+    }
+    fn forces(&self, b: &mut peri_core::BondBatch<'_>) -> Result<(), String> {
+        for k in 0..b.stretch.len() {
+            let s = b.stretch[k];
+            let sp = &mut b.state[k];
+            if s - *sp > 2e-4 {
+                *sp = s - 2e-4;
+            }
+            b.force[k] = b.micromodulus * (s - *sp);
+            b.broken[k] = (s > 1e-3) as u8;
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn the_general_bond_law_path_allocates_nothing_either() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // Two bodies, one of the law above and one PMB, joined: batched families, mixed
+    // families across the join, breakage by both laws.
+    let mut sc = block(12, 10, 8, 1e-3, Failure::CriticalStretch(5e-4));
+    let mut soft = sc.materials[0].clone();
+    soft.name = "soft".into();
+    soft.law = Some(peri_core::Law(std::sync::Arc::new(Yielding)));
+    sc.materials.push(soft);
+    let mut other = sc.bodies[0].clone();
+    other.name = "other".into();
+    other.material = 1;
+    other.nodes = peri_core::NodeSource::Lattice {
+        shape: cuboid([12e-3, 0.0, 0.0], [20e-3, 10e-3, 8e-3]),
+        spacing: 1e-3,
+        anchor: None,
+    };
+    sc.bodies.push(other);
+    sc.joins.push([0, 1]);
+    sc.boundary_conditions = vec![
+        BoundaryCondition::InitialVelocity {
+            region: cuboid([-1.0; 3], [3e-3, 1.0, 1.0]),
+            velocity: [-30.0, 0.0, 0.0],
+        },
+        BoundaryCondition::InitialVelocity {
+            region: cuboid([17e-3, -1.0, -1.0], [1.0; 3]),
+            velocity: [30.0, 0.0, 0.0],
+        },
+    ];
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    sim.run(10);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    sim.run(500);
+    let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    assert!(sim.failure().is_none());
+    assert!(sim.observables().broken_bond_ends > 0);
+    eprintln!("allocations with a bond law: {during} in 500 steps");
+    assert!(during <= 2, "{during} allocations in 500 steps");
 }

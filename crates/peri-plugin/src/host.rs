@@ -86,6 +86,13 @@ pub struct Plugin {
     descriptor: &'static Descriptor,
 }
 
+// SAFETY: a plugin's descriptor is static and immutable in a library that is never
+// unloaded; reading it from any thread is safe, and its functions follow the ABI's
+// thread rules (see `abi`).
+unsafe impl Send for Plugin {}
+// SAFETY: as above.
+unsafe impl Sync for Plugin {}
+
 /// The library file name of plugin `name` on this platform.
 pub fn file_name(name: &str) -> String {
     format!(
@@ -217,13 +224,11 @@ pub fn open(path: &Path) -> Result<Plugin, PluginError> {
     let entry = match unsafe { lib.get::<abi::EntryFn>(ENTRY_SYMBOL.as_bytes()) } {
         Ok(f) => *f,
         Err(_) => {
-            let other = (0..16)
-                .filter(|&v| v != ABI_VERSION)
-                // SAFETY: only probing whether the symbol exists.
-                .find(|v| {
-                    unsafe { lib.get::<*const c_void>(format!("peri_plugin_v{v}").as_bytes()) }
-                        .is_ok()
-                });
+            let other = (0..16).filter(|&v| v != ABI_VERSION).find(|v| {
+                let name = format!("peri_plugin_v{v}");
+                // SAFETY: only probing whether the symbol exists; it is never called.
+                unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_ok()
+            });
             return Err(err(
                 &shown,
                 match other {

@@ -4,12 +4,15 @@
 //! `dλ/dN = −A (ε − ε∞)^m` for a cyclic strain range ε = s_max − s_min above the
 //! endurance threshold ε∞ (nothing below it),
 //!
-//! and the bond breaks when λ ≤ 0. One simulated cycle may stand for N real ones; the
+//! and the bond breaks when λ ≤ 0 (to within 1e-12, the round-off of adding up cycles). One simulated cycle may stand for N real ones; the
 //! life then drops by N·A(ε − ε∞)^m at once. (The 2014 model's phase II, with its
 //! separate constants near a crack tip, is not modelled: one phase, as for crack
 //! nucleation; ε∞ = 0 by default.)
 
 use peri_plugin::{Cycle, Fatigue, Param};
+
+/// Life below this counts as spent.
+const LIFE_EPSILON: f64 = 1e-12;
 
 /// The fatigue law with its constants.
 pub struct BondFatigue {
@@ -53,7 +56,9 @@ impl Fatigue for BondFatigue {
             if range > self.threshold {
                 b.life[k] -= b.cycles * self.a * (range - self.threshold).powf(self.m);
             }
-            b.broken[k] = (b.life[k] <= 0.0) as u8;
+            // (A life within round-off of zero is spent: N cycles of 1/N each add up
+            // to 1 − 1e-16, not 1.)
+            b.broken[k] = (b.life[k] <= LIFE_EPSILON) as u8;
         }
     }
 }

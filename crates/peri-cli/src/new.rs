@@ -1,0 +1,207 @@
+//! `peri new deck NAME` and `peri new plugin NAME`: starting points that work.
+
+use std::path::{Path, PathBuf};
+
+/// Where this peri's `peri-plugin` source lives, for templates to depend on.
+pub fn plugin_crate_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(|p| p.join("peri-plugin"))
+        .unwrap_or_default()
+}
+
+fn check_name(name: &str) -> Result<(), String> {
+    let ok = name.chars().next().is_some_and(|c| c.is_ascii_lowercase())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "`{name}` is not a usable name: use lower-case letters, digits and `_`, starting with a letter (e.g. `softening`)"
+        ))
+    }
+}
+
+fn refuse_existing(p: &Path) -> Result<(), String> {
+    if p.exists() {
+        Err(format!(
+            "{} exists already; nothing was written (pick another name or remove it)",
+            p.display()
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// Writes `DIR/NAME.peri`, a commented deck that runs in seconds.
+pub fn deck(name: &str, dir: &Path) -> Result<PathBuf, String> {
+    check_name(name)?;
+    let path = dir.join(format!("{name}.peri"));
+    refuse_existing(&path)?;
+    let text = DECK.replace("NAME", name);
+    std::fs::create_dir_all(dir)
+        .and_then(|_| std::fs::write(&path, text))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(path)
+}
+
+/// Writes the crate `DIR/peri-NAME/`: a material plugin that builds with
+/// `cargo build --release` against `peri-plugin` alone, into `libperi_NAME.so`.
+pub fn plugin(name: &str, dir: &Path) -> Result<PathBuf, String> {
+    check_name(name)?;
+    let root = dir.join(format!("peri-{}", name.replace('_', "-")));
+    refuse_existing(&root)?;
+    let dep = plugin_crate_dir();
+    let cargo = format!(
+        r#"[package]
+name = "peri-{dash}"
+version = "0.1.0"
+edition = "2021"
+description = "a peri material plugin"
+
+# A crate of its own, not a member of any workspace around it.
+[workspace]
+
+[lib]
+crate-type = ["cdylib"]
+
+[dependencies]
+# This peri's plugin ABI (the path was filled in by `peri new plugin`).
+peri-plugin = {{ path = "{dep}" }}
+
+[profile.release]
+opt-level = 3
+"#,
+        dash = name.replace('_', "-"),
+        dep = dep.display().to_string().replace('\\', "/"),
+    );
+    let lib = PLUGIN.replace("@NAME@", name);
+    let readme = README.replace("NAME", name);
+    let write = |rel: &str, text: &str| {
+        let p = root.join(rel);
+        std::fs::create_dir_all(p.parent().expect("has a parent"))
+            .and_then(|_| std::fs::write(&p, text))
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))
+    };
+    write("Cargo.toml", &cargo)?;
+    write("src/lib.rs", &lib)?;
+    write("README.md", &readme)?;
+    Ok(root)
+}
+
+const DECK: &str = r#"# NAME: a starter deck. A steel ball drops on a glass block resting on a floor.
+# Run it with `peri run NAME.peri`, then open out/NAME/NAME.pvd in ParaView.
+# Every quantity carries its unit; `--set dx=0.5mm` refines the lattice.
+let dx = 1 mm
+
+material glass {
+  model            = pmb            # the built-in bond law; or plugin("…", …)
+  density          = 2200 kg/m^3
+  bulk_modulus     = 14.9 GPa
+  critical_stretch = 5e-4           # bonds break past this stretch
+  compression      = 0.25           # compressed bonds are tougher (α)
+}
+
+body block {
+  material = glass
+  lattice  = cubic(spacing = dx)
+  horizon  = 3 * dx                 # δ: how far bonds reach
+  shape    = box(min = (0, 0, 0), max = (20 mm, 20 mm, 8 mm))
+}
+
+support floor { shape = half_space(point = (0, 0, 0), normal = z) }
+
+impactor ball {
+  shape    = sphere(radius = 3 mm)
+  mass     = 0.9 g
+  position = (10 mm, 10 mm, 11.6 mm)
+  velocity = (0, 0, -30 m/s)
+}
+
+run { duration = 20 us  timestep = auto(safety = 0.8)  contact = true }
+
+output {
+  vtk     { every = 1 us      to = "out/NAME" }
+  history { every = 10 steps  to = "out/NAME/history.csv" }
+  summary { to = "out/NAME/summary.json" }
+}
+"#;
+
+const PLUGIN: &str = r#"//! @NAME@: a peri material plugin. This one is a linear bond that softens: f = c s up to
+//! the peak stretch s_p, then falls linearly to zero at s_f, where the bond breaks;
+//! it remembers the largest stretch reached (unloading from a softened state follows
+//! a secant back to zero). Change `forces` to your model.
+
+use peri_plugin::{Bonds, Material, Param};
+
+/// The model with its parameters.
+pub struct Law {
+    peak: f64,
+    fail: f64,
+}
+
+impl Material for Law {
+    const NAME: &'static str = "@NAME@";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+    const DOC: &'static str = "linear to a peak stretch, then softening to failure";
+    const PARAMS: &'static [Param] = &[
+        Param::required("peak_stretch", "1", "s_p: where softening starts (> 0)"),
+        Param::required("failure_stretch", "1", "s_f: where the bond breaks (> s_p)"),
+    ];
+    /// One state value: the largest stretch the bond has seen.
+    const STATE_SLOTS: usize = 1;
+
+    fn create(p: &[f64]) -> Result<Self, String> {
+        let (peak, fail) = (p[0], p[1]);
+        if !(peak > 0.0 && fail > peak) {
+            return Err(format!("need 0 < peak_stretch < failure_stretch, got {peak} and {fail}"));
+        }
+        Ok(Law { peak, fail })
+    }
+
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() {
+            let s = b.stretch[k];
+            let most = b.state[k].max(s);
+            b.state[k] = most;
+            b.broken[k] = (most >= self.fail) as u8;
+            // The envelope at the largest stretch seen, and a secant below it.
+            let envelope = if most <= self.peak {
+                most
+            } else {
+                (self.peak * (self.fail - most) / (self.fail - self.peak)).max(0.0)
+            };
+            let f = if s >= most || most <= self.peak {
+                if s <= self.peak { s } else { envelope }
+            } else {
+                envelope * s / most
+            };
+            b.force[k] = b.micromodulus * f;
+        }
+    }
+}
+
+peri_plugin::export_material!(Law);
+"#;
+
+const README: &str = r#"# peri plugin `NAME`
+
+Build it:
+
+    cargo build --release
+
+which makes `target/release/libperi_NAME.so`. Use it in a deck:
+
+    material m {
+      model = plugin("target/release/libperi_NAME.so", peak_stretch = 1e-3, failure_stretch = 5e-3)
+      density = 2200 kg/m^3
+      bulk_modulus = 14.9 GPa
+    }
+
+(a relative path starts at the deck's directory), or put the directory on
+`PERI_PLUGIN_PATH` and write `plugin("NAME", …)`. `peri plugins` lists what peri finds;
+`peri plugins curve NAME --param peak_stretch=1e-3 --param failure_stretch=5e-3 --path 0,0.002,0,0.006`
+prints the force along a stretch path.
+"#;

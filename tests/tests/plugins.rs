@@ -1,0 +1,535 @@
+//! Plugins as users get them: real cdylibs built by cargo, loaded through libloading —
+//! the workspace's microplastic, fatigue and PMB plugins, deliberately broken ones, and
+//! an out-of-tree plugin made by `peri new plugin`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::{Arc, OnceLock};
+
+use peri_cli::plugins::curve;
+use peri_core::{
+    Body, Failure, Fatigue, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
+};
+use peri_deck::plugins::{PluginFatigue, PluginMaterial};
+use peri_plugin::host::{self, Plugin};
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_owned()
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+/// Runs a cargo build, panicking with its output when it fails.
+fn build(cmd: &mut Command) {
+    let out = cmd.output().expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo build failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The workspace's plugins, built once into a target directory of their own (so this
+/// never waits on the build lock of the test run itself).
+fn plugin_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let target = workspace().join("target/plugin-tests");
+        build(
+            cargo()
+                .current_dir(workspace())
+                .env("CARGO_TARGET_DIR", &target)
+                .args(["build", "--release", "-q"])
+                .args([
+                    "-p",
+                    "peri-microplastic",
+                    "-p",
+                    "peri-fatigue",
+                    "-p",
+                    "peri-pmb",
+                ]),
+        );
+        target.join("release")
+    })
+}
+
+fn open(name: &str) -> Arc<Plugin> {
+    let path = plugin_dir().join(host::file_name(name));
+    Arc::new(host::open(&path).unwrap_or_else(|e| panic!("{e}")))
+}
+
+fn parse(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn the_microplastic_loop_yields_sets_and_breaks() {
+    // Seed Fig. 3: slope c to s_y, a plateau c·s_y, unloading on the elastic slope with
+    // a permanent set; compressive yield at −c·s_y; breaking at s0 = 0.25.
+    let p = open("microplastic");
+    let path = [0.0, 0.004, -0.004, 0.003, 0.3];
+    let text = curve(&p, &[0.002, 0.25], &path, 4).unwrap();
+    insta::assert_snapshot!(text);
+    let rows = parse(&text);
+    let at = |s: f64| {
+        rows.iter()
+            .find(|r| (r[0] - s).abs() < 1e-12)
+            .unwrap()
+            .clone()
+    };
+    assert_eq!(at(0.001)[1], 0.001, "elastic: f/c = s");
+    assert!((at(0.004)[1] - 0.002).abs() < 1e-15, "plateau at s_y");
+    assert!(
+        (at(0.004)[2] - 0.002).abs() < 1e-15,
+        "permanent set s − s_y"
+    );
+    assert!((at(-0.004)[1] + 0.002).abs() < 1e-15, "compressive plateau");
+    let last = rows.last().unwrap();
+    assert_eq!(last[3], 1.0, "breaks past s0");
+    assert!(last[0] > 0.25 && rows[rows.len() - 2][0] <= 0.25);
+}
+
+#[test]
+fn a_fatigue_curve_spends_the_life_at_the_given_rate() {
+    let p = open("fatigue");
+    // A = 0.1, m = 2, range 1: 0.1 per cycle, spent after 10.
+    let text = curve(&p, &[0.1, 2.0, 0.0], &[1.0; 12], 1).unwrap();
+    insta::assert_snapshot!(text);
+    let rows = parse(&text);
+    assert_eq!(rows.len(), 10);
+    assert_eq!(rows[9][3], 1.0);
+    assert!((rows[4][2] - 0.5).abs() < 1e-12);
+}
+
+/// A 10³ glass block with small pseudo-random velocities.
+fn block(m: PmbMaterial) -> Simulation {
+    let dx = 1e-3;
+    let sc = Scenario {
+        materials: vec![m],
+        bodies: vec![Body {
+            name: "block".into(),
+            material: 0,
+            horizon: 3.0001 * dx,
+            nodes: NodeSource::Lattice {
+                shape: Shape::Box {
+                    min: Vec3::zeros(),
+                    max: Vec3::repeat(10.0 * dx),
+                },
+                spacing: dx,
+                anchor: None,
+            },
+            initial_velocity: [0.0; 3],
+        }],
+        timestep: Timestep::Fixed(1e-7),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let mut seed = 0x2545f4914f6cdd1du64;
+    for v in sim.nodes_mut().velocity.iter_mut() {
+        for c in v.iter_mut() {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            *c = 2.0 * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+        }
+    }
+    sim.refresh();
+    sim
+}
+
+#[test]
+fn the_pmb_plugin_reproduces_the_built_in_pmb() {
+    // Same law, same stretches bit for bit; only the order of the force sums differs,
+    // so results agree to round-off. Bounds: the first accelerations within 1e-12 of
+    // the largest (the issue's 1e-12), positions after 300 steps within 1e-12 of the
+    // block's size, the displacement field within 1e-9 of its largest value (positions
+    // carry round-off of ~1e-18 m, against displacements of ~1e-6 m), and the same
+    // number of bonds broken.
+    let p = open("pmb");
+    for s0 in [f64::INFINITY, 1.2e-3] {
+        let failure = if s0.is_finite() {
+            Failure::CriticalStretch(s0)
+        } else {
+            Failure::Unbreakable
+        };
+        let built_in = PmbMaterial::new("glass", 2200.0, 14.9e9, failure);
+        let mut plugged = built_in.clone();
+        plugged.law = Some(peri_core::Law(Arc::new(PluginMaterial(
+            p.create(&[s0]).unwrap(),
+        ))));
+        let (mut a, mut b) = (block(built_in), block(plugged));
+        let amax = a
+            .nodes()
+            .acceleration
+            .iter()
+            .flatten()
+            .map(|x| x.abs())
+            .fold(0.0, f64::max);
+        let adiff = a
+            .nodes()
+            .acceleration
+            .iter()
+            .flatten()
+            .zip(b.nodes().acceleration.iter().flatten())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(adiff <= 1e-12 * amax, "accelerations {adiff:e} of {amax:e}");
+        a.run(300);
+        b.run(300);
+        assert!(b.failure().is_none());
+        let n = a.nodes().n_owned;
+        let scale = (0..n)
+            .map(|i| {
+                a.nodes()
+                    .displacement(i)
+                    .iter()
+                    .map(|x| x.abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        let worst = (0..n)
+            .map(|i| {
+                (0..3)
+                    .map(|k| (a.nodes().state[i][k] - b.nodes().state[i][k]).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        let (ba, bb) = (
+            a.observables().broken_bond_ends,
+            b.observables().broken_bond_ends,
+        );
+        eprintln!(
+            "s0 {s0}: first accelerations differ by {:.2e} of the largest; positions after 300 steps by {worst:.3e} m ({:.2e} of the displacement {scale:.3e} m); broken {ba} / {bb}",
+            adiff / amax,
+            worst / scale
+        );
+        assert!(worst <= 1e-12 * 10e-3, "positions: {worst:e} m");
+        assert!(
+            worst <= 1e-9 * scale,
+            "displacements: {worst:e} vs {scale:e}"
+        );
+        assert_eq!(ba, bb);
+        if s0.is_finite() {
+            assert!(ba > 0, "the fracture case should break bonds");
+        }
+    }
+}
+
+#[test]
+fn a_bond_cycled_at_a_constant_range_breaks_after_one_over_a_eps_m_cycles() {
+    // Two nodes, one bond; each cycle stretches it to +ε/2 and −ε/2 (range ε = 1e-3),
+    // then ends the cycle. A = 1e3, m = 2: A ε^m = 1e-3, so N = 1000 (± 1).
+    let p = open("fatigue");
+    let law = peri_core::Law::<dyn peri_core::FatigueLaw>(Arc::new(PluginFatigue(
+        p.create(&[1e3, 2.0, 0.0]).unwrap(),
+    )));
+    let mut m = PmbMaterial::new("steel", 8000.0, 160e9, Failure::Unbreakable);
+    m.fatigue = Some(Fatigue {
+        law,
+        cycles_per_impact: 1.0,
+    });
+    let dx = 1e-3;
+    let sc = Scenario {
+        materials: vec![m],
+        bodies: vec![Body {
+            name: "pair".into(),
+            material: 0,
+            horizon: 1.5 * dx,
+            nodes: NodeSource::Explicit {
+                positions: vec![[0.0; 3], [dx, 0.0, 0.0]],
+                volumes: vec![dx * dx * dx; 2],
+            },
+            initial_velocity: [0.0; 3],
+        }],
+        timestep: Timestep::Fixed(1e-9),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(&sc, 1).unwrap();
+    let eps = 1e-3;
+    let mut broke_at = None;
+    for cycle in 1..=1100u32 {
+        for s in [0.5 * eps, -0.5 * eps] {
+            sim.nodes_mut().state[1][0] = dx * (1.0 + s);
+            sim.refresh();
+        }
+        sim.end_cycle();
+        if sim.bonds().weight.iter().all(|&w| w == 0) {
+            broke_at = Some(cycle);
+            break;
+        }
+        // Both ends keep the same life.
+        assert_eq!(sim.bond_life()[0], sim.bond_life()[1]);
+    }
+    let n = broke_at.expect("the bond should fail within 1100 cycles");
+    eprintln!("fatigue: broke after {n} cycles (1/(A ε^m) = 1000)");
+    assert!((999..=1001).contains(&n), "{n}");
+}
+
+/// A cargo workspace in a temporary directory with one cdylib per broken plugin,
+/// built once; returns its release directory.
+fn broken_plugins() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let root = std::env::temp_dir().join(format!("peri-broken-plugins-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dep = workspace().join("crates/peri-plugin").display().to_string();
+        let crates: [(&str, &str); 5] = [
+            ("nosym", "pub fn nothing_here() {}\n"),
+            (
+                "abi2",
+                "#[no_mangle]\npub extern \"C\" fn peri_plugin_v2() -> usize { 0 }\n",
+            ),
+            (
+                "badver",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "badver";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, _: &mut Bonds<'_>) {}
+}
+#[no_mangle]
+pub extern "C" fn peri_plugin_v1() -> *const peri_plugin::abi::Descriptor {
+    static E: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let p = *E.get_or_init(|| {
+        let e = Box::leak(Box::new(peri_plugin::author::Exported::material::<M>()));
+        let d = e.descriptor() as *mut peri_plugin::abi::Descriptor;
+        // Claim another ABI version.
+        unsafe { (*d).abi_version = 99 };
+        d as usize
+    });
+    p as *const _
+}
+"#,
+            ),
+            (
+                "panicky",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "panicky";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "PMB that panics past a stretch of 1e-4";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() {
+            if b.stretch[k] > 1e-4 { panic!("stretch {} is too much for me", b.stretch[k]); }
+            b.force[k] = b.micromodulus * b.stretch[k];
+        }
+    }
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+            (
+                "refuses",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "refuses";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "";
+    const PARAMS: &'static [Param] = &[Param::optional("x", "1", 1.0, "")];
+    const STATE_SLOTS: usize = 0;
+    fn create(p: &[f64]) -> Result<Self, String> { Err(format!("x = {} will never do", p[0])) }
+    fn forces(&self, _: &mut Bonds<'_>) {}
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+        ];
+        let members: Vec<String> = crates.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+        std::fs::create_dir_all(&root).unwrap();
+        std::fs::write(
+            root.join("Cargo.toml"),
+            format!("[workspace]\nresolver = \"2\"\nmembers = [{}]\n", members.join(", ")),
+        )
+        .unwrap();
+        for (name, src) in crates {
+            let dir = root.join(name).join("src");
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(
+                root.join(name).join("Cargo.toml"),
+                format!(
+                    "[package]\nname = \"peri-{name}\"\nversion = \"0.1.0\"\nedition = \"2021\"\n[lib]\ncrate-type = [\"cdylib\"]\n[dependencies]\nperi-plugin = {{ path = \"{dep}\" }}\n"
+                ),
+            )
+            .unwrap();
+            std::fs::write(dir.join("lib.rs"), src).unwrap();
+        }
+        build(cargo().current_dir(&root).args(["build", "--release", "-q"]));
+        root.join("target/release")
+    })
+}
+
+#[test]
+fn broken_plugins_are_refused_with_the_reason_and_the_file() {
+    let dir = broken_plugins();
+    let why = |name: &str| {
+        let path = dir.join(host::file_name(name));
+        let e = host::open(&path)
+            .err()
+            .unwrap_or_else(|| panic!("{name} opened"));
+        assert!(e.to_string().contains(&path.display().to_string()), "{e}");
+        e.why
+    };
+    let text = std::env::temp_dir().join(format!("libperi_text-{}.so", std::process::id()));
+    std::fs::write(&text, "not a library").unwrap();
+    let e = host::open(&text).unwrap_err();
+    assert!(
+        e.why.contains("cannot be loaded as a shared library"),
+        "{}",
+        e.why
+    );
+    std::fs::remove_file(&text).unwrap();
+    assert!(why("nosym").contains("exports no `peri_plugin_v1`"));
+    assert!(
+        why("abi2").contains("built for plugin ABI v2"),
+        "{}",
+        why("abi2")
+    );
+    assert!(
+        why("badver").contains("says plugin ABI v99"),
+        "{}",
+        why("badver")
+    );
+    // A create that fails, through a deck: the plugin's own reason, at the call.
+    let deck = material_deck(&format!(
+        "plugin(\"{}\", x = 3)",
+        dir.join(host::file_name("refuses")).display()
+    ));
+    let e = peri_deck::load_str(&deck, "refuses.peri", Path::new("."), &[]).unwrap_err();
+    let r = e.render();
+    assert!(
+        r.contains("the plugin refused its parameters") && r.contains("x = 3 will never do"),
+        "{r}"
+    );
+}
+
+fn material_deck(model: &str) -> String {
+    format!(
+        r#"
+material m {{ model = {model}  density = 2200 kg/m^3  bulk_modulus = 14.9 GPa }}
+body b {{ material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (12 mm, 4 mm, 4 mm)) }}
+velocity {{ region = box(min = (-1 m, -1 m, -1 m), max = (1 mm, 1 m, 1 m))  value = (-5 m/s, free, free) }}
+velocity {{ region = box(min = (11 mm, -1 m, -1 m), max = (1 m, 1 m, 1 m))  value = (5 m/s, free, free) }}
+run {{ duration = 20 us }}
+output {{ history {{ every = 5 steps  to = "out/history.csv" }}  summary {{ to = "out/summary.json" }} }}
+"#
+    )
+}
+
+#[test]
+fn unknown_and_missing_parameters_are_named() {
+    let lib = plugin_dir().join(host::file_name("microplastic"));
+    let deck = material_deck(&format!(
+        "plugin(\"{}\", yield_strech = 0.002)",
+        lib.display()
+    ));
+    let r = peri_deck::load_str(&deck, "mp.peri", Path::new("."), &[])
+        .unwrap_err()
+        .render();
+    assert!(
+        r.contains("has no parameter `yield_strech`")
+            && r.contains("did you mean `yield_stretch`?"),
+        "{r}"
+    );
+    assert!(r.contains("needs yield_stretch, break_stretch"), "{r}");
+}
+
+#[test]
+fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
+    let dir = broken_plugins();
+    let out = std::env::temp_dir().join(format!("peri-panicky-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let path = out.join("panicky.peri");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(
+        &path,
+        material_deck(&format!(
+            "plugin(\"{}\")",
+            dir.join(host::file_name("panicky")).display()
+        )),
+    )
+    .unwrap();
+    let deck = peri_deck::load(&path, &[]).unwrap_or_else(|e| panic!("{}", e.render()));
+    let opt = peri_cli::runner::RunOptions {
+        threads: 2,
+        quiet: true,
+        summary: None,
+        out_dir: Some(out.clone()),
+    };
+    match peri_cli::runner::run(&deck, &path, &opt) {
+        Err(peri_cli::runner::Failure::Plugin(msg)) => {
+            assert!(
+                msg.contains("panicked") && msg.contains("too much for me"),
+                "{msg}"
+            );
+            assert!(msg.contains("libperi_panicky"), "names the file: {msg}");
+        }
+        other => panic!("expected a plugin failure, got {other:?}"),
+    }
+    // The history up to the failure is complete and under its own name; so is the summary.
+    let history = std::fs::read_to_string(out.join("out/history.csv")).unwrap();
+    assert!(history.lines().count() >= 2, "{history}");
+    assert!(history.lines().all(|l| l.split(',').count() == 13));
+    assert!(out.join("out/summary.json").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
+    // `peri new plugin` writes a crate that builds with plain `cargo build --release`
+    // against peri-plugin alone, outside this workspace; a deck names its library.
+    let root = std::env::temp_dir().join(format!("peri-template-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let krate = peri_cli::new::plugin("softening", &root).unwrap();
+    assert!(!krate.starts_with(workspace()));
+    build(
+        cargo()
+            .current_dir(&krate)
+            .args(["build", "--release", "-q"]),
+    );
+    let lib = krate
+        .join("target/release")
+        .join(host::file_name("softening"));
+    let p = Arc::new(host::open(&lib).unwrap_or_else(|e| panic!("{e}")));
+    assert_eq!(p.name, "softening");
+    // Its curve: linear to the peak, softening after, broken at the failure stretch.
+    let rows = parse(&curve(&p, &[1e-3, 3e-3], &[0.0, 0.002, 0.0, 0.004], 2).unwrap());
+    assert_eq!(rows[1][1], 1e-3);
+    assert!((rows[2][1] - 5e-4).abs() < 1e-15);
+    assert_eq!(rows.last().unwrap()[3], 1.0);
+    // And a bar of it pulled apart at 5 m/s for 20 µs, through a deck.
+    let deck = material_deck(&format!(
+        "plugin(\"{}\", peak_stretch = 1e-4, failure_stretch = 1e-3)",
+        lib.display()
+    ));
+    let checked = peri_deck::load_str(&deck, "soft.peri", &root, &[])
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    let mut sim = Simulation::new(&checked.scenario, 2).unwrap();
+    sim.run(150);
+    assert!(sim.failure().is_none());
+    assert!(
+        sim.observables().broken_bond_ends > 0,
+        "the bar should break"
+    );
+    std::fs::remove_dir_all(&root).unwrap();
+}
