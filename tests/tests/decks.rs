@@ -2,6 +2,8 @@
 //! canonical text is snapshotted; every `decks/err/*.peri` fails with a diagnostic whose
 //! rendering is snapshotted; every deck in the repository's `decks/` checks clean.
 
+mod support;
+
 use std::path::Path;
 
 use peri_core::Simulation;
@@ -97,14 +99,19 @@ fn every_deck_in_decks_checks_clean_and_builds_coarse() {
             continue;
         }
         n += 1;
-        let full = peri_deck::load(&path, &[]).unwrap_or_else(|e| panic!("{}", e.render()));
+        // Plugin models point at the plugins this test builds.
+        let text = support::with_built_plugins(&std::fs::read_to_string(&path).unwrap());
+        let label = path.display().to_string();
+        let load = |ov: &[Override]| {
+            load_str(&text, &label, &dir, ov).unwrap_or_else(|e| panic!("{}", e.render()))
+        };
+        let full = load(&[]);
         assert!(!full.scenario.bodies.is_empty());
         // Built at 2 mm spacing to keep the test quick.
-        let coarse = [Override {
+        let checked = load(&[Override {
             name: "dx".into(),
             value: "2 mm".into(),
-        }];
-        let checked = peri_deck::load(&path, &coarse).unwrap_or_else(|e| panic!("{}", e.render()));
+        }]);
         Simulation::new(&checked.scenario, 1).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     }
     assert!(n >= 4, "decks/ holds {n} decks");

@@ -2,9 +2,12 @@
 //! the workspace's microplastic, fatigue and PMB plugins, deliberately broken ones, and
 //! an out-of-tree plugin made by `peri new plugin`.
 
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::{Arc, OnceLock};
+
+use support::{build, cargo, plugin_dir, workspace};
 
 use peri_cli::plugins::curve;
 use peri_core::{
@@ -12,51 +15,6 @@ use peri_core::{
 };
 use peri_deck::plugins::{PluginFatigue, PluginMaterial};
 use peri_plugin::host::{self, Plugin};
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_owned()
-}
-
-fn cargo() -> Command {
-    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-}
-
-/// Runs a cargo build, panicking with its output when it fails.
-fn build(cmd: &mut Command) {
-    let out = cmd.output().expect("cargo runs");
-    assert!(
-        out.status.success(),
-        "cargo build failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-/// The workspace's plugins, built once into a target directory of their own (so this
-/// never waits on the build lock of the test run itself).
-fn plugin_dir() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let target = workspace().join("target/plugin-tests");
-        build(
-            cargo()
-                .current_dir(workspace())
-                .env("CARGO_TARGET_DIR", &target)
-                .args(["build", "--release", "-q"])
-                .args([
-                    "-p",
-                    "peri-microplastic",
-                    "-p",
-                    "peri-fatigue",
-                    "-p",
-                    "peri-pmb",
-                ]),
-        );
-        target.join("release")
-    })
-}
 
 fn open(name: &str) -> Arc<Plugin> {
     let path = plugin_dir().join(host::file_name(name));
@@ -532,4 +490,51 @@ fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
         "the bar should break"
     );
     std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn fatigue_alone_damages_a_block_under_repeated_impact_the_same_on_any_thread_count() {
+    // decks/fatigue-impacts.peri: bonds that never break by stretch, a fatigue law, each
+    // impact one cycle standing for 1000. Damage must come, and grow, from fatigue
+    // alone; the records must be identical on 1 and 2 threads.
+    let path = workspace().join("decks/fatigue-impacts.peri");
+    let text = support::with_built_plugins(&std::fs::read_to_string(&path).unwrap());
+    let deck = peri_deck::load_str(
+        &text,
+        "fatigue-impacts.peri",
+        &workspace().join("decks"),
+        &[],
+    )
+    .unwrap_or_else(|e| panic!("{}", e.render()));
+    let run = |threads| {
+        let mut sim = Simulation::new(&deck.scenario, threads).unwrap();
+        while sim.impact_records().len() < 3 && sim.step_count() < 8000 {
+            sim.run(100);
+        }
+        sim
+    };
+    let (a, b) = (run(1), run(2));
+    let r = a.impact_records();
+    assert!(r.len() >= 3, "{} impacts", r.len());
+    assert_eq!(
+        r,
+        b.impact_records(),
+        "records differ between 1 and 2 threads"
+    );
+    for w in r.windows(2) {
+        assert!(
+            w[1].broken_bond_ends > w[0].broken_bond_ends,
+            "damage grows: {r:?}"
+        );
+    }
+    assert!(
+        r[0].broken_bond_ends > 0,
+        "the first impact's cycle breaks bonds"
+    );
+    assert!(a.cycles() >= 3);
+    eprintln!(
+        "fatigue impacts: broken {:?}, peak acceleration {:?}",
+        r.iter().map(|x| x.broken_bond_ends).collect::<Vec<_>>(),
+        r.iter().map(|x| x.peak_acceleration).collect::<Vec<_>>()
+    );
 }

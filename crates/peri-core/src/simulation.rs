@@ -405,15 +405,17 @@ impl Simulation {
             &self.law_scratch,
             &self.failure_slot,
         );
+        let broke = Disjoint::new(&mut self.broke);
         self.chunks.par_iter().for_each(|r| {
             let (b0, b1) = (off[r.start] as usize, off[r.end] as usize);
-            // SAFETY: chunk r owns its bond ends b0..b1, one task each.
-            let (w, hi, lo, life) = unsafe {
+            // SAFETY: chunk r owns its nodes and their bond ends b0..b1, one task each.
+            let (w, hi, lo, life, br) = unsafe {
                 (
                     weight.slice(b0..b1),
                     hi.slice(b0..b1),
                     lo.slice(b0..b1),
                     life.slice(b0..b1),
+                    broke.slice(r.clone()),
                 )
             };
             let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
@@ -463,6 +465,8 @@ impl Simulation {
                         life[k] = sc.state[t];
                         if sc.broken[t] != 0 {
                             w[k] = 0;
+                            // Contact must now watch this pair (see `short_range_contact`).
+                            br[i - r.start] = true;
                         }
                     }
                 }
@@ -876,7 +880,8 @@ impl Simulation {
         }
     }
 
-    /// Ends impacts that are over, records them, and puts repeating impactors back.
+    /// Ends impacts that are over (each ending a fatigue cycle), records them, and puts
+    /// repeating impactors back.
     /// (Recording sums the target's damage, which allocates: once per impact, not per step.)
     fn follow_schedules(&mut self) {
         for k in 0..self.trackers.len() {
@@ -884,6 +889,8 @@ impl Simulation {
             let Some(e) = self.trackers[k].update(&mut self.rigid[i], self.time) else {
                 continue;
             };
+            // Each impact is one load cycle for fatigue; its record counts what broke.
+            self.end_cycle();
             let o = self.observables();
             self.records.push(ImpactRecord {
                 impactor: i,
