@@ -7,6 +7,7 @@
 //! initial direction, for `settle_steps` steps running — or come to rest — speed below `rest_fraction` of its initial speed for `settle_steps`
 //! steps running. Each impact leaves an [`ImpactRecord`].
 
+use crate::checkpoint::{Reader, Writer};
 use crate::error::{CoreError, Result};
 use crate::rigid_body::RigidState;
 
@@ -119,6 +120,26 @@ impl Tracker {
             quiet: 0,
             slow: 0,
         }
+    }
+
+    /// Appends the tracker's changing state.
+    pub fn save(&self, w: &mut Writer) {
+        w.u64(self.done as u64);
+        w.f64(self.contact_since.unwrap_or(f64::NAN));
+        w.f64(self.peak_force);
+        w.u64(self.quiet as u64);
+        w.u64(self.slow as u64);
+    }
+
+    /// Reads back what [`Self::save`] wrote.
+    pub fn restore(&mut self, r: &mut Reader<'_>) -> std::result::Result<(), String> {
+        self.done = r.u64("schedule")? as u32;
+        let since = r.f64("schedule")?;
+        self.contact_since = (!since.is_nan()).then_some(since);
+        self.peak_force = r.f64("schedule")?;
+        self.quiet = r.u64("schedule")? as u32;
+        self.slow = r.u64("schedule")? as u32;
+        Ok(())
     }
 
     /// Whether every impact is over.

@@ -21,6 +21,7 @@
 pub mod bond_family;
 pub mod bond_law;
 pub mod boundary;
+mod checkpoint;
 pub mod error;
 pub mod geometry;
 pub mod impact_schedule;

@@ -22,6 +22,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use crate::bond_family::BondFamilies;
+use crate::checkpoint::{Reader, Writer};
 use crate::material::{pair_index, PairProperties};
 use crate::neighbour_grid::NeighbourGrid;
 use crate::nodes::Nodes;
@@ -207,6 +208,54 @@ impl ShortRangeContact {
                 .map(|y| [y[0], y[1], y[2]]),
         );
         self.rebuilds += 1;
+    }
+
+    /// Appends the lists exactly as built (a rebuild now would order them otherwise).
+    pub fn save(&self, w: &mut Writer) {
+        w.u64(self.lists.len() as u64);
+        for l in &self.lists {
+            w.u32s(&l.offsets);
+            w.u32s(&l.bonded);
+            w.u32s(&l.neighbour);
+            w.f32s(&l.distance);
+            w.u32s(&l.bond);
+            w.u8s(&l.pair);
+        }
+        w.f64s(self.built_at.as_flattened().iter().copied());
+        w.u64(self.rebuilds);
+    }
+
+    /// Reads back what [`Self::save`] wrote, checking it fits these chunks.
+    pub fn restore(&mut self, r: &mut Reader<'_>, chunks: &[Range<usize>]) -> Result<(), String> {
+        let n = r.u64("contact lists")? as usize;
+        if n != self.lists.len() {
+            return Err(format!(
+                "the checkpoint has {n} contact lists where this model has {}: it was written for another deck",
+                self.lists.len()
+            ));
+        }
+        for (l, c) in self.lists.iter_mut().zip(chunks) {
+            l.offsets = r.u32s("contact offsets")?;
+            l.bonded = r.u32s("contact offsets")?;
+            l.neighbour = r.u32s("contact candidates")?;
+            l.distance = r.f32s("contact distances")?;
+            l.bond = r.u32s("contact bonds")?;
+            l.pair = r.u8s("contact pairs", None)?;
+            let m = l.neighbour.len();
+            let consistent = l.offsets.len() == c.len() + 1
+                && l.bonded.len() == c.len()
+                && [l.distance.len(), l.bond.len(), l.pair.len()]
+                    .iter()
+                    .all(|&x| x == m)
+                && l.offsets.last().is_some_and(|&e| e as usize == m);
+            if !consistent {
+                return Err("the checkpoint's contact lists do not fit this model".into());
+            }
+        }
+        let b = r.f64s("contact positions", None)?;
+        self.built_at = b.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        self.rebuilds = r.u64("contact rebuilds")?;
+        Ok(())
     }
 
     /// The candidate list of chunk `c`.

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use crate::bond_family::{self, BondFamilies, FamilyInput, WEIGHT_ONE};
 use crate::bond_law::CycleBatch;
 use crate::boundary::BoundaryCondition;
+use crate::checkpoint::{Reader, Writer};
 use crate::error::{positive, CoreError, Result};
 use crate::geometry::Vec3;
 use crate::impact_schedule::{ImpactRecord, Tracker};
@@ -474,6 +475,193 @@ impl Simulation {
             hi.iter_mut().for_each(|x| *x = f64::NEG_INFINITY);
             lo.iter_mut().for_each(|x| *x = f64::INFINITY);
         });
+    }
+
+    /// The evolving state as bytes, to continue later with [`Simulation::restore_state`]
+    /// on a simulation built from the same scenario (see `checkpoint`). Refused after a
+    /// failure, which cannot be continued.
+    pub fn save_state(&self) -> std::result::Result<Vec<u8>, String> {
+        if let Some(f) = &self.failure {
+            return Err(format!(
+                "the run has failed ({f}); there is nothing to continue"
+            ));
+        }
+        let mut w = Writer::new();
+        w.f64(self.time);
+        w.u64(self.step);
+        w.u64(self.cycles);
+        w.f64(self.dt);
+        let nd = &self.nodes;
+        w.f64s(nd.state.as_flattened().iter().copied());
+        w.f64s(nd.velocity.as_flattened().iter().copied());
+        w.f64s(nd.acceleration.as_flattened().iter().copied());
+        w.f64s(nd.s_min.iter().copied());
+        w.u16s(&self.bonds.weight);
+        for v in [&self.law_state, &self.cycle_hi, &self.cycle_lo, &self.life] {
+            w.f64s(v.iter().copied());
+        }
+        w.u8s(&self.broke.iter().map(|&b| b as u8).collect::<Vec<_>>());
+        match &self.contact {
+            Some(c) => {
+                w.u64(1);
+                c.save(&mut w);
+            }
+            None => w.u64(0),
+        }
+        w.u64(self.rigid.len() as u64);
+        for rb in &self.rigid {
+            let all = [rb.position, rb.velocity, rb.acceleration, rb.force];
+            w.f64s(all.as_flattened().iter().copied());
+        }
+        w.u64(self.indenters.len() as u64);
+        for d in &self.indenters {
+            w.f64s([d.position, d.force].as_flattened().iter().copied());
+        }
+        w.u64(self.trackers.len() as u64);
+        for t in &self.trackers {
+            t.save(&mut w);
+        }
+        w.u64(self.records.len() as u64);
+        for r in &self.records {
+            w.u64(r.impactor as u64);
+            w.u64(r.index as u64);
+            w.u64(r.broken_bond_ends);
+            w.f64s(
+                [
+                    r.start_time,
+                    r.end_time,
+                    r.peak_force,
+                    r.peak_acceleration,
+                    r.rebound_speed,
+                    r.energy_lost,
+                    r.mean_damage,
+                    r.max_damage,
+                ]
+                .into_iter(),
+            );
+        }
+        Ok(w.bytes)
+    }
+
+    /// Continues from `bytes` written by [`Simulation::save_state`] for the same
+    /// scenario: stepping on then gives the same bits as the run that wrote it.
+    pub fn restore_state(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
+        let mut r = Reader::new(bytes)?;
+        let (time, step, cycles, dt) = (
+            r.f64("time")?,
+            r.u64("step")?,
+            r.u64("cycles")?,
+            r.f64("time step")?,
+        );
+        if dt.to_bits() != self.dt.to_bits() {
+            return Err(format!(
+                "the checkpoint's time step {dt:e} s differs from this model's {:e} s: it was written for another deck or resolution",
+                self.dt
+            ));
+        }
+        let n = self.nodes.len();
+        let flat =
+            |v: Vec<f64>, k: usize| v.chunks_exact(k).map(|c| c.to_vec()).collect::<Vec<_>>();
+        let state = flat(r.f64s("node positions", Some(4 * n))?, 4);
+        let velocity = flat(r.f64s("node velocities", Some(3 * n))?, 3);
+        let acceleration = flat(r.f64s("node accelerations", Some(3 * n))?, 3);
+        let s_min = r.f64s("least stretches", Some(n))?;
+        let weight = r.u16s("bond weights", Some(self.bonds.weight.len()))?;
+        let law_state = r.f64s("bond-law state", Some(self.law_state.len()))?;
+        let hi = r.f64s("cycle extremes", Some(self.cycle_hi.len()))?;
+        let lo = r.f64s("cycle extremes", Some(self.cycle_lo.len()))?;
+        let life = r.f64s("fatigue life", Some(self.life.len()))?;
+        let broke = r.u8s("break flags", Some(self.broke.len()))?;
+        let has_contact = r.u64("contact")? == 1;
+        if has_contact != self.contact.is_some() {
+            return Err("the checkpoint and this model differ in contact: another deck".into());
+        }
+        if let Some(c) = &mut self.contact {
+            c.restore(&mut r, &self.chunks)?;
+        }
+        let count =
+            |r: &mut Reader<'_>, what: &str, have: usize| -> std::result::Result<(), String> {
+                let k = r.u64(what)? as usize;
+                if k == have {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "the checkpoint has {k} {what} where this model has {have}: another deck"
+                    ))
+                }
+            };
+        count(&mut r, "impactors", self.rigid.len())?;
+        let mut rigid = self.rigid.clone();
+        for rb in &mut rigid {
+            let v = r.f64s("impactor state", Some(12))?;
+            rb.position = [v[0], v[1], v[2]];
+            rb.velocity = [v[3], v[4], v[5]];
+            rb.acceleration = [v[6], v[7], v[8]];
+            rb.force = [v[9], v[10], v[11]];
+        }
+        count(&mut r, "indenters", self.indenters.len())?;
+        let mut indenters = self.indenters.clone();
+        for d in &mut indenters {
+            let v = r.f64s("indenter state", Some(6))?;
+            d.position = [v[0], v[1], v[2]];
+            d.force = [v[3], v[4], v[5]];
+        }
+        count(&mut r, "schedules", self.trackers.len())?;
+        let mut trackers = self.trackers.clone();
+        for t in &mut trackers {
+            t.restore(&mut r)?;
+        }
+        let nrec = r.u64("impact records")? as usize;
+        let mut records = Vec::with_capacity(nrec);
+        for _ in 0..nrec {
+            let (impactor, index, broken) = (
+                r.u64("impact records")? as usize,
+                r.u64("impact records")? as u32,
+                r.u64("impact records")?,
+            );
+            let v = r.f64s("impact records", Some(8))?;
+            records.push(ImpactRecord {
+                impactor,
+                index,
+                start_time: v[0],
+                end_time: v[1],
+                peak_force: v[2],
+                peak_acceleration: v[3],
+                rebound_speed: v[4],
+                energy_lost: v[5],
+                broken_bond_ends: broken,
+                mean_damage: v[6],
+                max_damage: v[7],
+            });
+        }
+        r.finish()?;
+        // Everything read and checked: now change the model.
+        let nd = &mut self.nodes;
+        for i in 0..n {
+            nd.state[i].copy_from_slice(&state[i]);
+            nd.velocity[i].copy_from_slice(&velocity[i]);
+            nd.acceleration[i].copy_from_slice(&acceleration[i]);
+        }
+        nd.s_min = s_min;
+        self.bonds.weight = weight;
+        self.law_state = law_state;
+        self.cycle_hi = hi;
+        self.cycle_lo = lo;
+        self.life = life;
+        self.broke = broke.into_iter().map(|b| b != 0).collect();
+        self.rigid = rigid;
+        self.indenters = indenters;
+        self.trackers = trackers;
+        self.records = records;
+        self.time = time;
+        self.step = step;
+        self.cycles = cycles;
+        let max_s_min = self.nodes.s_min[..self.nodes.n_owned]
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.kernel.set_bounds(max_s_min);
+        Ok(())
     }
 
     /// Why the run stopped early, if a bond or fatigue law failed: `run` then does

@@ -1,0 +1,109 @@
+//! A run saved half way and continued in a fresh simulation ends bit for bit where the
+//! uninterrupted run ends: breakage, contact, a repeating impactor and an indenter on.
+
+mod common;
+
+use common::*;
+use peri_core::{
+    BoundaryCondition, ContactSettings, Failure, Impactor, Indenter, RigidShape, Schedule,
+    Simulation, Waypoint,
+};
+
+fn scenario() -> peri_core::Scenario {
+    let mut sc = block(12, 12, 6, 1e-3, Failure::CriticalStretch(2e-3));
+    sc.materials[0].compression = 0.25;
+    sc.contact = Some(ContactSettings::default());
+    sc.boundary_conditions.push(BoundaryCondition::Fixed {
+        region: cuboid([-1.0; 3], [1.0, 1.0, 1e-3]),
+    });
+    sc.impactors.push(Impactor {
+        name: "ball".into(),
+        shape: RigidShape::Sphere { radius: 2.5e-3 },
+        mass: 2e-3,
+        position: [6e-3, 6e-3, 8.8e-3],
+        velocity: [0.0, 0.0, -20.0],
+        stiffness: None,
+        schedule: Some(Schedule::new(3)),
+    });
+    sc.indenters.push(Indenter {
+        name: "side".into(),
+        shape: RigidShape::Plane {
+            normal: [1.0, 0.0, 0.0],
+        },
+        path: vec![
+            Waypoint {
+                time: 0.0,
+                position: [-0.5e-3, 0.0, 0.0],
+            },
+            Waypoint {
+                time: 1e-4,
+                position: [1e-3, 0.0, 0.0],
+            },
+        ],
+        stiffness: None,
+    });
+    sc
+}
+
+fn bits(sim: &Simulation) -> Vec<u64> {
+    let nd = sim.nodes();
+    let mut v: Vec<u64> = nd.state.iter().flatten().map(|x| x.to_bits()).collect();
+    v.extend(nd.velocity.iter().flatten().map(|x| x.to_bits()));
+    v.extend(sim.bonds().weight.iter().map(|&w| w as u64));
+    for rb in sim.impactors() {
+        v.extend(rb.position.iter().chain(&rb.velocity).map(|x| x.to_bits()));
+    }
+    v
+}
+
+#[test]
+fn a_resumed_run_ends_bitwise_where_the_uninterrupted_one_does() {
+    let sc = scenario();
+    let total = 1200;
+    let mut whole = Simulation::new(&sc, 2).unwrap();
+    whole.run(total);
+    let mut first = Simulation::new(&sc, 2).unwrap();
+    first.run(total / 2);
+    let saved = first.save_state().unwrap();
+    drop(first);
+    // A fresh model, another thread count: the state alone carries the run on.
+    let mut second = Simulation::new(&sc, 1).unwrap();
+    second.restore_state(&saved).unwrap();
+    second.run(total / 2);
+    assert!(whole.observables().broken_bond_ends > 0);
+    assert!(whole.contact_rebuilds() > 1);
+    assert!(
+        !whole.impact_records().is_empty(),
+        "an impact should have ended"
+    );
+    assert_eq!(whole.step_count(), second.step_count());
+    assert_eq!(whole.time().to_bits(), second.time().to_bits());
+    assert!(bits(&whole) == bits(&second), "the resumed run differs");
+    assert_eq!(whole.impact_records(), second.impact_records());
+    assert_eq!(whole.contact_rebuilds(), second.contact_rebuilds());
+    eprintln!(
+        "checkpoint: {} bytes for {} nodes, {} bond ends",
+        saved.len(),
+        whole.nodes().n_owned,
+        whole.bonds().len()
+    );
+}
+
+#[test]
+fn a_state_from_another_model_is_refused() {
+    let sc = scenario();
+    let mut sim = Simulation::new(&sc, 1).unwrap();
+    sim.run(10);
+    let saved = sim.save_state().unwrap();
+    let other = block(10, 12, 6, 1e-3, Failure::CriticalStretch(2e-3));
+    let mut wrong = Simulation::new(&other, 1).unwrap();
+    let e = wrong.restore_state(&saved).unwrap_err();
+    assert!(e.contains("another deck"), "{e}");
+    let e = wrong.restore_state(&saved[..saved.len() / 2]).unwrap_err();
+    assert!(
+        e.contains("another deck") || e.contains("ends early"),
+        "{e}"
+    );
+    let e = wrong.restore_state(b"hello").unwrap_err();
+    assert!(e.contains("not a peri simulation state"), "{e}");
+}
