@@ -21,6 +21,7 @@ fn run(threads: usize) -> PathBuf {
         quiet: true,
         summary: None,
         out_dir: Some(out.clone()),
+        ..Default::default()
     };
     if let Err(e) = runner::run(&deck, &path, &opt) {
         panic!("the run failed: {e:?}");
@@ -138,6 +139,7 @@ fn an_unwritable_output_directory_stops_the_run_before_it_starts() {
         quiet: true,
         summary: None,
         out_dir: Some(base.clone()),
+        ..Default::default()
     };
     match runner::run(&deck, &path, &opt) {
         Err(runner::Failure::Io(msg)) => {

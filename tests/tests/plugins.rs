@@ -433,6 +433,7 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
         quiet: true,
         summary: None,
         out_dir: Some(out.clone()),
+        ..Default::default()
     };
     match peri_cli::runner::run(&deck, &path, &opt) {
         Err(peri_cli::runner::Failure::Plugin(msg)) => {

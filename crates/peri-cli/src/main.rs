@@ -1,13 +1,17 @@
 //! The `peri` command-line program.
 //!
 //! `peri check DECK` reads a deck and reports what is wrong with it, or what it builds;
-//! `peri run DECK` runs it and writes its outputs. (The full CLI — progress, checkpoints,
-//! plugins, `peri new` — is the CLI issue's.)
+//! `peri run DECK` runs it and writes its outputs (with progress, checkpoints and
+//! `--resume`); `peri plugins` lists plugins and draws their curves; `peri new` starts a
+//! deck or a plugin; `peri completions SHELL` prints a completion script.
+//!
+//! Exit codes: 0 success; 1 interrupted (a checkpoint was written) or anything else;
+//! 2 a bad deck or arguments; 3 a plugin error; 4 an I/O error.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use peri_cli::runner;
 use peri_deck::Override;
 
@@ -56,6 +60,23 @@ enum Command {
         /// against it instead of the working directory).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// Write a checkpoint every STEPS steps (atomically; Ctrl-C writes one too).
+        #[arg(long, value_name = "STEPS", value_parser = clap::value_parser!(u64).range(1..))]
+        checkpoint_every: Option<u64>,
+        /// The checkpoint file [default: DECK.checkpoint in --out or here].
+        #[arg(long, value_name = "FILE")]
+        checkpoint: Option<PathBuf>,
+        /// Continue from a checkpoint of this deck; ends bit for bit as the run that
+        /// was not interrupted would have.
+        #[arg(long, value_name = "FILE")]
+        resume: Option<PathBuf>,
+    },
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    ///
+    /// Example: peri completions bash > ~/.local/share/bash-completion/completions/peri
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
     },
     /// The plugins peri finds, and what their models do.
     ///
@@ -205,6 +226,10 @@ fn main() -> ExitCode {
             ref deck, ref set, ..
         } => (deck.clone(), set.clone()),
         Command::Plugins { command } => return plugins(command),
+        Command::Completions { shell } => {
+            clap_complete::generate(shell, &mut Cli::command(), "peri", &mut std::io::stdout());
+            return ExitCode::SUCCESS;
+        }
         Command::New { command } => return new(command),
     };
     let (deck, set) = (&deck, &set);
@@ -224,23 +249,35 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Check { .. } => runner::check(&checked, deck),
-        Command::Plugins { .. } | Command::New { .. } => unreachable!("handled above"),
+        Command::Plugins { .. } | Command::New { .. } | Command::Completions { .. } => {
+            unreachable!("handled above")
+        }
         Command::Run {
             threads,
             quiet,
             ref summary,
             ref out,
+            checkpoint_every,
+            ref checkpoint,
+            ref resume,
             ..
-        } => runner::run(
-            &checked,
-            deck,
-            &runner::RunOptions {
-                threads,
-                quiet,
-                summary: summary.clone(),
-                out_dir: out.clone(),
-            },
-        ),
+        } => {
+            // Ctrl-C and SIGTERM ask the run to stop cleanly (a last frame, a checkpoint).
+            let _ = ctrlc::set_handler(runner::request_stop);
+            runner::run(
+                &checked,
+                deck,
+                &runner::RunOptions {
+                    threads,
+                    quiet,
+                    summary: summary.clone(),
+                    out_dir: out.clone(),
+                    checkpoint: checkpoint.clone(),
+                    checkpoint_every,
+                    resume: resume.clone(),
+                },
+            )
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -255,6 +292,14 @@ fn main() -> ExitCode {
         Err(runner::Failure::Plugin(text)) => {
             eprintln!("error: {text}");
             ExitCode::from(3)
+        }
+        Err(runner::Failure::Usage(text)) => {
+            eprintln!("error: {text}");
+            ExitCode::from(2)
+        }
+        Err(runner::Failure::Interrupted(text)) => {
+            eprintln!("{text}");
+            ExitCode::from(1)
         }
     }
 }

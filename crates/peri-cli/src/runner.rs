@@ -1,6 +1,7 @@
 //! `peri check` and `peri run` on a checked deck.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use peri_core::{Simulation, Timestep};
@@ -18,6 +19,10 @@ pub enum Failure {
     Io(String),
     /// A plugin failed during the run (outputs written up to then are intact).
     Plugin(String),
+    /// Bad arguments (a checkpoint of another deck, …): nothing was run or overwritten.
+    Usage(String),
+    /// The run was asked to stop; a checkpoint was written.
+    Interrupted(String),
 }
 
 fn build(deck: &CheckedDeck, path: &Path, threads: usize) -> Result<Simulation, Failure> {
@@ -151,6 +156,7 @@ impl Outputs {
         outputs: &[Output],
         sim: &Simulation,
         summary: Option<&Path>,
+        resume: Option<&CheckpointHeader>,
     ) -> Result<Self, Failure> {
         let sc = &deck.scenario;
         let impactor_names: Vec<String> = sc.impactors.iter().map(|i| i.name.clone()).collect();
@@ -182,12 +188,21 @@ impl Outputs {
                         _ => Compression::Lz4,
                     };
                     let fields = fields.iter().filter_map(|f| Field::from_name(f)).collect();
-                    let s = peri_vtk::Series::create(to, &name, compression).map_err(io)?;
+                    let entries = resume
+                        .and_then(|r| r.series.get(out.series.len()).cloned())
+                        .unwrap_or_default();
+                    let s =
+                        peri_vtk::Series::resume(to, &name, compression, entries).map_err(io)?;
                     out.series.push((Schedule::new(*every), s, fields));
                 }
                 Output::History { every, to } => {
-                    let h =
-                        History::create(to, &out.impactor_names, &indenter_names).map_err(io)?;
+                    let h = match resume {
+                        Some(r) => {
+                            History::resume(to, &out.impactor_names, &indenter_names, r.step)
+                        }
+                        None => History::create(to, &out.impactor_names, &indenter_names),
+                    }
+                    .map_err(io)?;
                     out.histories.push((Schedule::new(*every), h));
                 }
                 Output::Impacts { to } => {
@@ -200,7 +215,38 @@ impl Outputs {
         for s in &out.summaries {
             peri_vtk::prepare_dir(parent(s)).map_err(io)?;
         }
+        if let Some(r) = resume {
+            let scheds = out
+                .series
+                .iter_mut()
+                .map(|(s, _, _)| s)
+                .chain(out.histories.iter_mut().map(|(s, _)| s));
+            for (s, &t) in scheds.zip(&r.next_times) {
+                s.next_time = t;
+            }
+            out.written_impacts = sim.impact_records().len();
+        }
         Ok(out)
+    }
+
+    /// The next due time of each output's schedule, series then histories.
+    fn next_times(&self) -> Vec<f64> {
+        self.series
+            .iter()
+            .map(|(s, _, _)| s.next_time)
+            .chain(self.histories.iter().map(|(s, _)| s.next_time))
+            .collect()
+    }
+
+    /// A frame of every vtk output now, due or not (before stopping early).
+    fn write_frame_now(&mut self, sim: &Simulation) -> Result<(), Failure> {
+        for (_, s, fields) in &mut self.series {
+            let bodies = sim.rigid_bodies();
+            let rigid = (!bodies.is_empty())
+                .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1));
+            s.submit(Frame::capture(sim, fields), rigid).map_err(io)?;
+        }
+        Ok(())
     }
 
     /// Writes whatever is due at the current step.
@@ -319,6 +365,12 @@ pub struct RunOptions {
     /// Resolve the deck's relative output paths against this directory instead of the
     /// working directory.
     pub out_dir: Option<PathBuf>,
+    /// Where checkpoints go; default `DECK.checkpoint` in `out_dir` (or here).
+    pub checkpoint: Option<PathBuf>,
+    /// Write a checkpoint every so many steps.
+    pub checkpoint_every: Option<u64>,
+    /// Continue from this checkpoint.
+    pub resume: Option<PathBuf>,
 }
 
 /// The deck's outputs with relative paths moved under `dir`.
@@ -348,50 +400,281 @@ fn relocate(outputs: &[Output], dir: &Path) -> Vec<Output> {
         .collect()
 }
 
+/// Set when the user asks the run to stop (Ctrl-C, SIGTERM); see [`request_stop`].
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Asks a running [`run`] to stop at the next chance: it writes a last frame and a
+/// checkpoint, closes its outputs and returns [`Failure::Interrupted`].
+pub fn request_stop() {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// What a checkpoint file holds besides the simulation state: enough to refuse a wrong
+/// one and to carry the outputs on.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq)]
+struct CheckpointHeader {
+    peri_version: String,
+    /// FNV-1a of the checked model (deck with its overrides, outputs included).
+    deck_fingerprint: String,
+    step: u64,
+    /// Next due time of each time-scheduled output, in deck order.
+    next_times: Vec<f64>,
+    /// Each vtk output's collection so far.
+    series: Vec<Vec<peri_vtk::series::Entry>>,
+}
+
+const CHECKPOINT_MAGIC: &str = "PERI-CHECKPOINT";
+
+fn fingerprint(deck: &CheckedDeck) -> String {
+    let text = format!("{:?}|{:?}|{:?}", deck.scenario, deck.run, deck.outputs);
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+fn write_checkpoint(
+    path: &Path,
+    deck: &CheckedDeck,
+    sim: &Simulation,
+    out: &Outputs,
+) -> Result<(), Failure> {
+    let state = sim.save_state().map_err(Failure::Io)?;
+    let header = CheckpointHeader {
+        peri_version: env!("CARGO_PKG_VERSION").to_owned(),
+        deck_fingerprint: fingerprint(deck),
+        step: sim.step_count(),
+        next_times: out.next_times(),
+        series: out
+            .series
+            .iter()
+            .map(|(_, s, _)| s.entries().to_vec())
+            .collect(),
+    };
+    let mut bytes = format!(
+        "{CHECKPOINT_MAGIC}\n{}\n",
+        serde_json::to_string(&header).expect("plain data")
+    )
+    .into_bytes();
+    bytes.extend_from_slice(&state);
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        peri_vtk::prepare_dir(dir).map_err(io)?;
+    }
+    peri_vtk::write_atomic(path, &bytes).map_err(io)
+}
+
+/// Reads a checkpoint for `deck`: refuses one of another deck or peri version.
+fn read_checkpoint(
+    path: &Path,
+    deck: &CheckedDeck,
+) -> Result<(CheckpointHeader, Vec<u8>), Failure> {
+    let bad = |why: String| {
+        Failure::Usage(format!(
+            "--resume {}: {why}; nothing was overwritten",
+            path.display()
+        ))
+    };
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read it ({e})")))?;
+    let mut parts = bytes.splitn(3, |&b| b == b'\n');
+    let (magic, header, state) = (parts.next(), parts.next(), parts.next());
+    if magic != Some(CHECKPOINT_MAGIC.as_bytes()) {
+        return Err(bad("not a peri checkpoint".into()));
+    }
+    let header: CheckpointHeader = header
+        .and_then(|h| serde_json::from_slice(h).ok())
+        .ok_or_else(|| bad("its header is damaged".into()))?;
+    if header.peri_version != env!("CARGO_PKG_VERSION") {
+        return Err(bad(format!(
+            "written by peri {}, this is peri {}: resume it with that version",
+            header.peri_version,
+            env!("CARGO_PKG_VERSION")
+        )));
+    }
+    if header.deck_fingerprint != fingerprint(deck) {
+        return Err(bad(
+            "written for another deck (or other --set values): resume with the deck and settings that wrote it".into(),
+        ));
+    }
+    Ok((header, state.unwrap_or_default().to_vec()))
+}
+
+/// Progress on stderr: a bar on a terminal, a line every tenth of the run otherwise.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: u64,
+    next_line: u64,
+    last_detail: Instant,
+    quiet: bool,
+}
+
+impl Progress {
+    fn new(total: u64, start: u64, quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new(total);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:30} {pos}/{len} steps  {msg}  {per_sec}  ETA {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_position(start);
+            b
+        });
+        Self {
+            bar,
+            total,
+            next_line: start + total.div_ceil(10),
+            last_detail: Instant::now(),
+            quiet,
+        }
+    }
+
+    fn update(&mut self, sim: &Simulation, rate: f64) {
+        if self.quiet {
+            return;
+        }
+        let step = sim.step_count();
+        let line = |broken: u64| {
+            format!(
+                "t {:.4e} s  broken {broken}  impacts {}",
+                sim.time(),
+                sim.impact_records().len()
+            )
+        };
+        if let Some(b) = &self.bar {
+            b.set_position(step);
+            // Counting broken bonds is a pass over every bond: once a second.
+            if self.last_detail.elapsed().as_secs_f64() > 1.0 {
+                b.set_message(line(sim.observables().broken_bond_ends));
+                self.last_detail = Instant::now();
+            }
+        } else if step >= self.next_line || step >= self.total {
+            self.next_line = step + self.total.div_ceil(10);
+            let remaining = (self.total - step.min(self.total)) as f64 / rate.max(1e-9);
+            eprintln!(
+                "  step {step}/{}  {}  {:.0} steps/s  ETA {:.0} s",
+                self.total,
+                line(sim.observables().broken_bond_ends),
+                rate,
+                remaining
+            );
+        }
+    }
+
+    fn done(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
 /// Runs the deck, writing its outputs.
 pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Failure> {
     let quiet = opt.quiet;
     let clock = Instant::now();
+    let resume = match &opt.resume {
+        Some(c) => Some(read_checkpoint(c, deck)?),
+        None => None,
+    };
     let mut sim = build(deck, path, opt.threads)?;
     for w in sim.warnings() {
         eprintln!("warning: {w}");
+    }
+    if let Some((_, state)) = &resume {
+        sim.restore_state(state)
+            .map_err(|e| Failure::Usage(format!("--resume: {e}; nothing was overwritten")))?;
     }
     let outputs = match &opt.out_dir {
         Some(d) => relocate(&deck.outputs, d),
         None => deck.outputs.clone(),
     };
-    let mut out = Outputs::open(deck, &outputs, &sim, opt.summary.as_deref())?;
+    let mut out = Outputs::open(
+        deck,
+        &outputs,
+        &sim,
+        opt.summary.as_deref(),
+        resume.as_ref().map(|r| &r.0),
+    )?;
     let total = steps(deck.run, sim.dt());
     let setup_s = clock.elapsed().as_secs_f64();
+    let checkpoint = opt
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| default_checkpoint(path, opt));
     if !quiet {
         println!(
-            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads (set up in {:.2} s)",
+            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads (set up in {:.2} s){}",
             path.display(),
             sim.nodes().n_owned,
             sim.bonds().len(),
             sim.dt(),
             total,
             sim.threads(),
-            setup_s
+            setup_s,
+            if resume.is_some() {
+                format!(", resuming at step {}", sim.step_count())
+            } else {
+                String::new()
+            }
         );
     }
     let clock = Instant::now();
+    let start_step = sim.step_count();
+    let mut progress = Progress::new(total, start_step, quiet);
+    // A resumed run has written what was due at its first step already.
+    let mut skip_due = resume.is_some();
     loop {
-        let wrote_frame = out.write_due(&sim)?;
-        if wrote_frame && !quiet {
-            let o = sim.observables();
-            println!(
-                "  t {:10.4e} s  step {:7}/{total}  KE {:.3e} J  W {:.3e} J  broken {:9}  max damage {:.2}",
-                o.time, o.step, o.kinetic_energy, o.strain_energy, o.broken_bond_ends, o.max_damage
-            );
+        if !skip_due {
+            out.write_due(&sim)?;
         }
+        skip_due = false;
         let step = sim.step_count();
+        if let Some(every) = opt.checkpoint_every {
+            if step > start_step && step % every == 0 && step < total {
+                write_checkpoint(&checkpoint, deck, &sim, &out)?;
+            }
+        }
         if step >= total {
             break;
         }
-        // Step up to the next output in one call to keep the pool busy.
-        sim.run((total - step).min(out.steps_to_next(&sim)).max(1));
+        if STOP.load(Ordering::SeqCst) {
+            progress.done();
+            out.write_frame_now(&sim)?;
+            write_checkpoint(&checkpoint, deck, &sim, &out)?;
+            let _ = out.finish(
+                &sim,
+                path,
+                Timing {
+                    setup_s,
+                    wall_s: clock.elapsed().as_secs_f64(),
+                    bond_ends_per_s: 0.0,
+                },
+            );
+            return Err(Failure::Interrupted(format!(
+                "interrupted at step {step} (t = {:.4e} s); checkpoint written to {}: continue with `peri run {} --resume {}`",
+                sim.time(),
+                checkpoint.display(),
+                path.display(),
+                checkpoint.display()
+            )));
+        }
+        // Step up to the next output (or checkpoint) in one call to keep the pool busy,
+        // but come back often enough to notice a request to stop.
+        let mut chunk = (total - step).min(out.steps_to_next(&sim)).min(200);
+        if let Some(every) = opt.checkpoint_every {
+            chunk = chunk.min(every - step % every);
+        }
+        sim.run(chunk.max(1));
+        let elapsed = clock.elapsed().as_secs_f64();
+        progress.update(
+            &sim,
+            (sim.step_count() - start_step) as f64 / elapsed.max(1e-9),
+        );
         if let Some(why) = sim.failure() {
+            progress.done();
             // Close what is open (frames, history, summary so far), then report.
             let why = why.to_owned();
             let timing = Timing {
@@ -407,42 +690,65 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
             )));
         }
     }
+    progress.done();
     let wall_s = clock.elapsed().as_secs_f64();
     let timing = Timing {
         setup_s,
         wall_s,
-        bond_ends_per_s: sim.bonds().len() as f64 * sim.step_count() as f64 / wall_s.max(1e-9),
+        bond_ends_per_s: sim.bonds().len() as f64 * (sim.step_count() - start_step) as f64
+            / wall_s.max(1e-9),
     };
     let rate = timing.bond_ends_per_s;
     let pvds = out.finish(&sim, path, timing)?;
-    if !quiet && !sim.impact_records().is_empty() {
-        println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
-        for r in sim.impact_records() {
-            println!(
-                "  {:>6}  {:.4e}  {:.4e}      {:.4e}         {:>9.3}      {:.3e}  {:>8}  {:.3}",
-                r.index,
-                r.start_time,
-                r.peak_force,
-                r.peak_acceleration,
-                r.rebound_speed,
-                r.energy_lost,
-                r.broken_bond_ends,
-                r.max_damage
-            );
-        }
-    }
     if !quiet {
+        let o = sim.observables();
         println!(
             "done: {} steps in {:.1} s ({:.3e} bond ends/s)",
-            sim.step_count(),
+            sim.step_count() - start_step,
             wall_s,
             rate
         );
+        println!("  simulated time   {:.4e} s", o.time);
+        println!(
+            "  kinetic energy   {:.4e} J (nodes) + {:.4e} J (impactors)",
+            o.kinetic_energy, o.rigid_kinetic_energy
+        );
+        println!("  bond energy      {:.4e} J", o.strain_energy);
+        println!(
+            "  broken bond ends {}   max damage {:.3}   mean damage {:.3e}",
+            o.broken_bond_ends, o.max_damage, o.mean_damage
+        );
+        if !sim.impact_records().is_empty() {
+            println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
+            for r in sim.impact_records() {
+                println!(
+                    "  {:>6}  {:.4e}  {:.4e}      {:.4e}         {:>9.3}      {:.3e}  {:>8}  {:.3}",
+                    r.index,
+                    r.start_time,
+                    r.peak_force,
+                    r.peak_acceleration,
+                    r.rebound_speed,
+                    r.energy_lost,
+                    r.broken_bond_ends,
+                    r.max_damage
+                );
+            }
+        }
         for p in pvds {
             println!("  open {} in ParaView", p.display());
         }
     }
     Ok(())
+}
+
+/// `DECK_STEM.checkpoint` in the output directory (or beside the deck's outputs' root).
+fn default_checkpoint(deck: &Path, opt: &RunOptions) -> PathBuf {
+    let stem = deck
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    let dir = opt.out_dir.clone().unwrap_or_default();
+    dir.join(format!("{stem}.checkpoint"))
 }
 
 fn steps_to_next(s: &Schedule, step: u64, t: f64, dt: f64) -> u64 {

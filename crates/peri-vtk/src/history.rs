@@ -91,6 +91,45 @@ impl History {
         Ok(h)
     }
 
+    /// Opens the history at `path` to go on from an earlier run: its rows up to step
+    /// `through` (from the finished file, or the `.partial` of a run that died) are kept,
+    /// later ones dropped, and new rows follow.
+    pub fn resume(
+        path: &Path,
+        impactors: &[String],
+        indenters: &[String],
+        through: u64,
+    ) -> Result<Self, OutputError> {
+        let old = fs::read_to_string(path)
+            .or_else(|_| fs::read_to_string(temporary(path)))
+            .unwrap_or_default();
+        let mut h = Self::create(path, impactors, indenters)?;
+        let mut kept = String::new();
+        for line in old.lines().skip(1) {
+            let cols: Vec<&str> = line.split(',').collect();
+            let step: Option<u64> = cols.get(1).and_then(|s| s.parse().ok());
+            let num = |k: usize| cols.get(k).and_then(|s| s.parse::<f64>().ok());
+            match (step, num(0), num(2), num(3), num(4), num(5)) {
+                (Some(st), Some(time), Some(kinetic), Some(strain), Some(rk), Some(c))
+                    if st <= through =>
+                {
+                    kept.push_str(line);
+                    kept.push('\n');
+                    h.samples.push(EnergySample {
+                        time,
+                        kinetic,
+                        strain,
+                        rigid_kinetic: rk,
+                        contact: c,
+                    });
+                }
+                _ => {}
+            }
+        }
+        h.write(&kept)?;
+        Ok(h)
+    }
+
     fn write(&mut self, text: &str) -> Result<(), OutputError> {
         let partial = &self.partial;
         let out = self.out.as_mut().expect("open until finished");

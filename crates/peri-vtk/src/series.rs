@@ -17,12 +17,16 @@ use vtkio::model::Vtk;
 use crate::frame::{write_vtk, Compression, Frame};
 use crate::{prepare_dir, write_atomic, OutputError};
 
-/// One frame to write.
+/// One frame to write, with the collection as it will be once the frame is on disk.
 struct Job {
-    time: f64,
+    index: usize,
     nodes: Frame,
     rigid: Option<Vtk>,
+    entries: Vec<Entry>,
 }
+
+/// A dataset of the collection: time [s], part (0 nodes, 1 rigid bodies), file name.
+pub type Entry = (f64, u32, String);
 
 /// An open series; call [`Series::finish`] at the end to wait for the last frame.
 #[derive(Debug)]
@@ -32,12 +36,24 @@ pub struct Series {
     queue: Option<SyncSender<Job>>,
     writer: Option<JoinHandle<Result<(), OutputError>>>,
     submitted: usize,
+    entries: Vec<Entry>,
 }
 
 impl Series {
     /// A series `NAME_*.vtu` plus `NAME.pvd` in `dir` (created if missing, and checked to be
     /// writable now), compressed with `compression`.
     pub fn create(dir: &Path, name: &str, compression: Compression) -> Result<Self, OutputError> {
+        Self::resume(dir, name, compression, Vec::new())
+    }
+
+    /// A series that goes on from `entries` (what [`Series::entries`] said of an earlier
+    /// run), numbering its frames after them.
+    pub fn resume(
+        dir: &Path,
+        name: &str,
+        compression: Compression,
+        entries: Vec<Entry>,
+    ) -> Result<Self, OutputError> {
         prepare_dir(dir)?;
         let (tx, rx) = sync_channel::<Job>(1);
         let (d, n) = (dir.to_owned(), name.to_owned());
@@ -50,7 +66,8 @@ impl Series {
             name: name.to_owned(),
             queue: Some(tx),
             writer: Some(writer),
-            submitted: 0,
+            submitted: entries.iter().filter(|e| e.1 == 0).count(),
+            entries,
         })
     }
 
@@ -58,9 +75,20 @@ impl Series {
     /// the writer is still busy with the frame before the last. An error of an earlier
     /// frame is returned here.
     pub fn submit(&mut self, nodes: Frame, rigid: Option<Vtk>) -> Result<(), OutputError> {
-        let time = nodes.time;
+        let (time, index) = (nodes.time, self.submitted);
+        let mut entries = self.entries.clone();
+        entries.push((time, 0, frame_file(&self.name, index, false)));
+        if rigid.is_some() {
+            entries.push((time, 1, frame_file(&self.name, index, true)));
+        }
+        let job = Job {
+            index,
+            nodes,
+            rigid,
+            entries: entries.clone(),
+        };
         let sent = match &self.queue {
-            Some(q) => q.send(Job { time, nodes, rigid }).is_ok(),
+            Some(q) => q.send(job).is_ok(),
             None => false,
         };
         if !sent {
@@ -70,7 +98,13 @@ impl Series {
             }));
         }
         self.submitted += 1;
+        self.entries = entries;
         Ok(())
+    }
+
+    /// The collection's datasets so far (written or queued).
+    pub fn entries(&self) -> &[Entry] {
+        &self.entries
     }
 
     /// Waits until every queued frame is on disk; returns the first error, if any.
@@ -112,24 +146,28 @@ fn pvd_path(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.pvd"))
 }
 
+fn frame_file(name: &str, index: usize, rigid: bool) -> String {
+    if rigid {
+        format!("{name}_rigid_{index:06}.vtu")
+    } else {
+        format!("{name}_{index:06}.vtu")
+    }
+}
+
 fn write_loop(
     dir: &Path,
     name: &str,
     compression: Compression,
     jobs: Receiver<Job>,
 ) -> Result<(), OutputError> {
-    let mut entries: Vec<(f64, u32, String)> = Vec::new();
-    for (index, job) in jobs.into_iter().enumerate() {
-        let file = format!("{name}_{index:06}.vtu");
+    for job in jobs {
+        let file = frame_file(name, job.index, false);
         write_vtk(&dir.join(&file), job.nodes.into_vtk(), compression)?;
-        let mut new = vec![(job.time, 0, file)];
         if let Some(rigid) = job.rigid {
-            let file = format!("{name}_rigid_{index:06}.vtu");
+            let file = frame_file(name, job.index, true);
             write_vtk(&dir.join(&file), rigid, compression)?;
-            new.push((job.time, 1, file));
         }
-        entries.extend(new);
-        write_pvd(&pvd_path(dir, name), &entries)?;
+        write_pvd(&pvd_path(dir, name), &job.entries)?;
     }
     Ok(())
 }

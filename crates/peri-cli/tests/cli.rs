@@ -1,0 +1,268 @@
+//! The `peri` program as a user runs it: exit codes, messages, outputs, checkpoints.
+
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use assert_cmd::Command;
+
+fn peri() -> Command {
+    Command::cargo_bin("peri").expect("the peri binary is built for its tests")
+}
+
+fn deck() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/decks/run/three-impacts.peri")
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("peri-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
+            .unwrap();
+    v["timing"] = serde_json::Value::Null;
+    v
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn a_run_writes_its_outputs_and_a_resumed_one_ends_identically() {
+    let (whole, parts) = (scratch("whole"), scratch("parts"));
+    peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&whole)
+        .arg(deck())
+        .assert()
+        .success();
+    // The same run writing checkpoints, then continued from the one at step 2000 as a
+    // second process: the summary, every frame and the history agree byte for byte.
+    peri()
+        .args(["run", "--quiet", "--checkpoint-every", "1000", "--out"])
+        .arg(&parts)
+        .arg(deck())
+        .assert()
+        .success();
+    let ckpt = parts.join("three-impacts.checkpoint");
+    assert!(ckpt.exists());
+    // The checkpointed run went to the end; make its later outputs visibly stale, so
+    // that the resumed run must write them again.
+    for k in 5..=6 {
+        std::fs::write(
+            parts.join(format!("out/frames/frames_{k:06}.vtu")),
+            b"stale",
+        )
+        .unwrap();
+    }
+    std::fs::remove_file(parts.join("out/summary.json")).unwrap();
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&parts)
+        .arg("--resume")
+        .arg(&ckpt)
+        .arg(deck())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(summary(&whole), summary(&parts));
+    // Frames after step 2000 (2500 and 3000) were written again and are identical.
+    for k in 5..=6 {
+        let f = format!("out/frames/frames_{k:06}.vtu");
+        assert_eq!(
+            std::fs::read(whole.join(&f)).unwrap(),
+            std::fs::read(parts.join(&f)).unwrap(),
+            "{f}"
+        );
+    }
+    let h = |d: &Path| std::fs::read_to_string(d.join("out/history.csv")).unwrap();
+    assert_eq!(
+        h(&whole),
+        h(&parts),
+        "the history, rows before and after the resume"
+    );
+    let pvd = |d: &Path| std::fs::read_to_string(d.join("out/frames/frames.pvd")).unwrap();
+    assert_eq!(pvd(&whole), pvd(&parts));
+    for d in [whole, parts] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn sigterm_writes_a_checkpoint_and_a_frame_then_exits_non_zero_and_resumes() {
+    let dir = scratch("term");
+    let long = dir.join("long.peri");
+    let src = std::fs::read_to_string(deck()).unwrap();
+    std::fs::write(&long, src.replace("steps = 3000", "steps = 40000")).unwrap();
+    let exe = assert_cmd::cargo::cargo_bin("peri");
+    let child = std::process::Command::new(&exe)
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg(&long)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until it is stepping (its first frame is on disk), then ask it to stop.
+    let t0 = Instant::now();
+    while !dir.join("out/frames/frames.pvd").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("interrupted at step") && err.contains("--resume"),
+        "{err}"
+    );
+    let ckpt = dir.join("long.checkpoint");
+    assert!(ckpt.exists(), "{err}");
+    let pvd = std::fs::read_to_string(dir.join("out/frames/frames.pvd")).unwrap();
+    assert!(pvd.contains("</VTKFile>"), "the collection is complete");
+    // It carries on from there (a short deck would be refused: see below).
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg("--resume")
+        .arg(&ckpt)
+        .arg(&long)
+        .timeout(Duration::from_secs(300))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // A checkpoint of another deck: refused, exit 2, nothing overwritten.
+    let before = std::fs::read(dir.join("out/summary.json")).unwrap();
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg("--resume")
+        .arg(&ckpt)
+        .arg(deck())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("written for another deck"));
+    assert_eq!(std::fs::read(dir.join("out/summary.json")).unwrap(), before);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn failures_exit_with_their_code_and_name_the_fix() {
+    let dir = scratch("fail");
+    // A bad deck: 2, with the diagnostic.
+    let bad = dir.join("bad.peri");
+    std::fs::write(
+        &bad,
+        "material glass { density = 2200 }\nrun { steps = 1 }\n",
+    )
+    .unwrap();
+    let out = peri().arg("check").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("bulk_modulus"),
+        "{}",
+        text(&out.stderr)
+    );
+    // A --set for a name the deck does not define: 2.
+    let out = peri()
+        .args(["check", "--set", "nosuch=1mm"])
+        .arg(deck())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("nosuch"),
+        "{}",
+        text(&out.stderr)
+    );
+    // An unknown flag: 2.
+    peri()
+        .args(["run", "--frobnicate"])
+        .arg(deck())
+        .assert()
+        .code(2);
+    // A missing plugin: 2, naming it and where to get it.
+    let p = dir.join("plugin.peri");
+    std::fs::write(
+        &p,
+        std::fs::read_to_string(deck()).unwrap().replace(
+            "material weak {",
+            "material weak { model = plugin(\"nosuch_model\")",
+        ),
+    )
+    .unwrap();
+    let out = peri().arg("check").arg(&p).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("libperi_nosuch_model") && e.contains("PERI_PLUGIN_PATH"),
+        "{e}"
+    );
+    // An output directory that cannot be made: 4, before the run starts.
+    std::fs::write(dir.join("blocker"), b"a file").unwrap();
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(dir.join("blocker"))
+        .arg(deck())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    assert!(
+        text(&out.stderr).contains("blocker"),
+        "{}",
+        text(&out.stderr)
+    );
+    // A missing deck: 2, naming it.
+    let out = peri()
+        .args(["check", "no/such/deck.peri"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("no/such/deck.peri"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn new_decks_run_and_completions_print() {
+    let dir = scratch("new");
+    peri()
+        .args(["new", "deck", "first", "--dir"])
+        .arg(&dir)
+        .assert()
+        .success();
+    let d = dir.join("first.peri");
+    peri().arg("check").arg(&d).assert().success();
+    let out = peri()
+        .args(["run", "--quiet", "--set", "dx=2mm", "--out"])
+        .arg(&dir)
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(dir.join("out/first/first.pvd").exists());
+    // Not over an existing one.
+    let out = peri()
+        .args(["new", "deck", "first", "--dir"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("exists already"));
+    let out = peri().args(["completions", "bash"]).output().unwrap();
+    assert!(out.status.success() && text(&out.stdout).contains("peri"));
+    let out = peri().args(["run", "--help"]).output().unwrap();
+    assert!(text(&out.stdout).contains("--resume") && text(&out.stdout).contains("Example"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
