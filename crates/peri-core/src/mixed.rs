@@ -171,11 +171,14 @@ pub(crate) fn mixed_family_force(
         // would cost more than the arithmetic); a bond the law breaks gets weight 0.
         let (mut fx, mut fy, mut fz) = ([0.0; L], [0.0; L], [0.0; L]);
         let mut smin = [f64::INFINITY; L];
+        // Breaks are rare: look for one with a cheap scan before touching weights.
         let mut broke = false;
-        for b in 0..n {
-            if brk[b] != 0 && w[b] != 0 {
-                w[b] = 0;
-                broke = true;
+        if brk.iter().any(|&x| x != 0) {
+            for b in 0..n {
+                if brk[b] != 0 && w[b] != 0 {
+                    w[b] = 0;
+                    broke = true;
+                }
             }
         }
         let mut base = 0;
