@@ -26,6 +26,8 @@ pub(crate) struct MixedContext<'a> {
 #[derive(Debug, Default)]
 #[repr(align(128))]
 pub(crate) struct LawScratch {
+    /// |ξ| [m], from the stored 1/|ξ| (cheaper than reading a second array).
+    len: Vec<f64>,
     /// (y_j − y_i) V_j/|y_j − y_i| [m³], by component.
     dx: Vec<f64>,
     dy: Vec<f64>,
@@ -44,6 +46,7 @@ impl LawScratch {
     pub fn new(max_family: usize, stride: usize) -> Self {
         let v = || Vec::with_capacity(max_family);
         Self {
+            len: v(),
             dx: v(),
             dy: v(),
             dz: v(),
@@ -67,9 +70,8 @@ pub(crate) struct Extremes<'a> {
 }
 
 /// Force density [N/m³] on a node at `yi` from its family, as `family_force` returns
-/// it (force, least live stretch, whether a bond broke), with `length` the family's
-/// reference bond lengths [m], `law_state` its slots (`stride` per bond end) and
-/// `extremes` updated when fatigue is on.
+/// it (force, least live stretch, whether a bond broke), with `law_state` the family's
+/// slots (`stride` per bond end) and `extremes` updated when fatigue is on.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub(crate) fn mixed_family_force(
@@ -79,14 +81,13 @@ pub(crate) fn mixed_family_force(
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     cx: &MixedContext<'_>,
-    length: &[f64],
     law_state: &mut [f64],
     mut extremes: Option<Extremes<'_>>,
     sc: &mut LawScratch,
 ) -> Result<([f64; 3], f64, bool), String> {
     let n = fam.neighbour.len();
     // Every entry below n is written before it is read: grow only, never clear.
-    for v in [&mut sc.dx, &mut sc.dy, &mut sc.dz, &mut sc.s] {
+    for v in [&mut sc.dx, &mut sc.dy, &mut sc.dz, &mut sc.s, &mut sc.len] {
         if v.len() < n {
             v.resize(n, 0.0);
         }
@@ -113,10 +114,12 @@ pub(crate) fn mixed_family_force(
         }
         let mut s = [0.0; L];
         let mut g = [0.0; L];
+        let mut len = [0.0; L];
         for l in 0..L {
             let r = (dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l]).sqrt();
             s[l] = r * inv[l] - 1.0;
             g[l] = vj[l] / r;
+            len[l] = 1.0 / inv[l];
         }
         for l in 0..L {
             dx[l] *= g[l];
@@ -127,7 +130,8 @@ pub(crate) fn mixed_family_force(
         sc.dx[w.clone()].copy_from_slice(&dx);
         sc.dy[w.clone()].copy_from_slice(&dy);
         sc.dz[w.clone()].copy_from_slice(&dz);
-        sc.s[w].copy_from_slice(&s);
+        sc.s[w.clone()].copy_from_slice(&s);
+        sc.len[w].copy_from_slice(&len);
         base += L;
     }
     for b in full..n {
@@ -139,6 +143,7 @@ pub(crate) fn mixed_family_force(
         sc.dy[b] = d[1] * g;
         sc.dz[b] = d[2] * g;
         sc.s[b] = r * il[b] as f64 - 1.0;
+        sc.len[b] = 1.0 / il[b] as f64;
     }
     // The usual case: one plugin pair for the whole family and no fatigue. The family's
     // arrays go to the plugin as they are (dead bonds ride along, their results unused)
@@ -159,7 +164,7 @@ pub(crate) fn mixed_family_force(
             micromodulus: p.micromodulus,
             horizon: p.horizon,
             stretch: &sc.s[..n],
-            length,
+            length: &sc.len[..n],
             state: &mut law_state[..n * cx.stride],
             force: &mut sc.force,
             broken: &mut sc.broken,
@@ -273,7 +278,7 @@ pub(crate) fn mixed_family_force(
         for &b in &sc.index {
             let b = b as usize;
             sc.stretch.push(sc.s[b]);
-            sc.length.push(length[b]);
+            sc.length.push(sc.len[b]);
             sc.state
                 .extend_from_slice(&law_state[b * cx.stride..b * cx.stride + slots]);
         }

@@ -103,8 +103,6 @@ pub struct Simulation {
     general: bool,
     /// Bond-law state, `stride` slots per bond end.
     law_state: Vec<f64>,
-    /// Reference length of each bond end [m] (general path only).
-    bond_length: Vec<f64>,
     stride: usize,
     /// Per bond end: stretch extremes over this cycle, and remaining life (fatigue only).
     cycle_hi: Vec<f64>,
@@ -248,7 +246,6 @@ impl Simulation {
             laws: PairLaws::default(),
             general: false,
             law_state: Vec::new(),
-            bond_length: Vec::new(),
             stride: 0,
             cycle_hi: Vec::new(),
             cycle_lo: Vec::new(),
@@ -351,12 +348,6 @@ impl Simulation {
         }
         self.pair_fatigues = self.pairs.iter().map(|p| p.fatigue != 0).collect();
         if self.general {
-            self.bond_length = self
-                .bonds
-                .inv_length
-                .iter()
-                .map(|&x| 1.0 / x as f64)
-                .collect();
             let max_family = (0..self.nodes.n_owned)
                 .map(|i| self.bonds.range(i).len())
                 .max()
@@ -895,12 +886,8 @@ impl Simulation {
         );
         let fatigue = !self.laws.fatigue.is_empty();
         let failed = AtomicBool::new(false);
-        let (pair_fatigues, scratch, slot, bond_length) = (
-            &self.pair_fatigues,
-            &self.law_scratch,
-            &self.failure_slot,
-            &self.bond_length,
-        );
+        let (pair_fatigues, scratch, slot) =
+            (&self.pair_fatigues, &self.law_scratch, &self.failure_slot);
         self.chunks.par_iter().enumerate().for_each(|(c, r)| {
             let b0 = off[r.start] as usize;
             let b1 = off[r.end] as usize;
@@ -967,13 +954,12 @@ impl Simulation {
                             pair_fatigues,
                         });
                         let st = &mut ls[ea * stride..eb * stride];
-                        let len = &bond_length[a..b];
                         // After a law has failed the step is lost anyway: call no more.
                         if failed.load(Ordering::Relaxed) {
                             ([0.0; 3], 0.0, false)
                         } else {
                             match mixed_family_force(
-                                yi, s_prev[i], fam, state, s_prev, &mixed, len, st, ext, sc,
+                                yi, s_prev[i], fam, state, s_prev, &mixed, st, ext, sc,
                             ) {
                                 Ok(x) => x,
                                 Err(e) => {
