@@ -107,6 +107,13 @@ impl RigidShape {
         }
     }
 
+    /// [`Self::penetration`] of the node state `y` for the shape placed at `position` [m].
+    #[inline]
+    pub fn penetration_at(&self, position: [f64; 3], y: [f64; 4]) -> Option<(f64, [f64; 3])> {
+        let p = position;
+        self.penetration([y[0] - p[0], y[1] - p[1], y[2] - p[2]])
+    }
+
     /// Penetration depth [m] and outward unit normal of the point at offset `d` from the
     /// position, if it is inside. Directions must be unit vectors ([`Self::normalised`]).
     #[inline]
@@ -164,6 +171,15 @@ impl RigidShape {
                 (h < 0.0).then_some((-h, normal))
             }
         }
+    }
+}
+
+/// The linear penalty `K p` along the normal of a penetration, or nothing.
+#[inline]
+fn linear_push(pen: Option<(f64, [f64; 3])>, stiffness: f64) -> [f64; 3] {
+    match pen {
+        Some((p, n)) => n.map(|c| stiffness * p * c),
+        None => [0.0; 3],
     }
 }
 
@@ -247,18 +263,13 @@ impl RigidState {
     /// Penetration depth [m] and outward unit normal of a point inside the body, if it is.
     #[inline]
     pub fn penetration(&self, y: [f64; 4]) -> Option<(f64, [f64; 3])> {
-        let p = self.position;
-        self.shape
-            .penetration([y[0] - p[0], y[1] - p[1], y[2] - p[2]])
+        self.shape.penetration_at(self.position, y)
     }
 
     /// The force [N] on a node at `y` (zero outside the body).
     #[inline]
     pub fn push(&self, y: [f64; 4]) -> [f64; 3] {
-        match self.penetration(y) {
-            Some((p, n)) => n.map(|c| self.stiffness * p * c),
-            None => [0.0; 3],
-        }
+        linear_push(self.penetration(y), self.stiffness)
     }
 
     /// Kinetic energy ½ m |v|² [J].
@@ -312,18 +323,13 @@ impl SupportState {
     /// Penetration depth [m] and outward unit normal of a point inside, if it is.
     #[inline]
     pub fn penetration(&self, y: [f64; 4]) -> Option<(f64, [f64; 3])> {
-        let p = self.position;
-        self.shape
-            .penetration([y[0] - p[0], y[1] - p[1], y[2] - p[2]])
+        self.shape.penetration_at(self.position, y)
     }
 
     /// The force [N] on a node at `y`.
     #[inline]
     pub fn push(&self, y: [f64; 4]) -> [f64; 3] {
-        match self.penetration(y) {
-            Some((p, n)) => n.map(|c| self.stiffness * p * c),
-            None => [0.0; 3],
-        }
+        linear_push(self.penetration(y), self.stiffness)
     }
 }
 
@@ -430,9 +436,7 @@ impl IndenterState {
     /// Penetration depth [m] and outward unit normal of a point inside, if it is.
     #[inline]
     pub fn penetration(&self, y: [f64; 4]) -> Option<(f64, [f64; 3])> {
-        let p = self.position;
-        self.shape
-            .penetration([y[0] - p[0], y[1] - p[1], y[2] - p[2]])
+        self.shape.penetration_at(self.position, y)
     }
 
     /// The force `K p²` [N] on a node at `y`, along the outward normal.

@@ -285,27 +285,39 @@ fn guarded(msg: *mut Message, f: impl FnOnce() -> Result<(), String>) -> i32 {
     }
 }
 
+/// The body of both create shims: checks the count, makes the instance, hands it out.
+fn create_with<T>(
+    values: *const f64,
+    n: usize,
+    out: *mut *mut c_void,
+    msg: *mut Message,
+    expected: usize,
+    make: fn(&[f64]) -> Result<T, String>,
+) -> i32 {
+    guarded(msg, || {
+        if n != expected {
+            return Err(format!("expected {expected} parameters, got {n}"));
+        }
+        let v = if n == 0 {
+            &[][..]
+        } else {
+            // SAFETY: the host passes `n` values (checked against the parameters above).
+            unsafe { std::slice::from_raw_parts(values, n) }
+        };
+        let inst = Box::new(make(v)?);
+        // SAFETY: `out` is a valid pointer from the host.
+        unsafe { *out = Box::into_raw(inst) as *mut c_void };
+        Ok(())
+    })
+}
+
 unsafe extern "C" fn create_material<T: Material>(
     values: *const f64,
     n: usize,
     out: *mut *mut c_void,
     msg: *mut Message,
 ) -> i32 {
-    guarded(msg, || {
-        if n != T::PARAMS.len() {
-            return Err(format!("expected {} parameters, got {n}", T::PARAMS.len()));
-        }
-        let v = if n == 0 {
-            &[][..]
-        } else {
-            // SAFETY: the host passes `n` values (checked against PARAMS above).
-            unsafe { std::slice::from_raw_parts(values, n) }
-        };
-        let inst = Box::new(T::create(v)?);
-        // SAFETY: `out` is a valid pointer from the host.
-        unsafe { *out = Box::into_raw(inst) as *mut c_void };
-        Ok(())
-    })
+    create_with(values, n, out, msg, T::PARAMS.len(), T::create)
 }
 
 unsafe extern "C" fn create_fatigue<T: Fatigue>(
@@ -314,21 +326,7 @@ unsafe extern "C" fn create_fatigue<T: Fatigue>(
     out: *mut *mut c_void,
     msg: *mut Message,
 ) -> i32 {
-    guarded(msg, || {
-        if n != T::PARAMS.len() {
-            return Err(format!("expected {} parameters, got {n}", T::PARAMS.len()));
-        }
-        let v = if n == 0 {
-            &[][..]
-        } else {
-            // SAFETY: as in `create_material`.
-            unsafe { std::slice::from_raw_parts(values, n) }
-        };
-        let inst = Box::new(T::create(v)?);
-        // SAFETY: `out` is a valid pointer from the host.
-        unsafe { *out = Box::into_raw(inst) as *mut c_void };
-        Ok(())
-    })
+    create_with(values, n, out, msg, T::PARAMS.len(), T::create)
 }
 
 unsafe extern "C" fn destroy<T>(instance: *mut c_void) {
