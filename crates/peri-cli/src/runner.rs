@@ -238,31 +238,40 @@ impl Outputs {
             .collect()
     }
 
+    /// Submits a frame of `sim` to every vtk output for which `due` says so; returns
+    /// whether any was. The rigid surfaces are made once for all of them.
+    fn write_frames(
+        &mut self,
+        sim: &Simulation,
+        mut due: impl FnMut(&mut Schedule) -> bool,
+    ) -> Result<bool, Failure> {
+        let mut rigid = None;
+        let mut wrote = false;
+        for (sched, s, fields) in &mut self.series {
+            if !due(sched) {
+                continue;
+            }
+            let surfaces = rigid.get_or_insert_with(|| {
+                let bodies = sim.rigid_bodies();
+                (!bodies.is_empty())
+                    .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1))
+            });
+            s.submit(Frame::capture(sim, fields), surfaces.clone())
+                .map_err(io)?;
+            wrote = true;
+        }
+        Ok(wrote)
+    }
+
     /// A frame of every vtk output now, due or not (before stopping early).
     fn write_frame_now(&mut self, sim: &Simulation) -> Result<(), Failure> {
-        for (_, s, fields) in &mut self.series {
-            let bodies = sim.rigid_bodies();
-            let rigid = (!bodies.is_empty())
-                .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1));
-            s.submit(Frame::capture(sim, fields), rigid).map_err(io)?;
-        }
-        Ok(())
+        self.write_frames(sim, |_| true).map(drop)
     }
 
     /// Writes whatever is due at the current step.
     fn write_due(&mut self, sim: &Simulation) -> Result<bool, Failure> {
         let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
-        let mut wrote_frame = false;
-        for (sched, s, fields) in &mut self.series {
-            if sched.due(step, t, dt) {
-                let frame = Frame::capture(sim, fields);
-                let bodies = sim.rigid_bodies();
-                let rigid = (!bodies.is_empty())
-                    .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1));
-                s.submit(frame, rigid).map_err(io)?;
-                wrote_frame = true;
-            }
-        }
+        let wrote_frame = self.write_frames(sim, |sched| sched.due(step, t, dt))?;
         let mut observed = None;
         for (sched, h) in &mut self.histories {
             if sched.due(step, t, dt) {
@@ -622,6 +631,12 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
         );
     }
     let clock = Instant::now();
+    // The timing of a run that stops early (its rate is not reported).
+    let stopped_timing = || Timing {
+        setup_s,
+        wall_s: clock.elapsed().as_secs_f64(),
+        bond_ends_per_s: 0.0,
+    };
     let start_step = sim.step_count();
     let mut progress = Progress::new(total, start_step, quiet);
     // A resumed run has written what was due at its first step already.
@@ -644,15 +659,7 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
             progress.done();
             out.write_frame_now(&sim)?;
             write_checkpoint(&checkpoint, deck, &sim, &out)?;
-            let _ = out.finish(
-                &sim,
-                path,
-                Timing {
-                    setup_s,
-                    wall_s: clock.elapsed().as_secs_f64(),
-                    bond_ends_per_s: 0.0,
-                },
-            );
+            let _ = out.finish(&sim, path, stopped_timing());
             return Err(Failure::Interrupted(format!(
                 "interrupted at step {step} (t = {:.4e} s); checkpoint written to {}: continue with `peri run {} --resume {}`",
                 sim.time(),
@@ -677,12 +684,7 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
             progress.done();
             // Close what is open (frames, history, summary so far), then report.
             let why = why.to_owned();
-            let timing = Timing {
-                setup_s,
-                wall_s: clock.elapsed().as_secs_f64(),
-                bond_ends_per_s: 0.0,
-            };
-            let _ = out.finish(&sim, path, timing);
+            let _ = out.finish(&sim, path, stopped_timing());
             return Err(Failure::Plugin(format!(
                 "the run stopped at step {} (t = {:.4e} s): {why}; the outputs written until then are complete",
                 sim.step_count(),

@@ -325,15 +325,13 @@ impl Buffer {
     }
 }
 
-fn status(code: i32, buf: &Buffer, plugin: &Plugin) -> Result<(), String> {
-    match code {
+/// Runs one call with a fresh message buffer: `Ok` on [`abi::OK`], else the plugin's
+/// message (an error it reported or a panic it caught) with its name and file.
+fn invoke(plugin: &Plugin, f: impl FnOnce(*mut Message) -> i32) -> Result<(), String> {
+    let mut buf = Buffer::new();
+    let mut msg = buf.message();
+    match f(&mut msg) {
         abi::OK => Ok(()),
-        abi::PANIC => Err(format!(
-            "{} ({}): {}",
-            plugin.name,
-            plugin.path.display(),
-            buf.text()
-        )),
         _ => Err(format!(
             "{} ({}): {}",
             plugin.name,
@@ -360,13 +358,11 @@ unsafe impl Sync for Instance {}
 impl Plugin {
     /// Makes an instance from `values` (SI, in `params` order, every one given).
     pub fn create(self: &Arc<Self>, values: &[f64]) -> Result<Instance, String> {
-        let mut buf = Buffer::new();
-        let mut msg = buf.message();
         let mut out: *mut c_void = std::ptr::null_mut();
-        // SAFETY: arrays of the stated lengths; `out` and `msg` valid for the call.
-        let code =
-            unsafe { (self.descriptor.create)(values.as_ptr(), values.len(), &mut out, &mut msg) };
-        status(code, &buf, self)?;
+        invoke(self, |msg| {
+            // SAFETY: arrays of the stated lengths; `out` and `msg` valid for the call.
+            unsafe { (self.descriptor.create)(values.as_ptr(), values.len(), &mut out, msg) }
+        })?;
         if out.is_null() {
             return Err(format!("{}: create returned no instance", self.name));
         }
@@ -413,11 +409,8 @@ impl Instance {
             force: force.as_mut_ptr(),
             broken: broken.as_mut_ptr(),
         };
-        let mut buf = Buffer::new();
-        let mut msg = buf.message();
         // SAFETY: lengths checked above; the arrays are ours and live for the call.
-        let code = unsafe { f(self.ptr, &call, &mut msg) };
-        status(code, &buf, &self.plugin)
+        invoke(&self.plugin, |msg| unsafe { f(self.ptr, &call, msg) })
     }
 
     /// Evaluates a fatigue batch at the end of a cycle.
@@ -449,11 +442,8 @@ impl Instance {
             life: life.as_mut_ptr(),
             broken: broken.as_mut_ptr(),
         };
-        let mut buf = Buffer::new();
-        let mut msg = buf.message();
         // SAFETY: lengths checked above.
-        let code = unsafe { f(self.ptr, &call, &mut msg) };
-        status(code, &buf, &self.plugin)
+        invoke(&self.plugin, |msg| unsafe { f(self.ptr, &call, msg) })
     }
 }
 

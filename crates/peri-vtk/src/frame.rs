@@ -285,13 +285,3 @@ pub fn write_vtk(path: &Path, vtk: Vtk, compression: Compression) -> Result<(), 
     }
     write_atomic(path, text.as_bytes())
 }
-
-/// Captures and writes one frame of `sim` at `path` (`.vtu`) on this thread.
-pub fn write_frame(
-    path: &Path,
-    sim: &Simulation,
-    fields: &[Field],
-    compression: Compression,
-) -> Result<(), OutputError> {
-    write_vtk(path, Frame::capture(sim, fields).into_vtk(), compression)
-}
