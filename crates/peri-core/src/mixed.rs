@@ -44,19 +44,25 @@ pub(crate) struct LawScratch {
 
 impl LawScratch {
     pub fn new(max_family: usize, stride: usize) -> Self {
-        let v = || Vec::with_capacity(max_family);
+        // Every buffer ends in 128 bytes it never writes, so the one the allocator puts
+        // after it (another thread's, perhaps) never shares a written cache line with it:
+        // that sharing cost a third of the second thread's speed.
+        fn padded<T>(n: usize) -> Vec<T> {
+            Vec::with_capacity(n + 128 / std::mem::size_of::<T>())
+        }
+        let v = || padded::<f64>(max_family);
         Self {
             len: v(),
             dx: v(),
             dy: v(),
             dz: v(),
             s: v(),
-            index: Vec::with_capacity(max_family),
+            index: padded(max_family),
             stretch: v(),
             length: v(),
-            state: Vec::with_capacity(max_family * stride),
+            state: padded(max_family * stride),
             force: v(),
-            broken: Vec::with_capacity(max_family),
+            broken: padded(max_family),
         }
     }
 }
@@ -117,9 +123,12 @@ pub(crate) fn mixed_family_force(
         let mut len = [0.0; L];
         for l in 0..L {
             let r = (dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l]).sqrt();
-            s[l] = r * inv[l] - 1.0;
-            g[l] = vj[l] / r;
-            len[l] = 1.0 / inv[l];
+            let ri = r * inv[l];
+            s[l] = ri - 1.0;
+            // One division for both 1/|y| = q/|ξ| and |ξ| = q|y|, q = |ξ|/|y|.
+            let q = 1.0 / ri;
+            g[l] = vj[l] * (inv[l] * q);
+            len[l] = r * q;
         }
         for l in 0..L {
             dx[l] *= g[l];
@@ -153,7 +162,8 @@ pub(crate) fn mixed_family_force(
         && extremes.is_none()
         && cx.pairs[p0].law != 0
         && cx.laws[cx.pairs[p0].law as usize - 1].0.state_slots() == cx.stride
-        && fam.pair.iter().all(|&p| p as usize == p0);
+        // (A fold without early exit: it vectorises, where `all` scans byte by byte.)
+        && fam.pair.iter().fold(true, |all, &p| all & (p as usize == p0));
     if uniform {
         let p = &cx.pairs[p0];
         // (The plugin writes every force; only the flags need clearing.)
@@ -178,7 +188,7 @@ pub(crate) fn mixed_family_force(
         let mut smin = [f64::INFINITY; L];
         // Breaks are rare: look for one with a cheap scan before touching weights.
         let mut broke = false;
-        if brk.iter().any(|&x| x != 0) {
+        if brk.iter().fold(0, |any, &x| any | x) != 0 {
             for b in 0..n {
                 if brk[b] != 0 && w[b] != 0 {
                     w[b] = 0;
@@ -189,15 +199,18 @@ pub(crate) fn mixed_family_force(
         let mut base = 0;
         while base < full {
             let r = base..base + L;
-            let (f8, w8) = (&force[r.clone()], &w[r.clone()]);
-            let (x8, y8, z8, s8) = (&dx[r.clone()], &dy[r.clone()], &dz[r.clone()], &st[r]);
+            let lanes = |v: &[f64]| -> [f64; L] { v[r.clone()].try_into().unwrap() };
+            let (f8, x8, y8, z8, s8) = (lanes(force), lanes(dx), lanes(dy), lanes(dz), lanes(st));
+            let w8: [f64; L] = std::array::from_fn(|l| w[base + l] as f64);
             for l in 0..L {
-                let c = f8[l] * w8[l] as f64;
+                let c = f8[l] * w8[l];
                 fx[l] += c * x8[l];
                 fy[l] += c * y8[l];
                 fz[l] += c * z8[l];
-                smin[l] = if w8[l] != 0 {
-                    smin[l].min(s8[l])
+                // (As `min` for a stretch that is not NaN, and keeps the old least for
+                // one that is, as `min` does: without `min`'s NaN blend it vectorises.)
+                smin[l] = if w8[l] != 0.0 && s8[l] < smin[l] {
+                    s8[l]
                 } else {
                     smin[l]
                 };
