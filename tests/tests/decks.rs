@@ -6,6 +6,7 @@ mod support;
 
 use std::path::Path;
 
+use peri_cli::runner::{self, RunOptions};
 use peri_core::Simulation;
 use peri_deck::{load_str, parse, Override};
 
@@ -89,9 +90,55 @@ fn bad_decks_fail_with_a_diagnostic() {
     });
 }
 
+/// The coarse settings of `decks/coarse.list`: (deck file, overrides).
+fn coarse_list() -> Vec<(String, Vec<Override>)> {
+    let path = support::workspace().join("decks/coarse.list");
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(|l| {
+            let mut w = l.split_whitespace();
+            let deck = w.next().unwrap().to_owned();
+            let sets = w
+                .map(|o| {
+                    let (name, value) = o.split_once('=').expect("NAME=VALUE");
+                    Override {
+                        name: name.into(),
+                        value: value.into(),
+                    }
+                })
+                .collect();
+            (deck, sets)
+        })
+        .collect()
+}
+
+/// Total energy [J] at the first and last rows of a history.
+fn energy_ends(history: &Path) -> (f64, f64) {
+    let text = std::fs::read_to_string(history).unwrap();
+    let mut lines = text.lines();
+    let col = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "total_energy_J")
+        .expect("a total energy column");
+    let e: Vec<f64> = lines
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    (e[0], *e.last().unwrap())
+}
+
+/// Every deck in `decks/` checks clean as written, and runs to the end at its coarse
+/// settings through the CLI's runner, leaving a finite summary; the decks into which no
+/// boundary or impactor reset feeds energy end with no more energy than they began with
+/// (2 % for the leapfrog's oscillation and contact).
 #[test]
-fn every_deck_in_decks_checks_clean_and_builds_coarse() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../decks");
+fn every_deck_in_decks_checks_clean_and_runs_coarse() {
+    let dir = support::workspace().join("decks");
+    let list = coarse_list();
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -99,22 +146,58 @@ fn every_deck_in_decks_checks_clean_and_builds_coarse() {
             continue;
         }
         n += 1;
+        let file = path.file_name().unwrap().to_string_lossy().into_owned();
+        let sets = &list
+            .iter()
+            .find(|(d, _)| *d == file)
+            .unwrap_or_else(|| panic!("decks/coarse.list lacks {file}"))
+            .1;
         // Plugin models point at the plugins this test builds.
         let text = support::with_built_plugins(&std::fs::read_to_string(&path).unwrap());
         let label = path.display().to_string();
         let load = |ov: &[Override]| {
             load_str(&text, &label, &dir, ov).unwrap_or_else(|e| panic!("{}", e.render()))
         };
-        let full = load(&[]);
-        assert!(!full.scenario.bodies.is_empty());
-        // Built at 2 mm spacing to keep the test quick.
-        let checked = load(&[Override {
-            name: "dx".into(),
-            value: "2 mm".into(),
-        }]);
-        Simulation::new(&checked.scenario, 1).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(!load(&[]).scenario.bodies.is_empty());
+        let deck = load(sets);
+        let out = std::env::temp_dir().join(format!(
+            "peri-coarse-{}-{}",
+            file.trim_end_matches(".peri"),
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&out);
+        let opt = RunOptions {
+            threads: 2,
+            quiet: true,
+            summary: Some(out.join("summary.json")),
+            out_dir: Some(out.clone()),
+            ..Default::default()
+        };
+        runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("{file}: {e:?}"));
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert!(summary["steps"].as_u64().unwrap() > 0, "{file}");
+        let total = summary["energies"]["total_J"].as_f64().unwrap();
+        assert!(total.is_finite(), "{file}: total energy {total}");
+        if ["charpy.peri", "glass-hertz.peri", "glass-plate.peri"].contains(&file.as_str()) {
+            let history = deck
+                .outputs
+                .iter()
+                .find_map(|o| match o {
+                    peri_deck::Output::History { to, .. } => Some(out.join(to)),
+                    _ => None,
+                })
+                .expect("a history");
+            let (first, last) = energy_ends(&history);
+            assert!(
+                last <= 1.02 * first,
+                "{file}: energy rose from {first} J to {last} J"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&out);
     }
-    assert!(n >= 4, "decks/ holds {n} decks");
+    assert!(n >= 8, "decks/ holds {n} decks");
 }
 
 #[test]

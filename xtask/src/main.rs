@@ -3,9 +3,13 @@
 //! - `cargo xtask ci`: formatting, lints and the whole test suite, as CI runs them.
 //! - `cargo xtask bench [ARGS…]`: the benchmarks (PMB stepping, deck parse and check), with
 //!   the plain C reference loop beside them (ARGS go to the PMB bench, e.g. `n=31 threads=1`).
+//! - `cargo xtask decks [--full] [--only NAME,…] [--threads N]`: every deck in `decks/`
+//!   run (coarse, or as written with `--full`) and measured against the seed paper; the
+//!   report goes to `out/validation/{coarse,full}/report.md`.
 
 mod bench;
 mod ci;
+mod decks;
 
 use std::process::{Command, ExitCode};
 
@@ -14,8 +18,9 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci::run(),
         Some("bench") => bench::run(&args[1..]),
+        Some("decks") => decks::run(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2]>");
+            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N]>");
             return ExitCode::from(2);
         }
     };
@@ -28,13 +33,18 @@ fn main() -> ExitCode {
     }
 }
 
+/// The workspace root.
+pub(crate) fn root() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives one level below the workspace root")
+        .to_owned()
+}
+
 /// Runs a command from the workspace root, failing with its command line.
 pub(crate) fn run_in_root(cmd: &mut Command) -> Result<(), String> {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives one level below the workspace root");
     let status = cmd
-        .current_dir(root)
+        .current_dir(root())
         .status()
         .map_err(|e| format!("could not start {cmd:?}: {e}"))?;
     if status.success() {

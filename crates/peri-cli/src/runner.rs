@@ -65,7 +65,16 @@ pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
     println!("  stable Δt  {:>12.4e} s", sim.stable_dt());
     println!("  Δt         {:>12.4e} s ({rule})", sim.dt());
     let n = steps(deck.run, sim.dt());
-    println!("  steps      {:>12} ({:.4e} s)", n, n as f64 * sim.dt());
+    println!(
+        "  steps      {:>12} ({:.4e} s){}",
+        n,
+        n as f64 * sim.dt(),
+        if deck.scenario.stop_after_impacts {
+            ", or fewer: the run ends when the impacts are done"
+        } else {
+            ""
+        }
+    );
     for w in sim.warnings() {
         println!("  warning: {w}");
     }
@@ -642,11 +651,16 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
     // A resumed run has written what was due at its first step already.
     let mut skip_due = resume.is_some();
     loop {
-        if !skip_due {
-            out.write_due(&sim)?;
-        }
+        let wrote_frame = !skip_due && out.write_due(&sim)?;
         skip_due = false;
         let step = sim.step_count();
+        if sim.stopped_after_impacts() {
+            // The last impact is over: a last frame unless one was just written.
+            if !wrote_frame {
+                out.write_frame_now(&sim)?;
+            }
+            break;
+        }
         if let Some(every) = opt.checkpoint_every {
             if step > start_step && step % every == 0 && step < total {
                 write_checkpoint(&checkpoint, deck, &sim, &out)?;

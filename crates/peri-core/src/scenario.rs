@@ -96,4 +96,7 @@ pub struct Scenario {
     /// `g = W_bulk / W_i` under uniform expansion, restoring the bulk modulus of nodes near
     /// a free surface. Off by default, as in EMU.
     pub surface_correction: bool,
+    /// End the run as soon as every scheduled impactor has made all its impacts, before
+    /// the run's length if that comes first (see [`crate::Simulation::run`]).
+    pub stop_after_impacts: bool,
 }

@@ -94,6 +94,8 @@ pub struct Simulation {
     /// chunk order.
     chunk_reaction: Vec<[f64; 3]>,
     trackers: Vec<Tracker>,
+    /// [`Scenario::stop_after_impacts`].
+    stop_after_impacts: bool,
     records: Vec<ImpactRecord>,
     supports: Vec<SupportState>,
     pool: Arc<rayon::ThreadPool>,
@@ -261,6 +263,7 @@ impl Simulation {
             indenters: Vec::new(),
             chunk_reaction: Vec::new(),
             trackers: Vec::new(),
+            stop_after_impacts: sc.stop_after_impacts,
             records: Vec::new(),
             supports: Vec::new(),
             pool,
@@ -767,12 +770,13 @@ impl Simulation {
             .reduce(|| f64::INFINITY, f64::min)
     }
 
-    /// Advances `steps` steps.
+    /// Advances `steps` steps, fewer when a bond law fails ([`Self::failure`]) or the
+    /// scenario stops after its impacts and they are done ([`Self::stopped_after_impacts`]).
     pub fn run(&mut self, steps: u64) {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
             for _ in 0..steps {
-                if self.failure.is_some() {
+                if self.failure.is_some() || self.stopped_after_impacts() {
                     break;
                 }
                 self.advance();
@@ -1363,6 +1367,12 @@ impl Simulation {
     /// The records of the impacts finished so far, in the order they ended.
     pub fn impact_records(&self) -> &[ImpactRecord] {
         &self.records
+    }
+
+    /// Whether the run is over because its scenario stops after the impacts and every
+    /// scheduled impact is done: [`Self::run`] then steps no more.
+    pub fn stopped_after_impacts(&self) -> bool {
+        self.stop_after_impacts && self.schedules_finished()
     }
 
     /// Whether every scheduled impactor has made all its impacts (true with none).

@@ -376,3 +376,22 @@ fn rests_on(shape: RigidShape, position: [f64; 3], check_fall: bool) {
         "without the support the block falls"
     );
 }
+
+#[test]
+fn a_scenario_that_stops_after_its_impacts_ends_at_the_last_one() {
+    let mut sc = five_impacts();
+    sc.stop_after_impacts = true;
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    sim.run(40_000);
+    let r = sim.impact_records().to_vec();
+    assert_eq!(r.len(), 5);
+    assert!(sim.stopped_after_impacts());
+    // It stopped on the step that ended the fifth impact, and steps no more.
+    assert_eq!(r[4].end_time, sim.time());
+    let steps = sim.step_count();
+    assert!(steps < 40_000);
+    sim.run(10);
+    assert_eq!(sim.step_count(), steps);
+    // And it is the same run as one that keeps going: the records agree.
+    assert_eq!(r, run_schedule(2).impact_records());
+}

@@ -16,7 +16,7 @@
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
-//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default) |
+//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default), `until = impacts_done` (end early once every impactor's impacts are over) |
 //! | `output` | nested `vtk { every, to, fields, compression }` (frames and `.pvd` in directory `to`; `compression = lz4`, `zlib` or `none`), `history { every, to }` (CSV, with an energy plot `.svg` beside it), `impacts { to }` (per-impact CSV and plot), `summary { to }` (JSON) |
 //!
 //! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,
@@ -1774,6 +1774,24 @@ impl Checker<'_> {
                 ),
             }
         }
+        if let Some(u) = f.take("until") {
+            match word(&u).as_deref() {
+                Some("impacts_done") => {
+                    if sc.impactors.iter().any(|i| i.schedule.is_some()) {
+                        sc.stop_after_impacts = true;
+                    } else {
+                        self.diags.push(
+                            Diagnostic::new(u.span, "no impactor has impacts to wait for", "nothing to wait for")
+                                .help("give an impactor `impacts = N`, or drop `until` and let `duration` end the run"),
+                        );
+                    }
+                }
+                _ => self.diags.push(
+                    Diagnostic::new(u.span, "`until` takes `impacts_done`", "not a stopping condition")
+                        .help("write `until = impacts_done` to end the run once every impactor's impacts are over (`duration` stays the limit)"),
+                ),
+            }
+        }
         self.finish(
             f,
             &[
@@ -1782,6 +1800,7 @@ impl Checker<'_> {
                 "timestep",
                 "surface_correction",
                 "contact",
+                "until",
             ],
         );
         length

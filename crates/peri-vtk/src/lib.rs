@@ -8,6 +8,7 @@
 //!   bodies as part 1).
 //! - [`history`]: the CSV history of global observables and rigid-body states, and the
 //!   per-impact table; [`plot`]: SVG plots of both; [`summary`]: the run summary in JSON.
+//! - [`read`]: a frame read back (points and fields), for post-processing.
 //!
 //! Every file is written under a temporary name in its directory and renamed into place,
 //! so a file that exists is complete, and a run that dies leaves every earlier file valid.
@@ -15,6 +16,7 @@
 pub mod frame;
 pub mod history;
 pub mod plot;
+pub mod read;
 pub mod rigid;
 pub mod series;
 pub mod summary;

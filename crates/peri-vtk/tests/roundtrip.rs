@@ -135,6 +135,18 @@ fn frames_read_back_with_the_values_written_for_every_compression() {
             assert_eq!(vm[i], peri_vtk::frame::von_mises(&s) as f32 as f64);
             assert_eq!(body[i], 0.0);
         }
+        // Our own reader gives the same, with reference positions back from y − u.
+        let read = peri_vtk::read::read_frame(&dir.join("frame_000001.vtu")).unwrap();
+        assert_eq!(read.scalar("damage").unwrap(), &damage[..]);
+        let x = read.reference().unwrap();
+        for i in 0..n {
+            for k in 0..3 {
+                assert_eq!(read.points[i][k], sim.nodes().state[i][k]);
+                let u = sim.nodes().state[i][k] - sim.nodes().reference[i][k];
+                let expect = sim.nodes().state[i][k] - (u as f32 as f64);
+                assert_eq!(x[i][k], expect);
+            }
+        }
         // The ball (32 × 16 × 2 triangles) and the floor (2) with their ids.
         let rigid = piece_of(&dir.join("frame_rigid_000001.vtu"));
         let ids = array(&rigid.data.cell, "rigid_body");

@@ -1,0 +1,72 @@
+//! Reading a frame back: the points and point fields of one of our `.vtu` files, for
+//! post-processing in Rust (the validation report measures its cone and debris here).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use vtkio::model::{Attribute, DataSet, Piece, Vtk};
+
+/// A frame as read from disk: node positions and every point field, as f64.
+#[derive(Debug, Clone, Default)]
+pub struct FrameData {
+    /// Current positions y [m], three per node.
+    pub points: Vec<[f64; 3]>,
+    /// Point fields by name: (components, values node after node).
+    pub fields: BTreeMap<String, (usize, Vec<f64>)>,
+}
+
+impl FrameData {
+    /// The scalar field `name` (one value a node), if the frame has it.
+    pub fn scalar(&self, name: &str) -> Option<&[f64]> {
+        match self.fields.get(name) {
+            Some((1, v)) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// The 3-vector field `name`, if the frame has it.
+    pub fn vector(&self, name: &str) -> Option<Vec<[f64; 3]>> {
+        match self.fields.get(name) {
+            Some((3, v)) => Some(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()),
+            _ => None,
+        }
+    }
+
+    /// Reference positions x = y − u [m], when the frame holds `displacement`.
+    pub fn reference(&self) -> Option<Vec<[f64; 3]>> {
+        let u = self.vector("displacement")?;
+        Some(
+            self.points
+                .iter()
+                .zip(u)
+                .map(|(y, u)| [y[0] - u[0], y[1] - u[1], y[2] - u[2]])
+                .collect(),
+        )
+    }
+}
+
+/// Reads the node frame at `path` (not a rigid-surface file: those have cells, not nodes).
+pub fn read_frame(path: &Path) -> Result<FrameData, String> {
+    let vtk = Vtk::import(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+        return Err(format!("{} is not an unstructured grid", path.display()));
+    };
+    let Some(Piece::Inline(piece)) = pieces.into_iter().next() else {
+        return Err(format!("{} has no inline piece", path.display()));
+    };
+    let flat: Vec<f64> = piece
+        .points
+        .cast_into()
+        .ok_or_else(|| format!("{}: points are not numbers", path.display()))?;
+    let points = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let mut fields = BTreeMap::new();
+    for a in piece.data.point {
+        if let Attribute::DataArray(d) = a {
+            let components = d.num_comp();
+            if let Some(v) = d.data.cast_into::<f64>() {
+                fields.insert(d.name, (components, v));
+            }
+        }
+    }
+    Ok(FrameData { points, fields })
+}
