@@ -6,6 +6,12 @@
 //! the impactor has either separated — no contact force and a velocity no longer along its
 //! initial direction, for `settle_steps` steps running — or come to rest — speed below `rest_fraction` of its initial speed for `settle_steps`
 //! steps running. Each impact leaves an [`ImpactRecord`].
+//!
+//! In a laboratory the blows of a hammer are seconds apart and the target has stopped
+//! ringing before the next; a simulation that strikes again at once keeps every joule
+//! of the last impact in the target. A schedule may therefore [`Rest`] between impacts:
+//! the impactor waits at its start, at rest, while the target's velocities decay with a
+//! viscous damping of decay time τ, then it is released.
 
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{CoreError, Result};
@@ -21,6 +27,18 @@ pub struct Schedule {
     /// Speed, as a fraction of the initial speed, below which the impactor is at rest;
     /// default 0.01.
     pub rest_fraction: f64,
+    /// A damped pause between impacts; `None` strikes again at once.
+    pub rest: Option<Rest>,
+}
+
+/// A pause between impacts while the target is damped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rest {
+    /// How long the impactor waits [s], > 0.
+    pub time: f64,
+    /// Decay time τ of the target's velocities meanwhile [s], > 0: each step multiplies
+    /// them by exp(−Δt/τ).
+    pub decay: f64,
 }
 
 impl Schedule {
@@ -30,6 +48,7 @@ impl Schedule {
             impacts,
             settle_steps: 20,
             rest_fraction: 0.01,
+            rest: None,
         }
     }
 
@@ -40,6 +59,17 @@ impl Schedule {
                 range: "at least 1",
                 value: self.impacts.min(self.settle_steps) as f64,
             });
+        }
+        if let Some(r) = self.rest {
+            for (what, v) in [("time", r.time), ("decay time", r.decay)] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(CoreError::OutOfRange {
+                        what: format!("rest {what} between the impacts of impactor `{name}` [s]"),
+                        range: "positive and finite",
+                        value: v,
+                    });
+                }
+            }
         }
         if !(self.rest_fraction >= 0.0 && self.rest_fraction < 1.0) {
             return Err(CoreError::OutOfRange {
@@ -92,6 +122,11 @@ pub(crate) struct Tracker {
     peak_force: f64,
     quiet: u32,
     slow: u32,
+    /// While resting between impacts: when the rest ends [s].
+    resting_until: Option<f64>,
+    /// Whether the last [`Self::update`] put the impactor at its start (the host then
+    /// moves it clear of any material that has come there).
+    pub placed: bool,
 }
 
 /// An impact that has just ended, before the target's damage is added.
@@ -119,7 +154,20 @@ impl Tracker {
             peak_force: 0.0,
             quiet: 0,
             slow: 0,
+            resting_until: None,
+            placed: false,
         }
+    }
+
+    /// The direction [unit vector] in which the impactor first moved, if it moved.
+    pub fn approach(&self) -> Option<[f64; 3]> {
+        let v = norm(self.start_velocity);
+        (v > 0.0).then(|| self.start_velocity.map(|c| c / v))
+    }
+
+    /// The decay time [s] of the target's damping while this impactor rests, else `None`.
+    pub fn resting_decay(&self) -> Option<f64> {
+        self.resting_until.and(self.schedule.rest).map(|r| r.decay)
     }
 
     /// Appends the tracker's changing state.
@@ -129,6 +177,7 @@ impl Tracker {
         w.f64(self.peak_force);
         w.u64(self.quiet as u64);
         w.u64(self.slow as u64);
+        w.f64(self.resting_until.unwrap_or(f64::NAN));
     }
 
     /// Reads back what [`Self::save`] wrote.
@@ -139,6 +188,8 @@ impl Tracker {
         self.peak_force = r.f64("schedule")?;
         self.quiet = r.u64("schedule")? as u32;
         self.slow = r.u64("schedule")? as u32;
+        let until = r.f64("schedule")?;
+        self.resting_until = (!until.is_nan()).then_some(until);
         Ok(())
     }
 
@@ -150,7 +201,22 @@ impl Tracker {
     /// Looks at the impactor after a step at time `t` [s]; when an impact ends, returns
     /// it and (unless it was the last) puts the impactor back at its start.
     pub fn update(&mut self, rb: &mut RigidState, t: f64) -> Option<Ended> {
+        self.placed = false;
         if self.finished() {
+            return None;
+        }
+        if let Some(until) = self.resting_until {
+            self.placed = true;
+            // Held at the start, at rest, until the rest is over; then released.
+            rb.position = self.start_position;
+            rb.acceleration = [0.0; 3];
+            rb.force = [0.0; 3];
+            if t >= until {
+                self.resting_until = None;
+                rb.velocity = self.start_velocity;
+            } else {
+                rb.velocity = [0.0; 3];
+            }
             return None;
         }
         let f = norm(rb.force);
@@ -192,10 +258,17 @@ impl Tracker {
         self.quiet = 0;
         self.slow = 0;
         if !self.finished() {
+            self.placed = true;
             rb.position = self.start_position;
-            rb.velocity = self.start_velocity;
             rb.acceleration = [0.0; 3];
             rb.force = [0.0; 3];
+            match self.schedule.rest {
+                Some(r) => {
+                    self.resting_until = Some(t + r.time);
+                    rb.velocity = [0.0; 3];
+                }
+                None => rb.velocity = self.start_velocity,
+            }
         }
         Some(ended)
     }

@@ -43,7 +43,7 @@ pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
 pub use boundary::{BoundaryCondition, PreCrack};
 pub use error::{CoreError, Result};
 pub use geometry::{Shape, Vec3};
-pub use impact_schedule::{ImpactRecord, Schedule};
+pub use impact_schedule::{ImpactRecord, Rest, Schedule};
 pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
 pub use nodes::Nodes;
 pub use rigid_body::{

@@ -841,6 +841,12 @@ impl Simulation {
             }
         }
         let half_dt = 0.5 * self.dt;
+        // (× 1 is exact: without a rest under way, velocities are what they were.)
+        let damp = self
+            .trackers
+            .iter()
+            .filter_map(Tracker::resting_decay)
+            .fold(1.0, |d, tau| d * (-self.dt / tau).exp());
         let Nodes {
             state,
             velocity,
@@ -1013,7 +1019,13 @@ impl Simulation {
                 ];
                 ac[li] = acc;
                 if kick {
-                    velocity_verlet::kick(half_dt, &mut ve[li], acc, held_of(held, constraint[i]));
+                    velocity_verlet::kick(
+                        half_dt,
+                        damp,
+                        &mut ve[li],
+                        acc,
+                        held_of(held, constraint[i]),
+                    );
                 }
             }
             cm[0] = m;
@@ -1064,7 +1076,13 @@ impl Simulation {
     fn follow_schedules(&mut self) {
         for k in 0..self.trackers.len() {
             let i = self.trackers[k].impactor;
-            let Some(e) = self.trackers[k].update(&mut self.rigid[i], self.time) else {
+            let ended = self.trackers[k].update(&mut self.rigid[i], self.time);
+            if self.trackers[k].placed {
+                if let Some(dir) = self.trackers[k].approach() {
+                    self.clear_impactor(i, dir);
+                }
+            }
+            let Some(e) = ended else {
                 continue;
             };
             // Each impact is one load cycle for fatigue; its record counts what broke.
@@ -1083,6 +1101,28 @@ impl Simulation {
                 mean_damage: o.mean_damage,
                 max_damage: o.max_damage,
             });
+        }
+    }
+
+    /// Moves impactor `i` back against its approach `dir` until no node is inside it. An
+    /// impactor put back at its start must not land in material that has come there
+    /// since (debris, a bulge): the penalty spring would launch both with its energy.
+    /// (A sequential scan of the nodes, only on the steps an impactor is placed.)
+    fn clear_impactor(&mut self, i: usize, dir: [f64; 3]) {
+        let n = self.nodes.n_owned;
+        for _ in 0..100 {
+            let rb = &self.rigid[i];
+            let deepest = self.nodes.state[..n]
+                .iter()
+                .filter_map(|&y| rb.penetration(y))
+                .fold(0.0, |d: f64, p| d.max(p.0));
+            if deepest <= 0.0 {
+                return;
+            }
+            let rb = &mut self.rigid[i];
+            for c in 0..3 {
+                rb.position[c] -= 1.001 * deepest * dir[c];
+            }
         }
     }
 

@@ -43,19 +43,20 @@ pub(crate) fn kick_drift(
     }
 }
 
-/// Second half kick of one node.
+/// Second half kick of one node, then the free components scaled by `damp` (1 but while
+/// a target rests between impacts, when it is exp(−Δt/τ): viscous damping of decay time τ).
 #[inline]
-pub(crate) fn kick(half_dt: f64, v: &mut [f64; 3], a: [f64; 3], held: Option<&Held>) {
+pub(crate) fn kick(half_dt: f64, damp: f64, v: &mut [f64; 3], a: [f64; 3], held: Option<&Held>) {
     match held {
         None => {
             for k in 0..3 {
-                v[k] += half_dt * a[k];
+                v[k] = (v[k] + half_dt * a[k]) * damp;
             }
         }
         Some(h) => {
             for k in 0..3 {
                 if !h.mask[k] {
-                    v[k] += half_dt * a[k];
+                    v[k] = (v[k] + half_dt * a[k]) * damp;
                 }
             }
         }

@@ -395,3 +395,99 @@ fn a_scenario_that_stops_after_its_impacts_ends_at_the_last_one() {
     // And it is the same run as one that keeps going: the records agree.
     assert_eq!(r, run_schedule(2).impact_records());
 }
+
+#[test]
+fn a_rest_between_impacts_damps_the_target_and_holds_the_impactor() {
+    // Without a rest the block is still ringing when the ball comes back; with a rest of
+    // 60 µs at τ = 6 µs its kinetic energy falls by e^(−2·10) from the end of one impact.
+    let mut sc = five_impacts();
+    let rest = peri_core::Rest {
+        time: 60e-6,
+        decay: 6e-6,
+    };
+    sc.impactors[0].schedule.as_mut().unwrap().rest = Some(rest);
+    sc.impactors[0].schedule.as_mut().unwrap().impacts = 2;
+    let start = sc.impactors[0].position;
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    while sim.impact_records().is_empty() {
+        sim.step();
+    }
+    let t_end = sim.time();
+    let ke_end = sim.observables().kinetic_energy;
+    assert!(ke_end > 0.0);
+    let dt = sim.dt();
+    let mut ke = ke_end;
+    while sim.time() + dt < t_end + rest.time {
+        sim.step();
+        let rb = &sim.impactors()[0];
+        assert_eq!(rb.position, start, "held at its start while resting");
+        assert_eq!(rb.velocity, [0.0; 3]);
+        // Damping only takes energy out (bond energy turning into motion aside, the sum
+        // of the two falls).
+        ke = sim.observables().kinetic_energy;
+    }
+    let o = sim.observables();
+    assert!(
+        ke + o.strain_energy < 1e-3 * ke_end,
+        "the target still holds {:e} J of {ke_end:e} J",
+        ke + o.strain_energy
+    );
+    // Released with its first velocity, it strikes a second time.
+    sim.run(20_000);
+    let r = sim.impact_records();
+    assert_eq!(r.len(), 2);
+    assert!(r[1].start_time > t_end + rest.time);
+}
+
+#[test]
+fn an_impactor_put_back_onto_material_is_moved_clear_of_it() {
+    // A node that has come to where the impactor is held between impacts (debris, a
+    // bulge) must not sit inside it: at the end of the step the impactor is moved back
+    // against its approach until it is clear, so the next force pass finds no overlap.
+    // (The node here is put there by hand, after this step's clearing, so it is pushed
+    // for one step; in a run, material arrives during a step and is cleared at its end.)
+    let mut sc = five_impacts();
+    sc.impactors[0].schedule.as_mut().unwrap().rest = Some(peri_core::Rest {
+        time: 1e-3,
+        decay: 6e-6,
+    });
+    let start = sc.impactors[0].position;
+    let mut sim = Simulation::new(&sc, 1).unwrap();
+    while sim.impact_records().is_empty() {
+        sim.step();
+    }
+    // Put the top-centre node 0.5 mm inside the held ball, at rest.
+    let n = sim.nodes().n_owned;
+    let top = (0..n)
+        .max_by(|&a, &b| {
+            let (ya, yb) = (sim.nodes().state[a], sim.nodes().state[b]);
+            let da = (ya[0] - start[0]).hypot(ya[1] - start[1]) - ya[2] * 1e-6;
+            let db = (yb[0] - start[0]).hypot(yb[1] - start[1]) - yb[2] * 1e-6;
+            db.partial_cmp(&da).unwrap()
+        })
+        .unwrap();
+    let radius = 3e-3;
+    {
+        let nodes = sim.nodes_mut();
+        nodes.state[top][0] = start[0];
+        nodes.state[top][1] = start[1];
+        nodes.state[top][2] = start[2] - radius + 0.5e-3;
+        nodes.velocity[top] = [0.0; 3];
+    }
+    sim.refresh();
+    sim.step();
+    let rb = &sim.impactors()[0];
+    let y = sim.nodes().state[top];
+    let gap = ((y[0] - rb.position[0]).powi(2)
+        + (y[1] - rb.position[1]).powi(2)
+        + (y[2] - rb.position[2]).powi(2))
+    .sqrt()
+        - radius;
+    assert!(gap >= 0.0, "the node is {:.3e} m inside the ball", -gap);
+    assert!(
+        rb.position[2] > start[2],
+        "moved back up, against its approach"
+    );
+    assert_eq!(rb.position[0], start[0]);
+    assert_eq!(rb.velocity, [0.0; 3]);
+}

@@ -11,7 +11,7 @@
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
 //! | `support NAME` | `shape` = `half_space(point, normal)`, `box(min, max)`, `sphere(centre, radius)` or `cylinder(base, axis, radius, height)`; `stiffness` (N/m); fixed, pushes nodes out |
-//! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times) |
+//! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times), `rest_time` and `rest_decay` (between impacts the impactor waits that long while the target's velocities decay with that time constant; a rest time of 0 is none) |
 //! | `indenter NAME` | `shape` as for an impactor, or `plane(normal)`; `path = ((t, (x, y, z)), …)`, moving at constant velocity between waypoints; `stiffness` (N/m² of F = K p², default from the material) |
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
@@ -1341,12 +1341,50 @@ impl Checker<'_> {
             Some(v) => Some(self.positive(&v, Dim::STIFFNESS, "stiffness")?),
             None => None,
         };
-        let schedule = match f.take("impacts") {
+        let mut schedule = match f.take("impacts") {
             Some(v) => Some(peri_core::Schedule::new(
                 self.count(&v, "impacts")?.min(u32::MAX as u64) as u32,
             )),
             None => None,
         };
+        let eg = "give both, e.g. `rest_time = 5 ms  rest_decay = 0.5 ms`";
+        match (f.take("rest_time"), f.take("rest_decay")) {
+            (None, None) => {}
+            (Some(t), Some(d)) => {
+                // A rest time of 0 is no rest (so that `--set` can switch one off).
+                let time = match self.quantity(&t, Dim::TIME, "rest_time") {
+                    Some(x) if x >= 0.0 => Some(x),
+                    Some(x) => {
+                        self.diags.push(
+                            Diagnostic::new(t.span, "`rest_time` must be zero or positive", format!("{x} s < 0"))
+                                .help("0 strikes again at once; e.g. `rest_time = 5 ms` lets the target settle"),
+                        );
+                        None
+                    }
+                    None => None,
+                };
+                let decay = self.positive(&d, Dim::TIME, "rest_decay");
+                match (&mut schedule, time, decay) {
+                    (Some(_), Some(0.0), Some(_)) => {}
+                    (Some(s), Some(time), Some(decay)) => {
+                        s.rest = Some(peri_core::Rest { time, decay })
+                    }
+                    (None, _, _) => self.diags.push(
+                        Diagnostic::new(t.span, "a rest between impacts needs impacts", "no `impacts` on this impactor")
+                            .help("add `impacts = N` (N ≥ 2 for a rest to happen), or drop `rest_time` and `rest_decay`"),
+                    ),
+                    _ => {}
+                }
+            }
+            (Some(v), None) | (None, Some(v)) => self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    "`rest_time` and `rest_decay` go together",
+                    "only one of them",
+                )
+                .help(eg),
+            ),
+        }
         self.finish(
             f,
             &[
@@ -1356,6 +1394,8 @@ impl Checker<'_> {
                 "velocity",
                 "stiffness",
                 "impacts",
+                "rest_time",
+                "rest_decay",
             ],
         );
         let imp = peri_core::Impactor {
