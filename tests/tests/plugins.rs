@@ -178,6 +178,27 @@ fn the_pmb_plugin_reproduces_the_built_in_pmb() {
         if s0.is_finite() {
             assert!(ba > 0, "the fracture case should break bonds");
         }
+        // The stress of a frame goes through the plugin's forces too (on a copy of its
+        // state): the same as the built-in's, to round-off of the largest component.
+        let smax = (0..n)
+            .flat_map(|i| a.stress(i))
+            .map(f64::abs)
+            .fold(0.0, f64::max);
+        let sdiff = (0..n)
+            .flat_map(|i| a.stress(i).into_iter().zip(b.stress(i)))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            smax > 0.0 && sdiff <= 1e-9 * smax,
+            "stress {sdiff:e} of {smax:e}"
+        );
+        // Its bonds' energy is unknown to the host: left out, and said so.
+        assert!(a.observables().strain_energy > 0.0);
+        assert_eq!(b.observables().strain_energy, 0.0);
+        assert!(b
+            .warnings()
+            .iter()
+            .any(|w| w.contains("leave out the bonds")));
     }
 }
 

@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use rayon::prelude::*;
 
 use crate::bond_family::{self, BondFamilies, FamilyInput, WEIGHT_ONE};
-use crate::bond_law::CycleBatch;
+use crate::bond_law::{BondBatch, CycleBatch};
 use crate::boundary::BoundaryCondition;
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{positive, CoreError, Result};
@@ -358,6 +358,12 @@ impl Simulation {
             self.law_scratch = (0..threads.max(1))
                 .map(|_| Mutex::new(LawScratch::new(max_family, self.stride)))
                 .collect();
+        }
+        if let Some(l) = laws.bond.first() {
+            self.warnings.push(format!(
+                "the strain and total energies leave out the bonds of bond-law plugins (`{}`): a plugin reports forces, not energies",
+                l.0.name()
+            ));
         }
         self.laws = laws;
     }
@@ -1161,11 +1167,13 @@ impl Simulation {
     }
 
     /// Bond strain energy density W_i = Σ_j ¼ c s² |ξ| β V_j of node `i` [J/m³] (half of
-    /// each bond's energy is node i's, half the other end's).
+    /// each bond's energy is node i's, half the other end's), over its PMB bonds: the
+    /// bonds of plugin laws are left out, since a plugin reports forces, not energies.
     pub fn strain_energy_density(&self, i: usize) -> f64 {
         let (b, st) = (&self.bonds, &self.nodes.state);
         let yi = st[i];
         b.range(i)
+            .filter(|&k| self.pairs[b.pair[k] as usize].law == 0)
             .map(|k| {
                 let j = b.neighbour[k] as usize;
                 let yj = st[j];
@@ -1201,6 +1209,7 @@ impl Simulation {
         );
         let (yi, xi) = (nd.state[i], nd.reference[i]);
         let c = &self.kernel.c_scaled;
+        let law_forces = self.law_forces(i);
         let mut sigma = [0.0; 9];
         for k in 0..nbr.len() {
             if wt[k] == 0 {
@@ -1212,8 +1221,13 @@ impl Simulation {
             let x = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
             let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let s = len * il[k] as f64 - 1.0;
-            // c/WEIGHT_ONE · weight: the fixed-point β folded in, as in the force.
-            let f = c[pr[k] as usize] * wt[k] as f64 * s * yj[3] / len;
+            // c/WEIGHT_ONE · weight: the fixed-point β folded in, as in the force; a
+            // plugin law's scalar force where the bond has one.
+            let cs = match &law_forces {
+                Some(f) if self.pairs[pr[k] as usize].law != 0 => f[k] / WEIGHT_ONE,
+                _ => c[pr[k] as usize] * s,
+            };
+            let f = cs * wt[k] as f64 * yj[3] / len;
             for p in 0..3 {
                 let fd = f * d[p];
                 sigma[3 * p] += fd * x[0];
@@ -1222,6 +1236,68 @@ impl Simulation {
             }
         }
         sigma.map(|v| 0.5 * v)
+    }
+
+    /// The scalar bond force densities [N/m⁶] of node `i`'s bonds that follow a plugin law
+    /// (other entries 0), evaluated on a copy of their state so that nothing changes;
+    /// `None` when none of its bonds has one. For output, not the time step: it allocates.
+    fn law_forces(&self, i: usize) -> Option<Vec<f64>> {
+        let (b, st) = (&self.bonds, &self.nodes.state);
+        let r = b.range(i);
+        if !b.pair[r.clone()]
+            .iter()
+            .any(|&p| self.pairs[p as usize].law != 0)
+        {
+            return None;
+        }
+        let yi = st[i];
+        let mut out = vec![0.0; r.len()];
+        for (pi, p) in self.pairs.iter().enumerate() {
+            if p.law == 0 {
+                continue;
+            }
+            let law = &self.laws.bond[p.law as usize - 1];
+            let slots = law.0.state_slots();
+            let ks: Vec<usize> = r
+                .clone()
+                .filter(|&k| b.pair[k] as usize == pi && b.weight[k] != 0)
+                .collect();
+            if ks.is_empty() {
+                continue;
+            }
+            let (mut stretch, mut length, mut state) = (Vec::new(), Vec::new(), Vec::new());
+            for &k in &ks {
+                let yj = st[b.neighbour[k] as usize];
+                let len =
+                    ((yj[0] - yi[0]).powi(2) + (yj[1] - yi[1]).powi(2) + (yj[2] - yi[2]).powi(2))
+                        .sqrt();
+                let il = b.inv_length[k] as f64;
+                stretch.push(len * il - 1.0);
+                length.push(1.0 / il);
+                state.extend_from_slice(&self.law_state[k * self.stride..k * self.stride + slots]);
+            }
+            let mut force = vec![0.0; ks.len()];
+            let mut broken = vec![0u8; ks.len()];
+            // A law that fails here has failed in the step already; its bonds count 0.
+            if law
+                .0
+                .forces(&mut BondBatch {
+                    micromodulus: p.micromodulus,
+                    horizon: p.horizon,
+                    stretch: &stretch,
+                    length: &length,
+                    state: &mut state,
+                    force: &mut force,
+                    broken: &mut broken,
+                })
+                .is_ok()
+            {
+                for (t, &k) in ks.iter().enumerate() {
+                    out[k - r.start] = force[t];
+                }
+            }
+        }
+        Some(out)
     }
 
     /// Damage φ_i = 1 − Σ_j μ_ij β_ij V_j / Σ_j β_ij V_j of node `i` (seed eq. 13); 0 for a
