@@ -15,6 +15,7 @@
 //! - [`rigid_body`]: rigid impactors, supports and indenters pushing nodes by penalty
 //!   contact; [`impact_schedule`]: repeated impacts.
 //! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
+//! - [`decomposition`]: regions and ghosts for distributed runs (bisection by bond ends).
 //!
 //! Units are SI throughout ([`units`]).
 
@@ -22,6 +23,7 @@ pub mod bond_family;
 pub mod bond_law;
 pub mod boundary;
 mod checkpoint;
+pub mod decomposition;
 pub mod error;
 pub mod geometry;
 pub mod impact_schedule;
