@@ -16,6 +16,7 @@
 //!   contact; [`impact_schedule`]: repeated impacts.
 //! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
 //! - [`decomposition`]: regions and ghosts for distributed runs (bisection by bond ends).
+//! - [`exact_sum`]: an order-independent exact sum, for reductions across processes.
 //!
 //! Units are SI throughout ([`units`]).
 
@@ -25,6 +26,7 @@ pub mod boundary;
 mod checkpoint;
 pub mod decomposition;
 pub mod error;
+pub mod exact_sum;
 pub mod geometry;
 pub mod impact_schedule;
 pub mod lattice;
