@@ -90,47 +90,6 @@ fn bad_decks_fail_with_a_diagnostic() {
     });
 }
 
-/// The coarse settings of `decks/coarse.list`: (deck file, overrides).
-fn coarse_list() -> Vec<(String, Vec<Override>)> {
-    let path = support::workspace().join("decks/coarse.list");
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .map(|l| {
-            let mut w = l.split_whitespace();
-            let deck = w.next().unwrap().to_owned();
-            let sets = w
-                .map(|o| {
-                    let (name, value) = o.split_once('=').expect("NAME=VALUE");
-                    Override {
-                        name: name.into(),
-                        value: value.into(),
-                    }
-                })
-                .collect();
-            (deck, sets)
-        })
-        .collect()
-}
-
-/// Total energy [J] at the first and last rows of a history.
-fn energy_ends(history: &Path) -> (f64, f64) {
-    let text = std::fs::read_to_string(history).unwrap();
-    let mut lines = text.lines();
-    let col = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .position(|c| c == "total_energy_J")
-        .expect("a total energy column");
-    let e: Vec<f64> = lines
-        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
-        .collect();
-    (e[0], *e.last().unwrap())
-}
-
 /// Every deck in `decks/` checks clean as written, and runs to the end at its coarse
 /// settings through the CLI's runner, leaving a finite summary; the decks into which no
 /// boundary or impactor reset feeds energy end with no more energy than they began with
@@ -138,7 +97,7 @@ fn energy_ends(history: &Path) -> (f64, f64) {
 #[test]
 fn every_deck_in_decks_checks_clean_and_runs_coarse() {
     let dir = support::workspace().join("decks");
-    let list = coarse_list();
+    let list = peri_tests::coarse_list().unwrap();
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -147,11 +106,14 @@ fn every_deck_in_decks_checks_clean_and_runs_coarse() {
         }
         n += 1;
         let file = path.file_name().unwrap().to_string_lossy().into_owned();
-        let sets = &list
+        let sets: Vec<Override> = list
             .iter()
-            .find(|(d, _)| *d == file)
+            .find(|d| d.file == file)
             .unwrap_or_else(|| panic!("decks/coarse.list lacks {file}"))
-            .1;
+            .sets
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
         // Plugin models point at the plugins this test builds.
         let text = support::with_built_plugins(&std::fs::read_to_string(&path).unwrap());
         let label = path.display().to_string();
@@ -159,7 +121,7 @@ fn every_deck_in_decks_checks_clean_and_runs_coarse() {
             load_str(&text, &label, &dir, ov).unwrap_or_else(|e| panic!("{}", e.render()))
         };
         assert!(!load(&[]).scenario.bodies.is_empty());
-        let deck = load(sets);
+        let deck = load(&sets);
         let out = std::env::temp_dir().join(format!(
             "peri-coarse-{}-{}",
             file.trim_end_matches(".peri"),
@@ -189,7 +151,11 @@ fn every_deck_in_decks_checks_clean_and_runs_coarse() {
                     _ => None,
                 })
                 .expect("a history");
-            let (first, last) = energy_ends(&history);
+            let e = peri_vtk::read::read_csv(&history)
+                .unwrap()
+                .column("total_energy_J")
+                .expect("a total energy column");
+            let (first, last) = (e[0], e[e.len() - 1]);
             assert!(
                 last <= 1.02 * first,
                 "{file}: energy rose from {first} J to {last} J"

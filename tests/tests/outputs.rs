@@ -38,13 +38,8 @@ fn summary(dir: &Path) -> Value {
 }
 
 fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect();
-    (header, rows)
+    let t = peri_vtk::read::read_csv(path).unwrap();
+    (t.header, t.rows)
 }
 
 #[test]

@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use peri_vtk::read::{read_frame, FrameData};
+use peri_tests::{coarse_list, PLUGIN_CRATES};
+use peri_vtk::read::{read_csv, read_frame, FrameData};
 use serde_json::Value;
 
 use crate::{cargo, root, run_in_root};
@@ -25,23 +26,6 @@ struct Ran {
     overrides: Vec<String>,
     wall_s: f64,
     summary: Value,
-}
-
-/// The coarse overrides of every deck, from `decks/coarse.list`.
-pub(crate) fn coarse_list(root: &Path) -> Result<Vec<(String, Vec<String>)>, String> {
-    let path = root.join("decks/coarse.list");
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    Ok(text
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .map(|l| {
-            let mut w = l.split_whitespace();
-            let deck = w.next().unwrap_or_default().to_owned();
-            (deck, w.map(str::to_owned).collect())
-        })
-        .collect())
 }
 
 pub(crate) fn run(args: &[String]) -> Result<(), String> {
@@ -59,23 +43,17 @@ pub(crate) fn run(args: &[String]) -> Result<(), String> {
     });
     let threads = value("--threads");
     let root = root();
-    run_in_root(cargo().args([
-        "build",
-        "--release",
-        "-p",
-        "peri-cli",
-        "-p",
-        "peri-microplastic",
-        "-p",
-        "peri-fatigue",
-        "-p",
-        "peri-pmb",
-    ]))?;
+    run_in_root(
+        cargo()
+            .args(["build", "--release", "-p", "peri-cli"])
+            .args(PLUGIN_CRATES.iter().flat_map(|c| ["-p", c])),
+    )?;
     let peri = root.join("target/release/peri");
     let mode = if full { "full" } else { "coarse" };
     let base = root.join("out/validation").join(mode);
     let mut ran = Vec::new();
-    for (deck, coarse) in coarse_list(&root)? {
+    for d in coarse_list()? {
+        let (deck, coarse) = (d.file, d.sets);
         let stem = deck.trim_end_matches(".peri").to_owned();
         if only.as_ref().is_some_and(|o| !o.contains(&stem)) {
             continue;
@@ -166,12 +144,14 @@ fn measure(r: &Ran) -> Result<String, String> {
     );
     Ok(match r.deck.as_str() {
         "charpy" => {
-            let (first, last) = history_ends(&r.out.join("out/charpy/history.csv"))?;
-            let col = "rigid_kinetic_energy_J";
+            let ke = read_csv(&r.out.join("out/charpy/history.csv"))?
+                .column("rigid_kinetic_energy_J")
+                .filter(|c| !c.is_empty())
+                .ok_or("the Charpy history has no striker energy")?;
             format!(
                 "striker lost {:.1} J of {:.1} J (paper: 40 J); {damage}",
-                first.get(col) - last.get(col),
-                first.get(col)
+                ke[0] - ke[ke.len() - 1],
+                ke[0]
             )
         }
         "concrete-multi-impact" => {
@@ -219,42 +199,6 @@ fn measure(r: &Ran) -> Result<String, String> {
         }
         _ => damage,
     })
-}
-
-/// First and last rows of a history CSV, by column name.
-struct Row(Vec<(String, f64)>);
-
-impl Row {
-    fn get(&self, name: &str) -> f64 {
-        self.0
-            .iter()
-            .find(|(n, _)| n == name)
-            .map_or(f64::NAN, |x| x.1)
-    }
-}
-
-fn history_ends(path: &Path) -> Result<(Row, Row), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| format!("{} is empty", path.display()))?
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows: Vec<&str> = lines.filter(|l| !l.is_empty()).collect();
-    let row = |l: &str| {
-        Row(header
-            .iter()
-            .cloned()
-            .zip(l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)))
-            .collect())
-    };
-    match (rows.first(), rows.last()) {
-        (Some(a), Some(b)) => Ok((row(a), row(b))),
-        _ => Err(format!("{} has no rows", path.display())),
-    }
 }
 
 /// The last node frame `STEM_NNNNNN.vtu` in `dir`.
@@ -387,11 +331,7 @@ mod tests {
     #[test]
     fn every_deck_is_in_the_coarse_list() {
         let root = root();
-        let listed: Vec<String> = coarse_list(&root)
-            .unwrap()
-            .into_iter()
-            .map(|d| d.0)
-            .collect();
+        let listed: Vec<String> = coarse_list().unwrap().into_iter().map(|d| d.file).collect();
         for e in std::fs::read_dir(root.join("decks")).unwrap() {
             let name = e.unwrap().file_name().to_string_lossy().into_owned();
             if name.ends_with(".peri") {

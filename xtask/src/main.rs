@@ -34,12 +34,7 @@ fn main() -> ExitCode {
 }
 
 /// The workspace root.
-pub(crate) fn root() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives one level below the workspace root")
-        .to_owned()
-}
+pub(crate) use peri_tests::workspace as root;
 
 /// Runs a command from the workspace root, failing with its command line.
 pub(crate) fn run_in_root(cmd: &mut Command) -> Result<(), String> {

@@ -149,12 +149,9 @@ enum NewCommand {
 
 fn overrides(set: &[String]) -> Result<Vec<Override>, String> {
     set.iter()
-        .map(|s| match s.split_once('=') {
-            Some((n, v)) if !n.trim().is_empty() => Ok(Override {
-                name: n.trim().to_owned(),
-                value: v.trim().to_owned(),
-            }),
-            _ => Err(format!("--set {s}: expected NAME=VALUE, e.g. --set dx=1mm")),
+        .map(|s| {
+            s.parse::<Override>()
+                .map_err(|_| format!("--set {s}: expected NAME=VALUE, e.g. --set dx=1mm"))
         })
         .collect()
 }

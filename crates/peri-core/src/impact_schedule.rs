@@ -206,17 +206,14 @@ impl Tracker {
             return None;
         }
         if let Some(until) = self.resting_until {
-            self.placed = true;
             // Held at the start, at rest, until the rest is over; then released.
-            rb.position = self.start_position;
-            rb.acceleration = [0.0; 3];
-            rb.force = [0.0; 3];
-            if t >= until {
+            let v = if t >= until {
                 self.resting_until = None;
-                rb.velocity = self.start_velocity;
+                self.start_velocity
             } else {
-                rb.velocity = [0.0; 3];
-            }
+                [0.0; 3]
+            };
+            self.place(rb, v);
             return None;
         }
         let f = norm(rb.force);
@@ -258,18 +255,24 @@ impl Tracker {
         self.quiet = 0;
         self.slow = 0;
         if !self.finished() {
-            self.placed = true;
-            rb.position = self.start_position;
-            rb.acceleration = [0.0; 3];
-            rb.force = [0.0; 3];
-            match self.schedule.rest {
+            let v = match self.schedule.rest {
                 Some(r) => {
                     self.resting_until = Some(t + r.time);
-                    rb.velocity = [0.0; 3];
+                    [0.0; 3]
                 }
-                None => rb.velocity = self.start_velocity,
-            }
+                None => self.start_velocity,
+            };
+            self.place(rb, v);
         }
         Some(ended)
+    }
+
+    /// Puts the impactor at its start with velocity `v`, free of forces.
+    fn place(&mut self, rb: &mut RigidState, v: [f64; 3]) {
+        self.placed = true;
+        rb.position = self.start_position;
+        rb.velocity = v;
+        rb.acceleration = [0.0; 3];
+        rb.force = [0.0; 3];
     }
 }

@@ -379,15 +379,19 @@ impl Simulation {
         }
         let pool = Arc::clone(&self.pool);
         pool.install(|| self.cycle_pass());
-        if let Some(e) = self
+        self.take_failure();
+        self.cycles += 1;
+    }
+
+    /// Moves a failure a bond law reported during a parallel pass into [`Self::failure`].
+    fn take_failure(&mut self) {
+        let slot = self
             .failure_slot
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .take()
-        {
+            .get_mut()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = slot.take() {
             self.failure = Some(e);
         }
-        self.cycles += 1;
     }
 
     fn cycle_pass(&mut self) {
@@ -1046,14 +1050,7 @@ impl Simulation {
         self.kernel.set_bounds(max_s_min);
         self.sum_reactions();
         if self.general {
-            if let Some(e) = self
-                .failure_slot
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .take()
-            {
-                self.failure = Some(e);
-            }
+            self.take_failure();
         }
     }
 
@@ -1170,26 +1167,32 @@ impl Simulation {
     /// each bond's energy is node i's, half the other end's), over its PMB bonds: the
     /// bonds of plugin laws are left out, since a plugin reports forces, not energies.
     pub fn strain_energy_density(&self, i: usize) -> f64 {
-        let (b, st) = (&self.bonds, &self.nodes.state);
-        let yi = st[i];
+        let b = &self.bonds;
         b.range(i)
             .filter(|&k| self.pairs[b.pair[k] as usize].law == 0)
             .map(|k| {
-                let j = b.neighbour[k] as usize;
-                let yj = st[j];
-                let r =
-                    ((yj[0] - yi[0]).powi(2) + (yj[1] - yi[1]).powi(2) + (yj[2] - yi[2]).powi(2))
-                        .sqrt();
-                let il = b.inv_length[k] as f64;
-                let s = r * il - 1.0;
+                let (_, _, s) = self.bond_now(i, k);
+                let vj = self.nodes.state[b.neighbour[k] as usize][3];
                 0.25 * self.pairs[b.pair[k] as usize].micromodulus
                     * s
                     * s
                     * (b.weight[k] as f64 / WEIGHT_ONE)
-                    * yj[3]
-                    / il
+                    * vj
+                    / b.inv_length[k] as f64
             })
             .sum()
+    }
+
+    /// Bond end `k` of node `i` now: the deformed bond y_j − y_i [m], its length [m] and
+    /// its stretch, as the step computes them (for output; the step has its own loops).
+    fn bond_now(&self, i: usize, k: usize) -> ([f64; 3], f64, f64) {
+        let (yi, yj) = (
+            self.nodes.state[i],
+            self.nodes.state[self.bonds.neighbour[k] as usize],
+        );
+        let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        (d, len, len * self.bonds.inv_length[k] as f64 - 1.0)
     }
 
     /// Bond-based stress of node `i` [Pa], row-major 3 × 3: σ_i = ½ Σ_j f_ij ⊗ ξ_ij V_j,
@@ -1201,33 +1204,26 @@ impl Simulation {
     pub fn stress(&self, i: usize) -> [f64; 9] {
         let (b, nd) = (&self.bonds, &self.nodes);
         let r = b.range(i);
-        let (nbr, il, wt, pr) = (
-            &b.neighbour[r.clone()],
-            &b.inv_length[r.clone()],
-            &b.weight[r.clone()],
-            &b.pair[r],
-        );
-        let (yi, xi) = (nd.state[i], nd.reference[i]);
+        let xi = nd.reference[i];
         let c = &self.kernel.c_scaled;
         let law_forces = self.law_forces(i);
         let mut sigma = [0.0; 9];
-        for k in 0..nbr.len() {
-            if wt[k] == 0 {
+        for (local, k) in r.enumerate() {
+            let (wt, pr) = (b.weight[k], b.pair[k] as usize);
+            if wt == 0 {
                 continue;
             }
-            let j = nbr[k] as usize;
-            let (yj, xj) = (nd.state[j], nd.reference[j]);
-            let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+            let j = b.neighbour[k] as usize;
+            let xj = nd.reference[j];
             let x = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
-            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let s = len * il[k] as f64 - 1.0;
+            let (d, len, s) = self.bond_now(i, k);
             // c/WEIGHT_ONE · weight: the fixed-point β folded in, as in the force; a
             // plugin law's scalar force where the bond has one.
             let cs = match &law_forces {
-                Some(f) if self.pairs[pr[k] as usize].law != 0 => f[k] / WEIGHT_ONE,
-                _ => c[pr[k] as usize] * s,
+                Some(f) if self.pairs[pr].law != 0 => f[local] / WEIGHT_ONE,
+                _ => c[pr] * s,
             };
-            let f = cs * wt[k] as f64 * yj[3] / len;
+            let f = cs * wt as f64 * nd.state[j][3] / len;
             for p in 0..3 {
                 let fd = f * d[p];
                 sigma[3 * p] += fd * x[0];
@@ -1242,7 +1238,7 @@ impl Simulation {
     /// (other entries 0), evaluated on a copy of their state so that nothing changes;
     /// `None` when none of its bonds has one. For output, not the time step: it allocates.
     fn law_forces(&self, i: usize) -> Option<Vec<f64>> {
-        let (b, st) = (&self.bonds, &self.nodes.state);
+        let b = &self.bonds;
         let r = b.range(i);
         if !b.pair[r.clone()]
             .iter()
@@ -1250,7 +1246,6 @@ impl Simulation {
         {
             return None;
         }
-        let yi = st[i];
         let mut out = vec![0.0; r.len()];
         for (pi, p) in self.pairs.iter().enumerate() {
             if p.law == 0 {
@@ -1267,13 +1262,8 @@ impl Simulation {
             }
             let (mut stretch, mut length, mut state) = (Vec::new(), Vec::new(), Vec::new());
             for &k in &ks {
-                let yj = st[b.neighbour[k] as usize];
-                let len =
-                    ((yj[0] - yi[0]).powi(2) + (yj[1] - yi[1]).powi(2) + (yj[2] - yi[2]).powi(2))
-                        .sqrt();
-                let il = b.inv_length[k] as f64;
-                stretch.push(len * il - 1.0);
-                length.push(1.0 / il);
+                stretch.push(self.bond_now(i, k).2);
+                length.push(1.0 / b.inv_length[k] as f64);
                 state.extend_from_slice(&self.law_state[k * self.stride..k * self.stride + slots]);
             }
             let mut force = vec![0.0; ks.len()];

@@ -146,6 +146,21 @@ pub struct Override {
     pub value: String,
 }
 
+impl std::str::FromStr for Override {
+    type Err = String;
+
+    /// Reads `NAME=VALUE` (spaces around either trimmed), as `--set` takes it.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.split_once('=') {
+            Some((n, v)) if !n.trim().is_empty() => Ok(Override {
+                name: n.trim().to_owned(),
+                value: v.trim().to_owned(),
+            }),
+            _ => Err(format!("`{s}`: expected NAME=VALUE, e.g. dx=1mm")),
+        }
+    }
+}
+
 /// The block kinds peri knows.
 const BLOCKS: [&str; 15] = [
     "material",

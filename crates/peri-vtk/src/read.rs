@@ -1,5 +1,6 @@
-//! Reading a frame back: the points and point fields of one of our `.vtu` files, for
-//! post-processing in Rust (the validation report measures its cone and debris here).
+//! Reading outputs back for post-processing in Rust (the validation report measures its
+//! cone, debris and energies here): the points and point fields of one of our `.vtu`
+//! frames, and our CSV tables (history, impacts).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -43,6 +44,45 @@ impl FrameData {
                 .collect(),
         )
     }
+}
+
+/// A CSV table as we write it: a header line, then rows of comma-separated cells.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    /// Column names.
+    pub header: Vec<String>,
+    /// Cells, row by row.
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// The column `name` as numbers (a cell that is not one reads as NaN), if present.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.header.iter().position(|h| h == name)?;
+        Some(
+            self.rows
+                .iter()
+                .map(|r| r.get(c).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN))
+                .collect(),
+        )
+    }
+}
+
+/// Reads the CSV table at `path` (a history or an impacts file); blank lines are skipped.
+pub fn read_csv(path: &Path) -> Result<Table, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.is_empty());
+    let cells = |l: &str| l.split(',').map(str::to_owned).collect::<Vec<_>>();
+    let header = cells(
+        lines
+            .next()
+            .ok_or_else(|| format!("{} is empty", path.display()))?,
+    );
+    Ok(Table {
+        header,
+        rows: lines.map(cells).collect(),
+    })
 }
 
 /// Reads the node frame at `path` (not a rigid-surface file: those have cells, not nodes).

@@ -5,13 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-/// The workspace root.
-pub fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_owned()
-}
+pub use peri_tests::workspace;
 
 /// cargo, as running this test.
 pub fn cargo() -> Command {
@@ -39,14 +33,7 @@ pub fn plugin_dir() -> &'static Path {
                 .current_dir(workspace())
                 .env("CARGO_TARGET_DIR", &target)
                 .args(["build", "--release", "-q"])
-                .args([
-                    "-p",
-                    "peri-microplastic",
-                    "-p",
-                    "peri-fatigue",
-                    "-p",
-                    "peri-pmb",
-                ]),
+                .args(peri_tests::PLUGIN_CRATES.iter().flat_map(|c| ["-p", c])),
         );
         target.join("release")
     })
