@@ -11,7 +11,7 @@
 //! 8-byte tag opens the block so that a file of another kind is refused at once.
 
 /// Opens every state block.
-const TAG: &[u8; 8] = b"PERISTv2";
+const TAG: &[u8; 8] = b"PERISTv3";
 
 /// Appends values to a byte buffer.
 #[derive(Debug, Default)]

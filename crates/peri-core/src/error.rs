@@ -135,6 +135,14 @@ pub enum CoreError {
     /// The scenario has no nodes at all.
     #[error("the scenario has no bodies with nodes: add at least one body")]
     NoNodes,
+    /// The model cannot be split over the ranks of a distributed run.
+    #[error("cannot split the model over {ranks} MPI ranks: {why}")]
+    Ranks {
+        /// Ranks in the job.
+        ranks: usize,
+        /// Why, with the fix.
+        why: String,
+    },
 }
 
 /// Result with [`CoreError`].

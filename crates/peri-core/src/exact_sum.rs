@@ -20,6 +20,8 @@ pub struct ExactSum {
     pending: u32,
     /// Set once a NaN or an infinity is added: the sum is then NaN.
     not_finite: bool,
+    /// Whether anything but zeros was added since the last clear.
+    touched: bool,
 }
 
 impl Default for ExactSum {
@@ -41,11 +43,13 @@ impl ExactSum {
             limb: [0; LIMBS],
             pending: 0,
             not_finite: false,
+            touched: false,
         }
     }
 
     /// Adds `x` exactly.
     pub fn add(&mut self, x: f64) {
+        self.touched |= x != 0.0;
         if !x.is_finite() {
             self.not_finite = true;
             return;
@@ -92,7 +96,47 @@ impl ExactSum {
             *a += b;
         }
         self.not_finite |= o.not_finite;
+        self.touched |= o.touched;
         self.carry();
+    }
+
+    /// Integers in the form [`ExactSum::export`] writes: the limbs, then the count of
+    /// non-finite values.
+    pub const PARTS: usize = LIMBS + 1;
+
+    /// Writes the sum as [`ExactSum::PARTS`] integers into `out`, in the canonical form;
+    /// integer sums of such exports over processes (an MPI allreduce) import back into
+    /// the sum of the accumulators.
+    pub fn export(&self, out: &mut [i64]) {
+        let mut s = self.clone();
+        s.carry();
+        out[..LIMBS].copy_from_slice(&s.limb);
+        out[LIMBS] = s.not_finite as i64;
+    }
+
+    /// The accumulator holding what `parts` (written by [`ExactSum::export`], or summed
+    /// exports) stand for.
+    pub fn import(parts: &[i64]) -> Self {
+        let mut s = Self::new();
+        s.limb.copy_from_slice(&parts[..LIMBS]);
+        s.not_finite = parts[LIMBS] != 0;
+        s.touched = true;
+        s.carry();
+        s
+    }
+
+    /// Whether anything but zeros was added (or merged in) since the accumulator was
+    /// made or cleared: when not, it is zero.
+    pub fn touched(&self) -> bool {
+        self.touched
+    }
+
+    /// Empties the accumulator.
+    pub fn clear(&mut self) {
+        self.limb = [0; LIMBS];
+        self.pending = 0;
+        self.not_finite = false;
+        self.touched = false;
     }
 
     /// Brings every limb but the last into [0, 2³²), the last carrying the sign: the one

@@ -17,6 +17,8 @@
 //! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
 //! - [`decomposition`]: regions and ghosts for distributed runs (bisection by bond ends).
 //! - [`exact_sum`]: an order-independent exact sum, for reductions across processes.
+//! - [`comm`]: what a distributed run needs of MPI (the backend lives in the CLI);
+//!   `halo`: one rank's part of the model, its ghosts and their exchange.
 //!
 //! Units are SI throughout ([`units`]).
 
@@ -24,10 +26,12 @@ pub mod bond_family;
 pub mod bond_law;
 pub mod boundary;
 mod checkpoint;
+pub mod comm;
 pub mod decomposition;
 pub mod error;
 pub mod exact_sum;
 pub mod geometry;
+mod halo;
 pub mod impact_schedule;
 pub mod lattice;
 pub mod material;

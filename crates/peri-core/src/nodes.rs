@@ -38,10 +38,11 @@ pub struct Nodes {
     pub s_min: Vec<f64>,
     /// Σ_j w_ij V_j over the reference family [m³]: the denominator of damage (0 for ghosts).
     pub family_weight: Vec<f64>,
-    /// For each ghost (entry `n_owned + g`), the owned node it copies.
+    /// For each periodic image (entry `n_owned + g`), the owned node it copies. Ghosts of
+    /// other ranks' nodes (a distributed run, which has no periodic images) have none:
+    /// the exchange fills them.
     pub ghost_source: Vec<u32>,
-    /// For each ghost, its offset from the source [m] (a periodic image; zero for a plain
-    /// copy of another process's node).
+    /// For each periodic image, its offset from the source [m].
     pub ghost_shift: Vec<[f64; 3]>,
 }
 
@@ -63,6 +64,81 @@ impl Nodes {
         }
     }
 
+    /// The nodes `ids` (indices into these arrays), in that order, all owned: the part of
+    /// a distributed run's model that one rank keeps.
+    pub(crate) fn gather(&self, ids: &[u32]) -> Nodes {
+        fn pick<T: Copy>(v: &[T], ids: &[u32]) -> Vec<T> {
+            ids.iter().map(|&i| v[i as usize]).collect()
+        }
+        Nodes {
+            n_owned: ids.len(),
+            global_id: pick(&self.global_id, ids),
+            reference: pick(&self.reference, ids),
+            state: pick(&self.state, ids),
+            velocity: pick(&self.velocity, ids),
+            acceleration: pick(&self.acceleration, ids),
+            density: pick(&self.density, ids),
+            body_force: pick(&self.body_force, ids),
+            constraint: pick(&self.constraint, ids),
+            material: pick(&self.material, ids),
+            body: pick(&self.body, ids),
+            class: pick(&self.class, ids),
+            s_min: pick(&self.s_min, ids),
+            family_weight: pick(&self.family_weight, ids),
+            ghost_source: Vec::new(),
+            ghost_shift: Vec::new(),
+        }
+    }
+
+    /// Appends a ghost: a copy of another rank's node, which the exchange keeps current.
+    pub(crate) fn push_ghost(&mut self, g: &GhostData) {
+        self.global_id.push(g.global_id);
+        self.reference.push(g.reference);
+        self.state.push(g.state);
+        self.velocity.push([0.0; 3]);
+        self.acceleration.push([0.0; 3]);
+        self.density.push(g.density);
+        self.body_force.push([0.0; 3]);
+        self.constraint.push(0);
+        self.material.push(g.material);
+        self.body.push(g.body);
+        self.class.push(g.class);
+        self.s_min.push(g.s_min);
+        self.family_weight.push(0.0);
+    }
+
+    /// What [`Nodes::push_ghost`] needs of node `i`.
+    pub(crate) fn ghost_data(&self, i: usize) -> GhostData {
+        GhostData {
+            global_id: self.global_id[i],
+            reference: self.reference[i],
+            state: self.state[i],
+            density: self.density[i],
+            material: self.material[i],
+            body: self.body[i],
+            class: self.class[i],
+            s_min: self.s_min[i],
+        }
+    }
+
+    /// Drops every entry from `len` on (ghosts only; capacity is kept).
+    pub(crate) fn truncate(&mut self, len: usize) {
+        debug_assert!(len >= self.n_owned && self.ghost_source.is_empty());
+        self.global_id.truncate(len);
+        self.reference.truncate(len);
+        self.state.truncate(len);
+        self.velocity.truncate(len);
+        self.acceleration.truncate(len);
+        self.density.truncate(len);
+        self.body_force.truncate(len);
+        self.constraint.truncate(len);
+        self.material.truncate(len);
+        self.body.truncate(len);
+        self.class.truncate(len);
+        self.s_min.truncate(len);
+        self.family_weight.truncate(len);
+    }
+
     /// Number of nodes, owned and ghost.
     pub fn len(&self) -> usize {
         self.reference.len()
@@ -82,5 +158,62 @@ impl Nodes {
     /// Volume of node `i` [m³].
     pub fn volume(&self, i: usize) -> f64 {
         self.state[i][3]
+    }
+}
+
+/// One node as another rank holds it for a ghost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct GhostData {
+    pub global_id: u64,
+    pub reference: [f64; 3],
+    pub state: [f64; 4],
+    pub density: f64,
+    pub material: u16,
+    pub body: u16,
+    pub class: u8,
+    pub s_min: f64,
+}
+
+impl GhostData {
+    /// Values of one ghost in a message.
+    pub const WORDS: usize = 13;
+
+    /// Appends the node to a message (every field is exact as a double).
+    pub fn pack(&self, out: &mut Vec<u8>) {
+        let words = [
+            self.global_id as f64,
+            self.reference[0],
+            self.reference[1],
+            self.reference[2],
+            self.state[0],
+            self.state[1],
+            self.state[2],
+            self.state[3],
+            self.density,
+            self.material as f64,
+            self.body as f64,
+            self.class as f64,
+            self.s_min,
+        ];
+        for w in words {
+            out.extend_from_slice(&w.to_le_bytes());
+        }
+    }
+
+    /// Reads the nodes of a message written by [`GhostData::pack`].
+    pub fn unpack(bytes: &[u8]) -> impl Iterator<Item = GhostData> + '_ {
+        bytes.chunks_exact(8 * Self::WORDS).map(|c| {
+            let w = |k: usize| f64::from_le_bytes(c[8 * k..8 * k + 8].try_into().expect("8 bytes"));
+            GhostData {
+                global_id: w(0) as u64,
+                reference: [w(1), w(2), w(3)],
+                state: [w(4), w(5), w(6), w(7)],
+                density: w(8),
+                material: w(9) as u16,
+                body: w(10) as u16,
+                class: w(11) as u8,
+                s_min: w(12),
+            }
+        })
     }
 }

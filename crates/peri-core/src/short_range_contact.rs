@@ -12,7 +12,10 @@
 //! rebuilds allocate only if a node gathers more than 48 close neighbours.
 //!
 //! Each node's candidates are stored in two runs: those without a live bond at the last
-//! build, then those with one (and the bond's place in the node's family). Inside an
+//! build, then those with one (and the bond's place in the node's family), each run in
+//! ascending global node number, so the sums over them do not depend on how nodes are
+//! numbered on a rank or laid out in the grid (a distributed run adds them in the same
+//! order as one process). Inside an
 //! intact body every candidate is bonded, so the second run is read only for a node that
 //! has lost a bond since the last build: contact costs next to nothing until things break.
 
@@ -89,6 +92,8 @@ struct Scratch {
     stamp_bond: Vec<u32>,
     /// The bonded candidates of the node being built.
     bonded: Vec<Candidate>,
+    /// Its unbonded candidates.
+    free: Vec<Candidate>,
 }
 
 /// The contact pair list and what rebuilding it needs.
@@ -109,15 +114,16 @@ pub(crate) struct ShortRangeContact {
 }
 
 impl ShortRangeContact {
+    /// `max_h` [m] is the largest node spacing ∛V of the whole model (over all ranks).
     pub fn new(
         nodes: &Nodes,
+        max_h: f64,
         pairs: &[PairProperties],
         n_classes: usize,
         s: ContactSettings,
         chunks: &[Range<usize>],
         threads: usize,
     ) -> Self {
-        let max_h = nodes.state.iter().map(|y| y[3].cbrt()).fold(0.0, f64::max);
         let n = nodes.len();
         // Room for ~48 candidates a node (about 27 within 1.85 spacings on an undeformed
         // lattice), so that rebuilds under compression rarely need to grow the lists.
@@ -141,6 +147,7 @@ impl ShortRangeContact {
                     stamp: vec![u32::MAX; n],
                     stamp_bond: vec![0; n],
                     bonded: Vec::with_capacity(256),
+                    free: Vec::with_capacity(256),
                 })
             })
             .collect();
@@ -158,6 +165,11 @@ impl ShortRangeContact {
             n_classes,
             rebuilds: 0,
         }
+    }
+
+    /// How far [m] candidates are looked for: the largest contact distance plus the skin.
+    pub fn radius(&self) -> f64 {
+        self.reach + self.skin
     }
 
     /// Whether some owned node moved more than half a skin since the last build (ghosts
@@ -179,7 +191,15 @@ impl ShortRangeContact {
     /// Rebuilds the candidate lists in the current configuration; bonds broken by now
     /// count as absent.
     pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies, chunks: &[Range<usize>]) {
-        let radius = self.reach + self.skin;
+        let radius = self.radius();
+        // A distributed run's contact ghosts change from one build to the next.
+        for s in &mut self.scratch {
+            let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
+            if s.stamp.len() < nodes.len() {
+                s.stamp.resize(nodes.len(), u32::MAX);
+                s.stamp_bond.resize(nodes.len(), 0);
+            }
+        }
         self.grid.rebuild(
             nodes.len(),
             |i| [nodes.state[i][0], nodes.state[i][1], nodes.state[i][2]],
@@ -379,7 +399,9 @@ fn build_chunk(
         let yi = nodes.state[i];
         let (xi, hi) = (nodes.reference[i], yi[3].cbrt());
         s.bonded.clear();
-        let (stamp, stamp_bond, bonded) = (&s.stamp, &s.stamp_bond, &mut s.bonded);
+        s.free.clear();
+        let (stamp, stamp_bond, bonded, free) =
+            (&s.stamp, &s.stamp_bond, &mut s.bonded, &mut s.free);
         grid.for_each_in_ball([yi[0], yi[1], yi[2]], radius, |j| {
             let ju = j as usize;
             if ju == i {
@@ -405,9 +427,15 @@ fn build_chunk(
             if stamp[ju] == i as u32 && stamp_bond[ju] != NO_BOND {
                 bonded.push(c);
             } else {
-                list.push(c);
+                free.push(c);
             }
         });
+        let gid = |c: &Candidate| (nodes.global_id[c.neighbour as usize], c.neighbour);
+        s.free.sort_unstable_by_key(gid);
+        s.bonded.sort_unstable_by_key(gid);
+        for &c in s.free.iter() {
+            list.push(c);
+        }
         list.bonded.push(list.neighbour.len() as u32);
         for &c in s.bonded.iter() {
             list.push(c);

@@ -3,7 +3,15 @@
 //! Work is shared out over a fixed list of node ranges ("chunks", balanced by bond count).
 //! Each parallel task writes only the slots of its own nodes and of their bonds, and every
 //! reduction adds the chunks' partial results in chunk order, so results are bitwise
-//! identical for any number of threads. After construction the step allocates nothing.
+//! identical for any number of threads. After construction the step allocates nothing
+//! (a rebuild of the contact lists may grow them).
+//!
+//! A distributed run ([`Simulation::new_distributed`]) builds the whole model on every
+//! rank, keeps this rank's part ([`crate::halo`]) and steps it, exchanging ghosts with the
+//! neighbouring ranks. Every node's force is summed in the same order as on one process,
+//! and every global sum (reactions on rigid bodies, energies, damage) goes through an
+//! exact accumulator ([`ExactSum`]), so the results are the same bits for any rank count,
+//! as well as any thread count.
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,8 +23,11 @@ use crate::bond_family::{self, BondFamilies, FamilyInput, WEIGHT_ONE};
 use crate::bond_law::{BondBatch, CycleBatch};
 use crate::boundary::BoundaryCondition;
 use crate::checkpoint::{Reader, Writer};
+use crate::comm::{self, Comm, Solo};
 use crate::error::{positive, CoreError, Result};
+use crate::exact_sum::ExactSum;
 use crate::geometry::Vec3;
+use crate::halo::{self, Halo};
 use crate::impact_schedule::{ImpactRecord, Tracker};
 use crate::lattice::fill_cubic;
 use crate::material::{pair_index, pair_table, BondClass, PairLaws, PairProperties, Stiffness};
@@ -90,9 +101,11 @@ pub struct Simulation {
     broke: Vec<bool>,
     rigid: Vec<RigidState>,
     indenters: Vec<IndenterState>,
-    /// Reaction on each impactor, then each indenter, from each chunk [N], summed in
-    /// chunk order.
-    chunk_reaction: Vec<[f64; 3]>,
+    /// Reaction on each impactor, then each indenter, from each chunk [N], summed
+    /// exactly (so in no particular order).
+    chunk_reaction: Vec<[ExactSum; 3]>,
+    /// The reactions' exact sums as integers, for the sum over ranks.
+    reaction_parts: Vec<i64>,
     trackers: Vec<Tracker>,
     /// [`Scenario::stop_after_impacts`].
     stop_after_impacts: bool,
@@ -116,6 +129,11 @@ pub struct Simulation {
     failure: Option<String>,
     failure_slot: Mutex<Option<String>>,
     cycles: u64,
+    comm: Arc<dyn Comm>,
+    halo: Halo,
+    /// Nodes and bond ends of the whole model, over all ranks.
+    global_nodes: u64,
+    global_bond_ends: u64,
 }
 
 /// Raw access to a slice shared among tasks that touch disjoint ranges of it.
@@ -148,6 +166,18 @@ impl Simulation {
     /// Checks the scenario and builds nodes, bond families and the initial accelerations,
     /// using `threads` worker threads (0 = one per core).
     pub fn new(scenario: &Scenario, threads: usize) -> Result<Self> {
+        Self::new_distributed(scenario, threads, Arc::new(Solo))
+    }
+
+    /// As [`Simulation::new`], as this rank's part of a distributed run over `comm`
+    /// (collective: every rank must call it with the same scenario). Each rank builds the
+    /// whole model, keeps the part that recursive bisection by bond ends gives it, and
+    /// drops the rest.
+    pub fn new_distributed(
+        scenario: &Scenario,
+        threads: usize,
+        comm: Arc<dyn Comm>,
+    ) -> Result<Self> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -156,10 +186,10 @@ impl Simulation {
                 reason: e.to_string(),
             })?;
         let pool = Arc::new(pool);
-        pool.clone().install(|| Self::build(scenario, pool))
+        pool.clone().install(|| Self::build(scenario, pool, comm))
     }
 
-    fn build(sc: &Scenario, pool: Arc<rayon::ThreadPool>) -> Result<Self> {
+    fn build(sc: &Scenario, pool: Arc<rayon::ThreadPool>, comm: Arc<dyn Comm>) -> Result<Self> {
         validate(sc)?;
         let (mut nodes, classes) = fill_bodies(sc)?;
         let n = nodes.reference.len();
@@ -229,6 +259,13 @@ impl Simulation {
             .collect();
 
         let held = apply_boundary_conditions(sc, &mut nodes)?;
+        let (global_nodes, global_bond_ends) = (n as u64, bonds.len() as u64);
+        let (nodes, bonds, halo) = if comm.size() > 1 {
+            halo::restrict(&nodes, &bonds, &*comm)?
+        } else {
+            (nodes, bonds, Halo::default())
+        };
+        let (n, n_total) = (nodes.n_owned, nodes.len());
         let chunks = chunk_ranges(&bonds, n);
         let mut sim = Simulation {
             kernel: PairKernel::new(&pairs),
@@ -257,11 +294,16 @@ impl Simulation {
             failure: None,
             failure_slot: Mutex::new(None),
             cycles: 0,
+            comm,
+            halo,
+            global_nodes,
+            global_bond_ends,
             contact: None,
             broke: vec![false; n],
             rigid: Vec::new(),
             indenters: Vec::new(),
             chunk_reaction: Vec::new(),
+            reaction_parts: Vec::new(),
             trackers: Vec::new(),
             stop_after_impacts: sc.stop_after_impacts,
             records: Vec::new(),
@@ -270,9 +312,18 @@ impl Simulation {
         };
         let threads = sim.pool.current_num_threads();
         sim.set_up_laws(laws, threads);
+        let h_max = comm::max_f64(
+            &*sim.comm,
+            sim.nodes
+                .state
+                .iter()
+                .map(|y| y[3].cbrt())
+                .fold(0.0, f64::max),
+        );
         sim.contact = sc.contact.map(|s| {
             ShortRangeContact::new(
                 &sim.nodes,
+                h_max,
                 &sim.pairs,
                 classes.len(),
                 s,
@@ -289,12 +340,6 @@ impl Simulation {
             .map(|s| s.validate().map(|_| SupportState::new(s, k_default)))
             .collect::<Result<_>>()?;
         // K p² with K = (linear default)/h: the same tangent stiffness at p = h/2.
-        let h_max = sim
-            .nodes
-            .state
-            .iter()
-            .map(|y| y[3].cbrt())
-            .fold(0.0, f64::max);
         sim.indenters = sc
             .indenters
             .iter()
@@ -304,7 +349,8 @@ impl Simulation {
             })
             .collect::<Result<_>>()?;
         let bodies = sim.rigid.len() + sim.indenters.len();
-        sim.chunk_reaction = vec![[0.0; 3]; sim.chunks.len() * bodies];
+        sim.chunk_reaction = vec![Default::default(); sim.chunks.len() * bodies];
+        sim.reaction_parts = vec![0; 3 * bodies * ExactSum::PARTS];
         sim.trackers = sc
             .impactors
             .iter()
@@ -383,13 +429,15 @@ impl Simulation {
         self.cycles += 1;
     }
 
-    /// Moves a failure a bond law reported during a parallel pass into [`Self::failure`].
+    /// Moves a failure a bond law reported during a parallel pass into [`Self::failure`],
+    /// on every rank alike (the failing rank's reason, named).
     fn take_failure(&mut self) {
         let slot = self
             .failure_slot
             .get_mut()
             .unwrap_or_else(|e| e.into_inner());
-        if let Some(e) = slot.take() {
+        let mine = slot.take().map_or(Ok(()), Err);
+        if let Err(e) = comm::agree(&*self.comm, mine) {
             self.failure = Some(e);
         }
     }
@@ -495,6 +543,12 @@ impl Simulation {
         w.u64(self.step);
         w.u64(self.cycles);
         w.f64(self.dt);
+        // The contact ghosts this rank sends, so that a restart holds the same ones.
+        let ranks = self.comm.size();
+        w.u64(ranks as u64);
+        for l in self.halo.contact_lists(ranks) {
+            w.u32s(&l);
+        }
         let nd = &self.nodes;
         w.f64s(nd.state.as_flattened().iter().copied());
         w.f64s(nd.velocity.as_flattened().iter().copied());
@@ -557,11 +611,35 @@ impl Simulation {
             r.u64("cycles")?,
             r.f64("time step")?,
         );
-        if dt.to_bits() != self.dt.to_bits() {
-            return Err(format!(
-                "the checkpoint's time step {dt:e} s differs from this model's {:e} s: it was written for another deck or resolution",
-                self.dt
-            ));
+        let ranks = self.comm.size();
+        let lists = (|| {
+            if dt.to_bits() != self.dt.to_bits() {
+                return Err(format!(
+                    "the checkpoint's time step {dt:e} s differs from this model's {:e} s: it was written for another deck or resolution",
+                    self.dt
+                ));
+            }
+            let written_by = r.u64("ranks")? as usize;
+            if written_by != ranks {
+                return Err(format!(
+                    "the checkpoint was written by a run on {written_by} ranks, this one has {ranks}: resume on {written_by} (mpirun -np {written_by})"
+                ));
+            }
+            let lists = (0..ranks)
+                .map(|_| r.u32s("contact ghosts"))
+                .collect::<std::result::Result<Vec<_>, _>>()?;
+            let n = self.nodes.n_owned as u32;
+            if lists.iter().flatten().any(|&i| i >= n) {
+                return Err("the checkpoint's contact ghosts do not fit this model".into());
+            }
+            Ok(lists)
+        })();
+        // Installing ghosts is collective: every rank must get this far.
+        let lists = comm::agree(&*self.comm, lists)?;
+        if ranks > 1 {
+            self.halo
+                .install_contact_ghosts(&mut self.nodes, &lists, &*self.comm);
+            self.s_min_next.resize(self.nodes.len(), 0.0);
         }
         let n = self.nodes.len();
         let flat =
@@ -664,7 +742,8 @@ impl Simulation {
             .iter()
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
-        self.kernel.set_bounds(max_s_min);
+        self.kernel
+            .set_bounds(comm::max_f64(&*self.comm, max_s_min));
         Ok(())
     }
 
@@ -725,9 +804,10 @@ impl Simulation {
 
     /// The default penalty stiffness K = 2κ of the stiffest node [N/m] (see `rigid_body`).
     fn default_penalty(&self) -> f64 {
-        (0..self.nodes.n_owned)
+        let k = (0..self.nodes.n_owned)
             .map(|i| 2.0 * self.nodes.state[i][3] * self.node_stiffness(i))
-            .fold(0.0, f64::max)
+            .fold(0.0, f64::max);
+        comm::max_f64(&*self.comm, k)
     }
 
     /// The impactors' initial states, with the default penalty where none is given.
@@ -742,6 +822,7 @@ impl Simulation {
                 let inside = (0..n)
                     .filter(|&i| state.push(self.nodes.state[i]) != [0.0; 3])
                     .count();
+                let inside = comm::sum_u64(&*self.comm, inside as u64) as usize;
                 if inside > 0 {
                     return Err(CoreError::ImpactorInsideBody {
                         name: imp.name.clone(),
@@ -760,7 +841,8 @@ impl Simulation {
     /// times stiffer than the bonds they replace, and a step that ignores them blows up.
     fn estimate_stable_dt(&self, contact: Option<ContactSettings>) -> f64 {
         let nodes = &self.nodes;
-        self.chunks
+        let dt = self
+            .chunks
             .par_iter()
             .map(|r| {
                 r.clone()
@@ -777,7 +859,8 @@ impl Simulation {
                     })
                     .fold(f64::INFINITY, f64::min)
             })
-            .reduce(|| f64::INFINITY, f64::min)
+            .reduce(|| f64::INFINITY, f64::min);
+        comm::min_f64(&*self.comm, dt)
     }
 
     /// Advances `steps` steps, fewer when a bond law fails ([`Self::failure`]) or the
@@ -843,9 +926,18 @@ impl Simulation {
     /// step's breaks at its own end, which both ends of a bond see alike — and the pushes
     /// of the rigid bodies, whose reactions each chunk sums for itself.
     fn force_pass(&mut self, kick: bool) {
+        self.halo.positions(&mut self.nodes, &*self.comm);
         self.nodes.update_ghost_positions();
         if let Some(c) = &mut self.contact {
-            if c.stale(&self.nodes, &self.chunks) {
+            if comm::any(&*self.comm, c.stale(&self.nodes, &self.chunks)) {
+                if self.comm.size() > 1 {
+                    let lists = self
+                        .halo
+                        .contact_selection(&self.nodes, c.radius(), &*self.comm);
+                    self.halo
+                        .install_contact_ghosts(&mut self.nodes, &lists, &*self.comm);
+                    self.s_min_next.resize(self.nodes.len(), 0.0);
+                }
                 c.rebuild(&self.nodes, &self.bonds, &self.chunks);
                 self.broke.iter_mut().for_each(|b| *b = false);
             }
@@ -925,7 +1017,11 @@ impl Simulation {
                     reaction.slice(c * nr..(c + 1) * nr),
                 )
             };
-            re.iter_mut().for_each(|x| *x = [0.0; 3]);
+            for x in re.iter_mut().flatten() {
+                if x.touched() {
+                    x.clear();
+                }
+            }
             let list = contact.map(|ct| ct.list(c));
             // The general path: this chunk's law state and cycle extremes, and the
             // thread's scratch (one lock a chunk, never contended).
@@ -1010,7 +1106,7 @@ impl Simulation {
                     for (k, p) in pushes.enumerate() {
                         for d in 0..3 {
                             f[d] += p[d] * inv_v;
-                            re[k][d] -= p[d];
+                            re[k][d].add(-p[d]);
                         }
                     }
                     for s in supports {
@@ -1041,29 +1137,49 @@ impl Simulation {
             cm[0] = m;
         });
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
+        let n = self.nodes.n_owned;
+        self.halo
+            .stretches(&mut self.nodes.s_min, n, &*self.comm);
         self.nodes.update_ghost_stretch();
         let max_s_min = self
             .chunk_max
             .iter()
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
-        self.kernel.set_bounds(max_s_min);
+        self.kernel.set_bounds(comm::max_f64(&*self.comm, max_s_min));
         self.sum_reactions();
         if self.general {
             self.take_failure();
         }
     }
 
-    /// Adds the chunks' reactions on each impactor and indenter, in chunk order.
+    /// Adds the chunks' reactions on each impactor and indenter, exactly, over the chunks
+    /// and the ranks.
     fn sum_reactions(&mut self) {
         let nr = self.rigid.len() + self.indenters.len();
+        if nr == 0 {
+            return;
+        }
+        let parts = ExactSum::PARTS;
         for k in 0..nr {
-            let mut total = [0.0; 3];
-            for ci in 0..self.chunks.len() {
-                for d in 0..3 {
-                    total[d] += self.chunk_reaction[ci * nr + k][d];
+            for d in 0..3 {
+                let mut sum = ExactSum::new();
+                for ci in 0..self.chunks.len() {
+                    let x = &self.chunk_reaction[ci * nr + k][d];
+                    if x.touched() {
+                        sum.merge(x);
+                    }
                 }
+                let at = (3 * k + d) * parts;
+                sum.export(&mut self.reaction_parts[at..at + parts]);
             }
+        }
+        self.comm.sum_i64(&mut self.reaction_parts);
+        for k in 0..nr {
+            let total: [f64; 3] = std::array::from_fn(|d| {
+                let at = (3 * k + d) * parts;
+                ExactSum::import(&self.reaction_parts[at..at + parts]).value()
+            });
             if let Some(rb) = self.rigid.get_mut(k) {
                 rb.force = total;
                 rb.acceleration = total.map(|x| x / rb.mass);
@@ -1119,6 +1235,7 @@ impl Simulation {
                 .iter()
                 .filter_map(|&y| rb.penetration(y))
                 .fold(0.0, |d: f64, p| d.max(p.0));
+            let deepest = comm::max_f64(&*self.comm, deepest);
             if deepest <= 0.0 {
                 return;
             }
@@ -1136,31 +1253,34 @@ impl Simulation {
         pool.install(|| self.force_pass(false));
     }
 
-    /// Sums `f` over the owned nodes chunk by chunk, adding the chunks in order, so the
-    /// result does not depend on the thread count.
-    fn reduce<const K: usize>(&self, f: impl Fn(usize) -> [f64; K] + Sync) -> [f64; K] {
-        let parts: Vec<[f64; K]> = self.pool.install(|| {
+    /// Sums `f(chunk, place in chunk, node)` over the owned nodes of every rank exactly,
+    /// so the result depends on neither the thread count nor the ranks (collective).
+    fn reduce<const K: usize>(&self, f: impl Fn(usize, usize, usize) -> [f64; K] + Sync) -> [f64; K] {
+        let sums: Vec<[ExactSum; K]> = self.pool.install(|| {
             self.chunks
                 .par_iter()
-                .map(|r| {
-                    let mut acc = [0.0; K];
-                    for i in r.clone() {
-                        let v = f(i);
+                .enumerate()
+                .map(|(c, r)| {
+                    let mut acc: [ExactSum; K] = std::array::from_fn(|_| ExactSum::new());
+                    for (li, i) in r.clone().enumerate() {
+                        let v = f(c, li, i);
                         for k in 0..K {
-                            acc[k] += v[k];
+                            acc[k].add(v[k]);
                         }
                     }
                     acc
                 })
                 .collect()
         });
-        let mut total = [0.0; K];
-        for p in parts {
-            for k in 0..K {
-                total[k] += p[k];
-            }
+        let parts = ExactSum::PARTS;
+        let mut flat = vec![0; K * parts];
+        for k in 0..K {
+            let mut total = ExactSum::new();
+            sums.iter().for_each(|s| total.merge(&s[k]));
+            total.export(&mut flat[k * parts..(k + 1) * parts]);
         }
-        total
+        self.comm.sum_i64(&mut flat);
+        std::array::from_fn(|k| ExactSum::import(&flat[k * parts..(k + 1) * parts]).value())
     }
 
     /// Bond strain energy density W_i = Σ_j ¼ c s² |ξ| β V_j of node `i` [J/m³] (half of
@@ -1314,9 +1434,10 @@ impl Simulation {
     }
 
     /// Energies, momentum and damage statistics now.
+    /// Collective: every rank of a distributed run must call it at the same step.
     pub fn observables(&self) -> Observables {
         let n = self.nodes.n_owned;
-        let [ke, se, px, py, pz, broken, dsum] = self.reduce(|i| {
+        let [ke, se, px, py, pz, broken, dsum] = self.reduce(|_, _, i| {
             let nd = &self.nodes;
             let v = nd.velocity[i];
             let m = nd.density[i] * nd.state[i][3];
@@ -1336,6 +1457,7 @@ impl Simulation {
                 .map(|i| self.damage(i))
                 .reduce(|| 0.0, f64::max)
         });
+        let max_damage = comm::max_f64(&*self.comm, max_damage);
         let mut momentum = [px, py, pz];
         let mut rigid_ke = 0.0;
         for rb in &self.rigid {
@@ -1344,8 +1466,13 @@ impl Simulation {
             }
             rigid_ke += rb.kinetic_energy();
         }
-        let [contact_energy] = self.reduce(|i| {
-            let y = self.nodes.state[i];
+        let (st, b) = (&self.nodes.state, &self.bonds);
+        let [contact_energy] = self.reduce(|c, li, i| {
+            let y = st[i];
+            let nodes_near = self.contact.as_ref().map_or(0.0, |ct| {
+                let w = &b.weight[b.range(i)];
+                0.5 * y[3] * ct.energy_density(ct.list(c), li, y, st, w)
+            });
             let impactors: f64 = self
                 .rigid
                 .iter()
@@ -1361,9 +1488,8 @@ impl Simulation {
                 .iter()
                 .filter_map(|d| d.penetration(y).map(|(p, _)| d.stiffness * p * p * p / 3.0))
                 .sum();
-            [impactors + supports + indenters]
+            [impactors + supports + indenters + nodes_near]
         });
-        let contact_energy = contact_energy + self.node_contact_energy();
         Observables {
             time: self.time,
             step: self.step,
@@ -1373,37 +1499,27 @@ impl Simulation {
             rigid_kinetic_energy: rigid_ke,
             contact_energy,
             broken_bond_ends: broken as u64,
-            mean_damage: dsum / n as f64,
+            mean_damage: dsum / self.global_nodes as f64,
             max_damage,
         }
     }
 
-    /// Energy in node–node contact [J], Σ over pairs ½ (c_s/δ) (d − r)² V_i V_j, summed
-    /// chunk by chunk in chunk order.
-    fn node_contact_energy(&self) -> f64 {
-        let Some(ct) = &self.contact else {
-            return 0.0;
-        };
-        let (st, b) = (&self.nodes.state, &self.bonds);
-        let parts: Vec<f64> = self.pool.install(|| {
-            self.chunks
-                .par_iter()
-                .enumerate()
-                .map(|(c, r)| {
-                    r.clone()
-                        .enumerate()
-                        .map(|(li, i)| {
-                            let w = &b.weight[b.range(i)];
-                            0.5 * st[i][3] * ct.energy_density(ct.list(c), li, st[i], st, w)
-                        })
-                        .sum::<f64>()
-                })
-                .collect()
-        });
-        parts.iter().sum()
+    /// How this run talks to the other ranks ([`Solo`] on one process).
+    pub fn comm(&self) -> &dyn Comm {
+        &*self.comm
     }
 
-    /// The node arrays.
+    /// Nodes of the whole model, over all ranks ([`Nodes::n_owned`] counts this rank's).
+    pub fn global_nodes(&self) -> u64 {
+        self.global_nodes
+    }
+
+    /// Bond ends of the whole model, over all ranks.
+    pub fn global_bond_ends(&self) -> u64 {
+        self.global_bond_ends
+    }
+
+    /// The node arrays: this rank's nodes, then its ghosts.
     pub fn nodes(&self) -> &Nodes {
         &self.nodes
     }

@@ -1,0 +1,261 @@
+//! The halo of one rank in a distributed run (seed §4): which nodes it keeps, the ghost
+//! copies of other ranks' nodes it holds, and the exchange that keeps them current.
+//!
+//! - **Bond ghosts** are the nodes that the bonds of this rank's nodes reach on other
+//!   ranks ([`crate::decomposition::ghosts`]). They are fixed for the run and come first,
+//!   grouped by owner rank, ascending in global number within each.
+//! - **Contact ghosts** are the other ranks' nodes within contact reach (plus the Verlet
+//!   skin) of this rank's nodes in the *current* configuration. They are chosen again at
+//!   every rebuild of the contact lists and come after the bond ghosts.
+//!
+//! Each step the ghosts' positions are exchanged after the drift, and the bond ghosts'
+//! least stretches after the force pass. Values are copied, never recomputed, so both ends
+//! of a bond across ranks see the same bits and break alike.
+
+use crate::bond_family::BondFamilies;
+use crate::comm::{Comm, Link};
+use crate::decomposition;
+use crate::error::{CoreError, Result};
+use crate::nodes::{GhostData, Nodes};
+
+/// One rank's ghosts and their exchange.
+#[derive(Debug, Default)]
+pub(crate) struct Halo {
+    /// Links of the exchange: the bond ghosts' (`..bond_links`), then the contact
+    /// ghosts'. Send ranges index `send`; receive ranges count ghosts from the first.
+    links: Vec<Link>,
+    /// Owned nodes to send, link after link.
+    send: Vec<u32>,
+    bond_links: usize,
+    bond_send: usize,
+    /// Bond ghosts.
+    pub n_bond: usize,
+    out: Vec<f64>,
+    inn: Vec<f64>,
+}
+
+/// Splits the whole model `nodes`/`bonds` (built alike on every rank) over the ranks of
+/// `comm` and returns this rank's part: its nodes (ascending global number) followed by
+/// its bond ghosts, their families with local neighbour numbers, and the halo.
+pub(crate) fn restrict(
+    nodes: &Nodes,
+    bonds: &BondFamilies,
+    comm: &dyn Comm,
+) -> Result<(Nodes, BondFamilies, Halo)> {
+    let (ranks, me) = (comm.size(), comm.rank());
+    let n = nodes.n_owned;
+    let refuse = |why: String| CoreError::Ranks { ranks, why };
+    if nodes.len() > n {
+        return Err(refuse(
+            "the model has periodic boundaries, which distributed runs do not support yet; \
+             run it on one process"
+                .into(),
+        ));
+    }
+    if ranks > n {
+        return Err(refuse(format!(
+            "the model has {n} nodes, so some rank would own none; use at most {n} ranks"
+        )));
+    }
+    let part = decomposition::bisect(
+        &nodes.reference[..n],
+        &decomposition::bond_ends(bonds, n),
+        ranks,
+    )?;
+    let owned: Vec<u32> = (0..n as u32).filter(|&i| part[i as usize] == me as u32).collect();
+    let mut ghosts = decomposition::ghosts(nodes, bonds, &part, me as u32);
+    ghosts.sort_by_key(|&g| (part[g as usize], g));
+    let mut local = vec![u32::MAX; n];
+    let ids: Vec<u32> = owned
+        .iter()
+        .copied()
+        .chain(ghosts.iter().map(|&g| g as u32))
+        .collect();
+    for (k, &i) in ids.iter().enumerate() {
+        local[i as usize] = k as u32;
+    }
+    let mut mine = nodes.gather(&ids);
+    mine.n_owned = owned.len();
+    for g in owned.len()..ids.len() {
+        mine.family_weight[g] = 0.0;
+        mine.velocity[g] = [0.0; 3];
+    }
+
+    let mut fam = BondFamilies {
+        offsets: Vec::with_capacity(owned.len() + 1),
+        ..Default::default()
+    };
+    fam.offsets.push(0);
+    for &i in &owned {
+        for k in bonds.range(i as usize) {
+            fam.neighbour.push(local[bonds.neighbour[k] as usize]);
+            fam.inv_length.push(bonds.inv_length[k]);
+            fam.weight.push(bonds.weight[k]);
+            fam.pair.push(bonds.pair[k]);
+        }
+        fam.offsets.push(fam.neighbour.len() as u32);
+    }
+
+    // Ask each owner for the ghosts it owns; learn what the others want of this rank.
+    let mut ask = vec![Vec::new(); ranks];
+    for &g in &ghosts {
+        ask[part[g as usize] as usize].extend_from_slice(&g.to_le_bytes());
+    }
+    let asked = comm.all_to_all(ask);
+    let mut halo = Halo {
+        n_bond: ghosts.len(),
+        ..Default::default()
+    };
+    let mut first_ghost = 0;
+    for (peer, wanted) in asked.iter().enumerate() {
+        let start = halo.send.len();
+        for c in wanted.chunks_exact(8) {
+            let g = u64::from_le_bytes(c.try_into().expect("8 bytes")) as usize;
+            halo.send.push(local[g]);
+        }
+        let from_peer = ghosts[first_ghost..]
+            .iter()
+            .take_while(|&&g| part[g as usize] as usize == peer)
+            .count();
+        if halo.send.len() > start || from_peer > 0 {
+            halo.links.push(Link {
+                peer,
+                send: start..halo.send.len(),
+                recv: first_ghost..first_ghost + from_peer,
+            });
+        }
+        first_ghost += from_peer;
+    }
+    halo.bond_links = halo.links.len();
+    halo.bond_send = halo.send.len();
+    halo.size_buffers();
+    Ok((mine, fam, halo))
+}
+
+impl Halo {
+    fn size_buffers(&mut self) {
+        let ghosts = self.links.last().map_or(0, |l| l.recv.end).max(self.n_bond);
+        self.out.resize(3 * self.send.len(), 0.0);
+        self.inn.resize(3 * ghosts, 0.0);
+    }
+
+    /// Brings every ghost's position up to date from its owner.
+    pub fn positions(&mut self, nodes: &mut Nodes, comm: &dyn Comm) {
+        if self.links.is_empty() {
+            return;
+        }
+        for (o, &i) in self.out.chunks_exact_mut(3).zip(&self.send) {
+            o.copy_from_slice(&nodes.state[i as usize][..3]);
+        }
+        comm.exchange(&self.links, 3, &self.out, &mut self.inn);
+        let n = nodes.n_owned;
+        for (g, v) in self.inn.chunks_exact(3).enumerate() {
+            nodes.state[n + g][..3].copy_from_slice(v);
+        }
+    }
+
+    /// Brings the bond ghosts' least stretches up to date from their owners.
+    pub fn stretches(&mut self, s_min: &mut [f64], n_owned: usize, comm: &dyn Comm) {
+        if self.bond_links == 0 {
+            return;
+        }
+        let send = &self.send[..self.bond_send];
+        for (o, &i) in self.out.iter_mut().zip(send) {
+            *o = s_min[i as usize];
+        }
+        comm.exchange(
+            &self.links[..self.bond_links],
+            1,
+            &self.out[..send.len()],
+            &mut self.inn[..self.n_bond],
+        );
+        s_min[n_owned..n_owned + self.n_bond].copy_from_slice(&self.inn[..self.n_bond]);
+    }
+
+    /// For each rank, this rank's nodes within `radius` [m] (current positions) of the
+    /// box around that rank's nodes, less those it holds as bond ghosts already: the
+    /// contact ghosts to send it.
+    pub fn contact_selection(&self, nodes: &Nodes, radius: f64, comm: &dyn Comm) -> Vec<Vec<u32>> {
+        let (ranks, me, n) = (comm.size(), comm.rank(), nodes.n_owned);
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for y in &nodes.state[..n] {
+            for k in 0..3 {
+                lo[k] = lo[k].min(y[k]);
+                hi[k] = hi[k].max(y[k]);
+            }
+        }
+        let mut mine = Vec::with_capacity(48);
+        for v in lo.iter().chain(&hi) {
+            mine.extend_from_slice(&v.to_le_bytes());
+        }
+        let boxes = comm.all_to_all(vec![mine; ranks]);
+        let mut lists = vec![Vec::new(); ranks];
+        for (peer, b) in boxes.iter().enumerate() {
+            if peer == me {
+                continue;
+            }
+            let v: Vec<f64> = b
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                .collect();
+            let sent = self
+                .links[..self.bond_links]
+                .iter()
+                .find(|l| l.peer == peer)
+                .map_or(&[][..], |l| &self.send[l.send.clone()]);
+            lists[peer] = (0..n as u32)
+                .filter(|&i| {
+                    let y = nodes.state[i as usize];
+                    (0..3).all(|k| y[k] >= v[k] - radius && y[k] <= v[3 + k] + radius)
+                        && sent.binary_search(&i).is_err()
+                })
+                .collect();
+        }
+        lists
+    }
+
+    /// Replaces the contact ghosts: sends each rank the nodes `lists[rank]` (of this
+    /// rank's, ascending) and appends what the others send here, by rank.
+    pub fn install_contact_ghosts(&mut self, nodes: &mut Nodes, lists: &[Vec<u32>], comm: &dyn Comm) {
+        nodes.truncate(nodes.n_owned + self.n_bond);
+        self.links.truncate(self.bond_links);
+        self.send.truncate(self.bond_send);
+        let out = lists
+            .iter()
+            .map(|l| {
+                let mut b = Vec::with_capacity(8 * GhostData::WORDS * l.len());
+                l.iter().for_each(|&i| nodes.ghost_data(i as usize).pack(&mut b));
+                b
+            })
+            .collect();
+        let got = comm.all_to_all(out);
+        let mut first = self.n_bond;
+        for (peer, (l, bytes)) in lists.iter().zip(&got).enumerate() {
+            let start = self.send.len();
+            self.send.extend_from_slice(l);
+            let before = nodes.len();
+            GhostData::unpack(bytes).for_each(|g| nodes.push_ghost(&g));
+            let count = nodes.len() - before;
+            if !l.is_empty() || count > 0 {
+                self.links.push(Link {
+                    peer,
+                    send: start..self.send.len(),
+                    recv: first..first + count,
+                });
+            }
+            first += count;
+        }
+        self.size_buffers();
+    }
+
+    /// The contact ghosts this rank sends, by rank (what [`Halo::install_contact_ghosts`]
+    /// was given), to write into a checkpoint.
+    pub fn contact_lists(&self, ranks: usize) -> Vec<Vec<u32>> {
+        let mut lists = vec![Vec::new(); ranks];
+        for l in &self.links[self.bond_links..] {
+            lists[l.peer] = self.send[l.send.clone()].to_vec();
+        }
+        lists
+    }
+}
