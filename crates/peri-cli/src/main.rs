@@ -5,14 +5,18 @@
 //! `--resume`); `peri plugins` lists plugins and draws their curves; `peri new` starts a
 //! deck or a plugin; `peri completions SHELL` prints a completion script.
 //!
+//! Built with the `mpi` feature, `mpirun -np N peri run DECK` runs the deck over N ranks.
+//!
 //! Exit codes: 0 success; 1 interrupted (a checkpoint was written) or anything else;
 //! 2 a bad deck or arguments; 3 a plugin error; 4 an I/O error.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use clap::{CommandFactory, Parser, Subcommand};
 use peri_cli::runner;
+use peri_core::comm::{Comm, Solo};
 use peri_deck::Override;
 
 #[derive(Parser)]
@@ -215,6 +219,53 @@ fn new(command: NewCommand) -> ExitCode {
     }
 }
 
+/// The ranks an MPI launcher (mpirun, srun) started this process among, from the
+/// environment it sets: more than 1 means the job is distributed.
+fn launched_ranks() -> usize {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "MPI_LOCALNRANKS"]
+        .iter()
+        .filter_map(|v| std::env::var(v).ok()?.parse().ok())
+        .max()
+        .unwrap_or(1)
+}
+
+/// The job this process is part of: MPI's world with the `mpi` feature, else one
+/// process (refusing to run as one of several copies, which would overwrite each
+/// other's outputs).
+fn job() -> Result<Arc<dyn Comm>, String> {
+    #[cfg(feature = "mpi")]
+    {
+        let mpi = peri_cli::mpi_comm::Mpi::init()?;
+        let launched = launched_ranks();
+        if mpi.size() == 1 && launched > 1 {
+            return Err(format!(
+                "started as one of {launched} processes, but MPI sees a job of one: the launcher (mpirun) belongs to another MPI library than the one peri was built with; use that library's mpirun"
+            ));
+        }
+        if mpi.size() > 1 {
+            // A panic on one rank must not leave the others waiting: end the job.
+            let default = std::panic::take_hook();
+            std::panic::set_hook(Box::new(move |info| {
+                default(info);
+                peri_cli::mpi_comm::abort_job();
+            }));
+        }
+        Ok(Arc::new(mpi))
+    }
+    #[cfg(not(feature = "mpi"))]
+    {
+        let ranks = launched_ranks();
+        if ranks > 1 {
+            return Err(format!(
+                "this peri was built without MPI, but was started as one of {ranks} MPI processes: \
+                 each would run the whole deck and overwrite the others' outputs; \
+                 build it with `cargo build --release -p peri-cli --features mpi`, or run it without mpirun"
+            ));
+        }
+        Ok(Arc::new(Solo))
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let (deck, set) = match cli.command {
@@ -230,6 +281,18 @@ fn main() -> ExitCode {
         Command::New { command } => return new(command),
     };
     let (deck, set) = (&deck, &set);
+    let comm = if matches!(cli.command, Command::Run { .. }) {
+        match job() {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    } else {
+        Arc::new(Solo)
+    };
+    let root = comm.rank() == 0;
     let ov = match overrides(set) {
         Ok(o) => o,
         Err(e) => {
@@ -240,7 +303,9 @@ fn main() -> ExitCode {
     let checked = match peri_deck::load(deck, &ov) {
         Ok(c) => c,
         Err(e) => {
-            eprint!("{}", e.render());
+            if root {
+                eprint!("{}", e.render());
+            }
             return ExitCode::from(2);
         }
     };
@@ -261,7 +326,7 @@ fn main() -> ExitCode {
         } => {
             // Ctrl-C and SIGTERM ask the run to stop cleanly (a last frame, a checkpoint).
             let _ = ctrlc::set_handler(runner::request_stop);
-            runner::run(
+            runner::run_on(
                 &checked,
                 deck,
                 &runner::RunOptions {
@@ -273,29 +338,38 @@ fn main() -> ExitCode {
                     checkpoint_every,
                     resume: resume.clone(),
                 },
+                comm.clone(),
             )
+        }
+    };
+    // Every rank has the same result: rank 0 says it.
+    let say = |text: &str, prefix: &str| {
+        if root {
+            eprintln!("{prefix}{text}");
         }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(runner::Failure::Deck(text)) => {
-            eprint!("{text}");
+            if root {
+                eprint!("{text}");
+            }
             ExitCode::from(2)
         }
         Err(runner::Failure::Io(text)) => {
-            eprintln!("error: {text}");
+            say(&text, "error: ");
             ExitCode::from(4)
         }
         Err(runner::Failure::Plugin(text)) => {
-            eprintln!("error: {text}");
+            say(&text, "error: ");
             ExitCode::from(3)
         }
         Err(runner::Failure::Usage(text)) => {
-            eprintln!("error: {text}");
+            say(&text, "error: ");
             ExitCode::from(2)
         }
         Err(runner::Failure::Interrupted(text)) => {
-            eprintln!("{text}");
+            say(&text, "");
             ExitCode::from(1)
         }
     }

@@ -1,9 +1,17 @@
 //! `peri check` and `peri run` on a checked deck.
+//!
+//! A distributed run ([`run_on`] with an MPI [`Comm`]) runs the same loop on every rank:
+//! each writes its piece of every frame and its own checkpoint, rank 0 the collections,
+//! histories, impacts and summary and everything printed. Whatever decides the control
+//! flow (an output due, a stop request, an error) is made the same on every rank first,
+//! so no rank waits for another that has left.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
+use peri_core::comm::{self, Comm, Solo};
 use peri_core::{Simulation, Timestep};
 use peri_deck::{CheckedDeck, Every, Output, RunLength};
 use peri_vtk::history::{self, History};
@@ -25,8 +33,60 @@ pub enum Failure {
     Interrupted(String),
 }
 
-fn build(deck: &CheckedDeck, path: &Path, threads: usize) -> Result<Simulation, Failure> {
-    Simulation::new(&deck.scenario, threads).map_err(|e| {
+impl Failure {
+    /// The kind as a letter and the text, to send to the other ranks.
+    fn encode(&self) -> String {
+        let (k, t) = match self {
+            Failure::Deck(t) => ('d', t),
+            Failure::Io(t) => ('i', t),
+            Failure::Plugin(t) => ('p', t),
+            Failure::Usage(t) => ('u', t),
+            Failure::Interrupted(t) => ('s', t),
+        };
+        format!("{k}{t}")
+    }
+
+    /// What [`Failure::encode`] wrote on `rank` (named when there are several ranks).
+    fn decode(rank: usize, ranks: usize, s: &str) -> Failure {
+        let mut c = s.chars();
+        let kind = c.next().unwrap_or('i');
+        let text = c.as_str().to_owned();
+        // A deck is the same on every rank: its diagnostics need no rank.
+        let named = if ranks > 1 && kind != 'd' {
+            format!("rank {rank}: {text}")
+        } else {
+            text
+        };
+        match kind {
+            'd' => Failure::Deck(named),
+            'p' => Failure::Plugin(named),
+            'u' => Failure::Usage(named),
+            's' => Failure::Interrupted(named),
+            _ => Failure::Io(named),
+        }
+    }
+}
+
+/// Makes `r` the same on every rank: the lowest failing rank's failure, or `Ok`.
+fn agree<T>(comm: &dyn Comm, r: Result<T, Failure>) -> Result<T, Failure> {
+    let (ok, mine) = match r {
+        Ok(v) => (Some(v), None),
+        Err(f) => (None, Some(f.encode())),
+    };
+    match (comm::first_error(comm, mine), ok) {
+        (None, Some(v)) => Ok(v),
+        (Some((rank, s)), _) => Err(Failure::decode(rank, comm.size(), &s)),
+        (None, None) => Err(Failure::Io("an unexplained error".into())),
+    }
+}
+
+fn build(
+    deck: &CheckedDeck,
+    path: &Path,
+    threads: usize,
+    comm: Arc<dyn Comm>,
+) -> Result<Simulation, Failure> {
+    Simulation::new_distributed(&deck.scenario, threads, comm).map_err(|e| {
         let source = std::fs::read_to_string(path).unwrap_or_default();
         Failure::Deck(peri_deck::core_error(&e, deck).render(&path.display().to_string(), &source))
     })
@@ -42,7 +102,7 @@ pub fn steps(len: RunLength, dt: f64) -> u64 {
 
 /// Builds the model and prints what it is: bodies, nodes, bonds, memory, time step.
 pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
-    let sim = build(deck, path, 0)?;
+    let sim = build(deck, path, 0, Arc::new(Solo))?;
     let sc = &deck.scenario;
     println!("{}: ok", path.display());
     for (b, body) in sc.bodies.iter().enumerate() {
@@ -144,7 +204,10 @@ impl Schedule {
 /// The open outputs of a run.
 struct Outputs {
     series: Vec<(Schedule, peri_vtk::Series, Vec<Field>)>,
-    histories: Vec<(Schedule, History)>,
+    /// Every rank keeps the schedules (the observables are collective); rank 0 writes.
+    histories: Vec<(Schedule, Option<History>)>,
+    /// Whether this rank writes the collections, histories, impacts and summaries.
+    root: bool,
     impacts: Vec<PathBuf>,
     summaries: Vec<PathBuf>,
     /// Plane size [m] and model centre for drawing rigid bodies.
@@ -168,13 +231,16 @@ impl Outputs {
         resume: Option<&CheckpointHeader>,
     ) -> Result<Self, Failure> {
         let sc = &deck.scenario;
+        let (rank, ranks) = (sim.comm().rank(), sim.comm().size());
+        let root = rank == 0;
         let impactor_names: Vec<String> = sc.impactors.iter().map(|i| i.name.clone()).collect();
         let indenter_names: Vec<String> = sc.indenters.iter().map(|i| i.name.clone()).collect();
         let mut out = Outputs {
             series: Vec::new(),
             histories: Vec::new(),
+            root,
             impacts: Vec::new(),
-            summaries: summary.map(Path::to_owned).into_iter().collect(),
+            summaries: summary.map(Path::to_owned).into_iter().filter(|_| root).collect(),
             view: view(sim),
             impactor_names,
             written_impacts: 0,
@@ -200,25 +266,30 @@ impl Outputs {
                     let entries = resume
                         .and_then(|r| r.series.get(out.series.len()).cloned())
                         .unwrap_or_default();
-                    let s =
-                        peri_vtk::Series::resume(to, &name, compression, entries).map_err(io)?;
+                    let s = peri_vtk::Series::piece(to, &name, compression, entries, rank, ranks)
+                        .map_err(io)?;
                     out.series.push((Schedule::new(*every), s, fields));
                 }
                 Output::History { every, to } => {
-                    let h = match resume {
-                        Some(r) => {
+                    let h = match (root, resume) {
+                        (false, _) => None,
+                        (true, Some(r)) => Some(
                             History::resume(to, &out.impactor_names, &indenter_names, r.step)
-                        }
-                        None => History::create(to, &out.impactor_names, &indenter_names),
-                    }
-                    .map_err(io)?;
+                                .map_err(io)?,
+                        ),
+                        (true, None) => Some(
+                            History::create(to, &out.impactor_names, &indenter_names)
+                                .map_err(io)?,
+                        ),
+                    };
                     out.histories.push((Schedule::new(*every), h));
                 }
-                Output::Impacts { to } => {
+                Output::Impacts { to } if root => {
                     peri_vtk::prepare_dir(parent(to)).map_err(io)?;
                     out.impacts.push(to.clone());
                 }
-                Output::Summary { to } => out.summaries.push(to.clone()),
+                Output::Summary { to } if root => out.summaries.push(to.clone()),
+                Output::Impacts { .. } | Output::Summary { .. } => {}
             }
         }
         for s in &out.summaries {
@@ -262,7 +333,7 @@ impl Outputs {
             }
             let surfaces = rigid.get_or_insert_with(|| {
                 let bodies = sim.rigid_bodies();
-                (!bodies.is_empty())
+                (self.root && !bodies.is_empty())
                     .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1))
             });
             s.submit(Frame::capture(sim, fields), surfaces.clone())
@@ -285,7 +356,9 @@ impl Outputs {
         for (sched, h) in &mut self.histories {
             if sched.due(step, t, dt) {
                 let o = *observed.get_or_insert_with(|| sim.observables());
-                h.record(sim, &o).map_err(io)?;
+                if let Some(h) = h {
+                    h.record(sim, &o).map_err(io)?;
+                }
             }
         }
         let records = sim.impact_records();
@@ -325,7 +398,7 @@ impl Outputs {
             pvds.push(s.pvd_path());
             s.finish().map_err(io)?;
         }
-        for (_, h) in self.histories {
+        for (_, h) in self.histories.into_iter().filter_map(|(_, h)| h.map(|h| ((), h))) {
             let samples = h.samples.clone();
             let path = h.finish().map_err(io)?;
             peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
@@ -364,6 +437,9 @@ fn view(sim: &Simulation) -> (f64, [f64; 3]) {
             hi[k] = hi[k].max(x[k]);
         }
     }
+    let mut ends = [hi[0], hi[1], hi[2], -lo[0], -lo[1], -lo[2]];
+    sim.comm().max_f64(&mut ends);
+    let (lo, hi) = ([-ends[3], -ends[4], -ends[5]], [ends[0], ends[1], ends[2]]);
     let diag = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
     (
         2.0 * diag.max(1e-9),
@@ -434,6 +510,9 @@ struct CheckpointHeader {
     peri_version: String,
     /// FNV-1a of the checked model (deck with its overrides, outputs included).
     deck_fingerprint: String,
+    /// Ranks of the run that wrote it, and which of them this file is.
+    ranks: usize,
+    rank: usize,
     step: u64,
     /// Next due time of each time-scheduled output, in deck order.
     next_times: Vec<f64>,
@@ -463,6 +542,8 @@ fn write_checkpoint(
     let header = CheckpointHeader {
         peri_version: env!("CARGO_PKG_VERSION").to_owned(),
         deck_fingerprint: fingerprint(deck),
+        ranks: sim.comm().size(),
+        rank: sim.comm().rank(),
         step: sim.step_count(),
         next_times: out.next_times(),
         series: out
@@ -483,18 +564,49 @@ fn write_checkpoint(
     peri_vtk::write_atomic(path, &bytes).map_err(io)
 }
 
-/// Reads a checkpoint for `deck`: refuses one of another deck or peri version.
+/// The checkpoint file of rank `rank` of `ranks` for the checkpoint `path`: `path` itself
+/// on one process, `PATH.rRofP` in a distributed run.
+pub fn rank_path(path: &Path, rank: usize, ranks: usize) -> PathBuf {
+    if ranks == 1 {
+        return path.to_owned();
+    }
+    let mut name = path.as_os_str().to_owned();
+    name.push(format!(".r{rank}of{ranks}"));
+    PathBuf::from(name)
+}
+
+/// Reads rank `rank`'s checkpoint of `ranks` (see [`rank_path`]) for `deck`: refuses one of
+/// another deck, peri version or rank count.
 fn read_checkpoint(
-    path: &Path,
+    base: &Path,
     deck: &CheckedDeck,
+    rank: usize,
+    ranks: usize,
 ) -> Result<(CheckpointHeader, Vec<u8>), Failure> {
+    let path = &rank_path(base, rank, ranks);
     let bad = |why: String| {
         Failure::Usage(format!(
             "--resume {}: {why}; nothing was overwritten",
             path.display()
         ))
     };
-    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read it ({e})")))?;
+    let bytes = std::fs::read(path).map_err(|e| {
+        let hint = if ranks > 1 && base.exists() {
+            format!(
+                "; {} is a checkpoint of a run on one process: resume it without mpirun",
+                base.display()
+            )
+        } else if ranks > 1 {
+            format!(
+                "; a run on {ranks} ranks writes {} to {}",
+                rank_path(base, 0, ranks).display(),
+                rank_path(base, ranks - 1, ranks).display()
+            )
+        } else {
+            String::new()
+        };
+        bad(format!("cannot read it ({e}){hint}"))
+    })?;
     let mut parts = bytes.splitn(3, |&b| b == b'\n');
     let (magic, header, state) = (parts.next(), parts.next(), parts.next());
     if magic != Some(CHECKPOINT_MAGIC.as_bytes()) {
@@ -510,6 +622,12 @@ fn read_checkpoint(
             env!("CARGO_PKG_VERSION")
         )));
     }
+    if header.ranks != ranks || header.rank != rank {
+        return Err(bad(format!(
+            "written by rank {} of a run on {} ranks, this is rank {rank} of {ranks}: resume on {} ranks (mpirun -np {})",
+            header.rank, header.ranks, header.ranks, header.ranks
+        )));
+    }
     if header.deck_fingerprint != fingerprint(deck) {
         return Err(bad(
             "written for another deck (or other --set values): resume with the deck and settings that wrote it".into(),
@@ -519,18 +637,23 @@ fn read_checkpoint(
 }
 
 /// Progress on stderr: a bar on a terminal, a line every tenth of the run otherwise.
+///
+/// In a distributed run there is no bar: the lines come at fixed steps, since counting
+/// broken bonds is collective, and only rank 0 prints them.
 struct Progress {
     bar: Option<indicatif::ProgressBar>,
     total: u64,
     next_line: u64,
     last_detail: Instant,
     quiet: bool,
+    print: bool,
 }
 
 impl Progress {
-    fn new(total: u64, start: u64, quiet: bool) -> Self {
+    fn new(total: u64, start: u64, quiet: bool, comm: &dyn Comm) -> Self {
         use std::io::IsTerminal;
-        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let alone = comm.size() == 1;
+        let bar = (!quiet && alone && std::io::stderr().is_terminal()).then(|| {
             let b = indicatif::ProgressBar::new(total);
             b.set_style(
                 indicatif::ProgressStyle::with_template(
@@ -547,6 +670,7 @@ impl Progress {
             next_line: start + total.div_ceil(10),
             last_detail: Instant::now(),
             quiet,
+            print: comm.rank() == 0,
         }
     }
 
@@ -572,13 +696,16 @@ impl Progress {
         } else if step >= self.next_line || step >= self.total {
             self.next_line = step + self.total.div_ceil(10);
             let remaining = (self.total - step.min(self.total)) as f64 / rate.max(1e-9);
-            eprintln!(
-                "  step {step}/{}  {}  {:.0} steps/s  ETA {:.0} s",
-                self.total,
-                line(sim.observables().broken_bond_ends),
-                rate,
-                remaining
-            );
+            let broken = sim.observables().broken_bond_ends;
+            if self.print {
+                eprintln!(
+                    "  step {step}/{}  {}  {:.0} steps/s  ETA {:.0} s",
+                    self.total,
+                    line(broken),
+                    rate,
+                    remaining
+                );
+            }
         }
     }
 
@@ -591,46 +718,77 @@ impl Progress {
 
 /// Runs the deck, writing its outputs.
 pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Failure> {
-    let quiet = opt.quiet;
+    run_on(deck, path, opt, Arc::new(Solo))
+}
+
+/// Runs the deck as this rank's part of a job over `comm` (collective: every rank calls
+/// it with the same deck and options). Every rank returns the same result.
+pub fn run_on(
+    deck: &CheckedDeck,
+    path: &Path,
+    opt: &RunOptions,
+    comm: Arc<dyn Comm>,
+) -> Result<(), Failure> {
+    let c = &*comm;
+    let (rank, ranks) = (c.rank(), c.size());
+    // Everything printed comes from rank 0.
+    let quiet = opt.quiet || rank != 0;
     let clock = Instant::now();
-    let resume = match &opt.resume {
-        Some(c) => Some(read_checkpoint(c, deck)?),
-        None => None,
-    };
-    let mut sim = build(deck, path, opt.threads)?;
-    for w in sim.warnings() {
-        eprintln!("warning: {w}");
+    let resume = agree(
+        c,
+        opt.resume
+            .as_ref()
+            .map(|p| read_checkpoint(p, deck, rank, ranks))
+            .transpose(),
+    )?;
+    // The same deck gives the same errors on every rank.
+    let mut sim = build(deck, path, opt.threads, comm.clone())?;
+    if !quiet {
+        for w in sim.warnings() {
+            eprintln!("warning: {w}");
+        }
     }
     if let Some((_, state)) = &resume {
-        sim.restore_state(state)
-            .map_err(|e| Failure::Usage(format!("--resume: {e}; nothing was overwritten")))?;
+        let restored = sim
+            .restore_state(state)
+            .map_err(|e| Failure::Usage(format!("--resume: {e}; nothing was overwritten")));
+        agree(c, restored)?;
     }
     let outputs = match &opt.out_dir {
         Some(d) => relocate(&deck.outputs, d),
         None => deck.outputs.clone(),
     };
-    let mut out = Outputs::open(
+    let opened = Outputs::open(
         deck,
         &outputs,
         &sim,
         opt.summary.as_deref(),
         resume.as_ref().map(|r| &r.0),
-    )?;
+    );
+    let mut out = agree(c, opened)?;
     let total = steps(deck.run, sim.dt());
     let setup_s = clock.elapsed().as_secs_f64();
-    let checkpoint = opt
-        .checkpoint
-        .clone()
-        .unwrap_or_else(|| default_checkpoint(path, opt));
+    let checkpoint = rank_path(
+        &opt.checkpoint
+            .clone()
+            .unwrap_or_else(|| default_checkpoint(path, opt)),
+        rank,
+        ranks,
+    );
     if !quiet {
         println!(
-            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads (set up in {:.2} s){}",
+            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{} (set up in {:.2} s){}",
             path.display(),
-            sim.nodes().n_owned,
-            sim.bonds().len(),
+            sim.global_nodes(),
+            sim.global_bond_ends(),
             sim.dt(),
             total,
             sim.threads(),
+            if ranks > 1 {
+                format!(" on each of {ranks} ranks")
+            } else {
+                String::new()
+            },
             setup_s,
             if resume.is_some() {
                 format!(", resuming at step {}", sim.step_count())
@@ -647,39 +805,50 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
         bond_ends_per_s: 0.0,
     };
     let start_step = sim.step_count();
-    let mut progress = Progress::new(total, start_step, quiet);
+    let mut progress = Progress::new(total, start_step, opt.quiet, c);
     // A resumed run has written what was due at its first step already.
     let mut skip_due = resume.is_some();
     loop {
-        let wrote_frame = !skip_due && out.write_due(&sim)?;
+        let wrote_frame = if skip_due {
+            false
+        } else {
+            agree(c, out.write_due(&sim))?
+        };
         skip_due = false;
         let step = sim.step_count();
         if sim.stopped_after_impacts() {
             // The last impact is over: a last frame unless one was just written.
             if !wrote_frame {
-                out.write_frame_now(&sim)?;
+                agree(c, out.write_frame_now(&sim))?;
             }
             break;
         }
         if let Some(every) = opt.checkpoint_every {
             if step > start_step && step % every == 0 && step < total {
-                write_checkpoint(&checkpoint, deck, &sim, &out)?;
+                agree(c, write_checkpoint(&checkpoint, deck, &sim, &out))?;
             }
         }
         if step >= total {
             break;
         }
-        if STOP.load(Ordering::SeqCst) {
+        if comm::any(c, STOP.load(Ordering::SeqCst)) {
             progress.done();
-            out.write_frame_now(&sim)?;
-            write_checkpoint(&checkpoint, deck, &sim, &out)?;
+            agree(c, out.write_frame_now(&sim))?;
+            agree(c, write_checkpoint(&checkpoint, deck, &sim, &out))?;
             let _ = out.finish(&sim, path, stopped_timing());
+            let resume_with = if ranks > 1 {
+                opt.checkpoint
+                    .clone()
+                    .unwrap_or_else(|| default_checkpoint(path, opt))
+            } else {
+                checkpoint.clone()
+            };
             return Err(Failure::Interrupted(format!(
                 "interrupted at step {step} (t = {:.4e} s); checkpoint written to {}: continue with `peri run {} --resume {}`",
                 sim.time(),
                 checkpoint.display(),
                 path.display(),
-                checkpoint.display()
+                resume_with.display()
             )));
         }
         // Step up to the next output (or checkpoint) in one call to keep the pool busy,
@@ -711,13 +880,17 @@ pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), Fail
     let timing = Timing {
         setup_s,
         wall_s,
-        bond_ends_per_s: sim.bonds().len() as f64 * (sim.step_count() - start_step) as f64
+        bond_ends_per_s: sim.global_bond_ends() as f64 * (sim.step_count() - start_step) as f64
             / wall_s.max(1e-9),
     };
     let rate = timing.bond_ends_per_s;
-    let pvds = out.finish(&sim, path, timing)?;
-    if !quiet {
+    let pvds = agree(c, out.finish(&sim, path, timing))?;
+    if !opt.quiet {
+        // Collective: every rank sums, rank 0 prints.
         let o = sim.observables();
+        if quiet {
+            return Ok(());
+        }
         println!(
             "done: {} steps in {:.1} s ({:.3e} bond ends/s)",
             sim.step_count() - start_step,

@@ -102,26 +102,35 @@ pub fn sum_u64(comm: &dyn Comm, x: u64) -> u64 {
     v[0] as u64
 }
 
-/// Makes a result collective: `Ok` on every rank when every rank has `Ok`, otherwise the
-/// error of the lowest failing rank (named when there are several ranks) on every rank.
-pub fn agree<T>(comm: &dyn Comm, r: std::result::Result<T, String>) -> std::result::Result<T, String> {
-    if !any(comm, r.is_err()) {
-        return r;
+/// The error of the lowest rank that has one, with that rank, on every rank; `None` on
+/// every rank when no rank has one.
+pub fn first_error(comm: &dyn Comm, mine: Option<String>) -> Option<(usize, String)> {
+    if !any(comm, mine.is_some()) {
+        return None;
     }
-    let mine = match &r {
-        Err(e) => e.clone().into_bytes(),
-        Ok(_) => Vec::new(),
-    };
-    let all = comm.all_to_all(vec![mine; comm.size()]);
-    let (rank, why) = all
+    if comm.size() == 1 {
+        return mine.map(|e| (0, e));
+    }
+    let bytes = mine.map(String::into_bytes).unwrap_or_default();
+    let all = comm.all_to_all(vec![bytes; comm.size()]);
+    let found = all
         .iter()
         .enumerate()
         .find(|(_, m)| !m.is_empty())
-        .map(|(k, m)| (k, String::from_utf8_lossy(m).into_owned()))
-        .unwrap_or((0, "an error on another rank".into()));
-    Err(if comm.size() > 1 {
-        format!("rank {rank}: {why}")
-    } else {
-        why
-    })
+        .map(|(k, m)| (k, String::from_utf8_lossy(m).into_owned()));
+    Some(found.unwrap_or((0, "an unexplained error".into())))
+}
+
+/// Makes a result collective: `Ok` on every rank when every rank has `Ok`, otherwise the
+/// error of the lowest failing rank (named when there are several ranks) on every rank.
+pub fn agree<T>(comm: &dyn Comm, r: std::result::Result<T, String>) -> std::result::Result<T, String> {
+    let (ok, mine) = match r {
+        Ok(v) => (Some(v), None),
+        Err(e) => (None, Some(e)),
+    };
+    match first_error(comm, mine) {
+        None => Ok(ok.expect("this rank had no error")),
+        Some((rank, why)) if comm.size() > 1 => Err(format!("rank {rank}: {why}")),
+        Some((_, why)) => Err(why),
+    }
 }

@@ -72,7 +72,7 @@ pub enum Every {
 }
 
 /// Fields a VTK frame can hold.
-pub const VTK_FIELDS: [&str; 8] = [
+pub const VTK_FIELDS: [&str; 9] = [
     "displacement",
     "velocity",
     "damage",
@@ -81,6 +81,7 @@ pub const VTK_FIELDS: [&str; 8] = [
     "broken_bonds",
     "stress",
     "von_mises",
+    "node_id",
 ];
 
 /// Compressors a VTK output can use.

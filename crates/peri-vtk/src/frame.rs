@@ -2,7 +2,8 @@
 //! and written later (see [`crate::series`]).
 //!
 //! Points are the current positions [m] in Float64; point fields are Float32 (ParaView
-//! needs no more, and it halves the files) or UInt32 for ids and counts:
+//! needs no more, and it halves the files), UInt32 for indices and counts, UInt64 for node
+//! numbers:
 //!
 //! | field | meaning |
 //! | --- | --- |
@@ -13,6 +14,10 @@
 //! | `broken_bonds` | broken bond ends at the node |
 //! | `stress` | bond-based stress σ = ½ Σ f ⊗ ξ V [Pa], 3 × 3 (seed eq. 6 for a homogeneous deformation; see `Simulation::stress`) |
 //! | `von_mises` | √(3/2 s:s) of the symmetric part of `stress`, s its deviator [Pa] |
+//! | `node_id` | the node's global number: the same for any rank count, to select or match nodes |
+//!
+//! A distributed run writes one piece per rank ([`Frame::capture`] takes the rank's own
+//! nodes, in ascending `node_id`) and a `.pvtu` that gathers them ([`write_pvtu`]).
 
 use std::path::Path;
 
@@ -45,11 +50,13 @@ pub enum Field {
     Stress,
     /// Von Mises equivalent of the stress [Pa].
     VonMises,
+    /// Global node number.
+    NodeId,
 }
 
 impl Field {
     /// Every field, in the order frames hold them.
-    pub const ALL: [Field; 8] = [
+    pub const ALL: [Field; 9] = [
         Field::Displacement,
         Field::Velocity,
         Field::Damage,
@@ -58,6 +65,7 @@ impl Field {
         Field::BrokenBonds,
         Field::Stress,
         Field::VonMises,
+        Field::NodeId,
     ];
 
     /// The array name in the file (and in decks).
@@ -71,6 +79,7 @@ impl Field {
             Field::BrokenBonds => "broken_bonds",
             Field::Stress => "stress",
             Field::VonMises => "von_mises",
+            Field::NodeId => "node_id",
         }
     }
 
@@ -99,6 +108,8 @@ pub enum Values {
     F32(Vec<f32>, u32),
     /// UInt32, one per point.
     U32(Vec<u32>),
+    /// UInt64, one per point.
+    U64(Vec<u64>),
 }
 
 impl Values {
@@ -106,6 +117,7 @@ impl Values {
         match self {
             Values::F32(v, _) => 4 * v.len(),
             Values::U32(v) => 4 * v.len(),
+            Values::U64(v) => 8 * v.len(),
         }
     }
 }
@@ -173,6 +185,7 @@ impl Frame {
                         Values::U32(nodes.material[..n].iter().map(|&m| m as u32).collect())
                     }
                     Field::Body => Values::U32(nodes.body[..n].iter().map(|&b| b as u32).collect()),
+                    Field::NodeId => Values::U64(nodes.global_id[..n].to_vec()),
                     Field::BrokenBonds => Values::U32(
                         (0..n)
                             .into_par_iter()
@@ -209,6 +222,18 @@ impl Frame {
             + n * (8 + 8 + 1)
     }
 
+    /// Each field's name, VTK type and components, as a `.pvtu` declares them.
+    pub fn arrays(&self) -> Vec<(&'static str, &'static str, u32)> {
+        self.fields
+            .iter()
+            .map(|(f, v)| match v {
+                Values::F32(_, k) => (f.name(), "Float32", *k),
+                Values::U32(_) => (f.name(), "UInt32", 1),
+                Values::U64(_) => (f.name(), "UInt64", 1),
+            })
+            .collect()
+    }
+
     /// The frame as a vtkio model: one vertex cell per point.
     pub fn into_vtk(self) -> Vtk {
         let n = self.len();
@@ -222,6 +247,7 @@ impl Frame {
                     Values::F32(v, 9) => Attribute::tensors(name).with_data(v),
                     Values::F32(v, k) => Attribute::scalars(name, k).with_data(v),
                     Values::U32(v) => Attribute::scalars(name, 1).with_data(v),
+                    Values::U64(v) => Attribute::scalars(name, 1).with_data(v),
                 }
             })
             .collect();
@@ -283,5 +309,31 @@ pub fn write_vtk(path: &Path, vtk: Vtk, compression: Compression) -> Result<(), 
             message: "the XML serialiser produced nothing".into(),
         });
     }
+    write_atomic(path, text.as_bytes())
+}
+
+/// Writes a `.pvtu` at `path` that gathers the `pieces` (file names beside it, one per
+/// rank) into one dataset with point fields `arrays` (name, VTK type, components; see
+/// [`Frame::arrays`]).
+pub fn write_pvtu(
+    path: &Path,
+    pieces: &[String],
+    arrays: &[(&str, &str, u32)],
+) -> Result<(), OutputError> {
+    let mut text = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <PUnstructuredGrid GhostLevel=\"0\">\n    <PPointData>\n",
+    );
+    for (name, ty, k) in arrays {
+        text.push_str(&format!(
+            "      <PDataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{k}\"/>\n"
+        ));
+    }
+    text.push_str(
+        "    </PPointData>\n    <PPoints>\n      <PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n    </PPoints>\n",
+    );
+    for p in pieces {
+        text.push_str(&format!("    <Piece Source=\"{p}\"/>\n"));
+    }
+    text.push_str("  </PUnstructuredGrid>\n</VTKFile>\n");
     write_atomic(path, text.as_bytes())
 }

@@ -110,7 +110,8 @@ pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
         dir
     };
     fs::create_dir_all(dir).map_err(io_err(dir))?;
-    let probe = dir.join(".peri-write-test");
+    // One probe per process: the ranks of a distributed run prepare the same directory.
+    let probe = dir.join(format!(".peri-write-test-{}", std::process::id()));
     fs::write(&probe, b"").map_err(io_err(dir))?;
     fs::remove_file(&probe).map_err(io_err(dir))
 }

@@ -85,6 +85,29 @@ pub fn read_csv(path: &Path) -> Result<Table, String> {
     })
 }
 
+/// Reads a distributed run's frame: the pieces a `.pvtu` at `path` lists, one after the
+/// other (rank by rank, so in ascending `node_id` within each).
+pub fn read_pvtu(path: &Path) -> Result<FrameData, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut all = FrameData::default();
+    let mut pieces = 0;
+    for part in text.split("<Piece Source=\"").skip(1) {
+        let file = part.split('"').next().unwrap_or_default();
+        let f = read_frame(&dir.join(file))?;
+        all.points.extend(f.points);
+        for (name, (k, v)) in f.fields {
+            all.fields.entry(name).or_insert((k, Vec::new())).1.extend(v);
+        }
+        pieces += 1;
+    }
+    if pieces == 0 {
+        return Err(format!("{} lists no pieces", path.display()));
+    }
+    Ok(all)
+}
+
 /// Reads the node frame at `path` (not a rigid-surface file: those have cells, not nodes).
 pub fn read_frame(path: &Path) -> Result<FrameData, String> {
     let vtk = Vtk::import(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;

@@ -7,6 +7,12 @@
 //! Files: `NAME_000000.vtu …` (nodes), `NAME_rigid_000000.vtu …` (rigid bodies, when
 //! there are any) and `NAME.pvd`, rewritten atomically after each frame is complete, so
 //! the collection only ever lists finished frames.
+//!
+//! In a distributed run every rank has a series of its own piece, `NAME_000000_p3.vtu`
+//! for rank 3, and rank 0 also writes `NAME_000000.pvtu`, which gathers the pieces, the
+//! rigid bodies and the `.pvd`, which lists the `.pvtu` files: ParaView opens the run as
+//! one dataset. (Rank 0 lists a frame once its own piece is written; the other ranks'
+//! pieces of it may still be on their way.)
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
@@ -14,7 +20,7 @@ use std::thread::JoinHandle;
 
 use vtkio::model::Vtk;
 
-use crate::frame::{write_vtk, Compression, Frame};
+use crate::frame::{write_pvtu, write_vtk, Compression, Frame};
 use crate::{prepare_dir, write_atomic, OutputError};
 
 /// One frame to write, with the collection as it will be once the frame is on disk.
@@ -37,6 +43,8 @@ pub struct Series {
     writer: Option<JoinHandle<Result<(), OutputError>>>,
     submitted: usize,
     entries: Vec<Entry>,
+    /// This rank and the ranks of the run (0 of 1 on one process).
+    piece: (usize, usize),
 }
 
 impl Series {
@@ -54,12 +62,26 @@ impl Series {
         compression: Compression,
         entries: Vec<Entry>,
     ) -> Result<Self, OutputError> {
+        Self::piece(dir, name, compression, entries, 0, 1)
+    }
+
+    /// As [`Series::resume`], for rank `rank` of a run over `ranks` ranks, which writes
+    /// its own piece of every frame (and rank 0 the `.pvtu`, rigid bodies and `.pvd`).
+    pub fn piece(
+        dir: &Path,
+        name: &str,
+        compression: Compression,
+        entries: Vec<Entry>,
+        rank: usize,
+        ranks: usize,
+    ) -> Result<Self, OutputError> {
         prepare_dir(dir)?;
         let (tx, rx) = sync_channel::<Job>(1);
         let (d, n) = (dir.to_owned(), name.to_owned());
+        let piece = (rank, ranks.max(1));
         let writer = std::thread::Builder::new()
             .name(format!("peri-vtk {name}"))
-            .spawn(move || write_loop(&d, &n, compression, rx))
+            .spawn(move || write_loop(&d, &n, compression, piece, rx))
             .map_err(crate::io_err(dir))?;
         Ok(Self {
             dir: dir.to_owned(),
@@ -68,6 +90,7 @@ impl Series {
             writer: Some(writer),
             submitted: entries.iter().filter(|e| e.1 == 0).count(),
             entries,
+            piece,
         })
     }
 
@@ -77,7 +100,7 @@ impl Series {
     pub fn submit(&mut self, nodes: Frame, rigid: Option<Vtk>) -> Result<(), OutputError> {
         let (time, index) = (nodes.time, self.submitted);
         let mut entries = self.entries.clone();
-        entries.push((time, 0, frame_file(&self.name, index, false)));
+        entries.push((time, 0, dataset_file(&self.name, index, self.piece.1)));
         if rigid.is_some() {
             entries.push((time, 1, frame_file(&self.name, index, true)));
         }
@@ -154,15 +177,42 @@ fn frame_file(name: &str, index: usize, rigid: bool) -> String {
     }
 }
 
+/// The file the collection lists for frame `index`'s nodes.
+fn dataset_file(name: &str, index: usize, ranks: usize) -> String {
+    if ranks > 1 {
+        format!("{name}_{index:06}.pvtu")
+    } else {
+        frame_file(name, index, false)
+    }
+}
+
+/// Rank `rank`'s piece of frame `index`.
+fn piece_file(name: &str, index: usize, rank: usize) -> String {
+    format!("{name}_{index:06}_p{rank}.vtu")
+}
+
 fn write_loop(
     dir: &Path,
     name: &str,
     compression: Compression,
+    (rank, ranks): (usize, usize),
     jobs: Receiver<Job>,
 ) -> Result<(), OutputError> {
     for job in jobs {
-        let file = frame_file(name, job.index, false);
-        write_vtk(&dir.join(&file), job.nodes.into_vtk(), compression)?;
+        if ranks > 1 {
+            let arrays = job.nodes.arrays();
+            let file = piece_file(name, job.index, rank);
+            write_vtk(&dir.join(&file), job.nodes.into_vtk(), compression)?;
+            if rank != 0 {
+                continue;
+            }
+            let pieces: Vec<String> = (0..ranks).map(|r| piece_file(name, job.index, r)).collect();
+            let pvtu = dataset_file(name, job.index, ranks);
+            write_pvtu(&dir.join(pvtu), &pieces, &arrays)?;
+        } else {
+            let file = frame_file(name, job.index, false);
+            write_vtk(&dir.join(&file), job.nodes.into_vtk(), compression)?;
+        }
         if let Some(rigid) = job.rigid {
             let file = frame_file(name, job.index, true);
             write_vtk(&dir.join(&file), rigid, compression)?;

@@ -100,8 +100,10 @@ pub struct Summary {
     pub timestep_s: f64,
     /// Simulated time [s].
     pub simulated_time_s: f64,
-    /// Worker threads.
+    /// Worker threads (on each rank).
     pub threads: usize,
+    /// MPI ranks (1 on one process).
+    pub ranks: usize,
     /// Largest damage of any node.
     pub max_damage: f64,
     /// Mean damage.
@@ -117,19 +119,21 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// The summary of `sim` now; `names` are the impactors' names by index.
+    /// The summary of `sim` now; `names` are the impactors' names by index. Collective
+    /// in a distributed run (it sums over the ranks).
     pub fn new(sim: &Simulation, deck: &str, names: &[String], timing: Timing) -> Self {
         let o = sim.observables();
         let total = o.kinetic_energy + o.strain_energy + o.rigid_kinetic_energy + o.contact_energy;
         Self {
             deck: deck.to_owned(),
             peri_version: env!("CARGO_PKG_VERSION").to_owned(),
-            nodes: sim.nodes().n_owned,
-            bond_ends: sim.bonds().len(),
+            nodes: sim.global_nodes() as usize,
+            bond_ends: sim.global_bond_ends() as usize,
             steps: sim.step_count(),
             timestep_s: sim.dt(),
             simulated_time_s: sim.time(),
             threads: sim.threads(),
+            ranks: sim.comm().size(),
             max_damage: o.max_damage,
             mean_damage: o.mean_damage,
             broken_bond_ends: o.broken_bond_ends,
