@@ -222,11 +222,16 @@ fn new(command: NewCommand) -> ExitCode {
 /// The ranks an MPI launcher (mpirun, srun) started this process among, from the
 /// environment it sets: more than 1 means the job is distributed.
 fn launched_ranks() -> usize {
-    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "MPI_LOCALNRANKS"]
-        .iter()
-        .filter_map(|v| std::env::var(v).ok()?.parse().ok())
-        .max()
-        .unwrap_or(1)
+    [
+        "OMPI_COMM_WORLD_SIZE",
+        "PMI_SIZE",
+        "PMIX_SIZE",
+        "MPI_LOCALNRANKS",
+    ]
+    .iter()
+    .filter_map(|v| std::env::var(v).ok()?.parse().ok())
+    .max()
+    .unwrap_or(1)
 }
 
 /// The job this process is part of: MPI's world with the `mpi` feature, else one

@@ -100,7 +100,8 @@ impl Comm for Mpi {
         let size = self.size();
         let send_counts: Vec<Count> = out.iter().map(|m| count(m.len())).collect();
         let mut recv_counts = vec![0 as Count; size];
-        self.world.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+        self.world
+            .all_to_all_into(&send_counts[..], &mut recv_counts[..]);
         let displs = |c: &[Count]| -> Vec<Count> {
             c.iter()
                 .scan(0, |acc, &x| {

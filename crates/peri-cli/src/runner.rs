@@ -240,7 +240,11 @@ impl Outputs {
             histories: Vec::new(),
             root,
             impacts: Vec::new(),
-            summaries: summary.map(Path::to_owned).into_iter().filter(|_| root).collect(),
+            summaries: summary
+                .map(Path::to_owned)
+                .into_iter()
+                .filter(|_| root)
+                .collect(),
             view: view(sim),
             impactor_names,
             written_impacts: 0,
@@ -398,7 +402,11 @@ impl Outputs {
             pvds.push(s.pvd_path());
             s.finish().map_err(io)?;
         }
-        for (_, h) in self.histories.into_iter().filter_map(|(_, h)| h.map(|h| ((), h))) {
+        for (_, h) in self
+            .histories
+            .into_iter()
+            .filter_map(|(_, h)| h.map(|h| ((), h)))
+        {
             let samples = h.samples.clone();
             let path = h.finish().map_err(io)?;
             peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
@@ -575,6 +583,15 @@ pub fn rank_path(path: &Path, rank: usize, ranks: usize) -> PathBuf {
     PathBuf::from(name)
 }
 
+/// The rank count of a distributed run's checkpoint files beside `base`, if there are any.
+fn written_by_ranks(base: &Path) -> Option<usize> {
+    let name = base.file_name()?.to_string_lossy().into_owned() + ".r0of";
+    std::fs::read_dir(parent(base))
+        .ok()?
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .find_map(|f| f.strip_prefix(&name)?.parse().ok())
+}
+
 /// Reads rank `rank`'s checkpoint of `ranks` (see [`rank_path`]) for `deck`: refuses one of
 /// another deck, peri version or rank count.
 fn read_checkpoint(
@@ -591,19 +608,21 @@ fn read_checkpoint(
         ))
     };
     let bytes = std::fs::read(path).map_err(|e| {
-        let hint = if ranks > 1 && base.exists() {
-            format!(
+        let hint = match written_by_ranks(base) {
+            Some(n) if n != ranks => format!(
+                "; a run on {n} ranks wrote {}…: resume it on {n} ranks (mpirun -np {n})",
+                rank_path(base, 0, n).display()
+            ),
+            _ if ranks > 1 && base.exists() => format!(
                 "; {} is a checkpoint of a run on one process: resume it without mpirun",
                 base.display()
-            )
-        } else if ranks > 1 {
-            format!(
+            ),
+            _ if ranks > 1 => format!(
                 "; a run on {ranks} ranks writes {} to {}",
                 rank_path(base, 0, ranks).display(),
                 rank_path(base, ranks - 1, ranks).display()
-            )
-        } else {
-            String::new()
+            ),
+            _ => String::new(),
         };
         bad(format!("cannot read it ({e}){hint}"))
     })?;

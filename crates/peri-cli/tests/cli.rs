@@ -266,3 +266,22 @@ fn new_decks_run_and_completions_print() {
     assert!(text(&out.stdout).contains("--resume") && text(&out.stdout).contains("Example"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_peri_without_mpi_refuses_to_run_as_one_of_several_mpi_processes() {
+    // What mpirun (Open MPI) and srun (PMI) tell each process they start.
+    for var in ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"] {
+        let out = peri()
+            .env(var, "2")
+            .args(["run", "--quiet"])
+            .arg(deck())
+            .output()
+            .unwrap();
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("built without MPI") && err.contains("--features mpi"),
+            "{err}"
+        );
+    }
+}

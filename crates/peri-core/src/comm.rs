@@ -123,7 +123,10 @@ pub fn first_error(comm: &dyn Comm, mine: Option<String>) -> Option<(usize, Stri
 
 /// Makes a result collective: `Ok` on every rank when every rank has `Ok`, otherwise the
 /// error of the lowest failing rank (named when there are several ranks) on every rank.
-pub fn agree<T>(comm: &dyn Comm, r: std::result::Result<T, String>) -> std::result::Result<T, String> {
+pub fn agree<T>(
+    comm: &dyn Comm,
+    r: std::result::Result<T, String>,
+) -> std::result::Result<T, String> {
     let (ok, mine) = match r {
         Ok(v) => (Some(v), None),
         Err(e) => (None, Some(e)),

@@ -62,7 +62,9 @@ pub(crate) fn restrict(
         &decomposition::bond_ends(bonds, n),
         ranks,
     )?;
-    let owned: Vec<u32> = (0..n as u32).filter(|&i| part[i as usize] == me as u32).collect();
+    let owned: Vec<u32> = (0..n as u32)
+        .filter(|&i| part[i as usize] == me as u32)
+        .collect();
     let mut ghosts = decomposition::ghosts(nodes, bonds, &part, me as u32);
     ghosts.sort_by_key(|&g| (part[g as usize], g));
     let mut local = vec![u32::MAX; n];
@@ -199,8 +201,7 @@ impl Halo {
                 .chunks_exact(8)
                 .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
                 .collect();
-            let sent = self
-                .links[..self.bond_links]
+            let sent = self.links[..self.bond_links]
                 .iter()
                 .find(|l| l.peer == peer)
                 .map_or(&[][..], |l| &self.send[l.send.clone()]);
@@ -217,7 +218,12 @@ impl Halo {
 
     /// Replaces the contact ghosts: sends each rank the nodes `lists[rank]` (of this
     /// rank's, ascending) and appends what the others send here, by rank.
-    pub fn install_contact_ghosts(&mut self, nodes: &mut Nodes, lists: &[Vec<u32>], comm: &dyn Comm) {
+    pub fn install_contact_ghosts(
+        &mut self,
+        nodes: &mut Nodes,
+        lists: &[Vec<u32>],
+        comm: &dyn Comm,
+    ) {
         nodes.truncate(nodes.n_owned + self.n_bond);
         self.links.truncate(self.bond_links);
         self.send.truncate(self.bond_send);
@@ -225,7 +231,8 @@ impl Halo {
             .iter()
             .map(|l| {
                 let mut b = Vec::with_capacity(8 * GhostData::WORDS * l.len());
-                l.iter().for_each(|&i| nodes.ghost_data(i as usize).pack(&mut b));
+                l.iter()
+                    .for_each(|&i| nodes.ghost_data(i as usize).pack(&mut b));
                 b
             })
             .collect();

@@ -1138,15 +1138,15 @@ impl Simulation {
         });
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
         let n = self.nodes.n_owned;
-        self.halo
-            .stretches(&mut self.nodes.s_min, n, &*self.comm);
+        self.halo.stretches(&mut self.nodes.s_min, n, &*self.comm);
         self.nodes.update_ghost_stretch();
         let max_s_min = self
             .chunk_max
             .iter()
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
-        self.kernel.set_bounds(comm::max_f64(&*self.comm, max_s_min));
+        self.kernel
+            .set_bounds(comm::max_f64(&*self.comm, max_s_min));
         self.sum_reactions();
         if self.general {
             self.take_failure();
@@ -1255,7 +1255,10 @@ impl Simulation {
 
     /// Sums `f(chunk, place in chunk, node)` over the owned nodes of every rank exactly,
     /// so the result depends on neither the thread count nor the ranks (collective).
-    fn reduce<const K: usize>(&self, f: impl Fn(usize, usize, usize) -> [f64; K] + Sync) -> [f64; K] {
+    fn reduce<const K: usize>(
+        &self,
+        f: impl Fn(usize, usize, usize) -> [f64; K] + Sync,
+    ) -> [f64; K] {
         let sums: Vec<[ExactSum; K]> = self.pool.install(|| {
             self.chunks
                 .par_iter()

@@ -98,7 +98,11 @@ pub fn read_pvtu(path: &Path) -> Result<FrameData, String> {
         let f = read_frame(&dir.join(file))?;
         all.points.extend(f.points);
         for (name, (k, v)) in f.fields {
-            all.fields.entry(name).or_insert((k, Vec::new())).1.extend(v);
+            all.fields
+                .entry(name)
+                .or_insert((k, Vec::new()))
+                .1
+                .extend(v);
         }
         pieces += 1;
     }

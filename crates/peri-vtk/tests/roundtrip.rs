@@ -118,6 +118,7 @@ fn frames_read_back_with_the_values_written_for_every_compression() {
         let (damage, velocity) = (array(p, "damage"), array(p, "velocity"));
         let (broken, stress) = (array(p, "broken_bonds"), array(p, "stress"));
         let (vm, body) = (array(p, "von_mises"), array(p, "body"));
+        let ids = array(p, "node_id");
         for i in 0..n {
             for k in 0..3 {
                 assert_eq!(points[3 * i + k], sim.nodes().state[i][k]);
@@ -134,6 +135,7 @@ fn frames_read_back_with_the_values_written_for_every_compression() {
             }
             assert_eq!(vm[i], peri_vtk::frame::von_mises(&s) as f32 as f64);
             assert_eq!(body[i], 0.0);
+            assert_eq!(ids[i], sim.nodes().global_id[i] as f64);
         }
         // Our own reader gives the same, with reference positions back from y − u.
         let read = peri_vtk::read::read_frame(&dir.join("frame_000001.vtu")).unwrap();
@@ -192,7 +194,7 @@ for f in sorted(glob.glob(sys.argv[1] + "/*.vtu")):
     pd = g.GetPointData()
     names = sorted(pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays()))
     assert names == sorted(["displacement", "velocity", "damage", "material", "body",
-                            "broken_bonds", "stress", "von_mises"]), names
+                            "broken_bonds", "stress", "von_mises", "node_id"]), names
     d = vtk_to_numpy(pd.GetArray("damage"))
     assert 0.0 <= d.min() and d.max() <= 1.0 and d.max() > 0.0, (d.min(), d.max())
     assert vtk_to_numpy(pd.GetArray("stress")).shape == (n, 9)

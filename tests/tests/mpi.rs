@@ -1,0 +1,380 @@
+//! Distributed runs under a real `mpirun`: `peri` built with `--features mpi` (into a
+//! target directory of its own), run on 2 and 3 ranks, against the same deck run by one
+//! process through the CLI's runner. The summaries, impact tables, histories and frames
+//! must be the same bits; a `.pvtu` must open in VTK's own reader; bad rank counts and
+//! checkpoints of another rank count must be refused with a message, never hang.
+//!
+//! Where Open MPI is missing the tests are skipped with a note, unless
+//! `PERI_REQUIRE_MPI=1` (as CI sets) makes that a failure.
+
+mod support;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use peri_cli::runner::{self, RunOptions};
+use peri_vtk::read::{read_frame, read_pvtu, FrameData};
+use serde_json::Value;
+use support::{build, cargo, workspace};
+
+/// `peri` built with MPI, or `None` (with a note) where MPI is missing and not required.
+fn mpi_peri() -> Option<&'static Path> {
+    static BIN: OnceLock<Option<PathBuf>> = OnceLock::new();
+    BIN.get_or_init(|| {
+        let required = std::env::var("PERI_REQUIRE_MPI").is_ok_and(|v| v == "1");
+        let have = Command::new("mpirun").arg("--version").output().is_ok()
+            && Path::new("/usr/include/x86_64-linux-gnu/openmpi").exists()
+            || Command::new("mpicc").arg("-showme").output().is_ok();
+        if !have {
+            assert!(
+                !required,
+                "PERI_REQUIRE_MPI=1 but Open MPI is missing: apt-get install libopenmpi-dev openmpi-bin libclang-dev"
+            );
+            eprintln!("Open MPI not installed: MPI tests skipped");
+            return None;
+        }
+        let target = workspace().join("target/mpi-tests");
+        build(
+            cargo()
+                .current_dir(workspace())
+                .env("CARGO_TARGET_DIR", &target)
+                .args(["build", "--release", "-q", "-p", "peri-cli", "--features", "mpi"]),
+        );
+        Some(target.join("release/peri"))
+    })
+    .as_deref()
+}
+
+/// `mpirun -np RANKS PERI ARGS…`, one thread a rank, killed after 5 minutes (a hang
+/// fails the test rather than the CI job).
+fn mpirun(peri: &Path, ranks: usize, args: &[&str]) -> Output {
+    Command::new("timeout")
+        .args([
+            "300",
+            "mpirun",
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "-np",
+        ])
+        .arg(ranks.to_string())
+        .arg(peri)
+        .args(args)
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .output()
+        .expect("mpirun starts")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("peri-mpi-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `deck` (with `sets`) on one process through the runner, into `out`.
+fn run_alone(deck: &Path, sets: &[&str], out: &Path) {
+    let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+    let checked = peri_deck::load(deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
+    let opt = RunOptions {
+        threads: 2,
+        quiet: true,
+        out_dir: Some(out.to_owned()),
+        ..Default::default()
+    };
+    runner::run(&checked, deck, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+}
+
+/// Runs `deck` on `ranks` ranks into `out`; panics with the output unless it succeeds.
+fn run_ranks(peri: &Path, ranks: usize, deck: &Path, sets: &[&str], extra: &[&str]) -> Output {
+    let mut args = vec!["run", deck.to_str().unwrap(), "--threads", "1"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    args.extend(extra);
+    let o = mpirun(peri, ranks, &args);
+    assert!(
+        o.status.success(),
+        "mpirun -np {ranks} failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// The summary without what may differ: wall-clock timing, ranks, threads.
+fn physics(summary: &Path) -> Value {
+    let text = std::fs::read_to_string(summary).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    let o = v.as_object_mut().unwrap();
+    for k in ["timing", "ranks", "threads"] {
+        o.remove(k);
+    }
+    v
+}
+
+/// A frame's nodes by global number: position bits and every field's value bits.
+fn by_id(f: &FrameData) -> BTreeMap<u64, Vec<u64>> {
+    let ids = f.scalar("node_id").expect("frames carry node_id");
+    (0..ids.len())
+        .map(|i| {
+            let mut bits: Vec<u64> = f.points[i].iter().map(|x| x.to_bits()).collect();
+            for (k, v) in f.fields.values() {
+                bits.extend(v[k * i..k * (i + 1)].iter().map(|x| x.to_bits()));
+            }
+            (ids[i] as u64, bits)
+        })
+        .collect()
+}
+
+fn three_impacts() -> PathBuf {
+    workspace().join("tests/decks/run/three-impacts.peri")
+}
+
+#[test]
+fn two_and_three_ranks_give_the_bits_of_one_process() {
+    let Some(peri) = mpi_peri() else { return };
+    let deck = three_impacts();
+    let alone = scratch("alone");
+    run_alone(&deck, &[], &alone);
+    let one = alone.join("out");
+    let s1 = physics(&one.join("summary.json"));
+    assert_eq!(s1["impacts"].as_array().unwrap().len(), 3);
+    assert!(
+        s1["broken_bond_ends"].as_u64().unwrap() > 100,
+        "the block must fracture"
+    );
+    for ranks in [2, 3] {
+        let dir = scratch(&format!("ranks{ranks}"));
+        run_ranks(peri, ranks, &deck, &[], &["--out", dir.to_str().unwrap()]);
+        let many = dir.join("out");
+        let s = physics(&many.join("summary.json"));
+        assert_eq!(s, s1, "{ranks} ranks: the summary must be one process's");
+        let raw: Value =
+            serde_json::from_str(&std::fs::read_to_string(many.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(raw["ranks"], ranks);
+        for table in ["impacts.csv", "history.csv"] {
+            assert_eq!(
+                std::fs::read_to_string(one.join(table)).unwrap(),
+                std::fs::read_to_string(many.join(table)).unwrap(),
+                "{ranks} ranks: {table} differs"
+            );
+        }
+        // Frames 0..6 (every 500 of 3000 steps): the pieces together are the serial
+        // frame, node for node, bit for bit.
+        for k in 0..=6 {
+            let serial = read_frame(&one.join(format!("frames/frames_{k:06}.vtu"))).unwrap();
+            let pvtu = many.join(format!("frames/frames_{k:06}.pvtu"));
+            let pieces = read_pvtu(&pvtu).unwrap();
+            assert_eq!(pieces.points.len(), serial.points.len());
+            assert!(
+                by_id(&pieces) == by_id(&serial),
+                "{ranks} ranks: frame {k} differs from one process's"
+            );
+        }
+        let pvd = std::fs::read_to_string(many.join("frames/frames.pvd")).unwrap();
+        assert_eq!(pvd.matches(".pvtu").count(), 7);
+        assert_eq!(pvd.matches("_rigid_").count(), 7);
+        check_pvtu_with_vtk(&many.join("frames/frames_000006.pvtu"), ranks);
+    }
+}
+
+/// Opens a `.pvtu` with VTK's own parallel reader (python3-vtk9) and checks that it is
+/// one dataset of every node, each once, with damage in [0, 1]. Skipped where VTK for
+/// Python is missing, unless `PERI_REQUIRE_VTK_PYTHON=1`.
+fn check_pvtu_with_vtk(pvtu: &Path, ranks: usize) {
+    let script = r#"
+import sys, vtk
+from vtk.util.numpy_support import vtk_to_numpy
+r = vtk.vtkXMLPUnstructuredGridReader()
+r.SetFileName(sys.argv[1])
+r.Update()
+assert r.GetNumberOfPieces() == int(sys.argv[2]), r.GetNumberOfPieces()
+g = r.GetOutput()
+n = g.GetNumberOfPoints()
+ids = vtk_to_numpy(g.GetPointData().GetArray("node_id"))
+assert len(ids) == n and len(set(ids.tolist())) == n and ids.min() == 0 and ids.max() == n - 1
+d = vtk_to_numpy(g.GetPointData().GetArray("damage"))
+assert 0.0 <= d.min() and d.max() <= 1.0 and d.max() > 0.0
+assert g.GetNumberOfCells() == n
+print("pvtu ok", n)
+"#;
+    let out = Command::new("/usr/bin/python3")
+        .args(["-c", script, pvtu.to_str().unwrap(), &ranks.to_string()])
+        .output();
+    let required = std::env::var("PERI_REQUIRE_VTK_PYTHON").is_ok_and(|v| v == "1");
+    match out {
+        Ok(o) if o.status.success() => {
+            assert!(String::from_utf8_lossy(&o.stdout).contains("pvtu ok"))
+        }
+        Ok(o) if !required && String::from_utf8_lossy(&o.stderr).contains("No module named") => {
+            eprintln!("VTK for Python not installed: .pvtu reader check skipped")
+        }
+        Ok(o) => panic!(
+            "VTK's reader refused {}:\n{}",
+            pvtu.display(),
+            String::from_utf8_lossy(&o.stderr)
+        ),
+        Err(e) if !required => eprintln!("no /usr/bin/python3 ({e}): reader check skipped"),
+        Err(e) => panic!("cannot run /usr/bin/python3: {e}"),
+    }
+}
+
+#[test]
+fn a_crack_runs_across_rank_boundaries_as_on_one_process() {
+    let Some(peri) = mpi_peri() else { return };
+    let deck = workspace().join("decks/precracked-plate.peri");
+    let sets = ["dx=2mm"];
+    let alone = scratch("plate-alone");
+    run_alone(&deck, &sets, &alone);
+    // Three ranks: bisection by bond ends cuts the 100 mm plate near x = 33 mm, through
+    // the pre-crack (0..50 mm), and near x = 67 mm, where the running crack must cross.
+    let dir = scratch("plate-ranks");
+    run_ranks(peri, 3, &deck, &sets, &["--out", dir.to_str().unwrap()]);
+    let (one, many) = (alone.join("out/plate"), dir.join("out/plate"));
+    assert_eq!(
+        physics(&one.join("summary.json")),
+        physics(&many.join("summary.json"))
+    );
+    assert_eq!(
+        std::fs::read_to_string(one.join("history.csv")).unwrap(),
+        std::fs::read_to_string(many.join("history.csv")).unwrap()
+    );
+    // The last frame: the pre-crack's faces lie in rank 0 (its bonds were never made, so
+    // they show no damage); the running crack is broken material in ranks 1 and 2.
+    let last = std::fs::read_dir(&many)
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|f| f.ends_with(".pvtu"))
+        .max()
+        .unwrap();
+    let stem = last.trim_end_matches(".pvtu");
+    let mut cut = Vec::new();
+    for r in 0..3 {
+        let piece = read_frame(&many.join(format!("{stem}_p{r}.vtu"))).unwrap();
+        let damage = piece.scalar("damage").unwrap();
+        let xs: Vec<f64> = piece.points.iter().map(|p| p[0]).collect();
+        let on_crack = (0..xs.len())
+            .filter(|&i| damage[i] > 0.5 && (piece.points[i][1] - 0.020).abs() < 0.005)
+            .count();
+        assert!(
+            r == 0 || on_crack > 0,
+            "rank {r} holds no part of the crack"
+        );
+        cut.push((
+            xs.iter().cloned().fold(f64::INFINITY, f64::min),
+            xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        ));
+    }
+    // The ranks are slabs along x, the first ending inside the pre-crack.
+    assert!(
+        cut[0].1 > 0.02 && cut[0].1 < 0.045,
+        "rank 0 spans {:?}",
+        cut[0]
+    );
+}
+
+#[test]
+fn a_checkpoint_resumes_on_its_rank_count_and_is_refused_on_another() {
+    let Some(peri) = mpi_peri() else { return };
+    let deck = three_impacts();
+    let d = deck.to_str().unwrap();
+    let full = scratch("ckpt-full");
+    run_ranks(peri, 2, &deck, &[], &["--out", full.to_str().unwrap()]);
+    let part = scratch("ckpt-part");
+    let ck = part.join("run.checkpoint");
+    let cks = ck.to_str().unwrap();
+    let out = part.to_str().unwrap();
+    run_ranks(
+        peri,
+        2,
+        &deck,
+        &[],
+        &[
+            "--out",
+            out,
+            "--checkpoint-every",
+            "1300",
+            "--checkpoint",
+            cks,
+        ],
+    );
+    assert!(
+        part.join("run.checkpoint.r0of2").exists() && part.join("run.checkpoint.r1of2").exists()
+    );
+    assert!(!ck.exists());
+    // From step 2600 to the end, on the same two ranks: the same bits as without a stop.
+    run_ranks(peri, 2, &deck, &[], &["--out", out, "--resume", cks]);
+    assert_eq!(
+        physics(&full.join("out/summary.json")),
+        physics(&part.join("out/summary.json"))
+    );
+    assert_eq!(
+        std::fs::read_to_string(full.join("out/impacts.csv")).unwrap(),
+        std::fs::read_to_string(part.join("out/impacts.csv")).unwrap()
+    );
+    // On three ranks: refused, saying how it was written; nothing hangs.
+    let o = mpirun(
+        peri,
+        3,
+        &["run", d, "--out", out, "--resume", cks, "--threads", "1"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code().map(|c| c != 0 && c != 124),
+        Some(true),
+        "{err}"
+    );
+    assert!(err.contains("2 ranks"), "{err}");
+    assert_eq!(
+        err.matches("error:").count(),
+        1,
+        "one message, from rank 0: {err}"
+    );
+    // On one process: refused too.
+    let checked = peri_deck::load(&deck, &[]).unwrap();
+    let opt = RunOptions {
+        quiet: true,
+        out_dir: Some(part.clone()),
+        resume: Some(ck.clone()),
+        ..Default::default()
+    };
+    let e = runner::run(&checked, &deck, &opt).unwrap_err();
+    assert!(format!("{e:?}").contains("mpirun -np 2"), "{e:?}");
+}
+
+#[test]
+fn more_ranks_than_nodes_are_refused_with_one_message() {
+    let Some(peri) = mpi_peri() else { return };
+    let dir = scratch("bad");
+    let deck = dir.join("two-nodes.peri");
+    std::fs::write(
+        &deck,
+        "material m { density = 1000 kg/m^3  bulk_modulus = 1 GPa  critical_stretch = 0.01 }\n\
+         body b { material = m  lattice = cubic(spacing = 1 mm)  horizon = 1.5 mm\n\
+                  shape = box(min = (0, 0, 0), max = (2 mm, 1 mm, 1 mm)) }\n\
+         run { steps = 10 }\n",
+    )
+    .unwrap();
+    let d = deck.to_str().unwrap();
+    let o = mpirun(peri, 3, &["run", d, "--out", dir.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code().map(|c| c != 0 && c != 124),
+        Some(true),
+        "{err}"
+    );
+    assert!(
+        err.contains("cannot split the model over 3 MPI ranks") && err.contains("at most 2 ranks"),
+        "{err}"
+    );
+    assert_eq!(
+        err.matches("cannot split").count(),
+        1,
+        "one message, from rank 0: {err}"
+    );
+    // Two ranks for two nodes is fine.
+    run_ranks(peri, 2, &deck, &[], &["--out", dir.to_str().unwrap()]);
+}
