@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use peri_cli::runner::{self, RunOptions};
 use peri_vtk::read::{read_frame, read_pvtu, FrameData};
 use serde_json::Value;
-use support::{build, cargo, workspace};
+use support::{broken_plugins, build, cargo, workspace};
 
 /// `peri` built with MPI, or `None` (with a note) where MPI is missing and not required.
 fn mpi_peri() -> Option<&'static Path> {
@@ -377,4 +377,59 @@ fn more_ranks_than_nodes_are_refused_with_one_message() {
     );
     // Two ranks for two nodes is fine.
     run_ranks(peri, 2, &deck, &[], &["--out", dir.to_str().unwrap()]);
+}
+
+#[test]
+fn a_plugin_failing_on_one_rank_stops_every_rank_with_its_reason() {
+    let Some(peri) = mpi_peri() else { return };
+    // A bar struck near its far end: the plugin (which panics past a stretch of 1e-4)
+    // first fails in rank 1's half, and rank 0 must stop with it and say why.
+    let lib = broken_plugins().join(peri_plugin::host::file_name("panicky"));
+    let dir = scratch("panicky");
+    let deck = dir.join("bar.peri");
+    std::fs::write(
+        &deck,
+        format!(
+            "material m {{ model = plugin(\"{}\")  density = 2200 kg/m^3  bulk_modulus = 14.9 GPa }}\n\
+             body bar {{ material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm\n\
+                         shape = box(min = (0, 0, 0), max = (40 mm, 8 mm, 8 mm)) }}\n\
+             impactor ball {{ shape = sphere(radius = 2 mm)  mass = 1 g  position = (36 mm, 4 mm, 9.6 mm)\n\
+                              velocity = (0, 0, -20 m/s) }}\n\
+             run {{ duration = 30 us }}\n\
+             output {{ history {{ every = 5 steps  to = \"out/history.csv\" }}  summary {{ to = \"out/summary.json\" }} }}\n",
+            lib.display()
+        ),
+    )
+    .unwrap();
+    let o = mpirun(
+        peri,
+        2,
+        &[
+            "run",
+            deck.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--threads",
+            "1",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "a plugin error, not a hang or an abort: {err}"
+    );
+    assert!(
+        err.contains("rank 1: ") && err.contains("too much for me"),
+        "{err}"
+    );
+    assert_eq!(
+        err.matches("error:").count(),
+        1,
+        "one message, from rank 0: {err}"
+    );
+    // What was written up to the failure is complete.
+    let history = std::fs::read_to_string(dir.join("out/history.csv")).unwrap();
+    assert!(history.lines().count() >= 2, "{history}");
+    assert!(dir.join("out/summary.json").exists());
 }

@@ -1,4 +1,5 @@
-//! What several end-to-end tests share: the workspace's plugins, really built.
+//! What several end-to-end tests share: the workspace's plugins and some broken ones,
+//! really built.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -50,4 +51,110 @@ pub fn with_built_plugins(text: &str) -> String {
         }
     }
     out
+}
+
+/// A cargo workspace in a temporary directory with one cdylib per broken plugin,
+/// built once; returns its release directory.
+pub fn broken_plugins() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let root = std::env::temp_dir().join(format!("peri-broken-plugins-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dep = workspace().join("crates/peri-plugin").display().to_string();
+        let crates: [(&str, &str); 5] = [
+            ("nosym", "pub fn nothing_here() {}\n"),
+            (
+                "abi2",
+                "#[no_mangle]\npub extern \"C\" fn peri_plugin_v2() -> usize { 0 }\n",
+            ),
+            (
+                "badver",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "badver";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, _: &mut Bonds<'_>) {}
+}
+#[no_mangle]
+pub extern "C" fn peri_plugin_v1() -> *const peri_plugin::abi::Descriptor {
+    static E: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let p = *E.get_or_init(|| {
+        let e = Box::leak(Box::new(peri_plugin::author::Exported::material::<M>()));
+        let d = e.descriptor() as *mut peri_plugin::abi::Descriptor;
+        // Claim another ABI version.
+        unsafe { (*d).abi_version = 99 };
+        d as usize
+    });
+    p as *const _
+}
+"#,
+            ),
+            (
+                "panicky",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "panicky";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "PMB that panics past a stretch of 1e-4";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() {
+            if b.stretch[k] > 1e-4 { panic!("stretch {} is too much for me", b.stretch[k]); }
+            b.force[k] = b.micromodulus * b.stretch[k];
+        }
+    }
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+            (
+                "refuses",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "refuses";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "";
+    const PARAMS: &'static [Param] = &[Param::optional("x", "1", 1.0, "")];
+    const STATE_SLOTS: usize = 0;
+    fn create(p: &[f64]) -> Result<Self, String> { Err(format!("x = {} will never do", p[0])) }
+    fn forces(&self, _: &mut Bonds<'_>) {}
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+        ];
+        let members: Vec<String> = crates.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+        std::fs::create_dir_all(&root).unwrap();
+        std::fs::write(
+            root.join("Cargo.toml"),
+            format!("[workspace]\nresolver = \"2\"\nmembers = [{}]\n", members.join(", ")),
+        )
+        .unwrap();
+        for (name, src) in crates {
+            let dir = root.join(name).join("src");
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(
+                root.join(name).join("Cargo.toml"),
+                format!(
+                    "[package]\nname = \"peri-{name}\"\nversion = \"0.1.0\"\nedition = \"2021\"\n[lib]\ncrate-type = [\"cdylib\"]\n[dependencies]\nperi-plugin = {{ path = \"{dep}\" }}\n"
+                ),
+            )
+            .unwrap();
+            std::fs::write(dir.join("lib.rs"), src).unwrap();
+        }
+        build(cargo().current_dir(&root).args(["build", "--release", "-q"]));
+        root.join("target/release")
+    })
 }
