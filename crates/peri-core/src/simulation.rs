@@ -2,7 +2,7 @@
 //!
 //! Work is shared out over a fixed list of node ranges ("chunks", balanced by bond count).
 //! Each parallel task writes only the slots of its own nodes and of their bonds, and every
-//! reduction adds the chunks' partial results in chunk order, so results are bitwise
+//! sum over nodes is exact (so independent of how it is split), so results are bitwise
 //! identical for any number of threads. After construction the step allocates nothing
 //! (a rebuild of the contact lists may grow them).
 //!
