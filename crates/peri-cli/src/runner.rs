@@ -816,6 +816,19 @@ pub fn run_on(
             }
         );
     }
+    if ranks > 1 && !opt.quiet {
+        // Collective: every rank adds its counts, rank 0 prints the spread.
+        let nd = sim.nodes();
+        let mine = [nd.n_owned, sim.bonds().len(), nd.len() - nd.n_owned].map(|x| x as f64);
+        let mut spread = [mine[0], mine[1], mine[2], -mine[0], -mine[1], -mine[2]];
+        c.max_f64(&mut spread);
+        if !quiet {
+            println!(
+                "  per rank: {}–{} nodes, {}–{} bond ends, {}–{} ghosts",
+                -spread[3], spread[0], -spread[4], spread[1], -spread[5], spread[2]
+            );
+        }
+    }
     let clock = Instant::now();
     // The timing of a run that stops early (its rate is not reported).
     let stopped_timing = || Timing {

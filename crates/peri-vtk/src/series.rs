@@ -11,12 +11,15 @@
 //! In a distributed run every rank has a series of its own piece, `NAME_000000_p3.vtu`
 //! for rank 3, and rank 0 also writes `NAME_000000.pvtu`, which gathers the pieces, the
 //! rigid bodies and the `.pvd`, which lists the `.pvtu` files: ParaView opens the run as
-//! one dataset. (Rank 0 lists a frame once its own piece is written; the other ranks'
-//! pieces of it may still be on their way.)
+//! one dataset. Rank 0 writes a frame's `.pvtu` and lists it once every piece is on disk
+//! (pieces are written atomically, so one that exists is complete); this assumes the
+//! ranks share the output directory, as ParaView needs anyway, and gives up waiting after
+//! [`PIECE_WAIT`].
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use vtkio::model::Vtk;
 
@@ -191,6 +194,18 @@ fn piece_file(name: &str, index: usize, rank: usize) -> String {
     format!("{name}_{index:06}_p{rank}.vtu")
 }
 
+/// How long rank 0 waits for the other ranks' pieces of a frame before it lists the frame
+/// anyway.
+pub const PIECE_WAIT: Duration = Duration::from_secs(300);
+
+/// Waits until every file of `files` in `dir` exists, or [`PIECE_WAIT`] has passed.
+fn wait_for(dir: &Path, files: &[String]) {
+    let t0 = Instant::now();
+    while !files.iter().all(|f| dir.join(f).exists()) && t0.elapsed() < PIECE_WAIT {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 fn write_loop(
     dir: &Path,
     name: &str,
@@ -207,6 +222,7 @@ fn write_loop(
                 continue;
             }
             let pieces: Vec<String> = (0..ranks).map(|r| piece_file(name, job.index, r)).collect();
+            wait_for(dir, &pieces);
             let pvtu = dataset_file(name, job.index, ranks);
             write_pvtu(&dir.join(pvtu), &pieces, &arrays)?;
         } else {
