@@ -277,6 +277,36 @@ fn a_crack_runs_across_rank_boundaries_as_on_one_process() {
 }
 
 #[test]
+fn periodic_images_across_ranks_give_the_bits_of_one_process() {
+    let Some(peri) = mpi_peri() else { return };
+    // The bar is periodic across its section: on three ranks (slabs along the bar) every
+    // rank holds images of its own nodes and of its neighbours' ghosts.
+    let deck = workspace().join("decks/wave-in-a-bar.peri");
+    let sets = ["dx=2mm"];
+    let alone = scratch("bar-alone");
+    let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+    let checked = peri_deck::load(&deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
+    let opt = RunOptions {
+        quiet: true,
+        out_dir: Some(alone.clone()),
+        summary: Some(alone.join("summary.json")),
+        ..Default::default()
+    };
+    runner::run(&checked, &deck, &opt).unwrap();
+    let dir = scratch("bar-ranks");
+    let summary = dir.join("summary.json");
+    let (d, s) = (dir.to_str().unwrap(), summary.to_str().unwrap());
+    run_ranks(peri, 3, &deck, &sets, &["--out", d, "--summary", s]);
+    let p1 = physics(&alone.join("summary.json"));
+    assert!(p1["energies"]["kinetic_J"].as_f64().unwrap() > 0.0);
+    assert_eq!(p1, physics(&summary));
+    assert_eq!(
+        std::fs::read_to_string(alone.join("out/bar/history.csv")).unwrap(),
+        std::fs::read_to_string(dir.join("out/bar/history.csv")).unwrap()
+    );
+}
+
+#[test]
 fn a_checkpoint_resumes_on_its_rank_count_and_is_refused_on_another() {
     let Some(peri) = mpi_peri() else { return };
     let deck = three_impacts();
@@ -377,6 +407,35 @@ fn more_ranks_than_nodes_are_refused_with_one_message() {
     );
     // Two ranks for two nodes is fine.
     run_ranks(peri, 2, &deck, &[], &["--out", dir.to_str().unwrap()]);
+    // Periodic images and contact together are not split (yet): said, not hung.
+    let bar = std::fs::read_to_string(workspace().join("decks/wave-in-a-bar.peri")).unwrap();
+    let with_contact = dir.join("bar-contact.peri");
+    std::fs::write(
+        &with_contact,
+        bar.replace(
+            "run    { duration = 40 us }",
+            "run { duration = 40 us  contact = true }",
+        ),
+    )
+    .unwrap();
+    let o = mpirun(
+        peri,
+        2,
+        &[
+            "run",
+            with_contact.to_str().unwrap(),
+            "--set",
+            "dx=2mm",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("periodic boundaries and node"),
+        "{err}"
+    );
 }
 
 #[test]

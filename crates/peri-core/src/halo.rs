@@ -1,9 +1,11 @@
 //! The halo of one rank in a distributed run (seed §4): which nodes it keeps, the ghost
 //! copies of other ranks' nodes it holds, and the exchange that keeps them current.
 //!
-//! - **Bond ghosts** are the nodes that the bonds of this rank's nodes reach on other
-//!   ranks ([`crate::decomposition::ghosts`]). They are fixed for the run and come first,
-//!   grouped by owner rank, ascending in global number within each.
+//! - **Periodic images** that this rank's bonds reach come right after its own nodes, each
+//!   a shifted copy of a node this rank holds (its own, or a bond ghost), as on one process.
+//! - **Bond ghosts** are the nodes that the bonds of this rank's nodes (and the sources of
+//!   its images) reach on other ranks. They are fixed for the run and come next, grouped by
+//!   owner rank, ascending in global number within each.
 //! - **Contact ghosts** are the other ranks' nodes within contact reach (plus the Verlet
 //!   skin) of this rank's nodes in the *current* configuration. They are chosen again at
 //!   every rebuild of the contact lists and come after the bond ghosts.
@@ -28,6 +30,8 @@ pub(crate) struct Halo {
     send: Vec<u32>,
     bond_links: usize,
     bond_send: usize,
+    /// Local number of the first exchanged ghost (after the owned nodes and the images).
+    first: usize,
     /// Bond ghosts.
     pub n_bond: usize,
     out: Vec<f64>,
@@ -35,20 +39,22 @@ pub(crate) struct Halo {
 }
 
 /// Splits the whole model `nodes`/`bonds` (built alike on every rank) over the ranks of
-/// `comm` and returns this rank's part: its nodes (ascending global number) followed by
-/// its bond ghosts, their families with local neighbour numbers, and the halo.
+/// `comm` and returns this rank's part: its nodes (ascending global number), the periodic
+/// images its bonds reach, its bond ghosts, their families with local neighbour numbers,
+/// and the halo. `contact` says whether node–node contact is on.
 pub(crate) fn restrict(
     nodes: &Nodes,
     bonds: &BondFamilies,
+    contact: bool,
     comm: &dyn Comm,
 ) -> Result<(Nodes, BondFamilies, Halo)> {
     let (ranks, me) = (comm.size(), comm.rank());
     let n = nodes.n_owned;
     let refuse = |why: String| CoreError::Ranks { ranks, why };
-    if nodes.len() > n {
+    if nodes.len() > n && contact {
         return Err(refuse(
-            "the model has periodic boundaries, which distributed runs do not support yet; \
-             run it on one process"
+            "the model has periodic boundaries and node–node contact, which distributed runs \
+             do not support together yet; run it on one process, or without contact"
                 .into(),
         ));
     }
@@ -65,13 +71,37 @@ pub(crate) fn restrict(
     let owned: Vec<u32> = (0..n as u32)
         .filter(|&i| part[i as usize] == me as u32)
         .collect();
-    let mut ghosts = decomposition::ghosts(nodes, bonds, &part, me as u32);
-    ghosts.sort_by_key(|&g| (part[g as usize], g));
-    let mut local = vec![u32::MAX; n];
+    // The images this rank's bonds reach (serial numbers from n on), and the other ranks'
+    // nodes its bonds or its images' sources reach. (On one process a node's serial number
+    // is its global number.)
+    let mut images = Vec::new();
+    let mut ghosts = Vec::new();
+    for &i in &owned {
+        for k in bonds.range(i as usize) {
+            let j = bonds.neighbour[k] as usize;
+            if j >= n {
+                images.push(j as u32);
+            } else if part[j] != me as u32 {
+                ghosts.push(j as u32);
+            }
+        }
+    }
+    images.sort_unstable();
+    images.dedup();
+    ghosts.extend(
+        images
+            .iter()
+            .map(|&j| nodes.ghost_source[j as usize - n])
+            .filter(|&s| part[s as usize] != me as u32),
+    );
+    ghosts.sort_unstable_by_key(|&g| (part[g as usize], g));
+    ghosts.dedup();
+    let mut local = vec![u32::MAX; nodes.len()];
     let ids: Vec<u32> = owned
         .iter()
+        .chain(&images)
+        .chain(&ghosts)
         .copied()
-        .chain(ghosts.iter().map(|&g| g as u32))
         .collect();
     for (k, &i) in ids.iter().enumerate() {
         local[i as usize] = k as u32;
@@ -81,6 +111,12 @@ pub(crate) fn restrict(
     for g in owned.len()..ids.len() {
         mine.family_weight[g] = 0.0;
         mine.velocity[g] = [0.0; 3];
+    }
+    for &j in &images {
+        let at = j as usize - n;
+        mine.ghost_source
+            .push(local[nodes.ghost_source[at] as usize]);
+        mine.ghost_shift.push(nodes.ghost_shift[at]);
     }
 
     let mut fam = BondFamilies {
@@ -101,10 +137,11 @@ pub(crate) fn restrict(
     // Ask each owner for the ghosts it owns; learn what the others want of this rank.
     let mut ask = vec![Vec::new(); ranks];
     for &g in &ghosts {
-        ask[part[g as usize] as usize].extend_from_slice(&g.to_le_bytes());
+        ask[part[g as usize] as usize].extend_from_slice(&(g as u64).to_le_bytes());
     }
     let asked = comm.all_to_all(ask);
     let mut halo = Halo {
+        first: owned.len() + images.len(),
         n_bond: ghosts.len(),
         ..Default::default()
     };
@@ -150,14 +187,13 @@ impl Halo {
             o.copy_from_slice(&nodes.state[i as usize][..3]);
         }
         comm.exchange(&self.links, 3, &self.out, &mut self.inn);
-        let n = nodes.n_owned;
         for (g, v) in self.inn.chunks_exact(3).enumerate() {
-            nodes.state[n + g][..3].copy_from_slice(v);
+            nodes.state[self.first + g][..3].copy_from_slice(v);
         }
     }
 
     /// Brings the bond ghosts' least stretches up to date from their owners.
-    pub fn stretches(&mut self, s_min: &mut [f64], n_owned: usize, comm: &dyn Comm) {
+    pub fn stretches(&mut self, s_min: &mut [f64], comm: &dyn Comm) {
         if self.bond_links == 0 {
             return;
         }
@@ -171,7 +207,7 @@ impl Halo {
             &self.out[..send.len()],
             &mut self.inn[..self.n_bond],
         );
-        s_min[n_owned..n_owned + self.n_bond].copy_from_slice(&self.inn[..self.n_bond]);
+        s_min[self.first..self.first + self.n_bond].copy_from_slice(&self.inn[..self.n_bond]);
     }
 
     /// For each rank, this rank's nodes within `radius` [m] (current positions) of the
@@ -224,7 +260,7 @@ impl Halo {
         lists: &[Vec<u32>],
         comm: &dyn Comm,
     ) {
-        nodes.truncate(nodes.n_owned + self.n_bond);
+        nodes.truncate(self.first + self.n_bond);
         self.links.truncate(self.bond_links);
         self.send.truncate(self.bond_send);
         let out = lists

@@ -38,9 +38,9 @@ pub struct Nodes {
     pub s_min: Vec<f64>,
     /// Σ_j w_ij V_j over the reference family [m³]: the denominator of damage (0 for ghosts).
     pub family_weight: Vec<f64>,
-    /// For each periodic image (entry `n_owned + g`), the owned node it copies. Ghosts of
-    /// other ranks' nodes (a distributed run, which has no periodic images) have none:
-    /// the exchange fills them.
+    /// For each periodic image (entry `n_owned + g`), the node it copies (owned, or in a
+    /// distributed run possibly a ghost of another rank's node). Ghosts of other ranks'
+    /// nodes come after the images and have none: the exchange fills them.
     pub ghost_source: Vec<u32>,
     /// For each periodic image, its offset from the source [m].
     pub ghost_shift: Vec<[f64; 3]>,
@@ -121,9 +121,9 @@ impl Nodes {
         }
     }
 
-    /// Drops every entry from `len` on (ghosts only; capacity is kept).
+    /// Drops every entry from `len` on (ghosts after the images only; capacity is kept).
     pub(crate) fn truncate(&mut self, len: usize) {
-        debug_assert!(len >= self.n_owned && self.ghost_source.is_empty());
+        debug_assert!(len >= self.n_owned + self.ghost_source.len());
         self.global_id.truncate(len);
         self.reference.truncate(len);
         self.state.truncate(len);

@@ -261,7 +261,7 @@ impl Simulation {
         let held = apply_boundary_conditions(sc, &mut nodes)?;
         let (global_nodes, global_bond_ends) = (n as u64, bonds.len() as u64);
         let (nodes, bonds, halo) = if comm.size() > 1 {
-            halo::restrict(&nodes, &bonds, &*comm)?
+            halo::restrict(&nodes, &bonds, sc.contact.is_some(), &*comm)?
         } else {
             (nodes, bonds, Halo::default())
         };
@@ -1137,8 +1137,7 @@ impl Simulation {
             cm[0] = m;
         });
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
-        let n = self.nodes.n_owned;
-        self.halo.stretches(&mut self.nodes.s_min, n, &*self.comm);
+        self.halo.stretches(&mut self.nodes.s_min, &*self.comm);
         self.nodes.update_ghost_stretch();
         let max_s_min = self
             .chunk_max
