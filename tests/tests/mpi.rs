@@ -432,10 +432,7 @@ fn more_ranks_than_nodes_are_refused_with_one_message() {
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("periodic boundaries and node"),
-        "{err}"
-    );
+    assert!(err.contains("periodic boundaries and node"), "{err}");
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Domain decomposition for distributed runs (seed §4): each process owns the nodes of a
 //! region of the reference configuration and holds ghost copies of the nodes its bonds
-//! reach in other regions. This module finds the regions and the ghosts; the exchange
-//! itself belongs to the (MPI) backend that uses them (see `docs/scaling.md`).
+//! reach in other regions. This module finds the regions and the ghosts; `halo` keeps a
+//! rank's part and exchanges its ghosts over a [`crate::comm::Comm`] (see
+//! `docs/scaling.md`).
 //!
 //! Regions come from recursive coordinate bisection: the node set is cut across its
 //! longest extent where the **bond ends** (the work of a step), not the nodes, are shared

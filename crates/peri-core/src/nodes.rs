@@ -164,13 +164,21 @@ impl Nodes {
 /// One node as another rank holds it for a ghost.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct GhostData {
+    /// Global node number.
     pub global_id: u64,
+    /// Reference position X [m].
     pub reference: [f64; 3],
+    /// Current position [m] and volume [m³], as [`Nodes::state`].
     pub state: [f64; 4],
+    /// Mass density ρ [kg/m³].
     pub density: f64,
+    /// Material index.
     pub material: u16,
+    /// Body index.
     pub body: u16,
+    /// Bond class index.
     pub class: u8,
+    /// Least stretch of the live bonds at the previous step.
     pub s_min: f64,
 }
 
