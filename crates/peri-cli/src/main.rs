@@ -34,13 +34,17 @@ struct Cli {
 enum Command {
     /// Check a deck: print its diagnostics, or the model it builds.
     ///
-    /// Example: peri check decks/glass-hertz.peri --set dx=1mm
+    /// Example: peri check decks/glass-hertz.peri --set dx=1mm --ranks 4
     Check {
         /// The deck file.
         deck: PathBuf,
         /// Override a `let` of the deck: NAME=VALUE, with units (e.g. dx=1mm).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
+        /// Also show how a run on N MPI ranks would split the model: nodes, bond ends,
+        /// ghosts and memory per rank.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+        ranks: Option<u32>,
     },
     /// Run a deck and write its outputs.
     ///
@@ -274,7 +278,9 @@ fn job() -> Result<Arc<dyn Comm>, String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let (deck, set) = match cli.command {
-        Command::Check { ref deck, ref set }
+        Command::Check {
+            ref deck, ref set, ..
+        }
         | Command::Run {
             ref deck, ref set, ..
         } => (deck.clone(), set.clone()),
@@ -315,7 +321,7 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Check { .. } => runner::check(&checked, deck),
+        Command::Check { ranks, .. } => runner::check(&checked, deck, ranks.map(|r| r as usize)),
         Command::Plugins { .. } | Command::New { .. } | Command::Completions { .. } => {
             unreachable!("handled above")
         }

@@ -100,8 +100,9 @@ pub fn steps(len: RunLength, dt: f64) -> u64 {
     }
 }
 
-/// Builds the model and prints what it is: bodies, nodes, bonds, memory, time step.
-pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
+/// Builds the model and prints what it is: bodies, nodes, bonds, memory, time step; with
+/// `ranks`, how a run on that many MPI ranks would split it.
+pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<(), Failure> {
     let sim = build(deck, path, 0, Arc::new(Solo))?;
     let sc = &deck.scenario;
     println!("{}: ok", path.display());
@@ -138,6 +139,9 @@ pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
     for w in sim.warnings() {
         println!("  warning: {w}");
     }
+    if let Some(ranks) = ranks {
+        print_plan(&sim, ranks)?;
+    }
     for o in &deck.outputs {
         match o {
             Output::Vtk {
@@ -159,6 +163,36 @@ pub fn check(deck: &CheckedDeck, path: &Path) -> Result<(), Failure> {
             Output::Impacts { to } => println!("  output     impacts → {}", to.display()),
             Output::Summary { to } => println!("  output     summary → {}", to.display()),
         }
+    }
+    Ok(())
+}
+
+/// The split over `ranks` MPI ranks, a line per rank.
+fn print_plan(sim: &Simulation, ranks: usize) -> Result<(), Failure> {
+    let n = sim.nodes().n_owned;
+    if ranks > n {
+        return Err(Failure::Usage(format!(
+            "--ranks {ranks}: the model has {n} nodes, so some rank would own none; use at most {n}"
+        )));
+    }
+    let parts = peri_core::decomposition::plan(sim.nodes(), sim.bonds(), ranks)
+        .map_err(|e| Failure::Usage(format!("--ranks {ranks}: {e}")))?;
+    println!(
+        "  on {ranks} MPI ranks (recursive bisection by bond ends; each rank builds the whole model, {:.1} MB, before it keeps its part):",
+        sim.memory_bytes() as f64 / 1e6
+    );
+    println!("    rank        nodes     bond ends     ghosts    memory");
+    for (r, p) in parts.iter().enumerate() {
+        let bytes = (p.nodes + 1) * 4
+            + p.bond_ends * 11
+            + (p.nodes + p.ghosts) * Simulation::BYTES_PER_NODE;
+        println!(
+            "    {r:>4}  {:>11}  {:>12}  {:>9}  {:>8.1} MB",
+            p.nodes,
+            p.bond_ends,
+            p.ghosts,
+            bytes as f64 / 1e6
+        );
     }
     Ok(())
 }

@@ -285,3 +285,51 @@ fn a_peri_without_mpi_refuses_to_run_as_one_of_several_mpi_processes() {
         );
     }
 }
+
+#[test]
+fn check_with_ranks_shows_a_split_that_covers_the_model_once() {
+    let out = peri()
+        .args(["check", "--ranks", "3"])
+        .arg(deck())
+        .output()
+        .unwrap();
+    let s = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let total = |key: &str| -> usize {
+        s.lines()
+            .find_map(|l| l.trim().strip_prefix(key))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no {key} in:\n{s}"))
+    };
+    let (nodes, ends) = (total("nodes "), total("bond ends "));
+    let rows: Vec<Vec<usize>> = s
+        .lines()
+        .skip_while(|l| !l.contains("rank        nodes"))
+        .skip(1)
+        .take(3)
+        .map(|l| {
+            l.split_whitespace()
+                .take(4)
+                .map(|w| w.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 3, "{s}");
+    assert_eq!(rows.iter().map(|r| r[1]).sum::<usize>(), nodes);
+    assert_eq!(rows.iter().map(|r| r[2]).sum::<usize>(), ends);
+    // Balanced by bond ends to within a lattice layer, each rank with ghosts.
+    for r in &rows {
+        assert!(
+            (r[2] as f64 - ends as f64 / 3.0).abs() < 0.05 * ends as f64,
+            "{s}"
+        );
+        assert!(r[3] > 0, "{s}");
+    }
+    let out = peri()
+        .args(["check", "--ranks", "1000000"])
+        .arg(deck())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("some rank would own none"));
+}

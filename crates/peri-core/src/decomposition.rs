@@ -101,3 +101,49 @@ pub fn ghosts(nodes: &Nodes, bonds: &BondFamilies, part: &[u32], p: u32) -> Vec<
     g.dedup();
     g
 }
+
+/// One part of a planned decomposition ([`plan`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PartSize {
+    /// Nodes the part owns.
+    pub nodes: usize,
+    /// Bond ends of its nodes.
+    pub bond_ends: usize,
+    /// Ghosts its bonds need: other parts' nodes (a periodic image counts as the node it
+    /// copies, when that is another part's).
+    pub ghosts: usize,
+}
+
+/// What each of `parts` ranks would hold of the model `nodes`/`bonds` (built on one
+/// process): the bisection [`bisect`] makes and the ghosts [`ghosts`] finds, counted in
+/// one pass over the bonds. For planning a distributed run without running it.
+pub fn plan(nodes: &Nodes, bonds: &BondFamilies, parts: usize) -> Result<Vec<PartSize>> {
+    let n = nodes.n_owned;
+    let part = bisect(&nodes.reference[..n], &bond_ends(bonds, n), parts)?;
+    let mut sizes = vec![
+        PartSize {
+            nodes: 0,
+            bond_ends: 0,
+            ghosts: 0
+        };
+        parts
+    ];
+    let mut reach: Vec<(u32, u64)> = Vec::new();
+    for i in 0..n {
+        let p = part[i];
+        sizes[p as usize].nodes += 1;
+        sizes[p as usize].bond_ends += bonds.range(i).len();
+        for k in bonds.range(i) {
+            let j = nodes.global_id[bonds.neighbour[k] as usize];
+            if part[j as usize] != p {
+                reach.push((p, j));
+            }
+        }
+    }
+    reach.sort_unstable();
+    reach.dedup();
+    for (p, _) in reach {
+        sizes[p as usize].ghosts += 1;
+    }
+    Ok(sizes)
+}

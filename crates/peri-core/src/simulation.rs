@@ -1572,15 +1572,17 @@ impl Simulation {
         &self.warnings
     }
 
+    /// Bytes of node arrays per node, owned or ghost.
+    pub const BYTES_PER_NODE: usize = 3 * 8 // reference
+        + 4 * 8 // state
+        + 3 * 8 * 3 // velocity, acceleration, body force
+        + 8 * 4 // density, s_min twice, family weight
+        + 8 // global id
+        + 1 + 2 + 2 + 1; // constraint, material, body, class
+
     /// Bytes held by the node and bond arrays (an estimate of the run's memory).
     pub fn memory_bytes(&self) -> usize {
-        let per_node = 3 * 8 // reference
-            + 4 * 8 // state
-            + 3 * 8 * 3 // velocity, acceleration, body force
-            + 8 * 4 // density, s_min twice, family weight
-            + 8 // global id
-            + 1 + 2 + 2 + 1; // constraint, material, body, class
-        self.bonds.bytes() + self.nodes.len() * per_node
+        self.bonds.bytes() + self.nodes.len() * Self::BYTES_PER_NODE
     }
 
     /// Wall time spent building the bond families [s].

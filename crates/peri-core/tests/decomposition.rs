@@ -1,6 +1,6 @@
 //! Recursive coordinate bisection by bond ends, and the ghosts each part needs.
 
-use peri_core::decomposition::{bisect, bond_ends, ghosts};
+use peri_core::decomposition::{bisect, bond_ends, ghosts, plan};
 use peri_core::{Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Vec3};
 
 fn cube(n: usize, periodic_x: bool) -> Simulation {
@@ -110,4 +110,31 @@ fn more_parts_than_nodes_is_refused() {
     assert!(e.contains("every part needs at least one node"), "{e}");
     assert!(bisect(&x, &[1, 1, 1], 0).is_err());
     assert_eq!(bisect(&x, &[1, 1, 1], 3).unwrap().len(), 3);
+}
+
+#[test]
+fn a_plan_counts_what_bisection_and_the_ghost_search_give() {
+    for periodic in [false, true] {
+        let sim = cube(12, periodic);
+        let (part, w) = parts_of(&sim, 5);
+        let sizes = plan(sim.nodes(), sim.bonds(), 5).unwrap();
+        assert_eq!(
+            sizes.iter().map(|s| s.nodes).sum::<usize>(),
+            sim.nodes().n_owned
+        );
+        assert_eq!(
+            sizes.iter().map(|s| s.bond_ends).sum::<usize>(),
+            sim.bonds().len()
+        );
+        for (p, s) in sizes.iter().enumerate() {
+            let mine = (0..part.len()).filter(|&i| part[i] == p as u32);
+            assert_eq!(s.nodes, mine.clone().count());
+            assert_eq!(s.bond_ends as u64, mine.map(|i| w[i]).sum::<u64>());
+            assert_eq!(
+                s.ghosts,
+                ghosts(sim.nodes(), sim.bonds(), &part, p as u32).len()
+            );
+            assert!(s.ghosts > 0);
+        }
+    }
 }
