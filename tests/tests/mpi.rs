@@ -307,6 +307,38 @@ fn periodic_images_across_ranks_give_the_bits_of_one_process() {
 }
 
 #[test]
+fn the_surface_correction_across_ranks_gives_the_bits_of_one_process() {
+    let Some(peri) = mpi_peri() else { return };
+    // Each rank builds the families of its own nodes only; the correction needs the
+    // ghosts' families too, which it builds for their factor and drops.
+    let dir = scratch("surface");
+    let deck = dir.join("corrected.peri");
+    let text = std::fs::read_to_string(three_impacts()).unwrap();
+    let corrected = text.replace(
+        "run { steps = 3000  contact = true }",
+        "run { steps = 3000  contact = true  surface_correction = true }",
+    );
+    assert_ne!(corrected, text);
+    std::fs::write(&deck, corrected).unwrap();
+    let alone = dir.join("alone");
+    run_alone(&deck, &[], &alone);
+    let many = dir.join("ranks");
+    run_ranks(peri, 2, &deck, &[], &["--out", many.to_str().unwrap()]);
+    let (s1, s2) = (
+        physics(&alone.join("out/summary.json")),
+        physics(&many.join("out/summary.json")),
+    );
+    assert_eq!(s1, s2);
+    // It did correct: the uncorrected deck breaks another number of bonds.
+    let plain = scratch("surface-plain");
+    run_alone(&three_impacts(), &[], &plain);
+    assert_ne!(
+        physics(&plain.join("out/summary.json"))["broken_bond_ends"],
+        s1["broken_bond_ends"]
+    );
+}
+
+#[test]
 fn a_checkpoint_resumes_on_its_rank_count_and_is_refused_on_another() {
     let Some(peri) = mpi_peri() else { return };
     let deck = three_impacts();

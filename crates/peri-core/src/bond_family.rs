@@ -61,8 +61,6 @@ impl BondFamilies {
 
 /// What the family builder needs to know about the nodes.
 pub(crate) struct FamilyInput<'a> {
-    /// Nodes that get a family (the leading ones); the rest (ghosts) are only bonded to.
-    pub n_owned: usize,
     pub positions: &'a [[f64; 3]],
     pub volumes: &'a [f64],
     pub class: &'a [u8],
@@ -134,25 +132,57 @@ fn for_each_bond(
     });
 }
 
-/// Builds the families of the owned nodes: every j ≠ i within the pair's horizon, bodies
-/// joined, bond not cut, β > 0. Two passes over the neighbour grid — count, then fill the
-/// final arrays in place — so the 11 bytes per bond end are written once.
-pub(crate) fn build(input: &FamilyInput<'_>) -> Result<BondFamilies> {
-    let n = input.n_owned;
-    let max_horizon = input.pair_horizon.iter().cloned().fold(0.0, f64::max);
-    // Cells of half a horizon: the ball touches fewer candidates than 27 cells of δ.
-    let grid = NeighbourGrid::new(input.positions, 0.5 * max_horizon);
-    let cbrt: Vec<f64> = input.volumes.iter().map(|v| v.cbrt()).collect();
+/// The bond search over every node of an input: its grid and spacings, built once for
+/// counting and for any number of [`Search::build`] calls.
+pub(crate) struct Search<'a> {
+    input: &'a FamilyInput<'a>,
+    grid: NeighbourGrid,
+    cbrt: Vec<f64>,
+    max_horizon: f64,
+}
 
-    let counts: Vec<u32> = (0..n)
-        .into_par_iter()
-        .with_min_len(BUILD_CHUNK)
-        .map(|i| {
-            let mut c = 0u32;
-            for_each_bond(input, &grid, &cbrt, max_horizon, i, |_| c += 1);
-            c
-        })
-        .collect();
+impl<'a> Search<'a> {
+    /// Prepares the search over all of `input`'s nodes.
+    pub fn new(input: &'a FamilyInput<'a>) -> Self {
+        let max_horizon = input.pair_horizon.iter().cloned().fold(0.0, f64::max);
+        Self {
+            input,
+            // Cells of half a horizon: the ball touches fewer candidates than 27 cells of δ.
+            grid: NeighbourGrid::new(input.positions, 0.5 * max_horizon),
+            cbrt: input.volumes.iter().map(|v| v.cbrt()).collect(),
+            max_horizon,
+        }
+    }
+
+    /// Bond ends of each node of `holders`, without storing them.
+    pub fn count(&self, holders: &[u32]) -> Vec<u32> {
+        holders
+            .par_iter()
+            .with_min_len(BUILD_CHUNK)
+            .map(|&i| {
+                let mut c = 0u32;
+                let (inp, g, cb, h) = (self.input, &self.grid, &self.cbrt, self.max_horizon);
+                for_each_bond(inp, g, cb, h, i as usize, |_| c += 1);
+                c
+            })
+            .collect()
+    }
+
+    /// The families of `holders` (node numbers of the input), in that order, neighbours
+    /// numbered as in the input: each in the same order whichever nodes are built with it.
+    pub fn build(&self, holders: &[u32]) -> Result<BondFamilies> {
+        build_from(self, holders)
+    }
+}
+
+/// The families of `holders`: every j ≠ i within the pair's horizon, bodies joined, bond
+/// not cut, β > 0. Two passes over the neighbour grid — count, then fill the final arrays
+/// in place — so the 11 bytes per bond end are written once.
+fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
+    let n = holders.len();
+    let (input, grid, cbrt, max_horizon) =
+        (search.input, &search.grid, &search.cbrt, search.max_horizon);
+    let counts = search.count(holders);
     let mut offsets = Vec::with_capacity(n + 1);
     let mut total = 0usize;
     offsets.push(0u32);
@@ -200,8 +230,9 @@ pub(crate) fn build(input: &FamilyInput<'_>) -> Result<BondFamilies> {
     }
     tasks.into_par_iter().for_each(|(nodes, nb, il, wt, pr)| {
         let mut k = 0;
-        for i in nodes {
-            for_each_bond(input, &grid, &cbrt, max_horizon, i, |(j, inv, w, p)| {
+        for h in nodes {
+            let i = holders[h] as usize;
+            for_each_bond(input, grid, cbrt, max_horizon, i, |(j, inv, w, p)| {
                 nb[k] = j;
                 il[k] = inv;
                 wt[k] = w;

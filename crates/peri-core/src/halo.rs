@@ -16,7 +16,6 @@
 
 use crate::bond_family::BondFamilies;
 use crate::comm::{Comm, Link};
-use crate::decomposition;
 use crate::error::{CoreError, Result};
 use crate::nodes::{GhostData, Nodes};
 
@@ -38,52 +37,50 @@ pub(crate) struct Halo {
     inn: Vec<f64>,
 }
 
-/// Splits the whole model `nodes`/`bonds` (built alike on every rank) over the ranks of
-/// `comm` and returns this rank's part: its nodes (ascending global number), the periodic
-/// images its bonds reach, its bond ghosts, their families with local neighbour numbers,
-/// and the halo. `contact` says whether node–node contact is on.
-pub(crate) fn restrict(
-    nodes: &Nodes,
-    bonds: &BondFamilies,
-    contact: bool,
-    comm: &dyn Comm,
-) -> Result<(Nodes, BondFamilies, Halo)> {
-    let (ranks, me) = (comm.size(), comm.rank());
+/// Refuses a model that cannot be split over `ranks` ranks: fewer nodes than ranks, or
+/// periodic images with node–node contact (`contact`).
+pub(crate) fn check(nodes: &Nodes, contact: bool, ranks: usize) -> Result<()> {
     let n = nodes.n_owned;
-    let refuse = |why: String| CoreError::Ranks { ranks, why };
+    let refuse = |why: String| Err(CoreError::Ranks { ranks, why });
     if nodes.len() > n && contact {
-        return Err(refuse(
+        return refuse(
             "the model has periodic boundaries and node–node contact, which distributed runs \
              do not support together yet; run it on one process, or without contact"
                 .into(),
-        ));
+        );
     }
     if ranks > n {
-        return Err(refuse(format!(
+        return refuse(format!(
             "the model has {n} nodes, so some rank would own none; use at most {n} ranks"
-        )));
+        ));
     }
-    let part = decomposition::bisect(
-        &nodes.reference[..n],
-        &decomposition::bond_ends(bonds, n),
-        ranks,
-    )?;
-    let owned: Vec<u32> = (0..n as u32)
-        .filter(|&i| part[i as usize] == me as u32)
-        .collect();
-    // The images this rank's bonds reach (serial numbers from n on), and the other ranks'
-    // nodes its bonds or its images' sources reach. (On one process a node's serial number
-    // is its global number.)
+    Ok(())
+}
+
+/// This rank's part of the whole model `nodes` (built alike on every rank, [`check`]ed),
+/// given the `part` of every node and the families `bonds` of the nodes `owned` (this
+/// rank's, ascending; neighbours numbered as in `nodes`): its nodes, the periodic images
+/// its bonds reach and its bond ghosts, the families renumbered to match, and the halo.
+pub(crate) fn restrict(
+    nodes: &Nodes,
+    mut bonds: BondFamilies,
+    owned: &[u32],
+    part: &[u32],
+    comm: &dyn Comm,
+) -> (Nodes, BondFamilies, Halo) {
+    let (ranks, me) = (comm.size(), comm.rank() as u32);
+    let n = nodes.n_owned;
+    // The images this rank's bonds reach (numbers from n on), and the other ranks' nodes
+    // its bonds or its images' sources reach. (In the whole model a node's number is its
+    // global number.)
     let mut images = Vec::new();
     let mut ghosts = Vec::new();
-    for &i in &owned {
-        for k in bonds.range(i as usize) {
-            let j = bonds.neighbour[k] as usize;
-            if j >= n {
-                images.push(j as u32);
-            } else if part[j] != me as u32 {
-                ghosts.push(j as u32);
-            }
+    for &j in &bonds.neighbour {
+        let j = j as usize;
+        if j >= n {
+            images.push(j as u32);
+        } else if part[j] != me {
+            ghosts.push(j as u32);
         }
     }
     images.sort_unstable();
@@ -92,7 +89,7 @@ pub(crate) fn restrict(
         images
             .iter()
             .map(|&j| nodes.ghost_source[j as usize - n])
-            .filter(|&s| part[s as usize] != me as u32),
+            .filter(|&s| part[s as usize] != me),
     );
     ghosts.sort_unstable_by_key(|&g| (part[g as usize], g));
     ghosts.dedup();
@@ -119,19 +116,8 @@ pub(crate) fn restrict(
         mine.ghost_shift.push(nodes.ghost_shift[at]);
     }
 
-    let mut fam = BondFamilies {
-        offsets: Vec::with_capacity(owned.len() + 1),
-        ..Default::default()
-    };
-    fam.offsets.push(0);
-    for &i in &owned {
-        for k in bonds.range(i as usize) {
-            fam.neighbour.push(local[bonds.neighbour[k] as usize]);
-            fam.inv_length.push(bonds.inv_length[k]);
-            fam.weight.push(bonds.weight[k]);
-            fam.pair.push(bonds.pair[k]);
-        }
-        fam.offsets.push(fam.neighbour.len() as u32);
+    for j in bonds.neighbour.iter_mut() {
+        *j = local[*j as usize];
     }
 
     // Ask each owner for the ghosts it owns; learn what the others want of this rank.
@@ -168,7 +154,7 @@ pub(crate) fn restrict(
     halo.bond_links = halo.links.len();
     halo.bond_send = halo.send.len();
     halo.size_buffers();
-    Ok((mine, fam, halo))
+    (mine, bonds, halo)
 }
 
 impl Halo {

@@ -24,6 +24,7 @@ use crate::bond_law::{BondBatch, CycleBatch};
 use crate::boundary::BoundaryCondition;
 use crate::checkpoint::{Reader, Writer};
 use crate::comm::{self, Comm, Solo};
+use crate::decomposition;
 use crate::error::{positive, CoreError, Result};
 use crate::exact_sum::ExactSum;
 use crate::geometry::Vec3;
@@ -228,8 +229,7 @@ impl Simulation {
         let cut_fn = |p: &[f64; 3], q: &[f64; 3]| sc.pre_cracks.iter().any(|c| c.cuts(p, q));
         let volumes: Vec<f64> = nodes.state.iter().map(|s| s[3]).collect();
         let family_clock = std::time::Instant::now();
-        let mut bonds = bond_family::build(&FamilyInput {
-            n_owned: n,
+        let input = FamilyInput {
             positions: &nodes.reference,
             volumes: &volumes,
             class: &nodes.class,
@@ -238,32 +238,56 @@ impl Simulation {
             pair_horizon: &pair_horizon,
             joined: &joined_fn,
             cut: (!sc.pre_cracks.is_empty()).then_some(&cut_fn as _),
-        })?;
+        };
+        let search = bond_family::Search::new(&input);
+        let all: Vec<u32> = (0..n as u32).collect();
+        // The nodes this process builds families for: all of them on one process; on
+        // several ranks, this rank's part of the bisection by bond ends, counted first
+        // (every rank counts alike), so that no rank holds the whole model's bonds.
+        let (owned, part, global_bond_ends) = if comm.size() > 1 {
+            halo::check(&nodes, sc.contact.is_some(), comm.size())?;
+            let counts: Vec<u64> = search.count(&all).into_iter().map(u64::from).collect();
+            let part = decomposition::bisect(&nodes.reference[..n], &counts, comm.size())?;
+            let me = comm.rank() as u32;
+            let owned = all
+                .into_iter()
+                .filter(|&i| part[i as usize] == me)
+                .collect();
+            (owned, part, counts.iter().sum())
+        } else {
+            (all, Vec::new(), 0)
+        };
+        let mut bonds = search.build(&owned)?;
         let family_build_s = family_clock.elapsed().as_secs_f64();
         if sc.surface_correction {
-            apply_surface_correction(&nodes, &mut bonds, &pairs, &classes);
+            apply_surface_correction(&nodes, &search, &owned, &mut bonds, &pairs, &classes)?;
         }
-        nodes.family_weight = (0..n_total)
+        drop(search);
+        let mut family_weight = vec![0.0; n_total];
+        let weights: Vec<f64> = (0..owned.len())
             .into_par_iter()
-            .map(|i| {
-                if i >= n {
-                    return 0.0;
-                }
+            .map(|h| {
                 bonds
-                    .range(i)
+                    .range(h)
                     .map(|b| {
                         bonds.weight[b] as f64 / WEIGHT_ONE * volumes[bonds.neighbour[b] as usize]
                     })
                     .sum()
             })
             .collect();
+        for (&i, w) in owned.iter().zip(weights) {
+            family_weight[i as usize] = w;
+        }
+        nodes.family_weight = family_weight;
 
         let held = apply_boundary_conditions(sc, &mut nodes)?;
-        let (global_nodes, global_bond_ends) = (n as u64, bonds.len() as u64);
-        let (nodes, bonds, halo) = if comm.size() > 1 {
-            halo::restrict(&nodes, &bonds, sc.contact.is_some(), &*comm)?
+        let global_nodes = n as u64;
+        let (nodes, bonds, halo, global_bond_ends) = if comm.size() > 1 {
+            let (nodes, bonds, halo) = halo::restrict(&nodes, bonds, &owned, &part, &*comm);
+            (nodes, bonds, halo, global_bond_ends)
         } else {
-            (nodes, bonds, Halo::default())
+            let ends = bonds.len() as u64;
+            (nodes, bonds, Halo::default(), ends)
         };
         let (n, n_total) = (nodes.n_owned, nodes.len());
         let chunks = chunk_ranges(&bonds, n);
@@ -1984,36 +2008,70 @@ fn chunk_ranges(bonds: &BondFamilies, n: usize) -> Vec<Range<usize>> {
 /// Scales each bond by ½(g_i + g_j), g_i = W_bulk / W_i under uniform expansion.
 fn apply_surface_correction(
     nodes: &Nodes,
+    search: &bond_family::Search<'_>,
+    holders: &[u32],
     bonds: &mut BondFamilies,
     pairs: &[PairProperties],
     classes: &[BondClass],
-) {
+) -> Result<()> {
     let nc = classes.len();
-    let mut g: Vec<f64> = (0..nodes.n_owned)
-        .into_par_iter()
-        .map(|i| {
-            let ci = nodes.class[i] as usize;
-            let own = &pairs[pair_index(ci, ci, nc)];
-            let bulk =
-                own.micromodulus / classes[ci].kappa * std::f64::consts::PI * own.horizon.powi(4);
-            let here: f64 = bonds
-                .range(i)
-                .map(|b| {
-                    pairs[bonds.pair[b] as usize].micromodulus
-                        * (bonds.weight[b] as f64 / WEIGHT_ONE)
-                        * nodes.state[bonds.neighbour[b] as usize][3]
-                        / bonds.inv_length[b] as f64
-                })
-                .sum();
-            if here > 0.0 {
-                bulk / here
-            } else {
-                1.0
-            }
-        })
+    let n = nodes.n_owned;
+    // g = W_bulk / W of node i, whose family is `h` of `fam`.
+    let g_of = |i: usize, fam: &BondFamilies, h: usize| {
+        let ci = nodes.class[i] as usize;
+        let own = &pairs[pair_index(ci, ci, nc)];
+        let bulk =
+            own.micromodulus / classes[ci].kappa * std::f64::consts::PI * own.horizon.powi(4);
+        let here: f64 = fam
+            .range(h)
+            .map(|b| {
+                pairs[fam.pair[b] as usize].micromodulus
+                    * (fam.weight[b] as f64 / WEIGHT_ONE)
+                    * nodes.state[fam.neighbour[b] as usize][3]
+                    / fam.inv_length[b] as f64
+            })
+            .sum();
+        if here > 0.0 {
+            bulk / here
+        } else {
+            1.0
+        }
+    };
+    let mut g = vec![f64::NAN; nodes.len()];
+    let set = |g: &mut Vec<f64>, ids: &[u32], fam: &BondFamilies| {
+        let v: Vec<f64> = (0..ids.len())
+            .into_par_iter()
+            .map(|h| g_of(ids[h] as usize, fam, h))
+            .collect();
+        for (&i, x) in ids.iter().zip(v) {
+            g[i as usize] = x;
+        }
+    };
+    set(&mut g, holders, bonds);
+    // The nodes the holders' bonds reach whose families are elsewhere (another rank's):
+    // built here for their g alone, then dropped.
+    let source = |j: usize| {
+        if j >= n {
+            nodes.ghost_source[j - n] as usize
+        } else {
+            j
+        }
+    };
+    let mut missing: Vec<u32> = bonds
+        .neighbour
+        .iter()
+        .map(|&j| source(j as usize))
+        .filter(|&j| g[j].is_nan())
+        .map(|j| j as u32)
         .collect();
+    missing.sort_unstable();
+    missing.dedup();
+    if !missing.is_empty() {
+        let theirs = search.build(&missing)?;
+        set(&mut g, &missing, &theirs);
+    }
     for k in 0..nodes.ghost_source.len() {
-        g.push(g[nodes.ghost_source[k] as usize]);
+        g[n + k] = g[nodes.ghost_source[k] as usize];
     }
     let offsets = &bonds.offsets;
     let neighbour = &bonds.neighbour;
@@ -2031,9 +2089,10 @@ fn apply_surface_correction(
                     i += 1;
                 }
                 let j = neighbour[b] as usize;
-                let scaled = *w as f64 * 0.5 * (g[i] + g[j]);
+                let scaled = *w as f64 * 0.5 * (g[holders[i] as usize] + g[j]);
                 *w = scaled.round().clamp(1.0, u16::MAX as f64) as u16;
             }
         });
     bonds.weight = weights;
+    Ok(())
 }
