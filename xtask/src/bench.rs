@@ -136,12 +136,15 @@ fn mpi_cases(root: &Path) -> Result<(), String> {
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))?;
         let rate = v["timing"]["bond_ends_per_s"].as_f64().unwrap_or(f64::NAN);
         let setup = v["timing"]["setup_s"].as_f64().unwrap_or(f64::NAN);
+        let wall = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN);
+        let comm = v["timing"]["comm_s"].as_f64().unwrap_or(f64::NAN);
         if ranks == 1 {
             one = rate;
         }
         println!(
-            "case=mpi n=100 ranks={ranks} threads=1 bond_ends_per_s={rate:.4e} speedup={:.2} setup_s={setup:.1}",
-            rate / one
+            "case=mpi n=100 ranks={ranks} threads=1 bond_ends_per_s={rate:.4e} speedup={:.2} setup_s={setup:.1} comm_fraction={:.4}",
+            rate / one,
+            comm / wall
         );
     }
     Ok(())

@@ -869,8 +869,10 @@ pub fn run_on(
         setup_s,
         wall_s: clock.elapsed().as_secs_f64(),
         bond_ends_per_s: 0.0,
+        comm_s: 0.0,
     };
     let start_step = sim.step_count();
+    let comm_at_start = sim.comm_seconds();
     let mut progress = Progress::new(total, start_step, opt.quiet, c);
     // A resumed run has written what was due at its first step already.
     let mut skip_due = resume.is_some();
@@ -948,6 +950,7 @@ pub fn run_on(
         wall_s,
         bond_ends_per_s: sim.global_bond_ends() as f64 * (sim.step_count() - start_step) as f64
             / wall_s.max(1e-9),
+        comm_s: comm::max_f64(c, sim.comm_seconds() - comm_at_start),
     };
     let rate = timing.bond_ends_per_s;
     let pvds = agree(c, out.finish(&sim, path, timing))?;

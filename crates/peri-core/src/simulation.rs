@@ -135,6 +135,9 @@ pub struct Simulation {
     /// Nodes and bond ends of the whole model, over all ranks.
     global_nodes: u64,
     global_bond_ends: u64,
+    /// Time spent in the step's exchanges and reductions (waiting for the other ranks
+    /// included) [s].
+    comm_s: f64,
 }
 
 /// Raw access to a slice shared among tasks that touch disjoint ranges of it.
@@ -322,6 +325,7 @@ impl Simulation {
             halo,
             global_nodes,
             global_bond_ends,
+            comm_s: 0.0,
             contact: None,
             broke: vec![false; n],
             rigid: Vec::new(),
@@ -950,7 +954,9 @@ impl Simulation {
     /// step's breaks at its own end, which both ends of a bond see alike — and the pushes
     /// of the rigid bodies, whose reactions each chunk sums for itself.
     fn force_pass(&mut self, kick: bool) {
+        let clock = std::time::Instant::now();
         self.halo.positions(&mut self.nodes, &*self.comm);
+        self.comm_s += clock.elapsed().as_secs_f64();
         self.nodes.update_ghost_positions();
         if let Some(c) = &mut self.contact {
             if comm::any(&*self.comm, c.stale(&self.nodes, &self.chunks)) {
@@ -1161,6 +1167,7 @@ impl Simulation {
             cm[0] = m;
         });
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
+        let clock = std::time::Instant::now();
         self.halo.stretches(&mut self.nodes.s_min, &*self.comm);
         self.nodes.update_ghost_stretch();
         let max_s_min = self
@@ -1174,6 +1181,7 @@ impl Simulation {
         if self.general {
             self.take_failure();
         }
+        self.comm_s += clock.elapsed().as_secs_f64();
     }
 
     /// Adds the chunks' reactions on each impactor and indenter, exactly, over the chunks
@@ -1533,6 +1541,12 @@ impl Simulation {
     /// How this run talks to the other ranks ([`Solo`] on one process).
     pub fn comm(&self) -> &dyn Comm {
         &*self.comm
+    }
+
+    /// Seconds this rank has spent in the step's exchanges and reductions, waiting for the
+    /// other ranks included (next to nothing on one process).
+    pub fn comm_seconds(&self) -> f64 {
+        self.comm_s
     }
 
     /// Nodes of the whole model, over all ranks ([`Nodes::n_owned`] counts this rank's).

@@ -81,6 +81,9 @@ pub struct Timing {
     pub wall_s: f64,
     /// Bond ends × steps per second of `wall_s`.
     pub bond_ends_per_s: f64,
+    /// Of `wall_s`, the most any rank spent in the step's exchanges and reductions,
+    /// waiting for the others included [s] (next to nothing on one process).
+    pub comm_s: f64,
 }
 
 /// The summary of a run.
