@@ -307,7 +307,9 @@ fn main() -> ExitCode {
     let ov = match overrides(set) {
         Ok(o) => o,
         Err(e) => {
-            eprintln!("error: {e}");
+            if root {
+                eprintln!("error: {e}");
+            }
             return ExitCode::from(2);
         }
     };
