@@ -521,3 +521,43 @@ fn a_plugin_failing_on_one_rank_stops_every_rank_with_its_reason() {
     assert!(history.lines().count() >= 2, "{history}");
     assert!(dir.join("out/summary.json").exists());
 }
+
+#[test]
+fn every_deck_in_decks_gives_one_process_bits_on_two_ranks() {
+    let Some(peri) = mpi_peri() else { return };
+    // At the coarse settings of decks/coarse.list: plugin laws (Charpy), fatigue, rests
+    // between impacts, supports, pre-cracks, periodic axes and contact, each on two
+    // ranks against one process.
+    let root = scratch("decks");
+    for d in peri_tests::coarse_list().unwrap() {
+        let text = support::with_built_plugins(
+            &std::fs::read_to_string(workspace().join("decks").join(&d.file)).unwrap(),
+        );
+        let stem = d.file.trim_end_matches(".peri");
+        let deck = root.join(&d.file);
+        std::fs::write(&deck, text).unwrap();
+        let sets: Vec<&str> = d.sets.iter().map(String::as_str).collect();
+        let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+        let checked = peri_deck::load(&deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
+        let alone = root.join(format!("{stem}-alone"));
+        let opt = RunOptions {
+            threads: 2,
+            quiet: true,
+            out_dir: Some(alone.clone()),
+            summary: Some(alone.join("summary.json")),
+            ..Default::default()
+        };
+        runner::run(&checked, &deck, &opt).unwrap_or_else(|e| panic!("{}: {e:?}", d.file));
+        let many = root.join(format!("{stem}-ranks"));
+        let summary = many.join("summary.json");
+        let (m, s) = (many.to_str().unwrap(), summary.to_str().unwrap());
+        run_ranks(peri, 2, &deck, &sets, &["--out", m, "--summary", s]);
+        assert_eq!(
+            physics(&alone.join("summary.json")),
+            physics(&summary),
+            "{}: two ranks differ from one process",
+            d.file
+        );
+        eprintln!("{}: the same on two ranks", d.file);
+    }
+}
