@@ -132,7 +132,7 @@ pub fn agree<T>(
         Err(e) => (None, Some(e)),
     };
     match first_error(comm, mine) {
-        None => Ok(ok.expect("this rank had no error")),
+        None => ok.ok_or_else(|| "an unexplained error".into()),
         Some((rank, why)) if comm.size() > 1 => Err(format!("rank {rank}: {why}")),
         Some((_, why)) => Err(why),
     }
