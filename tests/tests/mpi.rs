@@ -73,7 +73,8 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Runs `deck` (with `sets`) on one process through the runner, into `out`.
+/// Runs `deck` (with `sets`) on one process through the runner, into `out`, with its
+/// summary also at `out/summary.json`.
 fn run_alone(deck: &Path, sets: &[&str], out: &Path) {
     let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
     let checked = peri_deck::load(deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
@@ -81,9 +82,11 @@ fn run_alone(deck: &Path, sets: &[&str], out: &Path) {
         threads: 2,
         quiet: true,
         out_dir: Some(out.to_owned()),
+        summary: Some(out.join("summary.json")),
         ..Default::default()
     };
-    runner::run(&checked, deck, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+    runner::run(&checked, deck, &opt)
+        .unwrap_or_else(|e| panic!("{}: the run failed: {e:?}", deck.display()));
 }
 
 /// Runs `deck` on `ranks` ranks into `out`; panics with the output unless it succeeds.
@@ -284,15 +287,7 @@ fn periodic_images_across_ranks_give_the_bits_of_one_process() {
     let deck = workspace().join("decks/wave-in-a-bar.peri");
     let sets = ["dx=2mm"];
     let alone = scratch("bar-alone");
-    let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
-    let checked = peri_deck::load(&deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
-    let opt = RunOptions {
-        quiet: true,
-        out_dir: Some(alone.clone()),
-        summary: Some(alone.join("summary.json")),
-        ..Default::default()
-    };
-    runner::run(&checked, &deck, &opt).unwrap();
+    run_alone(&deck, &sets, &alone);
     let dir = scratch("bar-ranks");
     let summary = dir.join("summary.json");
     let (d, s) = (dir.to_str().unwrap(), summary.to_str().unwrap());
@@ -537,17 +532,8 @@ fn every_deck_in_decks_gives_one_process_bits_on_two_ranks() {
         let deck = root.join(&d.file);
         std::fs::write(&deck, text).unwrap();
         let sets: Vec<&str> = d.sets.iter().map(String::as_str).collect();
-        let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
-        let checked = peri_deck::load(&deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
         let alone = root.join(format!("{stem}-alone"));
-        let opt = RunOptions {
-            threads: 2,
-            quiet: true,
-            out_dir: Some(alone.clone()),
-            summary: Some(alone.join("summary.json")),
-            ..Default::default()
-        };
-        runner::run(&checked, &deck, &opt).unwrap_or_else(|e| panic!("{}: {e:?}", d.file));
+        run_alone(&deck, &sets, &alone);
         let many = root.join(format!("{stem}-ranks"));
         let summary = many.join("summary.json");
         let (m, s) = (many.to_str().unwrap(), summary.to_str().unwrap());

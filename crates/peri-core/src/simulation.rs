@@ -665,9 +665,13 @@ impl Simulation {
         // Installing ghosts is collective: every rank must get this far.
         let lists = comm::agree(&*self.comm, lists)?;
         if ranks > 1 {
-            self.halo
-                .install_contact_ghosts(&mut self.nodes, &lists, &*self.comm);
-            self.s_min_next.resize(self.nodes.len(), 0.0);
+            install_contact_ghosts(
+                &mut self.halo,
+                &mut self.nodes,
+                &mut self.s_min_next,
+                &lists,
+                &*self.comm,
+            );
         }
         let n = self.nodes.len();
         let flat =
@@ -964,9 +968,13 @@ impl Simulation {
                     let lists = self
                         .halo
                         .contact_selection(&self.nodes, c.radius(), &*self.comm);
-                    self.halo
-                        .install_contact_ghosts(&mut self.nodes, &lists, &*self.comm);
-                    self.s_min_next.resize(self.nodes.len(), 0.0);
+                    install_contact_ghosts(
+                        &mut self.halo,
+                        &mut self.nodes,
+                        &mut self.s_min_next,
+                        &lists,
+                        &*self.comm,
+                    );
                 }
                 c.rebuild(&self.nodes, &self.bonds, &self.chunks);
                 self.broke.iter_mut().for_each(|b| *b = false);
@@ -1672,6 +1680,19 @@ impl Simulation {
     pub fn threads(&self) -> usize {
         self.pool.current_num_threads()
     }
+}
+
+/// Replaces the contact ghosts (see [`Halo::install_contact_ghosts`]) and sizes the
+/// per-node scratch that follows the node count, `s_min_next`, to match.
+fn install_contact_ghosts(
+    halo: &mut Halo,
+    nodes: &mut Nodes,
+    s_min_next: &mut Vec<f64>,
+    lists: &[Vec<u32>],
+    comm: &dyn Comm,
+) {
+    halo.install_contact_ghosts(nodes, lists, comm);
+    s_min_next.resize(nodes.len(), 0.0);
 }
 
 fn held_of(held: &[Held], c: u8) -> Option<&Held> {
