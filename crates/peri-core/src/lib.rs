@@ -5,58 +5,77 @@
 //! microelastic brittle (PMB) law and breaks, irreversibly, past a critical stretch. This
 //! crate holds the state and the step and nothing else: no parsing, no files, no plugins.
 //!
-//! - [`scenario`]: the input, plain data ([`Scenario`]).
-//! - [`geometry`], [`lattice`]: shapes and filling them with nodes.
-//! - [`neighbour_grid`], [`bond_family`], [`partial_volume`]: finding and storing bonds.
-//! - [`material`], `pmb`: bond properties per material pair and the PMB force;
-//!   [`bond_law`]: other bond laws and fatigue (how plugins reach the step).
-//! - `velocity_verlet`, [`boundary`]: time integration and boundary conditions.
-//! - [`short_range_contact`]: repulsion between nodes without a live bond.
-//! - [`rigid_body`]: rigid impactors, supports and indenters pushing nodes by penalty
-//!   contact; [`impact_schedule`]: repeated impacts.
-//! - [`simulation`]: building and stepping ([`Simulation`]), and observables.
-//! - [`decomposition`]: regions and ghosts for distributed runs (bisection by bond ends).
-//! - [`exact_sum`]: an order-independent exact sum, for reductions across processes.
-//! - [`comm`]: what a distributed run needs of MPI (the backend lives in the CLI);
-//!   `halo`: one rank's part of the model, its ghosts and their exchange.
+//! One folder a concept, arrows one way (`ARCHITECTURE.md` at the workspace root walks a
+//! step through them):
+//!
+//! - [`input`]: the scenario, plain data ([`Scenario`]), and the law traits plugins reach
+//!   the step through ([`BondLaw`], [`FatigueLaw`]);
+//! - [`geometry`]: shapes, the lattice that fills them, rigid-body shapes;
+//! - [`model`]: nodes, constraints, periodic images, pair properties, bond families;
+//! - `forces`: the PMB kernel and the general path for other laws;
+//! - `contact`: node–node short-range contact;
+//! - [`bodies`]: impactors, supports, indenters and impact schedules at run time;
+//! - `integrate`: velocity Verlet and the node chunks the step is shared out in;
+//! - [`parallel`]: exact sums, the MPI interface, decomposition and halos;
+//! - `checkpoint`: the state's byte codec and the [`Persist`](checkpoint) trait;
+//! - [`simulation`]: [`Simulation`], the owner of those parts, its stages in one file
+//!   each (build, step, force pass, fatigue, observables, output fields, checkpoints).
+//!
+//! ```
+//! use peri_core::{Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Vec3};
+//!
+//! // A 6 mm glass cube on a 1 mm lattice, moving at 1 m/s: momentum stays what it was.
+//! let dx = 1e-3;
+//! let scenario = Scenario {
+//!     materials: vec![PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::CriticalStretch(5e-4))],
+//!     bodies: vec![Body {
+//!         name: "cube".into(),
+//!         material: 0,
+//!         horizon: 3.0 * dx,
+//!         nodes: NodeSource::Lattice {
+//!             shape: Shape::Box { min: Vec3::zeros(), max: Vec3::new(6.0 * dx, 6.0 * dx, 6.0 * dx) },
+//!             spacing: dx,
+//!             anchor: None,
+//!         },
+//!         initial_velocity: [1.0, 0.0, 0.0],
+//!     }],
+//!     ..Default::default()
+//! };
+//! let mut sim = Simulation::new(&scenario, 1)?;
+//! let before = sim.observables().momentum[0];
+//! sim.run(10);
+//! assert_eq!(sim.step_count(), 10);
+//! assert!((sim.observables().momentum[0] / before - 1.0).abs() < 1e-12);
+//! # Ok::<(), peri_core::CoreError>(())
+//! ```
 //!
 //! Units are SI throughout ([`units`]).
 
-pub mod bond_family;
-pub mod bond_law;
-pub mod boundary;
+pub mod bodies;
 mod checkpoint;
-pub mod comm;
-pub mod decomposition;
+mod contact;
 pub mod error;
-pub mod exact_sum;
+mod forces;
 pub mod geometry;
-mod halo;
-pub mod impact_schedule;
-pub mod lattice;
-pub mod material;
-mod mixed;
-pub mod neighbour_grid;
-pub mod nodes;
-pub mod partial_volume;
-mod pmb;
-pub mod rigid_body;
-pub mod scenario;
-pub mod short_range_contact;
+pub mod input;
+mod integrate;
+pub mod model;
+pub mod parallel;
 pub mod simulation;
 pub mod units;
-mod velocity_verlet;
 
-pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
-pub use boundary::{BoundaryCondition, PreCrack};
+pub use bodies::rigid::{IndenterState, RigidState};
+pub use bodies::schedule::ImpactRecord;
 pub use error::{CoreError, Result};
-pub use geometry::{Shape, Vec3};
-pub use impact_schedule::{ImpactRecord, Rest, Schedule};
-pub use material::{Failure, Interface, PairProperties, PmbMaterial, Stiffness};
-pub use nodes::Nodes;
-pub use rigid_body::{
-    Impactor, Indenter, IndenterState, RigidShape, RigidState, Support, Waypoint,
+pub use geometry::{RigidShape, Shape, Vec3};
+pub use input::{
+    Body, BondBatch, BondLaw, BoundaryCondition, ContactSettings, CycleBatch, Failure, Fatigue,
+    FatigueLaw, Impactor, Indenter, Interface, Law, NodeSource, PmbMaterial, PreCrack, Rest,
+    Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
 };
-pub use scenario::{Body, NodeSource, Scenario, Timestep};
-pub use short_range_contact::ContactSettings;
-pub use simulation::{Held, Observables, Simulation};
+pub use model::bonds::partial_volume;
+pub use model::constraints::Held;
+pub use model::nodes::Nodes;
+pub use model::pairs::PairProperties;
+pub use parallel::{comm, decomposition, exact_sum};
+pub use simulation::{Observables, Simulation};

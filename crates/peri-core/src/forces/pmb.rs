@@ -10,8 +10,8 @@
 //! end; it is looked up only when the stretch passes a per-pair lower bound of all
 //! thresholds, `s00 − α·max_k s_min,k`, which almost no bond does.
 
-use crate::bond_family::WEIGHT_ONE;
-use crate::material::PairProperties;
+use crate::model::bonds::family::WEIGHT_ONE;
+use crate::model::pairs::PairProperties;
 
 /// Pair properties laid out for the hot loop.
 #[derive(Debug, Clone, Default)]

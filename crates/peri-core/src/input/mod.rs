@@ -1,11 +1,26 @@
-//! The input to a simulation: materials, bodies, interfaces, boundary conditions.
+//! The input to a simulation: materials, bodies, interfaces, boundary conditions, rigid
+//! bodies and their schedules, contact, the time step.
 //!
 //! A [`Scenario`] is plain data; front ends (the deck language, tests) build it, and
 //! [`crate::Simulation::new`] checks every number in it and turns it into nodes and bonds.
+//! Nothing here depends on run-time state: input types import only [`crate::geometry`],
+//! [`crate::error`] and each other.
 
-use crate::boundary::{BoundaryCondition, PreCrack};
+pub mod bond_law;
+pub mod boundary;
+pub mod contact;
+pub mod material;
+pub mod rigid;
+pub mod schedule;
+
+pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
+pub use boundary::{BoundaryCondition, PreCrack};
+pub use contact::ContactSettings;
+pub use material::{Failure, Interface, PmbMaterial, Stiffness};
+pub use rigid::{Impactor, Indenter, Support, Waypoint};
+pub use schedule::{Rest, Schedule};
+
 use crate::geometry::{Shape, Vec3};
-use crate::material::{Interface, PmbMaterial};
 
 /// Where a body's nodes come from.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,7 +83,7 @@ pub struct Scenario {
     pub materials: Vec<PmbMaterial>,
     /// Deformable bodies, referred to by index.
     pub bodies: Vec<Body>,
-    /// A–B bond properties overriding the defaults (see [`crate::material`]).
+    /// A–B bond properties overriding the defaults (see [`crate::model::pairs`]).
     pub interfaces: Vec<Interface>,
     /// Pairs of bodies that bond to each other; bodies not listed here only touch.
     pub joins: Vec<[usize; 2]>,
@@ -84,14 +99,14 @@ pub struct Scenario {
     /// the nodes near the opposite face.
     pub periodic: [Option<[f64; 2]>; 3],
     /// Rigid impactors.
-    pub impactors: Vec<crate::rigid_body::Impactor>,
+    pub impactors: Vec<Impactor>,
     /// Fixed rigid supports.
-    pub supports: Vec<crate::rigid_body::Support>,
+    pub supports: Vec<Support>,
     /// Rigid bodies moved along a prescribed path.
-    pub indenters: Vec<crate::rigid_body::Indenter>,
+    pub indenters: Vec<Indenter>,
     /// Short-range contact between nodes not joined by a live bond (crack faces,
     /// fragments, separate bodies); `None` switches it off.
-    pub contact: Option<crate::short_range_contact::ContactSettings>,
+    pub contact: Option<ContactSettings>,
     /// Energy-based surface correction: scales each bond by the mean of its ends' factors
     /// `g = W_bulk / W_i` under uniform expansion, restoring the bulk modulus of nodes near
     /// a free surface. Off by default, as in EMU.

@@ -1,89 +1,21 @@
-//! Multi-impact schedules (Silling & Askari 2004, example 2: a hammer striking a slab 125
-//! times): an impactor that, when one impact is over, is put back at its starting point
-//! with its starting velocity, N times in all, while the target keeps its damage.
+//! Multi-impact schedules at run time: an impactor that, when one impact is over, is put
+//! back at its starting point with its starting velocity, N times in all, while the target
+//! keeps its damage (the input is [`crate::input::Schedule`]).
 //!
 //! An impact starts with the first step of contact force and is over when, after that,
 //! the impactor has either separated — no contact force and a velocity no longer along its
-//! initial direction, for `settle_steps` steps running — or come to rest — speed below `rest_fraction` of its initial speed for `settle_steps`
-//! steps running. Each impact leaves an [`ImpactRecord`].
-//!
-//! In a laboratory the blows of a hammer are seconds apart and the target has stopped
-//! ringing before the next; a simulation that strikes again at once keeps every joule
-//! of the last impact in the target. A schedule may therefore [`Rest`] between impacts:
-//! the impactor waits at its start, at rest, while the target's velocities decay with a
-//! viscous damping of decay time τ, then it is released.
+//! initial direction, for `settle_steps` steps running — or come to rest — speed below
+//! `rest_fraction` of its initial speed for `settle_steps` steps running. Each impact
+//! leaves an [`ImpactRecord`]. While a [`crate::input::Rest`] is under way the impactor
+//! waits at its start and the target's velocities decay.
 
-use crate::checkpoint::{Reader, Writer};
-use crate::error::{CoreError, Result};
-use crate::rigid_body::RigidState;
-
-/// When an impactor repeats.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Schedule {
-    /// Number of impacts, ≥ 1.
-    pub impacts: u32,
-    /// Steps without contact (or at rest) that end an impact; default 20.
-    pub settle_steps: u32,
-    /// Speed, as a fraction of the initial speed, below which the impactor is at rest;
-    /// default 0.01.
-    pub rest_fraction: f64,
-    /// A damped pause between impacts; `None` strikes again at once.
-    pub rest: Option<Rest>,
-}
-
-/// A pause between impacts while the target is damped.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rest {
-    /// How long the impactor waits [s], > 0.
-    pub time: f64,
-    /// Decay time τ of the target's velocities meanwhile [s], > 0: each step multiplies
-    /// them by exp(−Δt/τ).
-    pub decay: f64,
-}
-
-impl Schedule {
-    /// `impacts` impacts with the default end criterion.
-    pub fn new(impacts: u32) -> Self {
-        Self {
-            impacts,
-            settle_steps: 20,
-            rest_fraction: 0.01,
-            rest: None,
-        }
-    }
-
-    pub(crate) fn validate(&self, name: &str) -> Result<()> {
-        if self.impacts == 0 || self.settle_steps == 0 {
-            return Err(CoreError::OutOfRange {
-                what: format!("impacts and settle steps of the schedule of impactor `{name}`"),
-                range: "at least 1",
-                value: self.impacts.min(self.settle_steps) as f64,
-            });
-        }
-        if let Some(r) = self.rest {
-            for (what, v) in [("time", r.time), ("decay time", r.decay)] {
-                if !(v > 0.0 && v.is_finite()) {
-                    return Err(CoreError::OutOfRange {
-                        what: format!("rest {what} between the impacts of impactor `{name}` [s]"),
-                        range: "positive and finite",
-                        value: v,
-                    });
-                }
-            }
-        }
-        if !(self.rest_fraction >= 0.0 && self.rest_fraction < 1.0) {
-            return Err(CoreError::OutOfRange {
-                what: format!("rest fraction of the schedule of impactor `{name}`"),
-                range: "in [0, 1)",
-                value: self.rest_fraction,
-            });
-        }
-        Ok(())
-    }
-}
+use crate::bodies::rigid::RigidState;
+use crate::checkpoint::{Persist, Reader, Writer};
+use crate::geometry::norm;
+use crate::input::Schedule;
 
 /// What one impact did.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ImpactRecord {
     /// Which impactor (index in the scenario).
     pub impactor: usize,
@@ -138,10 +70,6 @@ pub(crate) struct Ended {
     pub energy_lost: f64,
 }
 
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
 impl Tracker {
     pub fn new(impactor: usize, schedule: Schedule, start: &RigidState) -> Self {
         Self {
@@ -168,29 +96,6 @@ impl Tracker {
     /// The decay time [s] of the target's damping while this impactor rests, else `None`.
     pub fn resting_decay(&self) -> Option<f64> {
         self.resting_until.and(self.schedule.rest).map(|r| r.decay)
-    }
-
-    /// Appends the tracker's changing state.
-    pub fn save(&self, w: &mut Writer) {
-        w.u64(self.done as u64);
-        w.f64(self.contact_since.unwrap_or(f64::NAN));
-        w.f64(self.peak_force);
-        w.u64(self.quiet as u64);
-        w.u64(self.slow as u64);
-        w.f64(self.resting_until.unwrap_or(f64::NAN));
-    }
-
-    /// Reads back what [`Self::save`] wrote.
-    pub fn restore(&mut self, r: &mut Reader<'_>) -> std::result::Result<(), String> {
-        self.done = r.u64("schedule")? as u32;
-        let since = r.f64("schedule")?;
-        self.contact_since = (!since.is_nan()).then_some(since);
-        self.peak_force = r.f64("schedule")?;
-        self.quiet = r.u64("schedule")? as u32;
-        self.slow = r.u64("schedule")? as u32;
-        let until = r.f64("schedule")?;
-        self.resting_until = (!until.is_nan()).then_some(until);
-        Ok(())
     }
 
     /// Whether every impact is over.
@@ -274,5 +179,85 @@ impl Tracker {
         rb.velocity = v;
         rb.acceleration = [0.0; 3];
         rb.force = [0.0; 3];
+    }
+}
+
+/// A tracker's progress through its schedule.
+impl Persist for Tracker {
+    const WHAT: &'static str = "schedules";
+    type Saved = Tracker;
+
+    fn save(&self, w: &mut Writer) {
+        w.u64(self.done as u64);
+        w.f64(self.contact_since.unwrap_or(f64::NAN));
+        w.f64(self.peak_force);
+        w.u64(self.quiet as u64);
+        w.u64(self.slow as u64);
+        w.f64(self.resting_until.unwrap_or(f64::NAN));
+    }
+
+    fn read(&self, r: &mut Reader<'_>) -> Result<Tracker, String> {
+        let mut t = self.clone();
+        t.done = r.u64("schedule")? as u32;
+        let since = r.f64("schedule")?;
+        t.contact_since = (!since.is_nan()).then_some(since);
+        t.peak_force = r.f64("schedule")?;
+        t.quiet = r.u64("schedule")? as u32;
+        t.slow = r.u64("schedule")? as u32;
+        let until = r.f64("schedule")?;
+        t.resting_until = (!until.is_nan()).then_some(until);
+        Ok(t)
+    }
+
+    fn install(&mut self, saved: Tracker) {
+        *self = saved;
+    }
+}
+
+/// An impact's record, as the list of records holds it.
+impl Persist for ImpactRecord {
+    const WHAT: &'static str = "impact records";
+    type Saved = ImpactRecord;
+
+    fn save(&self, w: &mut Writer) {
+        w.u64(self.impactor as u64);
+        w.u64(self.index as u64);
+        w.u64(self.broken_bond_ends);
+        w.f64s(
+            [
+                self.start_time,
+                self.end_time,
+                self.peak_force,
+                self.peak_acceleration,
+                self.rebound_speed,
+                self.energy_lost,
+                self.mean_damage,
+                self.max_damage,
+            ]
+            .into_iter(),
+        );
+    }
+
+    fn read(&self, r: &mut Reader<'_>) -> Result<ImpactRecord, String> {
+        let what = Self::WHAT;
+        let (impactor, index, broken) = (r.u64(what)? as usize, r.u64(what)? as u32, r.u64(what)?);
+        let v = r.f64s(what, Some(8))?;
+        Ok(ImpactRecord {
+            impactor,
+            index,
+            start_time: v[0],
+            end_time: v[1],
+            peak_force: v[2],
+            peak_acceleration: v[3],
+            rebound_speed: v[4],
+            energy_lost: v[5],
+            broken_bond_ends: broken,
+            mean_damage: v[6],
+            max_damage: v[7],
+        })
+    }
+
+    fn install(&mut self, saved: ImpactRecord) {
+        *self = saved;
     }
 }

@@ -7,10 +7,11 @@
 //! applied along the deformed bonds. The order of every sum is fixed by the family, so
 //! results do not depend on threads.
 
-use crate::bond_family::WEIGHT_ONE;
-use crate::bond_law::{BondBatch, BondLaw, Law};
-use crate::material::PairProperties;
-use crate::pmb::{breaks, Family, PairKernel};
+use crate::forces::batch::{padded, Batch};
+use crate::forces::pmb::{breaks, Family, PairKernel};
+use crate::input::bond_law::{BondBatch, BondLaw, Law};
+use crate::model::bonds::family::WEIGHT_ONE;
+use crate::model::pairs::PairProperties;
 
 /// What the general path needs besides the family.
 pub(crate) struct MixedContext<'a> {
@@ -33,23 +34,12 @@ pub(crate) struct LawScratch {
     dy: Vec<f64>,
     dz: Vec<f64>,
     s: Vec<f64>,
-
-    pub index: Vec<u32>,
-    pub stretch: Vec<f64>,
-    pub length: Vec<f64>,
-    pub state: Vec<f64>,
-    force: Vec<f64>,
-    pub broken: Vec<u8>,
+    /// The batch handed to a law.
+    pub batch: Batch,
 }
 
 impl LawScratch {
     pub fn new(max_family: usize, stride: usize) -> Self {
-        // Every buffer ends in 128 bytes it never writes, so the one the allocator puts
-        // after it (another thread's, perhaps) never shares a written cache line with it:
-        // that sharing cost a third of the second thread's speed.
-        fn padded<T>(n: usize) -> Vec<T> {
-            Vec::with_capacity(n + 128 / std::mem::size_of::<T>())
-        }
         let v = || padded::<f64>(max_family);
         Self {
             len: v(),
@@ -57,12 +47,7 @@ impl LawScratch {
             dy: v(),
             dz: v(),
             s: v(),
-            index: padded(max_family),
-            stretch: v(),
-            length: v(),
-            state: padded(max_family * stride),
-            force: v(),
-            broken: padded(max_family),
+            batch: Batch::with_capacity(max_family, stride),
         }
     }
 }
@@ -167,20 +152,21 @@ pub(crate) fn mixed_family_force(
     if uniform {
         let p = &cx.pairs[p0];
         // (The plugin writes every force; only the flags need clearing.)
-        sc.force.resize(n, 0.0);
-        sc.broken.clear();
-        sc.broken.resize(n, 0);
+        let out = &mut sc.batch;
+        out.force.resize(n, 0.0);
+        out.broken.clear();
+        out.broken.resize(n, 0);
         cx.laws[p.law as usize - 1].0.forces(&mut BondBatch {
             micromodulus: p.micromodulus,
             horizon: p.horizon,
             stretch: &sc.s[..n],
             length: &sc.len[..n],
             state: &mut law_state[..n * cx.stride],
-            force: &mut sc.force,
-            broken: &mut sc.broken,
+            force: &mut out.force,
+            broken: &mut out.broken,
         })?;
         let w = &mut fam.weight[..n];
-        let (force, brk) = (&sc.force[..n], &sc.broken[..n]);
+        let (force, brk) = (&out.force[..n], &out.broken[..n]);
         let (dx, dy, dz, st) = (&sc.dx[..n], &sc.dy[..n], &sc.dz[..n], &sc.s[..n]);
         // Eight lanes of sums, added in a fixed order (the dependency chains of one sum
         // would cost more than the arithmetic); a bond the law breaks gets weight 0.
@@ -274,51 +260,29 @@ pub(crate) fn mixed_family_force(
         if p.law == 0 {
             continue;
         }
-        sc.index.clear();
-        sc.index.extend(
-            (0..n)
-                .filter(|&b| fam.weight[b] != 0 && fam.pair[b] as usize == pi)
-                .map(|b| b as u32),
-        );
-        if sc.index.is_empty() {
-            continue;
-        }
         let law = &cx.laws[p.law as usize - 1];
         let slots = law.0.state_slots();
-        sc.stretch.clear();
-        sc.length.clear();
-        sc.state.clear();
-        for &b in &sc.index {
-            let b = b as usize;
-            sc.stretch.push(sc.s[b]);
-            sc.length.push(sc.len[b]);
-            sc.state
-                .extend_from_slice(&law_state[b * cx.stride..b * cx.stride + slots]);
+        let (w, s, len) = (&*fam.weight, &sc.s, &sc.len);
+        let picked = sc.batch.gather(
+            0..n,
+            |b| w[b] != 0 && fam.pair[b] as usize == pi,
+            |b| (s[b], len[b]),
+            law_state,
+            cx.stride,
+            slots,
+        );
+        if !picked {
+            continue;
         }
-        let m = sc.index.len();
-        sc.force.clear();
-        sc.force.resize(m, 0.0);
-        sc.broken.clear();
-        sc.broken.resize(m, 0);
-        law.0.forces(&mut BondBatch {
-            micromodulus: p.micromodulus,
-            horizon: p.horizon,
-            stretch: &sc.stretch,
-            length: &sc.length,
-            state: &mut sc.state,
-            force: &mut sc.force,
-            broken: &mut sc.broken,
-        })?;
-        for (t, &b) in sc.index.iter().enumerate() {
-            let b = b as usize;
-            law_state[b * cx.stride..b * cx.stride + slots]
-                .copy_from_slice(&sc.state[t * slots..(t + 1) * slots]);
-            if sc.broken[t] != 0 {
+        law.0.forces(&mut sc.batch.bond_batch(p))?;
+        for (b, st, force, broken) in sc.batch.results(slots) {
+            law_state[b * cx.stride..b * cx.stride + slots].copy_from_slice(st);
+            if broken {
                 fam.weight[b] = 0;
                 broke = true;
                 continue;
             }
-            let c = sc.force[t] * (fam.weight[b] as f64 / WEIGHT_ONE);
+            let c = force * (fam.weight[b] as f64 / WEIGHT_ONE);
             f[0] += c * sc.dx[b];
             f[1] += c * sc.dy[b];
             f[2] += c * sc.dz[b];

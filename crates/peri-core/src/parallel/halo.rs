@@ -14,10 +14,10 @@
 //! least stretches after the force pass. Values are copied, never recomputed, so both ends
 //! of a bond across ranks see the same bits and break alike.
 
-use crate::bond_family::BondFamilies;
-use crate::comm::{Comm, Link};
 use crate::error::{CoreError, Result};
-use crate::nodes::{GhostData, Nodes};
+use crate::model::bonds::family::BondFamilies;
+use crate::model::nodes::{GhostData, Nodes};
+use crate::parallel::comm::{Comm, Link};
 
 /// One rank's ghosts and their exchange.
 #[derive(Debug, Default)]

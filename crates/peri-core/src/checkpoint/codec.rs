@@ -1,14 +1,5 @@
-//! The evolving state of a simulation as bytes, and back: what a checkpoint holds.
-//!
-//! Only what changes as the run goes is stored — positions, velocities, accelerations,
-//! least stretches, bond weights, bond-law and fatigue state, the contact lists exactly
-//! as built, rigid bodies, schedule trackers, impact records, time and step. The rest
-//! (nodes, families, pairs) is rebuilt from the same scenario, so a checkpoint is only
-//! valid for the scenario that wrote it; the caller checks that (peri stores a hash of the
-//! deck beside it). Restoring and stepping on gives the same bits as never stopping.
-//!
-//! Layout: little-endian; each array is its length (u64) then its elements; a fixed
-//! 8-byte tag opens the block so that a file of another kind is refused at once.
+//! The checkpoint's byte codec: little-endian values, each array its length (u64) then its
+//! elements, opened by a fixed 8-byte tag.
 
 /// Opens every state block.
 const TAG: &[u8; 8] = b"PERISTv3";
@@ -154,6 +145,18 @@ impl<'a> Reader<'a> {
     pub fn u8s(&mut self, what: &str, expect: Option<usize>) -> Result<Vec<u8>, String> {
         let n = self.len(what, expect)?;
         Ok(self.take(n, what)?.to_vec())
+    }
+
+    /// A count of `what`, which must be `have` (the model's own).
+    pub fn count(&mut self, what: &str, have: usize) -> Result<(), String> {
+        let k = self.u64(what)? as usize;
+        if k == have {
+            Ok(())
+        } else {
+            Err(format!(
+                "the checkpoint has {k} {what} where this model has {have}: another deck"
+            ))
+        }
     }
 
     pub fn finish(&self) -> Result<(), String> {

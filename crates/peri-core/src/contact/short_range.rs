@@ -24,30 +24,13 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::bond_family::BondFamilies;
-use crate::checkpoint::{Reader, Writer};
-use crate::material::{pair_index, PairProperties};
-use crate::neighbour_grid::NeighbourGrid;
-use crate::nodes::Nodes;
+use crate::checkpoint::{Persist, Reader, Writer};
+use crate::model::bonds::family::BondFamilies;
+use crate::model::bonds::neighbour_grid::NeighbourGrid;
+use crate::model::nodes::Nodes;
+use crate::model::pairs::{pair_index, PairProperties};
 
-/// Contact settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ContactSettings {
-    /// c_s / c, the contact stiffness relative to the micromodulus; default 15.
-    pub stiffness_factor: f64,
-    /// Verlet-list skin as a fraction of the node spacing; default 0.5.
-    pub skin: f64,
-}
-
-impl Default for ContactSettings {
-    fn default() -> Self {
-        Self {
-            stiffness_factor: 15.0,
-            skin: 0.5,
-        }
-    }
-}
-
+use crate::input::ContactSettings;
 /// The candidates of one chunk of owned nodes, CSR by node of the chunk.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ChunkList {
@@ -111,6 +94,8 @@ pub(crate) struct ShortRangeContact {
     n_classes: usize,
     /// Rebuilds so far.
     pub rebuilds: u64,
+    /// Owned nodes of each chunk, one list each.
+    chunk_nodes: Vec<usize>,
 }
 
 impl ShortRangeContact {
@@ -164,6 +149,7 @@ impl ShortRangeContact {
             skin: s.skin * max_h,
             n_classes,
             rebuilds: 0,
+            chunk_nodes: chunks.iter().map(|r| r.len()).collect(),
         }
     }
 
@@ -228,54 +214,6 @@ impl ShortRangeContact {
                 .map(|y| [y[0], y[1], y[2]]),
         );
         self.rebuilds += 1;
-    }
-
-    /// Appends the lists exactly as built (a rebuild now would order them otherwise).
-    pub fn save(&self, w: &mut Writer) {
-        w.u64(self.lists.len() as u64);
-        for l in &self.lists {
-            w.u32s(&l.offsets);
-            w.u32s(&l.bonded);
-            w.u32s(&l.neighbour);
-            w.f32s(&l.distance);
-            w.u32s(&l.bond);
-            w.u8s(&l.pair);
-        }
-        w.f64s(self.built_at.as_flattened().iter().copied());
-        w.u64(self.rebuilds);
-    }
-
-    /// Reads back what [`Self::save`] wrote, checking it fits these chunks.
-    pub fn restore(&mut self, r: &mut Reader<'_>, chunks: &[Range<usize>]) -> Result<(), String> {
-        let n = r.u64("contact lists")? as usize;
-        if n != self.lists.len() {
-            return Err(format!(
-                "the checkpoint has {n} contact lists where this model has {}: it was written for another deck",
-                self.lists.len()
-            ));
-        }
-        for (l, c) in self.lists.iter_mut().zip(chunks) {
-            l.offsets = r.u32s("contact offsets")?;
-            l.bonded = r.u32s("contact offsets")?;
-            l.neighbour = r.u32s("contact candidates")?;
-            l.distance = r.f32s("contact distances")?;
-            l.bond = r.u32s("contact bonds")?;
-            l.pair = r.u8s("contact pairs", None)?;
-            let m = l.neighbour.len();
-            let consistent = l.offsets.len() == c.len() + 1
-                && l.bonded.len() == c.len()
-                && [l.distance.len(), l.bond.len(), l.pair.len()]
-                    .iter()
-                    .all(|&x| x == m)
-                && l.offsets.last().is_some_and(|&e| e as usize == m);
-            if !consistent {
-                return Err("the checkpoint's contact lists do not fit this model".into());
-            }
-        }
-        let b = r.f64s("contact positions", None)?;
-        self.built_at = b.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        self.rebuilds = r.u64("contact rebuilds")?;
-        Ok(())
     }
 
     /// The candidate list of chunk `c`.
@@ -444,4 +382,66 @@ fn build_chunk(
     }
     // (Stamps need no reset: stamp[j] == i only ever for j in i's family, which is fixed,
     // and the thread that builds node i stamps all of its family first.)
+}
+
+/// The lists exactly as built (a rebuild now would order them otherwise), the positions
+/// they were built at, and the rebuild count.
+impl Persist for ShortRangeContact {
+    const WHAT: &'static str = "contact lists";
+    type Saved = (Vec<ChunkList>, Vec<[f64; 3]>, u64);
+
+    fn save(&self, w: &mut Writer) {
+        w.u64(self.lists.len() as u64);
+        for l in &self.lists {
+            w.u32s(&l.offsets);
+            w.u32s(&l.bonded);
+            w.u32s(&l.neighbour);
+            w.f32s(&l.distance);
+            w.u32s(&l.bond);
+            w.u8s(&l.pair);
+        }
+        w.f64s(self.built_at.as_flattened().iter().copied());
+        w.u64(self.rebuilds);
+    }
+
+    fn read(&self, r: &mut Reader<'_>) -> Result<Self::Saved, String> {
+        let n = r.u64("contact lists")? as usize;
+        if n != self.lists.len() {
+            return Err(format!(
+                "the checkpoint has {n} contact lists where this model has {}: it was written for another deck",
+                self.lists.len()
+            ));
+        }
+        let mut lists = Vec::with_capacity(n);
+        for &nodes in &self.chunk_nodes {
+            let l = ChunkList {
+                offsets: r.u32s("contact offsets")?,
+                bonded: r.u32s("contact offsets")?,
+                neighbour: r.u32s("contact candidates")?,
+                distance: r.f32s("contact distances")?,
+                bond: r.u32s("contact bonds")?,
+                pair: r.u8s("contact pairs", None)?,
+            };
+            let m = l.neighbour.len();
+            let consistent = l.offsets.len() == nodes + 1
+                && l.bonded.len() == nodes
+                && [l.distance.len(), l.bond.len(), l.pair.len()]
+                    .iter()
+                    .all(|&x| x == m)
+                && l.offsets.last().is_some_and(|&e| e as usize == m);
+            if !consistent {
+                return Err("the checkpoint's contact lists do not fit this model".into());
+            }
+            lists.push(l);
+        }
+        let b = r.f64s("contact positions", None)?;
+        let built_at = b.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        Ok((lists, built_at, r.u64("contact rebuilds")?))
+    }
+
+    fn install(&mut self, (lists, built_at, rebuilds): Self::Saved) {
+        self.lists = lists;
+        self.built_at = built_at;
+        self.rebuilds = rebuilds;
+    }
 }

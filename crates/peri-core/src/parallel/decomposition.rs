@@ -1,7 +1,7 @@
 //! Domain decomposition for distributed runs (seed §4): each process owns the nodes of a
 //! region of the reference configuration and holds ghost copies of the nodes its bonds
 //! reach in other regions. This module finds the regions and the ghosts; `halo` keeps a
-//! rank's part and exchanges its ghosts over a [`crate::comm::Comm`] (see
+//! rank's part and exchanges its ghosts over a [`crate::parallel::comm::Comm`] (see
 //! `docs/scaling.md`).
 //!
 //! Regions come from recursive coordinate bisection: the node set is cut across its
@@ -10,9 +10,9 @@
 //! an axis is by coordinate, then by global node number, so the result depends only on the
 //! model, never on threads or ranks.
 
-use crate::bond_family::BondFamilies;
 use crate::error::{CoreError, Result};
-use crate::nodes::Nodes;
+use crate::model::bonds::family::BondFamilies;
+use crate::model::nodes::Nodes;
 
 /// The part [0, `parts`) of every owned node of `nodes`, balanced by `weights` (one per
 /// owned node, e.g. its bond ends; a weight of 0 counts as 1 so that every node has a

@@ -5,7 +5,7 @@
 //! the kicks. The two halves are separate passes so that positions can be exchanged with
 //! other processes (ghost nodes) between them.
 
-use crate::simulation::Held;
+use crate::model::constraints::Held;
 
 /// First half kick and drift of a range of nodes.
 #[inline]

@@ -14,8 +14,8 @@
 use rayon::prelude::*;
 
 use crate::error::{CoreError, Result};
-use crate::neighbour_grid::NeighbourGrid;
-use crate::partial_volume;
+use crate::model::bonds::neighbour_grid::NeighbourGrid;
+use crate::model::bonds::partial_volume;
 
 /// Fixed-point scale of [`BondFamilies::weight`]: weight = round(β · WEIGHT_ONE), so
 /// weights up to 4 are representable with a resolution of 6·10⁻⁵.
@@ -110,7 +110,7 @@ fn for_each_bond(
         if bi != bj && !(input.joined)(bi, bj) {
             return;
         }
-        let p = crate::material::pair_index(ci, input.class[ju] as usize, input.n_classes);
+        let p = crate::model::pairs::pair_index(ci, input.class[ju] as usize, input.n_classes);
         let delta = input.pair_horizon[p];
         if r2 > delta * delta {
             return;

@@ -1,0 +1,227 @@
+//! The run-time side of bond laws other than PMB and of fatigue: the distinct laws the
+//! pairs use, the per-bond-end state the host keeps for them, the stretch extremes and
+//! remaining lives of fatiguing bonds, the per-thread scratch, and the first error a law
+//! reported. Fatigue cycles ([`Laws::cycle`]) go through the same gather → law → scatter
+//! as the step ([`crate::forces::batch`]).
+
+use std::ops::Range;
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use crate::checkpoint::{Persist, Reader, Writer};
+use crate::forces::general::LawScratch;
+use crate::integrate::chunks::Disjoint;
+use crate::model::bonds::BondFamilies;
+use crate::model::pairs::{PairLaws, PairProperties};
+use crate::parallel::comm::{self, Comm};
+
+/// Bond laws and fatigue at run time.
+#[derive(Debug, Default)]
+pub(crate) struct Laws {
+    /// The laws the pairs refer to.
+    pub table: PairLaws,
+    /// Whether any pair has another law than PMB or fatigues: every family then takes
+    /// the general path.
+    pub general: bool,
+    /// Bond-law state, `stride` slots per bond end.
+    pub state: Vec<f64>,
+    /// Slots per bond end in `state`: the most any law asks for.
+    pub stride: usize,
+    /// Per bond end: the largest and least stretch over this cycle (fatigue only).
+    pub cycle_hi: Vec<f64>,
+    /// See `cycle_hi`.
+    pub cycle_lo: Vec<f64>,
+    /// Per bond end: the remaining fatigue life λ (fatigue only).
+    pub life: Vec<f64>,
+    /// Per pair: whether it fatigues.
+    pub pair_fatigues: Vec<bool>,
+    /// One scratch a thread.
+    pub scratch: Vec<Mutex<LawScratch>>,
+    /// Load cycles ended so far.
+    pub cycles: u64,
+    /// The first error a law reported.
+    pub error: LawError,
+}
+
+/// The first error a bond or fatigue law reported; the run stops there.
+#[derive(Debug, Default)]
+pub(crate) struct LawError {
+    /// The error, once every rank knows it.
+    pub first: Option<String>,
+    /// Where a parallel pass puts the first one it meets.
+    pub slot: Mutex<Option<String>>,
+}
+
+impl LawError {
+    /// Keeps `e` unless an error is already waiting.
+    pub fn report(&self, e: String) {
+        let mut s = self.slot.lock().unwrap_or_else(|e| e.into_inner());
+        s.get_or_insert(e);
+    }
+
+    /// Moves an error reported during a parallel pass into [`Self::first`], on every rank
+    /// alike (the failing rank's reason, named).
+    pub fn take(&mut self, comm: &dyn Comm) {
+        let slot = self.slot.get_mut().unwrap_or_else(|e| e.into_inner());
+        let mine = slot.take().map_or(Ok(()), Err);
+        if let Err(e) = comm::agree(comm, mine) {
+            self.first = Some(e);
+        }
+    }
+}
+
+impl Laws {
+    /// Storage and scratch for `table` over `pairs`, with `ends` bond ends, families of at
+    /// most `max_family` ends and `threads` threads; a warning for the energies when a
+    /// plugin law is in use.
+    pub fn new(
+        table: PairLaws,
+        pairs: &[PairProperties],
+        ends: usize,
+        max_family: impl FnOnce() -> usize,
+        threads: usize,
+        warnings: &mut Vec<String>,
+    ) -> Self {
+        let general = pairs.iter().any(|p| p.law != 0 || p.fatigue != 0);
+        let stride = table
+            .bond
+            .iter()
+            .map(|l| l.0.state_slots())
+            .max()
+            .unwrap_or(0);
+        let mut laws = Laws {
+            general,
+            stride,
+            state: vec![0.0; ends * stride],
+            pair_fatigues: pairs.iter().map(|p| p.fatigue != 0).collect(),
+            ..Default::default()
+        };
+        if !table.fatigue.is_empty() {
+            laws.cycle_hi = vec![f64::NEG_INFINITY; ends];
+            laws.cycle_lo = vec![f64::INFINITY; ends];
+            laws.life = vec![1.0; ends];
+        }
+        if general {
+            let max_family = max_family();
+            laws.scratch = (0..threads.max(1))
+                .map(|_| Mutex::new(LawScratch::new(max_family, stride)))
+                .collect();
+        }
+        if let Some(l) = table.bond.first() {
+            warnings.push(format!(
+                "the strain and total energies leave out the bonds of bond-law plugins (`{}`): a plugin reports forces, not energies",
+                l.0.name()
+            ));
+        }
+        laws.table = table;
+        laws
+    }
+
+    /// Whether any pair fatigues.
+    pub fn fatigue(&self) -> bool {
+        !self.table.fatigue.is_empty()
+    }
+
+    /// Ends a load cycle: each fatiguing bond's stretch range over the cycle goes to its
+    /// fatigue law, bonds whose life is spent break (and mark their node in `broke`, so
+    /// that contact watches the pair), and the extremes start again. Runs in the calling
+    /// thread pool, chunk by chunk.
+    pub fn cycle(
+        &mut self,
+        bonds: &mut BondFamilies,
+        pairs: &[PairProperties],
+        chunks: &[Range<usize>],
+        broke: &mut [bool],
+    ) {
+        let off = &bonds.offsets;
+        let pair = &bonds.pair;
+        let weight = Disjoint::new(&mut bonds.weight);
+        let (hi, lo, life) = (
+            Disjoint::new(&mut self.cycle_hi),
+            Disjoint::new(&mut self.cycle_lo),
+            Disjoint::new(&mut self.life),
+        );
+        let (laws, scratch, error) = (&self.table.fatigue, &self.scratch, &self.error);
+        let broke = Disjoint::new(broke);
+        chunks.par_iter().for_each(|r| {
+            let (b0, b1) = (off[r.start] as usize, off[r.end] as usize);
+            // SAFETY: chunk r owns its nodes and their bond ends b0..b1, one task each.
+            let (w, hi, lo, life, br) = unsafe {
+                (
+                    weight.slice(b0..b1),
+                    hi.slice(b0..b1),
+                    lo.slice(b0..b1),
+                    life.slice(b0..b1),
+                    broke.slice(r.clone()),
+                )
+            };
+            let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+            let mut guard = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
+            let batch = &mut guard.batch;
+            for i in r.clone() {
+                let (a, b) = (off[i] as usize - b0, off[i + 1] as usize - b0);
+                for (pi, p) in pairs.iter().enumerate() {
+                    if p.fatigue == 0 {
+                        continue;
+                    }
+                    let (wr, hr, lr) = (&*w, &*hi, &*lo);
+                    let picked = batch.gather(
+                        a..b,
+                        |k| wr[k] != 0 && pair[b0 + k] as usize == pi && hr[k] >= lr[k],
+                        |k| (hr[k], lr[k]),
+                        life,
+                        1,
+                        1,
+                    );
+                    if !picked {
+                        continue;
+                    }
+                    let (law, cycles) = &laws[p.fatigue as usize - 1];
+                    if let Err(e) = law.0.cycle(&mut batch.cycle_batch(*cycles)) {
+                        error.report(format!("fatigue law `{}`: {e}", law.0.name()));
+                        return;
+                    }
+                    for (k, left, _, broken) in batch.results(1) {
+                        life[k] = left[0];
+                        if broken {
+                            w[k] = 0;
+                            // Contact must now watch this pair (see `contact::short_range`).
+                            br[i - r.start] = true;
+                        }
+                    }
+                }
+            }
+            hi.iter_mut().for_each(|x| *x = f64::NEG_INFINITY);
+            lo.iter_mut().for_each(|x| *x = f64::INFINITY);
+        });
+    }
+}
+
+/// The bond-law state and the fatigue extremes and lives (empty where unused).
+impl Persist for Laws {
+    const WHAT: &'static str = "bond laws";
+    type Saved = [Vec<f64>; 4];
+
+    fn save(&self, w: &mut Writer) {
+        for v in [&self.state, &self.cycle_hi, &self.cycle_lo, &self.life] {
+            w.f64s(v.iter().copied());
+        }
+    }
+
+    fn read(&self, r: &mut Reader<'_>) -> Result<Self::Saved, String> {
+        Ok([
+            r.f64s("bond-law state", Some(self.state.len()))?,
+            r.f64s("cycle extremes", Some(self.cycle_hi.len()))?,
+            r.f64s("cycle extremes", Some(self.cycle_lo.len()))?,
+            r.f64s("fatigue life", Some(self.life.len()))?,
+        ])
+    }
+
+    fn install(&mut self, [state, hi, lo, life]: Self::Saved) {
+        self.state = state;
+        self.cycle_hi = hi;
+        self.cycle_lo = lo;
+        self.life = life;
+    }
+}

@@ -1,0 +1,187 @@
+//! The shapes of rigid bodies (impactors, supports, indenters), placed at a position, and
+//! how deep a point lies inside one: a node inside, at penetration depth p below the
+//! nearest surface, is pushed out along that surface's outward normal (see
+//! [`crate::bodies::rigid`] for the penalty laws).
+
+use crate::error::{finite3, positive, Result};
+use crate::geometry::{dot, norm};
+
+/// The shape of a rigid body, relative to its position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RigidShape {
+    /// A ball centred on the position.
+    Sphere {
+        /// Radius [m], > 0.
+        radius: f64,
+    },
+    /// A solid circular cylinder centred on the position.
+    Cylinder {
+        /// Radius [m], > 0.
+        radius: f64,
+        /// Length along the axis [m], > 0.
+        length: f64,
+        /// Direction of the axis (any length, not zero).
+        axis: [f64; 3],
+    },
+    /// An axis-aligned box centred on the position.
+    Box {
+        /// Edge lengths along x, y, z [m], each > 0.
+        size: [f64; 3],
+    },
+    /// The solid side `(x − position)·normal ≤ 0` of a plane through the position; not for
+    /// impactors, which must be bounded.
+    Plane {
+        /// Outward normal (any length, not zero).
+        normal: [f64; 3],
+    },
+}
+
+impl RigidShape {
+    pub(crate) fn validate(&self, what: &str) -> Result<()> {
+        match *self {
+            RigidShape::Sphere { radius } => {
+                positive(|| format!("radius of {what} [m]"), radius).map(drop)
+            }
+            RigidShape::Cylinder {
+                radius,
+                length,
+                axis,
+            } => {
+                positive(|| format!("radius of {what} [m]"), radius)?;
+                positive(|| format!("length of {what} [m]"), length)?;
+                finite3(|| format!("axis of {what}"), axis)?;
+                positive(|| format!("length of the axis of {what}"), norm(axis)).map(drop)
+            }
+            RigidShape::Box { size } => {
+                for (k, s) in size.into_iter().enumerate() {
+                    positive(|| format!("edge {k} of {what} [m]"), s)?;
+                }
+                Ok(())
+            }
+            RigidShape::Plane { normal } => {
+                finite3(|| format!("normal of {what}"), normal)?;
+                positive(|| format!("length of the normal of {what}"), norm(normal)).map(drop)
+            }
+        }
+    }
+
+    /// The shape with its directions made unit vectors.
+    pub(crate) fn normalised(self) -> Self {
+        match self {
+            RigidShape::Cylinder {
+                radius,
+                length,
+                axis,
+            } => RigidShape::Cylinder {
+                radius,
+                length,
+                axis: axis.map(|c| c / norm(axis)),
+            },
+            RigidShape::Plane { normal } => RigidShape::Plane {
+                normal: normal.map(|c| c / norm(normal)),
+            },
+            s => s,
+        }
+    }
+
+    /// [`Self::penetration`] of the node state `y` for the shape placed at `position` [m].
+    #[inline]
+    pub fn penetration_at(&self, position: [f64; 3], y: [f64; 4]) -> Option<(f64, [f64; 3])> {
+        let p = position;
+        self.penetration([y[0] - p[0], y[1] - p[1], y[2] - p[2]])
+    }
+
+    /// Penetration depth [m] and outward unit normal of the point at offset `d` from the
+    /// position, if it is inside. Directions must be unit vectors ([`Self::normalised`]).
+    #[inline]
+    pub fn penetration(&self, d: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        match *self {
+            RigidShape::Sphere { radius } => {
+                let r2 = dot(d, d);
+                if r2 >= radius * radius || r2 == 0.0 {
+                    return None;
+                }
+                let r = r2.sqrt();
+                Some((radius - r, d.map(|c| c / r)))
+            }
+            RigidShape::Cylinder {
+                radius,
+                length,
+                axis,
+            } => {
+                let a = dot(d, axis);
+                let half = 0.5 * length;
+                if a.abs() >= half {
+                    return None;
+                }
+                let radial = [d[0] - a * axis[0], d[1] - a * axis[1], d[2] - a * axis[2]];
+                let rho = norm(radial);
+                if rho >= radius {
+                    return None;
+                }
+                let (side, end) = (radius - rho, half - a.abs());
+                if side < end && rho > 0.0 {
+                    Some((side, radial.map(|c| c / rho)))
+                } else {
+                    let s = if a < 0.0 { -1.0 } else { 1.0 };
+                    Some((end, axis.map(|c| s * c)))
+                }
+            }
+            RigidShape::Box { size } => {
+                // Out through the nearest face.
+                let mut best = (f64::INFINITY, [0.0; 3]);
+                for k in 0..3 {
+                    let depth = 0.5 * size[k] - d[k].abs();
+                    if depth <= 0.0 {
+                        return None;
+                    }
+                    if depth < best.0 {
+                        let mut n = [0.0; 3];
+                        n[k] = if d[k] < 0.0 { -1.0 } else { 1.0 };
+                        best = (depth, n);
+                    }
+                }
+                Some(best)
+            }
+            RigidShape::Plane { normal } => {
+                let h = dot(d, normal);
+                (h < 0.0).then_some((-h, normal))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_push_out_through_the_nearest_surface() {
+        let cyl = RigidShape::Cylinder {
+            radius: 1.0,
+            length: 4.0,
+            axis: [0.0, 0.0, 2.0],
+        }
+        .normalised();
+        // Near the side: radial normal.
+        let (p, n) = cyl.penetration([0.9, 0.0, 0.5]).unwrap();
+        assert!((p - 0.1).abs() < 1e-12 && n == [1.0, 0.0, 0.0]);
+        // Near the top end: axial normal.
+        let (p, n) = cyl.penetration([0.0, 0.2, 1.95]).unwrap();
+        assert!((p - 0.05).abs() < 1e-12 && n == [0.0, 0.0, 1.0]);
+        assert!(cyl.penetration([0.0, 0.0, 2.01]).is_none());
+        assert!(cyl.penetration([1.01, 0.0, 0.0]).is_none());
+        let bx = RigidShape::Box {
+            size: [2.0, 4.0, 6.0],
+        };
+        let (p, n) = bx.penetration([0.1, -1.8, 0.0]).unwrap();
+        assert!((p - 0.2).abs() < 1e-12 && n == [0.0, -1.0, 0.0]);
+        assert!(bx.penetration([1.1, 0.0, 0.0]).is_none());
+        let plane = RigidShape::Plane {
+            normal: [0.0, 0.0, -3.0],
+        }
+        .normalised();
+        let (p, n) = plane.penetration([5.0, 5.0, 0.25]).unwrap();
+        assert!((p - 0.25).abs() < 1e-12 && n == [0.0, 0.0, -1.0]);
+    }
+}

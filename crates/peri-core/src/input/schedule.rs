@@ -1,0 +1,76 @@
+//! When an impactor repeats (Silling & Askari 2004, example 2: a hammer striking a slab 125
+//! times): the input side of a multi-impact schedule. The run-time side, which follows an
+//! impactor and judges when an impact is over, is [`crate::bodies::schedule`].
+//!
+//! In a laboratory the blows of a hammer are seconds apart and the target has stopped
+//! ringing before the next; a simulation that strikes again at once keeps every joule
+//! of the last impact in the target. A schedule may therefore [`Rest`] between impacts:
+//! the impactor waits at its start, at rest, while the target's velocities decay with a
+//! viscous damping of decay time τ, then it is released.
+
+use crate::error::{CoreError, Result};
+
+/// When an impactor repeats.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    /// Number of impacts, ≥ 1.
+    pub impacts: u32,
+    /// Steps without contact (or at rest) that end an impact; default 20.
+    pub settle_steps: u32,
+    /// Speed, as a fraction of the initial speed, below which the impactor is at rest;
+    /// default 0.01.
+    pub rest_fraction: f64,
+    /// A damped pause between impacts; `None` strikes again at once.
+    pub rest: Option<Rest>,
+}
+
+/// A pause between impacts while the target is damped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rest {
+    /// How long the impactor waits [s], > 0.
+    pub time: f64,
+    /// Decay time τ of the target's velocities meanwhile [s], > 0: each step multiplies
+    /// them by exp(−Δt/τ).
+    pub decay: f64,
+}
+
+impl Schedule {
+    /// `impacts` impacts with the default end criterion.
+    pub fn new(impacts: u32) -> Self {
+        Self {
+            impacts,
+            settle_steps: 20,
+            rest_fraction: 0.01,
+            rest: None,
+        }
+    }
+
+    pub(crate) fn validate(&self, name: &str) -> Result<()> {
+        if self.impacts == 0 || self.settle_steps == 0 {
+            return Err(CoreError::OutOfRange {
+                what: format!("impacts and settle steps of the schedule of impactor `{name}`"),
+                range: "at least 1",
+                value: self.impacts.min(self.settle_steps) as f64,
+            });
+        }
+        if let Some(r) = self.rest {
+            for (what, v) in [("time", r.time), ("decay time", r.decay)] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(CoreError::OutOfRange {
+                        what: format!("rest {what} between the impacts of impactor `{name}` [s]"),
+                        range: "positive and finite",
+                        value: v,
+                    });
+                }
+            }
+        }
+        if !(self.rest_fraction >= 0.0 && self.rest_fraction < 1.0) {
+            return Err(CoreError::OutOfRange {
+                what: format!("rest fraction of the schedule of impactor `{name}`"),
+                range: "in [0, 1)",
+                value: self.rest_fraction,
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,182 @@
+//! From scenario to nodes: every number the fill does not check itself is checked
+//! ([`validate`]), then every body is filled with nodes and each node given its bond class
+//! ([`fill_bodies`]): a lattice over the body's shape with the lattice calibration κ of
+//! its horizon, or the nodes the scenario lists one by one.
+
+use crate::error::{finite3, positive, CoreError, Result};
+use crate::geometry::lattice::fill_cubic;
+use crate::input::{Body, NodeSource, PmbMaterial, Scenario, Stiffness, Timestep};
+use crate::model::bonds::partial_volume::lattice_calibration;
+use crate::model::nodes::Nodes;
+use crate::model::pairs::BondClass;
+
+/// Most bond classes: their pairs must fit the `u8` pair index.
+const MAX_CLASSES: usize = 22;
+
+/// Checks every number of the scenario that filling the bodies does not check itself.
+pub(crate) fn validate(sc: &Scenario) -> Result<()> {
+    for m in &sc.materials {
+        m.validate()?;
+    }
+    for i in &sc.interfaces {
+        i.validate(sc.materials.len())?;
+    }
+    for (k, bc) in sc.boundary_conditions.iter().enumerate() {
+        bc.validate(k)?;
+    }
+    for (k, c) in sc.pre_cracks.iter().enumerate() {
+        c.validate(k)?;
+    }
+    match sc.timestep {
+        Timestep::Auto { safety } => {
+            if !(safety > 0.0 && safety <= 1.0) {
+                return Err(CoreError::OutOfRange {
+                    what: "timestep safety factor".into(),
+                    range: "in (0, 1]",
+                    value: safety,
+                });
+            }
+        }
+        Timestep::Fixed(dt) => {
+            positive(|| "fixed timestep [s]".into(), dt)?;
+        }
+    }
+    if sc.bodies.len() > u16::MAX as usize {
+        return Err(CoreError::TooMany {
+            what: "bodies",
+            count: sc.bodies.len(),
+            limit: u16::MAX as usize,
+            fix: "merge bodies of the same material",
+        });
+    }
+    for j in &sc.joins {
+        for &b in j {
+            if b >= sc.bodies.len() {
+                return Err(CoreError::BadIndex {
+                    what: "a join".into(),
+                    kind: "body",
+                    index: b,
+                    count: sc.bodies.len(),
+                });
+            }
+        }
+    }
+
+    Ok(())
+}
+
+/// Fills every body with nodes and assigns each its bond class.
+pub(crate) fn fill_bodies(sc: &Scenario) -> Result<(Nodes, Vec<BondClass>)> {
+    let mut classes: Vec<BondClass> = Vec::new();
+    let mut nodes = Nodes::default();
+    for (bi, body) in sc.bodies.iter().enumerate() {
+        let name = &body.name;
+        if body.material >= sc.materials.len() {
+            return Err(CoreError::BadIndex {
+                what: format!("body `{name}`"),
+                kind: "material",
+                index: body.material,
+                count: sc.materials.len(),
+            });
+        }
+        let mat = &sc.materials[body.material];
+        positive(|| format!("horizon of body `{name}` [m]"), body.horizon)?;
+        finite3(
+            || format!("initial velocity of body `{name}` [m/s]"),
+            body.initial_velocity,
+        )?;
+        let (positions, volumes, kappa) = body_nodes(body, mat)?;
+        if positions.is_empty() {
+            return Err(CoreError::EmptyBody {
+                body: name.clone(),
+                why: "no lattice point falls inside its shape; make the shape larger \
+                      than the spacing or the spacing smaller"
+                    .into(),
+            });
+        }
+        let class = BondClass {
+            material: body.material,
+            horizon: body.horizon,
+            kappa,
+        };
+        let ci = match classes.iter().position(|c| *c == class) {
+            Some(ci) => ci,
+            None => {
+                classes.push(class);
+                classes.len() - 1
+            }
+        };
+        if classes.len() > MAX_CLASSES {
+            return Err(CoreError::TooMany {
+                what: "distinct (material, horizon, lattice) combinations",
+                count: classes.len(),
+                limit: MAX_CLASSES,
+                fix: "give bodies of one material the same horizon and spacing",
+            });
+        }
+        for (p, v) in positions.into_iter().zip(volumes) {
+            nodes.global_id.push(nodes.reference.len() as u64);
+            nodes.reference.push(p);
+            nodes.state.push([p[0], p[1], p[2], v]);
+            nodes.velocity.push(body.initial_velocity);
+            nodes.density.push(mat.density);
+            nodes.material.push(body.material as u16);
+            nodes.body.push(bi as u16);
+            nodes.class.push(ci as u8);
+        }
+    }
+    Ok((nodes, classes))
+}
+
+/// One body's node positions [m], volumes [m³] and lattice calibration κ.
+fn body_nodes(body: &Body, mat: &PmbMaterial) -> Result<(Vec<[f64; 3]>, Vec<f64>, f64)> {
+    let name = &body.name;
+    match &body.nodes {
+        NodeSource::Lattice {
+            shape,
+            spacing,
+            anchor,
+        } => {
+            positive(|| format!("lattice spacing of body `{name}` [m]"), *spacing)?;
+            if body.horizon < *spacing {
+                return Err(CoreError::HorizonBelowSpacing {
+                    body: name.clone(),
+                    horizon: body.horizon,
+                    spacing: *spacing,
+                });
+            }
+            shape.validate(&format!("body `{name}`"))?;
+            if let Some(a) = anchor {
+                finite3(
+                    || format!("lattice anchor of body `{name}` [m]"),
+                    [a.x, a.y, a.z],
+                )?;
+            }
+            let pts = fill_cubic(shape, *spacing, *anchor)
+                .ok_or_else(|| CoreError::UnboundedShape { body: name.clone() })?;
+            let v = spacing.powi(3);
+            let kappa = match mat.stiffness {
+                Stiffness::BulkModulus(_) => lattice_calibration(body.horizon / spacing),
+                Stiffness::Micromodulus(_) => 1.0,
+            };
+            let n = pts.len();
+            Ok((pts, vec![v; n], kappa))
+        }
+        NodeSource::Explicit { positions, volumes } => {
+            if positions.len() != volumes.len() {
+                return Err(CoreError::LengthMismatch {
+                    what: format!("nodes of body `{name}`"),
+                    left: "positions",
+                    left_len: positions.len(),
+                    right: "volumes",
+                    right_len: volumes.len(),
+                });
+            }
+            for (k, (p, &v)) in positions.iter().zip(volumes).enumerate() {
+                finite3(|| format!("position of node {k} of `{name}` [m]"), *p)?;
+                positive(|| format!("volume of node {k} of `{name}` [m^3]"), v)?;
+            }
+            Ok((positions.clone(), volumes.clone(), 1.0))
+        }
+    }
+}

@@ -1,0 +1,407 @@
+//! Building a simulation from a scenario: check, fill, find the bonds (this rank's part
+//! only, on several ranks), apply the boundary conditions, set up laws, contact and rigid
+//! bodies, choose the time step, and compute the first accelerations.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::{Clock, Ranks, Simulation};
+use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
+use crate::bodies::schedule::Tracker;
+use crate::bodies::RigidBodies;
+use crate::contact::short_range::ShortRangeContact;
+use crate::error::{CoreError, Result};
+use crate::forces::laws::Laws;
+use crate::forces::pmb::PairKernel;
+use crate::input::{ContactSettings, Scenario, Timestep};
+use crate::integrate::chunks::chunk_ranges;
+use crate::model::bonds::family::{self, FamilyInput};
+use crate::model::bonds::stiffness::{bond_stiffness, family_sum, weighted_volume};
+use crate::model::bonds::surface_correction::apply_surface_correction;
+use crate::model::bonds::BondFamilies;
+use crate::model::constraints::apply_boundary_conditions;
+use crate::model::fill::{fill_bodies, validate};
+use crate::model::nodes::Nodes;
+use crate::model::pairs::{pair_table, BondClass, PairProperties};
+use crate::model::periodic::add_periodic_ghosts;
+use crate::parallel::comm::{self, Comm, Solo};
+use crate::parallel::decomposition;
+use crate::parallel::halo::{self, Halo};
+
+/// The bond families this process holds, with what was learnt while finding them.
+struct Families {
+    bonds: BondFamilies,
+    /// The nodes whose families these are, in order.
+    owned: Vec<u32>,
+    /// Each node's rank (empty on one process).
+    part: Vec<u32>,
+    /// Bond ends of the whole model (0 on one process: counted from `bonds`).
+    global_bond_ends: u64,
+    /// Wall time of the search [s].
+    seconds: f64,
+}
+
+impl Simulation {
+    /// Checks the scenario and builds nodes, bond families and the initial accelerations,
+    /// using `threads` worker threads (0 = one per core).
+    pub fn new(scenario: &Scenario, threads: usize) -> Result<Self> {
+        Self::new_distributed(scenario, threads, Arc::new(Solo))
+    }
+
+    /// As [`Simulation::new`], as this rank's part of a distributed run over `comm`
+    /// (collective: every rank must call it with the same scenario). Each rank builds the
+    /// whole model, keeps the part that recursive bisection by bond ends gives it, and
+    /// drops the rest.
+    pub fn new_distributed(
+        scenario: &Scenario,
+        threads: usize,
+        comm: Arc<dyn Comm>,
+    ) -> Result<Self> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| CoreError::ThreadPool {
+                threads,
+                reason: e.to_string(),
+            })?;
+        let pool = Arc::new(pool);
+        pool.clone().install(|| Self::build(scenario, pool, comm))
+    }
+
+    fn build(sc: &Scenario, pool: Arc<rayon::ThreadPool>, comm: Arc<dyn Comm>) -> Result<Self> {
+        validate(sc)?;
+        let (mut nodes, classes) = fill_bodies(sc)?;
+        let n = nodes.reference.len();
+        if n == 0 {
+            return Err(CoreError::NoNodes);
+        }
+        if n > u32::MAX as usize {
+            return Err(CoreError::TooMany {
+                what: "nodes on one process",
+                count: n,
+                limit: u32::MAX as usize,
+                fix: "coarsen the lattice or split the run over MPI ranks",
+            });
+        }
+        nodes.n_owned = n;
+        let (pairs, laws) = pair_table(&classes, &sc.materials, &sc.interfaces);
+        let max_horizon = pairs.iter().map(|p| p.horizon).fold(0.0, f64::max);
+        add_periodic_ghosts(&mut nodes, &sc.periodic, max_horizon)?;
+        let n_total = nodes.len();
+        nodes.acceleration = vec![[0.0; 3]; n_total];
+        nodes.body_force = vec![[0.0; 3]; n_total];
+        nodes.constraint = vec![0; n_total];
+        nodes.s_min = vec![0.0; n_total];
+        let fam = find_families(sc, &mut nodes, &pairs, &classes, &*comm)?;
+        let held = apply_boundary_conditions(sc, &mut nodes)?;
+        let global_nodes = n as u64;
+        let (nodes, bonds, halo, global_bond_ends) = if comm.size() > 1 {
+            let (nodes, bonds, halo) =
+                halo::restrict(&nodes, fam.bonds, &fam.owned, &fam.part, &*comm);
+            (nodes, bonds, halo, fam.global_bond_ends)
+        } else {
+            let ends = fam.bonds.len() as u64;
+            (nodes, fam.bonds, Halo::default(), ends)
+        };
+        let (n, n_total) = (nodes.n_owned, nodes.len());
+        let chunks = chunk_ranges(&bonds, n);
+        let threads = pool.current_num_threads();
+        let mut warnings = Vec::new();
+        let laws = Laws::new(
+            laws,
+            &pairs,
+            bonds.len(),
+            || (0..n).map(|i| bonds.range(i).len()).max().unwrap_or(0),
+            threads,
+            &mut warnings,
+        );
+        let mut sim = Simulation {
+            kernel: PairKernel::new(&pairs),
+            s_min_next: vec![0.0; n_total],
+            chunk_max: vec![0.0; chunks.len()],
+            broke: vec![false; n],
+            chunks,
+            nodes,
+            bonds,
+            pairs,
+            held,
+            clock: Clock::default(),
+            laws,
+            contact: None,
+            rigid: RigidBodies {
+                stop_after_impacts: sc.stop_after_impacts,
+                ..Default::default()
+            },
+            ranks: Ranks {
+                comm,
+                halo,
+                global_nodes,
+                global_bond_ends,
+                comm_s: 0.0,
+            },
+            pool,
+            warnings,
+            family_build_s: fam.seconds,
+        };
+        sim.set_up_contact(sc.contact, classes.len(), threads);
+        sim.set_up_rigid_bodies(sc)?;
+        sim.clock.stable_dt = sim.estimate_stable_dt(sc.contact);
+        sim.clock.dt = sim.choose_dt(sc.timestep)?;
+        sim.force_pass(false);
+        Ok(sim)
+    }
+
+    /// Node–node contact, sized by the largest node spacing h = ∛V of any rank.
+    fn set_up_contact(
+        &mut self,
+        settings: Option<ContactSettings>,
+        classes: usize,
+        threads: usize,
+    ) {
+        let h_max = self.largest_spacing();
+        self.contact = settings.map(|s| {
+            ShortRangeContact::new(
+                &self.nodes,
+                h_max,
+                &self.pairs,
+                classes,
+                s,
+                &self.chunks,
+                threads,
+            )
+        });
+    }
+
+    /// The largest node spacing h = ∛V of any node on any rank [m].
+    fn largest_spacing(&self) -> f64 {
+        let h = self
+            .nodes
+            .state
+            .iter()
+            .map(|y| y[3].cbrt())
+            .fold(0.0, f64::max);
+        comm::max_f64(&*self.ranks.comm, h)
+    }
+
+    /// Impactors, supports and indenters with their default penalties, the schedules'
+    /// trackers, and the reaction sums.
+    fn set_up_rigid_bodies(&mut self, sc: &Scenario) -> Result<()> {
+        let k_default = self.default_penalty();
+        self.rigid.impactors = self.impactor_states(sc, k_default)?;
+        self.rigid.supports = sc
+            .supports
+            .iter()
+            .map(|s| s.validate().map(|_| SupportState::new(s, k_default)))
+            .collect::<Result<_>>()?;
+        // K p² with K = (linear default)/h: the same tangent stiffness at p = h/2.
+        let h_max = self.largest_spacing();
+        self.rigid.indenters = sc
+            .indenters
+            .iter()
+            .map(|ind| {
+                ind.validate()
+                    .map(|_| IndenterState::new(ind, k_default / h_max, 0.0))
+            })
+            .collect::<Result<_>>()?;
+        self.rigid.size_reactions(self.chunks.len());
+        let rigid = &self.rigid;
+        self.rigid.trackers = sc
+            .impactors
+            .iter()
+            .enumerate()
+            .filter_map(|(k, imp)| {
+                imp.schedule
+                    .map(|s| Tracker::new(k, s, &rigid.impactors[k]))
+            })
+            .collect();
+        Ok(())
+    }
+
+    /// The default penalty stiffness K = 2κ of the stiffest node [N/m] (see `bodies::rigid`).
+    fn default_penalty(&self) -> f64 {
+        let k = (0..self.nodes.n_owned)
+            .map(|i| 2.0 * self.nodes.state[i][3] * self.node_stiffness(i))
+            .fold(0.0, f64::max);
+        comm::max_f64(&*self.ranks.comm, k)
+    }
+
+    /// The impactors' initial states, with the default penalty `k_default` where none is
+    /// given; refused where an impactor starts inside a body.
+    fn impactor_states(&self, sc: &Scenario, k_default: f64) -> Result<Vec<RigidState>> {
+        let n = self.nodes.n_owned;
+        sc.impactors
+            .iter()
+            .map(|imp| {
+                imp.validate()?;
+                let state = RigidState::new(imp, k_default);
+                let inside = (0..n)
+                    .filter(|&i| state.push(self.nodes.state[i]) != [0.0; 3])
+                    .count();
+                let inside = comm::sum_u64(&*self.ranks.comm, inside as u64) as usize;
+                if inside > 0 {
+                    return Err(CoreError::ImpactorInsideBody {
+                        name: imp.name.clone(),
+                        nodes: inside,
+                    });
+                }
+                Ok(state)
+            })
+            .collect()
+    }
+
+    /// Σ_j V_j c_ij β_ij / |ξ_ij| of node `i` [N/m⁴]: its bond stiffness per unit volume.
+    fn node_stiffness(&self, i: usize) -> f64 {
+        family_sum(
+            &self.bonds,
+            i,
+            &self.pairs,
+            &self.nodes.state,
+            bond_stiffness,
+        )
+    }
+
+    /// The stiffness per unit volume [N/m⁴] node `i` can reach with contact on: each of
+    /// its nearest neighbours (|ξ| < 1.5 h, the 18 that fit within contact reach on a
+    /// cubic lattice) counted at the stiffer of its bond, c β/|ξ|, and its contact spring,
+    /// c_s/δ, which replaces the bond once it is broken.
+    fn node_stiffness_with_contact(&self, i: usize, factor: f64) -> f64 {
+        let near = 1.5 * self.nodes.state[i][3].cbrt();
+        family_sum(&self.bonds, i, &self.pairs, &self.nodes.state, |b| {
+            let p = b.pair;
+            let bond = p.micromodulus * b.beta * b.inv_length;
+            let k = if 1.0 / b.inv_length < near {
+                bond.max(factor * p.micromodulus / p.horizon)
+            } else {
+                bond
+            };
+            k * b.volume
+        })
+    }
+
+    /// Δt_crit = min_i sqrt(2ρ_i / Σ_j V_j c_ij β_ij / |ξ_ij|) [s] (Silling & Askari 2005);
+    /// ∞ when no node has a bond. With short-range contact on, the sum counts the contact
+    /// springs a node's nearest neighbours can press on it with once their bonds are
+    /// broken (see `node_stiffness_with_contact`): in compacted debris they are up to five
+    /// times stiffer than the bonds they replace, and a step that ignores them blows up.
+    fn estimate_stable_dt(&self, contact: Option<ContactSettings>) -> f64 {
+        let nodes = &self.nodes;
+        let dt = self
+            .chunks
+            .par_iter()
+            .map(|r| {
+                r.clone()
+                    .map(|i| {
+                        let stiff = match contact {
+                            Some(c) => self.node_stiffness_with_contact(i, c.stiffness_factor),
+                            None => self.node_stiffness(i),
+                        };
+                        if stiff > 0.0 {
+                            (2.0 * nodes.density[i] / stiff).sqrt()
+                        } else {
+                            f64::INFINITY
+                        }
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .reduce(|| f64::INFINITY, f64::min);
+        comm::min_f64(&*self.ranks.comm, dt)
+    }
+
+    /// The time step by the scenario's rule, from the stable estimate.
+    fn choose_dt(&mut self, rule: Timestep) -> Result<f64> {
+        let stable = self.clock.stable_dt;
+        match rule {
+            Timestep::Auto { safety } => {
+                if !stable.is_finite() {
+                    return Err(CoreError::NoStableStep);
+                }
+                Ok(safety * stable)
+            }
+            Timestep::Fixed(dt) => {
+                if dt > stable {
+                    self.warnings.push(format!(
+                        "the fixed timestep {dt:e} s exceeds the stable estimate {stable:e} s: \
+                         the run may blow up; use timestep = auto or a step below it"
+                    ));
+                }
+                Ok(dt)
+            }
+        }
+    }
+}
+
+/// Finds the bonds of the nodes this process holds — all of them on one process; on
+/// several ranks, this rank's part of the bisection by bond ends, counted first (every
+/// rank counts alike), so that no rank holds the whole model's bonds — with the surface
+/// correction where asked, and sets each node's family weight Σ_j β_ij V_j.
+fn find_families(
+    sc: &Scenario,
+    nodes: &mut Nodes,
+    pairs: &[PairProperties],
+    classes: &[BondClass],
+    comm: &dyn Comm,
+) -> Result<Families> {
+    let n = nodes.n_owned;
+    let nb = sc.bodies.len();
+    let mut joined = vec![false; nb * nb];
+    for b in 0..nb {
+        joined[b * nb + b] = true;
+    }
+    for &[a, b] in &sc.joins {
+        joined[a * nb + b] = true;
+        joined[b * nb + a] = true;
+    }
+    let joined_fn = |a: u16, b: u16| joined[a as usize * nb + b as usize];
+    let cut_fn = |p: &[f64; 3], q: &[f64; 3]| sc.pre_cracks.iter().any(|c| c.cuts(p, q));
+    let pair_horizon: Vec<f64> = pairs.iter().map(|p| p.horizon).collect();
+    let volumes: Vec<f64> = nodes.state.iter().map(|s| s[3]).collect();
+    let clock = std::time::Instant::now();
+    let input = FamilyInput {
+        positions: &nodes.reference,
+        volumes: &volumes,
+        class: &nodes.class,
+        body: &nodes.body,
+        n_classes: classes.len(),
+        pair_horizon: &pair_horizon,
+        joined: &joined_fn,
+        cut: (!sc.pre_cracks.is_empty()).then_some(&cut_fn as _),
+    };
+    let search = family::Search::new(&input);
+    let all: Vec<u32> = (0..n as u32).collect();
+    let (owned, part, global_bond_ends) = if comm.size() > 1 {
+        halo::check(nodes, sc.contact.is_some(), comm.size())?;
+        let counts: Vec<u64> = search.count(&all).into_iter().map(u64::from).collect();
+        let part = decomposition::bisect(&nodes.reference[..n], &counts, comm.size())?;
+        let me = comm.rank() as u32;
+        let owned = all
+            .into_iter()
+            .filter(|&i| part[i as usize] == me)
+            .collect();
+        (owned, part, counts.iter().sum())
+    } else {
+        (all, Vec::new(), 0)
+    };
+    let mut bonds = search.build(&owned)?;
+    let seconds = clock.elapsed().as_secs_f64();
+    if sc.surface_correction {
+        apply_surface_correction(nodes, &search, &owned, &mut bonds, pairs, classes)?;
+    }
+    drop(search);
+    let mut family_weight = vec![0.0; nodes.len()];
+    let weights: Vec<f64> = (0..owned.len())
+        .into_par_iter()
+        .map(|h| family_sum(&bonds, h, pairs, &nodes.state, weighted_volume))
+        .collect();
+    for (&i, w) in owned.iter().zip(weights) {
+        family_weight[i as usize] = w;
+    }
+    nodes.family_weight = family_weight;
+    Ok(Families {
+        bonds,
+        owned,
+        part,
+        global_bond_ends,
+        seconds,
+    })
+}

@@ -1,0 +1,144 @@
+//! Per-node output fields: damage (seed eq. 13), broken bond ends, strain energy density
+//! and bond-based stress (seed eq. 6). For output, not the time step; a plugin law's
+//! forces go through its batch call on a copy of its state, so nothing changes.
+
+use super::Simulation;
+use crate::forces::batch::Batch;
+use crate::model::bonds::stiffness::{family_sum, weighted_volume};
+use crate::model::bonds::WEIGHT_ONE;
+
+impl Simulation {
+    /// Damage φ_i = 1 − Σ_j μ_ij β_ij V_j / Σ_j β_ij V_j of node `i` (seed eq. 13); 0 for a
+    /// node that never had bonds.
+    pub fn damage(&self, i: usize) -> f64 {
+        let total = self.nodes.family_weight[i];
+        if total <= 0.0 {
+            return 0.0;
+        }
+        let live = family_sum(
+            &self.bonds,
+            i,
+            &self.pairs,
+            &self.nodes.state,
+            weighted_volume,
+        );
+        (1.0 - live / total).max(0.0)
+    }
+
+    /// Broken bond ends of node `i`.
+    pub fn broken_bond_ends(&self, i: usize) -> u32 {
+        self.bonds
+            .range(i)
+            .filter(|&k| self.bonds.weight[k] == 0)
+            .count() as u32
+    }
+
+    /// Bond strain energy density W_i = Σ_j ¼ c s² |ξ| β V_j of node `i` [J/m³] (half of
+    /// each bond's energy is node i's, half the other end's), over its PMB bonds: the
+    /// bonds of plugin laws are left out, since a plugin reports forces, not energies.
+    pub fn strain_energy_density(&self, i: usize) -> f64 {
+        let b = &self.bonds;
+        b.range(i)
+            .filter(|&k| self.pairs[b.pair[k] as usize].law == 0)
+            .map(|k| {
+                let (_, _, s) = self.bond_now(i, k);
+                let vj = self.nodes.state[b.neighbour[k] as usize][3];
+                0.25 * self.pairs[b.pair[k] as usize].micromodulus
+                    * s
+                    * s
+                    * (b.weight[k] as f64 / WEIGHT_ONE)
+                    * vj
+                    / b.inv_length[k] as f64
+            })
+            .sum()
+    }
+
+    /// Bond-based stress of node `i` [Pa], row-major 3 × 3: σ_i = ½ Σ_j f_ij ⊗ ξ_ij V_j,
+    /// with f_ij the bond force density [N/m⁶·m³] and ξ_ij = x_j − x_i. For a homogeneous
+    /// deformation this equals the force flux through a plane of seed eq. 6 (the integral
+    /// over bonds crossing a small area, per area); near surfaces and cracks it is the
+    /// usual nodal (virial) estimate. Tension is positive; symmetric up to the rotation
+    /// of the bonds.
+    pub fn stress(&self, i: usize) -> [f64; 9] {
+        let (b, nd) = (&self.bonds, &self.nodes);
+        let r = b.range(i);
+        let xi = nd.reference[i];
+        let c = &self.kernel.c_scaled;
+        let law_forces = self.law_forces(i);
+        let mut sigma = [0.0; 9];
+        for (local, k) in r.enumerate() {
+            let (wt, pr) = (b.weight[k], b.pair[k] as usize);
+            if wt == 0 {
+                continue;
+            }
+            let j = b.neighbour[k] as usize;
+            let xj = nd.reference[j];
+            let x = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+            let (d, len, s) = self.bond_now(i, k);
+            // c/WEIGHT_ONE · weight: the fixed-point β folded in, as in the force; a
+            // plugin law's scalar force where the bond has one.
+            let cs = match &law_forces {
+                Some(f) if self.pairs[pr].law != 0 => f[local] / WEIGHT_ONE,
+                _ => c[pr] * s,
+            };
+            let f = cs * wt as f64 * nd.state[j][3] / len;
+            for p in 0..3 {
+                let fd = f * d[p];
+                sigma[3 * p] += fd * x[0];
+                sigma[3 * p + 1] += fd * x[1];
+                sigma[3 * p + 2] += fd * x[2];
+            }
+        }
+        sigma.map(|v| 0.5 * v)
+    }
+
+    /// Bond end `k` of node `i` now: the deformed bond y_j − y_i [m], its length [m] and
+    /// its stretch, as the step computes them (for output; the step has its own loops).
+    fn bond_now(&self, i: usize, k: usize) -> ([f64; 3], f64, f64) {
+        let (yi, yj) = (
+            self.nodes.state[i],
+            self.nodes.state[self.bonds.neighbour[k] as usize],
+        );
+        let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        (d, len, len * self.bonds.inv_length[k] as f64 - 1.0)
+    }
+
+    /// The scalar bond force densities [N/m⁶] of node `i`'s bonds that follow a plugin law
+    /// (other entries 0), evaluated on a copy of their state so that nothing changes;
+    /// `None` when none of its bonds has one. For output, not the time step: it allocates.
+    fn law_forces(&self, i: usize) -> Option<Vec<f64>> {
+        let b = &self.bonds;
+        let r = b.range(i);
+        if !b.pair[r.clone()]
+            .iter()
+            .any(|&p| self.pairs[p as usize].law != 0)
+        {
+            return None;
+        }
+        let mut out = vec![0.0; r.len()];
+        let mut batch = Batch::default();
+        let stride = self.laws.stride;
+        for (pi, p) in self.pairs.iter().enumerate() {
+            if p.law == 0 {
+                continue;
+            }
+            let law = &self.laws.table.bond[p.law as usize - 1];
+            let picked = batch.gather(
+                r.clone(),
+                |k| b.pair[k] as usize == pi && b.weight[k] != 0,
+                |k| (self.bond_now(i, k).2, 1.0 / b.inv_length[k] as f64),
+                &self.laws.state,
+                stride,
+                law.0.state_slots(),
+            );
+            // A law that fails here has failed in the step already; its bonds count 0.
+            if picked && law.0.forces(&mut batch.bond_batch(p)).is_ok() {
+                for (k, _, force, _) in batch.results(law.0.state_slots()) {
+                    out[k - r.start] = force;
+                }
+            }
+        }
+        Some(out)
+    }
+}

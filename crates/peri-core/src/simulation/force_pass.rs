@@ -1,0 +1,422 @@
+//! The force pass: forces at the current positions → accelerations (and, in a step, the
+//! second half kick).
+//!
+//! Stages: ghosts' positions brought up to date; the contact lists rebuilt if stale; then
+//! one parallel pass over the chunks in which each node gets its bond force (breaking
+//! bonds past their threshold), then its contact force — node–node with the bonds as they
+//! are after this step's breaks at its own end, which both ends of a bond see alike — and
+//! the pushes of the rigid bodies, whose reactions each chunk sums for itself; last, the
+//! least stretches swapped in and exchanged, the thresholds' bounds, the reactions summed
+//! over chunks and ranks, and any law error made collective.
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::Simulation;
+use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
+use crate::bodies::schedule::Tracker;
+use crate::contact::short_range::ShortRangeContact;
+use crate::forces::general::{mixed_family_force, Extremes, LawScratch, MixedContext};
+use crate::forces::laws::LawError;
+use crate::forces::pmb::{family_force, Family, PairKernel};
+use crate::integrate::chunks::Disjoint;
+use crate::integrate::velocity_verlet;
+use crate::model::constraints::{held_of, Held};
+use crate::model::nodes::Nodes;
+use crate::parallel::comm;
+use crate::parallel::exact_sum::ExactSum;
+
+impl Simulation {
+    /// Forces at the current positions → accelerations; with `kick`, the second half kick.
+    pub(super) fn force_pass(&mut self, kick: bool) {
+        self.exchange_positions();
+        self.refresh_contact();
+        let dt = self.clock.dt;
+        // (× 1 is exact: without a rest under way, velocities are what they were.)
+        let damp = self
+            .rigid
+            .trackers
+            .iter()
+            .filter_map(Tracker::resting_decay)
+            .fold(1.0, |d, tau| d * (-dt / tau).exp());
+        let kick = kick.then_some(Kick {
+            half_dt: 0.5 * dt,
+            damp,
+        });
+        let failed = AtomicBool::new(false);
+        let (pass, chunks) = Pass::new(self, kick, &failed);
+        chunks
+            .par_iter()
+            .enumerate()
+            .for_each(|(c, r)| pass.chunk(c, r.clone()));
+        self.finish_pass();
+    }
+
+    /// Brings the ghosts' positions up to date (other ranks' nodes, periodic images).
+    fn exchange_positions(&mut self) {
+        let clock = std::time::Instant::now();
+        self.ranks
+            .halo
+            .positions(&mut self.nodes, &*self.ranks.comm);
+        self.ranks.comm_s += clock.elapsed().as_secs_f64();
+        self.nodes.update_ghost_positions();
+    }
+
+    /// Rebuilds the contact lists (and, on several ranks, chooses the contact ghosts
+    /// again) when some node has moved half a skin since the last build.
+    fn refresh_contact(&mut self) {
+        let Some(c) = &self.contact else {
+            return;
+        };
+        if !comm::any(&*self.ranks.comm, c.stale(&self.nodes, &self.chunks)) {
+            return;
+        }
+        if self.ranks.comm.size() > 1 {
+            let lists =
+                self.ranks
+                    .halo
+                    .contact_selection(&self.nodes, c.radius(), &*self.ranks.comm);
+            self.install_contact_ghosts(&lists);
+        }
+        if let Some(c) = &mut self.contact {
+            c.rebuild(&self.nodes, &self.bonds, &self.chunks);
+        }
+        self.broke.iter_mut().for_each(|b| *b = false);
+    }
+
+    /// After the parallel pass: this step's least stretches become the nodes' (and the
+    /// ghosts'), the thresholds' bounds follow, the reactions are summed, and a law's
+    /// error reaches every rank.
+    fn finish_pass(&mut self) {
+        std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
+        let clock = std::time::Instant::now();
+        let comm = &*self.ranks.comm;
+        self.ranks.halo.stretches(&mut self.nodes.s_min, comm);
+        self.nodes.update_ghost_stretch();
+        let max_s_min = self
+            .chunk_max
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.kernel.set_bounds(comm::max_f64(comm, max_s_min));
+        self.rigid.sum_reactions(self.chunks.len(), comm);
+        if self.laws.general {
+            self.laws.error.take(comm);
+        }
+        self.ranks.comm_s += clock.elapsed().as_secs_f64();
+    }
+}
+
+/// The second half kick: Δt/2 [s], and the damping factor of a rest (1 without).
+#[derive(Clone, Copy)]
+struct Kick {
+    half_dt: f64,
+    damp: f64,
+}
+
+/// What the general path (plugin laws, fatigue) needs beyond the PMB kernel.
+struct General<'a> {
+    context: MixedContext<'a>,
+    law_state: Disjoint<f64>,
+    /// The cycle's stretch extremes (fatigue only).
+    extremes: Option<(Disjoint<f64>, Disjoint<f64>, &'a [bool])>,
+    scratch: &'a [Mutex<LawScratch>],
+    error: &'a LawError,
+    /// Set once a law has failed: the step is lost anyway, so no more calls.
+    failed: &'a AtomicBool,
+}
+
+/// One force pass: what every chunk reads, and the arrays each chunk writes its own part
+/// of (nodes, their bond ends, its slot of the per-chunk arrays).
+struct Pass<'a> {
+    offsets: &'a [u32],
+    neighbour: &'a [u32],
+    inv_length: &'a [f32],
+    pair: &'a [u8],
+    state: &'a [[f64; 4]],
+    density: &'a [f64],
+    body_force: &'a [[f64; 3]],
+    constraint: &'a [u8],
+    s_prev: &'a [f64],
+    kernel: &'a PairKernel,
+    held: &'a [Held],
+    contact: Option<&'a ShortRangeContact>,
+    impactors: &'a [RigidState],
+    supports: &'a [SupportState],
+    indenters: &'a [IndenterState],
+    /// Bodies with reactions: impactors, then indenters.
+    reacting: usize,
+    any_rigid: bool,
+    general: Option<General<'a>>,
+    kick: Option<Kick>,
+    weight: Disjoint<u16>,
+    velocity: Disjoint<[f64; 3]>,
+    acceleration: Disjoint<[f64; 3]>,
+    s_next: Disjoint<f64>,
+    chunk_max: Disjoint<f64>,
+    broke: Disjoint<bool>,
+    reaction: Disjoint<[ExactSum; 3]>,
+}
+
+/// What the general path of one chunk writes: its bond ends' law state and cycle
+/// extremes, and the thread's scratch.
+struct ChunkLaws<'g> {
+    law_state: &'g mut [f64],
+    hi: &'g mut [f64],
+    lo: &'g mut [f64],
+    scratch: std::sync::MutexGuard<'g, LawScratch>,
+}
+
+impl<'a> Pass<'a> {
+    /// The pass over `sim`'s arrays, and the chunks to run it on.
+    fn new(
+        sim: &'a mut Simulation,
+        kick: Option<Kick>,
+        failed: &'a AtomicBool,
+    ) -> (Self, &'a [Range<usize>]) {
+        let Simulation {
+            nodes,
+            bonds,
+            pairs,
+            kernel,
+            held,
+            chunks,
+            chunk_max,
+            s_min_next,
+            broke,
+            laws,
+            contact,
+            rigid,
+            ..
+        } = sim;
+        let Nodes {
+            state,
+            velocity,
+            acceleration,
+            density,
+            body_force,
+            constraint,
+            s_min,
+            ..
+        } = nodes;
+        let (kernel, pairs) = (&*kernel, &*pairs);
+        let general = laws.general.then(|| General {
+            context: MixedContext {
+                pairs,
+                laws: &laws.table.bond,
+                kernel,
+                stride: laws.stride,
+            },
+            law_state: Disjoint::new(&mut laws.state),
+            extremes: (!laws.table.fatigue.is_empty()).then(|| {
+                (
+                    Disjoint::new(&mut laws.cycle_hi),
+                    Disjoint::new(&mut laws.cycle_lo),
+                    &laws.pair_fatigues[..],
+                )
+            }),
+            scratch: &laws.scratch,
+            error: &laws.error,
+            failed,
+        });
+        let pass = Pass {
+            offsets: &bonds.offsets,
+            neighbour: &bonds.neighbour,
+            inv_length: &bonds.inv_length,
+            pair: &bonds.pair,
+            state,
+            density,
+            body_force,
+            constraint,
+            s_prev: s_min,
+            kernel,
+            held,
+            contact: contact.as_ref(),
+            impactors: &rigid.impactors,
+            supports: &rigid.supports,
+            indenters: &rigid.indenters,
+            reacting: rigid.reacting(),
+            any_rigid: rigid.any(),
+            general,
+            kick,
+            weight: Disjoint::new(&mut bonds.weight),
+            velocity: Disjoint::new(velocity),
+            acceleration: Disjoint::new(acceleration),
+            s_next: Disjoint::new(s_min_next),
+            chunk_max: Disjoint::new(chunk_max),
+            broke: Disjoint::new(broke),
+            reaction: Disjoint::new(&mut rigid.chunk_reaction),
+        };
+        (pass, chunks)
+    }
+
+    /// Chunk `c`, nodes `r`: every node's force, acceleration and (in a step) velocity.
+    fn chunk(&self, c: usize, r: Range<usize>) {
+        let (b0, b1) = (self.offsets[r.start] as usize, self.offsets[r.end] as usize);
+        let nr = self.reacting;
+        // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
+        // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
+        let (w, ve, ac, sn, cm, br, re) = unsafe {
+            (
+                self.weight.slice(b0..b1),
+                self.velocity.slice(r.clone()),
+                self.acceleration.slice(r.clone()),
+                self.s_next.slice(r.clone()),
+                self.chunk_max.slice(c..c + 1),
+                self.broke.slice(r.clone()),
+                self.reaction.slice(c * nr..(c + 1) * nr),
+            )
+        };
+        for x in re.iter_mut().flatten() {
+            if x.touched() {
+                x.clear();
+            }
+        }
+        let list = self.contact.map(|ct| ct.list(c));
+        let mut laws = self.general.as_ref().map(|g| g.chunk(b0..b1));
+        let mut m = f64::NEG_INFINITY;
+        for (li, i) in r.clone().enumerate() {
+            let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
+            let fam = Family {
+                neighbour: &self.neighbour[a..b],
+                inv_length: &self.inv_length[a..b],
+                weight: &mut w[a - b0..b - b0],
+                pair: &self.pair[a..b],
+            };
+            let yi = self.state[i];
+            let (mut f, smin, broke_now) = match laws.as_mut() {
+                None => family_force(
+                    yi,
+                    self.s_prev[i],
+                    fam,
+                    self.state,
+                    self.s_prev,
+                    self.kernel,
+                ),
+                Some(l) => self.general_force(i, yi, fam, a - b0..b - b0, l),
+            };
+            sn[li] = smin;
+            m = m.max(smin);
+            br[li] |= broke_now;
+            if let (Some(ct), Some(list)) = (self.contact, list) {
+                let cf = ct.force(list, li, yi, self.state, &w[a - b0..b - b0], br[li]);
+                for k in 0..3 {
+                    f[k] += cf[k];
+                }
+            }
+            if self.any_rigid {
+                self.rigid_pushes(yi, &mut f, re);
+            }
+            let inv_rho = 1.0 / self.density[i];
+            let bf = self.body_force[i];
+            let acc = [
+                (f[0] + bf[0]) * inv_rho,
+                (f[1] + bf[1]) * inv_rho,
+                (f[2] + bf[2]) * inv_rho,
+            ];
+            ac[li] = acc;
+            if let Some(k) = self.kick {
+                let held = held_of(self.held, self.constraint[i]);
+                velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], acc, held);
+            }
+        }
+        cm[0] = m;
+    }
+
+    /// The general path's force on node `i` at `yi` from `fam`, whose bond ends are
+    /// `ends` of the chunk's; after a law has failed, nothing (the step is lost).
+    #[inline]
+    fn general_force(
+        &self,
+        i: usize,
+        yi: [f64; 4],
+        fam: Family<'_>,
+        ends: Range<usize>,
+        l: &mut ChunkLaws<'_>,
+    ) -> ([f64; 3], f64, bool) {
+        let g = self
+            .general
+            .as_ref()
+            .expect("the general path has its context");
+        if g.failed.load(Ordering::Relaxed) {
+            return ([0.0; 3], 0.0, false);
+        }
+        let stride = g.context.stride;
+        let ext = g.extremes.as_ref().map(|&(_, _, pair_fatigues)| Extremes {
+            hi: &mut l.hi[ends.clone()],
+            lo: &mut l.lo[ends.clone()],
+            pair_fatigues,
+        });
+        let st = &mut l.law_state[ends.start * stride..ends.end * stride];
+        let s_i = self.s_prev[i];
+        match mixed_family_force(
+            yi,
+            s_i,
+            fam,
+            self.state,
+            self.s_prev,
+            &g.context,
+            st,
+            ext,
+            &mut l.scratch,
+        ) {
+            Ok(x) => x,
+            Err(e) => {
+                g.failed.store(true, Ordering::Relaxed);
+                g.error.report(e);
+                ([0.0; 3], 0.0, false)
+            }
+        }
+    }
+
+    /// Adds the rigid bodies' pushes on a node at `yi` to its force density `f` [N/m³],
+    /// and their reactions to the chunk's sums `re` [N].
+    #[inline]
+    fn rigid_pushes(&self, yi: [f64; 4], f: &mut [f64; 3], re: &mut [[ExactSum; 3]]) {
+        let inv_v = 1.0 / yi[3];
+        let pushes = self
+            .impactors
+            .iter()
+            .map(|rb| rb.push(yi))
+            .chain(self.indenters.iter().map(|ind| ind.push(yi)));
+        for (k, p) in pushes.enumerate() {
+            for d in 0..3 {
+                f[d] += p[d] * inv_v;
+                re[k][d].add(-p[d]);
+            }
+        }
+        for s in self.supports {
+            let p = s.push(yi);
+            for d in 0..3 {
+                f[d] += p[d] * inv_v;
+            }
+        }
+    }
+}
+
+impl General<'_> {
+    /// The part of the general path's arrays that bond ends `ends` own, and this thread's
+    /// scratch (one lock a chunk, never contended).
+    fn chunk(&self, ends: Range<usize>) -> ChunkLaws<'_> {
+        let stride = self.context.stride;
+        // SAFETY: bond ends `ends` are one chunk's, which one task handles.
+        let (law_state, hi, lo) = unsafe {
+            let law_state = self.law_state.slice(ends.start * stride..ends.end * stride);
+            match &self.extremes {
+                Some((hi, lo, _)) => (law_state, hi.slice(ends.clone()), lo.slice(ends)),
+                None => (law_state, &mut [][..], &mut [][..]),
+            }
+        };
+        let t = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
+        let scratch = self.scratch[t].lock().unwrap_or_else(|e| e.into_inner());
+        ChunkLaws {
+            law_state,
+            hi,
+            lo,
+            scratch,
+        }
+    }
+}

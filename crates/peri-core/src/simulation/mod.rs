@@ -1,0 +1,292 @@
+//! The simulation: state built from a scenario, advanced one step at a time.
+//!
+//! [`Simulation`] owns the parts of a run — nodes, bonds, pair properties, constraints,
+//! the step's chunks, bond laws, contact, rigid bodies, the ranks — and each stage of its
+//! life is one file of `impl Simulation`: `build` (scenario → model), `step` (velocity
+//! Verlet and the schedules), `force_pass` (bond, contact and rigid-body forces),
+//! `fatigue` (load cycles), `observe` (global observables), `fields` (per-node output
+//! fields) and `persist` (checkpoints). The parts never import the owner.
+//!
+//! Work is shared out over a fixed list of node ranges ("chunks", balanced by bond count).
+//! Each parallel task writes only the slots of its own nodes and of their bonds, and every
+//! sum over nodes is exact (so independent of how it is split), so results are bitwise
+//! identical for any number of threads. After construction the step allocates nothing
+//! (a rebuild of the contact lists may grow them).
+//!
+//! A distributed run ([`Simulation::new_distributed`]) builds the whole model on every
+//! rank, keeps this rank's part (`parallel::halo`) and steps it, exchanging ghosts with the
+//! neighbouring ranks. Every node's force is summed in the same order as on one process,
+//! and every global sum (reactions on rigid bodies, energies, damage) goes through an
+//! exact accumulator ([`crate::parallel::exact_sum::ExactSum`]), so the results are the
+//! same bits for any rank count, as well as any thread count.
+
+mod build;
+mod fatigue;
+mod fields;
+mod force_pass;
+mod observe;
+mod persist;
+mod step;
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use crate::bodies::rigid::{IndenterState, RigidState};
+use crate::bodies::schedule::ImpactRecord;
+use crate::bodies::RigidBodies;
+use crate::contact::short_range::ShortRangeContact;
+use crate::forces::laws::Laws;
+use crate::forces::pmb::PairKernel;
+use crate::geometry::RigidShape;
+use crate::model::bonds::BondFamilies;
+use crate::model::constraints::Held;
+use crate::model::nodes::Nodes;
+use crate::model::pairs::PairProperties;
+use crate::parallel::comm::Comm;
+use crate::parallel::halo::Halo;
+
+pub use observe::Observables;
+
+/// A running simulation.
+///
+/// ```
+/// use peri_core::{Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Vec3};
+///
+/// let dx = 1e-3;
+/// let scenario = Scenario {
+///     materials: vec![PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::CriticalStretch(5e-4))],
+///     bodies: vec![Body {
+///         name: "bar".into(),
+///         material: 0,
+///         horizon: 3.0 * dx,
+///         nodes: NodeSource::Lattice {
+///             shape: Shape::Box { min: Vec3::zeros(), max: Vec3::new(20.0 * dx, 4.0 * dx, 4.0 * dx) },
+///             spacing: dx,
+///             anchor: None,
+///         },
+///         initial_velocity: [0.0; 3],
+///     }],
+///     ..Default::default()
+/// };
+/// let mut sim = Simulation::new(&scenario, 2)?;
+/// // Kick one node: the bar answers, and its momentum stays what the kick gave it.
+/// sim.nodes_mut().velocity[0] = [-1.0, 0.0, 0.0];
+/// sim.refresh();
+/// let p0 = sim.observables().momentum[0];
+/// sim.run(50);
+/// let o = sim.observables();
+/// assert!(o.strain_energy > 0.0);
+/// assert!((o.momentum[0] / p0 - 1.0).abs() < 1e-12);
+/// # Ok::<(), peri_core::CoreError>(())
+/// ```
+pub struct Simulation {
+    nodes: Nodes,
+    bonds: BondFamilies,
+    pairs: Vec<PairProperties>,
+    kernel: PairKernel,
+    /// Kinematic constraints, indexed by `Nodes::constraint − 1`.
+    held: Vec<Held>,
+    /// The step's node ranges, one parallel task each.
+    chunks: Vec<Range<usize>>,
+    /// Per chunk: the largest least stretch of its nodes this step.
+    chunk_max: Vec<f64>,
+    /// The least stretches being computed, swapped with `Nodes::s_min` after each pass.
+    s_min_next: Vec<f64>,
+    /// Per owned node: whether it lost a bond since the contact list was last built.
+    broke: Vec<bool>,
+    clock: Clock,
+    laws: Laws,
+    contact: Option<ShortRangeContact>,
+    rigid: RigidBodies,
+    ranks: Ranks,
+    pool: Arc<rayon::ThreadPool>,
+    /// Warnings raised while building.
+    warnings: Vec<String>,
+    /// Wall time spent building the bond families [s].
+    family_build_s: f64,
+}
+
+/// Time and steps.
+#[derive(Debug, Clone, Copy, Default)]
+struct Clock {
+    /// The time step Δt [s].
+    dt: f64,
+    /// The stable step estimate min_i Δt_crit,i [s].
+    stable_dt: f64,
+    /// Simulated time [s].
+    time: f64,
+    /// Steps taken.
+    step: u64,
+}
+
+/// This process's place among the ranks of a run (one rank: [`crate::comm::Solo`]).
+struct Ranks {
+    comm: Arc<dyn Comm>,
+    halo: Halo,
+    /// Nodes of the whole model, over all ranks.
+    global_nodes: u64,
+    /// Bond ends of the whole model, over all ranks.
+    global_bond_ends: u64,
+    /// Time spent in the step's exchanges and reductions (waiting for the other ranks
+    /// included) [s].
+    comm_s: f64,
+}
+
+impl Simulation {
+    /// How this run talks to the other ranks ([`crate::comm::Solo`] on one process).
+    pub fn comm(&self) -> &dyn Comm {
+        &*self.ranks.comm
+    }
+
+    /// Seconds this rank has spent in the step's exchanges and reductions, waiting for the
+    /// other ranks included (next to nothing on one process).
+    pub fn comm_seconds(&self) -> f64 {
+        self.ranks.comm_s
+    }
+
+    /// Nodes of the whole model, over all ranks ([`Nodes::n_owned`] counts this rank's).
+    pub fn global_nodes(&self) -> u64 {
+        self.ranks.global_nodes
+    }
+
+    /// Bond ends of the whole model, over all ranks.
+    pub fn global_bond_ends(&self) -> u64 {
+        self.ranks.global_bond_ends
+    }
+
+    /// The node arrays: this rank's nodes, then its ghosts.
+    pub fn nodes(&self) -> &Nodes {
+        &self.nodes
+    }
+
+    /// Mutable node arrays, for setting up a state by hand; call [`Simulation::refresh`]
+    /// afterwards. Changing array lengths is not allowed and will panic in the next step.
+    pub fn nodes_mut(&mut self) -> &mut Nodes {
+        &mut self.nodes
+    }
+
+    /// The bond families.
+    pub fn bonds(&self) -> &BondFamilies {
+        &self.bonds
+    }
+
+    /// The bond properties of each pair of bond classes.
+    pub fn pairs(&self) -> &[PairProperties] {
+        &self.pairs
+    }
+
+    /// The kinematic constraints, indexed by `Nodes::constraint − 1`.
+    pub fn held(&self) -> &[Held] {
+        &self.held
+    }
+
+    /// The time step Δt [s].
+    pub fn dt(&self) -> f64 {
+        self.clock.dt
+    }
+
+    /// The stable step estimate min_i Δt_crit,i [s].
+    pub fn stable_dt(&self) -> f64 {
+        self.clock.stable_dt
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.clock.time
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.clock.step
+    }
+
+    /// Warnings raised while building (e.g. a fixed step above the stable estimate).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Bytes of node arrays per node, owned or ghost.
+    pub const BYTES_PER_NODE: usize = 3 * 8 // reference
+        + 4 * 8 // state
+        + 3 * 8 * 3 // velocity, acceleration, body force
+        + 8 * 4 // density, s_min twice, family weight
+        + 8 // global id
+        + 1 + 2 + 2 + 1; // constraint, material, body, class
+
+    /// Bytes held by the node and bond arrays (an estimate of the run's memory).
+    pub fn memory_bytes(&self) -> usize {
+        self.bonds.bytes() + self.nodes.len() * Self::BYTES_PER_NODE
+    }
+
+    /// Wall time spent building the bond families [s].
+    pub fn family_build_seconds(&self) -> f64 {
+        self.family_build_s
+    }
+
+    /// The records of the impacts finished so far, in the order they ended.
+    pub fn impact_records(&self) -> &[ImpactRecord] {
+        &self.rigid.records
+    }
+
+    /// Whether the run is over because its scenario stops after the impacts and every
+    /// scheduled impact is done: [`Self::run`] then steps no more.
+    pub fn stopped_after_impacts(&self) -> bool {
+        self.rigid.stop_after_impacts && self.schedules_finished()
+    }
+
+    /// Whether every scheduled impactor has made all its impacts (true with none).
+    pub fn schedules_finished(&self) -> bool {
+        self.rigid.schedules_finished()
+    }
+
+    /// The impactors now.
+    pub fn impactors(&self) -> &[RigidState] {
+        &self.rigid.impactors
+    }
+
+    /// Every rigid body's shape and position now [m], for drawing: the impactors, then
+    /// the supports, then the indenters, each in scenario order.
+    pub fn rigid_bodies(&self) -> Vec<(RigidShape, [f64; 3])> {
+        self.rigid.shapes()
+    }
+
+    /// The indenters now, with their reactions.
+    pub fn indenters(&self) -> &[IndenterState] {
+        &self.rigid.indenters
+    }
+
+    /// How often the contact pair list was rebuilt (0 with contact off).
+    pub fn contact_rebuilds(&self) -> u64 {
+        self.contact.as_ref().map_or(0, |c| c.rebuilds)
+    }
+
+    /// Worker threads in use.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Why the run stopped early, if a bond or fatigue law failed: `run` then does
+    /// nothing more.
+    pub fn failure(&self) -> Option<&str> {
+        self.laws.error.first.as_deref()
+    }
+
+    /// Load cycles ended so far (see [`Simulation::end_cycle`]).
+    pub fn cycles(&self) -> u64 {
+        self.laws.cycles
+    }
+
+    /// Remaining fatigue life λ of each bond end (empty without fatigue).
+    pub fn bond_life(&self) -> &[f64] {
+        &self.laws.life
+    }
+
+    /// Replaces the contact ghosts (see [`Halo::install_contact_ghosts`]) and sizes the
+    /// per-node scratch that follows the node count, `s_min_next`, to match.
+    fn install_contact_ghosts(&mut self, lists: &[Vec<u32>]) {
+        let r = &mut self.ranks;
+        r.halo
+            .install_contact_ghosts(&mut self.nodes, lists, &*r.comm);
+        self.s_min_next.resize(self.nodes.len(), 0.0);
+    }
+}

@@ -1,0 +1,172 @@
+//! Checkpoints: the evolving state as bytes (see `checkpoint`), each component through its
+//! [`Persist`] implementation, the owner's own arrays here. Everything is read and checked
+//! before anything is installed, so a damaged or foreign checkpoint changes nothing.
+
+use super::Simulation;
+use crate::bodies::schedule::ImpactRecord;
+use crate::checkpoint::{Persist, Reader, Writer};
+use crate::parallel::comm;
+
+/// What the owner reads of its own arrays before installing them.
+struct NodeState {
+    state: Vec<f64>,
+    velocity: Vec<f64>,
+    acceleration: Vec<f64>,
+    s_min: Vec<f64>,
+    weight: Vec<u16>,
+}
+
+impl Simulation {
+    /// The evolving state as bytes, to continue later with [`Simulation::restore_state`]
+    /// on a simulation built from the same scenario (see `checkpoint`). Refused after a
+    /// failure, which cannot be continued.
+    pub fn save_state(&self) -> std::result::Result<Vec<u8>, String> {
+        if let Some(f) = &self.laws.error.first {
+            return Err(format!(
+                "the run has failed ({f}); there is nothing to continue"
+            ));
+        }
+        let mut w = Writer::new();
+        w.f64(self.clock.time);
+        w.u64(self.clock.step);
+        w.u64(self.laws.cycles);
+        w.f64(self.clock.dt);
+        // The contact ghosts this rank sends, so that a restart holds the same ones.
+        let ranks = self.ranks.comm.size();
+        w.u64(ranks as u64);
+        for l in self.ranks.halo.contact_lists(ranks) {
+            w.u32s(&l);
+        }
+        let nd = &self.nodes;
+        w.f64s(nd.state.as_flattened().iter().copied());
+        w.f64s(nd.velocity.as_flattened().iter().copied());
+        w.f64s(nd.acceleration.as_flattened().iter().copied());
+        w.f64s(nd.s_min.iter().copied());
+        w.u16s(&self.bonds.weight);
+        self.laws.save(&mut w);
+        w.u8s(&self.broke.iter().map(|&b| b as u8).collect::<Vec<_>>());
+        match &self.contact {
+            Some(c) => {
+                w.u64(1);
+                c.save(&mut w);
+            }
+            None => w.u64(0),
+        }
+        self.rigid.impactors.save(&mut w);
+        self.rigid.indenters.save(&mut w);
+        self.rigid.trackers.save(&mut w);
+        w.u64(self.rigid.records.len() as u64);
+        for r in &self.rigid.records {
+            r.save(&mut w);
+        }
+        Ok(w.bytes)
+    }
+
+    /// Continues from `bytes` written by [`Simulation::save_state`] for the same
+    /// scenario: stepping on then gives the same bits as the run that wrote it.
+    pub fn restore_state(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
+        let mut r = Reader::new(bytes)?;
+        let (time, step, cycles, dt) = (
+            r.f64("time")?,
+            r.u64("step")?,
+            r.u64("cycles")?,
+            r.f64("time step")?,
+        );
+        let lists = self.read_contact_ghosts(&mut r, dt);
+        // Installing ghosts is collective: every rank must get this far.
+        let lists = comm::agree(&*self.ranks.comm, lists)?;
+        if self.ranks.comm.size() > 1 {
+            self.install_contact_ghosts(&lists);
+        }
+        let nodes = self.read_nodes(&mut r)?;
+        let laws = self.laws.read(&mut r)?;
+        let broke = r.u8s("break flags", Some(self.broke.len()))?;
+        let has_contact = r.u64("contact")? == 1;
+        if has_contact != self.contact.is_some() {
+            return Err("the checkpoint and this model differ in contact: another deck".into());
+        }
+        let contact = self.contact.as_ref().map(|c| c.read(&mut r)).transpose()?;
+        let impactors = self.rigid.impactors.read(&mut r)?;
+        let indenters = self.rigid.indenters.read(&mut r)?;
+        let trackers = self.rigid.trackers.read(&mut r)?;
+        let records = (0..r.u64(ImpactRecord::WHAT)?)
+            .map(|_| ImpactRecord::default().read(&mut r))
+            .collect::<Result<Vec<_>, _>>()?;
+        r.finish()?;
+        // Everything read and checked: now change the model.
+        self.install_nodes(nodes);
+        self.laws.install(laws);
+        self.broke = broke.into_iter().map(|b| b != 0).collect();
+        if let (Some(c), Some(saved)) = (&mut self.contact, contact) {
+            c.install(saved);
+        }
+        self.rigid.impactors.install(impactors);
+        self.rigid.indenters.install(indenters);
+        self.rigid.trackers.install(trackers);
+        self.rigid.records = records;
+        self.clock.time = time;
+        self.clock.step = step;
+        self.laws.cycles = cycles;
+        let max_s_min = self.nodes.s_min[..self.nodes.n_owned]
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.kernel
+            .set_bounds(comm::max_f64(&*self.ranks.comm, max_s_min));
+        Ok(())
+    }
+
+    /// The contact ghosts each rank sent when the checkpoint was written, after checking
+    /// that it was written for this time step and rank count.
+    fn read_contact_ghosts(
+        &self,
+        r: &mut Reader<'_>,
+        dt: f64,
+    ) -> std::result::Result<Vec<Vec<u32>>, String> {
+        if dt.to_bits() != self.clock.dt.to_bits() {
+            return Err(format!(
+                "the checkpoint's time step {dt:e} s differs from this model's {:e} s: it was written for another deck or resolution",
+                self.clock.dt
+            ));
+        }
+        let ranks = self.ranks.comm.size();
+        let written_by = r.u64("ranks")? as usize;
+        if written_by != ranks {
+            return Err(format!(
+                "the checkpoint was written by a run on {written_by} ranks, this one has {ranks}: resume on {written_by} (mpirun -np {written_by})"
+            ));
+        }
+        let lists = (0..ranks)
+            .map(|_| r.u32s("contact ghosts"))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let n = self.nodes.n_owned as u32;
+        if lists.iter().flatten().any(|&i| i >= n) {
+            return Err("the checkpoint's contact ghosts do not fit this model".into());
+        }
+        Ok(lists)
+    }
+
+    fn read_nodes(&self, r: &mut Reader<'_>) -> std::result::Result<NodeState, String> {
+        let n = self.nodes.len();
+        Ok(NodeState {
+            state: r.f64s("node positions", Some(4 * n))?,
+            velocity: r.f64s("node velocities", Some(3 * n))?,
+            acceleration: r.f64s("node accelerations", Some(3 * n))?,
+            s_min: r.f64s("least stretches", Some(n))?,
+            weight: r.u16s("bond weights", Some(self.bonds.weight.len()))?,
+        })
+    }
+
+    fn install_nodes(&mut self, saved: NodeState) {
+        let nd = &mut self.nodes;
+        nd.state.as_flattened_mut().copy_from_slice(&saved.state);
+        nd.velocity
+            .as_flattened_mut()
+            .copy_from_slice(&saved.velocity);
+        nd.acceleration
+            .as_flattened_mut()
+            .copy_from_slice(&saved.acceleration);
+        nd.s_min = saved.s_min;
+        self.bonds.weight = saved.weight;
+    }
+}

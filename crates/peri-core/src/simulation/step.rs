@@ -1,0 +1,138 @@
+//! One time step, stage by stage: half kick and drift of the impactors and the nodes
+//! (velocity Verlet, seed eq. 16), the indenters moved along their paths, the force pass
+//! at the new positions with the second half kick, the impactors' second half kick, then
+//! the schedules (impacts ended, recorded, impactors put back).
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::Simulation;
+use crate::bodies::schedule::ImpactRecord;
+use crate::integrate::chunks::Disjoint;
+use crate::integrate::velocity_verlet;
+use crate::model::nodes::Nodes;
+use crate::parallel::comm;
+
+impl Simulation {
+    /// Advances `steps` steps, fewer when a bond law fails ([`Self::failure`]) or the
+    /// scenario stops after its impacts and they are done ([`Self::stopped_after_impacts`]).
+    pub fn run(&mut self, steps: u64) {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| {
+            for _ in 0..steps {
+                if self.laws.error.first.is_some() || self.stopped_after_impacts() {
+                    break;
+                }
+                self.advance();
+            }
+        });
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) {
+        self.run(1);
+    }
+
+    /// Recomputes accelerations after positions or velocities were edited from outside
+    /// (through [`Simulation::nodes_mut`]); bonds past their threshold break.
+    pub fn refresh(&mut self) {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.force_pass(false));
+    }
+
+    /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike).
+    fn advance(&mut self) {
+        let dt = self.clock.dt;
+        for rb in &mut self.rigid.impactors {
+            for c in 0..3 {
+                rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
+                rb.position[c] += dt * rb.velocity[c];
+            }
+        }
+        let Nodes {
+            state,
+            velocity,
+            acceleration,
+            constraint,
+            ..
+        } = &mut self.nodes;
+        let (st, ve) = (Disjoint::new(state), Disjoint::new(velocity));
+        let (acc, con, held) = (&*acceleration, &*constraint, &self.held);
+        self.chunks.par_iter().for_each(|r| {
+            // SAFETY: chunks are disjoint node ranges, one task each.
+            let (st, ve) = unsafe { (st.slice(r.clone()), ve.slice(r.clone())) };
+            velocity_verlet::kick_drift(dt, st, ve, &acc[r.clone()], &con[r.clone()], held);
+        });
+        for ind in &mut self.rigid.indenters {
+            ind.move_to(self.clock.time + dt);
+        }
+        self.force_pass(true);
+        for rb in &mut self.rigid.impactors {
+            for c in 0..3 {
+                rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
+            }
+        }
+        self.clock.time += dt;
+        self.clock.step += 1;
+        self.follow_schedules();
+    }
+
+    /// Ends impacts that are over (each ending a fatigue cycle), records them, and puts
+    /// repeating impactors back.
+    /// (Recording sums the target's damage, which allocates: once per impact, not per step.)
+    fn follow_schedules(&mut self) {
+        for k in 0..self.rigid.trackers.len() {
+            let t = &mut self.rigid.trackers[k];
+            let i = t.impactor;
+            let ended = t.update(&mut self.rigid.impactors[i], self.clock.time);
+            if t.placed {
+                if let Some(dir) = t.approach() {
+                    self.clear_impactor(i, dir);
+                }
+            }
+            let Some(e) = ended else {
+                continue;
+            };
+            // Each impact is one load cycle for fatigue; its record counts what broke.
+            self.end_cycle();
+            let o = self.observables();
+            self.rigid.records.push(ImpactRecord {
+                impactor: i,
+                index: self.rigid.trackers[k].done,
+                start_time: e.start_time,
+                end_time: self.clock.time,
+                peak_force: e.peak_force,
+                peak_acceleration: e.peak_acceleration,
+                rebound_speed: e.rebound_speed,
+                energy_lost: e.energy_lost,
+                broken_bond_ends: o.broken_bond_ends,
+                mean_damage: o.mean_damage,
+                max_damage: o.max_damage,
+            });
+        }
+    }
+
+    /// Moves impactor `i` back against its approach `dir` until no node is inside it. An
+    /// impactor put back at its start must not land in material that has come there
+    /// since (debris, a bulge): the penalty spring would launch both with its energy.
+    /// (A sequential scan of the nodes, only on the steps an impactor is placed.)
+    fn clear_impactor(&mut self, i: usize, dir: [f64; 3]) {
+        let n = self.nodes.n_owned;
+        for _ in 0..100 {
+            let rb = &self.rigid.impactors[i];
+            let deepest = self.nodes.state[..n]
+                .iter()
+                .filter_map(|&y| rb.penetration(y))
+                .fold(0.0, |d: f64, p| d.max(p.0));
+            let deepest = comm::max_f64(&*self.ranks.comm, deepest);
+            if deepest <= 0.0 {
+                return;
+            }
+            let rb = &mut self.rigid.impactors[i];
+            for c in 0..3 {
+                rb.position[c] -= 1.001 * deepest * dir[c];
+            }
+        }
+    }
+}
