@@ -60,22 +60,44 @@ pub(crate) struct Extremes<'a> {
     pub pair_fatigues: &'a [bool],
 }
 
+/// Bonds evaluated side by side, as in the PMB kernel.
+const L: usize = 8;
+
 /// Force density [N/m³] on a node at `yi` from its family, as `family_force` returns
 /// it (force, least live stretch, whether a bond broke), with `law_state` the family's
 /// slots (`stride` per bond end) and `extremes` updated when fatigue is on.
+///
+/// Stages: every bond's geometry; then either the whole family in one call to its one
+/// plugin law (the usual case), or the PMB bonds summed at once and one batch per plugin
+/// pair.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub(crate) fn mixed_family_force(
     yi: [f64; 4],
     s_min_i: f64,
-    fam: Family<'_>,
+    mut fam: Family<'_>,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     cx: &MixedContext<'_>,
     law_state: &mut [f64],
-    mut extremes: Option<Extremes<'_>>,
+    extremes: Option<Extremes<'_>>,
     sc: &mut LawScratch,
 ) -> Result<([f64; 3], f64, bool), String> {
+    geometry(yi, &fam, state, sc);
+    if extremes.is_none() {
+        if let Some(p0) = uniform_pair(&fam, cx) {
+            return uniform_family(p0, fam, cx, law_state, sc);
+        }
+    }
+    let mut acc = pmb_bonds(s_min_i, &mut fam, s_min_prev, cx, extremes, sc);
+    law_batches(&mut fam, cx, law_state, sc, &mut acc)?;
+    let (f, s_min, broke) = acc;
+    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+    Ok((f, s_min, broke))
+}
+
+/// Every bond's stretch, |ξ| and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
+fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScratch) {
     let n = fam.neighbour.len();
     // Every entry below n is written before it is read: grow only, never clear.
     for v in [&mut sc.dx, &mut sc.dy, &mut sc.dz, &mut sc.s, &mut sc.len] {
@@ -85,7 +107,6 @@ pub(crate) fn mixed_family_force(
     }
     // Geometry of every bond, eight at a time so that the square roots and divisions
     // vectorise, as in the PMB kernel.
-    const L: usize = 8;
     let full = n / L * L;
     let (nb, il) = (&fam.neighbour[..n], &fam.inv_length[..n]);
     let mut base = 0;
@@ -139,122 +160,160 @@ pub(crate) fn mixed_family_force(
         sc.s[b] = r * il[b] as f64 - 1.0;
         sc.len[b] = 1.0 / il[b] as f64;
     }
-    // The usual case: one plugin pair for the whole family and no fatigue. The family's
-    // arrays go to the plugin as they are (dead bonds ride along, their results unused)
-    // and its state slots are the host's own, uncopied.
+}
+
+/// The family's one pair when every bond is of it and its plugin law's state fills the
+/// host's slots: the family's arrays then go to the plugin as they are (dead bonds ride
+/// along, their results unused) and its state slots are the host's own, uncopied.
+fn uniform_pair(fam: &Family<'_>, cx: &MixedContext<'_>) -> Option<usize> {
+    let n = fam.neighbour.len();
     let p0 = fam.pair.first().map_or(0, |&p| p as usize);
     let uniform = n > 0
-        && extremes.is_none()
         && cx.pairs[p0].law != 0
         && cx.laws[cx.pairs[p0].law as usize - 1].0.state_slots() == cx.stride
         // (A fold without early exit: it vectorises, where `all` scans byte by byte.)
         && fam.pair.iter().fold(true, |all, &p| all & (p as usize == p0));
-    if uniform {
-        let p = &cx.pairs[p0];
-        // (The plugin writes every force; only the flags need clearing.)
-        let out = &mut sc.batch;
-        out.force.resize(n, 0.0);
-        out.broken.clear();
-        out.broken.resize(n, 0);
-        cx.laws[p.law as usize - 1].0.forces(&mut BondBatch {
-            micromodulus: p.micromodulus,
-            horizon: p.horizon,
-            stretch: &sc.s[..n],
-            length: &sc.len[..n],
-            state: &mut law_state[..n * cx.stride],
-            force: &mut out.force,
-            broken: &mut out.broken,
-        })?;
-        let w = &mut fam.weight[..n];
-        let (force, brk) = (&out.force[..n], &out.broken[..n]);
-        let (dx, dy, dz, st) = (&sc.dx[..n], &sc.dy[..n], &sc.dz[..n], &sc.s[..n]);
-        // Eight lanes of sums, added in a fixed order (the dependency chains of one sum
-        // would cost more than the arithmetic); a bond the law breaks gets weight 0.
-        let (mut fx, mut fy, mut fz) = ([0.0; L], [0.0; L], [0.0; L]);
-        let mut smin = [f64::INFINITY; L];
-        // Breaks are rare: look for one with a cheap scan before touching weights.
-        let mut broke = false;
-        if brk.iter().fold(0, |any, &x| any | x) != 0 {
-            for b in 0..n {
-                if brk[b] != 0 && w[b] != 0 {
-                    w[b] = 0;
-                    broke = true;
-                }
+    uniform.then_some(p0)
+}
+
+/// The whole family in one call to the law of pair `p0` (see [`uniform_pair`]).
+fn uniform_family(
+    p0: usize,
+    fam: Family<'_>,
+    cx: &MixedContext<'_>,
+    law_state: &mut [f64],
+    sc: &mut LawScratch,
+) -> Result<([f64; 3], f64, bool), String> {
+    let n = fam.neighbour.len();
+    let full = n / L * L;
+    let p = &cx.pairs[p0];
+    // (The plugin writes every force; only the flags need clearing.)
+    let out = &mut sc.batch;
+    out.force.resize(n, 0.0);
+    out.broken.clear();
+    out.broken.resize(n, 0);
+    cx.laws[p.law as usize - 1].0.forces(&mut BondBatch {
+        micromodulus: p.micromodulus,
+        horizon: p.horizon,
+        stretch: &sc.s[..n],
+        length: &sc.len[..n],
+        state: &mut law_state[..n * cx.stride],
+        force: &mut out.force,
+        broken: &mut out.broken,
+    })?;
+    let w = &mut fam.weight[..n];
+    let (force, brk) = (&out.force[..n], &out.broken[..n]);
+    let (dx, dy, dz, st) = (&sc.dx[..n], &sc.dy[..n], &sc.dz[..n], &sc.s[..n]);
+    // Eight lanes of sums, added in a fixed order (the dependency chains of one sum
+    // would cost more than the arithmetic); a bond the law breaks gets weight 0.
+    let (mut fx, mut fy, mut fz) = ([0.0; L], [0.0; L], [0.0; L]);
+    let mut smin = [f64::INFINITY; L];
+    // Breaks are rare: look for one with a cheap scan before touching weights.
+    let mut broke = false;
+    if brk.iter().fold(0, |any, &x| any | x) != 0 {
+        for b in 0..n {
+            if brk[b] != 0 && w[b] != 0 {
+                w[b] = 0;
+                broke = true;
             }
         }
-        let mut base = 0;
-        while base < full {
-            let r = base..base + L;
-            let lanes = |v: &[f64]| -> [f64; L] { v[r.clone()].try_into().unwrap() };
-            let (f8, x8, y8, z8, s8) = (lanes(force), lanes(dx), lanes(dy), lanes(dz), lanes(st));
-            let w8: [f64; L] = std::array::from_fn(|l| w[base + l] as f64);
-            for l in 0..L {
-                let c = f8[l] * w8[l];
-                fx[l] += c * x8[l];
-                fy[l] += c * y8[l];
-                fz[l] += c * z8[l];
-                // (As `min` for a stretch that is not NaN, and keeps the old least for
-                // one that is, as `min` does: without `min`'s NaN blend it vectorises.)
-                smin[l] = if w8[l] != 0.0 && s8[l] < smin[l] {
-                    s8[l]
-                } else {
-                    smin[l]
-                };
-            }
-            base += L;
-        }
-        for (l, b) in (full..n).enumerate() {
-            let c = force[b] * w[b] as f64;
-            fx[l] += c * dx[b];
-            fy[l] += c * dy[b];
-            fz[l] += c * dz[b];
-            smin[l] = if w[b] != 0 {
-                smin[l].min(st[b])
+    }
+    let mut base = 0;
+    while base < full {
+        let r = base..base + L;
+        let lanes = |v: &[f64]| -> [f64; L] { v[r.clone()].try_into().unwrap() };
+        let (f8, x8, y8, z8, s8) = (lanes(force), lanes(dx), lanes(dy), lanes(dz), lanes(st));
+        let w8: [f64; L] = std::array::from_fn(|l| w[base + l] as f64);
+        for l in 0..L {
+            let c = f8[l] * w8[l];
+            fx[l] += c * x8[l];
+            fy[l] += c * y8[l];
+            fz[l] += c * z8[l];
+            // (As `min` for a stretch that is not NaN, and keeps the old least for
+            // one that is, as `min` does: without `min`'s NaN blend it vectorises.)
+            smin[l] = if w8[l] != 0.0 && s8[l] < smin[l] {
+                s8[l]
             } else {
                 smin[l]
             };
         }
-        let sum = |a: [f64; L]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-        let s_min = smin.iter().cloned().fold(f64::INFINITY, f64::min);
-        let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-        let f = [sum(fx), sum(fy), sum(fz)];
-        return Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke));
+        base += L;
     }
-    let (f_total, s_min, broke) = {
-        let mut f = [0.0; 3];
-        let mut s_min = f64::INFINITY;
-        let mut broke = false;
-        let k = cx.kernel;
-        for b in 0..n {
-            if fam.weight[b] == 0 {
-                continue;
-            }
-            let s = sc.s[b];
-            let p = fam.pair[b] as usize;
-            if let Some(e) = extremes.as_mut() {
-                if e.pair_fatigues[p] {
-                    e.hi[b] = e.hi[b].max(s);
-                    e.lo[b] = e.lo[b].min(s);
-                }
-            }
-            if cx.pairs[p].law != 0 {
-                continue;
-            }
-            let j = fam.neighbour[b] as usize;
-            if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
-                fam.weight[b] = 0;
-                broke = true;
-                continue;
-            }
-            let c = k.c_scaled[p] * s * fam.weight[b] as f64;
-            f[0] += c * sc.dx[b];
-            f[1] += c * sc.dy[b];
-            f[2] += c * sc.dz[b];
-            s_min = s_min.min(s);
+    for (l, b) in (full..n).enumerate() {
+        let c = force[b] * w[b] as f64;
+        fx[l] += c * dx[b];
+        fy[l] += c * dy[b];
+        fz[l] += c * dz[b];
+        smin[l] = if w[b] != 0 {
+            smin[l].min(st[b])
+        } else {
+            smin[l]
+        };
+    }
+    let sum = |a: [f64; L]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+    let s_min = smin.iter().cloned().fold(f64::INFINITY, f64::min);
+    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+    let f = [sum(fx), sum(fy), sum(fz)];
+    Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke))
+}
+
+/// The PMB bonds of a family (breaking those past their threshold), summed, with the
+/// fatiguing bonds' stretch extremes updated: the force, the least live stretch (∞ with
+/// none) and whether a bond broke.
+fn pmb_bonds(
+    s_min_i: f64,
+    fam: &mut Family<'_>,
+    s_min_prev: &[f64],
+    cx: &MixedContext<'_>,
+    mut extremes: Option<Extremes<'_>>,
+    sc: &LawScratch,
+) -> ([f64; 3], f64, bool) {
+    let n = fam.neighbour.len();
+    let mut f = [0.0; 3];
+    let mut s_min = f64::INFINITY;
+    let mut broke = false;
+    let k = cx.kernel;
+    for b in 0..n {
+        if fam.weight[b] == 0 {
+            continue;
         }
-        (f, s_min, broke)
-    };
-    let (mut f, mut s_min, mut broke) = (f_total, s_min, broke);
+        let s = sc.s[b];
+        let p = fam.pair[b] as usize;
+        if let Some(e) = extremes.as_mut() {
+            if e.pair_fatigues[p] {
+                e.hi[b] = e.hi[b].max(s);
+                e.lo[b] = e.lo[b].min(s);
+            }
+        }
+        if cx.pairs[p].law != 0 {
+            continue;
+        }
+        let j = fam.neighbour[b] as usize;
+        if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            fam.weight[b] = 0;
+            broke = true;
+            continue;
+        }
+        let c = k.c_scaled[p] * s * fam.weight[b] as f64;
+        f[0] += c * sc.dx[b];
+        f[1] += c * sc.dy[b];
+        f[2] += c * sc.dz[b];
+        s_min = s_min.min(s);
+    }
+    (f, s_min, broke)
+}
+
+/// One batch per plugin pair of the family, its forces added to `acc` (force, least live
+/// stretch, whether a bond broke) and its state written back.
+fn law_batches(
+    fam: &mut Family<'_>,
+    cx: &MixedContext<'_>,
+    law_state: &mut [f64],
+    sc: &mut LawScratch,
+    acc: &mut ([f64; 3], f64, bool),
+) -> Result<(), String> {
+    let n = fam.neighbour.len();
+    let (f, s_min, broke) = (&mut acc.0, &mut acc.1, &mut acc.2);
     // One batch per pair (a law's pairs differ in c and δ), pairs in table order.
     for (pi, p) in cx.pairs.iter().enumerate() {
         if p.law == 0 {
@@ -279,16 +338,15 @@ pub(crate) fn mixed_family_force(
             law_state[b * cx.stride..b * cx.stride + slots].copy_from_slice(st);
             if broken {
                 fam.weight[b] = 0;
-                broke = true;
+                *broke = true;
                 continue;
             }
             let c = force * (fam.weight[b] as f64 / WEIGHT_ONE);
             f[0] += c * sc.dx[b];
             f[1] += c * sc.dy[b];
             f[2] += c * sc.dz[b];
-            s_min = s_min.min(sc.s[b]);
+            *s_min = s_min.min(sc.s[b]);
         }
     }
-    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    Ok((f, s_min, broke))
+    Ok(())
 }
