@@ -6,9 +6,20 @@ mod support;
 
 use std::path::Path;
 
+use peri_cli::plugin_host::Host;
 use peri_cli::runner::{self, RunOptions};
 use peri_core::Simulation;
-use peri_deck::{load_str, parse, Override};
+use peri_deck::{load_str_with, parse, Override};
+
+/// Decks are loaded as `peri` loads them: plugins they name are found and made.
+fn load_str(
+    source: &str,
+    file: &str,
+    base: &std::path::Path,
+    set: &[Override],
+) -> Result<peri_deck::CheckedDeck, peri_deck::DeckError> {
+    load_str_with(source, file, base, set, &Host::new())
+}
 
 fn file_label(path: &Path) -> String {
     let dir = path

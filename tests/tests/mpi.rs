@@ -77,7 +77,9 @@ fn scratch(name: &str) -> PathBuf {
 /// summary also at `out/summary.json`.
 fn run_alone(deck: &Path, sets: &[&str], out: &Path) {
     let ov: Vec<peri_deck::Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
-    let checked = peri_deck::load(deck, &ov).unwrap_or_else(|e| panic!("{}", e.render()));
+    let host = peri_cli::plugin_host::Host::new();
+    let checked =
+        peri_deck::load_with(deck, &ov, &host).unwrap_or_else(|e| panic!("{}", e.render()));
     let opt = RunOptions {
         threads: 2,
         quiet: true,

@@ -137,7 +137,7 @@ fn an_unwritable_output_directory_stops_the_run_before_it_starts() {
         ..Default::default()
     };
     match runner::run(&deck, &path, &opt) {
-        Err(runner::Failure::Io(msg)) => {
+        Err(runner::RunError::Io(msg)) => {
             assert!(msg.contains("out"), "{msg}");
             assert!(
                 msg.contains("writable"),

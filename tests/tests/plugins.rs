@@ -9,11 +9,11 @@ use std::sync::Arc;
 
 use support::{broken_plugins, build, cargo, plugin_dir, workspace};
 
+use peri_cli::plugin_host::{Host, PluginFatigue, PluginMaterial};
 use peri_cli::plugins::curve;
 use peri_core::{
     Body, Failure, Fatigue, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
 };
-use peri_deck::plugins::{PluginFatigue, PluginMaterial};
 use peri_plugin::host::{self, Plugin};
 
 fn open(name: &str) -> Arc<Plugin> {
@@ -142,7 +142,7 @@ fn the_pmb_plugin_reproduces_the_built_in_pmb() {
         assert!(adiff <= 1e-12 * amax, "accelerations {adiff:e} of {amax:e}");
         a.run(300);
         b.run(300);
-        assert!(b.failure().is_none());
+        assert!(b.law_error().is_none());
         let n = a.nodes().n_owned;
         let scale = (0..n)
             .map(|i| {
@@ -288,7 +288,8 @@ fn broken_plugins_are_refused_with_the_reason_and_the_file() {
         "plugin(\"{}\", x = 3)",
         dir.join(host::file_name("refuses")).display()
     ));
-    let e = peri_deck::load_str(&deck, "refuses.peri", Path::new("."), &[]).unwrap_err();
+    let e = peri_deck::load_str_with(&deck, "refuses.peri", Path::new("."), &[], &Host::new())
+        .unwrap_err();
     let r = e.render();
     assert!(
         r.contains("the plugin refused its parameters") && r.contains("x = 3 will never do"),
@@ -316,7 +317,7 @@ fn unknown_and_missing_parameters_are_named() {
         "plugin(\"{}\", yield_strech = 0.002)",
         lib.display()
     ));
-    let r = peri_deck::load_str(&deck, "mp.peri", Path::new("."), &[])
+    let r = peri_deck::load_str_with(&deck, "mp.peri", Path::new("."), &[], &Host::new())
         .unwrap_err()
         .render();
     assert!(
@@ -342,7 +343,8 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
         )),
     )
     .unwrap();
-    let deck = peri_deck::load(&path, &[]).unwrap_or_else(|e| panic!("{}", e.render()));
+    let deck =
+        peri_deck::load_with(&path, &[], &Host::new()).unwrap_or_else(|e| panic!("{}", e.render()));
     let opt = peri_cli::runner::RunOptions {
         threads: 2,
         quiet: true,
@@ -351,7 +353,7 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
         ..Default::default()
     };
     match peri_cli::runner::run(&deck, &path, &opt) {
-        Err(peri_cli::runner::Failure::Plugin(msg)) => {
+        Err(peri_cli::runner::RunError::Plugin(msg)) => {
             assert!(
                 msg.contains("panicked") && msg.contains("too much for me"),
                 "{msg}"
@@ -396,11 +398,11 @@ fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
         "plugin(\"{}\", peak_stretch = 1e-4, failure_stretch = 1e-3)",
         lib.display()
     ));
-    let checked = peri_deck::load_str(&deck, "soft.peri", &root, &[])
+    let checked = peri_deck::load_str_with(&deck, "soft.peri", &root, &[], &Host::new())
         .unwrap_or_else(|e| panic!("{}", e.render()));
     let mut sim = Simulation::new(&checked.scenario, 2).unwrap();
     sim.run(150);
-    assert!(sim.failure().is_none());
+    assert!(sim.law_error().is_none());
     assert!(
         sim.observables().broken_bond_ends > 0,
         "the bar should break"
@@ -415,11 +417,12 @@ fn fatigue_alone_damages_a_block_under_repeated_impact_the_same_on_any_thread_co
     // alone; the records must be identical on 1 and 2 threads.
     let path = workspace().join("decks/fatigue-impacts.peri");
     let text = support::with_built_plugins(&std::fs::read_to_string(&path).unwrap());
-    let deck = peri_deck::load_str(
+    let deck = peri_deck::load_str_with(
         &text,
         "fatigue-impacts.peri",
         &workspace().join("decks"),
         &[],
+        &Host::new(),
     )
     .unwrap_or_else(|e| panic!("{}", e.render()));
     let run = |threads| {

@@ -1,7 +1,7 @@
 //! `cargo xtask bench`: peri's benchmarks, one `key=value` line per case.
 //!
 //! Runs the PMB bench of peri-core, the deck parse-and-check bench of peri-deck and the
-//! frame output bench of peri-vtk (`case=vtk`), the plugin-path bench of peri-deck
+//! frame output bench of peri-vtk (`case=vtk`), the plugin-path bench of peri-cli
 //! (`material=plugin-pmb` beside the built-in PMB), the distributed runs (`case=mpi`: the
 //! n = 100 block on 1 and 2 MPI ranks of one thread each, where Open MPI is installed),
 //! then, where gcc is found, the plain C loop of the same arithmetic from
@@ -22,7 +22,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;
     // The plugin path needs the PMB plugin built where the loader looks.
     run_in_root(cargo().args(["build", "--release", "-p", "peri-pmb"]))?;
-    run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "plugin"]))?;
+    run_in_root(cargo().args(["bench", "-p", "peri-cli", "--bench", "plugin"]))?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("workspace root");

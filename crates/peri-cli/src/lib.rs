@@ -3,5 +3,6 @@
 #[cfg(feature = "mpi")]
 pub mod mpi_comm;
 pub mod new;
+pub mod plugin_host;
 pub mod plugins;
 pub mod runner;

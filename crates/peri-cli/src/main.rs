@@ -313,7 +313,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let checked = match peri_deck::load(deck, &ov) {
+    let checked = match peri_deck::load_with(deck, &ov, &peri_cli::plugin_host::Host::new()) {
         Ok(c) => c,
         Err(e) => {
             if root {
@@ -355,7 +355,11 @@ fn main() -> ExitCode {
             )
         }
     };
-    // Every rank has the same result: rank 0 says it.
+    exit(result, root)
+}
+
+/// The exit code of `result`, with its message said by rank 0 (every rank has the same).
+fn exit(result: Result<(), runner::RunError>, root: bool) -> ExitCode {
     let say = |text: &str, prefix: &str| {
         if root {
             eprintln!("{prefix}{text}");
@@ -363,25 +367,25 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(runner::Failure::Deck(text)) => {
+        Err(runner::RunError::Deck(text)) => {
             if root {
                 eprint!("{text}");
             }
             ExitCode::from(2)
         }
-        Err(runner::Failure::Io(text)) => {
+        Err(runner::RunError::Io(text)) => {
             say(&text, "error: ");
             ExitCode::from(4)
         }
-        Err(runner::Failure::Plugin(text)) => {
+        Err(runner::RunError::Plugin(text)) => {
             say(&text, "error: ");
             ExitCode::from(3)
         }
-        Err(runner::Failure::Usage(text)) => {
+        Err(runner::RunError::Usage(text)) => {
             say(&text, "error: ");
             ExitCode::from(2)
         }
-        Err(runner::Failure::Interrupted(text)) => {
+        Err(runner::RunError::Interrupted(text)) => {
             say(&text, "");
             ExitCode::from(1)
         }

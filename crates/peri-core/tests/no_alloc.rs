@@ -131,7 +131,7 @@ fn the_general_bond_law_path_allocates_nothing_either() {
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     sim.run(500);
     let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
-    assert!(sim.failure().is_none());
+    assert!(sim.law_error().is_none());
     assert!(sim.observables().broken_bond_ends > 0);
     eprintln!("allocations with a bond law: {during} in 500 steps");
     assert!(during <= 2, "{during} allocations in 500 steps");

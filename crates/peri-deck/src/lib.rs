@@ -17,17 +17,20 @@ pub mod ast;
 pub mod check;
 pub mod diagnostic;
 pub mod eval;
+pub mod lowered;
 mod nodes_file;
 pub mod parse;
-pub mod plugins;
+pub mod plugin_host;
 mod suggest;
 pub mod units;
 
 use std::path::Path;
 
-pub use check::{check, CheckedDeck, Every, Output, Override, RunLength};
+pub use check::{check, check_with};
 pub use diagnostic::{render_all, Diagnostic};
+pub use lowered::{CheckedDeck, Compression, Every, Output, Override, RunLength, VtkField};
 pub use parse::parse;
+pub use plugin_host::{PluginHost, PluginInfo, PluginKind, PluginModel, PluginParam};
 
 use ast::Span;
 
@@ -49,8 +52,26 @@ impl DeckError {
     }
 }
 
-/// Reads, parses and checks the deck at `path` with `overrides`.
+/// Reads, parses and checks the deck at `path` with `overrides`, loading no plugin: a
+/// deck that names one is refused (see [`load_with`]).
 pub fn load(path: &Path, overrides: &[Override]) -> Result<CheckedDeck, DeckError> {
+    load_inner(path, overrides, None)
+}
+
+/// As [`load`], with the plugins the deck names found and made by `host`.
+pub fn load_with(
+    path: &Path,
+    overrides: &[Override],
+    host: &dyn PluginHost,
+) -> Result<CheckedDeck, DeckError> {
+    load_inner(path, overrides, Some(host))
+}
+
+fn load_inner(
+    path: &Path,
+    overrides: &[Override],
+    host: Option<&dyn PluginHost>,
+) -> Result<CheckedDeck, DeckError> {
     let file = path.display().to_string();
     let source = std::fs::read_to_string(path).map_err(|e| DeckError {
         file: file.clone(),
@@ -60,20 +81,43 @@ pub fn load(path: &Path, overrides: &[Override]) -> Result<CheckedDeck, DeckErro
                 .help("check the path; decks usually end in .peri"),
         ],
     })?;
-    load_str(
+    load_str_inner(
         &source,
         &file,
         path.parent().unwrap_or(Path::new(".")),
         overrides,
+        host,
     )
 }
 
-/// Parses and checks deck text; relative paths in it resolve against `base_dir`.
+/// Parses and checks deck text; relative paths in it resolve against `base_dir`. Loads
+/// no plugin (see [`load_str_with`]).
 pub fn load_str(
     source: &str,
     file: &str,
     base_dir: &Path,
     overrides: &[Override],
+) -> Result<CheckedDeck, DeckError> {
+    load_str_inner(source, file, base_dir, overrides, None)
+}
+
+/// As [`load_str`], with the plugins the deck names found and made by `host`.
+pub fn load_str_with(
+    source: &str,
+    file: &str,
+    base_dir: &Path,
+    overrides: &[Override],
+    host: &dyn PluginHost,
+) -> Result<CheckedDeck, DeckError> {
+    load_str_inner(source, file, base_dir, overrides, Some(host))
+}
+
+fn load_str_inner(
+    source: &str,
+    file: &str,
+    base_dir: &Path,
+    overrides: &[Override],
+    host: Option<&dyn PluginHost>,
 ) -> Result<CheckedDeck, DeckError> {
     let fail = |diagnostics| DeckError {
         file: file.to_owned(),
@@ -81,7 +125,7 @@ pub fn load_str(
         diagnostics,
     };
     let deck = parse(source).map_err(|d| fail(vec![d]))?;
-    check(&deck, overrides, base_dir).map_err(fail)
+    check_with(&deck, overrides, base_dir, host).map_err(fail)
 }
 
 /// Points an error of peri-core (raised while building the simulation) at the deck: at

@@ -8,7 +8,7 @@
 //! A [`FatigueLaw`] is called at the end of each load cycle with each bond's stretch
 //! extremes over the cycle and its remaining life.
 //!
-//! The core never knows where a law comes from; peri-deck wraps loaded plugins in these
+//! The core never knows where a law comes from; the `peri` program's plugin host wraps loaded plugins in these
 //! traits.
 
 use std::fmt;

@@ -121,19 +121,45 @@ pub fn first_error(comm: &dyn Comm, mine: Option<String>) -> Option<(usize, Stri
     Some(found.unwrap_or((0, "an unexplained error".into())))
 }
 
+/// An error that can cross ranks: written as text on the failing rank ([`RankError::encode`])
+/// and read back on every rank ([`RankError::decode`]), so that every rank ends alike.
+pub trait RankError: Sized {
+    /// The error as text, to send.
+    fn encode(&self) -> String;
+    /// What `encode` wrote on rank `rank` of `ranks` (named when there are several).
+    fn decode(rank: usize, ranks: usize, text: &str) -> Self;
+}
+
+/// A plain message: named by its rank when there are several.
+impl RankError for String {
+    fn encode(&self) -> String {
+        self.clone()
+    }
+
+    fn decode(rank: usize, ranks: usize, text: &str) -> Self {
+        match (text.is_empty(), ranks > 1) {
+            (true, _) => "an unexplained error".into(),
+            (false, true) => format!("rank {rank}: {text}"),
+            (false, false) => text.to_owned(),
+        }
+    }
+}
+
 /// Makes a result collective: `Ok` on every rank when every rank has `Ok`, otherwise the
 /// error of the lowest failing rank (named when there are several ranks) on every rank.
-pub fn agree<T>(
+/// The one agreement helper: the core's errors are strings, the CLI's its own kind.
+pub fn agree<T, E: RankError>(
     comm: &dyn Comm,
-    r: std::result::Result<T, String>,
-) -> std::result::Result<T, String> {
+    r: std::result::Result<T, E>,
+) -> std::result::Result<T, E> {
     let (ok, mine) = match r {
         Ok(v) => (Some(v), None),
-        Err(e) => (None, Some(e)),
+        Err(e) => (None, Some(e.encode())),
     };
-    match first_error(comm, mine) {
-        None => ok.ok_or_else(|| "an unexplained error".into()),
-        Some((rank, why)) if comm.size() > 1 => Err(format!("rank {rank}: {why}")),
-        Some((_, why)) => Err(why),
+    match (first_error(comm, mine), ok) {
+        (None, Some(v)) => Ok(v),
+        (Some((rank, text)), _) => Err(E::decode(rank, comm.size(), &text)),
+        // (No rank failed yet none has a value: cannot happen; said as such if it does.)
+        (None, None) => Err(E::decode(comm.rank(), 1, "")),
     }
 }

@@ -267,7 +267,7 @@ impl Simulation {
 
     /// Why the run stopped early, if a bond or fatigue law failed: `run` then does
     /// nothing more.
-    pub fn failure(&self) -> Option<&str> {
+    pub fn law_error(&self) -> Option<&str> {
         self.laws.error.first.as_deref()
     }
 

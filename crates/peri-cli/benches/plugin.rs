@@ -4,14 +4,14 @@
 //! the PMB plugin (`plugins/pmb`, loaded through libloading; build it first with
 //! `cargo build --release -p peri-pmb`, as `cargo xtask bench` does).
 //!
-//! `cargo bench -p peri-deck --bench plugin [-- n=31 threads=1,2]`
+//! `cargo bench -p peri-cli --bench plugin [-- n=31 threads=1,2]`
 
 use std::time::Instant;
 
+use peri_cli::plugin_host::wrap_material;
 use peri_core::{
     Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
 };
-use peri_deck::plugins::wrap_material;
 
 fn list(args: &[String], key: &str, default: &[usize]) -> Vec<usize> {
     args.iter()
@@ -79,7 +79,7 @@ fn main() {
                 let t = Instant::now();
                 sim.run(steps);
                 let wall = t.elapsed().as_secs_f64();
-                assert!(sim.failure().is_none(), "{:?}", sim.failure());
+                assert!(sim.law_error().is_none(), "{:?}", sim.law_error());
                 println!(
                     "case=pmb material={label} n={n} threads={threads} bond_ends={ends} steps={steps} wall_s={wall:.3} bond_ends_per_s={:.4e}",
                     ends as f64 * steps as f64 / wall

@@ -1,0 +1,133 @@
+//! The deck checker's [`PluginHost`], over the plugin loader: the one place where peri
+//! loads foreign code for a deck. A plugin is found beside the deck, on
+//! `PERI_PLUGIN_PATH` or beside `peri` (see `peri_plugin::host`), opened once, described
+//! to the checker, and instantiated with the checked values; the instance reaches the core
+//! through the core's [`BondLaw`] and [`FatigueLaw`] traits.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use peri_core::{BondBatch, BondLaw, CycleBatch, FatigueLaw, Law};
+use peri_deck::{PluginHost, PluginInfo, PluginKind, PluginModel, PluginParam};
+use peri_plugin::host::{self, Instance, Kind, Plugin};
+
+/// A material plugin instance as a core bond law.
+pub struct PluginMaterial(pub Instance);
+
+impl BondLaw for PluginMaterial {
+    fn name(&self) -> &str {
+        &self.0.plugin.name
+    }
+
+    fn state_slots(&self) -> usize {
+        self.0.plugin.state_slots
+    }
+
+    fn forces(&self, b: &mut BondBatch<'_>) -> Result<(), String> {
+        self.0.forces(
+            b.micromodulus,
+            b.horizon,
+            b.stretch,
+            b.length,
+            b.state,
+            b.force,
+            b.broken,
+        )
+    }
+}
+
+/// A fatigue plugin instance as a core fatigue law.
+pub struct PluginFatigue(pub Instance);
+
+impl FatigueLaw for PluginFatigue {
+    fn name(&self) -> &str {
+        &self.0.plugin.name
+    }
+
+    fn cycle(&self, b: &mut CycleBatch<'_>) -> Result<(), String> {
+        self.0
+            .cycle(b.cycles, b.stretch_max, b.stretch_min, b.life, b.broken)
+    }
+}
+
+/// Plugins found through the loader's search path, each library opened once.
+#[derive(Default)]
+pub struct Host {
+    opened: Mutex<Vec<Arc<Plugin>>>,
+}
+
+impl Host {
+    /// A host that has opened nothing yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The plugin `name_or_path` for a deck in `base_dir` (the deck's directory is searched
+    /// first), opened or from those opened before.
+    pub fn open(&self, name_or_path: &str, base_dir: &Path) -> Result<Arc<Plugin>, String> {
+        let base = if base_dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            base_dir
+        };
+        let path = host::find(name_or_path, base, &[base.to_owned()]).map_err(|e| e.to_string())?;
+        self.open_path(&path)
+    }
+
+    /// The plugin library at `path`, opened or from those opened before.
+    fn open_path(&self, path: &Path) -> Result<Arc<Plugin>, String> {
+        let mut opened = self.opened.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = opened.iter().find(|p| p.path == path) {
+            return Ok(Arc::clone(p));
+        }
+        let p = Arc::new(host::open(path).map_err(|e| e.to_string())?);
+        opened.push(Arc::clone(&p));
+        Ok(p)
+    }
+}
+
+impl PluginHost for Host {
+    fn describe(&self, name: &str, base_dir: &Path) -> Result<PluginInfo, String> {
+        let p = self.open(name, base_dir)?;
+        Ok(PluginInfo {
+            name: p.name.clone(),
+            location: p.path.clone(),
+            kind: match p.kind {
+                Kind::Material => PluginKind::Material,
+                Kind::Fatigue => PluginKind::Fatigue,
+            },
+            params: p
+                .params
+                .iter()
+                .map(|q| PluginParam {
+                    name: q.name.clone(),
+                    unit: q.unit.clone(),
+                    default: q.default,
+                })
+                .collect(),
+        })
+    }
+
+    fn instantiate(&self, plugin: &PluginInfo, values: &[f64]) -> Result<PluginModel, String> {
+        let p = self.open_path(&plugin.location)?;
+        Ok(wrap(p.create(values)?))
+    }
+}
+
+/// An instance as the core's law of its kind.
+pub fn wrap(i: Instance) -> PluginModel {
+    match i.plugin.kind {
+        Kind::Material => PluginModel::Material(Law(Arc::new(PluginMaterial(i)))),
+        Kind::Fatigue => PluginModel::Fatigue(Law(Arc::new(PluginFatigue(i)))),
+    }
+}
+
+/// Opens material plugin `name` (along the search path) and makes it with `values`:
+/// for programs and benches that build scenarios without a deck.
+pub fn wrap_material(name: &str, values: &[f64]) -> Result<Law<dyn BondLaw>, String> {
+    let p = Host::new().open(name, Path::new("."))?;
+    if p.kind != Kind::Material {
+        return Err(format!("`{name}` is not a material plugin"));
+    }
+    Ok(Law(Arc::new(PluginMaterial(p.create(values)?))))
+}

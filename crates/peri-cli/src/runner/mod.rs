@@ -1,0 +1,359 @@
+//! `peri check` and `peri run` on a checked deck.
+//!
+//! A run, stage by stage: [`start`] reads a checkpoint to resume from (refused before
+//! anything is built or overwritten), builds the model, restores it, opens every output and
+//! says what it will do; [`steps`](run_steps) writes what is due, checkpoints, and steps
+//! up to the next output until the run's length, the end of the impacts, a stop request
+//! or a law's failure; [`report`] closes the outputs and prints the outcome.
+//!
+//! A distributed run ([`run_on`] with an MPI [`Comm`]) runs the same loop on every rank:
+//! each writes its piece of every frame and its own checkpoint, rank 0 the collections,
+//! histories, impacts and summary and everything printed. Whatever decides the control
+//! flow (an output due, a stop request, an error) is made the same on every rank first
+//! ([`agree`]), so no rank waits for another that has left.
+
+mod checkpoint;
+mod error;
+mod options;
+mod outputs;
+mod progress;
+mod setup;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use peri_core::comm::{self, agree, Comm, Solo};
+use peri_core::Simulation;
+use peri_deck::CheckedDeck;
+use peri_vtk::summary::Timing;
+
+pub use checkpoint::rank_path;
+pub use error::RunError;
+pub use options::RunOptions;
+pub use setup::{check, steps};
+
+use checkpoint::{read_checkpoint, write_checkpoint, CheckpointHeader};
+use options::{default_checkpoint, relocate};
+use outputs::Outputs;
+use progress::Progress;
+
+/// Set when the user asks the run to stop (Ctrl-C, SIGTERM); see [`request_stop`].
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Asks a running [`run`] to stop at the next chance: it writes a last frame and a
+/// checkpoint, closes its outputs and returns [`RunError::Interrupted`].
+pub fn request_stop() {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Runs the deck, writing its outputs.
+pub fn run(deck: &CheckedDeck, path: &Path, opt: &RunOptions) -> Result<(), RunError> {
+    run_on(deck, path, opt, Arc::new(Solo))
+}
+
+/// Runs the deck as this rank's part of a job over `comm` (collective: every rank calls
+/// it with the same deck and options). Every rank returns the same result.
+pub fn run_on(
+    deck: &CheckedDeck,
+    path: &Path,
+    opt: &RunOptions,
+    comm: Arc<dyn Comm>,
+) -> Result<(), RunError> {
+    let mut r = start(deck, path, opt, comm)?;
+    match run_steps(&mut r)? {
+        Ending::Done => report(r),
+        Ending::Early(why) => {
+            // Close what is open (frames, history, summary so far), then say why.
+            r.progress.done();
+            let timing = r.stopped_timing();
+            let _ = r.out.finish(&r.sim, r.path, timing);
+            Err(why)
+        }
+    }
+}
+
+/// How the stepping ended.
+enum Ending {
+    /// At the run's length, or when the impacts were done.
+    Done,
+    /// Early (a stop request, a law's failure), with the reason; the outputs written until
+    /// then are to be closed.
+    Early(RunError),
+}
+
+/// A run under way.
+struct Run<'a> {
+    deck: &'a CheckedDeck,
+    path: &'a Path,
+    opt: &'a RunOptions,
+    sim: Simulation,
+    out: Outputs,
+    progress: Progress,
+    /// Steps the run is long.
+    total: u64,
+    /// This rank's checkpoint file.
+    checkpoint: PathBuf,
+    /// Whether it continues from a checkpoint.
+    resumed: bool,
+    /// Set-up time [s], and the clock of the stepping.
+    setup_s: f64,
+    clock: Instant,
+    start_step: u64,
+    comm_at_start: f64,
+}
+
+impl Run<'_> {
+    fn comm(&self) -> &dyn Comm {
+        self.sim.comm()
+    }
+
+    /// Whether this rank prints (rank 0 of a run not asked to be quiet).
+    fn prints(&self) -> bool {
+        !self.opt.quiet && self.comm().rank() == 0
+    }
+
+    /// The timing of a run that stops early (its rate is not reported).
+    fn stopped_timing(&self) -> Timing {
+        Timing {
+            setup_s: self.setup_s,
+            wall_s: self.clock.elapsed().as_secs_f64(),
+            bond_ends_per_s: 0.0,
+            comm_s: 0.0,
+        }
+    }
+}
+
+/// Reads the checkpoint to resume from, builds and restores the model, opens the outputs
+/// and announces the run.
+fn start<'a>(
+    deck: &'a CheckedDeck,
+    path: &'a Path,
+    opt: &'a RunOptions,
+    comm: Arc<dyn Comm>,
+) -> Result<Run<'a>, RunError> {
+    let c = &*comm;
+    let (rank, ranks) = (c.rank(), c.size());
+    let clock = Instant::now();
+    let resume = agree(
+        c,
+        opt.resume
+            .as_ref()
+            .map(|p| read_checkpoint(p, deck, rank, ranks))
+            .transpose(),
+    )?;
+    // The same deck gives the same errors on every rank.
+    let mut sim = setup::build(deck, path, opt.threads, comm.clone())?;
+    if !opt.quiet && rank == 0 {
+        for w in sim.warnings() {
+            eprintln!("warning: {w}");
+        }
+    }
+    if let Some((_, state)) = &resume {
+        let restored = sim
+            .restore_state(state)
+            .map_err(|e| RunError::Usage(format!("--resume: {e}; nothing was overwritten")));
+        agree(c, restored)?;
+    }
+    let outputs = match &opt.out_dir {
+        Some(d) => relocate(&deck.outputs, d),
+        None => deck.outputs.clone(),
+    };
+    let header: Option<&CheckpointHeader> = resume.as_ref().map(|r| &r.0);
+    let opened = Outputs::open(deck, &outputs, &sim, opt.summary.as_deref(), header);
+    let out = agree(c, opened)?;
+    let total = steps(deck.run, sim.dt());
+    let base = opt
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| default_checkpoint(path, opt));
+    let start_step = sim.step_count();
+    let mut r = Run {
+        deck,
+        path,
+        opt,
+        progress: Progress::new(total, start_step, opt.quiet, c),
+        comm_at_start: sim.comm_seconds(),
+        sim,
+        out,
+        total,
+        checkpoint: rank_path(&base, rank, ranks),
+        resumed: resume.is_some(),
+        setup_s: clock.elapsed().as_secs_f64(),
+        clock: Instant::now(),
+        start_step,
+    };
+    announce(&r);
+    r.clock = Instant::now();
+    Ok(r)
+}
+
+/// What the run will do, and (collective) how the model is spread over the ranks.
+fn announce(r: &Run<'_>) {
+    let (sim, ranks) = (&r.sim, r.comm().size());
+    if r.prints() {
+        println!(
+            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{} (set up in {:.2} s){}",
+            r.path.display(),
+            sim.global_nodes(),
+            sim.global_bond_ends(),
+            sim.dt(),
+            r.total,
+            sim.threads(),
+            if ranks > 1 {
+                format!(" on each of {ranks} ranks")
+            } else {
+                String::new()
+            },
+            r.setup_s,
+            if r.resumed {
+                format!(", resuming at step {}", sim.step_count())
+            } else {
+                String::new()
+            }
+        );
+    }
+    if ranks > 1 && !r.opt.quiet {
+        // Collective: every rank adds its counts, rank 0 prints the spread.
+        let nd = sim.nodes();
+        let mine = [nd.n_owned, sim.bonds().len(), nd.len() - nd.n_owned].map(|x| x as f64);
+        let mut spread = [mine[0], mine[1], mine[2], -mine[0], -mine[1], -mine[2]];
+        r.comm().max_f64(&mut spread);
+        if r.prints() {
+            println!(
+                "  per rank: {}–{} nodes, {}–{} bond ends, {}–{} ghosts",
+                -spread[3], spread[0], -spread[4], spread[1], -spread[5], spread[2]
+            );
+        }
+    }
+}
+
+/// Steps to the end: what is due is written, checkpoints as asked; a stop request or a
+/// law's failure ends the run early.
+fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
+    // A resumed run has written what was due at its first step already.
+    let mut skip_due = r.resumed;
+    loop {
+        let c = r.sim.comm();
+        let wrote_frame = !skip_due && agree(c, r.out.write_due(&r.sim))?;
+        skip_due = false;
+        let step = r.sim.step_count();
+        if r.sim.stopped_after_impacts() {
+            // The last impact is over: a last frame unless one was just written.
+            if !wrote_frame {
+                agree(c, r.out.write_frame_now(&r.sim))?;
+            }
+            return Ok(Ending::Done);
+        }
+        if let Some(every) = r.opt.checkpoint_every {
+            if step > r.start_step && step % every == 0 && step < r.total {
+                agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
+            }
+        }
+        if step >= r.total {
+            return Ok(Ending::Done);
+        }
+        if comm::any(c, STOP.load(Ordering::SeqCst)) {
+            return interrupt(r).map(Ending::Early);
+        }
+        // Step up to the next output (or checkpoint) in one call to keep the pool busy,
+        // but come back often enough to notice a request to stop.
+        let mut chunk = (r.total - step).min(r.out.steps_to_next(&r.sim)).min(200);
+        if let Some(every) = r.opt.checkpoint_every {
+            chunk = chunk.min(every - step % every);
+        }
+        r.sim.run(chunk.max(1));
+        let elapsed = r.clock.elapsed().as_secs_f64();
+        let rate = (r.sim.step_count() - r.start_step) as f64 / elapsed.max(1e-9);
+        r.progress.update(&r.sim, rate);
+        if let Some(why) = r.sim.law_error() {
+            return Ok(Ending::Early(RunError::Plugin(format!(
+                "the run stopped at step {} (t = {:.4e} s): {why}; the outputs written until then are complete",
+                r.sim.step_count(),
+                r.sim.time()
+            ))));
+        }
+    }
+}
+
+/// A stop request: a last frame and a checkpoint, and how to go on.
+fn interrupt(r: &mut Run<'_>) -> Result<RunError, RunError> {
+    r.progress.done();
+    let c = r.sim.comm();
+    agree(c, r.out.write_frame_now(&r.sim))?;
+    agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
+    let ranks = r.comm().size();
+    let resume_with = if ranks > 1 {
+        r.opt
+            .checkpoint
+            .clone()
+            .unwrap_or_else(|| default_checkpoint(r.path, r.opt))
+    } else {
+        r.checkpoint.clone()
+    };
+    Ok(RunError::Interrupted(format!(
+        "interrupted at step {} (t = {:.4e} s); checkpoint written to {}: continue with `peri run {} --resume {}`",
+        r.sim.step_count(),
+        r.sim.time(),
+        r.checkpoint.display(),
+        r.path.display(),
+        resume_with.display()
+    )))
+}
+
+/// Closes the outputs of a finished run and prints what it did.
+fn report(r: Run<'_>) -> Result<(), RunError> {
+    r.progress.done();
+    let c = r.sim.comm();
+    let wall_s = r.clock.elapsed().as_secs_f64();
+    let steps = r.sim.step_count() - r.start_step;
+    let timing = Timing {
+        setup_s: r.setup_s,
+        wall_s,
+        bond_ends_per_s: r.sim.global_bond_ends() as f64 * steps as f64 / wall_s.max(1e-9),
+        comm_s: comm::max_f64(c, r.sim.comm_seconds() - r.comm_at_start),
+    };
+    let rate = timing.bond_ends_per_s;
+    let pvds = agree(c, r.out.finish(&r.sim, r.path, timing))?;
+    if r.opt.quiet {
+        return Ok(());
+    }
+    // Collective: every rank sums, rank 0 prints.
+    let o = r.sim.observables();
+    if c.rank() != 0 {
+        return Ok(());
+    }
+    println!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)");
+    println!("  simulated time   {:.4e} s", o.time);
+    println!(
+        "  kinetic energy   {:.4e} J (nodes) + {:.4e} J (impactors)",
+        o.kinetic_energy, o.rigid_kinetic_energy
+    );
+    println!("  bond energy      {:.4e} J", o.strain_energy);
+    println!(
+        "  broken bond ends {}   max damage {:.3}   mean damage {:.3e}",
+        o.broken_bond_ends, o.max_damage, o.mean_damage
+    );
+    let records = r.sim.impact_records();
+    if !records.is_empty() {
+        println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
+        for r in records {
+            println!(
+                "  {:>6}  {:.4e}  {:.4e}      {:.4e}         {:>9.3}      {:.3e}  {:>8}  {:.3}",
+                r.index,
+                r.start_time,
+                r.peak_force,
+                r.peak_acceleration,
+                r.rebound_speed,
+                r.energy_lost,
+                r.broken_bond_ends,
+                r.max_damage
+            );
+        }
+    }
+    for p in pvds {
+        println!("  open {} in ParaView", p.display());
+    }
+    Ok(())
+}

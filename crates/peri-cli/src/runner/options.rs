@@ -1,0 +1,62 @@
+//! How to run a deck: the command line's choices, and where they put the outputs and
+//! checkpoints.
+
+use std::path::{Path, PathBuf};
+
+use peri_deck::Output;
+
+/// How to run a deck.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads (0 = one per core).
+    pub threads: usize,
+    /// Print nothing but errors.
+    pub quiet: bool,
+    /// Also write the summary here.
+    pub summary: Option<PathBuf>,
+    /// Resolve the deck's relative output paths against this directory instead of the
+    /// working directory.
+    pub out_dir: Option<PathBuf>,
+    /// Where checkpoints go; default `DECK.checkpoint` in `out_dir` (or here).
+    pub checkpoint: Option<PathBuf>,
+    /// Write a checkpoint every so many steps.
+    pub checkpoint_every: Option<u64>,
+    /// Continue from this checkpoint.
+    pub resume: Option<PathBuf>,
+}
+
+/// The deck's outputs with relative paths moved under `dir`.
+pub(crate) fn relocate(outputs: &[Output], dir: &Path) -> Vec<Output> {
+    let at = |p: &PathBuf| dir.join(p);
+    outputs
+        .iter()
+        .map(|o| match o {
+            Output::Vtk {
+                every,
+                to,
+                fields,
+                compression,
+            } => Output::Vtk {
+                every: *every,
+                to: at(to),
+                fields: fields.clone(),
+                compression: compression.clone(),
+            },
+            Output::History { every, to } => Output::History {
+                every: *every,
+                to: at(to),
+            },
+            Output::Impacts { to } => Output::Impacts { to: at(to) },
+            Output::Summary { to } => Output::Summary { to: at(to) },
+        })
+        .collect()
+}
+/// `DECK_STEM.checkpoint` in the output directory (or beside the deck's outputs' root).
+pub(crate) fn default_checkpoint(deck: &Path, opt: &RunOptions) -> PathBuf {
+    let stem = deck
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    let dir = opt.out_dir.clone().unwrap_or_default();
+    dir.join(format!("{stem}.checkpoint"))
+}

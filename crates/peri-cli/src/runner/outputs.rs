@@ -1,0 +1,340 @@
+//! A run's outputs: VTK series, CSV histories, impact tables and summaries, opened before
+//! the first step (so a run that cannot write refuses at once), written when due by their
+//! cadence, and closed with their plots at the end. Rank 0 writes the collections,
+//! histories, impacts and summaries; every rank writes its piece of each frame.
+
+use std::path::{Path, PathBuf};
+
+use peri_core::Simulation;
+use peri_deck::{CheckedDeck, Compression, Every, Output, VtkField};
+use peri_vtk::history::{self, History};
+use peri_vtk::summary::Timing;
+use peri_vtk::{Field, Frame, Summary};
+
+use super::checkpoint::CheckpointHeader;
+use super::error::{io, RunError};
+
+/// Whether an output is due after `step` steps at time `t` [s], given the time it was
+/// last written.
+pub(crate) struct Cadence {
+    every: Every,
+    /// When a time-scheduled output is next due [s].
+    pub next_time: f64,
+}
+
+impl Cadence {
+    fn new(every: Every) -> Self {
+        Self {
+            every,
+            next_time: 0.0,
+        }
+    }
+
+    fn due(&mut self, step: u64, t: f64, dt: f64) -> bool {
+        match self.every {
+            Every::Steps(n) => step % n == 0,
+            Every::Time(p) => {
+                // Half a step of slack so that round-off never skips a frame.
+                if t + 0.5 * dt >= self.next_time {
+                    self.next_time += p;
+                    true
+                } else {
+                    false
+                }
+            }
+        }
+    }
+
+    /// Steps from `step` at `t` [s] with step `dt` [s] until this output is due (≥ 1).
+    fn steps_to_next(&self, step: u64, t: f64, dt: f64) -> u64 {
+        match self.every {
+            Every::Steps(n) => n - step % n,
+            Every::Time(_) => (((self.next_time - t) / dt - 0.5).ceil().max(1.0)) as u64,
+        }
+    }
+}
+
+/// The writer's field for a deck's field name.
+fn field(f: VtkField) -> Field {
+    match f {
+        VtkField::Displacement => Field::Displacement,
+        VtkField::Velocity => Field::Velocity,
+        VtkField::Damage => Field::Damage,
+        VtkField::Material => Field::Material,
+        VtkField::Body => Field::Body,
+        VtkField::BrokenBonds => Field::BrokenBonds,
+        VtkField::Stress => Field::Stress,
+        VtkField::VonMises => Field::VonMises,
+        VtkField::NodeId => Field::NodeId,
+    }
+}
+
+/// The writer's compressor for a deck's.
+fn compressor(c: Compression) -> peri_vtk::Compression {
+    match c {
+        Compression::Lz4 => peri_vtk::Compression::Lz4,
+        Compression::Zlib => peri_vtk::Compression::Zlib,
+        Compression::None => peri_vtk::Compression::None,
+    }
+}
+
+/// The open outputs of a run.
+pub(crate) struct Outputs {
+    series: Vec<(Cadence, peri_vtk::Series, Vec<Field>)>,
+    /// Every rank keeps the schedules (the observables are collective); rank 0 writes.
+    histories: Vec<(Cadence, Option<History>)>,
+    /// Whether this rank writes the collections, histories, impacts and summaries.
+    root: bool,
+    impacts: Vec<PathBuf>,
+    summaries: Vec<PathBuf>,
+    /// Plane size [m] and model centre for drawing rigid bodies.
+    view: (f64, [f64; 3]),
+    impactor_names: Vec<String>,
+    written_impacts: usize,
+}
+
+impl Outputs {
+    /// Opens every output of the deck (creating and checking their directories), so a run
+    /// that cannot write refuses before its first step.
+    pub fn open(
+        deck: &CheckedDeck,
+        outputs: &[Output],
+        sim: &Simulation,
+        summary: Option<&Path>,
+        resume: Option<&CheckpointHeader>,
+    ) -> Result<Self, RunError> {
+        let sc = &deck.scenario;
+        let (rank, ranks) = (sim.comm().rank(), sim.comm().size());
+        let root = rank == 0;
+        let impactor_names: Vec<String> = sc.impactors.iter().map(|i| i.name.clone()).collect();
+        let indenter_names: Vec<String> = sc.indenters.iter().map(|i| i.name.clone()).collect();
+        let mut out = Outputs {
+            series: Vec::new(),
+            histories: Vec::new(),
+            root,
+            impacts: Vec::new(),
+            summaries: summary
+                .map(Path::to_owned)
+                .into_iter()
+                .filter(|_| root)
+                .collect(),
+            view: view(sim),
+            impactor_names,
+            written_impacts: 0,
+        };
+        for o in outputs {
+            match o {
+                Output::Vtk {
+                    every,
+                    to,
+                    fields,
+                    compression,
+                } => {
+                    let name = to
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_else(|| "frame".into());
+                    let fields = fields.iter().copied().map(field).collect();
+                    let entries = resume
+                        .and_then(|r| r.series.get(out.series.len()).cloned())
+                        .unwrap_or_default();
+                    let s = peri_vtk::Series::piece(
+                        to,
+                        &name,
+                        compressor(*compression),
+                        entries,
+                        rank,
+                        ranks,
+                    )
+                    .map_err(io)?;
+                    out.series.push((Cadence::new(*every), s, fields));
+                }
+                Output::History { every, to } => {
+                    let h = match (root, resume) {
+                        (false, _) => None,
+                        (true, Some(r)) => Some(
+                            History::resume(to, &out.impactor_names, &indenter_names, r.step)
+                                .map_err(io)?,
+                        ),
+                        (true, None) => Some(
+                            History::create(to, &out.impactor_names, &indenter_names)
+                                .map_err(io)?,
+                        ),
+                    };
+                    out.histories.push((Cadence::new(*every), h));
+                }
+                Output::Impacts { to } if root => {
+                    peri_vtk::prepare_dir(parent(to)).map_err(io)?;
+                    out.impacts.push(to.clone());
+                }
+                Output::Summary { to } if root => out.summaries.push(to.clone()),
+                Output::Impacts { .. } | Output::Summary { .. } => {}
+            }
+        }
+        for s in &out.summaries {
+            peri_vtk::prepare_dir(parent(s)).map_err(io)?;
+        }
+        if let Some(r) = resume {
+            let scheds = out
+                .series
+                .iter_mut()
+                .map(|(s, _, _)| s)
+                .chain(out.histories.iter_mut().map(|(s, _)| s));
+            for (s, &t) in scheds.zip(&r.next_times) {
+                s.next_time = t;
+            }
+            out.written_impacts = sim.impact_records().len();
+        }
+        Ok(out)
+    }
+
+    /// Each vtk output's collection so far, for a checkpoint.
+    pub fn collections(&self) -> Vec<Vec<peri_vtk::series::Entry>> {
+        self.series
+            .iter()
+            .map(|(_, s, _)| s.entries().to_vec())
+            .collect()
+    }
+
+    /// The next due time of each output's cadence, series then histories.
+    pub fn next_times(&self) -> Vec<f64> {
+        self.series
+            .iter()
+            .map(|(s, _, _)| s.next_time)
+            .chain(self.histories.iter().map(|(s, _)| s.next_time))
+            .collect()
+    }
+
+    /// Submits a frame of `sim` to every vtk output for which `due` says so; returns
+    /// whether any was. The rigid surfaces are made once for all of them.
+    fn write_frames(
+        &mut self,
+        sim: &Simulation,
+        mut due: impl FnMut(&mut Cadence) -> bool,
+    ) -> Result<bool, RunError> {
+        let mut rigid = None;
+        let mut wrote = false;
+        for (sched, s, fields) in &mut self.series {
+            if !due(sched) {
+                continue;
+            }
+            let surfaces = rigid.get_or_insert_with(|| {
+                let bodies = sim.rigid_bodies();
+                (self.root && !bodies.is_empty())
+                    .then(|| peri_vtk::rigid::surfaces(&bodies, self.view.0, self.view.1))
+            });
+            s.submit(Frame::capture(sim, fields), surfaces.clone())
+                .map_err(io)?;
+            wrote = true;
+        }
+        Ok(wrote)
+    }
+
+    /// A frame of every vtk output now, due or not (before stopping early).
+    pub fn write_frame_now(&mut self, sim: &Simulation) -> Result<(), RunError> {
+        self.write_frames(sim, |_| true).map(drop)
+    }
+
+    /// Writes whatever is due at the current step.
+    pub fn write_due(&mut self, sim: &Simulation) -> Result<bool, RunError> {
+        let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
+        let wrote_frame = self.write_frames(sim, |sched| sched.due(step, t, dt))?;
+        let mut observed = None;
+        for (sched, h) in &mut self.histories {
+            if sched.due(step, t, dt) {
+                let o = *observed.get_or_insert_with(|| sim.observables());
+                if let Some(h) = h {
+                    h.record(sim, &o).map_err(io)?;
+                }
+            }
+        }
+        let records = sim.impact_records();
+        if records.len() > self.written_impacts {
+            for to in &self.impacts {
+                history::write_impacts(to, records, &self.impactor_names).map_err(io)?;
+            }
+            self.written_impacts = records.len();
+        }
+        Ok(wrote_frame)
+    }
+
+    /// Steps until the next periodic output is due (at least 1).
+    pub fn steps_to_next(&self, sim: &Simulation) -> u64 {
+        let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
+        let scheds = self
+            .series
+            .iter()
+            .map(|(s, _, _)| s)
+            .chain(self.histories.iter().map(|(s, _)| s));
+        scheds
+            .map(|s| s.steps_to_next(step, t, dt))
+            .min()
+            .unwrap_or(u64::MAX)
+    }
+
+    /// Waits for the frames, closes the histories, draws the plots and writes the
+    /// summaries.
+    pub fn finish(
+        self,
+        sim: &Simulation,
+        deck: &Path,
+        timing: Timing,
+    ) -> Result<Vec<PathBuf>, RunError> {
+        let mut pvds = Vec::new();
+        for (_, s, _) in self.series {
+            pvds.push(s.pvd_path());
+            s.finish().map_err(io)?;
+        }
+        for (_, h) in self
+            .histories
+            .into_iter()
+            .filter_map(|(_, h)| h.map(|h| ((), h)))
+        {
+            let samples = h.samples.clone();
+            let path = h.finish().map_err(io)?;
+            peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
+        }
+        for to in &self.impacts {
+            history::write_impacts(to, sim.impact_records(), &self.impactor_names).map_err(io)?;
+            if !sim.impact_records().is_empty() {
+                peri_vtk::plot::impacts(&to.with_extension("svg"), sim.impact_records())
+                    .map_err(io)?;
+            }
+        }
+        let summary = Summary::new(
+            sim,
+            &deck.display().to_string(),
+            &self.impactor_names,
+            timing,
+        );
+        for to in &self.summaries {
+            summary.write(to).map_err(io)?;
+        }
+        Ok(pvds)
+    }
+}
+
+/// The directory of `p` (`.` for a bare name).
+pub(crate) fn parent(p: &Path) -> &Path {
+    p.parent().unwrap_or(Path::new("."))
+}
+
+/// Plane size (twice the model's diagonal) [m] and the model's centre [m], to draw planes.
+fn view(sim: &Simulation) -> (f64, [f64; 3]) {
+    let nodes = sim.nodes();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for x in &nodes.reference[..nodes.n_owned] {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k]);
+            hi[k] = hi[k].max(x[k]);
+        }
+    }
+    let mut ends = [hi[0], hi[1], hi[2], -lo[0], -lo[1], -lo[2]];
+    sim.comm().max_f64(&mut ends);
+    let (lo, hi) = ([-ends[3], -ends[4], -ends[5]], [ends[0], ends[1], ends[2]]);
+    let diag = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+    (
+        2.0 * diag.max(1e-9),
+        [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k])),
+    )
+}

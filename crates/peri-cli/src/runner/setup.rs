@@ -1,0 +1,142 @@
+//! Building the model of a checked deck, and `peri check`: what the model is (bodies,
+//! nodes, bonds, memory, time step, outputs) and how a run on N MPI ranks would split it.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use peri_core::comm::{Comm, Solo};
+use peri_core::{Simulation, Timestep};
+use peri_deck::{CheckedDeck, Every, Output, RunLength, VtkField};
+
+use super::error::RunError;
+
+/// The model of `deck` (read from `path`) on `threads` threads over `comm`; a model
+/// peri-core refuses is pointed back at the deck.
+pub(crate) fn build(
+    deck: &CheckedDeck,
+    path: &Path,
+    threads: usize,
+    comm: Arc<dyn Comm>,
+) -> Result<Simulation, RunError> {
+    Simulation::new_distributed(&deck.scenario, threads, comm).map_err(|e| {
+        let source = std::fs::read_to_string(path).unwrap_or_default();
+        RunError::Deck(peri_deck::core_error(&e, deck).render(&path.display().to_string(), &source))
+    })
+}
+
+/// Steps to run for `len` with step `dt` [s].
+pub fn steps(len: RunLength, dt: f64) -> u64 {
+    match len {
+        RunLength::Steps(n) => n,
+        RunLength::Duration(t) => (t / dt).ceil() as u64,
+    }
+}
+
+/// Builds the model and prints what it is: bodies, nodes, bonds, memory, time step; with
+/// `ranks`, how a run on that many MPI ranks would split it.
+pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<(), RunError> {
+    let sim = build(deck, path, 0, Arc::new(Solo))?;
+    let sc = &deck.scenario;
+    println!("{}: ok", path.display());
+    for (b, body) in sc.bodies.iter().enumerate() {
+        let n = sim.nodes().body[..sim.nodes().n_owned]
+            .iter()
+            .filter(|&&x| x as usize == b)
+            .count();
+        println!(
+            "  body {:<12} {:>9} nodes   material {}, horizon {:.4e} m",
+            body.name, n, sc.materials[body.material].name, body.horizon
+        );
+    }
+    println!("  nodes      {:>12}", sim.nodes().n_owned);
+    println!("  bond ends  {:>12}", sim.bonds().len());
+    println!("  memory     {:>12.1} MB", sim.memory_bytes() as f64 / 1e6);
+    let rule = match sc.timestep {
+        Timestep::Auto { safety } => format!("auto, safety {safety}"),
+        Timestep::Fixed(_) => "fixed".to_owned(),
+    };
+    println!("  stable Δt  {:>12.4e} s", sim.stable_dt());
+    println!("  Δt         {:>12.4e} s ({rule})", sim.dt());
+    let n = steps(deck.run, sim.dt());
+    println!(
+        "  steps      {:>12} ({:.4e} s){}",
+        n,
+        n as f64 * sim.dt(),
+        if deck.scenario.stop_after_impacts {
+            ", or fewer: the run ends when the impacts are done"
+        } else {
+            ""
+        }
+    );
+    for w in sim.warnings() {
+        println!("  warning: {w}");
+    }
+    if let Some(ranks) = ranks {
+        print_plan(&sim, ranks)?;
+    }
+    for o in &deck.outputs {
+        match o {
+            Output::Vtk {
+                every,
+                to,
+                fields,
+                compression,
+            } => println!(
+                "  output     vtk every {} → {} ({}; {})",
+                every_text(*every),
+                to.display(),
+                fields
+                    .iter()
+                    .map(|f| VtkField::name(*f))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                compression.name()
+            ),
+            Output::History { every, to } => println!(
+                "  output     history every {} → {}",
+                every_text(*every),
+                to.display()
+            ),
+            Output::Impacts { to } => println!("  output     impacts → {}", to.display()),
+            Output::Summary { to } => println!("  output     summary → {}", to.display()),
+        }
+    }
+    Ok(())
+}
+
+/// The split over `ranks` MPI ranks, a line per rank.
+fn print_plan(sim: &Simulation, ranks: usize) -> Result<(), RunError> {
+    let n = sim.nodes().n_owned;
+    if ranks > n {
+        return Err(RunError::Usage(format!(
+            "--ranks {ranks}: the model has {n} nodes, so some rank would own none; use at most {n}"
+        )));
+    }
+    let parts = peri_core::decomposition::plan(sim.nodes(), sim.bonds(), ranks)
+        .map_err(|e| RunError::Usage(format!("--ranks {ranks}: {e}")))?;
+    println!(
+        "  on {ranks} MPI ranks (recursive bisection by bond ends; each rank builds the whole model, {:.1} MB, before it keeps its part):",
+        sim.memory_bytes() as f64 / 1e6
+    );
+    println!("    rank        nodes     bond ends     ghosts    memory");
+    for (r, p) in parts.iter().enumerate() {
+        let bytes = (p.nodes + 1) * 4
+            + p.bond_ends * 11
+            + (p.nodes + p.ghosts) * Simulation::BYTES_PER_NODE;
+        println!(
+            "    {r:>4}  {:>11}  {:>12}  {:>9}  {:>8.1} MB",
+            p.nodes,
+            p.bond_ends,
+            p.ghosts,
+            bytes as f64 / 1e6
+        );
+    }
+    Ok(())
+}
+
+fn every_text(e: Every) -> String {
+    match e {
+        Every::Time(t) => format!("{t:e} s"),
+        Every::Steps(n) => format!("{n} steps"),
+    }
+}

@@ -1,0 +1,221 @@
+//! `material NAME { … }`: density, stiffness (bulk modulus or micromodulus), failure
+//! (critical stretch, fracture energy or unbreakable), compression factor, and the bond
+//! law and fatigue models (built-in PMB, or plugins).
+
+use peri_core::{BondLaw, Failure, Law, PmbMaterial, Stiffness};
+
+use super::context::*;
+use super::Checker;
+use crate::ast::Block;
+use crate::diagnostic::Diagnostic;
+use crate::eval::Val;
+use crate::plugin_host::{PluginKind, PluginModel};
+use crate::units::Dim;
+
+impl Checker<'_> {
+    pub(super) fn material(&mut self, b: &Block) {
+        let taken = self.materials.iter().map(|(n, _)| n.clone()).collect();
+        let Some(name) = self.unique_name(b, taken) else {
+            return;
+        };
+        let mut f = self.fields(b, false);
+        // `None`: PMB; `Some(None)`: a plugin that failed (reported).
+        let mut law: Option<Option<Law<dyn BondLaw>>> = None;
+        if let Some(m) = f.take("model") {
+            match call(&m) {
+                Some((n, _)) if n.text == "plugin" => {
+                    law = Some(match self.plugin(&m, PluginKind::Material) {
+                        Some(PluginModel::Material(l)) => Some(l),
+                        _ => None,
+                    });
+                }
+                _ if word(&m).as_deref() == Some("pmb") => {}
+                _ => self.diags.push(
+                    Diagnostic::new(m.span, "unknown material model", "not `pmb` or a plugin")
+                        .help("write `model = pmb` (built in) or `model = plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`; `peri plugins` lists the plugins found"),
+                ),
+            }
+        }
+        let fatigue = match f.take("fatigue") {
+            Some(v) => match self.plugin(&v, PluginKind::Fatigue) {
+                Some(PluginModel::Fatigue(l)) => Some(Some(l)),
+                _ => Some(None),
+            },
+            None => None,
+        };
+        let cycles = match f.take("cycles_per_impact") {
+            Some(v) if fatigue.is_some() => self.positive(&v, Dim::NONE, "cycles_per_impact"),
+            Some(v) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        "`cycles_per_impact` needs a `fatigue` model",
+                        "no fatigue here",
+                    )
+                    .help("add `fatigue = plugin(\"fatigue\", A = …, m = …)` or drop this key"),
+                );
+                None
+            }
+            None => Some(1.0),
+        };
+        let density = match f.take("density") {
+            Some(v) => self.positive(&v, Dim::DENSITY, "density"),
+            None => {
+                self.missing(b, "density", "e.g. `density = 2200 kg/m^3`");
+                None
+            }
+        };
+        let stiffness = match (f.take("bulk_modulus"), f.take("micromodulus")) {
+            (Some(k), None) => self
+                .positive(&k, Dim::PRESSURE, "bulk_modulus")
+                .map(Stiffness::BulkModulus),
+            (None, Some(c)) => self
+                .positive(&c, Dim::MICROMODULUS, "micromodulus")
+                .map(Stiffness::Micromodulus),
+            (Some(k), Some(c)) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        c.span,
+                        "give `bulk_modulus` or `micromodulus`, not both",
+                        "second stiffness",
+                    )
+                    .also(k.span, "first stiffness")
+                    .help("the micromodulus follows from the bulk modulus: c = 18k/(πδ⁴)"),
+                );
+                None
+            }
+            (None, None) => {
+                self.missing(
+                    b,
+                    "bulk_modulus",
+                    "e.g. `bulk_modulus = 14.9 GPa` (or `micromodulus = … N/m^6`)",
+                );
+                None
+            }
+        };
+        let (failure, compression) = if law.is_some() {
+            // A plugin breaks its bonds by its own law.
+            for key in [
+                "critical_stretch",
+                "fracture_energy",
+                "unbreakable",
+                "compression",
+            ] {
+                if let Some(v) = f.take(key) {
+                    self.diags.push(
+                        Diagnostic::new(v.span, format!("`{key}` is for PMB materials"), "not for a plugin model")
+                            .help("a plugin model breaks its bonds by its own parameters: give them inside `plugin(…)`"),
+                    );
+                }
+            }
+            (Some(Failure::Unbreakable), Some(0.0))
+        } else {
+            let failure = self.failure(&mut f, b, true);
+            let compression = match f.take("compression") {
+                Some(a) => self.non_negative(&a, "compression"),
+                None => Some(0.0),
+            };
+            (failure, compression)
+        };
+        self.finish(
+            f,
+            &[
+                "model",
+                "density",
+                "bulk_modulus",
+                "micromodulus",
+                "critical_stretch",
+                "fracture_energy",
+                "unbreakable",
+                "compression",
+                "fatigue",
+                "cycles_per_impact",
+            ],
+        );
+        let m = match (density, stiffness, failure, compression, cycles) {
+            (Some(density), Some(stiffness), Some(failure), Some(compression), Some(cycles)) => {
+                let law = match law {
+                    Some(Some(l)) => Some(l),
+                    Some(None) => return self.materials.push((name, None)),
+                    None => None,
+                };
+                let fatigue = match fatigue {
+                    Some(Some(l)) => Some(peri_core::Fatigue {
+                        law: l,
+                        cycles_per_impact: cycles,
+                    }),
+                    Some(None) => return self.materials.push((name, None)),
+                    None => None,
+                };
+                Some(PmbMaterial {
+                    name: name.text.clone(),
+                    density,
+                    stiffness,
+                    failure,
+                    compression,
+                    law,
+                    fatigue,
+                })
+            }
+            _ => None,
+        };
+        self.materials.push((name, m));
+    }
+
+    pub(super) fn failure(
+        &mut self,
+        f: &mut Fields<'_>,
+        b: &Block,
+        required: bool,
+    ) -> Option<Failure> {
+        let s = f.take("critical_stretch");
+        let g = f.take("fracture_energy");
+        let u = if required {
+            f.take("unbreakable")
+        } else {
+            None
+        };
+        let given: Vec<&Val> = [&s, &g, &u].into_iter().flatten().collect();
+        if given.len() > 1 {
+            self.diags.push(
+                Diagnostic::new(
+                    given[1].span,
+                    "give one of `critical_stretch`, `fracture_energy`, `unbreakable`",
+                    "second failure law",
+                )
+                .also(given[0].span, "first failure law")
+                .help(
+                    "the critical stretch follows from the fracture energy: s00 = sqrt(5G/(9kδ))",
+                ),
+            );
+            return None;
+        }
+        if let Some(s) = s {
+            return self
+                .positive(&s, Dim::NONE, "critical_stretch")
+                .map(Failure::CriticalStretch);
+        }
+        if let Some(g) = g {
+            return self
+                .positive(&g, Dim::ENERGY_PER_AREA, "fracture_energy")
+                .map(Failure::FractureEnergy);
+        }
+        if let Some(u) = u {
+            return match word(&u).as_deref() {
+                Some("true") => Some(Failure::Unbreakable),
+                _ => {
+                    self.diags.push(
+                        Diagnostic::new(u.span, "`unbreakable` takes `true`", "not `true`").help(
+                            "leave it out and give `critical_stretch` or `fracture_energy` instead",
+                        ),
+                    );
+                    None
+                }
+            };
+        }
+        if required {
+            self.missing(b, "critical_stretch", "e.g. `critical_stretch = 5e-4`, `fracture_energy = 10 J/m^2` or `unbreakable = true`");
+        }
+        None
+    }
+}

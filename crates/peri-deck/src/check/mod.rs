@@ -1,0 +1,268 @@
+//! Checking a parsed deck and lowering it to a peri-core [`Scenario`].
+//!
+//! Names resolve (materials, bodies), each key is known and given once, values have the
+//! right dimension and are physical; every error keeps the span of the text it is about.
+//! Block kinds and their keys:
+//!
+//! | block | keys |
+//! | --- | --- |
+//! | `material NAME` | `model = pmb`, `density`, `bulk_modulus` or `micromodulus`, `critical_stretch` or `fracture_energy` or `unbreakable = true`, `compression` |
+//! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
+//! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
+//! | `join A B` | (no keys) bonds bodies A and B to each other |
+//! | `support NAME` | `shape` = `half_space(point, normal)`, `box(min, max)`, `sphere(centre, radius)` or `cylinder(base, axis, radius, height)`; `stiffness` (N/m); fixed, pushes nodes out |
+//! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times), `rest_time` and `rest_decay` (between impacts the impactor waits that long while the target's velocities decay with that time constant; a rest time of 0 is none) |
+//! | `indenter NAME` | `shape` as for an impactor, or `plane(normal)`; `path = ((t, (x, y, z)), …)`, moving at constant velocity between waypoints; `stiffness` (N/m² of F = K p², default from the material) |
+//! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
+//! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
+//! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
+//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default), `until = impacts_done` (end early once every impactor's impacts are over) |
+//! | `output` | nested `vtk { every, to, fields, compression }` (frames and `.pvd` in directory `to`; `compression = lz4`, `zlib` or `none`), `history { every, to }` (CSV, with an energy plot `.svg` beside it), `impacts { to }` (per-impact CSV and plot), `summary { to }` (JSON) |
+//!
+//! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,
+
+mod body;
+mod boundary;
+mod context;
+mod interface;
+mod lets;
+mod material;
+mod output;
+mod plugin;
+mod rigid;
+mod run;
+mod shape;
+mod values;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use peri_core::{Body, PmbMaterial, Scenario};
+
+use crate::ast::{Block, Deck, Item, Name, Span};
+use crate::diagnostic::Diagnostic;
+use crate::eval::Env;
+use crate::lowered::*;
+use crate::plugin_host::PluginHost;
+use crate::suggest::did_you_mean;
+
+/// The block kinds peri knows.
+const BLOCKS: [&str; 15] = [
+    "material",
+    "impactor",
+    "support",
+    "indenter",
+    "body",
+    "interface",
+    "join",
+    "fixed",
+    "velocity",
+    "body_force",
+    "initial_velocity",
+    "pre_crack",
+    "periodic",
+    "run",
+    "output",
+];
+
+/// The checker's state: diagnostics so far and the names defined.
+struct Checker<'a> {
+    env: Env,
+    diags: Vec<Diagnostic>,
+    base_dir: &'a Path,
+    /// Where plugins come from; `None` refuses every plugin.
+    host: Option<&'a dyn PluginHost>,
+    /// Every material declared; `None` where its block had errors (already reported), so
+    /// references to it resolve without a second, misleading error.
+    materials: Vec<(Name, Option<PmbMaterial>)>,
+    /// Every body made, likewise, with its block's span.
+    bodies: Vec<(Name, Option<Body>, Span)>,
+    /// Each `body` block's name and the bodies it made (several when a node file has a
+    /// material column: one per material, joined to each other).
+    groups: Vec<(Name, Vec<usize>)>,
+    /// Joins between the parts of one group.
+    part_joins: Vec<[usize; 2]>,
+}
+
+/// Checks `deck` (read from a file in `base_dir`, against which relative paths resolve)
+/// with `overrides` applied, loading no plugin; returns every diagnostic found, or the
+/// lowered deck.
+///
+/// ```
+/// let deck = peri_deck::parse(
+///     "material m { density = 1000 kg/m^3  bulk_modulus = 1 GPa  critical_stretch = 1e-3 }
+///      body b { material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm
+///               shape = box(min = (0, 0, 0), max = (5 mm, 5 mm, 5 mm)) }
+///      run { steps = 10 }",
+/// ).unwrap();
+/// let checked = peri_deck::check(&deck, &[], std::path::Path::new(".")).unwrap();
+/// assert_eq!(checked.run, peri_deck::RunLength::Steps(10));
+/// assert_eq!(checked.scenario.bodies[0].horizon, 3e-3);
+///
+/// // A density given as a pressure is refused, pointing at the number.
+/// let bad = peri_deck::parse("material m { density = 1 GPa }").unwrap();
+/// let diags = peri_deck::check(&bad, &[], std::path::Path::new(".")).unwrap_err();
+/// assert!(diags[0].message.contains("density"));
+/// ```
+pub fn check(
+    deck: &Deck,
+    overrides: &[Override],
+    base_dir: &Path,
+) -> Result<CheckedDeck, Vec<Diagnostic>> {
+    check_with(deck, overrides, base_dir, None)
+}
+
+/// As [`check`], with the plugins the deck names found and made by `host` (`None`:
+/// refused).
+pub fn check_with(
+    deck: &Deck,
+    overrides: &[Override],
+    base_dir: &Path,
+    host: Option<&dyn PluginHost>,
+) -> Result<CheckedDeck, Vec<Diagnostic>> {
+    let mut c = Checker {
+        env: Env::default(),
+        diags: Vec::new(),
+        base_dir,
+        host,
+        materials: Vec::new(),
+        bodies: Vec::new(),
+        groups: Vec::new(),
+        part_joins: Vec::new(),
+    };
+    c.lets(deck, overrides);
+    let mut blocks: HashMap<&str, Vec<&Block>> = HashMap::new();
+    for item in &deck.items {
+        if let Item::Block(b) = item {
+            if !BLOCKS.contains(&b.kind.text.as_str()) {
+                let mut d = Diagnostic::new(
+                    b.kind.span,
+                    format!("unknown block `{}`", b.kind.text),
+                    "not a block peri knows",
+                );
+                d = match did_you_mean(&b.kind.text, BLOCKS.iter().copied()) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help(format!("blocks are: {}", BLOCKS.join(", "))),
+                };
+                c.diags.push(d);
+                continue;
+            }
+            blocks.entry(b.kind.text.as_str()).or_default().push(b);
+        }
+    }
+    let get = |k: &str| blocks.get(k).cloned().unwrap_or_default();
+    for b in get("material") {
+        c.material(b);
+    }
+    for b in get("body") {
+        c.body(b);
+    }
+    let mut sc = Scenario::default();
+    for b in get("interface") {
+        if let Some(i) = c.interface(b) {
+            sc.interfaces.push(i);
+        }
+    }
+    for b in get("join") {
+        if let Some(j) = c.join(b) {
+            sc.joins.extend(j);
+        }
+    }
+    sc.joins.extend(c.part_joins.iter().copied());
+    // Boundary conditions keep deck order: a later kinematic one wins on overlap.
+    for item in &deck.items {
+        if let Item::Block(b) = item {
+            if let Some(bc) = match b.kind.text.as_str() {
+                "fixed" | "velocity" | "body_force" | "initial_velocity" => c.boundary(b),
+                _ => None,
+            } {
+                sc.boundary_conditions.push(bc);
+            }
+        }
+    }
+    let (mut impactor_spans, mut impactor_names) = (Vec::new(), Vec::new());
+    for b in get("impactor") {
+        if let Some((name, i)) = c.impactor(b, impactor_names.clone()) {
+            sc.impactors.push(i);
+            impactor_spans.push(b.span);
+            impactor_names.push(name);
+        }
+    }
+    for b in get("support") {
+        if let Some(s) = c.support(b) {
+            sc.supports.push(s);
+        }
+    }
+    for b in get("indenter") {
+        if let Some(i) = c.indenter(b) {
+            sc.indenters.push(i);
+        }
+    }
+    for b in get("pre_crack") {
+        if let Some(p) = c.pre_crack(b) {
+            sc.pre_cracks.push(p);
+        }
+    }
+    for b in get("periodic") {
+        c.periodic(b, &mut sc.periodic);
+    }
+    let runs = get("run");
+    let run = match runs.as_slice() {
+        [] => {
+            c.diags.push(
+                Diagnostic::new(
+                    Span::default(),
+                    "the deck has no `run` block",
+                    "a deck needs one",
+                )
+                .help("add e.g. `run { duration = 30 us  timestep = auto(safety = 0.8) }`"),
+            );
+            None
+        }
+        [r, rest @ ..] => {
+            for extra in rest {
+                c.diags.push(
+                    Diagnostic::new(
+                        extra.kind.span,
+                        "a second `run` block",
+                        "only one is allowed",
+                    )
+                    .also(r.kind.span, "the first is here")
+                    .help("merge the two blocks"),
+                );
+            }
+            c.run(r, &mut sc)
+        }
+    };
+    let mut outputs = Vec::new();
+    for b in get("output") {
+        c.output(b, &mut outputs);
+    }
+    if c.bodies.is_empty() && c.diags.is_empty() {
+        c.diags.push(
+            Diagnostic::new(Span::default(), "the deck has no `body`", "nothing to simulate")
+                .help("add e.g. `body plate { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (10 mm, 10 mm, 2 mm)) }`"),
+        );
+    }
+    if !c.diags.is_empty() {
+        return Err(c.diags);
+    }
+    sc.materials = c
+        .materials
+        .into_iter()
+        .map(|(_, m)| m.expect("no diagnostics: every material was read"))
+        .collect();
+    let body_spans = c.bodies.iter().map(|(_, _, s)| *s).collect();
+    sc.bodies = c
+        .bodies
+        .into_iter()
+        .map(|(_, b, _)| b.expect("no diagnostics: every body was read"))
+        .collect();
+    Ok(CheckedDeck {
+        scenario: sc,
+        run: run.expect("no diagnostics means the run block was read"),
+        outputs,
+        body_spans,
+        impactor_spans,
+    })
+}

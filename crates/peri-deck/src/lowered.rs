@@ -1,0 +1,182 @@
+//! What a checked deck lowers to, beside the peri-core [`peri_core::Scenario`]: the run
+//! length, the outputs with typed field and compression names, and `--set` overrides.
+
+use std::path::PathBuf;
+
+use peri_core::Scenario;
+
+use crate::ast::Span;
+
+/// How long to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunLength {
+    /// Simulated time [s].
+    Duration(f64),
+    /// A number of steps.
+    Steps(u64),
+}
+
+/// When an output is written.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Every {
+    /// Every so much simulated time [s].
+    Time(f64),
+    /// Every so many steps.
+    Steps(u64),
+}
+
+/// A point field a VTK frame can hold (`fields = (…)` of a `vtk` output).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VtkField {
+    /// Displacement u = y − X [m].
+    Displacement,
+    /// Velocity [m/s].
+    Velocity,
+    /// Damage φ (dimensionless, 0..1).
+    Damage,
+    /// Material index.
+    Material,
+    /// Body index.
+    Body,
+    /// Broken bond ends.
+    BrokenBonds,
+    /// Bond-based stress tensor [Pa].
+    Stress,
+    /// Von Mises equivalent of the stress [Pa].
+    VonMises,
+    /// Global node number.
+    NodeId,
+}
+
+impl VtkField {
+    /// Every field, in the order frames hold them (the default of `fields`).
+    pub const ALL: [VtkField; 9] = [
+        VtkField::Displacement,
+        VtkField::Velocity,
+        VtkField::Damage,
+        VtkField::Material,
+        VtkField::Body,
+        VtkField::BrokenBonds,
+        VtkField::Stress,
+        VtkField::VonMises,
+        VtkField::NodeId,
+    ];
+
+    /// The field's name in decks (and in the files).
+    pub fn name(self) -> &'static str {
+        match self {
+            VtkField::Displacement => "displacement",
+            VtkField::Velocity => "velocity",
+            VtkField::Damage => "damage",
+            VtkField::Material => "material",
+            VtkField::Body => "body",
+            VtkField::BrokenBonds => "broken_bonds",
+            VtkField::Stress => "stress",
+            VtkField::VonMises => "von_mises",
+            VtkField::NodeId => "node_id",
+        }
+    }
+}
+
+/// How a `vtk` output compresses its frames (`compression = …`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    /// LZ4: fast, about 2× smaller on typical frames. The default.
+    #[default]
+    Lz4,
+    /// zlib: smaller, slower.
+    Zlib,
+    /// None: plain binary.
+    None,
+}
+
+impl Compression {
+    /// Every compressor.
+    pub const ALL: [Compression; 3] = [Compression::Lz4, Compression::Zlib, Compression::None];
+
+    /// The compressor's name in decks.
+    pub fn name(self) -> &'static str {
+        match self {
+            Compression::Lz4 => "lz4",
+            Compression::Zlib => "zlib",
+            Compression::None => "none",
+        }
+    }
+}
+
+/// The element of `all` whose `name` is `word`, if any.
+pub(crate) fn named<T: Copy>(all: &[T], name: impl Fn(T) -> &'static str, word: &str) -> Option<T> {
+    all.iter().copied().find(|&x| name(x) == word)
+}
+
+/// One output of the deck.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Output {
+    /// VTK frames and a `.pvd` series in a directory.
+    Vtk {
+        /// Interval.
+        every: Every,
+        /// Directory (relative paths from where peri runs).
+        to: PathBuf,
+        /// Point fields to write.
+        fields: Vec<VtkField>,
+        /// How frames are compressed.
+        compression: Compression,
+    },
+    /// A CSV history of global observables (and an SVG plot of the energies beside it).
+    History {
+        /// Interval.
+        every: Every,
+        /// File (relative paths from where peri runs).
+        to: PathBuf,
+    },
+    /// The per-impact table as CSV (and an SVG plot beside it).
+    Impacts {
+        /// File.
+        to: PathBuf,
+    },
+    /// The run summary as JSON.
+    Summary {
+        /// File.
+        to: PathBuf,
+    },
+}
+
+/// A checked deck: the scenario and what to do with it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckedDeck {
+    /// The physics, for peri-core.
+    pub scenario: Scenario,
+    /// How long to run.
+    pub run: RunLength,
+    /// Outputs, in deck order.
+    pub outputs: Vec<Output>,
+    /// The span of each body's block, by index, to point core errors at.
+    pub body_spans: Vec<Span>,
+    /// The span of each impactor's block, by index.
+    pub impactor_spans: Vec<Span>,
+}
+
+/// A `--set NAME=VALUE` override of a `let`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// The variable.
+    pub name: String,
+    /// The value's text (parsed as an expression with units).
+    pub value: String,
+}
+
+impl std::str::FromStr for Override {
+    type Err = String;
+
+    /// Reads `NAME=VALUE` (spaces around either trimmed), as `--set` takes it.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.split_once('=') {
+            Some((n, v)) if !n.trim().is_empty() => Ok(Override {
+                name: n.trim().to_owned(),
+                value: v.trim().to_owned(),
+            }),
+            _ => Err(format!("`{s}`: expected NAME=VALUE, e.g. dx=1mm")),
+        }
+    }
+}
