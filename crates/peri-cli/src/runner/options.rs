@@ -40,7 +40,7 @@ pub(crate) fn relocate(outputs: &[Output], dir: &Path) -> Vec<Output> {
                 every: *every,
                 to: at(to),
                 fields: fields.clone(),
-                compression: compression.clone(),
+                compression: *compression,
             },
             Output::History { every, to } => Output::History {
                 every: *every,

@@ -2,7 +2,7 @@
 //! (critical stretch, fracture energy or unbreakable), compression factor, and the bond
 //! law and fatigue models (built-in PMB, or plugins).
 
-use peri_core::{BondLaw, Failure, Law, PmbMaterial, Stiffness};
+use peri_core::{BondLaw, Failure, FatigueLaw, Law, PmbMaterial, Stiffness};
 
 use super::context::*;
 use super::Checker;
@@ -19,45 +19,7 @@ impl Checker<'_> {
             return;
         };
         let mut f = self.fields(b, false);
-        // `None`: PMB; `Some(None)`: a plugin that failed (reported).
-        let mut law: Option<Option<Law<dyn BondLaw>>> = None;
-        if let Some(m) = f.take("model") {
-            match call(&m) {
-                Some((n, _)) if n.text == "plugin" => {
-                    law = Some(match self.plugin(&m, PluginKind::Material) {
-                        Some(PluginModel::Material(l)) => Some(l),
-                        _ => None,
-                    });
-                }
-                _ if word(&m).as_deref() == Some("pmb") => {}
-                _ => self.diags.push(
-                    Diagnostic::new(m.span, "unknown material model", "not `pmb` or a plugin")
-                        .help("write `model = pmb` (built in) or `model = plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`; `peri plugins` lists the plugins found"),
-                ),
-            }
-        }
-        let fatigue = match f.take("fatigue") {
-            Some(v) => match self.plugin(&v, PluginKind::Fatigue) {
-                Some(PluginModel::Fatigue(l)) => Some(Some(l)),
-                _ => Some(None),
-            },
-            None => None,
-        };
-        let cycles = match f.take("cycles_per_impact") {
-            Some(v) if fatigue.is_some() => self.positive(&v, Dim::NONE, "cycles_per_impact"),
-            Some(v) => {
-                self.diags.push(
-                    Diagnostic::new(
-                        v.span,
-                        "`cycles_per_impact` needs a `fatigue` model",
-                        "no fatigue here",
-                    )
-                    .help("add `fatigue = plugin(\"fatigue\", A = …, m = …)` or drop this key"),
-                );
-                None
-            }
-            None => Some(1.0),
-        };
+        let (law, fatigue, cycles) = self.laws(&mut f);
         let density = match f.take("density") {
             Some(v) => self.positive(&v, Dim::DENSITY, "density"),
             None => {
@@ -65,34 +27,7 @@ impl Checker<'_> {
                 None
             }
         };
-        let stiffness = match (f.take("bulk_modulus"), f.take("micromodulus")) {
-            (Some(k), None) => self
-                .positive(&k, Dim::PRESSURE, "bulk_modulus")
-                .map(Stiffness::BulkModulus),
-            (None, Some(c)) => self
-                .positive(&c, Dim::MICROMODULUS, "micromodulus")
-                .map(Stiffness::Micromodulus),
-            (Some(k), Some(c)) => {
-                self.diags.push(
-                    Diagnostic::new(
-                        c.span,
-                        "give `bulk_modulus` or `micromodulus`, not both",
-                        "second stiffness",
-                    )
-                    .also(k.span, "first stiffness")
-                    .help("the micromodulus follows from the bulk modulus: c = 18k/(πδ⁴)"),
-                );
-                None
-            }
-            (None, None) => {
-                self.missing(
-                    b,
-                    "bulk_modulus",
-                    "e.g. `bulk_modulus = 14.9 GPa` (or `micromodulus = … N/m^6`)",
-                );
-                None
-            }
-        };
+        let stiffness = self.stiffness(&mut f, b);
         let (failure, compression) = if law.is_some() {
             // A plugin breaks its bonds by its own law.
             for key in [
@@ -217,5 +152,91 @@ impl Checker<'_> {
             self.missing(b, "critical_stretch", "e.g. `critical_stretch = 5e-4`, `fracture_energy = 10 J/m^2` or `unbreakable = true`");
         }
         None
+    }
+
+    /// `bulk_modulus` or `micromodulus` (one of them).
+    fn stiffness(&mut self, f: &mut Fields<'_>, b: &Block) -> Option<Stiffness> {
+        match (f.take("bulk_modulus"), f.take("micromodulus")) {
+            (Some(k), None) => self
+                .positive(&k, Dim::PRESSURE, "bulk_modulus")
+                .map(Stiffness::BulkModulus),
+            (None, Some(c)) => self
+                .positive(&c, Dim::MICROMODULUS, "micromodulus")
+                .map(Stiffness::Micromodulus),
+            (Some(k), Some(c)) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        c.span,
+                        "give `bulk_modulus` or `micromodulus`, not both",
+                        "second stiffness",
+                    )
+                    .also(k.span, "first stiffness")
+                    .help("the micromodulus follows from the bulk modulus: c = 18k/(πδ⁴)"),
+                );
+                None
+            }
+            (None, None) => {
+                self.missing(
+                    b,
+                    "bulk_modulus",
+                    "e.g. `bulk_modulus = 14.9 GPa` (or `micromodulus = … N/m^6`)",
+                );
+                None
+            }
+        }
+    }
+
+    /// `model` (PMB or a plugin), `fatigue` and `cycles_per_impact`: `None` is PMB (or no
+    /// fatigue), `Some(None)` a plugin that failed (reported); the cycles are `None` after
+    /// an error.
+    #[allow(clippy::type_complexity)]
+    fn laws(
+        &mut self,
+        f: &mut Fields<'_>,
+    ) -> (
+        Option<Option<Law<dyn BondLaw>>>,
+        Option<Option<Law<dyn FatigueLaw>>>,
+        Option<f64>,
+    ) {
+        // `None`: PMB; `Some(None)`: a plugin that failed (reported).
+        let mut law: Option<Option<Law<dyn BondLaw>>> = None;
+        if let Some(m) = f.take("model") {
+            match call(&m) {
+            Some((n, _)) if n.text == "plugin" => {
+                law = Some(match self.plugin(&m, PluginKind::Material) {
+                    Some(PluginModel::Material(l)) => Some(l),
+                    _ => None,
+                });
+            }
+            _ if word(&m).as_deref() == Some("pmb") => {}
+            _ => self.diags.push(
+                Diagnostic::new(m.span, "unknown material model", "not `pmb` or a plugin")
+                    .help("write `model = pmb` (built in) or `model = plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`; `peri plugins` lists the plugins found"),
+            ),
+        }
+        }
+        let fatigue = match f.take("fatigue") {
+            Some(v) => match self.plugin(&v, PluginKind::Fatigue) {
+                Some(PluginModel::Fatigue(l)) => Some(Some(l)),
+                _ => Some(None),
+            },
+            None => None,
+        };
+        let cycles = match f.take("cycles_per_impact") {
+            Some(v) if fatigue.is_some() => self.positive(&v, Dim::NONE, "cycles_per_impact"),
+            Some(v) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        "`cycles_per_impact` needs a `fatigue` model",
+                        "no fatigue here",
+                    )
+                    .help("add `fatigue = plugin(\"fatigue\", A = …, m = …)` or drop this key"),
+                );
+                None
+            }
+            None => Some(1.0),
+        };
+        (law, fatigue, cycles)
     }
 }

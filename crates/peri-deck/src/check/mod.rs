@@ -131,25 +131,7 @@ pub fn check_with(
         part_joins: Vec::new(),
     };
     c.lets(deck, overrides);
-    let mut blocks: HashMap<&str, Vec<&Block>> = HashMap::new();
-    for item in &deck.items {
-        if let Item::Block(b) = item {
-            if !BLOCKS.contains(&b.kind.text.as_str()) {
-                let mut d = Diagnostic::new(
-                    b.kind.span,
-                    format!("unknown block `{}`", b.kind.text),
-                    "not a block peri knows",
-                );
-                d = match did_you_mean(&b.kind.text, BLOCKS.iter().copied()) {
-                    Some(s) => d.help(format!("did you mean `{s}`?")),
-                    None => d.help(format!("blocks are: {}", BLOCKS.join(", "))),
-                };
-                c.diags.push(d);
-                continue;
-            }
-            blocks.entry(b.kind.text.as_str()).or_default().push(b);
-        }
-    }
+    let blocks = c.blocks_by_kind(deck);
     let get = |k: &str| blocks.get(k).cloned().unwrap_or_default();
     for b in get("material") {
         c.material(b);
@@ -157,30 +139,27 @@ pub fn check_with(
     for b in get("body") {
         c.body(b);
     }
-    let mut sc = Scenario::default();
-    for b in get("interface") {
-        if let Some(i) = c.interface(b) {
-            sc.interfaces.push(i);
-        }
-    }
+    let mut sc = Scenario {
+        interfaces: get("interface")
+            .into_iter()
+            .filter_map(|b| c.interface(b))
+            .collect(),
+        ..Default::default()
+    };
     for b in get("join") {
-        if let Some(j) = c.join(b) {
-            sc.joins.extend(j);
-        }
+        sc.joins.extend(c.join(b).unwrap_or_default());
     }
     sc.joins.extend(c.part_joins.iter().copied());
     // Boundary conditions keep deck order: a later kinematic one wins on overlap.
     for item in &deck.items {
         if let Item::Block(b) = item {
-            if let Some(bc) = match b.kind.text.as_str() {
-                "fixed" | "velocity" | "body_force" | "initial_velocity" => c.boundary(b),
-                _ => None,
-            } {
-                sc.boundary_conditions.push(bc);
+            if let "fixed" | "velocity" | "body_force" | "initial_velocity" = b.kind.text.as_str() {
+                sc.boundary_conditions.extend(c.boundary(b));
             }
         }
     }
-    let (mut impactor_spans, mut impactor_names) = (Vec::new(), Vec::new());
+    let mut impactor_spans = Vec::new();
+    let mut impactor_names: Vec<Name> = Vec::new();
     for b in get("impactor") {
         if let Some((name, i)) = c.impactor(b, impactor_names.clone()) {
             sc.impactors.push(i);
@@ -188,28 +167,57 @@ pub fn check_with(
             impactor_names.push(name);
         }
     }
-    for b in get("support") {
-        if let Some(s) = c.support(b) {
-            sc.supports.push(s);
-        }
-    }
-    for b in get("indenter") {
-        if let Some(i) = c.indenter(b) {
-            sc.indenters.push(i);
-        }
-    }
-    for b in get("pre_crack") {
-        if let Some(p) = c.pre_crack(b) {
-            sc.pre_cracks.push(p);
-        }
-    }
+    sc.supports = get("support")
+        .into_iter()
+        .filter_map(|b| c.support(b))
+        .collect();
+    sc.indenters = get("indenter")
+        .into_iter()
+        .filter_map(|b| c.indenter(b))
+        .collect();
+    sc.pre_cracks = get("pre_crack")
+        .into_iter()
+        .filter_map(|b| c.pre_crack(b))
+        .collect();
     for b in get("periodic") {
         c.periodic(b, &mut sc.periodic);
     }
-    let runs = get("run");
-    let run = match runs.as_slice() {
-        [] => {
-            c.diags.push(
+    let run = c.the_run(&get("run"), &mut sc);
+    let mut outputs = Vec::new();
+    for b in get("output") {
+        c.output(b, &mut outputs);
+    }
+    c.lower(sc, run, outputs, impactor_spans)
+}
+
+impl<'a> Checker<'a> {
+    /// The deck's blocks by kind, in deck order; an unknown kind is reported.
+    fn blocks_by_kind<'d>(&mut self, deck: &'d Deck) -> HashMap<&'d str, Vec<&'d Block>> {
+        let mut blocks: HashMap<&str, Vec<&Block>> = HashMap::new();
+        for item in &deck.items {
+            let Item::Block(b) = item else { continue };
+            if BLOCKS.contains(&b.kind.text.as_str()) {
+                blocks.entry(b.kind.text.as_str()).or_default().push(b);
+                continue;
+            }
+            let d = Diagnostic::new(
+                b.kind.span,
+                format!("unknown block `{}`", b.kind.text),
+                "not a block peri knows",
+            );
+            self.diags
+                .push(match did_you_mean(&b.kind.text, BLOCKS.iter().copied()) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help(format!("blocks are: {}", BLOCKS.join(", "))),
+                });
+        }
+        blocks
+    }
+
+    /// The deck's one `run` block: missing or repeated is an error.
+    fn the_run(&mut self, runs: &[&Block], sc: &mut Scenario) -> Option<RunLength> {
+        let Some((r, rest)) = runs.split_first() else {
+            self.diags.push(
                 Diagnostic::new(
                     Span::default(),
                     "the deck has no `run` block",
@@ -217,52 +225,56 @@ pub fn check_with(
                 )
                 .help("add e.g. `run { duration = 30 us  timestep = auto(safety = 0.8) }`"),
             );
-            None
+            return None;
+        };
+        for extra in rest {
+            self.diags.push(
+                Diagnostic::new(
+                    extra.kind.span,
+                    "a second `run` block",
+                    "only one is allowed",
+                )
+                .also(r.kind.span, "the first is here")
+                .help("merge the two blocks"),
+            );
         }
-        [r, rest @ ..] => {
-            for extra in rest {
-                c.diags.push(
-                    Diagnostic::new(
-                        extra.kind.span,
-                        "a second `run` block",
-                        "only one is allowed",
-                    )
-                    .also(r.kind.span, "the first is here")
-                    .help("merge the two blocks"),
-                );
-            }
-            c.run(r, &mut sc)
+        self.run(r, sc)
+    }
+
+    /// The checked deck, or every diagnostic found.
+    fn lower(
+        mut self,
+        mut sc: Scenario,
+        run: Option<RunLength>,
+        outputs: Vec<Output>,
+        impactor_spans: Vec<Span>,
+    ) -> Result<CheckedDeck, Vec<Diagnostic>> {
+        if self.bodies.is_empty() && self.diags.is_empty() {
+            self.diags.push(
+                Diagnostic::new(Span::default(), "the deck has no `body`", "nothing to simulate")
+                    .help("add e.g. `body plate { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (10 mm, 10 mm, 2 mm)) }`"),
+            );
         }
-    };
-    let mut outputs = Vec::new();
-    for b in get("output") {
-        c.output(b, &mut outputs);
+        if !self.diags.is_empty() {
+            return Err(self.diags);
+        }
+        sc.materials = self
+            .materials
+            .into_iter()
+            .map(|(_, m)| m.expect("no diagnostics: every material was read"))
+            .collect();
+        let body_spans = self.bodies.iter().map(|(_, _, s)| *s).collect();
+        sc.bodies = self
+            .bodies
+            .into_iter()
+            .map(|(_, b, _)| b.expect("no diagnostics: every body was read"))
+            .collect();
+        Ok(CheckedDeck {
+            scenario: sc,
+            run: run.expect("no diagnostics means the run block was read"),
+            outputs,
+            body_spans,
+            impactor_spans,
+        })
     }
-    if c.bodies.is_empty() && c.diags.is_empty() {
-        c.diags.push(
-            Diagnostic::new(Span::default(), "the deck has no `body`", "nothing to simulate")
-                .help("add e.g. `body plate { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (10 mm, 10 mm, 2 mm)) }`"),
-        );
-    }
-    if !c.diags.is_empty() {
-        return Err(c.diags);
-    }
-    sc.materials = c
-        .materials
-        .into_iter()
-        .map(|(_, m)| m.expect("no diagnostics: every material was read"))
-        .collect();
-    let body_spans = c.bodies.iter().map(|(_, _, s)| *s).collect();
-    sc.bodies = c
-        .bodies
-        .into_iter()
-        .map(|(_, b, _)| b.expect("no diagnostics: every body was read"))
-        .collect();
-    Ok(CheckedDeck {
-        scenario: sc,
-        run: run.expect("no diagnostics means the run block was read"),
-        outputs,
-        body_spans,
-        impactor_spans,
-    })
 }

@@ -5,8 +5,8 @@
 use super::context::*;
 use super::Checker;
 use crate::diagnostic::Diagnostic;
-use crate::eval::{Env, Val, Value};
-use crate::plugin_host::{PluginKind, PluginModel};
+use crate::eval::{CallArgs, Env, Val, Value};
+use crate::plugin_host::{PluginInfo, PluginKind, PluginModel};
 use crate::suggest::did_you_mean;
 use crate::units::Dim;
 
@@ -23,6 +23,17 @@ fn unit_dim(unit: &str) -> Option<Dim> {
     }
 }
 
+/// What a plugin of kind `k` is called, and an example of one.
+fn words(k: PluginKind) -> (&'static str, &'static str) {
+    match k {
+        PluginKind::Material => (
+            "material",
+            "`plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`",
+        ),
+        PluginKind::Fatigue => ("fatigue", "`plugin(\"fatigue\", A = 1e3, m = 2)`"),
+    }
+}
+
 /// The kind of model `m` is.
 fn plugin_kind(m: &PluginModel) -> PluginKind {
     match m {
@@ -34,16 +45,7 @@ fn plugin_kind(m: &PluginModel) -> PluginKind {
 impl Checker<'_> {
     /// `plugin("NAME" or "PATH", param = value, …)`: found, opened, checked and made.
     pub(super) fn plugin(&mut self, v: &Val, want: PluginKind) -> Option<PluginModel> {
-        let what = match want {
-            PluginKind::Material => "material",
-            PluginKind::Fatigue => "fatigue",
-        };
-        let eg = match want {
-            PluginKind::Material => {
-                "`plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`"
-            }
-            PluginKind::Fatigue => "`plugin(\"fatigue\", A = 1e3, m = 2)`",
-        };
+        let (what, eg) = words(want);
         let Some((call_name, args)) = call(v) else {
             self.diags.push(
                 Diagnostic::new(
@@ -102,19 +104,50 @@ impl Checker<'_> {
             );
             return None;
         }
+        let values = self.plugin_values(v, &plugin, &args[1..])?;
+        match host.instantiate(&plugin, &values) {
+            Ok(m) if plugin_kind(&m) == want => Some(m),
+            Ok(_) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        span,
+                        format!(
+                            "`{}` made a model of another kind than it said",
+                            plugin.name
+                        ),
+                        "this plugin",
+                    )
+                    .help("the plugin is broken: ask its author"),
+                );
+                None
+            }
+            Err(e) => {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        format!("the plugin refused its parameters: {e}"),
+                        "here",
+                    )
+                    .help(format!(
+                        "`{}` takes {}",
+                        plugin.name,
+                        listing(&plugin)
+                    )),
+                );
+                None
+            }
+        }
+    }
+
+    /// The values of `plugin`'s parameters from the call's named arguments `args` (the
+    /// defaults where none is given), each checked by name and unit; `None` after a
+    /// diagnostic.
+    fn plugin_values(&mut self, v: &Val, plugin: &PluginInfo, args: &CallArgs) -> Option<Vec<f64>> {
         let mut values: Vec<Option<f64>> = plugin.params.iter().map(|p| p.default).collect();
         let mut ok = true;
         let names: Vec<&str> = plugin.params.iter().map(|p| p.name.as_str()).collect();
-        let listing = plugin
-            .params
-            .iter()
-            .map(|p| match p.default {
-                Some(d) => format!("{} [{}] = {d}", p.name, p.unit),
-                None => format!("{} [{}] (required)", p.name, p.unit),
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        for (key, val) in &args[1..] {
+        let listing = listing(plugin);
+        for (key, val) in args {
             let Some(key) = key else {
                 self.diags.push(
                     Diagnostic::new(val.span, "plugin parameters are named", "which parameter?")
@@ -175,34 +208,19 @@ impl Checker<'_> {
         if !ok {
             return None;
         }
-        let values: Vec<f64> = values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect();
-        match host.instantiate(&plugin, &values) {
-            Ok(m) if plugin_kind(&m) == want => Some(m),
-            Ok(_) => {
-                self.diags.push(
-                    Diagnostic::new(
-                        span,
-                        format!(
-                            "`{}` made a model of another kind than it said",
-                            plugin.name
-                        ),
-                        "this plugin",
-                    )
-                    .help("the plugin is broken: ask its author"),
-                );
-                None
-            }
-            Err(e) => {
-                self.diags.push(
-                    Diagnostic::new(
-                        v.span,
-                        format!("the plugin refused its parameters: {e}"),
-                        "here",
-                    )
-                    .help(format!("`{}` takes {listing}", plugin.name)),
-                );
-                None
-            }
-        }
+        Some(values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
     }
+}
+
+/// What `plugin` takes, for messages: each parameter with its unit and default.
+fn listing(plugin: &PluginInfo) -> String {
+    plugin
+        .params
+        .iter()
+        .map(|p| match p.default {
+            Some(d) => format!("{} [{}] = {d}", p.name, p.unit),
+            None => format!("{} [{}] (required)", p.name, p.unit),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -5,8 +5,9 @@ use peri_core::Shape;
 
 use super::context::*;
 use super::Checker;
+use crate::ast::Name;
 use crate::diagnostic::Diagnostic;
-use crate::eval::{Val, Value};
+use crate::eval::{CallArgs, Val, Value};
 use crate::suggest::did_you_mean;
 use crate::units::Dim;
 
@@ -24,24 +25,7 @@ impl Checker<'_> {
         };
         let (name, args) = (name.clone(), args.to_vec());
         let shape = match name.text.as_str() {
-            "box" => {
-                let mut a = self.args(&name, &args, &["min", "max"]);
-                let min = self.vec_arg(&mut a, &name, "min");
-                let max = self.vec_arg(&mut a, &name, "max");
-                let (min, max) = (min?, max?);
-                if (0..3).any(|k| max[k] <= min[k]) {
-                    self.diags.push(
-                        Diagnostic::new(
-                            v.span,
-                            "the box is empty",
-                            "max must exceed min in x, y and z",
-                        )
-                        .help("check the order of the corners"),
-                    );
-                    return None;
-                }
-                Shape::Box { min, max }
-            }
+            "box" => self.box_shape(v, &name, &args)?,
             "sphere" => {
                 let mut a = self.args(&name, &args, &["centre", "radius"]);
                 let centre = self.vec_arg(&mut a, &name, "centre");
@@ -77,85 +61,10 @@ impl Checker<'_> {
                     normal: normal?,
                 }
             }
-            "wedge" => {
-                let mut a = self.args(
-                    &name,
-                    &args,
-                    &["apex", "opening", "axis", "angle", "depth", "length"],
-                );
-                let apex = self.vec_arg(&mut a, &name, "apex");
-                let opening = self
-                    .required_arg(&mut a, &name, "opening")
-                    .and_then(|x| self.direction(&x));
-                let axis = self
-                    .required_arg(&mut a, &name, "axis")
-                    .and_then(|x| self.direction(&x));
-                let angle = self
-                    .required_arg(&mut a, &name, "angle")
-                    .and_then(|x| self.positive(&x, Dim::NONE, "angle"));
-                let depth = self.len_arg(&mut a, &name, "depth");
-                let length = self.len_arg(&mut a, &name, "length");
-                Shape::Wedge {
-                    apex: apex?,
-                    opening: opening?,
-                    axis: axis?,
-                    angle: angle?,
-                    depth: depth?,
-                    length: length?,
-                }
-            }
-            "union" | "intersection" => {
-                if args.is_empty() || args.iter().any(|(n, _)| n.is_some()) {
-                    self.diags.push(
-                        Diagnostic::new(
-                            v.span,
-                            format!("`{}` takes shapes, unnamed", name.text),
-                            "shapes expected",
-                        )
-                        .help(format!("write `{}(box(…), sphere(…))`", name.text)),
-                    );
-                    return None;
-                }
-                let parts: Vec<Option<Shape>> = args.iter().map(|(_, s)| self.shape(s)).collect();
-                let parts: Option<Vec<Shape>> = parts.into_iter().collect();
-                if name.text == "union" {
-                    Shape::Union(parts?)
-                } else {
-                    Shape::Intersection(parts?)
-                }
-            }
-            "difference" => {
-                if args.len() != 2 || args.iter().any(|(n, _)| n.is_some()) {
-                    self.diags.push(
-                        Diagnostic::new(
-                            v.span,
-                            "`difference` takes two shapes: what remains, and what is cut away",
-                            "two shapes expected",
-                        )
-                        .help("write `difference(box(…), wedge(…))`"),
-                    );
-                    return None;
-                }
-                let (a, b) = (self.shape(&args[0].1), self.shape(&args[1].1));
-                Shape::Difference(Box::new(a?), Box::new(b?))
-            }
-            "translate" => {
-                let Some((first, rest)) = args.split_first().filter(|(f, _)| f.0.is_none()) else {
-                    self.diags.push(
-                        Diagnostic::new(
-                            v.span,
-                            "`translate` takes a shape then `by = (…)`",
-                            "shape expected first",
-                        )
-                        .help("write `translate(sphere(…), by = (0, 0, 5 mm))`"),
-                    );
-                    return None;
-                };
-                let s = self.shape(&first.1);
-                let mut a = self.args(&name, rest, &["by"]);
-                let by = self.vec_arg(&mut a, &name, "by");
-                Shape::Translate(Box::new(s?), by?)
-            }
+            "wedge" => self.wedge(&name, &args)?,
+            "union" | "intersection" => self.all_of(v, &name, &args)?,
+            "difference" => self.difference(v, &args)?,
+            "translate" => self.translate(v, &name, &args)?,
             other => {
                 let shapes = [
                     "box",
@@ -179,5 +88,112 @@ impl Checker<'_> {
             }
         };
         Some(shape)
+    }
+
+    /// `box(min, max)`, refused when empty.
+    fn box_shape(&mut self, v: &Val, name: &Name, args: &CallArgs) -> Option<Shape> {
+        let mut a = self.args(name, args, &["min", "max"]);
+        let min = self.vec_arg(&mut a, name, "min");
+        let max = self.vec_arg(&mut a, name, "max");
+        let (min, max) = (min?, max?);
+        if (0..3).any(|k| max[k] <= min[k]) {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    "the box is empty",
+                    "max must exceed min in x, y and z",
+                )
+                .help("check the order of the corners"),
+            );
+            return None;
+        }
+        Some(Shape::Box { min, max })
+    }
+
+    /// `wedge(apex, opening, axis, angle, depth, length)`.
+    fn wedge(&mut self, name: &Name, args: &CallArgs) -> Option<Shape> {
+        let mut a = self.args(
+            name,
+            args,
+            &["apex", "opening", "axis", "angle", "depth", "length"],
+        );
+        let apex = self.vec_arg(&mut a, name, "apex");
+        let opening = self
+            .required_arg(&mut a, name, "opening")
+            .and_then(|x| self.direction(&x));
+        let axis = self
+            .required_arg(&mut a, name, "axis")
+            .and_then(|x| self.direction(&x));
+        let angle = self
+            .required_arg(&mut a, name, "angle")
+            .and_then(|x| self.positive(&x, Dim::NONE, "angle"));
+        let depth = self.len_arg(&mut a, name, "depth");
+        let length = self.len_arg(&mut a, name, "length");
+        Some(Shape::Wedge {
+            apex: apex?,
+            opening: opening?,
+            axis: axis?,
+            angle: angle?,
+            depth: depth?,
+            length: length?,
+        })
+    }
+
+    /// `union(…)` or `intersection(…)` of unnamed shapes.
+    fn all_of(&mut self, v: &Val, name: &Name, args: &CallArgs) -> Option<Shape> {
+        if args.is_empty() || args.iter().any(|(n, _)| n.is_some()) {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("`{}` takes shapes, unnamed", name.text),
+                    "shapes expected",
+                )
+                .help(format!("write `{}(box(…), sphere(…))`", name.text)),
+            );
+            return None;
+        }
+        let parts: Vec<Option<Shape>> = args.iter().map(|(_, s)| self.shape(s)).collect();
+        let parts: Option<Vec<Shape>> = parts.into_iter().collect();
+        Some(if name.text == "union" {
+            Shape::Union(parts?)
+        } else {
+            Shape::Intersection(parts?)
+        })
+    }
+
+    /// `difference(a, b)`: what remains of `a` with `b` cut away.
+    fn difference(&mut self, v: &Val, args: &CallArgs) -> Option<Shape> {
+        if args.len() != 2 || args.iter().any(|(n, _)| n.is_some()) {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    "`difference` takes two shapes: what remains, and what is cut away",
+                    "two shapes expected",
+                )
+                .help("write `difference(box(…), wedge(…))`"),
+            );
+            return None;
+        }
+        let (a, b) = (self.shape(&args[0].1), self.shape(&args[1].1));
+        Some(Shape::Difference(Box::new(a?), Box::new(b?)))
+    }
+
+    /// `translate(shape, by = (…))`.
+    fn translate(&mut self, v: &Val, name: &Name, args: &CallArgs) -> Option<Shape> {
+        let Some((first, rest)) = args.split_first().filter(|(f, _)| f.0.is_none()) else {
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    "`translate` takes a shape then `by = (…)`",
+                    "shape expected first",
+                )
+                .help("write `translate(sphere(…), by = (0, 0, 5 mm))`"),
+            );
+            return None;
+        };
+        let s = self.shape(&first.1);
+        let mut a = self.args(name, rest, &["by"]);
+        let by = self.vec_arg(&mut a, name, "by");
+        Some(Shape::Translate(Box::new(s?), by?))
     }
 }
