@@ -17,7 +17,7 @@
 //! - [`bodies`]: impactors, supports, indenters and impact schedules at run time;
 //! - `integrate`: velocity Verlet and the node chunks the step is shared out in;
 //! - [`parallel`]: exact sums, the MPI interface, decomposition and halos;
-//! - `checkpoint`: the state's byte codec and the [`Persist`](checkpoint) trait;
+//! - `checkpoint`: the state's byte codec and one `Persist` implementation per component;
 //! - [`simulation`]: [`Simulation`], the owner of those parts, its stages in one file
 //!   each (build, step, force pass, fatigue, observables, output fields, checkpoints).
 //!
@@ -78,4 +78,4 @@ pub use model::constraints::Held;
 pub use model::nodes::Nodes;
 pub use model::pairs::PairProperties;
 pub use parallel::{comm, decomposition, exact_sum};
-pub use simulation::{Observables, Simulation};
+pub use simulation::{Field, Observables, Simulation};

@@ -28,7 +28,7 @@ use std::path::Path;
 
 pub use check::{check, check_with};
 pub use diagnostic::{render_all, Diagnostic};
-pub use lowered::{CheckedDeck, Compression, Every, Output, Override, RunLength, VtkField};
+pub use lowered::{CheckedDeck, Compression, Every, Output, Override, RunLength};
 pub use parse::parse;
 pub use plugin_host::{PluginHost, PluginInfo, PluginKind, PluginModel, PluginParam};
 

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use peri_core::Scenario;
+use peri_core::{Field, Scenario};
 
 use crate::ast::Span;
 
@@ -23,59 +23,6 @@ pub enum Every {
     Time(f64),
     /// Every so many steps.
     Steps(u64),
-}
-
-/// A point field a VTK frame can hold (`fields = (…)` of a `vtk` output).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VtkField {
-    /// Displacement u = y − X [m].
-    Displacement,
-    /// Velocity [m/s].
-    Velocity,
-    /// Damage φ (dimensionless, 0..1).
-    Damage,
-    /// Material index.
-    Material,
-    /// Body index.
-    Body,
-    /// Broken bond ends.
-    BrokenBonds,
-    /// Bond-based stress tensor [Pa].
-    Stress,
-    /// Von Mises equivalent of the stress [Pa].
-    VonMises,
-    /// Global node number.
-    NodeId,
-}
-
-impl VtkField {
-    /// Every field, in the order frames hold them (the default of `fields`).
-    pub const ALL: [VtkField; 9] = [
-        VtkField::Displacement,
-        VtkField::Velocity,
-        VtkField::Damage,
-        VtkField::Material,
-        VtkField::Body,
-        VtkField::BrokenBonds,
-        VtkField::Stress,
-        VtkField::VonMises,
-        VtkField::NodeId,
-    ];
-
-    /// The field's name in decks (and in the files).
-    pub fn name(self) -> &'static str {
-        match self {
-            VtkField::Displacement => "displacement",
-            VtkField::Velocity => "velocity",
-            VtkField::Damage => "damage",
-            VtkField::Material => "material",
-            VtkField::Body => "body",
-            VtkField::BrokenBonds => "broken_bonds",
-            VtkField::Stress => "stress",
-            VtkField::VonMises => "von_mises",
-            VtkField::NodeId => "node_id",
-        }
-    }
 }
 
 /// How a `vtk` output compresses its frames (`compression = …`).
@@ -119,7 +66,7 @@ pub enum Output {
         /// Directory (relative paths from where peri runs).
         to: PathBuf,
         /// Point fields to write.
-        fields: Vec<VtkField>,
+        fields: Vec<Field>,
         /// How frames are compressed.
         compression: Compression,
     },

@@ -4,6 +4,56 @@
 //! instance with the checked values. The `peri` program implements it over the plugin
 //! loader; `peri check` without plugins, fuzzers and snapshot tests can pass none, and a
 //! deck naming a plugin is then refused with a message.
+//!
+//! A host need not load anything: this one serves a law written in Rust.
+//!
+//! ```
+//! use std::path::{Path, PathBuf};
+//! use std::sync::Arc;
+//! use peri_core::{BondBatch, BondLaw, Law};
+//! use peri_deck::{PluginHost, PluginInfo, PluginKind, PluginModel, PluginParam};
+//!
+//! /// f = c s, never breaking.
+//! struct Linear;
+//! impl BondLaw for Linear {
+//!     fn name(&self) -> &str { "linear" }
+//!     fn state_slots(&self) -> usize { 0 }
+//!     fn forces(&self, b: &mut BondBatch<'_>) -> Result<(), String> {
+//!         for k in 0..b.stretch.len() {
+//!             b.force[k] = b.micromodulus * b.stretch[k];
+//!         }
+//!         Ok(())
+//!     }
+//! }
+//!
+//! struct Builtin;
+//! impl PluginHost for Builtin {
+//!     fn describe(&self, name: &str, _: &Path) -> Result<PluginInfo, String> {
+//!         (name == "linear").then(|| PluginInfo {
+//!             name: "linear".into(),
+//!             location: PathBuf::from("(built in)"),
+//!             kind: PluginKind::Material,
+//!             params: vec![PluginParam { name: "scale".into(), unit: "1".into(), default: Some(1.0) }],
+//!         }).ok_or_else(|| format!("no plugin `{name}` here"))
+//!     }
+//!     fn instantiate(&self, _: &PluginInfo, _: &[f64]) -> Result<PluginModel, String> {
+//!         Ok(PluginModel::Material(Law(Arc::new(Linear))))
+//!     }
+//! }
+//!
+//! let text = r#"
+//!     material m { model = plugin("linear")  density = 1000 kg/m^3  bulk_modulus = 1 GPa }
+//!     body b { material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm
+//!              shape = box(min = (0, 0, 0), max = (4 mm, 4 mm, 4 mm)) }
+//!     run { steps = 1 }
+//! "#;
+//! let here = Path::new(".");
+//! let deck = peri_deck::load_str_with(text, "d.peri", here, &[], &Builtin).unwrap();
+//! assert_eq!(deck.scenario.materials[0].law.as_ref().unwrap().0.name(), "linear");
+//! // Without a host the same deck is refused, and nothing is loaded.
+//! let e = peri_deck::load_str(text, "d.peri", here, &[]).unwrap_err();
+//! assert!(e.render().contains("cannot be loaded here"));
+//! ```
 
 use std::path::{Path, PathBuf};
 

@@ -126,6 +126,34 @@ pub struct Cycle<'a> {
 }
 
 /// A fatigue law; the same thread rules as [`Material`].
+///
+/// ```
+/// use peri_plugin::{Cycle, Fatigue, Param};
+///
+/// /// Miner's rule with a power law: each cycle of strain range ε spends A·ε^m of life.
+/// pub struct Miner { a: f64, m: f64 }
+///
+/// impl Fatigue for Miner {
+///     const NAME: &'static str = "miner";
+///     const VERSION: &'static str = "1.0.0";
+///     const DOC: &'static str = "dλ/dN = −A ε^m";
+///     const PARAMS: &'static [Param] = &[
+///         Param::required("A", "1", "life spent per cycle at unit strain range"),
+///         Param::optional("m", "1", 2.0, "exponent"),
+///     ];
+///     fn create(p: &[f64]) -> Result<Self, String> {
+///         Ok(Miner { a: p[0], m: p[1] })
+///     }
+///     fn cycle(&self, b: &mut Cycle<'_>) {
+///         for k in 0..b.life.len() {
+///             let range = b.stretch_max[k] - b.stretch_min[k];
+///             b.life[k] -= b.cycles * self.a * range.powf(self.m);
+///             b.broken[k] = (b.life[k] <= 0.0) as u8;
+///         }
+///     }
+/// }
+/// peri_plugin::export_fatigue!(Miner);
+/// ```
 pub trait Fatigue: Send + Sync + Sized + 'static {
     /// Model name, as decks name it.
     const NAME: &'static str;

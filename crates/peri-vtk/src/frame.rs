@@ -31,63 +31,8 @@ use vtkio::xml::Compressor;
 
 use crate::{write_atomic, OutputError};
 
-/// A point field a frame may carry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Field {
-    /// Displacement [m].
-    Displacement,
-    /// Velocity [m/s].
-    Velocity,
-    /// Damage (0..1).
-    Damage,
-    /// Material index.
-    Material,
-    /// Body index.
-    Body,
-    /// Broken bond ends.
-    BrokenBonds,
-    /// Bond-based stress tensor [Pa].
-    Stress,
-    /// Von Mises equivalent of the stress [Pa].
-    VonMises,
-    /// Global node number.
-    NodeId,
-}
-
-impl Field {
-    /// Every field, in the order frames hold them.
-    pub const ALL: [Field; 9] = [
-        Field::Displacement,
-        Field::Velocity,
-        Field::Damage,
-        Field::Material,
-        Field::Body,
-        Field::BrokenBonds,
-        Field::Stress,
-        Field::VonMises,
-        Field::NodeId,
-    ];
-
-    /// The array name in the file (and in decks).
-    pub fn name(self) -> &'static str {
-        match self {
-            Field::Displacement => "displacement",
-            Field::Velocity => "velocity",
-            Field::Damage => "damage",
-            Field::Material => "material",
-            Field::Body => "body",
-            Field::BrokenBonds => "broken_bonds",
-            Field::Stress => "stress",
-            Field::VonMises => "von_mises",
-            Field::NodeId => "node_id",
-        }
-    }
-
-    /// The field called `name`, if there is one.
-    pub fn from_name(name: &str) -> Option<Field> {
-        Field::ALL.into_iter().find(|f| f.name() == name)
-    }
-}
+/// A point field a frame may carry: the core's per-node fields, named as the files name them.
+pub use peri_core::Field;
 
 /// How frame data are compressed (all are binary, base64 in the XML).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use peri_core::Simulation;
-use peri_deck::{CheckedDeck, Compression, Every, Output, VtkField};
+use peri_deck::{CheckedDeck, Compression, Every, Output};
 use peri_vtk::history::{self, History};
 use peri_vtk::summary::Timing;
 use peri_vtk::{Field, Frame, Summary};
@@ -51,21 +51,6 @@ impl Cadence {
             Every::Steps(n) => n - step % n,
             Every::Time(_) => (((self.next_time - t) / dt - 0.5).ceil().max(1.0)) as u64,
         }
-    }
-}
-
-/// The writer's field for a deck's field name.
-fn field(f: VtkField) -> Field {
-    match f {
-        VtkField::Displacement => Field::Displacement,
-        VtkField::Velocity => Field::Velocity,
-        VtkField::Damage => Field::Damage,
-        VtkField::Material => Field::Material,
-        VtkField::Body => Field::Body,
-        VtkField::BrokenBonds => Field::BrokenBonds,
-        VtkField::Stress => Field::Stress,
-        VtkField::VonMises => Field::VonMises,
-        VtkField::NodeId => Field::NodeId,
     }
 }
 
@@ -134,7 +119,7 @@ impl Outputs {
                         .file_name()
                         .map(|n| n.to_string_lossy().into_owned())
                         .unwrap_or_else(|| "frame".into());
-                    let fields = fields.iter().copied().map(field).collect();
+                    let fields = fields.clone();
                     let entries = resume
                         .and_then(|r| r.series.get(out.series.len()).cloned())
                         .unwrap_or_default();

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use peri_core::comm::{Comm, Solo};
 use peri_core::{Simulation, Timestep};
-use peri_deck::{CheckedDeck, Every, Output, RunLength, VtkField};
+use peri_deck::{CheckedDeck, Every, Output, RunLength};
 
 use super::error::RunError;
 
@@ -87,7 +87,7 @@ pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<()
                 to.display(),
                 fields
                     .iter()
-                    .map(|f| VtkField::name(*f))
+                    .map(|f| f.name())
                     .collect::<Vec<_>>()
                     .join(", "),
                 compression.name()

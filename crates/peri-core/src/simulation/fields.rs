@@ -7,6 +7,64 @@ use crate::forces::batch::Batch;
 use crate::model::bonds::stiffness::{family_sum, weighted_volume};
 use crate::model::bonds::WEIGHT_ONE;
 
+/// A per-node field the simulation provides for output, named as decks and files name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// Displacement u = y − X [m].
+    Displacement,
+    /// Velocity [m/s].
+    Velocity,
+    /// Damage φ (seed eq. 13; dimensionless, 0..1).
+    Damage,
+    /// Material index.
+    Material,
+    /// Body index.
+    Body,
+    /// Broken bond ends.
+    BrokenBonds,
+    /// Bond-based stress tensor [Pa] ([`Simulation::stress`]).
+    Stress,
+    /// Von Mises equivalent of the stress [Pa].
+    VonMises,
+    /// Global node number.
+    NodeId,
+}
+
+impl Field {
+    /// Every field, in the order frames hold them.
+    pub const ALL: [Field; 9] = [
+        Field::Displacement,
+        Field::Velocity,
+        Field::Damage,
+        Field::Material,
+        Field::Body,
+        Field::BrokenBonds,
+        Field::Stress,
+        Field::VonMises,
+        Field::NodeId,
+    ];
+
+    /// The field's name in decks and in the files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Displacement => "displacement",
+            Field::Velocity => "velocity",
+            Field::Damage => "damage",
+            Field::Material => "material",
+            Field::Body => "body",
+            Field::BrokenBonds => "broken_bonds",
+            Field::Stress => "stress",
+            Field::VonMises => "von_mises",
+            Field::NodeId => "node_id",
+        }
+    }
+
+    /// The field called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Field> {
+        Field::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
+
 impl Simulation {
     /// Damage φ_i = 1 − Σ_j μ_ij β_ij V_j / Σ_j β_ij V_j of node `i` (seed eq. 13); 0 for a
     /// node that never had bonds.

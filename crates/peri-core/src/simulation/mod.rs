@@ -45,6 +45,7 @@ use crate::model::pairs::PairProperties;
 use crate::parallel::comm::Comm;
 use crate::parallel::halo::Halo;
 
+pub use fields::Field;
 pub use observe::Observables;
 
 /// A running simulation.

@@ -10,6 +10,7 @@ use crate::eval::{Val, Value};
 use crate::lowered::*;
 use crate::suggest::did_you_mean;
 use crate::units::Dim;
+use peri_core::Field;
 
 /// The output kinds, as nested blocks of `output`.
 const OUTPUTS: [&str; 4] = ["vtk", "history", "impacts", "summary"];
@@ -65,7 +66,7 @@ impl Checker<'_> {
                 "vtk" => {
                     let fields = match f.take("fields") {
                         Some(v) => self.field_list(&v),
-                        None => Some(VtkField::ALL.to_vec()),
+                        None => Some(Field::ALL.to_vec()),
                     };
                     let compression = match f.take("compression") {
                         Some(v) => match word(&v)
@@ -114,12 +115,12 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn field_list(&mut self, v: &Val) -> Option<Vec<VtkField>> {
+    pub(super) fn field_list(&mut self, v: &Val) -> Option<Vec<Field>> {
         let items: Vec<Val> = match &v.v {
             Value::Tuple(items) => items.clone(),
             _ => vec![v.clone()],
         };
-        let names = VtkField::ALL.map(VtkField::name);
+        let names = Field::ALL.map(Field::name);
         let mut out = Vec::new();
         for it in items {
             let Some(w) = word(&it) else {
@@ -129,7 +130,7 @@ impl Checker<'_> {
                 );
                 return None;
             };
-            let Some(field) = named(&VtkField::ALL, VtkField::name, &w) else {
+            let Some(field) = named(&Field::ALL, Field::name, &w) else {
                 let d = Diagnostic::new(
                     it.span,
                     format!("unknown field `{w}`"),
