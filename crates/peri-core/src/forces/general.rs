@@ -14,7 +14,7 @@ use crate::model::bonds::family::WEIGHT_ONE;
 use crate::model::pairs::PairProperties;
 
 /// What the general path needs besides the family.
-pub(crate) struct MixedContext<'a> {
+pub(crate) struct GeneralContext<'a> {
     pub pairs: &'a [PairProperties],
     pub laws: &'a [Law<dyn BondLaw>],
     pub kernel: &'a PairKernel,
@@ -72,13 +72,13 @@ const L: usize = 8;
 /// pair.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
-pub(crate) fn mixed_family_force(
+pub(crate) fn general_family_force(
     yi: [f64; 4],
     s_min_i: f64,
     mut fam: Family<'_>,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
-    cx: &MixedContext<'_>,
+    cx: &GeneralContext<'_>,
     law_state: &mut [f64],
     extremes: Option<Extremes<'_>>,
     sc: &mut LawScratch,
@@ -97,6 +97,9 @@ pub(crate) fn mixed_family_force(
 }
 
 /// Every bond's stretch, |ξ| and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
+// The stages are inlined into the one call per family, as the single function they were
+// split from: apart, they cost 5 % more instructions on the plugin path (callgrind).
+#[inline(always)]
 fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScratch) {
     let n = fam.neighbour.len();
     // Every entry below n is written before it is read: grow only, never clear.
@@ -165,7 +168,8 @@ fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScra
 /// The family's one pair when every bond is of it and its plugin law's state fills the
 /// host's slots: the family's arrays then go to the plugin as they are (dead bonds ride
 /// along, their results unused) and its state slots are the host's own, uncopied.
-fn uniform_pair(fam: &Family<'_>, cx: &MixedContext<'_>) -> Option<usize> {
+#[inline(always)]
+fn uniform_pair(fam: &Family<'_>, cx: &GeneralContext<'_>) -> Option<usize> {
     let n = fam.neighbour.len();
     let p0 = fam.pair.first().map_or(0, |&p| p as usize);
     let uniform = n > 0
@@ -177,10 +181,11 @@ fn uniform_pair(fam: &Family<'_>, cx: &MixedContext<'_>) -> Option<usize> {
 }
 
 /// The whole family in one call to the law of pair `p0` (see [`uniform_pair`]).
+#[inline(always)]
 fn uniform_family(
     p0: usize,
     fam: Family<'_>,
-    cx: &MixedContext<'_>,
+    cx: &GeneralContext<'_>,
     law_state: &mut [f64],
     sc: &mut LawScratch,
 ) -> Result<([f64; 3], f64, bool), String> {
@@ -260,11 +265,12 @@ fn uniform_family(
 /// The PMB bonds of a family (breaking those past their threshold), summed, with the
 /// fatiguing bonds' stretch extremes updated: the force, the least live stretch (∞ with
 /// none) and whether a bond broke.
+#[inline(always)]
 fn pmb_bonds(
     s_min_i: f64,
     fam: &mut Family<'_>,
     s_min_prev: &[f64],
-    cx: &MixedContext<'_>,
+    cx: &GeneralContext<'_>,
     mut extremes: Option<Extremes<'_>>,
     sc: &LawScratch,
 ) -> ([f64; 3], f64, bool) {
@@ -305,9 +311,10 @@ fn pmb_bonds(
 
 /// One batch per plugin pair of the family, its forces added to `acc` (force, least live
 /// stretch, whether a bond broke) and its state written back.
+#[inline(always)]
 fn law_batches(
     fam: &mut Family<'_>,
-    cx: &MixedContext<'_>,
+    cx: &GeneralContext<'_>,
     law_state: &mut [f64],
     sc: &mut LawScratch,
     acc: &mut ([f64; 3], f64, bool),

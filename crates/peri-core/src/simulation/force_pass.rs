@@ -19,7 +19,7 @@ use super::Simulation;
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
 use crate::contact::short_range::ShortRangeContact;
-use crate::forces::general::{mixed_family_force, Extremes, LawScratch, MixedContext};
+use crate::forces::general::{general_family_force, Extremes, GeneralContext, LawScratch};
 use crate::forces::laws::LawError;
 use crate::forces::pmb::{family_force, Family, PairKernel};
 use crate::integrate::chunks::Disjoint;
@@ -119,7 +119,7 @@ struct Kick {
 
 /// What the general path (plugin laws, fatigue) needs beyond the PMB kernel.
 struct General<'a> {
-    context: MixedContext<'a>,
+    context: GeneralContext<'a>,
     law_state: Disjoint<f64>,
     /// The cycle's stretch extremes (fatigue only).
     extremes: Option<(Disjoint<f64>, Disjoint<f64>, &'a [bool])>,
@@ -164,6 +164,7 @@ struct Pass<'a> {
 /// What the general path of one chunk writes: its bond ends' law state and cycle
 /// extremes, and the thread's scratch.
 struct ChunkLaws<'g> {
+    general: &'g General<'g>,
     law_state: &'g mut [f64],
     hi: &'g mut [f64],
     lo: &'g mut [f64],
@@ -204,7 +205,7 @@ impl<'a> Pass<'a> {
         } = nodes;
         let (kernel, pairs) = (&*kernel, &*pairs);
         let general = laws.general.then(|| General {
-            context: MixedContext {
+            context: GeneralContext {
                 pairs,
                 laws: &laws.table.bond,
                 kernel,
@@ -337,10 +338,7 @@ impl<'a> Pass<'a> {
         ends: Range<usize>,
         l: &mut ChunkLaws<'_>,
     ) -> ([f64; 3], f64, bool) {
-        let g = self
-            .general
-            .as_ref()
-            .expect("the general path has its context");
+        let g = l.general;
         if g.failed.load(Ordering::Relaxed) {
             return ([0.0; 3], 0.0, false);
         }
@@ -352,7 +350,7 @@ impl<'a> Pass<'a> {
         });
         let st = &mut l.law_state[ends.start * stride..ends.end * stride];
         let s_i = self.s_prev[i];
-        match mixed_family_force(
+        match general_family_force(
             yi,
             s_i,
             fam,
@@ -397,10 +395,13 @@ impl<'a> Pass<'a> {
     }
 }
 
-impl General<'_> {
+impl<'a> General<'a> {
     /// The part of the general path's arrays that bond ends `ends` own, and this thread's
     /// scratch (one lock a chunk, never contended).
-    fn chunk(&self, ends: Range<usize>) -> ChunkLaws<'_> {
+    fn chunk<'g>(&'g self, ends: Range<usize>) -> ChunkLaws<'g>
+    where
+        'a: 'g,
+    {
         let stride = self.context.stride;
         // SAFETY: bond ends `ends` are one chunk's, which one task handles.
         let (law_state, hi, lo) = unsafe {
@@ -413,6 +414,7 @@ impl General<'_> {
         let t = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
         let scratch = self.scratch[t].lock().unwrap_or_else(|e| e.into_inner());
         ChunkLaws {
+            general: self,
             law_state,
             hi,
             lo,
