@@ -15,7 +15,7 @@ use crate::model::nodes::Nodes;
 use crate::parallel::comm;
 
 impl Simulation {
-    /// Advances `steps` steps, fewer when a bond law fails ([`Self::failure`]) or the
+    /// Advances `steps` steps, fewer when a bond law fails ([`Self::law_error`]) or the
     /// scenario stops after its impacts and they are done ([`Self::stopped_after_impacts`]).
     pub fn run(&mut self, steps: u64) {
         let pool = Arc::clone(&self.pool);

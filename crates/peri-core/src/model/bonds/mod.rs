@@ -1,8 +1,8 @@
 //! Bonds: found on a neighbour grid ([`neighbour_grid`]), stored from both ends in CSR
 //! families ([`family`]), weighted by the partial volume of the far node's cell
-//! ([`partial_volume`]), optionally rescaled near free surfaces ([`surface_correction`]);
-//! [`stiffness`] sums a family's Σ c·β/|ξ|·V, which the stable step, the default penalty
-//! and the surface correction all need.
+//! ([`partial_volume`]), optionally rescaled near free surfaces (`surface_correction`);
+//! `stiffness` sums a term over a family's bonds (Σ c β V_j/|ξ| and its kin), which the
+//! stable step, the default penalty, the surface correction and damage all need.
 
 pub mod family;
 pub mod neighbour_grid;
