@@ -4,7 +4,7 @@
 //! anything is built or overwritten), builds the model, restores it, opens every output and
 //! says what it will do; [`steps`](run_steps) writes what is due, checkpoints, and steps
 //! up to the next output until the run's length, the end of the impacts, a stop request
-//! or a law's failure; [`report`] closes the outputs and prints the outcome.
+//! or a law's failure; `report` closes the outputs and prints the outcome.
 //!
 //! A distributed run ([`run_on`] with an MPI [`Comm`]) runs the same loop on every rank:
 //! each writes its piece of every frame and its own checkpoint, rank 0 the collections,
@@ -17,6 +17,7 @@ mod error;
 mod options;
 mod outputs;
 mod progress;
+mod report;
 mod setup;
 
 use std::path::{Path, PathBuf};
@@ -38,6 +39,7 @@ use checkpoint::{read_checkpoint, write_checkpoint, CheckpointHeader};
 use options::{default_checkpoint, relocate};
 use outputs::Outputs;
 use progress::Progress;
+use report::{announce, report};
 
 /// Set when the user asks the run to stop (Ctrl-C, SIGTERM); see [`request_stop`].
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -189,46 +191,6 @@ fn start<'a>(
     Ok(r)
 }
 
-/// What the run will do, and (collective) how the model is spread over the ranks.
-fn announce(r: &Run<'_>) {
-    let (sim, ranks) = (&r.sim, r.comm().size());
-    if r.prints() {
-        println!(
-            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{} (set up in {:.2} s){}",
-            r.path.display(),
-            sim.global_nodes(),
-            sim.global_bond_ends(),
-            sim.dt(),
-            r.total,
-            sim.threads(),
-            if ranks > 1 {
-                format!(" on each of {ranks} ranks")
-            } else {
-                String::new()
-            },
-            r.setup_s,
-            if r.resumed {
-                format!(", resuming at step {}", sim.step_count())
-            } else {
-                String::new()
-            }
-        );
-    }
-    if ranks > 1 && !r.opt.quiet {
-        // Collective: every rank adds its counts, rank 0 prints the spread.
-        let nd = sim.nodes();
-        let mine = [nd.n_owned, sim.bonds().len(), nd.len() - nd.n_owned].map(|x| x as f64);
-        let mut spread = [mine[0], mine[1], mine[2], -mine[0], -mine[1], -mine[2]];
-        r.comm().max_f64(&mut spread);
-        if r.prints() {
-            println!(
-                "  per rank: {}–{} nodes, {}–{} bond ends, {}–{} ghosts",
-                -spread[3], spread[0], -spread[4], spread[1], -spread[5], spread[2]
-            );
-        }
-    }
-}
-
 /// Steps to the end: what is due is written, checkpoints as asked; a stop request or a
 /// law's failure ends the run early.
 fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
@@ -300,60 +262,4 @@ fn interrupt(r: &mut Run<'_>) -> Result<RunError, RunError> {
         r.path.display(),
         resume_with.display()
     )))
-}
-
-/// Closes the outputs of a finished run and prints what it did.
-fn report(r: Run<'_>) -> Result<(), RunError> {
-    r.progress.done();
-    let c = r.sim.comm();
-    let wall_s = r.clock.elapsed().as_secs_f64();
-    let steps = r.sim.step_count() - r.start_step;
-    let timing = Timing {
-        setup_s: r.setup_s,
-        wall_s,
-        bond_ends_per_s: r.sim.global_bond_ends() as f64 * steps as f64 / wall_s.max(1e-9),
-        comm_s: comm::max_f64(c, r.sim.comm_seconds() - r.comm_at_start),
-    };
-    let rate = timing.bond_ends_per_s;
-    let pvds = agree(c, r.out.finish(&r.sim, r.path, timing))?;
-    if r.opt.quiet {
-        return Ok(());
-    }
-    // Collective: every rank sums, rank 0 prints.
-    let o = r.sim.observables();
-    if c.rank() != 0 {
-        return Ok(());
-    }
-    println!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)");
-    println!("  simulated time   {:.4e} s", o.time);
-    println!(
-        "  kinetic energy   {:.4e} J (nodes) + {:.4e} J (impactors)",
-        o.kinetic_energy, o.rigid_kinetic_energy
-    );
-    println!("  bond energy      {:.4e} J", o.strain_energy);
-    println!(
-        "  broken bond ends {}   max damage {:.3}   mean damage {:.3e}",
-        o.broken_bond_ends, o.max_damage, o.mean_damage
-    );
-    let records = r.sim.impact_records();
-    if !records.is_empty() {
-        println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
-        for r in records {
-            println!(
-                "  {:>6}  {:.4e}  {:.4e}      {:.4e}         {:>9.3}      {:.3e}  {:>8}  {:.3}",
-                r.index,
-                r.start_time,
-                r.peak_force,
-                r.peak_acceleration,
-                r.rebound_speed,
-                r.energy_lost,
-                r.broken_bond_ends,
-                r.max_damage
-            );
-        }
-    }
-    for p in pvds {
-        println!("  open {} in ParaView", p.display());
-    }
-    Ok(())
 }
