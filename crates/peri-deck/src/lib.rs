@@ -2,9 +2,10 @@
 //!
 //! A deck is text; it becomes a simulation in three steps, each testable alone:
 //!
-//! 1. [`parse`]: pest grammar (`deck.pest`) → spanned syntax tree ([`ast::Deck`]);
-//! 2. [`check`]: names, keys, units and physical ranges checked, and the tree lowered to a
-//!    peri-core [`peri_core::Scenario`] plus the run length and outputs ([`CheckedDeck`]);
+//! 1. [`parse()`]: pest grammar (`deck.pest`) → spanned syntax tree ([`ast::Deck`]);
+//! 2. [`check()`] (or [`check_with`], with a [`PluginHost`] for the plugins a deck names):
+//!    names, keys, units and physical ranges checked, and the tree lowered to a peri-core
+//!    [`peri_core::Scenario`] plus the run length and outputs ([`CheckedDeck`]);
 //! 3. the caller builds a [`peri_core::Simulation`] from the scenario; [`core_error`]
 //!    points what peri-core refuses back at the deck.
 //!
