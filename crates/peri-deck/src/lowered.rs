@@ -49,11 +49,11 @@ impl Compression {
             Compression::None => "none",
         }
     }
-}
 
-/// The element of `all` whose `name` is `word`, if any.
-pub(crate) fn named<T: Copy>(all: &[T], name: impl Fn(T) -> &'static str, word: &str) -> Option<T> {
-    all.iter().copied().find(|&x| name(x) == word)
+    /// The compressor called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Compression> {
+        Compression::ALL.into_iter().find(|c| c.name() == name)
+    }
 }
 
 /// One output of the deck.

@@ -5,7 +5,7 @@
 //! the kicks. The two halves are separate passes so that positions can be exchanged with
 //! other processes (ghost nodes) between them.
 
-use crate::model::constraints::Held;
+use crate::model::constraints::{held_of, Held};
 
 /// First half kick and drift of a range of nodes.
 #[inline]
@@ -24,20 +24,22 @@ pub(crate) fn kick_drift(
         .zip(acceleration)
         .zip(constraint)
     {
-        if c == 0 {
-            for k in 0..3 {
-                v[k] += half * a[k];
-                y[k] += dt * v[k];
-            }
-        } else {
-            let h = &held[c as usize - 1];
-            for k in 0..3 {
-                if h.mask[k] {
-                    v[k] = h.velocity[k];
-                } else {
+        match held_of(held, c) {
+            None => {
+                for k in 0..3 {
                     v[k] += half * a[k];
+                    y[k] += dt * v[k];
                 }
-                y[k] += dt * v[k];
+            }
+            Some(h) => {
+                for k in 0..3 {
+                    if h.mask[k] {
+                        v[k] = h.velocity[k];
+                    } else {
+                        v[k] += half * a[k];
+                    }
+                    y[k] += dt * v[k];
+                }
             }
         }
     }

@@ -144,22 +144,23 @@ impl Simulation {
             warnings,
             family_build_s: fam.seconds,
         };
-        sim.set_up_contact(sc.contact, classes.len(), threads);
-        sim.set_up_rigid_bodies(sc)?;
+        let h_max = sim.largest_spacing();
+        sim.set_up_contact(sc.contact, h_max, classes.len(), threads);
+        sim.set_up_rigid_bodies(sc, h_max)?;
         sim.clock.stable_dt = sim.estimate_stable_dt(sc.contact);
         sim.clock.dt = sim.choose_dt(sc.timestep)?;
         sim.force_pass(false);
         Ok(sim)
     }
 
-    /// Node–node contact, sized by the largest node spacing h = ∛V of any rank.
+    /// Node–node contact, sized by the largest node spacing `h_max` [m] of any rank.
     fn set_up_contact(
         &mut self,
         settings: Option<ContactSettings>,
+        h_max: f64,
         classes: usize,
         threads: usize,
     ) {
-        let h_max = self.largest_spacing();
         self.contact = settings.map(|s| {
             ShortRangeContact::new(
                 &self.nodes,
@@ -184,9 +185,9 @@ impl Simulation {
         comm::max_f64(&*self.ranks.comm, h)
     }
 
-    /// Impactors, supports and indenters with their default penalties, the schedules'
-    /// trackers, and the reaction sums.
-    fn set_up_rigid_bodies(&mut self, sc: &Scenario) -> Result<()> {
+    /// Impactors, supports and indenters with their default penalties (the indenters' from
+    /// the largest node spacing `h_max` [m]), the schedules' trackers, and the reaction sums.
+    fn set_up_rigid_bodies(&mut self, sc: &Scenario, h_max: f64) -> Result<()> {
         let k_default = self.default_penalty();
         self.rigid.impactors = self.impactor_states(sc, k_default)?;
         self.rigid.supports = sc
@@ -195,7 +196,6 @@ impl Simulation {
             .map(|s| s.validate().map(|_| SupportState::new(s, k_default)))
             .collect::<Result<_>>()?;
         // K p² with K = (linear default)/h: the same tangent stiffness at p = h/2.
-        let h_max = self.largest_spacing();
         self.rigid.indenters = sc
             .indenters
             .iter()

@@ -182,17 +182,18 @@ impl Simulation {
                 continue;
             }
             let law = &self.laws.table.bond[p.law as usize - 1];
+            let slots = law.0.state_slots();
             let picked = batch.gather(
                 r.clone(),
                 |k| b.pair[k] as usize == pi && b.weight[k] != 0,
                 |k| (self.bond_now(i, k).2, 1.0 / b.inv_length[k] as f64),
                 &self.laws.state,
                 stride,
-                law.0.state_slots(),
+                slots,
             );
             // A law that fails here has failed in the step already; its bonds count 0.
             if picked && law.0.forces(&mut batch.bond_batch(p)).is_ok() {
-                for (k, _, force, _) in batch.results(law.0.state_slots()) {
+                for (k, _, force, _) in batch.results(slots) {
                     out[k - r.start] = force;
                 }
             }

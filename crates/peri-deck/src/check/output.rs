@@ -69,9 +69,7 @@ impl Checker<'_> {
                         None => Some(Field::ALL.to_vec()),
                     };
                     let compression = match f.take("compression") {
-                        Some(v) => match word(&v)
-                            .and_then(|w| named(&Compression::ALL, Compression::name, &w))
-                        {
+                        Some(v) => match word(&v).and_then(|w| Compression::from_name(&w)) {
                             Some(c) => Some(c),
                             None => {
                                 self.diags.push(
@@ -130,7 +128,7 @@ impl Checker<'_> {
                 );
                 return None;
             };
-            let Some(field) = named(&Field::ALL, Field::name, &w) else {
+            let Some(field) = Field::from_name(&w) else {
                 let d = Diagnostic::new(
                     it.span,
                     format!("unknown field `{w}`"),
