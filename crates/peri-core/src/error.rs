@@ -132,6 +132,12 @@ pub enum CoreError {
         /// The system's reason.
         reason: String,
     },
+    /// A bond found from one end only: a defect in peri, never the deck's fault.
+    #[error(
+        "some bond was found from one of its ends only, which would break momentum balance; \
+         this is a defect in peri: please report it with the deck"
+    )]
+    AsymmetricBonds,
     /// The scenario has no nodes at all.
     #[error("the scenario has no bodies with nodes: add at least one body")]
     NoNodes,

@@ -359,6 +359,9 @@ fn find_families(
     let clock = std::time::Instant::now();
     let input = FamilyInput {
         positions: &nodes.reference,
+        n_nodes: n,
+        ghost_source: &nodes.ghost_source,
+        ghost_shift: &nodes.ghost_shift,
         volumes: &volumes,
         class: &nodes.class,
         body: &nodes.body,
@@ -383,6 +386,11 @@ fn find_families(
         (all, Vec::new(), 0)
     };
     let mut bonds = search.build(&owned)?;
+    let mut imbalance = [search.imbalance(&bonds, &owned)];
+    comm.sum_i64(&mut imbalance);
+    if imbalance[0] != 0 {
+        return Err(CoreError::AsymmetricBonds);
+    }
     let seconds = clock.elapsed().as_secs_f64();
     if sc.surface_correction {
         apply_surface_correction(nodes, &search, &owned, &mut bonds, pairs, classes)?;

@@ -6,6 +6,13 @@
 //! for bit (the bond vector of one end is the exact negation of the other's), so breakage
 //! stays symmetric without communication.
 //!
+//! Whether a bond exists is decided on the unordered pair alone: both ends evaluate the
+//! same expressions on the same operands (the ends taken in the order of the nodes they
+//! copy, a periodic image by its source and shift), and the neighbour search returns a
+//! superset of each horizon, so a bond is found from both ends or from neither — for any
+//! geometry, lattice offset, join, node file or periodic image. [`Search::build`] checks
+//! it once more on what it built.
+//!
 //! Storage per bond end is 11 bytes: neighbour `u32`, inverse reference length `f32`,
 //! weight `u16` and pair `u8`. The weight holds the partial-volume factor β (times the
 //! surface correction, when on) in fixed point, and **0 marks a broken bond** — breaking
@@ -61,7 +68,14 @@ impl BondFamilies {
 
 /// What the family builder needs to know about the nodes.
 pub(crate) struct FamilyInput<'a> {
+    /// Reference positions [m]: the nodes, then their periodic images.
     pub positions: &'a [[f64; 3]],
+    /// Number of nodes before the periodic images.
+    pub n_nodes: usize,
+    /// For each periodic image (entry `n_nodes + g`), the node it copies.
+    pub ghost_source: &'a [u32],
+    /// For each periodic image, its offset from the source [m].
+    pub ghost_shift: &'a [[f64; 3]],
     pub volumes: &'a [f64],
     pub class: &'a [u8],
     pub body: &'a [u16],
@@ -77,6 +91,40 @@ pub(crate) struct FamilyInput<'a> {
 
 /// Whether the bond between two reference positions [m] is cut.
 pub(crate) type CutTest<'a> = dyn Fn(&[f64; 3], &[f64; 3]) -> bool + Sync + 'a;
+
+impl FamilyInput<'_> {
+    /// The node entry `k` copies (itself unless it is a periodic image) and its shift [m].
+    #[inline]
+    fn origin(&self, k: usize) -> (usize, [f64; 3]) {
+        if k < self.n_nodes {
+            (k, [0.0; 3])
+        } else {
+            let g = k - self.n_nodes;
+            (self.ghost_source[g] as usize, self.ghost_shift[g])
+        }
+    }
+
+    /// The bond between entries `i` and `j` as the same two points from either end: the
+    /// end copying the lower-numbered node at its own position, the other at its source
+    /// shifted by the difference of the two shifts [m]; `None` for a node and its own image.
+    #[inline]
+    fn canonical(&self, i: usize, j: usize) -> Option<([f64; 3], [f64; 3])> {
+        let (mut a, mut b) = (self.origin(i), self.origin(j));
+        if a.0 == b.0 {
+            return None;
+        }
+        if a.0 > b.0 {
+            std::mem::swap(&mut a, &mut b);
+        }
+        let (xa, xb) = (self.positions[a.0], self.positions[b.0]);
+        let pb = [
+            xb[0] + (b.1[0] - a.1[0]),
+            xb[1] + (b.1[1] - a.1[1]),
+            xb[2] + (b.1[2] - a.1[2]),
+        ];
+        Some((xa, pb))
+    }
+}
 
 /// Nodes per parallel task when building families.
 const BUILD_CHUNK: usize = 2048;
@@ -100,10 +148,13 @@ fn for_each_bond(
     let reach2 = max_horizon * max_horizon;
     grid.for_each_in_ball(xi, max_horizon, |j| {
         let ju = j as usize;
-        let xj = input.positions[ju];
-        let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+        // Every test below reads only the unordered pair, so both ends agree bit for bit.
+        let Some((a, b)) = input.canonical(i, ju) else {
+            return;
+        };
+        let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        if r2 > reach2 || ju == i {
+        if r2 > reach2 {
             return;
         }
         let bj = input.body[ju];
@@ -120,12 +171,8 @@ fn for_each_bond(
         if beta <= 0.0 {
             return;
         }
-        if let Some(cut) = input.cut {
-            // Cut tests take the ends in index order, so both ends agree exactly.
-            let (a, b) = if i < ju { (&xi, &xj) } else { (&xj, &xi) };
-            if cut(a, b) {
-                return;
-            }
+        if input.cut.is_some_and(|cut| cut(&a, &b)) {
+            return;
         }
         let w = (beta * WEIGHT_ONE).round().clamp(1.0, u16::MAX as f64) as u16;
         f((j, (1.0 / r) as f32, w, p as u8));
@@ -173,6 +220,46 @@ impl<'a> Search<'a> {
     pub fn build(&self, holders: &[u32]) -> Result<BondFamilies> {
         build_from(self, holders)
     }
+
+    /// A signature of the bonds in `f` (the families of `holders`): Σ ±H(bond) over the
+    /// bond ends, + from the end that copies the lower-numbered node, − from the other, H a
+    /// 31-bit hash of the unordered pair and the shift between its ends. Summed over every
+    /// holder of the model (over all ranks), it is 0 when each bond is stored from both
+    /// ends, and an unpaired end leaves it nonzero but for a 2⁻³¹ chance.
+    pub fn imbalance(&self, f: &BondFamilies, holders: &[u32]) -> i64 {
+        let input = self.input;
+        (0..holders.len())
+            .into_par_iter()
+            .with_min_len(BUILD_CHUNK)
+            .map(|h| {
+                let i = holders[h] as usize;
+                let (si, shi) = input.origin(i);
+                f.range(h)
+                    .map(|k| {
+                        let (sj, shj) = input.origin(f.neighbour[k] as usize);
+                        let (lo, hi, sign) = if si < sj {
+                            ((si, shi), (sj, shj), 1)
+                        } else {
+                            ((sj, shj), (si, shi), -1)
+                        };
+                        let mut key = mix(lo.0 as u64 ^ mix(hi.0 as u64));
+                        for a in 0..3 {
+                            key = mix(key ^ (hi.1[a] - lo.1[a]).to_bits());
+                        }
+                        sign * (key >> 33) as i64
+                    })
+                    .sum::<i64>()
+            })
+            .sum()
+    }
+}
+
+/// splitmix64's finaliser: a well-spread 64-bit hash of `x`.
+fn mix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
 }
 
 /// The families of `holders`: every j ≠ i within the pair's horizon, bodies joined, bond
@@ -243,4 +330,45 @@ fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
         debug_assert_eq!(k, nb.len());
     });
     Ok(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_imbalance_sees_a_bond_stored_from_one_end() {
+        // A 4 × 4 × 4 lattice of unit spacing, horizon 2.
+        let positions: Vec<[f64; 3]> = (0..64)
+            .map(|k| [(k % 4) as f64, ((k / 4) % 4) as f64, (k / 16) as f64])
+            .collect();
+        let input = FamilyInput {
+            positions: &positions,
+            n_nodes: 64,
+            ghost_source: &[],
+            ghost_shift: &[],
+            volumes: &[1.0; 64],
+            class: &[0; 64],
+            body: &[0; 64],
+            n_classes: 1,
+            pair_horizon: &[2.0],
+            joined: &|_, _| true,
+            cut: None,
+        };
+        let search = Search::new(&input);
+        let all: Vec<u32> = (0..64).collect();
+        let f = search.build(&all).unwrap();
+        assert_eq!(search.imbalance(&f, &all), 0);
+        // Node 0 forgets its last bond.
+        let mut g = f.clone();
+        let k = g.offsets[1] as usize - 1;
+        g.neighbour.remove(k);
+        g.inv_length.remove(k);
+        g.weight.remove(k);
+        g.pair.remove(k);
+        for o in &mut g.offsets[1..] {
+            *o -= 1;
+        }
+        assert_ne!(search.imbalance(&g, &all), 0);
+    }
 }

@@ -6,6 +6,10 @@
 //! query visits candidates in an order that depends only on the points, never on threads.
 //! The buffers are kept between rebuilds, so rebuilding in the current configuration
 //! (short-range contact) allocates nothing once they have grown.
+//!
+//! A query visits every cell that comes within the radius plus a small slack, so that a
+//! point at exactly the radius is never pruned by the round-off of cell bounds: callers
+//! filter by their own distance test, and two points then find each other from both ends.
 
 /// Points bucketed into cubic cells.
 #[derive(Debug, Clone, Default)]
@@ -13,6 +17,8 @@ pub struct NeighbourGrid {
     origin: [f64; 3],
     inv_cell: f64,
     dims: [usize; 3],
+    /// Added to every query radius [m]: far above the round-off of cell coordinates.
+    slack: f64,
     cell_start: Vec<u32>,
     items: Vec<u32>,
     cell_of: Vec<u32>,
@@ -70,6 +76,13 @@ impl NeighbourGrid {
         }
         self.origin = lo;
         self.inv_cell = 1.0 / cell;
+        // Cell coordinates and bounds carry round-off of a few ulps of the coordinates'
+        // magnitude; a million times that, and a billionth of a cell, is still far below
+        // any spacing.
+        let size = (0..3)
+            .map(|k| lo[k].abs().max(hi[k].abs()))
+            .fold(0.0, f64::max);
+        self.slack = 1e-12 * size + 1e-9 * cell;
         self.dims = d;
         let ncell = d[0] * d[1] * d[2];
         self.cell_start.clear();
@@ -111,11 +124,13 @@ impl NeighbourGrid {
     }
 
     /// Calls `f(j)` for every bucketed point j in the cells that reach within `radius` of
-    /// `p` (a superset of the points within `radius`), cell by cell in a fixed order. With
-    /// cells smaller than the radius this visits fewer candidates than the 27-cell block.
+    /// `p` (a superset of the points within `radius`, round-off included), cell by cell in
+    /// a fixed order. With cells smaller than the radius this visits fewer candidates than
+    /// the 27-cell block.
     #[inline]
     pub fn for_each_in_ball(&self, p: [f64; 3], radius: f64, mut f: impl FnMut(u32)) {
         let cell = 1.0 / self.inv_cell;
+        let radius = radius + self.slack;
         let reach = (radius * self.inv_cell).ceil() as usize;
         let c = self.cell_coords(p);
         let lo = |k: usize| c[k].saturating_sub(reach);
@@ -138,25 +153,6 @@ impl NeighbourGrid {
                     if gx * gx + gy * gy + gz * gz > r2 {
                         continue;
                     }
-                    let cell = self.cell_index([cx, cy, cz]);
-                    let (a, b) = (self.cell_start[cell], self.cell_start[cell + 1]);
-                    for &j in &self.items[a as usize..b as usize] {
-                        f(j);
-                    }
-                }
-            }
-        }
-    }
-
-    /// Calls `f(j)` for every bucketed point j in the 27 cells around `p` (a superset of
-    /// the points within the radius), cell by cell in a fixed order.
-    #[inline]
-    pub fn for_each_candidate(&self, p: [f64; 3], mut f: impl FnMut(u32)) {
-        let c = self.cell_coords(p);
-        let range = |k: usize| c[k].saturating_sub(1)..=(c[k] + 1).min(self.dims[k] - 1);
-        for cz in range(2) {
-            for cy in range(1) {
-                for cx in range(0) {
                     let cell = self.cell_index([cx, cy, cz]);
                     let (a, b) = (self.cell_start[cell], self.cell_start[cell + 1]);
                     for &j in &self.items[a as usize..b as usize] {
@@ -191,7 +187,7 @@ mod tests {
         for i in (0..pts.len()).step_by(37) {
             let d2 = |j: usize| (0..3).map(|k| (pts[j][k] - pts[i][k]).powi(2)).sum::<f64>();
             let mut found = Vec::new();
-            g.for_each_candidate(pts[i], |j| {
+            g.for_each_in_ball(pts[i], r, |j| {
                 if d2(j as usize) <= r * r {
                     found.push(j as usize)
                 }
