@@ -8,7 +8,9 @@
 //! Built with the `mpi` feature, `mpirun -np N peri run DECK` runs the deck over N ranks.
 //!
 //! Exit codes: 0 success; 1 interrupted (a checkpoint was written) or anything else;
-//! 2 a bad deck or arguments; 3 a plugin error; 4 an I/O error.
+//! 2 a bad deck or arguments; 3 a plugin error; 4 an I/O error; 5 the run stopped on a
+//! state that is no longer physics (NaN, a runaway node, energy from nowhere; a last
+//! frame and a checkpoint were written).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -388,6 +390,10 @@ fn exit(result: Result<(), runner::RunError>, root: bool) -> ExitCode {
         Err(runner::RunError::Interrupted(text)) => {
             say(&text, "");
             ExitCode::from(1)
+        }
+        Err(runner::RunError::Fault(text)) => {
+            say(&text, "error: ");
+            ExitCode::from(5)
         }
     }
 }

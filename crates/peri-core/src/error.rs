@@ -116,6 +116,48 @@ pub enum CoreError {
         /// How many nodes it holds.
         nodes: usize,
     },
+    /// A support or indenter whose volume holds nodes at the start.
+    #[error("{kind} `{name}` starts inside a body ({nodes} nodes lie within it, e.g. node {example} of the model, in body `{body}`): move it clear of the material, or its penalty spring launches those nodes")]
+    RigidInsideBody {
+        /// "support" or "indenter".
+        kind: &'static str,
+        /// Its name.
+        name: String,
+        /// How many nodes it holds.
+        nodes: usize,
+        /// The global number of one of them (as in output frames).
+        example: u64,
+        /// That node's body.
+        body: String,
+    },
+    /// Two nodes at the same place (or nearly: closer than a thousandth of a spacing).
+    #[error("node {a} of body `{body_a}` and node {b} of body `{body_b}` are {distance:e} m apart, at ({x:e}, {y:e}, {z:e}) m: nodes must not coincide; remove the duplicate")]
+    CoincidentNodes {
+        /// Body of the first.
+        body_a: String,
+        /// Its number within its body (from 0, in the order of its node file).
+        a: usize,
+        /// Body of the second.
+        body_b: String,
+        /// Its number within its body.
+        b: usize,
+        /// Their distance [m].
+        distance: f64,
+        /// The first's position, x [m].
+        x: f64,
+        /// y [m].
+        y: f64,
+        /// z [m].
+        z: f64,
+    },
+    /// A time step that is zero or not finite.
+    #[error("the time step came out as {dt:e} s ({why}); check the nodes' volumes and the materials' moduli, or give a fixed `timestep`")]
+    BadTimestep {
+        /// The step [s].
+        dt: f64,
+        /// How it came about.
+        why: &'static str,
+    },
     /// A rigid body that cannot be used as given.
     #[error("{what}: {why}")]
     BadRigidBody {

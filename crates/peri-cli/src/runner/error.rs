@@ -16,6 +16,9 @@ pub enum RunError {
     Usage(String),
     /// The run was asked to stop; a checkpoint was written.
     Interrupted(String),
+    /// The state stopped being physics (not finite, a runaway node, energy from
+    /// nowhere); a last frame and a checkpoint were written.
+    Fault(String),
 }
 
 /// The kind as a letter before the text.
@@ -27,6 +30,7 @@ impl RankError for RunError {
             RunError::Plugin(t) => ('p', t),
             RunError::Usage(t) => ('u', t),
             RunError::Interrupted(t) => ('s', t),
+            RunError::Fault(t) => ('f', t),
         };
         format!("{k}{t}")
     }
@@ -49,6 +53,7 @@ impl RankError for RunError {
             'p' => RunError::Plugin(named),
             'u' => RunError::Usage(named),
             's' => RunError::Interrupted(named),
+            'f' => RunError::Fault(named),
             _ => RunError::Io(named),
         }
     }

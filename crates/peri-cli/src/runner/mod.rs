@@ -104,6 +104,58 @@ struct Run<'a> {
     clock: Instant,
     start_step: u64,
     comm_at_start: f64,
+    /// The energy bound.
+    energy: EnergyGuard,
+}
+
+/// Steps between checks of the total energy (each costs about a force pass).
+const ENERGY_EVERY: u64 = 100;
+
+/// Relative excess of the total energy over what the model was given that stops a run:
+/// well above the integrator's and the contact penalties' fluctuations.
+const ENERGY_TOLERANCE: f64 = 0.1;
+
+/// The total energy may not rise above the initial plus what was put in since (the work
+/// of prescribed velocities, body forces and indenters; impactors put back).
+struct EnergyGuard {
+    /// Total energy at the start of this run [J].
+    initial: f64,
+    /// [`Simulation::energy_supplied`] then [J].
+    supplied: f64,
+    /// The step of the last check.
+    checked: u64,
+}
+
+impl EnergyGuard {
+    /// The guard of `sim`. Collective.
+    fn new(sim: &Simulation) -> Self {
+        Self {
+            initial: total_energy(sim),
+            supplied: sim.energy_supplied(),
+            checked: sim.step_count(),
+        }
+    }
+
+    /// Stops `sim` if its energy has risen past the bound; at most every
+    /// [`ENERGY_EVERY`] steps. Collective.
+    fn check(&mut self, sim: &mut Simulation) {
+        if sim.step_count() < self.checked + ENERGY_EVERY || sim.fault().is_some() {
+            return;
+        }
+        self.checked = sim.step_count();
+        let given = self.initial + sim.energy_supplied() - self.supplied;
+        let bound = (1.0 + ENERGY_TOLERANCE) * given;
+        let energy = total_energy(sim);
+        if energy > bound && energy > 0.0 {
+            sim.stop_on_energy(energy, bound);
+        }
+    }
+}
+
+/// Kinetic, strain and contact energy of the nodes and the impactors [J]. Collective.
+fn total_energy(sim: &Simulation) -> f64 {
+    let o = sim.observables();
+    o.kinetic_energy + o.strain_energy + o.contact_energy + o.rigid_kinetic_energy
 }
 
 impl Run<'_> {
@@ -171,6 +223,7 @@ fn start<'a>(
         .clone()
         .unwrap_or_else(|| default_checkpoint(path, opt));
     let start_step = sim.step_count();
+    let energy = EnergyGuard::new(&sim);
     let mut r = Run {
         deck,
         path,
@@ -185,6 +238,7 @@ fn start<'a>(
         setup_s: clock.elapsed().as_secs_f64(),
         clock: Instant::now(),
         start_step,
+        energy,
     };
     announce(&r);
     r.clock = Instant::now();
@@ -226,6 +280,10 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
             chunk = chunk.min(every - step % every);
         }
         r.sim.run(chunk.max(1));
+        r.energy.check(&mut r.sim);
+        if r.sim.fault().is_some() {
+            return stop_on_fault(r).map(Ending::Early);
+        }
         let elapsed = r.clock.elapsed().as_secs_f64();
         let rate = (r.sim.step_count() - r.start_step) as f64 / elapsed.max(1e-9);
         r.progress.update(&r.sim, rate);
@@ -237,6 +295,19 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
             ))));
         }
     }
+}
+
+/// A state that is no longer physics: a last frame and a checkpoint, to see where and why.
+fn stop_on_fault(r: &mut Run<'_>) -> Result<RunError, RunError> {
+    r.progress.done();
+    let c = r.sim.comm();
+    agree(c, r.out.write_frame_now(&r.sim))?;
+    agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
+    let fault = r.sim.fault().map(|f| f.to_string()).unwrap_or_default();
+    Ok(RunError::Fault(format!(
+        "the run stopped at {fault}. A last frame and a checkpoint ({}) were written; the outputs until then are complete",
+        r.checkpoint.display()
+    )))
 }
 
 /// A stop request: a last frame and a checkpoint, and how to go on.

@@ -127,6 +127,17 @@ pub struct IndenterState {
 }
 
 impl IndenterState {
+    /// The fastest speed along the path [m/s] (0 for one waypoint).
+    pub(crate) fn fastest_speed(&self) -> f64 {
+        self.path
+            .windows(2)
+            .map(|w| {
+                let d = [0, 1, 2].map(|k| w[1].position[k] - w[0].position[k]);
+                crate::geometry::norm(d) / (w[1].time - w[0].time)
+            })
+            .fold(0.0, f64::max)
+    }
+
     pub(crate) fn new(ind: &Indenter, default_stiffness: f64, time: f64) -> Self {
         let mut s = Self {
             position: [0.0; 3],
@@ -141,9 +152,20 @@ impl IndenterState {
 
     /// Places the indenter where its path has it at `time` [s].
     pub(crate) fn move_to(&mut self, time: f64) {
+        self.position = self.position_at(time);
+    }
+
+    /// How far the path goes from time `t0` to `t1` [m].
+    pub(crate) fn displacement(&self, t0: f64, t1: f64) -> [f64; 3] {
+        let (a, b) = (self.position_at(t0), self.position_at(t1));
+        [0, 1, 2].map(|c| b[c] - a[c])
+    }
+
+    /// The position on the path at `time` [s].
+    fn position_at(&self, time: f64) -> [f64; 3] {
         let p = &self.path;
         let k = p.partition_point(|w| w.time <= time);
-        self.position = if k == 0 {
+        if k == 0 {
             p[0].position
         } else if k == p.len() {
             p[k - 1].position
@@ -151,7 +173,7 @@ impl IndenterState {
             let (a, b) = (p[k - 1], p[k]);
             let f = (time - a.time) / (b.time - a.time);
             [0, 1, 2].map(|c| a.position[c] + f * (b.position[c] - a.position[c]))
-        };
+        }
     }
 
     /// Penetration depth [m] and outward unit normal of a point inside, if it is.

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::{Clock, Ranks, Simulation};
+use super::{Clock, Guard, Ranks, Simulation};
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
 use crate::bodies::RigidBodies;
@@ -143,12 +143,20 @@ impl Simulation {
             pool,
             warnings,
             family_build_s: fam.seconds,
+            guard: Guard {
+                limit2: f64::INFINITY,
+                bodies: sc.bodies.iter().map(|b| b.name.clone()).collect(),
+                ..Guard::default()
+            },
         };
+        sim.guard.chunk_worst = vec![0.0; sim.chunks.len()];
+        sim.guard.chunk_work = vec![0.0; sim.chunks.len()];
         let h_max = sim.largest_spacing();
         sim.set_up_contact(sc.contact, h_max, classes.len(), threads);
         sim.set_up_rigid_bodies(sc, h_max)?;
         sim.clock.stable_dt = sim.estimate_stable_dt(sc.contact);
         sim.clock.dt = sim.choose_dt(sc.timestep)?;
+        sim.set_speed_limit(h_max);
         sim.force_pass(false);
         Ok(sim)
     }
@@ -204,6 +212,12 @@ impl Simulation {
                     .map(|_| IndenterState::new(ind, k_default / h_max, 0.0))
             })
             .collect::<Result<_>>()?;
+        for (s, st) in sc.supports.iter().zip(&self.rigid.supports) {
+            self.refuse_inside("support", &s.name, |y| st.push(y))?;
+        }
+        for (ind, st) in sc.indenters.iter().zip(&self.rigid.indenters) {
+            self.refuse_inside("indenter", &ind.name, |y| st.push(y))?;
+        }
         self.rigid.size_reactions(self.chunks.len());
         let rigid = &self.rigid;
         self.rigid.trackers = sc
@@ -216,6 +230,39 @@ impl Simulation {
             })
             .collect();
         Ok(())
+    }
+
+    /// Refuses a support or indenter (`kind`, `name`) whose `push` moves some node now: a
+    /// rigid surface inside a body would launch it (collective).
+    fn refuse_inside(
+        &self,
+        kind: &'static str,
+        name: &str,
+        push: impl Fn([f64; 4]) -> [f64; 3],
+    ) -> Result<()> {
+        let n = self.nodes.n_owned;
+        let pushed = |i: &usize| push(self.nodes.state[*i]) != [0.0; 3];
+        let first = (0..n).find(pushed);
+        let inside = (0..n).filter(pushed).count();
+        let inside = comm::sum_u64(&*self.ranks.comm, inside as u64) as usize;
+        if inside == 0 {
+            return Ok(());
+        }
+        let example = first.map(|i| {
+            let b = self.nodes.body[i] as usize;
+            let gid = self.nodes.global_id[i];
+            format!("{gid} {b}")
+        });
+        let (_, text) = comm::first_error(&*self.ranks.comm, example).unwrap_or_default();
+        let mut t = text.split(' ').filter_map(|x| x.parse::<u64>().ok());
+        let (gid, body) = (t.next().unwrap_or(0), t.next().unwrap_or(0) as usize);
+        Err(CoreError::RigidInsideBody {
+            kind,
+            name: name.to_owned(),
+            nodes: inside,
+            example: gid,
+            body: self.guard.bodies.get(body).cloned().unwrap_or_default(),
+        })
     }
 
     /// The default penalty stiffness K = 2κ of the stiffest node [N/m] (see `bodies::rigid`).
@@ -311,6 +358,12 @@ impl Simulation {
     /// The time step by the scenario's rule, from the stable estimate.
     fn choose_dt(&mut self, rule: Timestep) -> Result<f64> {
         let stable = self.clock.stable_dt;
+        if stable.is_nan() || stable <= 0.0 {
+            return Err(CoreError::BadTimestep {
+                dt: stable,
+                why: "the stable estimate: some node is infinitely stiff or has no mass",
+            });
+        }
         match rule {
             Timestep::Auto { safety } => {
                 if !stable.is_finite() {
@@ -329,6 +382,60 @@ impl Simulation {
             }
         }
     }
+}
+
+/// Refuses two nodes closer than a thousandth of their spacing (a node listed twice, two
+/// bodies filling the same place), naming both (collective).
+fn refuse_coincident(
+    sc: &Scenario,
+    nodes: &Nodes,
+    bonds: &BondFamilies,
+    owned: &[u32],
+    comm: &dyn Comm,
+) -> Result<()> {
+    let h = |k: usize| nodes.state[k][3].cbrt();
+    let too_close = |i: usize, k: usize| {
+        let j = bonds.neighbour[k] as usize;
+        1.0 / (bonds.inv_length[k] as f64) < 1e-3 * 0.5 * (h(i) + h(j))
+    };
+    let found = (0..owned.len())
+        .into_par_iter()
+        .find_first(|&o| bonds.range(o).any(|k| too_close(owned[o] as usize, k)));
+    let mine = found.map(|o| {
+        let i = owned[o] as usize;
+        let k = bonds
+            .range(o)
+            .find(|&k| too_close(i, k))
+            .expect("found above");
+        let j = bonds.neighbour[k] as usize;
+        let j = if j >= nodes.n_owned {
+            nodes.ghost_source[j - nodes.n_owned] as usize
+        } else {
+            j
+        };
+        format!("{} {}", i.min(j), i.max(j))
+    });
+    // Every rank holds every node while the families are found: the lowest rank's pair,
+    // by number, makes the same error everywhere.
+    let Some((_, pair)) = comm::first_error(comm, mine) else {
+        return Ok(());
+    };
+    let mut ids = pair.split(' ').filter_map(|t| t.parse::<usize>().ok());
+    let (a, b) = (ids.next().unwrap_or(0), ids.next().unwrap_or(0));
+    // Numbered within the body: nodes are filled body by body.
+    let within = |k: usize| k - nodes.body[..k].partition_point(|&x| x < nodes.body[k]);
+    let name = |k: usize| sc.bodies[nodes.body[k] as usize].name.clone();
+    let (pa, pb) = (nodes.reference[a], nodes.reference[b]);
+    Err(CoreError::CoincidentNodes {
+        body_a: name(a),
+        a: within(a),
+        body_b: name(b),
+        b: within(b),
+        distance: (0..3).map(|c| (pa[c] - pb[c]).powi(2)).sum::<f64>().sqrt(),
+        x: pa[0],
+        y: pa[1],
+        z: pa[2],
+    })
 }
 
 /// Finds the bonds of the nodes this process holds — all of them on one process; on
@@ -386,6 +493,7 @@ fn find_families(
         (all, Vec::new(), 0)
     };
     let mut bonds = search.build(&owned)?;
+    refuse_coincident(sc, nodes, &bonds, &owned, comm)?;
     let mut imbalance = [search.imbalance(&bonds, &owned)];
     comm.sum_i64(&mut imbalance);
     if imbalance[0] != 0 {

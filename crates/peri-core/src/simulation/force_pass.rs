@@ -15,7 +15,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::Simulation;
+use super::{guard, Simulation};
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
 use crate::contact::short_range::ShortRangeContact;
@@ -101,12 +101,18 @@ impl Simulation {
             .iter()
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
-        self.kernel.set_bounds(comm::max_f64(comm, max_s_min));
+        let worst = self.guard.chunk_worst.iter().cloned().fold(0.0, f64::max);
+        // One reduction for both: the thresholds' bound and the guard's worst node.
+        let mut top = [max_s_min, worst];
+        comm.max_f64(&mut top);
+        self.kernel.set_bounds(top[0]);
         self.rigid.sum_reactions(self.chunks.len(), comm);
         if self.laws.general {
             self.laws.error.take(comm);
         }
         self.ranks.comm_s += clock.elapsed().as_secs_f64();
+        self.guard.work_here += self.guard.chunk_work.iter().sum::<f64>();
+        self.judge(top[1]);
     }
 }
 
@@ -157,6 +163,11 @@ struct Pass<'a> {
     acceleration: Disjoint<[f64; 3]>,
     s_next: Disjoint<f64>,
     chunk_max: Disjoint<f64>,
+    /// Per chunk: the guard's worst node measure.
+    chunk_worst: Disjoint<f64>,
+    /// Per chunk: the work done on its nodes this step by prescribed velocities and body
+    /// forces [J].
+    chunk_work: Disjoint<f64>,
     broke: Disjoint<bool>,
     reaction: Disjoint<[ExactSum; 3]>,
 }
@@ -191,6 +202,7 @@ impl<'a> Pass<'a> {
             laws,
             contact,
             rigid,
+            guard,
             ..
         } = sim;
         let Nodes {
@@ -248,6 +260,8 @@ impl<'a> Pass<'a> {
             acceleration: Disjoint::new(acceleration),
             s_next: Disjoint::new(s_min_next),
             chunk_max: Disjoint::new(chunk_max),
+            chunk_worst: Disjoint::new(&mut guard.chunk_worst),
+            chunk_work: Disjoint::new(&mut guard.chunk_work),
             broke: Disjoint::new(broke),
             reaction: Disjoint::new(&mut rigid.chunk_reaction),
         };
@@ -260,13 +274,15 @@ impl<'a> Pass<'a> {
         let nr = self.reacting;
         // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
         // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
-        let (w, ve, ac, sn, cm, br, re) = unsafe {
+        let (w, ve, ac, sn, cm, cw, wk, br, re) = unsafe {
             (
                 self.weight.slice(b0..b1),
                 self.velocity.slice(r.clone()),
                 self.acceleration.slice(r.clone()),
                 self.s_next.slice(r.clone()),
                 self.chunk_max.slice(c..c + 1),
+                self.chunk_worst.slice(c..c + 1),
+                self.chunk_work.slice(c..c + 1),
                 self.broke.slice(r.clone()),
                 self.reaction.slice(c * nr..(c + 1) * nr),
             )
@@ -279,6 +295,8 @@ impl<'a> Pass<'a> {
         let list = self.contact.map(|ct| ct.list(c));
         let mut laws = self.general.as_ref().map(|g| g.chunk(b0..b1));
         let mut m = f64::NEG_INFINITY;
+        let mut worst = 0.0f64;
+        let mut work = 0.0;
         for (li, i) in r.clone().enumerate() {
             let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
             let fam = Family {
@@ -322,9 +340,26 @@ impl<'a> Pass<'a> {
             if let Some(k) = self.kick {
                 let held = held_of(self.held, self.constraint[i]);
                 velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], acc, held);
+                // Work this step [J]: of the body force on the free components, of the
+                // constraint (which cancels the whole force) on the held ones.
+                if held.is_some() || bf != [0.0; 3] {
+                    let v = ve[li];
+                    let dt_v = 2.0 * k.half_dt * yi[3];
+                    for d in 0..3 {
+                        work += dt_v
+                            * v[d]
+                            * match held {
+                                Some(h) if h.mask[d] => -(f[d] + bf[d]),
+                                _ => bf[d],
+                            };
+                    }
+                }
             }
+            worst = worst.max(guard::worst_of(ve[li], acc));
         }
         cm[0] = m;
+        cw[0] = worst;
+        wk[0] = work;
     }
 
     /// The general path's force on node `i` at `yi` from `fam`, whose bond ends are

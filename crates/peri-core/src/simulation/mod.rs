@@ -24,6 +24,7 @@ mod build;
 mod fatigue;
 mod fields;
 mod force_pass;
+mod guard;
 mod observe;
 mod persist;
 mod step;
@@ -44,8 +45,10 @@ use crate::model::nodes::Nodes;
 use crate::model::pairs::PairProperties;
 use crate::parallel::comm::Comm;
 use crate::parallel::halo::Halo;
+use guard::Guard;
 
 pub use fields::Field;
+pub use guard::{Fault, FaultKind, FaultNode, SPEED_FACTOR};
 pub use observe::Observables;
 
 /// A running simulation.
@@ -105,6 +108,8 @@ pub struct Simulation {
     warnings: Vec<String>,
     /// Wall time spent building the bond families [s].
     family_build_s: f64,
+    /// The step's guard against states that are no longer physics.
+    guard: Guard,
 }
 
 /// Time and steps.

@@ -15,13 +15,17 @@ use crate::model::nodes::Nodes;
 use crate::parallel::comm;
 
 impl Simulation {
-    /// Advances `steps` steps, fewer when a bond law fails ([`Self::law_error`]) or the
-    /// scenario stops after its impacts and they are done ([`Self::stopped_after_impacts`]).
+    /// Advances `steps` steps, fewer when a bond law fails ([`Self::law_error`]), the
+    /// state is no longer physics ([`Self::fault`]) or the scenario stops after its
+    /// impacts and they are done ([`Self::stopped_after_impacts`]).
     pub fn run(&mut self, steps: u64) {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
             for _ in 0..steps {
-                if self.laws.error.first.is_some() || self.stopped_after_impacts() {
+                if self.laws.error.first.is_some()
+                    || self.guard.fault.is_some()
+                    || self.stopped_after_impacts()
+                {
                     break;
                 }
                 self.advance();
@@ -68,6 +72,15 @@ impl Simulation {
             ind.move_to(self.clock.time + dt);
         }
         self.force_pass(true);
+        // The indenters' work on the nodes [J]: their push (minus the reaction, summed
+        // over ranks) along this step's move; the same on every rank, counted on rank 0.
+        if self.ranks.comm.rank() == 0 {
+            let t = self.clock.time;
+            for ind in &self.rigid.indenters {
+                let moved = ind.displacement(t, t + dt);
+                self.guard.work_here -= (0..3).map(|c| ind.force[c] * moved[c]).sum::<f64>();
+            }
+        }
         for rb in &mut self.rigid.impactors {
             for c in 0..3 {
                 rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
@@ -85,8 +98,12 @@ impl Simulation {
         for k in 0..self.rigid.trackers.len() {
             let t = &mut self.rigid.trackers[k];
             let i = t.impactor;
+            let before = self.rigid.impactors[i].kinetic_energy();
             let ended = t.update(&mut self.rigid.impactors[i], self.clock.time);
             if t.placed {
+                // Put back for another impact: the energy it is given is supplied.
+                let after = self.rigid.impactors[i].kinetic_energy();
+                self.guard.work_here += (after - before).max(0.0);
                 if let Some(dir) = t.approach() {
                     self.clear_impactor(i, dir);
                 }

@@ -1,0 +1,292 @@
+//! The guard on every step: a state that is no longer physics stops the run.
+//!
+//! Each chunk of the force pass keeps the worst of its nodes, `|v|²` after the kick, or
+//! +∞ where a velocity or acceleration is not finite (one multiply-add and a comparison a
+//! node, against the hundred-odd bonds it sums). The worst over chunks travels in the
+//! step's one reduction across ranks with the least stretch, so every rank stops at the same
+//! step. Past the bound — not finite, or faster than [`SPEED_FACTOR`] times the fastest of
+//! what drives the model and a lattice spacing a step — the run has a [`Fault`] naming
+//! the step, the node, its body and the plugin bond laws of its family, and advances no
+//! further. The energy bound, which needs the strain energy, is checked by whoever drives
+//! the run between calls of [`Simulation::run`] ([`Simulation::energy_supplied`]).
+
+use std::fmt;
+
+use super::Simulation;
+use crate::geometry::norm;
+use crate::parallel::comm;
+use crate::parallel::exact_sum::ExactSum;
+
+/// A node is a runaway when it moves faster than this times the larger of a lattice
+/// spacing per step and the fastest speed the scenario gives (initial velocities,
+/// prescribed velocities, impactors, indenters).
+pub const SPEED_FACTOR: f64 = 10.0;
+
+/// Why a run stopped on a state that is no longer physics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    /// The step at whose end it was found.
+    pub step: u64,
+    /// Simulated time then [s].
+    pub time: f64,
+    /// What was found.
+    pub kind: FaultKind,
+    /// The worst node, on whichever rank it is.
+    pub node: Option<FaultNode>,
+    /// The time step over the stable estimate (above 1 with a fixed step too large).
+    pub dt_ratio: f64,
+}
+
+/// What a [`Fault`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FaultKind {
+    /// A velocity, acceleration or position that is NaN or infinite.
+    NonFinite,
+    /// A node faster than the guard's bound.
+    Runaway {
+        /// Its speed [m/s].
+        speed: f64,
+        /// The bound [m/s].
+        limit: f64,
+    },
+    /// The total energy above what the model was given (reported by the driver).
+    EnergyRise {
+        /// Total energy now [J].
+        energy: f64,
+        /// The most it may be: initial plus supplied, with the tolerance [J].
+        bound: f64,
+    },
+}
+
+/// The node a [`Fault`] names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultNode {
+    /// Its global number (as in node files and output frames).
+    pub id: u64,
+    /// The name of its body.
+    pub body: String,
+    /// Its reference position [m].
+    pub position: [f64; 3],
+    /// Its speed [m/s] (NaN or ∞ when not finite).
+    pub speed: f64,
+    /// The bond laws of plugins among its bonds.
+    pub laws: Vec<String>,
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (what, cause) = match self.kind {
+            FaultKind::NonFinite => (
+                "a velocity or acceleration is not finite (NaN or infinite)".to_owned(),
+                match self.node.as_ref().map_or(&[][..], |n| &n.laws[..]) {
+                    [] => "a time step too large for the bonds or contact (use `timestep = auto`, or a smaller safety factor), or a contact penalty too stiff".to_owned(),
+                    laws => format!(
+                        "the bond law{} `{}` of a plugin returning NaN or infinity (check the plugin with `peri plugins curve`), or a time step too large",
+                        if laws.len() > 1 { "s" } else { "" },
+                        laws.join("`, `")
+                    ),
+                },
+            ),
+            FaultKind::Runaway { speed, limit } => (
+                format!("a node moves at {speed:.3e} m/s, beyond the guard's {limit:.3e} m/s"),
+                "a time step too large (use `timestep = auto`, or a smaller safety factor), a contact penalty too stiff, or a rigid body placed in or squeezing material".to_owned(),
+            ),
+            FaultKind::EnergyRise { energy, bound } => (
+                format!("the total energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),
+                "a contact penalty too stiff, a rigid body squeezing nodes, a time step too large, or a bond law that makes energy".to_owned(),
+            ),
+        };
+        write!(f, "step {} (t = {:.4e} s): {what}", self.step, self.time)?;
+        if let Some(n) = &self.node {
+            write!(
+                f,
+                "; worst at node {} of body `{}` (reference position ({:.4e}, {:.4e}, {:.4e}) m, speed {:.3e} m/s)",
+                n.id, n.body, n.position[0], n.position[1], n.position[2], n.speed
+            )?;
+        }
+        if self.dt_ratio > 1.0 {
+            write!(
+                f,
+                "; likely cause: the fixed time step is {:.2} × the stable estimate (use `timestep = auto`, or a step below the estimate `peri check` prints)",
+                self.dt_ratio
+            )
+        } else {
+            write!(f, "; likely cause: {cause}")
+        }
+    }
+}
+
+/// The guard's state in a simulation.
+#[derive(Debug, Default)]
+pub(crate) struct Guard {
+    /// Per chunk: the worst `|v|²` of its nodes this pass [m²/s²] (+∞ if not finite).
+    pub chunk_worst: Vec<f64>,
+    /// The bound on `|v|²` [m²/s²].
+    pub limit2: f64,
+    /// What stopped the run, once found.
+    pub fault: Option<Fault>,
+    /// Per chunk: work done on its nodes this step by prescribed velocities and body
+    /// forces [J].
+    pub chunk_work: Vec<f64>,
+    /// This rank's work of prescribed velocities, body forces and indenters since the
+    /// build [J], plus the kinetic energy given to impactors put back for another impact.
+    pub work_here: f64,
+    /// Body names, for messages.
+    pub bodies: Vec<String>,
+}
+
+/// The guard's measure of a node: `|v|²`, or +∞ when `v` or `a` is not finite.
+#[inline(always)]
+pub(crate) fn worst_of(v: [f64; 3], a: [f64; 3]) -> f64 {
+    let q = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if (q + (a[0] + a[1] + a[2])).is_finite() {
+        q
+    } else {
+        f64::INFINITY
+    }
+}
+
+impl Simulation {
+    /// Why the run stopped on a state that is no longer physics, if it did.
+    pub fn fault(&self) -> Option<&Fault> {
+        self.guard.fault.as_ref()
+    }
+
+    /// The guard's speed bound [m/s].
+    pub fn speed_limit(&self) -> f64 {
+        self.guard.limit2.sqrt()
+    }
+
+    /// The energy put into the model since it was built [J]: the work of prescribed
+    /// velocities, body forces and indenters on the nodes, and the kinetic energy given to
+    /// impactors put back for another impact. With the initial total energy, what the
+    /// total may not exceed (less what breakage and damping dissipate). Collective.
+    pub fn energy_supplied(&self) -> f64 {
+        let mut s = [ExactSum::new()];
+        s[0].add(self.guard.work_here);
+        let parts = ExactSum::PARTS;
+        let mut flat = vec![0; parts];
+        s[0].export(&mut flat);
+        self.ranks.comm.sum_i64(&mut flat);
+        ExactSum::import(&flat).value()
+    }
+
+    /// Stops the run with an energy fault (the driver's check): `energy` [J] above
+    /// `bound` [J]. Collective.
+    pub fn stop_on_energy(&mut self, energy: f64, bound: f64) {
+        let node = self.worst_node(f64::NEG_INFINITY);
+        self.guard.fault = Some(Fault {
+            step: self.clock.step,
+            time: self.clock.time,
+            kind: FaultKind::EnergyRise { energy, bound },
+            node,
+            dt_ratio: self.clock.dt / self.clock.stable_dt,
+        });
+    }
+
+    /// The speed bound: [`SPEED_FACTOR`] × the larger of the largest spacing per step and
+    /// the fastest speed the scenario gives [m/s]. Collective.
+    pub(super) fn set_speed_limit(&mut self, h_max: f64) {
+        let n = self.nodes.n_owned;
+        let nodes = self.nodes.velocity[..n].iter().map(|&v| norm(v));
+        let held = self.held.iter().map(|h| norm(h.velocity));
+        let rigid = self.rigid.impactors.iter().map(|r| norm(r.velocity));
+        let paths = self.rigid.indenters.iter().map(|i| i.fastest_speed());
+        let given = nodes
+            .chain(held)
+            .chain(rigid)
+            .chain(paths)
+            .fold(0.0, f64::max);
+        let given = comm::max_f64(&*self.ranks.comm, given);
+        let v = SPEED_FACTOR * given.max(h_max / self.clock.dt);
+        self.guard.limit2 = v * v;
+    }
+
+    /// After a force pass: the worst node of every chunk and rank, `worst` [m²/s²],
+    /// against the bound; past it, the fault, with the node found (collective: every rank
+    /// has the same `worst`).
+    pub(super) fn judge(&mut self, worst: f64) {
+        if worst <= self.guard.limit2 || self.guard.fault.is_some() {
+            return;
+        }
+        let node = self.worst_node(worst);
+        let kind = if worst.is_finite() {
+            FaultKind::Runaway {
+                speed: worst.sqrt(),
+                limit: self.guard.limit2.sqrt(),
+            }
+        } else {
+            FaultKind::NonFinite
+        };
+        self.guard.fault = Some(Fault {
+            step: self.clock.step,
+            time: self.clock.time,
+            kind,
+            node,
+            dt_ratio: self.clock.dt / self.clock.stable_dt,
+        });
+    }
+
+    /// The owned node of the largest guard measure, of the lowest global number among
+    /// equals, on the lowest rank that has one reaching `worst` (any, when `worst` is
+    /// −∞). Collective; a slow scan, made once.
+    fn worst_node(&self, worst: f64) -> Option<FaultNode> {
+        let nd = &self.nodes;
+        let best = (0..nd.n_owned)
+            .map(|i| (worst_of(nd.velocity[i], nd.acceleration[i]), i))
+            .fold(None, |b: Option<(f64, usize)>, (q, i)| match b {
+                Some((bq, bi)) if bq > q || (bq == q && nd.global_id[bi] < nd.global_id[i]) => b,
+                _ => Some((q, i)),
+            });
+        let local = best.map_or(f64::NEG_INFINITY, |b| b.0);
+        let top = comm::max_f64(&*self.ranks.comm, local);
+        let mine = best.filter(|&(q, _)| q >= top.min(worst)).map(|(_, i)| {
+            let laws = self.plugin_laws_of(i);
+            let v = nd.velocity[i];
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let body = &self.guard.bodies[nd.body[i] as usize];
+            // Fields separated by a character no name has.
+            format!(
+                "{}\u{1f}{body}\u{1f}{:e}\u{1f}{:e}\u{1f}{:e}\u{1f}{:e}\u{1f}{}",
+                nd.global_id[i],
+                nd.reference[i][0],
+                nd.reference[i][1],
+                nd.reference[i][2],
+                speed,
+                laws.join("\u{1e}")
+            )
+        });
+        let (_, text) = comm::first_error(&*self.ranks.comm, mine)?;
+        let f: Vec<&str> = text.split('\u{1f}').collect();
+        let num = |k: usize| {
+            f.get(k)
+                .and_then(|s| s.parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+        };
+        Some(FaultNode {
+            id: f.first().and_then(|s| s.parse().ok()).unwrap_or(0),
+            body: f.get(1).map_or(String::new(), |s| s.to_string()),
+            position: [num(2), num(3), num(4)],
+            speed: num(5),
+            laws: f.get(6).filter(|s| !s.is_empty()).map_or(Vec::new(), |s| {
+                s.split('\u{1e}').map(str::to_owned).collect()
+            }),
+        })
+    }
+
+    /// Names of the plugin bond laws among node `i`'s bonds, in table order.
+    fn plugin_laws_of(&self, i: usize) -> Vec<String> {
+        let mut used = vec![false; self.laws.table.bond.len()];
+        for k in self.bonds.range(i) {
+            let law = self.pairs[self.bonds.pair[k] as usize].law as usize;
+            if law > 0 {
+                used[law - 1] = true;
+            }
+        }
+        used.iter()
+            .zip(&self.laws.table.bond)
+            .filter(|(u, _)| **u)
+            .map(|(_, l)| l.0.name().to_owned())
+            .collect()
+    }
+}
