@@ -47,6 +47,9 @@ enum Command {
         /// ghosts and memory per rank.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
         ranks: Option<u32>,
+        /// Build the model even when its estimated memory exceeds what the machine has free.
+        #[arg(long)]
+        force: bool,
     },
     /// Run a deck and write its outputs.
     ///
@@ -80,6 +83,9 @@ enum Command {
         /// was not interrupted would have.
         #[arg(long, value_name = "FILE")]
         resume: Option<PathBuf>,
+        /// Build the model even when its estimated memory exceeds what the machine has free.
+        #[arg(long)]
+        force: bool,
     },
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
     ///
@@ -169,7 +175,7 @@ fn overrides(set: &[String]) -> Result<Vec<Override>, String> {
 fn plugins(command: Option<PluginCommand>) -> ExitCode {
     match command.unwrap_or(PluginCommand::List) {
         PluginCommand::List => {
-            print!("{}", peri_cli::plugins::list(&[]));
+            peri_cli::say_raw!("{}", peri_cli::plugins::list(&[]));
             ExitCode::SUCCESS
         }
         PluginCommand::Curve {
@@ -184,11 +190,11 @@ fn plugins(command: Option<PluginCommand>) -> ExitCode {
             });
             match result {
                 Ok(csv) => {
-                    print!("{csv}");
+                    peri_cli::say_raw!("{csv}");
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    peri_cli::say_err!("error: {e}");
                     ExitCode::from(3)
                 }
             }
@@ -215,11 +221,11 @@ fn new(command: NewCommand) -> ExitCode {
     };
     match made {
         Ok(m) => {
-            println!("{m}");
+            peri_cli::say!("{m}");
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            peri_cli::say_err!("error: {e}");
             ExitCode::from(2)
         }
     }
@@ -288,7 +294,10 @@ fn main() -> ExitCode {
         } => (deck.clone(), set.clone()),
         Command::Plugins { command } => return plugins(command),
         Command::Completions { shell } => {
-            clap_complete::generate(shell, &mut Cli::command(), "peri", &mut std::io::stdout());
+            // Into memory first: `generate` panics on a closed stdout.
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "peri", &mut script);
+            peri_cli::say_raw!("{}", String::from_utf8_lossy(&script));
             return ExitCode::SUCCESS;
         }
         Command::New { command } => return new(command),
@@ -298,7 +307,7 @@ fn main() -> ExitCode {
         match job() {
             Ok(c) => c,
             Err(e) => {
-                eprintln!("error: {e}");
+                peri_cli::say_err!("error: {e}");
                 return ExitCode::from(2);
             }
         }
@@ -310,7 +319,7 @@ fn main() -> ExitCode {
         Ok(o) => o,
         Err(e) => {
             if root {
-                eprintln!("error: {e}");
+                peri_cli::say_err!("error: {e}");
             }
             return ExitCode::from(2);
         }
@@ -319,13 +328,15 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             if root {
-                eprint!("{}", e.render());
+                peri_cli::say_err_raw!("{}", e.render());
             }
             return ExitCode::from(2);
         }
     };
     let result = match cli.command {
-        Command::Check { ranks, .. } => runner::check(&checked, deck, ranks.map(|r| r as usize)),
+        Command::Check { ranks, force, .. } => {
+            runner::check(&checked, deck, ranks.map(|r| r as usize), force)
+        }
         Command::Plugins { .. } | Command::New { .. } | Command::Completions { .. } => {
             unreachable!("handled above")
         }
@@ -337,6 +348,7 @@ fn main() -> ExitCode {
             checkpoint_every,
             ref checkpoint,
             ref resume,
+            force,
             ..
         } => {
             // Ctrl-C and SIGTERM ask the run to stop cleanly (a last frame, a checkpoint).
@@ -352,6 +364,7 @@ fn main() -> ExitCode {
                     checkpoint: checkpoint.clone(),
                     checkpoint_every,
                     resume: resume.clone(),
+                    force,
                 },
                 comm.clone(),
             )
@@ -364,14 +377,14 @@ fn main() -> ExitCode {
 fn exit(result: Result<(), runner::RunError>, root: bool) -> ExitCode {
     let say = |text: &str, prefix: &str| {
         if root {
-            eprintln!("{prefix}{text}");
+            peri_cli::say_err!("{prefix}{text}");
         }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(runner::RunError::Deck(text)) => {
             if root {
-                eprint!("{text}");
+                peri_cli::say_err_raw!("{text}");
             }
             ExitCode::from(2)
         }

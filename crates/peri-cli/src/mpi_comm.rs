@@ -178,7 +178,7 @@ impl Comm for Mpi {
     }
 
     fn abort(&self, why: &str) -> ! {
-        eprintln!("error (rank {}): {why}", self.rank());
+        crate::say_err!("error (rank {}): {why}", self.rank());
         abort_job()
     }
 }

@@ -81,6 +81,7 @@ opt-level = 3
     let readme = README.replace("NAME", name);
     let write = |rel: &str, text: &str| {
         let p = root.join(rel);
+        // `root` joined with a non-empty name: the parent is at least `root`.
         std::fs::create_dir_all(p.parent().expect("has a parent"))
             .and_then(|_| std::fs::write(&p, text))
             .map_err(|e| format!("cannot write {}: {e}", p.display()))

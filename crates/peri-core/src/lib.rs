@@ -75,6 +75,7 @@ pub use input::{
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::Held;
+pub use model::fill::{estimate, Footprint};
 pub use model::nodes::Nodes;
 pub use model::pairs::PairProperties;
 pub use parallel::{comm, decomposition, exact_sum};

@@ -18,6 +18,8 @@ pub struct Diagnostic {
     pub help: Option<String>,
     /// Other places worth showing (e.g. the first of two duplicate keys).
     pub related: Vec<(Span, String)>,
+    /// A warning (the deck runs), not an error.
+    pub warning: bool,
 }
 
 impl Diagnostic {
@@ -29,7 +31,14 @@ impl Diagnostic {
             label: label.into(),
             help: None,
             related: Vec::new(),
+            warning: false,
         }
+    }
+
+    /// As a warning: the deck runs, but likely not as meant.
+    pub fn warning(mut self) -> Self {
+        self.warning = true;
+        self
     }
 
     /// With a help line.
@@ -110,6 +119,14 @@ impl std::fmt::Display for Report<'_> {
 impl std::error::Error for Report<'_> {}
 
 impl miette::Diagnostic for Report<'_> {
+    fn severity(&self) -> Option<miette::Severity> {
+        Some(if self.diag.warning {
+            miette::Severity::Warning
+        } else {
+            miette::Severity::Error
+        })
+    }
+
     fn source_code(&self) -> Option<&dyn miette::SourceCode> {
         Some(&self.source)
     }

@@ -139,16 +139,46 @@ pub fn core_error(e: &peri_core::CoreError, deck: &CheckedDeck) -> Diagnostic {
         | E::UnboundedShape { body } => Some(body),
         _ => None,
     };
-    let impactor = match e {
-        E::ImpactorInsideBody { name, .. } => {
-            deck.scenario.impactors.iter().position(|x| &x.name == name)
-        }
+    let rigid = match e {
+        E::ImpactorInsideBody { name, .. } => deck
+            .scenario
+            .impactors
+            .iter()
+            .position(|x| &x.name == name)
+            .and_then(|i| deck.impactor_spans.get(i)),
+        E::RigidInsideBody {
+            kind: "support",
+            name,
+            ..
+        } => deck
+            .scenario
+            .supports
+            .iter()
+            .position(|x| &x.name == name)
+            .and_then(|i| deck.support_spans.get(i)),
+        E::RigidInsideBody { name, .. } => deck
+            .scenario
+            .indenters
+            .iter()
+            .position(|x| &x.name == name)
+            .and_then(|i| deck.indenter_spans.get(i)),
         _ => None,
     };
-    let span = body
-        .and_then(|b| deck.scenario.bodies.iter().position(|x| &x.name == b))
-        .map(|i| deck.body_spans[i])
-        .or_else(|| impactor.map(|i| deck.impactor_spans[i]))
+    let body = body.or(match e {
+        E::CoincidentNodes { body_a, .. } => Some(body_a),
+        _ => None,
+    });
+    // A body read from a node file with a material column is named `body/material`.
+    let block_of = |b: &String| {
+        let stem = b.split('/').next().unwrap_or(b);
+        deck.scenario
+            .bodies
+            .iter()
+            .position(|x| &x.name == b || x.name == stem)
+    };
+    let span = rigid
+        .copied()
+        .or_else(|| body.and_then(block_of).map(|i| deck.body_spans[i]))
         .unwrap_or_default();
     Diagnostic::new(span, e.to_string(), "while building the simulation")
         .help("fix the deck where it says; `peri check` shows the model it builds")

@@ -102,6 +102,13 @@ pub struct CheckedDeck {
     pub body_spans: Vec<Span>,
     /// The span of each impactor's block, by index.
     pub impactor_spans: Vec<Span>,
+    /// The span of each support's block, by index.
+    pub support_spans: Vec<Span>,
+    /// The span of each indenter's block, by index.
+    pub indenter_spans: Vec<Span>,
+    /// Values outside their plausible ranges (a modulus in Pa meant as GPa, a horizon of
+    /// 40 spacings): the deck runs, but likely not as meant.
+    pub warnings: Vec<crate::Diagnostic>,
 }
 
 /// A `--set NAME=VALUE` override of a `let`.

@@ -15,6 +15,7 @@ pub fn read(path: &Path, scale: f64) -> Result<NodeList, String> {
     let mut positions = Vec::new();
     let mut volumes = Vec::new();
     let mut materials: Vec<String> = Vec::new();
+    let mut lines = Vec::new();
     for (k, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
@@ -70,11 +71,27 @@ pub fn read(path: &Path, scale: f64) -> Result<NodeList, String> {
             }
             _ => {}
         }
+        lines.push(k + 1);
         positions.push([v[0] * scale, v[1] * scale, v[2] * scale]);
         volumes.push(v[3] * scale.powi(3));
     }
     if positions.is_empty() {
         return Err("the file holds no nodes".into());
+    }
+    // A node listed twice makes a bond of zero length: infinitely stiff, Δt = 0.
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_unstable_by(|&a, &b| {
+        let (p, q) = (positions[a], positions[b]);
+        (p[0], p[1], p[2], a)
+            .partial_cmp(&(q[0], q[1], q[2], b))
+            .expect("coordinates are finite")
+    });
+    if let Some(w) = order.windows(2).find(|w| positions[w[0]] == positions[w[1]]) {
+        let p = positions[w[0]];
+        return Err(format!(
+            "lines {} and {} give the same node position ({:e}, {:e}, {:e}) m; remove one of them",
+            lines[w[0]], lines[w[1]], p[0], p[1], p[2]
+        ));
     }
     let materials = (!materials.is_empty()).then_some(materials);
     Ok((positions, volumes, materials))

@@ -57,6 +57,7 @@ pub(crate) fn write_checkpoint(
     };
     let mut bytes = format!(
         "{CHECKPOINT_MAGIC}\n{}\n",
+        // Strings, numbers and lists of them, no maps: serialising cannot fail.
         serde_json::to_string(&header).expect("plain data")
     )
     .into_bytes();

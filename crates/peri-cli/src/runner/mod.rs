@@ -198,10 +198,11 @@ fn start<'a>(
             .transpose(),
     )?;
     // The same deck gives the same errors on every rank.
-    let mut sim = setup::build(deck, path, opt.threads, comm.clone())?;
+    let mut sim = setup::build(deck, path, opt.threads, comm.clone(), opt.force)?;
     if !opt.quiet && rank == 0 {
+        crate::say_err_raw!("{}", setup::deck_warnings(deck, path));
         for w in sim.warnings() {
-            eprintln!("warning: {w}");
+            crate::say_err!("warning: {w}");
         }
     }
     if let Some((_, state)) = &resume {

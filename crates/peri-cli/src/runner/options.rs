@@ -23,6 +23,8 @@ pub struct RunOptions {
     pub checkpoint_every: Option<u64>,
     /// Continue from this checkpoint.
     pub resume: Option<PathBuf>,
+    /// Build the model even when its estimated memory exceeds what the machine has free.
+    pub force: bool,
 }
 
 /// The deck's outputs with relative paths moved under `dir`.

@@ -67,7 +67,7 @@ impl Progress {
             let remaining = (self.total - step.min(self.total)) as f64 / rate.max(1e-9);
             let broken = sim.observables().broken_bond_ends;
             if self.print {
-                eprintln!(
+                crate::say_err!(
                     "  step {step}/{}  {}  {:.0} steps/s  ETA {:.0} s",
                     self.total,
                     line(broken),

@@ -10,7 +10,7 @@ use super::{Run, RunError};
 pub(super) fn announce(r: &Run<'_>) {
     let (sim, ranks) = (&r.sim, r.comm().size());
     if r.prints() {
-        println!(
+        crate::say!(
             "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{} (set up in {:.2} s){}",
             r.path.display(),
             sim.global_nodes(),
@@ -38,7 +38,7 @@ pub(super) fn announce(r: &Run<'_>) {
         let mut spread = [mine[0], mine[1], mine[2], -mine[0], -mine[1], -mine[2]];
         r.comm().max_f64(&mut spread);
         if r.prints() {
-            println!(
+            crate::say!(
                 "  per rank: {}–{} nodes, {}–{} bond ends, {}–{} ghosts",
                 -spread[3], spread[0], -spread[4], spread[1], -spread[5], spread[2]
             );
@@ -68,22 +68,22 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
     if c.rank() != 0 {
         return Ok(());
     }
-    println!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)");
-    println!("  simulated time   {:.4e} s", o.time);
-    println!(
+    crate::say!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)");
+    crate::say!("  simulated time   {:.4e} s", o.time);
+    crate::say!(
         "  kinetic energy   {:.4e} J (nodes) + {:.4e} J (impactors)",
         o.kinetic_energy, o.rigid_kinetic_energy
     );
-    println!("  bond energy      {:.4e} J", o.strain_energy);
-    println!(
+    crate::say!("  bond energy      {:.4e} J", o.strain_energy);
+    crate::say!(
         "  broken bond ends {}   max damage {:.3}   mean damage {:.3e}",
         o.broken_bond_ends, o.max_damage, o.mean_damage
     );
     let records = r.sim.impact_records();
     if !records.is_empty() {
-        println!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
+        crate::say!("  impact  start [s]    peak force [N]  peak accel [m/s²]  rebound [m/s]  lost [J]    broken  max damage");
         for r in records {
-            println!(
+            crate::say!(
                 "  {:>6}  {:.4e}  {:.4e}      {:.4e}         {:>9.3}      {:.3e}  {:>8}  {:.3}",
                 r.index,
                 r.start_time,
@@ -97,7 +97,7 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
         }
     }
     for p in pvds {
-        println!("  open {} in ParaView", p.display());
+        crate::say!("  open {} in ParaView", p.display());
     }
     Ok(())
 }

@@ -11,17 +11,65 @@ use peri_deck::{CheckedDeck, Every, Output, RunLength};
 use super::error::RunError;
 
 /// The model of `deck` (read from `path`) on `threads` threads over `comm`; a model
-/// peri-core refuses is pointed back at the deck.
+/// peri-core refuses is pointed back at the deck. Unless `force`, a model whose estimated
+/// memory exceeds what the machine has available is refused before anything big is made.
 pub(crate) fn build(
     deck: &CheckedDeck,
     path: &Path,
     threads: usize,
     comm: Arc<dyn Comm>,
+    force: bool,
 ) -> Result<Simulation, RunError> {
+    if !force {
+        refuse_too_large(deck, comm.size())?;
+    }
     Simulation::new_distributed(&deck.scenario, threads, comm).map_err(|e| {
         let source = std::fs::read_to_string(path).unwrap_or_default();
         RunError::Deck(peri_deck::core_error(&e, deck).render(&path.display().to_string(), &source))
     })
+}
+
+/// Refuses a model that would not fit: its footprint estimated from counts against
+/// `MemAvailable` of `/proc/meminfo` (not checked where that cannot be read). Each of the
+/// `ranks` builds the whole model before it keeps its part.
+fn refuse_too_large(deck: &CheckedDeck, ranks: usize) -> Result<(), RunError> {
+    let Some(free) = available_bytes() else {
+        return Ok(());
+    };
+    let f = peri_core::estimate(&deck.scenario);
+    if f.bytes <= free {
+        return Ok(());
+    }
+    let per_rank = if ranks > 1 {
+        " on each MPI rank (each builds the whole model before keeping its part)"
+    } else {
+        ""
+    };
+    Err(RunError::Usage(format!(
+        "the model would need about {:.1} GB{per_rank} ({:.3e} nodes, {:.3e} bond ends), but {:.1} GB are available: coarsen the lattice (e.g. a larger `--set dx=…`) or shrink the bodies; `--force` builds it anyway",
+        f.bytes / 1e9,
+        f.nodes,
+        f.bond_ends,
+        free / 1e9
+    )))
+}
+
+/// The memory the system can give without swapping [bytes], if it says.
+fn available_bytes() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// The deck's warnings (values outside their plausible ranges), rendered against its
+/// text; empty when there are none.
+pub(crate) fn deck_warnings(deck: &CheckedDeck, path: &Path) -> String {
+    if deck.warnings.is_empty() {
+        return String::new();
+    }
+    let source = std::fs::read_to_string(path).unwrap_or_default();
+    peri_deck::render_all(&deck.warnings, &path.display().to_string(), &source)
 }
 
 /// Steps to run for `len` with step `dt` [s].
@@ -34,31 +82,37 @@ pub fn steps(len: RunLength, dt: f64) -> u64 {
 
 /// Builds the model and prints what it is: bodies, nodes, bonds, memory, time step; with
 /// `ranks`, how a run on that many MPI ranks would split it.
-pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<(), RunError> {
-    let sim = build(deck, path, 0, Arc::new(Solo))?;
+pub fn check(
+    deck: &CheckedDeck,
+    path: &Path,
+    ranks: Option<usize>,
+    force: bool,
+) -> Result<(), RunError> {
+    crate::say_err_raw!("{}", deck_warnings(deck, path));
+    let sim = build(deck, path, 0, Arc::new(Solo), force)?;
     let sc = &deck.scenario;
-    println!("{}: ok", path.display());
+    crate::say!("{}: ok", path.display());
     for (b, body) in sc.bodies.iter().enumerate() {
         let n = sim.nodes().body[..sim.nodes().n_owned]
             .iter()
             .filter(|&&x| x as usize == b)
             .count();
-        println!(
+        crate::say!(
             "  body {:<12} {:>9} nodes   material {}, horizon {:.4e} m",
             body.name, n, sc.materials[body.material].name, body.horizon
         );
     }
-    println!("  nodes      {:>12}", sim.nodes().n_owned);
-    println!("  bond ends  {:>12}", sim.bonds().len());
-    println!("  memory     {:>12.1} MB", sim.memory_bytes() as f64 / 1e6);
+    crate::say!("  nodes      {:>12}", sim.nodes().n_owned);
+    crate::say!("  bond ends  {:>12}", sim.bonds().len());
+    crate::say!("  memory     {:>12.1} MB", sim.memory_bytes() as f64 / 1e6);
     let rule = match sc.timestep {
         Timestep::Auto { safety } => format!("auto, safety {safety}"),
         Timestep::Fixed(_) => "fixed".to_owned(),
     };
-    println!("  stable Δt  {:>12.4e} s", sim.stable_dt());
-    println!("  Δt         {:>12.4e} s ({rule})", sim.dt());
+    crate::say!("  stable Δt  {:>12.4e} s", sim.stable_dt());
+    crate::say!("  Δt         {:>12.4e} s ({rule})", sim.dt());
     let n = steps(deck.run, sim.dt());
-    println!(
+    crate::say!(
         "  steps      {:>12} ({:.4e} s){}",
         n,
         n as f64 * sim.dt(),
@@ -69,7 +123,7 @@ pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<()
         }
     );
     for w in sim.warnings() {
-        println!("  warning: {w}");
+        crate::say!("  warning: {w}");
     }
     if let Some(ranks) = ranks {
         print_plan(&sim, ranks)?;
@@ -81,7 +135,7 @@ pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<()
                 to,
                 fields,
                 compression,
-            } => println!(
+            } => crate::say!(
                 "  output     vtk every {} → {} ({}; {})",
                 every_text(*every),
                 to.display(),
@@ -92,13 +146,13 @@ pub fn check(deck: &CheckedDeck, path: &Path, ranks: Option<usize>) -> Result<()
                     .join(", "),
                 compression.name()
             ),
-            Output::History { every, to } => println!(
+            Output::History { every, to } => crate::say!(
                 "  output     history every {} → {}",
                 every_text(*every),
                 to.display()
             ),
-            Output::Impacts { to } => println!("  output     impacts → {}", to.display()),
-            Output::Summary { to } => println!("  output     summary → {}", to.display()),
+            Output::Impacts { to } => crate::say!("  output     impacts → {}", to.display()),
+            Output::Summary { to } => crate::say!("  output     summary → {}", to.display()),
         }
     }
     Ok(())
@@ -114,16 +168,16 @@ fn print_plan(sim: &Simulation, ranks: usize) -> Result<(), RunError> {
     }
     let parts = peri_core::decomposition::plan(sim.nodes(), sim.bonds(), ranks)
         .map_err(|e| RunError::Usage(format!("--ranks {ranks}: {e}")))?;
-    println!(
+    crate::say!(
         "  on {ranks} MPI ranks (recursive bisection by bond ends; each rank builds the whole model, {:.1} MB, before it keeps its part):",
         sim.memory_bytes() as f64 / 1e6
     );
-    println!("    rank        nodes     bond ends     ghosts    memory");
+    crate::say!("    rank        nodes     bond ends     ghosts    memory");
     for (r, p) in parts.iter().enumerate() {
         let bytes = (p.nodes + 1) * 4
             + p.bond_ends * 11
             + (p.nodes + p.ghosts) * Simulation::BYTES_PER_NODE;
-        println!(
+        crate::say!(
             "    {r:>4}  {:>11}  {:>12}  {:>9}  {:>8.1} MB",
             p.nodes,
             p.bond_ends,

@@ -26,6 +26,39 @@ pub fn fill_cubic(shape: &Shape, spacing: f64, anchor: Option<Vec3>) -> Option<V
     Some(out)
 }
 
+/// About how many points [`fill_cubic`] would give, without making them: the points of
+/// every `stride`-th plane, row and column counted, times `stride³`, with the stride
+/// chosen so that at most about a million are tested. `None` for an unbounded shape.
+pub fn count_cubic(shape: &Shape, spacing: f64, anchor: Option<Vec3>) -> Option<f64> {
+    let b = shape.bounds()?;
+    let anchor = anchor.unwrap_or(b.min + Vec3::repeat(0.5 * spacing));
+    let lo = |k: usize| ((b.min[k] - anchor[k]) / spacing - 1e-9).ceil();
+    let hi = |k: usize| ((b.max[k] - anchor[k]) / spacing + 1e-9).floor();
+    let n = |k: usize| (hi(k) - lo(k) + 1.0).max(0.0);
+    let total = n(0) * n(1) * n(2);
+    if !total.is_finite() {
+        return Some(f64::INFINITY);
+    }
+    let stride = (total / 1e6).cbrt().ceil().max(1.0);
+    let mut hits = 0.0;
+    let mut k = lo(2);
+    while k <= hi(2) {
+        let mut j = lo(1);
+        while j <= hi(1) {
+            let mut i = lo(0);
+            while i <= hi(0) {
+                if shape.contains(&(anchor + Vec3::new(i, j, k) * spacing)) {
+                    hits += 1.0;
+                }
+                i += stride;
+            }
+            j += stride;
+        }
+        k += stride;
+    }
+    Some(hits * stride.powi(3))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -39,6 +72,19 @@ mod tests {
         let p = fill_cubic(&s, 0.001, None).unwrap();
         assert_eq!(p.len(), 10 * 5 * 3);
         assert!((p[0][0] - 0.0005).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_count_estimate_is_near_the_fill() {
+        let s = Shape::Sphere {
+            centre: Vec3::zeros(),
+            radius: 0.01,
+        };
+        let exact = fill_cubic(&s, 1e-4, None).unwrap().len() as f64;
+        let estimate = count_cubic(&s, 1e-4, None).unwrap();
+        assert!((estimate / exact - 1.0).abs() < 0.05, "{estimate} vs {exact}");
+        let small = count_cubic(&s, 1e-3, None).unwrap();
+        assert_eq!(small, fill_cubic(&s, 1e-3, None).unwrap().len() as f64);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! its horizon, or the nodes the scenario lists one by one.
 
 use crate::error::{finite3, positive, CoreError, Result};
-use crate::geometry::lattice::fill_cubic;
+use crate::geometry::lattice::{count_cubic, fill_cubic};
 use crate::input::{Body, NodeSource, PmbMaterial, Scenario, Stiffness, Timestep};
 use crate::model::bonds::partial_volume::lattice_calibration;
 use crate::model::nodes::Nodes;
@@ -63,6 +63,58 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
     }
 
     Ok(())
+}
+
+/// What a scenario's model will take, estimated from counts before anything is made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// Nodes.
+    pub nodes: f64,
+    /// Bond ends: every node with the full family of its horizon (an overestimate at
+    /// surfaces).
+    pub bond_ends: f64,
+    /// Bytes the build needs at its peak (node and bond arrays, the search's and the
+    /// contact lists' buffers).
+    pub bytes: f64,
+}
+
+/// Bytes per node beyond the node arrays while building (grid, counts, offsets, volumes,
+/// spacings) and for contact lists.
+const BUILD_BYTES_PER_NODE: f64 = 64.0;
+/// Bytes per bond end: 11 stored, and the build's transient counts.
+const BYTES_PER_BOND_END: f64 = 12.0;
+
+/// The model's size from the scenario's counts alone: lattice points counted by
+/// sampling, families as 4π/3 (δ/Δx)³ ends a node. Cheap even for a model far too large
+/// to build.
+pub fn estimate(sc: &Scenario) -> Footprint {
+    let mut nodes = 0.0;
+    let mut ends = 0.0;
+    for body in &sc.bodies {
+        let (n, spacing) = match &body.nodes {
+            NodeSource::Lattice {
+                shape,
+                spacing,
+                anchor,
+            } => (
+                count_cubic(shape, *spacing, *anchor).unwrap_or(0.0),
+                *spacing,
+            ),
+            NodeSource::Explicit { volumes, .. } => {
+                let n = volumes.len() as f64;
+                (n, (volumes.iter().sum::<f64>() / n.max(1.0)).cbrt())
+            }
+        };
+        let m = body.horizon / spacing;
+        nodes += n;
+        ends += n * 4.0 / 3.0 * std::f64::consts::PI * m.powi(3);
+    }
+    let per_node = crate::Simulation::BYTES_PER_NODE as f64 + BUILD_BYTES_PER_NODE;
+    Footprint {
+        nodes,
+        bond_ends: ends,
+        bytes: nodes * per_node + ends * BYTES_PER_BOND_END,
+    }
 }
 
 /// Fills every body with nodes and assigns each its bond class.

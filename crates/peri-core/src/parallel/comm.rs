@@ -71,7 +71,9 @@ impl Comm for Solo {
     }
 
     fn abort(&self, why: &str) -> ! {
-        eprintln!("error: {why}");
+        // A closed stderr must not turn the exit into a panic.
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "error: {why}");
         std::process::exit(1)
     }
 }

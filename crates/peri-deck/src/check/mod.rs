@@ -28,6 +28,7 @@ mod interface;
 mod lets;
 mod material;
 mod output;
+mod plausibility;
 mod plugin;
 mod rigid;
 mod run;
@@ -167,6 +168,8 @@ pub fn check_with(
             impactor_names.push(name);
         }
     }
+    let spans = |kind: &str| get(kind).iter().map(|b| b.span).collect::<Vec<_>>();
+    let (support_spans, indenter_spans) = (spans("support"), spans("indenter"));
     sc.supports = get("support")
         .into_iter()
         .filter_map(|b| c.support(b))
@@ -187,7 +190,11 @@ pub fn check_with(
     for b in get("output") {
         c.output(b, &mut outputs);
     }
-    c.lower(sc, run, outputs, impactor_spans)
+    let mut deck = c.lower(sc, run, outputs, impactor_spans)?;
+    deck.support_spans = support_spans;
+    deck.indenter_spans = indenter_spans;
+    deck.warnings = plausibility::warnings(&deck, &blocks);
+    Ok(deck)
 }
 
 impl<'a> Checker<'a> {
@@ -275,6 +282,9 @@ impl<'a> Checker<'a> {
             outputs,
             body_spans,
             impactor_spans,
+            support_spans: Vec::new(),
+            indenter_spans: Vec::new(),
+            warnings: Vec::new(),
         })
     }
 }
