@@ -146,3 +146,105 @@ fn references_timesteps_and_regions() {
     assert!(refused(&sc).contains("inside the periodic interval"));
     assert!(Simulation::new(&Scenario::default(), 1).is_err());
 }
+
+#[test]
+fn a_support_inside_a_body_is_refused_with_its_name() {
+    // A floor whose solid side reaches up into the block: its penalty spring would launch
+    // every node below its plane (kinetic energy 0.4 J → 1e5 J, every bond broken).
+    let mut sc = ok();
+    sc.supports.push(peri_core::Support {
+        name: "floor".into(),
+        shape: peri_core::RigidShape::Plane {
+            normal: [0.0, 0.0, 1.0],
+        },
+        position: [0.0, 0.0, 1.2e-3],
+        stiffness: None,
+    });
+    let e = refused(&sc);
+    assert!(
+        e.contains("support `floor` starts inside a body") && e.contains("16 nodes"),
+        "{e}"
+    );
+    // At the block's face it only touches: accepted.
+    sc.supports[0].position = [0.0, 0.0, 0.0];
+    Simulation::new(&sc, 1).unwrap();
+}
+
+#[test]
+fn coincident_nodes_are_refused_naming_both() {
+    // The same node twice in a list (a node file read twice, an exported mesh with
+    // duplicates): a bond of zero length, infinitely stiff, Δt = 0 and a run that never ends.
+    let mut sc = ok();
+    let positions = vec![
+        [0.0, 0.0, 0.0],
+        [1e-3, 0.0, 0.0],
+        [2e-3, 0.0, 0.0],
+        [1e-3, 0.0, 0.0],
+    ];
+    sc.bodies[0].nodes = NodeSource::Explicit {
+        volumes: vec![1e-9; positions.len()],
+        positions,
+    };
+    let e = refused(&sc);
+    assert!(
+        e.contains("node 1 of body `block` and node 3 of body `block`")
+            && e.contains("0e0 m apart"),
+        "{e}"
+    );
+    // Two bodies filling the same place.
+    let mut sc = ok();
+    sc.bodies.push(sc.bodies[0].clone());
+    sc.bodies[1].name = "copy".into();
+    sc.joins.push([0, 1]);
+    let e = refused(&sc);
+    assert!(
+        e.contains("of body `block` and node 0 of body `copy`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_notch_cut_by_difference_keeps_no_bond_across_it() {
+    // A 1.5 mm slot (narrower than the 6 mm horizon) through a plate of spacing 2 mm, as
+    // in a Kalthoff–Winkler plate: before, thousands of bond ends reached across it.
+    let dx = 2e-3;
+    let plate = cuboid([0.0; 3], [0.1, 0.06, 8e-3]);
+    let slot = cuboid([0.0, 0.02925, -1e-3], [0.05, 0.03075, 9e-3]);
+    let mut sc = ok();
+    sc.bodies = vec![body(
+        "plate",
+        0,
+        Shape::Difference(Box::new(plate.clone()), Box::new(slot)),
+        dx,
+        3.0001,
+    )];
+    let sim = Simulation::new(&sc, 2).unwrap();
+    let (nodes, bonds) = (sim.nodes(), sim.bonds());
+    let mut across = 0;
+    for i in 0..nodes.n_owned {
+        for k in bonds.range(i) {
+            let (a, b) = (
+                nodes.reference[i],
+                nodes.reference[bonds.neighbour[k] as usize],
+            );
+            // Crosses the slot's mid-plane y = 30 mm within its length x < 50 mm.
+            if (a[1] - 0.03) * (b[1] - 0.03) < 0.0 {
+                let t = (0.03 - a[1]) / (b[1] - a[1]);
+                if a[0] + t * (b[0] - a[0]) < 0.05 {
+                    across += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(across, 0, "bond ends across the notch");
+    let cuts = sim.cut_bond_ends();
+    assert_eq!(cuts.len(), 1);
+    assert_eq!(cuts[0].0, "notch 1 of body `plate`");
+    assert!(cuts[0].1 > 1000, "{cuts:?}");
+    // The slot (29.25–30.75 mm) holds no lattice point (rows at 29 and 31 mm): the plate
+    // without it has the same nodes and exactly the cut bonds more.
+    sc.bodies[0] = body("plate", 0, plate, dx, 3.0001);
+    let whole = Simulation::new(&sc, 2).unwrap();
+    assert_eq!(whole.nodes().n_owned, nodes.n_owned);
+    assert_eq!(whole.bonds().len(), bonds.len() + cuts[0].1 as usize);
+}

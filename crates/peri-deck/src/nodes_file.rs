@@ -86,7 +86,10 @@ pub fn read(path: &Path, scale: f64) -> Result<NodeList, String> {
             .partial_cmp(&(q[0], q[1], q[2], b))
             .expect("coordinates are finite")
     });
-    if let Some(w) = order.windows(2).find(|w| positions[w[0]] == positions[w[1]]) {
+    if let Some(w) = order
+        .windows(2)
+        .find(|w| positions[w[0]] == positions[w[1]])
+    {
         let p = positions[w[0]];
         return Err(format!(
             "lines {} and {} give the same node position ({:e}, {:e}, {:e}) m; remove one of them",

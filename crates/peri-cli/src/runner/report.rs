@@ -40,7 +40,12 @@ pub(super) fn announce(r: &Run<'_>) {
         if r.prints() {
             crate::say!(
                 "  per rank: {}–{} nodes, {}–{} bond ends, {}–{} ghosts",
-                -spread[3], spread[0], -spread[4], spread[1], -spread[5], spread[2]
+                -spread[3],
+                spread[0],
+                -spread[4],
+                spread[1],
+                -spread[5],
+                spread[2]
             );
         }
     }
@@ -72,12 +77,15 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
     crate::say!("  simulated time   {:.4e} s", o.time);
     crate::say!(
         "  kinetic energy   {:.4e} J (nodes) + {:.4e} J (impactors)",
-        o.kinetic_energy, o.rigid_kinetic_energy
+        o.kinetic_energy,
+        o.rigid_kinetic_energy
     );
     crate::say!("  bond energy      {:.4e} J", o.strain_energy);
     crate::say!(
         "  broken bond ends {}   max damage {:.3}   mean damage {:.3e}",
-        o.broken_bond_ends, o.max_damage, o.mean_damage
+        o.broken_bond_ends,
+        o.max_damage,
+        o.mean_damage
     );
     let records = r.sim.impact_records();
     if !records.is_empty() {

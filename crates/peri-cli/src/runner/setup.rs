@@ -99,11 +99,17 @@ pub fn check(
             .count();
         crate::say!(
             "  body {:<12} {:>9} nodes   material {}, horizon {:.4e} m",
-            body.name, n, sc.materials[body.material].name, body.horizon
+            body.name,
+            n,
+            sc.materials[body.material].name,
+            body.horizon
         );
     }
     crate::say!("  nodes      {:>12}", sim.nodes().n_owned);
     crate::say!("  bond ends  {:>12}", sim.bonds().len());
+    for (cut, ends) in sim.cut_bond_ends() {
+        crate::say!("  cut        {ends:>12} bond ends by {cut}");
+    }
     crate::say!("  memory     {:>12.1} MB", sim.memory_bytes() as f64 / 1e6);
     let rule = match sc.timestep {
         Timestep::Auto { safety } => format!("auto, safety {safety}"),

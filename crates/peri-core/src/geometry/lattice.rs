@@ -82,7 +82,10 @@ mod tests {
         };
         let exact = fill_cubic(&s, 1e-4, None).unwrap().len() as f64;
         let estimate = count_cubic(&s, 1e-4, None).unwrap();
-        assert!((estimate / exact - 1.0).abs() < 0.05, "{estimate} vs {exact}");
+        assert!(
+            (estimate / exact - 1.0).abs() < 0.05,
+            "{estimate} vs {exact}"
+        );
         let small = count_cubic(&s, 1e-3, None).unwrap();
         assert_eq!(small, fill_cubic(&s, 1e-3, None).unwrap().len() as f64);
     }

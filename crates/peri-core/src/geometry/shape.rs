@@ -166,6 +166,27 @@ impl Shape {
         }
     }
 
+    /// The shapes subtracted from this one: the second operand of every `Difference` in
+    /// it, moved as the enclosing translations move it, outermost first.
+    pub fn removed(&self) -> Vec<Shape> {
+        match self {
+            Shape::Difference(a, b) => {
+                let mut out = vec![(**b).clone()];
+                out.extend(a.removed());
+                out
+            }
+            Shape::Translate(s, off) => s
+                .removed()
+                .into_iter()
+                .map(|r| Shape::Translate(Box::new(r), *off))
+                .collect(),
+            Shape::Union(parts) | Shape::Intersection(parts) => {
+                parts.iter().flat_map(Shape::removed).collect()
+            }
+            _ => Vec::new(),
+        }
+    }
+
     /// A box that encloses the shape, or `None` when it is unbounded.
     pub fn bounds(&self) -> Option<Aabb> {
         match self {

@@ -17,6 +17,7 @@ use crate::forces::pmb::PairKernel;
 use crate::input::{ContactSettings, Scenario, Timestep};
 use crate::integrate::chunks::chunk_ranges;
 use crate::model::bonds::family::{self, FamilyInput};
+use crate::model::bonds::line_of_sight::Notches;
 use crate::model::bonds::stiffness::{bond_stiffness, family_sum, weighted_volume};
 use crate::model::bonds::surface_correction::apply_surface_correction;
 use crate::model::bonds::BondFamilies;
@@ -40,6 +41,8 @@ struct Families {
     global_bond_ends: u64,
     /// Wall time of the search [s].
     seconds: f64,
+    /// Bond ends each cut removed, over all ranks, by name.
+    cuts: Vec<(String, u64)>,
 }
 
 impl Simulation {
@@ -143,6 +146,7 @@ impl Simulation {
             pool,
             warnings,
             family_build_s: fam.seconds,
+            cuts: fam.cuts,
             guard: Guard {
                 limit2: f64::INFINITY,
                 bodies: sc.bodies.iter().map(|b| b.name.clone()).collect(),
@@ -460,7 +464,16 @@ fn find_families(
         joined[b * nb + a] = true;
     }
     let joined_fn = |a: u16, b: u16| joined[a as usize * nb + b as usize];
-    let cut_fn = |p: &[f64; 3], q: &[f64; 3]| sc.pre_cracks.iter().any(|c| c.cuts(p, q));
+    // Cuts by number: the pre-cracks, then the notches.
+    let notches = Notches::new(sc);
+    let cracks = sc.pre_cracks.len();
+    let cut_fn = |p: &[f64; 3], q: &[f64; 3]| {
+        sc.pre_cracks
+            .iter()
+            .position(|c| c.cuts(p, q))
+            .or_else(|| notches.blocking(p, q).map(|k| cracks + k))
+    };
+    let n_cuts = cracks + notches.len();
     let pair_horizon: Vec<f64> = pairs.iter().map(|p| p.horizon).collect();
     let volumes: Vec<f64> = nodes.state.iter().map(|s| s[3]).collect();
     let clock = std::time::Instant::now();
@@ -475,7 +488,7 @@ fn find_families(
         n_classes: classes.len(),
         pair_horizon: &pair_horizon,
         joined: &joined_fn,
-        cut: (!sc.pre_cracks.is_empty()).then_some(&cut_fn as _),
+        cut: (n_cuts > 0).then_some(&cut_fn as _),
     };
     let search = family::Search::new(&input);
     let all: Vec<u32> = (0..n as u32).collect();
@@ -500,6 +513,17 @@ fn find_families(
         return Err(CoreError::AsymmetricBonds);
     }
     let seconds = clock.elapsed().as_secs_f64();
+    let cut_ends = search.cut_ends(&owned, n_cuts);
+    let cuts = (0..n_cuts)
+        .map(|k| {
+            let name = if k < cracks {
+                format!("pre-crack {}", k + 1)
+            } else {
+                notches.name(k - cracks)
+            };
+            (name, comm::sum_u64(comm, cut_ends[k]))
+        })
+        .collect();
     if sc.surface_correction {
         apply_surface_correction(nodes, &search, &owned, &mut bonds, pairs, classes)?;
     }
@@ -519,5 +543,6 @@ fn find_families(
         part,
         global_bond_ends,
         seconds,
+        cuts,
     })
 }

@@ -108,6 +108,8 @@ pub struct Simulation {
     warnings: Vec<String>,
     /// Wall time spent building the bond families [s].
     family_build_s: f64,
+    /// Bond ends each cut (pre-crack, notch) removed at the build, by name.
+    cuts: Vec<(String, u64)>,
     /// The step's guard against states that are no longer physics.
     guard: Guard,
 }
@@ -227,6 +229,12 @@ impl Simulation {
     /// Wall time spent building the bond families [s].
     pub fn family_build_seconds(&self) -> f64 {
         self.family_build_s
+    }
+
+    /// Bond ends each cut removed when the families were built: the pre-cracks in deck
+    /// order, then each notch (a shape subtracted from a body), by name.
+    pub fn cut_bond_ends(&self) -> &[(String, u64)] {
+        &self.cuts
     }
 
     /// The records of the impacts finished so far, in the order they ended.

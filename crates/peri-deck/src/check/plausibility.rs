@@ -124,7 +124,10 @@ pub(super) fn warnings(deck: &CheckedDeck, blocks: &HashMap<&str, Vec<&Block>>) 
             out.push(
                 Diagnostic::new(
                     key_span(block, "every"),
-                    format!("`{}` is written less often than once in the run", block.kind.text),
+                    format!(
+                        "`{}` is written less often than once in the run",
+                        block.kind.text
+                    ),
                     "longer than the run",
                 )
                 .help("only the first state is written; make `every` shorter than the run's length")
@@ -156,5 +159,8 @@ fn has_key(block: &Block, key: &str) -> bool {
 
 /// The `body` block that made body `k` of the deck (by its span).
 fn blocks_of_bodies<'a>(bodies: &[&'a Block], deck: &CheckedDeck, k: usize) -> Option<&'a Block> {
-    bodies.iter().copied().find(|b| b.span == deck.body_spans[k])
+    bodies
+        .iter()
+        .copied()
+        .find(|b| b.span == deck.body_spans[k])
 }

@@ -84,13 +84,13 @@ pub(crate) struct FamilyInput<'a> {
     pub pair_horizon: &'a [f64],
     /// Whether bodies a and b bond to each other (always true for a == b).
     pub joined: &'a (dyn Fn(u16, u16) -> bool + Sync),
-    /// Whether the bond between the two reference positions is cut (pre-crack); `None`
-    /// when nothing is.
+    /// Which cut (a pre-crack, a notch's line of sight), if any, removes the bond between
+    /// the two reference positions; `None` when nothing is cut.
     pub cut: Option<&'a CutTest<'a>>,
 }
 
-/// Whether the bond between two reference positions [m] is cut.
-pub(crate) type CutTest<'a> = dyn Fn(&[f64; 3], &[f64; 3]) -> bool + Sync + 'a;
+/// The cut, by number, that removes the bond between two reference positions [m].
+pub(crate) type CutTest<'a> = dyn Fn(&[f64; 3], &[f64; 3]) -> Option<usize> + Sync + 'a;
 
 impl FamilyInput<'_> {
     /// The node entry `k` copies (itself unless it is a periodic image) and its shift [m].
@@ -142,6 +142,7 @@ fn for_each_bond(
     max_horizon: f64,
     i: usize,
     mut f: impl FnMut(Found),
+    mut on_cut: impl FnMut(usize),
 ) {
     let xi = input.positions[i];
     let (bi, ci) = (input.body[i], input.class[i] as usize);
@@ -171,7 +172,8 @@ fn for_each_bond(
         if beta <= 0.0 {
             return;
         }
-        if input.cut.is_some_and(|cut| cut(&a, &b)) {
+        if let Some(k) = input.cut.and_then(|cut| cut(&a, &b)) {
+            on_cut(k);
             return;
         }
         let w = (beta * WEIGHT_ONE).round().clamp(1.0, u16::MAX as f64) as u16;
@@ -209,7 +211,7 @@ impl<'a> Search<'a> {
             .map(|&i| {
                 let mut c = 0u32;
                 let (inp, g, cb, h) = (self.input, &self.grid, &self.cbrt, self.max_horizon);
-                for_each_bond(inp, g, cb, h, i as usize, |_| c += 1);
+                for_each_bond(inp, g, cb, h, i as usize, |_| c += 1, |_| {});
                 c
             })
             .collect()
@@ -219,6 +221,28 @@ impl<'a> Search<'a> {
     /// numbered as in the input: each in the same order whichever nodes are built with it.
     pub fn build(&self, holders: &[u32]) -> Result<BondFamilies> {
         build_from(self, holders)
+    }
+
+    /// Bond ends of `holders` that each of `cuts` cuts removed.
+    pub fn cut_ends(&self, holders: &[u32], cuts: usize) -> Vec<u64> {
+        let (inp, g, cb, h) = (self.input, &self.grid, &self.cbrt, self.max_horizon);
+        holders
+            .par_iter()
+            .with_min_len(BUILD_CHUNK)
+            .fold(
+                || vec![0u64; cuts],
+                |mut n, &i| {
+                    for_each_bond(inp, g, cb, h, i as usize, |_| {}, |k| n[k] += 1);
+                    n
+                },
+            )
+            .reduce(
+                || vec![0u64; cuts],
+                |mut a, b| {
+                    a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                    a
+                },
+            )
     }
 
     /// A signature of the bonds in `f` (the families of `holders`): Σ ±H(bond) over the
@@ -319,13 +343,14 @@ fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
         let mut k = 0;
         for h in nodes {
             let i = holders[h] as usize;
-            for_each_bond(input, grid, cbrt, max_horizon, i, |(j, inv, w, p)| {
+            let fill = |(j, inv, w, p)| {
                 nb[k] = j;
                 il[k] = inv;
                 wt[k] = w;
                 pr[k] = p;
                 k += 1;
-            });
+            };
+            for_each_bond(input, grid, cbrt, max_horizon, i, fill, |_| {});
         }
         debug_assert_eq!(k, nb.len());
     });
