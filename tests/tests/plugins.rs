@@ -371,6 +371,50 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
 }
 
 #[test]
+fn a_plugin_returning_nan_stops_the_run_naming_the_law_and_the_node() {
+    // Before: "done", exit 0, NaN in every frame and `null` in the summary.
+    let dir = broken_plugins();
+    let out = std::env::temp_dir().join(format!("peri-nan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let path = out.join("nan.peri");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(
+        &path,
+        material_deck(&format!(
+            "plugin(\"{}\")",
+            dir.join(host::file_name("nan")).display()
+        )),
+    )
+    .unwrap();
+    let deck =
+        peri_deck::load_with(&path, &[], &Host::new()).unwrap_or_else(|e| panic!("{}", e.render()));
+    let opt = peri_cli::runner::RunOptions {
+        threads: 2,
+        quiet: true,
+        out_dir: Some(out.clone()),
+        ..Default::default()
+    };
+    match peri_cli::runner::run(&deck, &path, &opt) {
+        Err(peri_cli::runner::RunError::Fault(msg)) => {
+            for needle in [
+                "not finite",
+                "of body `b`",
+                "the bond law `nan` of a plugin returning NaN",
+            ] {
+                assert!(msg.contains(needle), "`{needle}` in {msg}");
+            }
+        }
+        other => panic!("expected a fault, got {other:?}"),
+    }
+    // The history up to the fault has no NaN in it: the run stopped at the step it
+    // appeared, before any row could hold it.
+    let history = std::fs::read_to_string(out.join("out/history.csv")).unwrap();
+    assert!(history.lines().count() >= 2, "{history}");
+    assert!(!history.to_lowercase().contains("nan"), "{history}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
 fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
     // `peri new plugin` writes a crate that builds with plain `cargo build --release`
     // against peri-plugin alone, outside this workspace; a deck names its library.

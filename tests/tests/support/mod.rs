@@ -61,7 +61,7 @@ pub fn broken_plugins() -> &'static Path {
         let root = std::env::temp_dir().join(format!("peri-broken-plugins-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         let dep = workspace().join("crates/peri-plugin").display().to_string();
-        let crates: [(&str, &str); 5] = [
+        let crates: [(&str, &str); 6] = [
             ("nosym", "pub fn nothing_here() {}\n"),
             (
                 "abi2",
@@ -111,6 +111,27 @@ impl Material for M {
         for k in 0..b.stretch.len() {
             if b.stretch[k] > 1e-4 { panic!("stretch {} is too much for me", b.stretch[k]); }
             b.force[k] = b.micromodulus * b.stretch[k];
+        }
+    }
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+            (
+                "nan",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "nan";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "PMB that returns NaN past a stretch of 1e-4";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() {
+            b.force[k] = if b.stretch[k] > 1e-4 { f64::NAN } else { b.micromodulus * b.stretch[k] };
         }
     }
 }
