@@ -393,14 +393,15 @@ impl Simulation {
 fn refuse_coincident(
     sc: &Scenario,
     nodes: &Nodes,
+    h: &[f64],
     bonds: &BondFamilies,
     owned: &[u32],
     comm: &dyn Comm,
 ) -> Result<()> {
-    let h = |k: usize| nodes.state[k][3].cbrt();
+    // |ξ| < 10⁻³ · ½(h_i + h_j), as 1/|ξ| > 2000 / (h_i + h_j).
     let too_close = |i: usize, k: usize| {
         let j = bonds.neighbour[k] as usize;
-        1.0 / (bonds.inv_length[k] as f64) < 1e-3 * 0.5 * (h(i) + h(j))
+        bonds.inv_length[k] as f64 * (h[i] + h[j]) > 2000.0
     };
     let found = (0..owned.len())
         .into_par_iter()
@@ -506,7 +507,7 @@ fn find_families(
         (all, Vec::new(), 0)
     };
     let mut bonds = search.build(&owned)?;
-    refuse_coincident(sc, nodes, &bonds, &owned, comm)?;
+    refuse_coincident(sc, nodes, search.spacings(), &bonds, &owned, comm)?;
     let mut imbalance = [search.imbalance(&bonds, &owned)];
     comm.sum_i64(&mut imbalance);
     if imbalance[0] != 0 {

@@ -245,6 +245,11 @@ impl<'a> Search<'a> {
             )
     }
 
+    /// ∛V [m] of every node of the input: its spacing.
+    pub fn spacings(&self) -> &[f64] {
+        &self.cbrt
+    }
+
     /// A signature of the bonds in `f` (the families of `holders`): Σ ±H(bond) over the
     /// bond ends, + from the end that copies the lower-numbered node, − from the other, H a
     /// 31-bit hash of the unordered pair and the shift between its ends. Summed over every
@@ -266,9 +271,12 @@ impl<'a> Search<'a> {
                         } else {
                             ((sj, shj), (si, shi), -1)
                         };
-                        let mut key = mix(lo.0 as u64 ^ mix(hi.0 as u64));
-                        for a in 0..3 {
-                            key = mix(key ^ (hi.1[a] - lo.1[a]).to_bits());
+                        let mut key = mix((lo.0 as u64) << 32 | hi.0 as u64);
+                        if lo.1 != hi.1 {
+                            // Across a periodic face: the shift tells the images apart.
+                            for a in 0..3 {
+                                key = mix(key ^ (hi.1[a] - lo.1[a]).to_bits());
+                            }
                         }
                         sign * (key >> 33) as i64
                     })
