@@ -250,3 +250,56 @@ run { steps = 10 }
     assert!(o.contains("bond ends by notch 1 of body `plate`"), "{o}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn nodes_squeezed_between_an_impactor_and_a_support_stop_the_run_when_energy_appears() {
+    // A one-layer sheet on a floor under a heavy flat impactor at 2 m/s: the nodes caught
+    // between the two penalty springs gain energy (0.40 J → 0.46 J by step 2700, nodes at
+    // 80 m/s). Not yet prevented (see the issue's note), but never a silent answer: the
+    // energy bound stops the run and says what is likely.
+    let dir = scratch("squeeze");
+    let deck = dir.join("press.peri");
+    std::fs::write(
+        &deck,
+        r#"
+material glass { density = 2200 kg/m^3  bulk_modulus = 14.9 GPa  critical_stretch = 2e-3 }
+body sheet { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3.0001 mm  shape = box(min = (0, 0, 0), max = (12 mm, 12 mm, 1 mm)) }
+support floor { shape = half_space(point = (0, 0, 0), normal = z) }
+impactor press { shape = cylinder(radius = 4 mm, height = 2 mm, axis = z)  mass = 200 g  position = (6 mm, 6 mm, 2.1 mm)  velocity = (0, 0, -2 m/s) }
+run { steps = 3000  contact = true }
+output { history { every = 20 steps  to = "out/history.csv" } }
+"#,
+    )
+    .unwrap();
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg(&deck)
+        .output()
+        .unwrap();
+    let e = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(5), "{e}");
+    assert!(
+        e.contains("the total energy rose to") && e.contains("a rigid body squeezing nodes"),
+        "{e}"
+    );
+    // It stopped soon after the first history row above the bound, 1.1 × 0.4 J: the check
+    // samples every 100 steps, and the squeezed nodes' energy swings from step to step,
+    // so a sample may fall below the bound once or twice before one catches it.
+    let h = std::fs::read_to_string(dir.join("out/history.csv")).unwrap();
+    let rows: Vec<(u64, f64)> = h
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            Some((c.get(1)?.parse().ok()?, c.get(6)?.parse().ok()?))
+        })
+        .collect();
+    let first_over = rows.iter().find(|r| r.1 > 0.44).map(|r| r.0).unwrap();
+    let last = rows.last().unwrap().0;
+    assert!(
+        last <= first_over + 300,
+        "over at {first_over}, last row {last}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
