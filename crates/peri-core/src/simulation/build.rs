@@ -109,6 +109,7 @@ impl Simulation {
         };
         let (n, n_total) = (nodes.n_owned, nodes.len());
         let chunks = chunk_ranges(&bonds, n);
+        let n_chunks = chunks.len();
         let threads = pool.current_num_threads();
         let mut warnings = Vec::new();
         let laws = Laws::new(
@@ -148,13 +149,13 @@ impl Simulation {
             family_build_s: fam.seconds,
             cuts: fam.cuts,
             guard: Guard {
+                chunk_worst: vec![0.0; n_chunks],
+                chunk_work: vec![0.0; n_chunks],
                 limit2: f64::INFINITY,
                 bodies: sc.bodies.iter().map(|b| b.name.clone()).collect(),
                 ..Guard::default()
             },
         };
-        sim.guard.chunk_worst = vec![0.0; sim.chunks.len()];
-        sim.guard.chunk_work = vec![0.0; sim.chunks.len()];
         let h_max = sim.largest_spacing();
         sim.set_up_contact(sc.contact, h_max, classes.len(), threads);
         sim.set_up_rigid_bodies(sc, h_max)?;
