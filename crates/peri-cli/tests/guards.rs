@@ -140,11 +140,12 @@ run { steps = 10 }
 
 #[test]
 fn a_model_too_large_for_the_machine_is_refused_before_it_is_built() {
-    // The Hertz deck at 0.05 mm: about 2e10 bond ends. Before, `peri check` ate all the
-    // memory before saying anything; now it answers at once from the counts.
+    // The Hertz deck at 0.05 mm (about 2e10 bond ends, 300 GB): before, `peri check` ate
+    // all the memory before saying anything; now it answers at once from the counts. At
+    // 0.01 mm (about 37 TB) no machine this runs on has the memory.
     let deck = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../decks/glass-hertz.peri");
     let out = peri()
-        .args(["check", "--set", "dx=0.05mm"])
+        .args(["check", "--set", "dx=0.01mm"])
         .arg(&deck)
         .output()
         .unwrap();
