@@ -422,9 +422,11 @@ fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
     let _ = std::fs::remove_dir_all(&root);
     let krate = peri_cli::new::plugin("softening", &root).unwrap();
     assert!(!krate.starts_with(workspace()));
+    // As a user builds it: in its own target directory, whatever this test run uses.
     build(
         cargo()
             .current_dir(&krate)
+            .env_remove("CARGO_TARGET_DIR")
             .args(["build", "--release", "-q"]),
     );
     let lib = krate

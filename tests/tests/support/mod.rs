@@ -175,7 +175,13 @@ peri_plugin::export_material!(M);
             .unwrap();
             std::fs::write(dir.join("lib.rs"), src).unwrap();
         }
-        build(cargo().current_dir(&root).args(["build", "--release", "-q"]));
+        // Its own target directory, whatever CARGO_TARGET_DIR the test run has.
+        build(
+            cargo()
+                .current_dir(&root)
+                .env("CARGO_TARGET_DIR", root.join("target"))
+                .args(["build", "--release", "-q"]),
+        );
         root.join("target/release")
     })
 }
