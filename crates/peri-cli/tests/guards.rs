@@ -281,7 +281,7 @@ output { history { every = 20 steps  to = "out/history.csv" } }
     let e = text(&out.stderr);
     assert_eq!(out.status.code(), Some(5), "{e}");
     assert!(
-        e.contains("the total energy rose to") && e.contains("a rigid body squeezing nodes"),
+        e.contains("the energy rose to") && e.contains("a rigid body squeezing nodes"),
         "{e}"
     );
     // It stopped soon after the first history row above the bound, 1.1 × 0.4 J: the check

@@ -108,6 +108,10 @@ struct Run<'a> {
     energy: EnergyGuard,
 }
 
+/// Steps between checks of the kinetic energy against the bound (each a pass over the
+/// nodes, about a tenth of a step's work): the total is never below it.
+const KINETIC_EVERY: u64 = 20;
+
 /// Steps between checks of the total energy (each costs about a force pass).
 const ENERGY_EVERY: u64 = 100;
 
@@ -122,8 +126,9 @@ struct EnergyGuard {
     initial: f64,
     /// [`Simulation::energy_supplied`] then [J].
     supplied: f64,
-    /// The step of the last check.
+    /// The step of the last check of the total energy, and of the kinetic.
     checked: u64,
+    kinetic_checked: u64,
 }
 
 impl EnergyGuard {
@@ -133,22 +138,37 @@ impl EnergyGuard {
             initial: total_energy(sim),
             supplied: sim.energy_supplied(),
             checked: sim.step_count(),
+            kinetic_checked: sim.step_count(),
         }
     }
 
-    /// Stops `sim` if its energy has risen past the bound; at most every
-    /// [`ENERGY_EVERY`] steps. Collective.
+    /// Stops `sim` if its energy has risen past the bound: the kinetic energy every
+    /// [`KINETIC_EVERY`] steps, the total every [`ENERGY_EVERY`]. Collective.
     fn check(&mut self, sim: &mut Simulation) {
-        if sim.step_count() < self.checked + ENERGY_EVERY || sim.fault().is_some() {
+        let step = sim.step_count();
+        let total = step >= self.checked + ENERGY_EVERY;
+        if sim.fault().is_some() || !(total || step >= self.kinetic_checked + KINETIC_EVERY) {
             return;
         }
-        self.checked = sim.step_count();
+        self.kinetic_checked = step;
         let given = self.initial + sim.energy_supplied() - self.supplied;
         let bound = (1.0 + ENERGY_TOLERANCE) * given;
-        let energy = total_energy(sim);
+        let energy = if total {
+            self.checked = step;
+            total_energy(sim)
+        } else {
+            sim.kinetic_energy()
+        };
         if energy > bound && energy > 0.0 {
             sim.stop_on_energy(energy, bound);
         }
+    }
+
+    /// Steps from `step` to the next check.
+    fn steps_to_next(&self, step: u64) -> u64 {
+        (self.kinetic_checked + KINETIC_EVERY)
+            .saturating_sub(step)
+            .max(1)
     }
 }
 
@@ -274,9 +294,11 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         if comm::any(c, STOP.load(Ordering::SeqCst)) {
             return interrupt(r).map(Ending::Early);
         }
-        // Step up to the next output (or checkpoint) in one call to keep the pool busy,
-        // but come back often enough to notice a request to stop.
-        let mut chunk = (r.total - step).min(r.out.steps_to_next(&r.sim)).min(200);
+        // Step up to the next output, checkpoint or energy check in one call to keep the
+        // pool busy; coming back that often also notices a request to stop.
+        let mut chunk = (r.total - step)
+            .min(r.out.steps_to_next(&r.sim))
+            .min(r.energy.steps_to_next(step));
         if let Some(every) = r.opt.checkpoint_every {
             chunk = chunk.min(every - step % every);
         }

@@ -49,9 +49,9 @@ pub enum FaultKind {
         /// The bound [m/s].
         limit: f64,
     },
-    /// The total energy above what the model was given (reported by the driver).
+    /// The energy above what the model was given (reported by the driver).
     EnergyRise {
-        /// Total energy now [J].
+        /// Energy now [J]: the total, or the kinetic alone (never more than the total).
         energy: f64,
         /// The most it may be: initial plus supplied, with the tolerance [J].
         bound: f64,
@@ -92,7 +92,7 @@ impl fmt::Display for Fault {
                 "a time step too large (use `timestep = auto`, or a smaller safety factor), a contact penalty too stiff, or a rigid body placed in or squeezing material".to_owned(),
             ),
             FaultKind::EnergyRise { energy, bound } => (
-                format!("the total energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),
+                format!("the energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),
                 "a contact penalty too stiff, a rigid body squeezing nodes, a time step too large, or a bond law that makes energy".to_owned(),
             ),
         };

@@ -90,6 +90,22 @@ impl Simulation {
         }
     }
 
+    /// Kinetic energy of the nodes and the impactors [J], without the rest of
+    /// [`Self::observables`]: a pass over the nodes, not the bonds (collective).
+    pub fn kinetic_energy(&self) -> f64 {
+        let [ke] = self.reduce(|_, _, i| {
+            let nd = &self.nodes;
+            let v = nd.velocity[i];
+            [0.5 * nd.density[i] * nd.state[i][3] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])]
+        });
+        ke + self
+            .rigid
+            .impactors
+            .iter()
+            .map(|rb| rb.kinetic_energy())
+            .sum::<f64>()
+    }
+
     /// Sums `f(chunk, place in chunk, node)` over the owned nodes of every rank exactly,
     /// so the result depends on neither the thread count nor the ranks (collective).
     fn reduce<const K: usize>(
