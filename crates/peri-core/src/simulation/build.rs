@@ -161,7 +161,7 @@ impl Simulation {
         sim.set_up_rigid_bodies(sc, h_max)?;
         sim.clock.stable_dt = sim.estimate_stable_dt(sc.contact);
         sim.clock.dt = sim.choose_dt(sc.timestep)?;
-        sim.set_speed_limit(h_max);
+        sim.set_guard(h_max);
         sim.force_pass(false);
         Ok(sim)
     }

@@ -168,6 +168,8 @@ struct Pass<'a> {
     /// Per chunk: the work done on its nodes this step by prescribed velocities and body
     /// forces [J].
     chunk_work: Disjoint<f64>,
+    /// Whether any prescribed velocity or body force can do work.
+    does_work: bool,
     broke: Disjoint<bool>,
     reaction: Disjoint<[ExactSum; 3]>,
 }
@@ -261,6 +263,7 @@ impl<'a> Pass<'a> {
             s_next: Disjoint::new(s_min_next),
             chunk_max: Disjoint::new(chunk_max),
             chunk_worst: Disjoint::new(&mut guard.chunk_worst),
+            does_work: guard.does_work,
             chunk_work: Disjoint::new(&mut guard.chunk_work),
             broke: Disjoint::new(broke),
             reaction: Disjoint::new(&mut rigid.chunk_reaction),
@@ -295,8 +298,6 @@ impl<'a> Pass<'a> {
         let list = self.contact.map(|ct| ct.list(c));
         let mut laws = self.general.as_ref().map(|g| g.chunk(b0..b1));
         let mut m = f64::NEG_INFINITY;
-        let mut worst = 0.0f64;
-        let mut work = 0.0;
         for (li, i) in r.clone().enumerate() {
             let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
             let fam = Family {
@@ -340,24 +341,35 @@ impl<'a> Pass<'a> {
             if let Some(k) = self.kick {
                 let held = held_of(self.held, self.constraint[i]);
                 velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], acc, held);
-                // Work this step [J]: of the body force on the free components, of the
-                // constraint (which cancels the whole force) on the held ones.
-                if held.is_some() || bf != [0.0; 3] {
-                    let v = ve[li];
-                    let dt_v = 2.0 * k.half_dt * yi[3];
-                    for d in 0..3 {
-                        work += dt_v
-                            * v[d]
-                            * match held {
-                                Some(h) if h.mask[d] => -(f[d] + bf[d]),
-                                _ => bf[d],
-                            };
-                    }
-                }
             }
-            worst = worst.max(guard::worst_of(ve[li], acc));
         }
         cm[0] = m;
+        // The guard's pass, apart from the force loop so as not to crowd it: the worst
+        // node, and the work this step [J] of the body force on the free components and
+        // of the constraint (which cancels the whole force, ρ a) on the held ones.
+        let mut worst = 0.0f64;
+        let mut work = 0.0;
+        for (li, i) in r.enumerate() {
+            let (v, a) = (ve[li], ac[li]);
+            worst = worst.max(guard::worst_of(v, a));
+            let Some(k) = self.kick.filter(|_| self.does_work) else {
+                continue;
+            };
+            let held = held_of(self.held, self.constraint[i]);
+            let bf = self.body_force[i];
+            if held.is_some() || bf != [0.0; 3] {
+                let dt_v = 2.0 * k.half_dt * self.state[i][3];
+                let rho = self.density[i];
+                for d in 0..3 {
+                    work += dt_v
+                        * v[d]
+                        * match held {
+                            Some(h) if h.mask[d] => -rho * a[d],
+                            _ => bf[d],
+                        };
+                }
+            }
+        }
         cw[0] = worst;
         wk[0] = work;
     }

@@ -128,6 +128,8 @@ pub(crate) struct Guard {
     /// Per chunk: work done on its nodes this step by prescribed velocities and body
     /// forces [J].
     pub chunk_work: Vec<f64>,
+    /// Whether a prescribed non-zero velocity or a body force can do work on a node.
+    pub does_work: bool,
     /// This rank's work of prescribed velocities, body forces and indenters since the
     /// build [J], plus the kinetic energy given to impactors put back for another impact.
     pub work_here: f64,
@@ -185,8 +187,9 @@ impl Simulation {
     }
 
     /// The speed bound: [`SPEED_FACTOR`] × the larger of the largest spacing per step and
-    /// the fastest speed the scenario gives [m/s]. Collective.
-    pub(super) fn set_speed_limit(&mut self, h_max: f64) {
+    /// the fastest speed the scenario gives [m/s]; and whether anything does work on the
+    /// nodes. Collective.
+    pub(super) fn set_guard(&mut self, h_max: f64) {
         let n = self.nodes.n_owned;
         let nodes = self.nodes.velocity[..n].iter().map(|&v| norm(v));
         let held = self.held.iter().map(|h| norm(h.velocity));
@@ -200,6 +203,13 @@ impl Simulation {
         let given = comm::max_f64(&*self.ranks.comm, given);
         let v = SPEED_FACTOR * given.max(h_max / self.clock.dt);
         self.guard.limit2 = v * v;
+        self.guard.does_work = self
+            .held
+            .iter()
+            .any(|h| (0..3).any(|k| h.mask[k] && h.velocity[k] != 0.0))
+            || self.nodes.body_force[..n]
+                .iter()
+                .any(|b| b.iter().any(|&x| x != 0.0));
     }
 
     /// After a force pass: the worst node of every chunk and rank, `worst` [m²/s²],
