@@ -520,6 +520,54 @@ fn a_plugin_failing_on_one_rank_stops_every_rank_with_its_reason() {
 }
 
 #[test]
+fn a_state_gone_bad_on_one_rank_stops_every_rank_with_exit_5() {
+    let Some(peri) = mpi_peri() else { return };
+    // A bar struck near its far end: the plugin (NaN past a stretch of 1e-4) first
+    // poisons rank 1's half; the guard's reduction stops both ranks at the same step.
+    let lib = broken_plugins().join(peri_plugin::host::file_name("nan"));
+    let dir = scratch("nan");
+    let deck = dir.join("bar.peri");
+    std::fs::write(
+        &deck,
+        format!(
+            "material m {{ model = plugin(\"{}\")  density = 2200 kg/m^3  bulk_modulus = 14.9 GPa }}\n\
+             body bar {{ material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm\n\
+                         shape = box(min = (0, 0, 0), max = (40 mm, 8 mm, 8 mm)) }}\n\
+             impactor ball {{ shape = sphere(radius = 2 mm)  mass = 1 g  position = (36 mm, 4 mm, 9.6 mm)\n\
+                              velocity = (0, 0, -20 m/s) }}\n\
+             run {{ duration = 30 us }}\n\
+             output {{ history {{ every = 5 steps  to = \"out/history.csv\" }} }}\n",
+            lib.display()
+        ),
+    )
+    .unwrap();
+    let o = mpirun(
+        peri,
+        2,
+        &[
+            "run",
+            deck.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--threads",
+            "1",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(5), "a fault, not a hang: {err}");
+    assert!(
+        err.contains("not finite") && err.contains("the bond law `nan`"),
+        "{err}"
+    );
+    assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
+    // Each rank wrote its piece of the checkpoint.
+    for r in 0..2 {
+        let ckpt = dir.join(format!("bar.checkpoint.r{r}of2"));
+        assert!(ckpt.exists(), "{}", ckpt.display());
+    }
+}
+
+#[test]
 fn every_deck_in_decks_gives_one_process_bits_on_two_ranks() {
     let Some(peri) = mpi_peri() else { return };
     // At the coarse settings of decks/coarse.list: plugin laws (Charpy), fatigue, rests
