@@ -11,6 +11,8 @@
 
 use std::ops::Range;
 
+use crate::parallel::exact_sum::ExactSum;
+
 /// One neighbour of the step's exchange: the items of the send buffer that go to `peer`
 /// and the items of the receive buffer its message fills (an item is `width` values).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -121,6 +123,36 @@ pub fn first_error(comm: &dyn Comm, mine: Option<String>) -> Option<(usize, Stri
         .find(|(_, m)| !m.is_empty())
         .map(|(k, m)| (k, String::from_utf8_lossy(m).into_owned()));
     Some(found.unwrap_or((0, "an unexplained error".into())))
+}
+
+/// The numbers of the lowest rank that has some, bit for bit, on every rank; `None` on
+/// every rank when no rank has any. For the few values that name one thing the whole job
+/// must report alike (a node, a pair of nodes), found on whichever rank holds it.
+pub fn first_numbers(comm: &dyn Comm, mine: Option<&[f64]>) -> Option<Vec<f64>> {
+    let text = mine.map(|v| {
+        v.iter()
+            .map(|x| x.to_bits().to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
+    });
+    let (_, text) = first_error(comm, text)?;
+    Some(
+        text.split(' ')
+            .filter_map(|t| t.parse::<u64>().ok())
+            .map(f64::from_bits)
+            .collect(),
+    )
+}
+
+/// The exact sums `totals` over the ranks, each rounded once at the end (collective).
+pub fn sum_exact<const K: usize>(comm: &dyn Comm, totals: &[ExactSum; K]) -> [f64; K] {
+    let parts = ExactSum::PARTS;
+    let mut flat = vec![0; K * parts];
+    for (k, t) in totals.iter().enumerate() {
+        t.export(&mut flat[k * parts..(k + 1) * parts]);
+    }
+    comm.sum_i64(&mut flat);
+    std::array::from_fn(|k| ExactSum::import(&flat[k * parts..(k + 1) * parts]).value())
 }
 
 /// An error that can cross ranks: written as text on the failing rank ([`RankError::encode`])

@@ -253,20 +253,15 @@ impl Simulation {
         if inside == 0 {
             return Ok(());
         }
-        let example = first.map(|i| {
-            let b = self.nodes.body[i] as usize;
-            let gid = self.nodes.global_id[i];
-            format!("{gid} {b}")
-        });
-        let (_, text) = comm::first_error(&*self.ranks.comm, example).unwrap_or_default();
-        let mut t = text.split(' ').filter_map(|x| x.parse::<u64>().ok());
-        let (gid, body) = (t.next().unwrap_or(0), t.next().unwrap_or(0) as usize);
+        let example = first.map(|i| [self.nodes.global_id[i] as f64, self.nodes.body[i] as f64]);
+        let at = comm::first_numbers(&*self.ranks.comm, example.as_ref().map(|e| &e[..]))
+            .expect("some rank has a node inside");
         Err(CoreError::RigidInsideBody {
             kind,
             name: name.to_owned(),
             nodes: inside,
-            example: gid,
-            body: self.guard.bodies.get(body).cloned().unwrap_or_default(),
+            example: at[0] as u64,
+            body: self.guard.bodies[at[1] as usize].clone(),
         })
     }
 
@@ -419,15 +414,14 @@ fn refuse_coincident(
         } else {
             j
         };
-        format!("{} {}", i.min(j), i.max(j))
+        [i.min(j) as f64, i.max(j) as f64]
     });
     // Every rank holds every node while the families are found: the lowest rank's pair,
     // by number, makes the same error everywhere.
-    let Some((_, pair)) = comm::first_error(comm, mine) else {
+    let Some(pair) = comm::first_numbers(comm, mine.as_ref().map(|p| &p[..])) else {
         return Ok(());
     };
-    let mut ids = pair.split(' ').filter_map(|t| t.parse::<usize>().ok());
-    let (a, b) = (ids.next().unwrap_or(0), ids.next().unwrap_or(0));
+    let (a, b) = (pair[0] as usize, pair[1] as usize);
     // Numbered within the body: nodes are filled body by body.
     let within = |k: usize| k - nodes.body[..k].partition_point(|&x| x < nodes.body[k]);
     let name = |k: usize| sc.bodies[nodes.body[k] as usize].name.clone();

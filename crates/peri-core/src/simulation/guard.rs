@@ -164,13 +164,9 @@ impl Simulation {
     /// impactors put back for another impact. With the initial total energy, what the
     /// total may not exceed (less what breakage and damping dissipate). Collective.
     pub fn energy_supplied(&self) -> f64 {
-        let mut s = [ExactSum::new()];
-        s[0].add(self.guard.work_here);
-        let parts = ExactSum::PARTS;
-        let mut flat = vec![0; parts];
-        s[0].export(&mut flat);
-        self.ranks.comm.sum_i64(&mut flat);
-        ExactSum::import(&flat).value()
+        let mut s = ExactSum::new();
+        s.add(self.guard.work_here);
+        comm::sum_exact(&*self.ranks.comm, &[s])[0]
     }
 
     /// Stops the run with an energy fault (the driver's check): `energy` [J] above
@@ -250,42 +246,37 @@ impl Simulation {
             });
         let local = best.map_or(f64::NEG_INFINITY, |b| b.0);
         let top = comm::max_f64(&*self.ranks.comm, local);
+        // Its number, body, reference position, speed and plugin laws, as numbers.
         let mine = best.filter(|&(q, _)| q >= top.min(worst)).map(|(_, i)| {
-            let laws = self.plugin_laws_of(i);
-            let v = nd.velocity[i];
+            let (v, x) = (nd.velocity[i], nd.reference[i]);
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            let body = &self.guard.bodies[nd.body[i] as usize];
-            // Fields separated by a character no name has.
-            format!(
-                "{}\u{1f}{body}\u{1f}{:e}\u{1f}{:e}\u{1f}{:e}\u{1f}{:e}\u{1f}{}",
-                nd.global_id[i],
-                nd.reference[i][0],
-                nd.reference[i][1],
-                nd.reference[i][2],
+            let head = [
+                nd.global_id[i] as f64,
+                nd.body[i] as f64,
+                x[0],
+                x[1],
+                x[2],
                 speed,
-                laws.join("\u{1e}")
-            )
+            ];
+            let laws = self.plugin_laws_of(i).into_iter().map(|l| l as f64);
+            head.into_iter().chain(laws).collect::<Vec<f64>>()
         });
-        let (_, text) = comm::first_error(&*self.ranks.comm, mine)?;
-        let f: Vec<&str> = text.split('\u{1f}').collect();
-        let num = |k: usize| {
-            f.get(k)
-                .and_then(|s| s.parse::<f64>().ok())
-                .unwrap_or(f64::NAN)
-        };
+        let f = comm::first_numbers(&*self.ranks.comm, mine.as_deref())?;
+        let laws = &self.laws.table.bond;
         Some(FaultNode {
-            id: f.first().and_then(|s| s.parse().ok()).unwrap_or(0),
-            body: f.get(1).map_or(String::new(), |s| s.to_string()),
-            position: [num(2), num(3), num(4)],
-            speed: num(5),
-            laws: f.get(6).filter(|s| !s.is_empty()).map_or(Vec::new(), |s| {
-                s.split('\u{1e}').map(str::to_owned).collect()
-            }),
+            id: f[0] as u64,
+            body: self.guard.bodies[f[1] as usize].clone(),
+            position: [f[2], f[3], f[4]],
+            speed: f[5],
+            laws: f[6..]
+                .iter()
+                .map(|&l| laws[l as usize].0.name().to_owned())
+                .collect(),
         })
     }
 
-    /// Names of the plugin bond laws among node `i`'s bonds, in table order.
-    fn plugin_laws_of(&self, i: usize) -> Vec<String> {
+    /// The plugin bond laws among node `i`'s bonds, by number in the law table, in order.
+    fn plugin_laws_of(&self, i: usize) -> Vec<usize> {
         let mut used = vec![false; self.laws.table.bond.len()];
         for k in self.bonds.range(i) {
             let law = self.pairs[self.bonds.pair[k] as usize].law as usize;
@@ -293,10 +284,6 @@ impl Simulation {
                 used[law - 1] = true;
             }
         }
-        used.iter()
-            .zip(&self.laws.table.bond)
-            .filter(|(u, _)| **u)
-            .map(|(_, l)| l.0.name().to_owned())
-            .collect()
+        (0..used.len()).filter(|&l| used[l]).collect()
     }
 }

@@ -128,14 +128,11 @@ impl Simulation {
                 })
                 .collect()
         });
-        let parts = ExactSum::PARTS;
-        let mut flat = vec![0; K * parts];
-        for k in 0..K {
+        let totals: [ExactSum; K] = std::array::from_fn(|k| {
             let mut total = ExactSum::new();
             sums.iter().for_each(|s| total.merge(&s[k]));
-            total.export(&mut flat[k * parts..(k + 1) * parts]);
-        }
-        self.ranks.comm.sum_i64(&mut flat);
-        std::array::from_fn(|k| ExactSum::import(&flat[k * parts..(k + 1) * parts]).value())
+            total
+        });
+        comm::sum_exact(&*self.ranks.comm, &totals)
     }
 }
