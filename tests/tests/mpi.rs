@@ -464,13 +464,12 @@ fn more_ranks_than_nodes_are_refused_with_one_message() {
     assert!(err.contains("periodic boundaries and node"), "{err}");
 }
 
-#[test]
-fn a_plugin_failing_on_one_rank_stops_every_rank_with_its_reason() {
-    let Some(peri) = mpi_peri() else { return };
-    // A bar struck near its far end: the plugin (which panics past a stretch of 1e-4)
-    // first fails in rank 1's half, and rank 0 must stop with it and say why.
-    let lib = broken_plugins().join(peri_plugin::host::file_name("panicky"));
-    let dir = scratch("panicky");
+/// A bar of the broken plugin `plugin`'s material struck near its far end (so the
+/// plugin first misbehaves in rank 1's half), run on 2 ranks of one thread; its directory
+/// and how the job ended.
+fn struck_bar_on_two_ranks(peri: &Path, plugin: &str) -> (PathBuf, Output) {
+    let lib = broken_plugins().join(peri_plugin::host::file_name(plugin));
+    let dir = scratch(plugin);
     let deck = dir.join("bar.peri");
     std::fs::write(
         &deck,
@@ -498,6 +497,15 @@ fn a_plugin_failing_on_one_rank_stops_every_rank_with_its_reason() {
             "1",
         ],
     );
+    (dir, o)
+}
+
+#[test]
+fn a_plugin_failing_on_one_rank_stops_every_rank_with_its_reason() {
+    let Some(peri) = mpi_peri() else { return };
+    // A bar struck near its far end: the plugin (which panics past a stretch of 1e-4)
+    // first fails in rank 1's half, and rank 0 must stop with it and say why.
+    let (dir, o) = struck_bar_on_two_ranks(peri, "panicky");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(
         o.status.code(),
@@ -524,35 +532,7 @@ fn a_state_gone_bad_on_one_rank_stops_every_rank_with_exit_5() {
     let Some(peri) = mpi_peri() else { return };
     // A bar struck near its far end: the plugin (NaN past a stretch of 1e-4) first
     // poisons rank 1's half; the guard's reduction stops both ranks at the same step.
-    let lib = broken_plugins().join(peri_plugin::host::file_name("nan"));
-    let dir = scratch("nan");
-    let deck = dir.join("bar.peri");
-    std::fs::write(
-        &deck,
-        format!(
-            "material m {{ model = plugin(\"{}\")  density = 2200 kg/m^3  bulk_modulus = 14.9 GPa }}\n\
-             body bar {{ material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm\n\
-                         shape = box(min = (0, 0, 0), max = (40 mm, 8 mm, 8 mm)) }}\n\
-             impactor ball {{ shape = sphere(radius = 2 mm)  mass = 1 g  position = (36 mm, 4 mm, 9.6 mm)\n\
-                              velocity = (0, 0, -20 m/s) }}\n\
-             run {{ duration = 30 us }}\n\
-             output {{ history {{ every = 5 steps  to = \"out/history.csv\" }} }}\n",
-            lib.display()
-        ),
-    )
-    .unwrap();
-    let o = mpirun(
-        peri,
-        2,
-        &[
-            "run",
-            deck.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--threads",
-            "1",
-        ],
-    );
+    let (dir, o) = struck_bar_on_two_ranks(peri, "nan");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(5), "a fault, not a hang: {err}");
     assert!(

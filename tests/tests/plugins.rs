@@ -4,7 +4,7 @@
 
 mod support;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use support::{broken_plugins, build, cargo, plugin_dir, workspace};
@@ -328,19 +328,17 @@ fn unknown_and_missing_parameters_are_named() {
     assert!(r.contains("needs yield_stretch, break_stretch"), "{r}");
 }
 
-#[test]
-fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
-    let dir = broken_plugins();
-    let out = std::env::temp_dir().join(format!("peri-panicky-{}", std::process::id()));
+/// Runs `material_deck` with the broken plugin `name` on 2 threads, its outputs under a
+/// fresh directory; returns that directory and how the run ended.
+fn run_broken(name: &str) -> (PathBuf, Result<(), peri_cli::runner::RunError>) {
+    let lib = broken_plugins().join(host::file_name(name));
+    let out = std::env::temp_dir().join(format!("peri-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let path = out.join("panicky.peri");
+    let path = out.join(format!("{name}.peri"));
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(
         &path,
-        material_deck(&format!(
-            "plugin(\"{}\")",
-            dir.join(host::file_name("panicky")).display()
-        )),
+        material_deck(&format!("plugin(\"{}\")", lib.display())),
     )
     .unwrap();
     let deck =
@@ -348,11 +346,17 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
     let opt = peri_cli::runner::RunOptions {
         threads: 2,
         quiet: true,
-        summary: None,
         out_dir: Some(out.clone()),
         ..Default::default()
     };
-    match peri_cli::runner::run(&deck, &path, &opt) {
+    let result = peri_cli::runner::run(&deck, &path, &opt);
+    (out, result)
+}
+
+#[test]
+fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
+    let (out, result) = run_broken("panicky");
+    match result {
         Err(peri_cli::runner::RunError::Plugin(msg)) => {
             assert!(
                 msg.contains("panicked") && msg.contains("too much for me"),
@@ -373,28 +377,8 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
 #[test]
 fn a_plugin_returning_nan_stops_the_run_naming_the_law_and_the_node() {
     // Before: "done", exit 0, NaN in every frame and `null` in the summary.
-    let dir = broken_plugins();
-    let out = std::env::temp_dir().join(format!("peri-nan-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let path = out.join("nan.peri");
-    std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(
-        &path,
-        material_deck(&format!(
-            "plugin(\"{}\")",
-            dir.join(host::file_name("nan")).display()
-        )),
-    )
-    .unwrap();
-    let deck =
-        peri_deck::load_with(&path, &[], &Host::new()).unwrap_or_else(|e| panic!("{}", e.render()));
-    let opt = peri_cli::runner::RunOptions {
-        threads: 2,
-        quiet: true,
-        out_dir: Some(out.clone()),
-        ..Default::default()
-    };
-    match peri_cli::runner::run(&deck, &path, &opt) {
+    let (out, result) = run_broken("nan");
+    match result {
         Err(peri_cli::runner::RunError::Fault(msg)) => {
             for needle in [
                 "not finite",

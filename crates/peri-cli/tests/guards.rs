@@ -23,12 +23,19 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
+/// `text` written to `dir/name`.
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
 /// A glass bar pulled at one end, with `run` as its run block and `extra` added.
 fn bar(dir: &Path, run: &str, extra: &str) -> PathBuf {
-    let p = dir.join("bar.peri");
-    std::fs::write(
-        &p,
-        format!(
+    write(
+        dir,
+        "bar.peri",
+        &format!(
             r#"
 material glass {{ density = 2200 kg/m^3  bulk_modulus = 14.9 GPa  critical_stretch = 5e-2 }}
 body bar {{ material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (20 mm, 4 mm, 4 mm)) }}
@@ -39,8 +46,6 @@ output {{ vtk {{ every = 100 steps  to = "out/frames" }}  history {{ every = 10 
 "#
         ),
     )
-    .unwrap();
-    p
 }
 
 #[test]
@@ -118,16 +123,15 @@ fn a_node_listed_twice_is_refused_naming_both_lines() {
         "x,y,z,volume\n0,0,0,1e-9\n0.001,0,0,1e-9\n# a comment\n0.002,0,0,1e-9\n0.001,0,0,1e-9\n",
     )
     .unwrap();
-    let deck = dir.join("dup.peri");
-    std::fs::write(
-        &deck,
+    let deck = write(
+        &dir,
+        "dup.peri",
         r#"
 material glass { density = 2200 kg/m^3  bulk_modulus = 14.9 GPa  critical_stretch = 1e-3 }
 body row { material = glass  horizon = 3 mm  nodes = file("nodes.csv") }
 run { steps = 10 }
 "#,
-    )
-    .unwrap();
+    );
     let out = peri().arg("check").arg(&deck).output().unwrap();
     let e = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{e}");
@@ -160,17 +164,16 @@ fn a_model_too_large_for_the_machine_is_refused_before_it_is_built() {
 #[test]
 fn implausible_values_are_warned_about_at_their_keys() {
     let dir = scratch("warn");
-    let deck = dir.join("warn.peri");
-    std::fs::write(
-        &deck,
+    let deck = write(
+        &dir,
+        "warn.peri",
         r#"
 material glass { density = 2200 kg/m^3  bulk_modulus = 14.9 Pa  critical_stretch = 5 }
 body bar { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 40 mm  shape = box(min = (0, 0, 0), max = (20 mm, 4 mm, 4 mm)) }
 run { steps = 100 }
 output { vtk { every = 1000 steps  to = "out/frames" } }
 "#,
-    )
-    .unwrap();
+    );
     let out = peri().arg("check").arg(&deck).output().unwrap();
     let e = text(&out.stderr);
     assert!(out.status.success(), "{e}");
@@ -230,9 +233,9 @@ fn a_closed_stdout_or_stderr_ends_quietly() {
 #[test]
 fn check_reports_the_bonds_a_notch_removed() {
     let dir = scratch("notch");
-    let deck = dir.join("notch.peri");
-    std::fs::write(
-        &deck,
+    let deck = write(
+        &dir,
+        "notch.peri",
         r#"
 let dx = 2 mm
 material steel { density = 7800 kg/m^3  bulk_modulus = 160 GPa  critical_stretch = 5e-3 }
@@ -243,8 +246,7 @@ body plate {
 }
 run { steps = 10 }
 "#,
-    )
-    .unwrap();
+    );
     let out = peri().arg("check").arg(&deck).output().unwrap();
     let o = text(&out.stdout);
     assert!(out.status.success(), "{}", text(&out.stderr));
@@ -259,9 +261,9 @@ fn nodes_squeezed_between_an_impactor_and_a_support_stop_the_run_when_energy_app
     // 80 m/s). Not yet prevented (see the issue's note), but never a silent answer: the
     // energy bound stops the run and says what is likely.
     let dir = scratch("squeeze");
-    let deck = dir.join("press.peri");
-    std::fs::write(
-        &deck,
+    let deck = write(
+        &dir,
+        "press.peri",
         r#"
 material glass { density = 2200 kg/m^3  bulk_modulus = 14.9 GPa  critical_stretch = 2e-3 }
 body sheet { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3.0001 mm  shape = box(min = (0, 0, 0), max = (12 mm, 12 mm, 1 mm)) }
@@ -270,8 +272,7 @@ impactor press { shape = cylinder(radius = 4 mm, height = 2 mm, axis = z)  mass 
 run { steps = 3000  contact = true }
 output { history { every = 20 steps  to = "out/history.csv" } }
 "#,
-    )
-    .unwrap();
+    );
     let out = peri()
         .args(["run", "--quiet", "--out"])
         .arg(&dir)
