@@ -255,11 +255,11 @@ run { steps = 10 }
 }
 
 #[test]
-fn nodes_squeezed_between_an_impactor_and_a_support_stop_the_run_when_energy_appears() {
+fn nodes_squeezed_between_an_impactor_and_a_support_run_without_gaining_energy() {
     // A one-layer sheet on a floor under a heavy flat impactor at 2 m/s: the nodes caught
-    // between the two penalty springs gain energy (0.40 J → 0.46 J by step 2700, nodes at
-    // 80 m/s). Not yet prevented (see the note), but never a silent answer: the
-    // energy bound stops the run and says what is likely.
+    // between the two penalty springs gained energy with a plain step (0.40 J → 0.51 J
+    // by step 2700, nodes at 80 m/s) and the energy guard stopped the run. With contact
+    // substeps the run ends, its total energy never above the start's 0.4 J.
     let dir = scratch("squeeze");
     let deck = write(
         &dir,
@@ -279,29 +279,45 @@ output { history { every = 20 steps  to = "out/history.csv" } }
         .arg(&deck)
         .output()
         .unwrap();
-    let e = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(5), "{e}");
-    assert!(
-        e.contains("the energy rose to") && e.contains("a rigid body squeezing nodes"),
-        "{e}"
-    );
-    // It stopped soon after the first history row above the bound, 1.1 × 0.4 J: the check
-    // samples every 100 steps, and the squeezed nodes' energy swings from step to step,
-    // so a sample may fall below the bound once or twice before one catches it.
+    assert!(out.status.success(), "{}", text(&out.stderr));
     let h = std::fs::read_to_string(dir.join("out/history.csv")).unwrap();
-    let rows: Vec<(u64, f64)> = h
+    let header: Vec<&str> = h.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let (total, vz) = (col("total_energy_J"), col("press_vz_m_s"));
+    let rows: Vec<Vec<f64>> = h
         .lines()
         .skip(1)
-        .filter_map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            Some((c.get(1)?.parse().ok()?, c.get(6)?.parse().ok()?))
-        })
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
         .collect();
-    let first_over = rows.iter().find(|r| r.1 > 0.44).map(|r| r.0).unwrap();
-    let last = rows.last().unwrap().0;
-    assert!(
-        last <= first_over + 300,
-        "over at {first_over}, last row {last}"
-    );
+    assert_eq!(rows.last().unwrap()[col("step")], 3000.0);
+    let highest = rows.iter().map(|r| r[total]).fold(0.0, f64::max);
+    assert!(highest <= 0.4 * (1.0 + 1e-4), "{highest} J");
+    assert!(rows.last().unwrap()[vz] > 1.8, "the press went back up");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn energy_that_appears_from_nowhere_stops_the_run() {
+    // A fixed step 2 × the stable estimate: too short for a node to run away (the speed
+    // limit is ten spacings a step) before the total energy passes 1.1 × what the model
+    // was given, which the energy check catches at its first sample.
+    let dir = scratch("energy");
+    let deck = bar(&dir, "steps = 3000  timestep = 6.4e-7 s", "");
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg(&deck)
+        .output()
+        .unwrap();
+    let e = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(5), "{e}");
+    for needle in [
+        "the run stopped at step 20 ",
+        "the energy rose to",
+        "above the",
+        "the fixed time step is 2.03 × the stable estimate",
+    ] {
+        assert!(e.contains(needle), "`{needle}` in: {e}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -116,6 +116,16 @@ pub enum CoreError {
         /// How many nodes it holds.
         nodes: usize,
     },
+    /// An impactor that starts reaching into a support.
+    #[error("impactor `{impactor}` starts inside support `{support}` (by {depth:e} m): move it clear, or the support's penalty launches it")]
+    ImpactorInSupport {
+        /// Impactor name.
+        impactor: String,
+        /// Support name.
+        support: String,
+        /// How deep its deepest point lies [m].
+        depth: f64,
+    },
     /// A support or indenter whose volume holds nodes at the start.
     #[error("{kind} `{name}` starts inside a body ({nodes} nodes lie within it, e.g. node {example} of the model, in body `{body}`): move it clear of the material, or its penalty spring launches those nodes")]
     RigidInsideBody {

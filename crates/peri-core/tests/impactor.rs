@@ -97,11 +97,15 @@ fn an_elastic_impact_keeps_its_energy_and_matches_hertz() {
     // by the symplectic step; tolerance 2 % (the issue asks that ≥ 90 % be accounted for).
     // Hertz: a rigid sphere of radius R pressed to depth d into an elastic half-space
     // carries F = (4/3) E* √R d^{3/2}, with E* = E/(1 − ν²) = 1.6 k for ν = 1/4
-    // (E = 3k(1 − 2ν) = 1.5 k). d is measured as the depth of the sphere's lowest point
-    // below the undeformed top surface at the moment of peak force. Tolerance 25 %.
+    // (E = 3k(1 − 2ν) = 1.5 k). d is the approach since first touch: the depth of the
+    // sphere's lowest point, at the moment of peak force, below the top layer of nodes,
+    // which is where a rigid body first touches (its pushes act on node centres; the
+    // block's face is half a spacing above them). Tolerance 25 %. (The peak was within it
+    // before contact took substeps only by the error of a step at 1.5 rad on the contact
+    // spring, which stiffened it: +47 % on this d.)
     let (n, h) = (40, 20);
     let dx = 1e-3;
-    let top = h as f64 * dx;
+    let top = (h as f64 - 0.5) * dx;
     let radius = 10e-3;
     let mut sc = target(
         n,

@@ -15,10 +15,11 @@ fn waypoint(time: f64, z: f64, xy: f64) -> Waypoint {
 
 #[test]
 fn the_reaction_is_the_impulse_the_nodes_receive() {
-    // A sphere indenter driven at 20 m/s into a free block. Velocity Verlet gives the
-    // nodes exactly Δt·(F_n + F_{n+1})/2 of momentum per step from the indenter (bond
-    // forces cancel in pairs), so Σ m v must equal minus the trapezoidal impulse of the
-    // reported reaction; tolerance 1e-10 relative to the final momentum.
+    // A sphere indenter driven at 20 m/s into a free block. Bond forces cancel in pairs,
+    // so Σ m v must equal minus the sum of the impulses the indenter reports, step by
+    // step; tolerance 1e-10 relative to the final momentum. Where no node takes contact
+    // substeps, a step's impulse is the trapezoid Δt·(F_n + F_{n+1})/2 of the reported
+    // force, which the first steps check.
     let (n, dx) = (10usize, 1e-3);
     let mut sc = block(n, n, n, dx, Failure::Unbreakable);
     let top = n as f64 * dx;
@@ -36,14 +37,23 @@ fn the_reaction_is_the_impulse_the_nodes_receive() {
     let dt = sim.dt();
     let mut impulse = [0.0; 3];
     let mut f_prev = sim.indenters()[0].force;
+    let mut trapezoids = 0;
     for _ in 0..150 {
         sim.step();
-        let f = sim.indenters()[0].force;
-        for k in 0..3 {
-            impulse[k] += 0.5 * dt * (f_prev[k] + f[k]);
+        let ind = &sim.indenters()[0];
+        let trapezoid = [0, 1, 2].map(|k| 0.5 * dt * (f_prev[k] + ind.force[k]));
+        if f_prev == [0.0; 3] && ind.force != [0.0; 3] {
+            // The first step of contact: the nodes it reaches are barely inside, where
+            // the tangent 2Kp of the indenter's law is still too soft for substeps.
+            assert_eq!(ind.impulse, trapezoid);
+            trapezoids += 1;
         }
-        f_prev = f;
+        for k in 0..3 {
+            impulse[k] += ind.impulse[k];
+        }
+        f_prev = ind.force;
     }
+    assert_eq!(trapezoids, 1, "one first step of contact");
     let p = sim.observables().momentum;
     assert!(p[2] < 0.0, "the indenter pushed the block down");
     let scale = p.iter().map(|x| x.abs()).fold(0.0, f64::max);

@@ -140,7 +140,7 @@ pub fn core_error(e: &peri_core::CoreError, deck: &CheckedDeck) -> Diagnostic {
         _ => None,
     };
     let rigid = match e {
-        E::ImpactorInsideBody { name, .. } => deck
+        E::ImpactorInsideBody { name, .. } | E::ImpactorInSupport { impactor: name, .. } => deck
             .scenario
             .impactors
             .iter()

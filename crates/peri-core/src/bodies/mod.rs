@@ -4,6 +4,7 @@
 
 pub mod rigid;
 pub mod schedule;
+pub mod substeps;
 
 use crate::parallel::comm::Comm;
 use crate::parallel::exact_sum::ExactSum;
@@ -26,11 +27,33 @@ pub(crate) struct RigidBodies {
     pub stop_after_impacts: bool,
     /// The impacts finished so far, in the order they ended.
     pub records: Vec<ImpactRecord>,
-    /// Reaction on each impactor, then each indenter, from each chunk [N], summed
-    /// exactly (so in no particular order): chunk c's are `c·n .. (c+1)·n`, n = [`Self::reacting`].
+    /// Reactions on each impactor, then each indenter, from each chunk's force pass [N],
+    /// summed exactly (so in no particular order), [`Reaction::ALL`] a body: chunk c's
+    /// are `c·n .. (c+1)·n`, n = [`Self::reaction_slots`].
     pub chunk_reaction: Vec<[ExactSum; 3]>,
+    /// What each impactor's, then each indenter's, opening half kick took beyond the
+    /// nodes' share, and the impulses of the contact substeps, from each chunk's drift, as
+    /// forces times Δt/2 [N] ([`substeps`]): chunk c's are `c·n .. (c+1)·n`, n =
+    /// [`Self::reacting`].
+    pub chunk_inner: Vec<[ExactSum; 3]>,
     /// The reactions' exact sums as integers, for the sum over ranks.
     pub reaction_parts: Vec<i64>,
+}
+
+/// Which sum of a body's reaction a slot of [`RigidBodies::chunk_reaction`] holds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Reaction {
+    /// The force at the current positions [N].
+    Force = 0,
+    /// The step's closing half kick beyond the force: what the nodes that took N
+    /// substeps get less than their push (their 1 − 1/N of it). The chunks' drifts add the
+    /// substeps' impulses ([`RigidBodies::chunk_inner`]).
+    Closing = 1,
+}
+
+impl Reaction {
+    /// Slots per body.
+    pub const ALL: usize = 2;
 }
 
 impl RigidBodies {
@@ -44,47 +67,96 @@ impl RigidBodies {
         self.reacting() > 0 || !self.supports.is_empty()
     }
 
+    /// Slots of [`Self::chunk_reaction`] per chunk.
+    pub fn reaction_slots(&self) -> usize {
+        Reaction::ALL * self.reacting()
+    }
+
     /// Sizes the reaction sums for `chunks` chunks.
     pub fn size_reactions(&mut self, chunks: usize) {
-        let bodies = self.reacting();
-        self.chunk_reaction = vec![Default::default(); chunks * bodies];
-        self.reaction_parts = vec![0; 3 * bodies * ExactSum::PARTS];
+        let slots = self.reaction_slots();
+        self.chunk_reaction = vec![Default::default(); chunks * slots];
+        self.chunk_inner = vec![Default::default(); chunks * self.reacting()];
+        self.reaction_parts = vec![0; 3 * slots * ExactSum::PARTS];
     }
 
     /// Adds the chunks' reactions on each impactor and indenter, exactly, over the chunks
-    /// and the ranks; impactors accelerate under theirs.
+    /// and the ranks: every body's force and the rest of the nodes' impulses through the
+    /// step ([`substeps`]); impactors accelerate under them (and the supports' push), the
+    /// force in the next step's opening half kick, the rest in this step's closing one.
     pub fn sum_reactions(&mut self, chunks: usize, comm: &dyn Comm) {
-        let nr = self.reacting();
-        if nr == 0 {
+        let slots = self.reaction_slots();
+        if slots == 0 {
             return;
         }
-        let parts = ExactSum::PARTS;
-        for k in 0..nr {
+        let (parts, ni, nr) = (ExactSum::PARTS, self.impactors.len(), self.reacting());
+        let merge = |sum: &mut ExactSum, x: &ExactSum| {
+            if x.touched() {
+                sum.merge(x);
+            }
+        };
+        for j in 0..slots {
+            let (body, slot) = (j / Reaction::ALL, j % Reaction::ALL);
             for d in 0..3 {
                 let mut sum = ExactSum::new();
                 for ci in 0..chunks {
-                    let x = &self.chunk_reaction[ci * nr + k][d];
-                    if x.touched() {
-                        sum.merge(x);
+                    merge(&mut sum, &self.chunk_reaction[ci * slots + j][d]);
+                    if slot == Reaction::Closing as usize {
+                        let force = ci * slots + Reaction::ALL * body + Reaction::Force as usize;
+                        merge(&mut sum, &self.chunk_reaction[force][d]);
+                        merge(&mut sum, &self.chunk_inner[ci * nr + body][d]);
                     }
                 }
-                let at = (3 * k + d) * parts;
+                let at = (3 * j + d) * parts;
                 sum.export(&mut self.reaction_parts[at..at + parts]);
             }
         }
         comm.sum_i64(&mut self.reaction_parts);
-        for k in 0..nr {
-            let total: [f64; 3] = std::array::from_fn(|d| {
-                let at = (3 * k + d) * parts;
-                ExactSum::import(&self.reaction_parts[at..at + parts]).value()
-            });
+        let sums = &self.reaction_parts;
+        let total = |k: usize, slot: Reaction| -> [f64; 3] {
+            std::array::from_fn(|d| {
+                let at = (3 * (Reaction::ALL * k + slot as usize) + d) * parts;
+                ExactSum::import(&sums[at..at + parts]).value()
+            })
+        };
+        for k in 0..self.reacting() {
+            let force = total(k, Reaction::Force);
+            let floor = self.impactors.get(k).map(|rb| self.support_push(rb));
             if let Some(rb) = self.impactors.get_mut(k) {
-                rb.force = total;
-                rb.acceleration = total.map(|x| x / rb.mass);
+                let (closing, g) = (total(k, Reaction::Closing), floor.unwrap_or_default());
+                rb.force = force;
+                rb.acceleration = [0, 1, 2].map(|d| (force[d] + g[d]) / rb.mass);
+                rb.closing = [0, 1, 2].map(|d| (closing[d] + g[d]) / rb.mass);
             } else {
-                self.indenters[k - self.impactors.len()].force = total;
+                let ind = &mut self.indenters[k - ni];
+                ind.force = force;
+                ind.closing = total(k, Reaction::Closing);
             }
         }
+    }
+
+    /// The supports' push on impactor `rb` [N] (see [`rigid`]).
+    fn support_push(&self, rb: &RigidState) -> [f64; 3] {
+        let mut f = [0.0; 3];
+        for s in &self.supports {
+            if let Some((p, n)) = rb.shape.reach_into(rb.position, &s.shape, s.position) {
+                (0..3).for_each(|d| f[d] += rb.support_stiffness * p * n[d]);
+            }
+        }
+        f
+    }
+
+    /// Energy stored in the penalty between the impactors and the supports [J].
+    pub fn support_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for rb in &self.impactors {
+            for s in &self.supports {
+                if let Some((p, _)) = rb.shape.reach_into(rb.position, &s.shape, s.position) {
+                    e += 0.5 * rb.support_stiffness * p * p;
+                }
+            }
+        }
+        e
     }
 
     /// Energy stored in the penalty contact of a node at `y` [J]: K p²/2 for impactors

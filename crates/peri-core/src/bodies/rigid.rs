@@ -14,6 +14,11 @@
 //!   `fix indent`). The default K [N/m²] is the linear default over the largest node
 //!   spacing h, so that the tangent stiffness 2Kp equals the linear one at p = h/2.
 //!
+//! An impactor meets the supports too, by its point deepest in each
+//! ([`RigidShape::reach_into`]), with a linear penalty of its own mass over (Δt/φ)², so
+//! that it can neither pass through a floor that the nodes under it have left nor drive
+//! them into it without bound.
+//!
 //! An impactor moves under the reaction −ΣF (so total linear momentum is conserved) with
 //! the same velocity Verlet as the nodes, and may repeat on a
 //! [`crate::input::Schedule`]. A support never moves. An indenter follows its
@@ -49,6 +54,15 @@ pub struct RigidState {
     pub shape: RigidShape,
     /// Penalty stiffness K [N/m].
     pub stiffness: f64,
+    /// Penalty stiffness [N/m] against the supports: m (φ/Δt)² with φ =
+    /// [`crate::bodies::substeps::PHASE_PER_SUBSTEP`], so that the step resolves it.
+    pub(crate) support_stiffness: f64,
+    /// Centre at the start of the step under way [m].
+    pub(crate) start: [f64; 3],
+    /// Acceleration [m/s²] of the step's closing half kick: the rest of the nodes'
+    /// impulses on it through the step, as a force times Δt/2, over its mass
+    /// ([`crate::bodies::substeps`]; the acceleration where no node takes substeps).
+    pub(crate) closing: [f64; 3],
 }
 
 impl RigidState {
@@ -61,6 +75,9 @@ impl RigidState {
             mass: imp.mass,
             shape: imp.shape.normalised(),
             stiffness: imp.stiffness.unwrap_or(default_stiffness),
+            support_stiffness: 0.0,
+            start: imp.position,
+            closing: [0.0; 3],
         }
     }
 
@@ -123,6 +140,14 @@ pub struct IndenterState {
     pub shape: RigidShape,
     /// K [N/m²] of `F = K p²`.
     pub stiffness: f64,
+    /// The impulse of the nodes on the indenter over the last step [N·s]: Δt/2 times the
+    /// force at its start plus the rest (the force at its end where no node takes
+    /// substeps, see [`crate::bodies::substeps`]).
+    pub impulse: [f64; 3],
+    /// That rest [N], from the last force pass.
+    pub(crate) closing: [f64; 3],
+    /// Position at the start of the step under way [m].
+    pub(crate) start: [f64; 3],
     path: Vec<Waypoint>,
 }
 
@@ -144,6 +169,9 @@ impl IndenterState {
             force: [0.0; 3],
             shape: ind.shape.normalised(),
             stiffness: ind.stiffness.unwrap_or(default_stiffness),
+            impulse: [0.0; 3],
+            closing: [0.0; 3],
+            start: [0.0; 3],
             path: ind.path.clone(),
         };
         s.move_to(time);
@@ -162,7 +190,7 @@ impl IndenterState {
     }
 
     /// The position on the path at `time` [s].
-    fn position_at(&self, time: f64) -> [f64; 3] {
+    pub(crate) fn position_at(&self, time: f64) -> [f64; 3] {
         let p = &self.path;
         let k = p.partition_point(|w| w.time <= time);
         if k == 0 {

@@ -151,6 +151,80 @@ impl RigidShape {
     }
 }
 
+impl RigidShape {
+    /// The point of the shape placed at `position` [m] farthest along the unit vector
+    /// `dir` (its support point); for a plane, `position`.
+    pub(crate) fn extreme(&self, position: [f64; 3], dir: [f64; 3]) -> [f64; 3] {
+        let c = position;
+        match *self {
+            RigidShape::Sphere { radius } => [0, 1, 2].map(|k| c[k] + radius * dir[k]),
+            RigidShape::Cylinder {
+                radius,
+                length,
+                axis,
+            } => {
+                let a = dot(dir, axis);
+                let end = 0.5 * length * if a < 0.0 { -1.0 } else { 1.0 };
+                let radial = [0, 1, 2].map(|k| dir[k] - a * axis[k]);
+                let r = norm(radial);
+                let rim = if r > 0.0 { radius / r } else { 0.0 };
+                [0, 1, 2].map(|k| c[k] + end * axis[k] + rim * radial[k])
+            }
+            RigidShape::Box { size } => {
+                [0, 1, 2].map(|k| c[k] + 0.5 * size[k] * if dir[k] < 0.0 { -1.0 } else { 1.0 })
+            }
+            RigidShape::Plane { .. } => c,
+        }
+    }
+
+    /// The outward unit normal of the shape placed at `position` [m] where it faces the
+    /// point `q`: from the nearest point of the shape towards `q`, or, for `q` inside,
+    /// that of the nearest face. `None` where `q` is the shape's centre.
+    pub(crate) fn facing(&self, position: [f64; 3], q: [f64; 3]) -> Option<[f64; 3]> {
+        let d = [0, 1, 2].map(|k| q[k] - position[k]);
+        if let Some((_, n)) = self.penetration(d) {
+            return Some(n);
+        }
+        let nearest = match *self {
+            RigidShape::Plane { normal } => return Some(normal),
+            RigidShape::Sphere { .. } => [0.0; 3],
+            RigidShape::Cylinder {
+                radius,
+                length,
+                axis,
+            } => {
+                let a = dot(d, axis);
+                let radial = [0, 1, 2].map(|k| d[k] - a * axis[k]);
+                let r = norm(radial);
+                let rim = if r > radius { radius / r } else { 1.0 };
+                let a = a.clamp(-0.5 * length, 0.5 * length);
+                [0, 1, 2].map(|k| a * axis[k] + rim * radial[k])
+            }
+            RigidShape::Box { size } => {
+                [0, 1, 2].map(|k| d[k].clamp(-0.5 * size[k], 0.5 * size[k]))
+            }
+        };
+        let out = [0, 1, 2].map(|k| d[k] - nearest[k]);
+        let len = norm(out);
+        (len > 0.0).then(|| out.map(|c| c / len))
+    }
+
+    /// How deep the shape placed at `position` [m] reaches into `other` placed at
+    /// `other_at` [m], and the outward normal of `other` there, if it does: the depth of
+    /// its point farthest towards `other` (exact against a plane; for two bounded shapes,
+    /// along the line from the nearest point of `other` to the centre).
+    pub(crate) fn reach_into(
+        &self,
+        position: [f64; 3],
+        other: &RigidShape,
+        other_at: [f64; 3],
+    ) -> Option<(f64, [f64; 3])> {
+        let n = other.facing(other_at, position)?;
+        let tip = self.extreme(position, n.map(|c| -c));
+        other.penetration_at(other_at, [tip[0], tip[1], tip[2], 0.0])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -183,5 +257,48 @@ mod tests {
         .normalised();
         let (p, n) = plane.penetration([5.0, 5.0, 0.25]).unwrap();
         assert!((p - 0.25).abs() < 1e-12 && n == [0.0, 0.0, -1.0]);
+    }
+
+    #[test]
+    fn a_shape_reaches_into_another_by_its_farthest_point() {
+        let floor = RigidShape::Plane {
+            normal: [0.0, 0.0, 1.0],
+        };
+        let ball = RigidShape::Sphere { radius: 1.0 };
+        let (p, n) = ball.reach_into([0.0, 0.0, 0.75], &floor, [0.0; 3]).unwrap();
+        assert!((p - 0.25).abs() < 1e-12 && n == [0.0, 0.0, 1.0]);
+        assert!(ball
+            .reach_into([0.0, 0.0, 1.01], &floor, [0.0; 3])
+            .is_none());
+        // A cylinder lying along x, its rim lowest; a tilted one by its lowest rim point.
+        let cyl = RigidShape::Cylinder {
+            radius: 0.5,
+            length: 4.0,
+            axis: [1.0, 0.0, 0.0],
+        };
+        let (p, _) = cyl.reach_into([0.0, 0.0, 0.4], &floor, [0.0; 3]).unwrap();
+        assert!((p - 0.1).abs() < 1e-12);
+        let s = 0.5f64.sqrt();
+        let tilted = RigidShape::Cylinder {
+            radius: 0.5,
+            length: 2.0,
+            axis: [s, 0.0, s],
+        };
+        // Lowest point: centre − 1·axis − 0.5·(−s, 0, s) → z = c − s − 0.5 s.
+        let (p, _) = tilted
+            .reach_into([0.0, 0.0, 1.0], &floor, [0.0; 3])
+            .unwrap();
+        assert!((p - (1.5 * s - 1.0)).abs() < 1e-12, "{p}");
+        // A box corner into a box support from above.
+        let cube = RigidShape::Box { size: [1.0; 3] };
+        let slab = RigidShape::Box {
+            size: [10.0, 10.0, 2.0],
+        };
+        let (p, n) = cube.reach_into([0.0, 0.0, 1.4], &slab, [0.0; 3]).unwrap();
+        assert!((p - 0.1).abs() < 1e-12 && n == [0.0, 0.0, 1.0]);
+        assert!(cube.reach_into([0.0, 0.0, 1.6], &slab, [0.0; 3]).is_none());
+        // Two balls: along the line of centres.
+        let (p, n) = ball.reach_into([0.0, 1.5, 0.0], &ball, [0.0; 3]).unwrap();
+        assert!((p - 0.5).abs() < 1e-12 && n == [0.0, 1.0, 0.0]);
     }
 }

@@ -7,7 +7,8 @@
 
 use crate::model::constraints::{held_of, Held};
 
-/// First half kick and drift of a range of nodes.
+/// First half kick and drift of a range of nodes, but those that take `substeps` > 1
+/// (which [`crate::bodies::substeps`] moves).
 #[inline]
 pub(crate) fn kick_drift(
     dt: f64,
@@ -16,14 +17,19 @@ pub(crate) fn kick_drift(
     acceleration: &[[f64; 3]],
     constraint: &[u8],
     held: &[Held],
+    substeps: &[u8],
 ) {
     let half = 0.5 * dt;
-    for (((y, v), a), &c) in state
+    for ((((y, v), a), &c), &n) in state
         .iter_mut()
         .zip(velocity)
         .zip(acceleration)
         .zip(constraint)
+        .zip(substeps)
     {
+        if n > 1 {
+            continue;
+        }
         match held_of(held, c) {
             None => {
                 for k in 0..3 {

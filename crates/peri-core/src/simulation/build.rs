@@ -125,6 +125,7 @@ impl Simulation {
             s_min_next: vec![0.0; n_total],
             chunk_max: vec![0.0; chunks.len()],
             broke: vec![false; n],
+            substeps: vec![1; n],
             chunks,
             nodes,
             bonds,
@@ -161,6 +162,11 @@ impl Simulation {
         sim.set_up_rigid_bodies(sc, h_max)?;
         sim.clock.stable_dt = sim.estimate_stable_dt(sc.contact);
         sim.clock.dt = sim.choose_dt(sc.timestep)?;
+        let phase = crate::bodies::substeps::PHASE_PER_SUBSTEP / sim.clock.dt;
+        for rb in &mut sim.rigid.impactors {
+            rb.support_stiffness = rb.mass * phase * phase;
+        }
+        sim.refuse_impactors_in_supports(sc)?;
         sim.set_guard(h_max);
         sim.force_pass(false);
         Ok(sim)
@@ -234,6 +240,22 @@ impl Simulation {
                     .map(|s| Tracker::new(k, s, &rigid.impactors[k]))
             })
             .collect();
+        Ok(())
+    }
+
+    /// Refuses an impactor that reaches into a support at the start.
+    fn refuse_impactors_in_supports(&self, sc: &Scenario) -> Result<()> {
+        for (imp, rb) in sc.impactors.iter().zip(&self.rigid.impactors) {
+            for (sup, s) in sc.supports.iter().zip(&self.rigid.supports) {
+                if let Some((depth, _)) = rb.shape.reach_into(rb.position, &s.shape, s.position) {
+                    return Err(CoreError::ImpactorInSupport {
+                        impactor: imp.name.clone(),
+                        support: sup.name.clone(),
+                        depth,
+                    });
+                }
+            }
+        }
         Ok(())
     }
 

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use super::{guard, Simulation};
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
+use crate::bodies::Reaction;
 use crate::contact::short_range::ShortRangeContact;
 use crate::forces::general::{general_family_force, Extremes, GeneralContext, LawScratch};
 use crate::forces::laws::LawError;
@@ -153,8 +154,8 @@ struct Pass<'a> {
     impactors: &'a [RigidState],
     supports: &'a [SupportState],
     indenters: &'a [IndenterState],
-    /// Bodies with reactions: impactors, then indenters.
-    reacting: usize,
+    /// Reaction sums per chunk ([`crate::bodies::Reaction`]).
+    reaction_slots: usize,
     any_rigid: bool,
     general: Option<General<'a>>,
     kick: Option<Kick>,
@@ -172,6 +173,8 @@ struct Pass<'a> {
     does_work: bool,
     broke: Disjoint<bool>,
     reaction: Disjoint<[ExactSum; 3]>,
+    /// Per node: the contact substeps of the step now ending.
+    substeps: &'a [u8],
 }
 
 /// What the general path of one chunk writes: its bond ends' law state and cycle
@@ -205,6 +208,7 @@ impl<'a> Pass<'a> {
             contact,
             rigid,
             guard,
+            substeps,
             ..
         } = sim;
         let Nodes {
@@ -253,7 +257,7 @@ impl<'a> Pass<'a> {
             impactors: &rigid.impactors,
             supports: &rigid.supports,
             indenters: &rigid.indenters,
-            reacting: rigid.reacting(),
+            reaction_slots: rigid.reaction_slots(),
             any_rigid: rigid.any(),
             general,
             kick,
@@ -267,6 +271,7 @@ impl<'a> Pass<'a> {
             chunk_work: Disjoint::new(&mut guard.chunk_work),
             broke: Disjoint::new(broke),
             reaction: Disjoint::new(&mut rigid.chunk_reaction),
+            substeps,
         };
         (pass, chunks)
     }
@@ -274,7 +279,7 @@ impl<'a> Pass<'a> {
     /// Chunk `c`, nodes `r`: every node's force, acceleration and (in a step) velocity.
     fn chunk(&self, c: usize, r: Range<usize>) {
         let (b0, b1) = (self.offsets[r.start] as usize, self.offsets[r.end] as usize);
-        let nr = self.reacting;
+        let nr = self.reaction_slots;
         // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
         // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
         let (w, ve, ac, sn, cm, cw, wk, br, re) = unsafe {
@@ -327,8 +332,10 @@ impl<'a> Pass<'a> {
                     f[k] += cf[k];
                 }
             }
+            // The rigid bodies' pushes [N/m³], and the substeps of the step ending.
+            let (mut pushes, closing) = ([0.0; 3], self.substeps[i]);
             if self.any_rigid {
-                self.rigid_pushes(yi, &mut f, re);
+                pushes = self.rigid_pushes(yi, &mut f, re, closing);
             }
             let inv_rho = 1.0 / self.density[i];
             let bf = self.body_force[i];
@@ -340,7 +347,14 @@ impl<'a> Pass<'a> {
             ac[li] = acc;
             if let Some(k) = self.kick {
                 let held = held_of(self.held, self.constraint[i]);
-                velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], acc, held);
+                // A node that took substeps has had all but 1/N of its push's share.
+                let a = if closing > 1 {
+                    let rest = (1.0 - 1.0 / f64::from(closing)) * inv_rho;
+                    [0, 1, 2].map(|d| acc[d] - rest * pushes[d])
+                } else {
+                    acc
+                };
+                velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], a, held);
             }
         }
         cm[0] = m;
@@ -418,27 +432,43 @@ impl<'a> Pass<'a> {
     }
 
     /// Adds the rigid bodies' pushes on a node at `yi` to its force density `f` [N/m³],
-    /// and their reactions to the chunk's sums `re` [N].
+    /// and their reactions to the chunk's sums `re` [N]: the force, and for a node that
+    /// took `closing` substeps what the closing kick takes less than it ([`Reaction`]).
+    /// Returns the pushes' force density [N/m³].
     #[inline]
-    fn rigid_pushes(&self, yi: [f64; 4], f: &mut [f64; 3], re: &mut [[ExactSum; 3]]) {
+    fn rigid_pushes(
+        &self,
+        yi: [f64; 4],
+        f: &mut [f64; 3],
+        re: &mut [[ExactSum; 3]],
+        closing: u8,
+    ) -> [f64; 3] {
         let inv_v = 1.0 / yi[3];
+        // What the closing kick takes less than the force: nothing without substeps.
+        let owed = 1.0 - 1.0 / f64::from(closing);
+        let mut sum = [0.0; 3];
         let pushes = self
             .impactors
             .iter()
             .map(|rb| rb.push(yi))
             .chain(self.indenters.iter().map(|ind| ind.push(yi)));
-        for (k, p) in pushes.enumerate() {
+        for (k, p) in pushes.enumerate().filter(|(_, p)| *p != [0.0; 3]) {
+            let at = Reaction::ALL * k;
             for d in 0..3 {
                 f[d] += p[d] * inv_v;
-                re[k][d].add(-p[d]);
+                sum[d] += p[d] * inv_v;
+                re[at + Reaction::Force as usize][d].add(-p[d]);
+                re[at + Reaction::Closing as usize][d].add(owed * p[d]);
             }
         }
         for s in self.supports {
             let p = s.push(yi);
             for d in 0..3 {
                 f[d] += p[d] * inv_v;
+                sum[d] += p[d] * inv_v;
             }
         }
+        sum
     }
 }
 

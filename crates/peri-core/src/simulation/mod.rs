@@ -112,6 +112,9 @@ pub struct Simulation {
     cuts: Vec<(String, u64)>,
     /// The step's guard against states that are no longer physics.
     guard: Guard,
+    /// Per owned node: the substeps in which it takes the rigid bodies' pushes in the
+    /// next step ([`crate::bodies::substeps`]; 1 away from them).
+    substeps: Vec<u8>,
 }
 
 /// Time and steps.

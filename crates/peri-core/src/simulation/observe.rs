@@ -83,7 +83,7 @@ impl Simulation {
             strain_energy: se,
             momentum,
             rigid_kinetic_energy: rigid_ke,
-            contact_energy,
+            contact_energy: contact_energy + self.rigid.support_energy(),
             broken_bond_ends: broken as u64,
             mean_damage: dsum / self.ranks.global_nodes as f64,
             max_damage,

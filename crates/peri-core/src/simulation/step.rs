@@ -1,7 +1,8 @@
-//! One time step, stage by stage: half kick and drift of the impactors and the nodes
-//! (velocity Verlet, seed eq. 16), the indenters moved along their paths, the force pass
-//! at the new positions with the second half kick, the impactors' second half kick, then
-//! the schedules (impacts ended, recorded, impactors put back).
+//! One time step, stage by stage: half kick and drift of the impactors, the indenters
+//! moved along their paths, half kick and drift of the nodes (velocity Verlet, seed eq.
+//! 16; near a rigid body in contact substeps), the force pass at the new positions with
+//! the second half kick, the impactors' second half kick, then the schedules (impacts
+//! ended, recorded, impactors put back).
 
 use std::sync::Arc;
 
@@ -9,6 +10,7 @@ use rayon::prelude::*;
 
 use super::Simulation;
 use crate::bodies::schedule::ImpactRecord;
+use crate::bodies::substeps::Sweep;
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
 use crate::model::nodes::Nodes;
@@ -45,45 +47,88 @@ impl Simulation {
         pool.install(|| self.force_pass(false));
     }
 
-    /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike).
+    /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike);
+    /// nodes at a rigid body take its push in substeps ([`crate::bodies::substeps`]).
     fn advance(&mut self) {
         let dt = self.clock.dt;
         for rb in &mut self.rigid.impactors {
+            rb.start = rb.position;
             for c in 0..3 {
                 rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
                 rb.position[c] += dt * rb.velocity[c];
             }
+        }
+        for ind in &mut self.rigid.indenters {
+            ind.start = ind.position;
+            ind.move_to(self.clock.time + dt);
+            ind.impulse = ind.force.map(|f| 0.5 * dt * f);
         }
         let Nodes {
             state,
             velocity,
             acceleration,
             constraint,
+            density,
             ..
         } = &mut self.nodes;
         let (st, ve) = (Disjoint::new(state), Disjoint::new(velocity));
-        let (acc, con, held) = (&*acceleration, &*constraint, &self.held);
-        self.chunks.par_iter().for_each(|r| {
-            // SAFETY: chunks are disjoint node ranges, one task each.
-            let (st, ve) = unsafe { (st.slice(r.clone()), ve.slice(r.clone())) };
-            velocity_verlet::kick_drift(dt, st, ve, &acc[r.clone()], &con[r.clone()], held);
+        let inner = Disjoint::new(&mut self.rigid.chunk_inner);
+        let (acc, con, held, rho) = (&*acceleration, &*constraint, &self.held, &*density);
+        let substeps = Disjoint::new(&mut self.substeps);
+        let rigid = &self.rigid;
+        let sweep = Sweep {
+            impactors: &rigid.impactors,
+            supports: &rigid.supports,
+            indenters: &rigid.indenters,
+            t0: self.clock.time,
+        };
+        let (nr, any_rigid) = (rigid.reacting(), rigid.any());
+        self.chunks.par_iter().enumerate().for_each(|(c, r)| {
+            // SAFETY: chunks are disjoint node ranges, one task each; chunk c alone
+            // writes its sums c·nr..(c+1)·nr.
+            let (st, ve, sub, inner) = unsafe {
+                (
+                    st.slice(r.clone()),
+                    ve.slice(r.clone()),
+                    substeps.slice(r.clone()),
+                    inner.slice(c * nr..(c + 1) * nr),
+                )
+            };
+            let acc = &acc[r.clone()];
+            if any_rigid {
+                for (li, i) in r.clone().enumerate() {
+                    sub[li] = match con[i] {
+                        0 => sweep.substeps(dt, st[li], ve[li], acc[li], rho[i]),
+                        _ => 1,
+                    };
+                }
+            }
+            velocity_verlet::kick_drift(dt, st, ve, acc, &con[r.clone()], held, sub);
+            for x in inner.iter_mut().flatten() {
+                if x.touched() {
+                    x.clear();
+                }
+            }
+            for (li, &n) in sub.iter().enumerate().filter(|s| *s.1 > 1) {
+                let (y, v) = (&mut st[li], &mut ve[li]);
+                sweep.drift(dt, n, (y, v), acc[li], rho[r.start + li], inner);
+            }
         });
-        for ind in &mut self.rigid.indenters {
-            ind.move_to(self.clock.time + dt);
-        }
         self.force_pass(true);
-        // The indenters' work on the nodes [J]: their push (minus the reaction, summed
-        // over ranks) along this step's move; the same on every rank, counted on rank 0.
-        if self.ranks.comm.rank() == 0 {
-            let t = self.clock.time;
-            for ind in &self.rigid.indenters {
+        // The indenters' work on the nodes [J]: minus their reaction's mean over the step
+        // along its move; the same on every rank, counted on rank 0.
+        let t = self.clock.time;
+        let first = self.ranks.comm.rank() == 0;
+        for ind in &mut self.rigid.indenters {
+            (0..3).for_each(|c| ind.impulse[c] += 0.5 * dt * ind.closing[c]);
+            if first {
                 let moved = ind.displacement(t, t + dt);
-                self.guard.work_here -= (0..3).map(|c| ind.force[c] * moved[c]).sum::<f64>();
+                self.guard.work_here -= (0..3).map(|c| ind.impulse[c] * moved[c]).sum::<f64>() / dt;
             }
         }
         for rb in &mut self.rigid.impactors {
             for c in 0..3 {
-                rb.velocity[c] += 0.5 * dt * rb.acceleration[c];
+                rb.velocity[c] += 0.5 * dt * rb.closing[c];
             }
         }
         self.clock.time += dt;
