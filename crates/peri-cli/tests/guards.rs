@@ -116,6 +116,26 @@ fn a_support_inside_the_body_is_refused_at_its_block() {
 }
 
 #[test]
+fn an_impactor_inside_a_support_is_refused_at_its_block() {
+    let dir = scratch("impactor-floor");
+    let deck = bar(
+        &dir,
+        "steps = 10",
+        "support floor { shape = half_space(point = (0, 0, -1 mm), normal = z) }
+impactor ball { shape = sphere(radius = 2 mm)  mass = 1 g  position = (40 mm, 2 mm, 0.5 mm)  velocity = (0, 0, -1 m/s) }",
+    );
+    let out = peri().arg("check").arg(&deck).output().unwrap();
+    let e = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("impactor `ball` starts inside support `floor` (by 5e-4 m)"),
+        "{e}"
+    );
+    assert!(e.contains("bar.peri:6:1"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_node_listed_twice_is_refused_naming_both_lines() {
     let dir = scratch("dup");
     std::fs::write(
