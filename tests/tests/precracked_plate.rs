@@ -98,8 +98,21 @@ fn the_crack_runs_from_the_tip_below_the_rayleigh_speed_and_branches() {
     let (t1, x1) = *fronts.last().unwrap();
     eprintln!("crack front from x = {x0:.4} m at {t0:.2e} s to {x1:.4} m at {t1:.2e} s");
     assert!(x1 > PLATE[0] - 5.0 * dx, "the crack stopped at x = {x1} m");
-    // Speed of the front over 4-frame windows (smoothing the lattice steps).
+    // Speed of the front over 4-frame windows (smoothing the lattice steps). A front
+    // that moves faster than the P wave from one frame to the next is not a tip running:
+    // the crack has met damage that started ahead of it (on the coarse lattice, where the
+    // waves from the pulled edges cross). Such a merge may happen once; windows holding
+    // it are left out of the speed check.
+    let c_p = (1.8 * 48e9 / 2440.0f64).sqrt();
+    let merge = |a: &(f64, f64), b: &(f64, f64)| (b.1 - a.1) / (b.0 - a.0) > c_p;
+    let merges = fronts.windows(2).filter(|w| merge(&w[0], &w[1])).count();
+    eprintln!("{merges} merges with damage ahead of the tip");
+    assert!(merges <= 1, "{merges} jumps of the front: {fronts:?}");
+    assert!((x1 - x0) / (t1 - t0) < c_r, "mean crack speed");
     for w in fronts.windows(5) {
+        if w.windows(2).any(|p| merge(&p[0], &p[1])) {
+            continue;
+        }
         let v = (w[4].1 - w[0].1) / (w[4].0 - w[0].0);
         eprintln!(
             "crack speed {v:.0} m/s at {:.1} µs (c_R = {c_r:.0} m/s)",

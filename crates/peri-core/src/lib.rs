@@ -69,9 +69,9 @@ pub use bodies::schedule::ImpactRecord;
 pub use error::{CoreError, Result};
 pub use geometry::{RigidShape, Shape, Vec3};
 pub use input::{
-    Body, BondBatch, BondLaw, BoundaryCondition, ContactSettings, CycleBatch, Failure, Fatigue,
-    FatigueLaw, Impactor, Indenter, Interface, Law, NodeSource, PmbMaterial, PreCrack, Rest,
-    Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
+    Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings, CycleBatch, Failure,
+    Fatigue, FatigueLaw, Impactor, Indenter, Interface, Law, NodeSource, PmbMaterial, PreCrack,
+    Rest, RigidContact, Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::Held;

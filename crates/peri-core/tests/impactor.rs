@@ -217,11 +217,16 @@ fn bad_impactors_are_refused() {
 
 /// Five impacts of a 2 g ball at 15 m/s on a weak block fixed at its base.
 fn five_impacts() -> Scenario {
+    five_impacts_on(2.5e-3)
+}
+
+/// The same on a block of critical stretch `s0`.
+fn five_impacts_on(s0: f64) -> Scenario {
     let (n, h) = (14, 8);
     let top = h as f64 * 1e-3;
     let mut imp = ball(0.002, 3e-3, [7e-3, 7e-3, top + 3.3e-3], [0.0, 0.0, -15.0]);
     imp.schedule = Some(peri_core::Schedule::new(5));
-    let mut sc = target(n, h, Failure::CriticalStretch(2.5e-3), imp);
+    let mut sc = target(n, h, Failure::CriticalStretch(s0), imp);
     sc.boundary_conditions.push(BoundaryCondition::Fixed {
         region: cuboid([-1.0; 3], [1.0, 1.0, 1e-3]),
     });
@@ -230,7 +235,11 @@ fn five_impacts() -> Scenario {
 }
 
 fn run_schedule(threads: usize) -> Simulation {
-    let mut sim = Simulation::new(&five_impacts(), threads).unwrap();
+    run_scenario(&five_impacts(), threads)
+}
+
+fn run_scenario(sc: &Scenario, threads: usize) -> Simulation {
+    let mut sim = Simulation::new(sc, threads).unwrap();
     let mut steps = 0;
     while !sim.schedules_finished() && steps < 40_000 {
         sim.run(50);
@@ -250,8 +259,11 @@ fn impact_records_are_identical_for_one_and_two_threads() {
 fn a_five_impact_schedule_records_falling_peak_acceleration() {
     // Seed example 2 in small: a ball strikes a weak block again and again. Each impact is
     // recorded; as damage accumulates the target softens, so the peak acceleration of the
-    // ball falls (the seed reports about half after 125 impacts).
-    let sim = run_schedule(2);
+    // ball falls (the seed reports about half after 125 impacts). The block is weak
+    // (s0 = 1.5e-3) so that five impacts break it up and the softening is plain: at
+    // 2.5e-3 the damage stays near 2 % and the peak acceleration moves by a few per cent
+    // either way with the break order.
+    let sim = run_scenario(&five_impacts_on(1.5e-3), 2);
     let r = sim.impact_records();
     for x in r {
         eprintln!(

@@ -6,7 +6,8 @@ mod common;
 
 use common::*;
 use peri_core::{
-    CoreError, Failure, Impactor, RigidShape, Scenario, Schedule, Simulation, Support, Timestep,
+    CoreError, Failure, Impactor, RigidContact, RigidShape, Scenario, Schedule, Simulation,
+    Support, Timestep,
 };
 
 /// Total energy [J]: nodes' kinetic and strain energy, impactors' kinetic energy, and the
@@ -43,13 +44,10 @@ fn flat(mass: f64, radius: f64, height: f64, position: [f64; 3], speed: f64) -> 
     }
 }
 
-#[test]
-fn a_free_node_bounces_off_a_support_as_off_its_spring() {
-    // One node (m = ρ Δx³) falling at v onto a floor of stiffness K, at a step that turns
-    // the spring 1.4 rad (a node squeezed between two default penalties), arriving at
-    // several phases of a step. A spring returns it at v. The plain step at that phase
-    // returned it 3.6 % slow to 2.7 % fast, depending on where in a step it arrived; the
-    // substeps (0.25 rad each) give v to 0.6 % (tolerance 1 %).
+/// The rebound speed's worst relative error of one node (m = ρ Δx³) falling at 10 m/s
+/// onto a floor of stiffness K, at a step that turns the spring 1.4 rad (a node squeezed
+/// between two default penalties), over five arrival phases within a step.
+fn worst_rebound(contact: RigidContact) -> f64 {
     let dx = 1e-3;
     let m = 2200.0 * dx * dx * dx;
     let (k, v) = (1e8f64, 10.0);
@@ -66,15 +64,31 @@ fn a_free_node_bounces_off_a_support_as_off_its_spring() {
         };
         sc.supports.push(floor(Some(k)));
         sc.timestep = Timestep::Fixed(dt);
+        sc.rigid_contact = contact;
         let mut sim = Simulation::new(&sc, 1).unwrap();
         for _ in 0..600 {
             sim.step();
         }
         let out = sim.nodes().velocity[0][2];
-        eprintln!("arrival {phase}: rebound {:+.3} %", 100.0 * (out / v - 1.0));
+        eprintln!(
+            "{contact:?}, arrival {phase}: rebound {:+.3} %",
+            100.0 * (out / v - 1.0)
+        );
         worst = worst.max((out / v - 1.0).abs());
     }
-    assert!(worst < 1e-2, "rebound off by {worst:e}");
+    worst
+}
+
+#[test]
+fn a_free_node_bounces_off_a_support_as_off_its_spring() {
+    // A spring returns the node at v. The substeps (0.25 rad each) give v to 0.6 %
+    // (tolerance 1 %) wherever in a step it arrives; the plain step (the run option
+    // `rigid_contact = plain_step`, and peri before substeps) returns it 3.6 % slow to
+    // 2.7 % fast.
+    let substeps = worst_rebound(RigidContact::Substeps);
+    assert!(substeps < 1e-2, "rebound off by {substeps:e}");
+    let plain = worst_rebound(RigidContact::PlainStep);
+    assert!(plain > 3e-2, "plain step off by only {plain:e}");
 }
 
 /// A one-layer glass sheet (12 × 12 nodes, Δx = 1 mm) on a floor under a heavy flat

@@ -23,6 +23,8 @@ pub(crate) struct RigidBodies {
     pub indenters: Vec<IndenterState>,
     /// One tracker per scheduled impactor.
     pub trackers: Vec<Tracker>,
+    /// Whether nodes take the pushes in substeps ([`crate::RigidContact::Substeps`]).
+    pub substeps: bool,
     /// Whether the run ends once every schedule is done ([`crate::Scenario::stop_after_impacts`]).
     pub stop_after_impacts: bool,
     /// The impacts finished so far, in the order they ended.
@@ -124,8 +126,8 @@ impl RigidBodies {
             let floor = self.impactors.get(k).map(|rb| self.support_push(rb));
             if let Some(rb) = self.impactors.get_mut(k) {
                 let (closing, g) = (total(k, Reaction::Closing), floor.unwrap_or_default());
-                rb.force = force;
-                rb.acceleration = [0, 1, 2].map(|d| (force[d] + g[d]) / rb.mass);
+                rb.force = [0, 1, 2].map(|d| force[d] + g[d]);
+                rb.acceleration = rb.force.map(|f| f / rb.mass);
                 rb.closing = [0, 1, 2].map(|d| (closing[d] + g[d]) / rb.mass);
             } else {
                 let ind = &mut self.indenters[k - ni];

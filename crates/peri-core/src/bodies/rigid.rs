@@ -46,7 +46,8 @@ pub struct RigidState {
     pub velocity: [f64; 3],
     /// Acceleration [m/s²] at the current positions.
     pub acceleration: [f64; 3],
-    /// Contact force on the impactor [N] at the current positions.
+    /// Contact force on the impactor [N] at the current positions: the nodes' and the
+    /// supports'.
     pub force: [f64; 3],
     /// Mass [kg].
     pub mass: f64,

@@ -210,18 +210,24 @@ fn uniform_family(
     let (force, brk) = (&out.force[..n], &out.broken[..n]);
     let (dx, dy, dz, st) = (&sc.dx[..n], &sc.dy[..n], &sc.dz[..n], &sc.s[..n]);
     // Eight lanes of sums, added in a fixed order (the dependency chains of one sum
-    // would cost more than the arithmetic); a bond the law breaks gets weight 0.
+    // would cost more than the arithmetic); a bond the law breaks gets weight 0, before
+    // the sums or after them (when it acts in the step it breaks in).
     let (mut fx, mut fy, mut fz) = ([0.0; L], [0.0; L], [0.0; L]);
     let mut smin = [f64::INFINITY; L];
     // Breaks are rare: look for one with a cheap scan before touching weights.
+    let any = brk.iter().fold(0, |any, &x| any | x) != 0;
     let mut broke = false;
-    if brk.iter().fold(0, |any, &x| any | x) != 0 {
+    let mut cut = |w: &mut [u16]| {
         for b in 0..n {
             if brk[b] != 0 && w[b] != 0 {
                 w[b] = 0;
                 broke = true;
             }
         }
+    };
+    let keep = cx.kernel.acts_while_breaking;
+    if any && !keep {
+        cut(w);
     }
     let mut base = 0;
     while base < full {
@@ -254,6 +260,9 @@ fn uniform_family(
         } else {
             smin[l]
         };
+    }
+    if any && keep {
+        cut(w);
     }
     let sum = |a: [f64; L]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
     let s_min = smin.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -294,13 +303,15 @@ fn pmb_bonds(
         if cx.pairs[p].law != 0 {
             continue;
         }
-        let j = fam.neighbour[b] as usize;
+        let (j, w) = (fam.neighbour[b] as usize, fam.weight[b] as f64);
         if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
             fam.weight[b] = 0;
             broke = true;
-            continue;
+            if !k.acts_while_breaking {
+                continue;
+            }
         }
-        let c = k.c_scaled[p] * s * fam.weight[b] as f64;
+        let c = k.c_scaled[p] * s * w;
         f[0] += c * sc.dx[b];
         f[1] += c * sc.dy[b];
         f[2] += c * sc.dz[b];
@@ -343,12 +354,14 @@ fn law_batches(
         law.0.forces(&mut sc.batch.bond_batch(p))?;
         for (b, st, force, broken) in sc.batch.results(slots) {
             law_state[b * cx.stride..b * cx.stride + slots].copy_from_slice(st);
+            let c = force * (fam.weight[b] as f64 / WEIGHT_ONE);
             if broken {
                 fam.weight[b] = 0;
                 *broke = true;
-                continue;
+                if !cx.kernel.acts_while_breaking {
+                    continue;
+                }
             }
-            let c = force * (fam.weight[b] as f64 / WEIGHT_ONE);
             f[0] += c * sc.dx[b];
             f[1] += c * sc.dy[b];
             f[2] += c * sc.dz[b];

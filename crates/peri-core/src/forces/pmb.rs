@@ -3,13 +3,17 @@
 //! Seed eqs. 7–14: for each bond of node i with stretch `s = |ξ+η|/|ξ| − 1`,
 //! force density `c s β V_j (ξ+η)/|ξ+η|`; the bond breaks for good when
 //! `s > min(s0_i, s0_j)` with `s0_i = s00 − α s_min,i`, `s_min,i` being the least stretch
-//! of node i's live bonds at the previous step, and s00, α those of the bond's pair.
+//! of node i's live bonds at the previous step, and s00, α those of the bond's pair. By
+//! default ([`BreakOrder::NextStep`], as EMU and LAMMPS) a bond found past its threshold
+//! still acts in that step and its stretch counts in the new s_min; with
+//! [`BreakOrder::SameStep`] it is gone at once.
 //!
 //! Every node sums only its own bonds, in storage order, so its force does not depend on
 //! how nodes are shared out among threads. The exact threshold needs `s_min,j` of the far
 //! end; it is looked up only when the stretch passes a per-pair lower bound of all
 //! thresholds, `s00 − α·max_k s_min,k`, which almost no bond does.
 
+use crate::input::BreakOrder;
 use crate::model::bonds::family::WEIGHT_ONE;
 use crate::model::pairs::PairProperties;
 
@@ -24,10 +28,13 @@ pub(crate) struct PairKernel {
     pub lower: Vec<f64>,
     /// The least of `lower` over all pairs: one comparison screens a group of bonds.
     pub lowest: f64,
+    /// Whether a bond that breaks still acts in the step it breaks in
+    /// ([`BreakOrder::NextStep`]).
+    pub acts_while_breaking: bool,
 }
 
 impl PairKernel {
-    pub fn new(pairs: &[PairProperties]) -> Self {
+    pub fn new(pairs: &[PairProperties], order: BreakOrder) -> Self {
         Self {
             c_scaled: pairs.iter().map(|p| p.micromodulus / WEIGHT_ONE).collect(),
             s00: pairs.iter().map(|p| p.critical_stretch).collect(),
@@ -37,6 +44,7 @@ impl PairKernel {
                 .iter()
                 .map(|p| p.critical_stretch)
                 .fold(f64::INFINITY, f64::min),
+            acts_while_breaking: order == BreakOrder::NextStep,
         }
     }
 
@@ -66,8 +74,8 @@ pub(crate) struct Family<'a> {
 const LANES: usize = 8;
 
 /// Force density [N/m³] on a node at `yi` from its family, breaking bonds past their
-/// threshold; returns the force, the least stretch of the bonds still alive (0 when none
-/// is) and whether a bond broke now.
+/// threshold; returns the force, the least stretch of the bonds that act (0 when none
+/// does) and whether a bond broke now.
 #[inline]
 pub(crate) fn family_force(
     yi: [f64; 4],
@@ -89,7 +97,7 @@ pub(crate) fn family_force(
     let mut fz = [0.0; LANES];
     let mut s_min = [f64::INFINITY; LANES];
     let mut broke = false;
-    let lower = k.lowest;
+    let (lower, keep) = (k.lowest, k.acts_while_breaking);
     let full = n / LANES * LANES;
     let mut base = 0;
     while base < full {
@@ -126,7 +134,9 @@ pub(crate) fn family_force(
                     && breaks(s[l], pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k)
                 {
                     wt[b] = 0;
-                    w[l] = 0.0;
+                    if !keep {
+                        w[l] = 0.0;
+                    }
                     broke = true;
                 }
             }
@@ -154,13 +164,15 @@ pub(crate) fn family_force(
         let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
         let r = (dx * dx + dy * dy + dz * dz).sqrt();
         let s = r * il[b] as f64 - 1.0;
-        let p = pr[b] as usize;
+        let (p, w) = (pr[b] as usize, wt[b] as f64);
         if s > lower && breaks(s, p, s_min_i, j, s_min_prev, k) {
             wt[b] = 0;
             broke = true;
-            continue;
+            if !keep {
+                continue;
+            }
         }
-        let f = k.c_scaled[p] * s * wt[b] as f64 * yj[3] / r;
+        let f = k.c_scaled[p] * s * w * yj[3] / r;
         fx[l] += f * dx;
         fy[l] += f * dy;
         fz[l] += f * dz;

@@ -58,6 +58,32 @@ pub struct Body {
     pub initial_velocity: [f64; 3],
 }
 
+/// When a bond found past its threshold stops acting, and when its stretch stops counting
+/// in its nodes' least stretch s_min (which sets the next step's thresholds).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BreakOrder {
+    /// As EMU and LAMMPS' PERI package do: the bond still pulls in the step in which its
+    /// stretch is found past the threshold, and that stretch counts in s_min; it is gone
+    /// from the next step on. (The threshold itself is last step's.)
+    #[default]
+    NextStep,
+    /// The bond carries no force from the step in which it breaks, and leaves s_min at
+    /// once (peri's rule before December 2026): the break a step earlier.
+    SameStep,
+}
+
+/// How a node integrates the pushes of rigid bodies (impactors, supports, indenters).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RigidContact {
+    /// In substeps of the time step, as many as keep the penalty spring to 0.25 rad each
+    /// (see `bodies::substeps`): accurate, and no energy from squeezed nodes.
+    #[default]
+    Substeps,
+    /// Once per step, with the bonds (LAMMPS' `fix indent`): at the default penalty about
+    /// 1 rad per step, which stiffens the contact and lets squeezed nodes gain energy.
+    PlainStep,
+}
+
 /// How the time step is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Timestep {
@@ -111,6 +137,11 @@ pub struct Scenario {
     /// `g = W_bulk / W_i` under uniform expansion, restoring the bulk modulus of nodes near
     /// a free surface. Off by default, as in EMU.
     pub surface_correction: bool,
+    /// When a broken bond stops acting ([`BreakOrder::NextStep`], as EMU and LAMMPS, by
+    /// default).
+    pub break_order: BreakOrder,
+    /// How nodes take the rigid bodies' pushes ([`RigidContact::Substeps`] by default).
+    pub rigid_contact: RigidContact,
     /// End the run as soon as every scheduled impactor has made all its impacts, before
     /// the run's length if that comes first (see [`crate::Simulation::run`]).
     pub stop_after_impacts: bool,

@@ -121,7 +121,7 @@ impl Simulation {
             &mut warnings,
         );
         let mut sim = Simulation {
-            kernel: PairKernel::new(&pairs),
+            kernel: PairKernel::new(&pairs, sc.break_order),
             s_min_next: vec![0.0; n_total],
             chunk_max: vec![0.0; chunks.len()],
             broke: vec![false; n],
@@ -229,6 +229,7 @@ impl Simulation {
         for (ind, st) in sc.indenters.iter().zip(&self.rigid.indenters) {
             self.refuse_inside("indenter", &ind.name, |y| st.push(y))?;
         }
+        self.rigid.substeps = sc.rigid_contact == crate::RigidContact::Substeps;
         self.rigid.size_reactions(self.chunks.len());
         let rigid = &self.rigid;
         self.rigid.trackers = sc

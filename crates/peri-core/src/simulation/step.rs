@@ -82,7 +82,7 @@ impl Simulation {
             indenters: &rigid.indenters,
             t0: self.clock.time,
         };
-        let (nr, any_rigid) = (rigid.reacting(), rigid.any());
+        let (nr, substepping) = (rigid.reacting(), rigid.any() && rigid.substeps);
         self.chunks.par_iter().enumerate().for_each(|(c, r)| {
             // SAFETY: chunks are disjoint node ranges, one task each; chunk c alone
             // writes its sums c·nr..(c+1)·nr.
@@ -95,7 +95,7 @@ impl Simulation {
                 )
             };
             let acc = &acc[r.clone()];
-            if any_rigid {
+            if substepping {
                 for (li, i) in r.clone().enumerate() {
                     sub[li] = match con[i] {
                         0 => sweep.substeps(dt, st[li], ve[li], acc[li], rho[i]),

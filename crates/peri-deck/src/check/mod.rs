@@ -16,7 +16,7 @@
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
-//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default), `until = impacts_done` (end early once every impactor's impacts are over) |
+//! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default), `break_order = next_step | same_step` (whether a bond found past its threshold still acts in that step, as EMU and LAMMPS do, the default, or is gone at once), `rigid_contact = substeps | plain_step` (a node takes a rigid body's push in substeps, the default, or once a step as LAMMPS' `fix indent`), `until = impacts_done` (end early once every impactor's impacts are over) |
 //! | `output` | nested `vtk { every, to, fields, compression }` (frames and `.pvd` in directory `to`; `compression = lz4`, `zlib` or `none`), `history { every, to }` (CSV, with an energy plot `.svg` beside it), `impacts { to }` (per-impact CSV and plot), `summary { to }` (JSON) |
 //!
 //! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,

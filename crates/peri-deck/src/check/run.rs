@@ -1,5 +1,5 @@
 //! The `run` block: length (duration or steps), time step, surface correction, contact,
-//! and ending once the impacts are done.
+//! when a broken bond stops acting, and ending once the impacts are done.
 
 use peri_core::{Scenario, Timestep};
 
@@ -65,6 +65,27 @@ impl Checker<'_> {
                 ),
             }
         }
+        use peri_core::{BreakOrder, RigidContact};
+        if let Some(o) = f.take("break_order") {
+            let orders = [
+                ("next_step", BreakOrder::NextStep),
+                ("same_step", BreakOrder::SameStep),
+            ];
+            if let Some(x) = self.one_of(&o, "break_order", &orders,
+                "`next_step` (the default, as EMU and LAMMPS): a bond found past its threshold still acts in that step; `same_step`: it is gone at once") {
+                sc.break_order = x;
+            }
+        }
+        if let Some(o) = f.take("rigid_contact") {
+            let ways = [
+                ("substeps", RigidContact::Substeps),
+                ("plain_step", RigidContact::PlainStep),
+            ];
+            if let Some(x) = self.one_of(&o, "rigid_contact", &ways,
+                "`substeps` (the default): nodes take a rigid body's push in substeps; `plain_step`: once a step, as LAMMPS' `fix indent`") {
+                sc.rigid_contact = x;
+            }
+        }
         if let Some(u) = f.take("until") {
             match word(&u).as_deref() {
                 Some("impacts_done") => {
@@ -91,10 +112,37 @@ impl Checker<'_> {
                 "timestep",
                 "surface_correction",
                 "contact",
+                "break_order",
+                "rigid_contact",
                 "until",
             ],
         );
         length
+    }
+
+    /// The value that the word `v` of `key` names among `options`, or a diagnostic that
+    /// lists them, with `help`.
+    fn one_of<T: Copy>(
+        &mut self,
+        v: &Val,
+        key: &str,
+        options: &[(&str, T)],
+        help: &str,
+    ) -> Option<T> {
+        let w = word(v);
+        let found = options.iter().find(|(name, _)| w.as_deref() == Some(*name));
+        if found.is_none() {
+            let names: Vec<String> = options.iter().map(|(n, _)| format!("`{n}`")).collect();
+            self.diags.push(
+                Diagnostic::new(
+                    v.span,
+                    format!("`{key}` is {}", names.join(" or ")),
+                    "not one of them",
+                )
+                .help(help.to_owned()),
+            );
+        }
+        found.map(|(_, x)| *x)
     }
 
     pub(super) fn timestep(&mut self, v: &Val) -> Option<Timestep> {
