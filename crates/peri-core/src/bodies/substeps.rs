@@ -43,7 +43,10 @@ pub(crate) fn substeps_for(stiffness: f64, mass: f64, dt: f64) -> u8 {
         return 1;
     }
     let n = (dt * (stiffness / mass).sqrt() / PHASE_PER_SUBSTEP).ceil();
-    // NaN (a node with no mass) falls to 1 and is the guard's to report.
+    if n.is_nan() {
+        // A node whose state is no longer a number: the guard's to report.
+        return 1;
+    }
     n.clamp(1.0, f64::from(MAX_SUBSTEPS)) as u8
 }
 
@@ -182,5 +185,6 @@ mod tests {
         assert_eq!(substeps_for(1e30, 1.0, 1.0), MAX_SUBSTEPS);
         assert_eq!(substeps_for(1.0, 0.0, 1.0), MAX_SUBSTEPS);
         assert_eq!(substeps_for(f64::NAN, 1.0, 1.0), 1);
+        assert_eq!(substeps_for(1.0, f64::NAN, 1.0), 1);
     }
 }
