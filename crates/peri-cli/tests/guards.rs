@@ -23,6 +23,13 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
+/// `peri run --quiet --out DIR DECK`, ready to run.
+fn run_in(dir: &Path, deck: &Path) -> Command {
+    let mut c = peri();
+    c.args(["run", "--quiet", "--out"]).arg(dir).arg(deck);
+    c
+}
+
 /// `text` written to `dir/name`.
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -54,12 +61,7 @@ fn a_run_that_blows_up_stops_with_exit_5_a_last_frame_and_the_cause() {
     // energy from a pull at 1 m/s.
     let dir = scratch("blowup");
     let deck = bar(&dir, "steps = 400  timestep = 1e-6 s", "");
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg(&deck)
-        .output()
-        .unwrap();
+    let out = run_in(&dir, &deck).output().unwrap();
     let e = text(&out.stderr);
     assert_eq!(out.status.code(), Some(5), "{e}");
     for needle in [
@@ -86,12 +88,7 @@ fn a_run_that_blows_up_stops_with_exit_5_a_last_frame_and_the_cause() {
     assert!(dir.join("bar.checkpoint").exists());
     // The same bar at the automatic step runs to the end.
     let deck = bar(&dir, "steps = 400", "");
-    peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg(&deck)
-        .assert()
-        .success();
+    run_in(&dir, &deck).assert().success();
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -293,12 +290,7 @@ run { steps = 3000  contact = true }
 output { history { every = 20 steps  to = "out/history.csv" } }
 "#,
     );
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg(&deck)
-        .output()
-        .unwrap();
+    let out = run_in(&dir, &deck).output().unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     let h = std::fs::read_to_string(dir.join("out/history.csv")).unwrap();
     let header: Vec<&str> = h.lines().next().unwrap().split(',').collect();
@@ -323,12 +315,7 @@ fn energy_that_appears_from_nowhere_stops_the_run() {
     // was given, which the energy check catches at its first sample.
     let dir = scratch("energy");
     let deck = bar(&dir, "steps = 3000  timestep = 6.4e-7 s", "");
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg(&deck)
-        .output()
-        .unwrap();
+    let out = run_in(&dir, &deck).output().unwrap();
     let e = text(&out.stderr);
     assert_eq!(out.status.code(), Some(5), "{e}");
     for needle in [

@@ -184,6 +184,19 @@ fn repeated_drops_on_a_thin_block_on_a_floor_stay_within_their_input() {
     );
 }
 
+/// A 10 g ball of radius 2 mm beside the 4 mm block, its centre 1.5 mm up, at `velocity`.
+fn ball_beside(velocity: [f64; 3]) -> Impactor {
+    Impactor {
+        name: "ball".into(),
+        shape: RigidShape::Sphere { radius: 2e-3 },
+        mass: 0.01,
+        position: [20e-3, 20e-3, 1.5e-3],
+        velocity,
+        stiffness: None,
+        schedule: None,
+    }
+}
+
 #[test]
 fn an_impactor_bounces_off_a_bare_floor() {
     // A ball dropped beside a block, onto the floor: the support's push on the impactor
@@ -194,15 +207,7 @@ fn an_impactor_bounces_off_a_bare_floor() {
         position: [0.0, 0.0, -1e-3],
         ..floor(None)
     });
-    sc.impactors.push(Impactor {
-        name: "ball".into(),
-        shape: RigidShape::Sphere { radius: 2e-3 },
-        mass: 0.01,
-        position: [20e-3, 20e-3, 1.5e-3],
-        velocity: [1.0, 0.0, -30.0],
-        stiffness: None,
-        schedule: None,
-    });
+    sc.impactors.push(ball_beside([1.0, 0.0, -30.0]));
     let mut sim = Simulation::new(&sc, 1).unwrap();
     let e0 = total_energy(&sim);
     let dt = sim.dt();
@@ -229,15 +234,7 @@ fn an_impactor_bounces_off_a_bare_floor() {
 fn an_impactor_placed_inside_a_support_is_refused() {
     let mut sc = block(4, 4, 4, 1e-3, Failure::Unbreakable);
     sc.supports.push(floor(None));
-    sc.impactors.push(Impactor {
-        name: "ball".into(),
-        shape: RigidShape::Sphere { radius: 2e-3 },
-        mass: 0.01,
-        position: [20e-3, 20e-3, 1.5e-3],
-        velocity: [0.0, 0.0, -30.0],
-        stiffness: None,
-        schedule: None,
-    });
+    sc.impactors.push(ball_beside([0.0, 0.0, -30.0]));
     match Simulation::new(&sc, 1) {
         Err(CoreError::ImpactorInSupport {
             impactor,

@@ -121,44 +121,50 @@ impl RigidBodies {
                 ExactSum::import(&sums[at..at + parts]).value()
             })
         };
-        for k in 0..self.reacting() {
-            let force = total(k, Reaction::Force);
-            let floor = self.impactors.get(k).map(|rb| self.support_push(rb));
-            if let Some(rb) = self.impactors.get_mut(k) {
-                let (closing, g) = (total(k, Reaction::Closing), floor.unwrap_or_default());
-                rb.force = [0, 1, 2].map(|d| force[d] + g[d]);
-                rb.acceleration = rb.force.map(|f| f / rb.mass);
-                rb.closing = [0, 1, 2].map(|d| (closing[d] + g[d]) / rb.mass);
-            } else {
-                let ind = &mut self.indenters[k - ni];
-                ind.force = force;
-                ind.closing = total(k, Reaction::Closing);
-            }
+        for k in 0..ni {
+            let g = self.support_push(&self.impactors[k]);
+            let (force, closing) = (total(k, Reaction::Force), total(k, Reaction::Closing));
+            let rb = &mut self.impactors[k];
+            rb.force = [0, 1, 2].map(|d| force[d] + g[d]);
+            rb.acceleration = rb.force.map(|f| f / rb.mass);
+            rb.closing = [0, 1, 2].map(|d| (closing[d] + g[d]) / rb.mass);
         }
+        for (k, ind) in self.indenters.iter_mut().enumerate() {
+            ind.force = total(ni + k, Reaction::Force);
+            ind.closing = total(ni + k, Reaction::Closing);
+        }
+    }
+
+    /// Each support that impactor `rb` reaches into: its place in [`Self::supports`], and
+    /// the depth [m] and outward normal of the reach ([`crate::RigidShape::reach_into`]).
+    pub fn support_reach<'a>(
+        &'a self,
+        rb: &'a RigidState,
+    ) -> impl Iterator<Item = (usize, f64, [f64; 3])> + 'a {
+        self.supports.iter().enumerate().filter_map(|(k, s)| {
+            let (p, n) = rb.shape.reach_into(rb.position, &s.shape, s.position)?;
+            Some((k, p, n))
+        })
     }
 
     /// The supports' push on impactor `rb` [N] (see [`rigid`]).
     fn support_push(&self, rb: &RigidState) -> [f64; 3] {
         let mut f = [0.0; 3];
-        for s in &self.supports {
-            if let Some((p, n)) = rb.shape.reach_into(rb.position, &s.shape, s.position) {
-                (0..3).for_each(|d| f[d] += rb.support_stiffness * p * n[d]);
-            }
+        for (_, p, n) in self.support_reach(rb) {
+            (0..3).for_each(|d| f[d] += rb.support_stiffness * p * n[d]);
         }
         f
     }
 
     /// Energy stored in the penalty between the impactors and the supports [J].
     pub fn support_energy(&self) -> f64 {
-        let mut e = 0.0;
-        for rb in &self.impactors {
-            for s in &self.supports {
-                if let Some((p, _)) = rb.shape.reach_into(rb.position, &s.shape, s.position) {
-                    e += 0.5 * rb.support_stiffness * p * p;
-                }
-            }
-        }
-        e
+        self.impactors
+            .iter()
+            .flat_map(|rb| {
+                self.support_reach(rb)
+                    .map(|(_, p, _)| 0.5 * rb.support_stiffness * p * p)
+            })
+            .sum()
     }
 
     /// Energy stored in the penalty contact of a node at `y` [J]: K p²/2 for impactors

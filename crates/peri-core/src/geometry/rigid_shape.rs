@@ -109,12 +109,11 @@ impl RigidShape {
                 length,
                 axis,
             } => {
-                let a = dot(d, axis);
+                let (a, radial) = split(d, axis);
                 let half = 0.5 * length;
                 if a.abs() >= half {
                     return None;
                 }
-                let radial = [d[0] - a * axis[0], d[1] - a * axis[1], d[2] - a * axis[2]];
                 let rho = norm(radial);
                 if rho >= radius {
                     return None;
@@ -163,9 +162,8 @@ impl RigidShape {
                 length,
                 axis,
             } => {
-                let a = dot(dir, axis);
+                let (a, radial) = split(dir, axis);
                 let end = 0.5 * length * if a < 0.0 { -1.0 } else { 1.0 };
-                let radial = [0, 1, 2].map(|k| dir[k] - a * axis[k]);
                 let r = norm(radial);
                 let rim = if r > 0.0 { radius / r } else { 0.0 };
                 [0, 1, 2].map(|k| c[k] + end * axis[k] + rim * radial[k])
@@ -193,8 +191,7 @@ impl RigidShape {
                 length,
                 axis,
             } => {
-                let a = dot(d, axis);
-                let radial = [0, 1, 2].map(|k| d[k] - a * axis[k]);
+                let (a, radial) = split(d, axis);
                 let r = norm(radial);
                 let rim = if r > radius { radius / r } else { 1.0 };
                 let a = a.clamp(-0.5 * length, 0.5 * length);
@@ -223,6 +220,16 @@ impl RigidShape {
         let tip = self.extreme(position, n.map(|c| -c));
         other.penetration_at(other_at, [tip[0], tip[1], tip[2], 0.0])
     }
+}
+
+/// The component of `d` along the unit vector `axis`, and the rest of `d`, across it.
+#[inline]
+fn split(d: [f64; 3], axis: [f64; 3]) -> (f64, [f64; 3]) {
+    let a = dot(d, axis);
+    (
+        a,
+        [d[0] - a * axis[0], d[1] - a * axis[1], d[2] - a * axis[2]],
+    )
 }
 
 #[cfg(test)]

@@ -247,14 +247,12 @@ impl Simulation {
     /// Refuses an impactor that reaches into a support at the start.
     fn refuse_impactors_in_supports(&self, sc: &Scenario) -> Result<()> {
         for (imp, rb) in sc.impactors.iter().zip(&self.rigid.impactors) {
-            for (sup, s) in sc.supports.iter().zip(&self.rigid.supports) {
-                if let Some((depth, _)) = rb.shape.reach_into(rb.position, &s.shape, s.position) {
-                    return Err(CoreError::ImpactorInSupport {
-                        impactor: imp.name.clone(),
-                        support: sup.name.clone(),
-                        depth,
-                    });
-                }
+            if let Some((k, depth, _)) = self.rigid.support_reach(rb).next() {
+                return Err(CoreError::ImpactorInSupport {
+                    impactor: imp.name.clone(),
+                    support: sc.supports[k].name.clone(),
+                    depth,
+                });
             }
         }
         Ok(())
