@@ -86,6 +86,10 @@ enum Command {
         /// Build the model even when its estimated memory exceeds what the machine has free.
         #[arg(long)]
         force: bool,
+        /// The bond loop's instruction set: portable, avx2 or avx512 [default: the fastest
+        /// this CPU runs, or $PERI_ISA]. Every one gives the same bits.
+        #[arg(long, value_name = "NAME")]
+        isa: Option<peri_core::Isa>,
     },
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
     ///
@@ -349,6 +353,7 @@ fn main() -> ExitCode {
             ref checkpoint,
             ref resume,
             force,
+            isa,
             ..
         } => {
             // Ctrl-C and SIGTERM ask the run to stop cleanly (a last frame, a checkpoint).
@@ -365,6 +370,7 @@ fn main() -> ExitCode {
                     checkpoint_every,
                     resume: resume.clone(),
                     force,
+                    isa,
                 },
                 comm.clone(),
             )

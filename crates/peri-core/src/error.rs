@@ -184,6 +184,14 @@ pub enum CoreError {
         /// The system's reason.
         reason: String,
     },
+    /// An instruction set was asked for that this CPU does not have.
+    #[error("this CPU cannot run the {isa} bond loop; it runs: {available}")]
+    UnsupportedIsa {
+        /// The path asked for.
+        isa: crate::Isa,
+        /// The paths this CPU runs, by name.
+        available: String,
+    },
     /// A bond found from one end only: a defect in peri, never the deck's fault.
     #[error(
         "some bond was found from one of its ends only, which would break momentum balance; \

@@ -67,6 +67,7 @@ pub mod units;
 pub use bodies::rigid::{IndenterState, RigidState};
 pub use bodies::schedule::ImpactRecord;
 pub use error::{CoreError, Result};
+pub use forces::isa::Isa;
 pub use geometry::{RigidShape, Shape, Vec3};
 pub use input::{
     Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings, CycleBatch, Failure,

@@ -1,10 +1,13 @@
 //! Verification of the time integration: energy and momentum conservation, wave speed,
-//! the stable step, and bitwise determinism across thread counts.
+//! the stable step, and bitwise determinism across thread counts and instruction sets.
 
 mod common;
 
 use common::*;
-use peri_core::{BoundaryCondition, Failure, Simulation, Timestep};
+use peri_core::{
+    BoundaryCondition, BreakOrder, Failure, Interface, Isa, Scenario, Simulation, Stiffness,
+    Timestep,
+};
 
 fn total_energy(sim: &Simulation) -> f64 {
     let o = sim.observables();
@@ -292,19 +295,8 @@ fn one_and_two_threads_give_identical_bits() {
         broken > 100,
         "the run should fracture: {broken} broken bond ends"
     );
-    let bits = |s: &Simulation| -> Vec<u64> {
-        let n = s.nodes();
-        n.state
-            .iter()
-            .flatten()
-            .chain(n.velocity.iter().flatten())
-            .chain(n.acceleration.iter().flatten())
-            .chain(n.s_min.iter())
-            .map(|x| x.to_bits())
-            .collect()
-    };
     assert!(
-        bits(&a) == bits(&b),
+        state_bits(&a) == state_bits(&b),
         "state differs between 1 and 2 threads"
     );
     assert_eq!(a.bonds().weight, b.bonds().weight);
@@ -312,4 +304,102 @@ fn one_and_two_threads_give_identical_bits() {
     assert_eq!(oa.kinetic_energy.to_bits(), ob.kinetic_energy.to_bits());
     assert_eq!(oa.strain_energy.to_bits(), ob.strain_energy.to_bits());
     assert_eq!(oa.mean_damage.to_bits(), ob.mean_damage.to_bits());
+}
+
+/// Two joined blocks of different materials, at an odd offset, with α > 0 and a weak
+/// interface: a fast slab hits one end, so bonds of every pair break in the run.
+fn bimaterial_impact(order: BreakOrder) -> Scenario {
+    let dx = 1e-3;
+    let mut stiff = glass(Failure::CriticalStretch(8e-4));
+    stiff.name = "stiff".into();
+    stiff.density = 2500.0;
+    stiff.stiffness = Stiffness::BulkModulus(30e9);
+    let mut soft = glass(Failure::CriticalStretch(5e-4));
+    soft.compression = 0.25;
+    let o = [0.37e-3, -0.21e-3, 0.13e-3];
+    let at = |x0: f64, x1: f64| {
+        cuboid(
+            [o[0] + x0 * dx, o[1], o[2]],
+            [o[0] + x1 * dx, o[1] + 9.0 * dx, o[2] + 7.0 * dx],
+        )
+    };
+    Scenario {
+        materials: vec![soft, stiff],
+        bodies: vec![
+            body("soft", 0, at(0.0, 11.0), dx, 3.0001),
+            body("stiff", 1, at(11.0, 19.0), dx, 3.0001),
+        ],
+        joins: vec![[0, 1]],
+        interfaces: vec![Interface {
+            a: 0,
+            b: 1,
+            micromodulus: None,
+            failure: Some(Failure::CriticalStretch(3e-4)),
+            compression: None,
+        }],
+        boundary_conditions: vec![BoundaryCondition::InitialVelocity {
+            region: cuboid([-1.0, -1.0, -1.0], [o[0] + 3.0 * dx, 1.0, 1.0]),
+            velocity: [60.0, -5.0, 3.0],
+        }],
+        break_order: order,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn every_instruction_set_gives_identical_bits() {
+    let paths = Isa::available();
+    eprintln!("instruction sets run here: {paths:?}");
+    for order in [BreakOrder::NextStep, BreakOrder::SameStep] {
+        let sc = bimaterial_impact(order);
+        let runs: Vec<Simulation> = paths
+            .iter()
+            .map(|&isa| {
+                let mut sim = Simulation::new(&sc, 1).unwrap();
+                sim.set_isa(isa).unwrap();
+                assert_eq!(sim.isa(), isa);
+                sim.run(150);
+                sim
+            })
+            .collect();
+        let a = &runs[0];
+        assert_eq!(a.isa(), Isa::Portable);
+        let broken = a.observables().broken_bond_ends;
+        let total = a.bonds().len() as u64;
+        assert!(
+            broken * 50 > total,
+            "{order:?}: the run should fracture: {broken} of {total} bond ends broken"
+        );
+        for b in &runs[1..] {
+            assert!(
+                state_bits(a) == state_bits(b),
+                "{order:?}: state on {} differs from the portable path",
+                b.isa()
+            );
+            assert_eq!(
+                a.bonds().weight,
+                b.bonds().weight,
+                "{order:?}: broken bonds on {}",
+                b.isa()
+            );
+        }
+    }
+    let missing: Vec<Isa> = Isa::ALL.into_iter().filter(|i| !i.supported()).collect();
+    for isa in missing {
+        let mut sim = Simulation::new(&bimaterial_impact(BreakOrder::NextStep), 1).unwrap();
+        let err = sim.set_isa(isa).unwrap_err().to_string();
+        assert!(err.contains("portable"), "{err}");
+    }
+}
+
+fn state_bits(s: &Simulation) -> Vec<u64> {
+    let n = s.nodes();
+    n.state
+        .iter()
+        .flatten()
+        .chain(n.velocity.iter().flatten())
+        .chain(n.acceleration.iter().flatten())
+        .chain(n.s_min.iter())
+        .map(|x| x.to_bits())
+        .collect()
 }

@@ -84,6 +84,9 @@ pub struct Timing {
     /// Of `wall_s`, the most any rank spent in the step's exchanges and reductions,
     /// waiting for the others included [s] (next to nothing on one process).
     pub comm_s: f64,
+    /// The bond loop's instruction set (`portable`, `avx2`, `avx512`): every one gives the
+    /// same bits, so it tells speed only.
+    pub instruction_set: String,
 }
 
 /// The summary of a run.

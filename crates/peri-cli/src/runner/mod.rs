@@ -195,6 +195,7 @@ impl Run<'_> {
             wall_s: self.clock.elapsed().as_secs_f64(),
             bond_ends_per_s: 0.0,
             comm_s: 0.0,
+            instruction_set: self.sim.isa().to_string(),
         }
     }
 }
@@ -219,6 +220,12 @@ fn start<'a>(
     )?;
     // The same deck gives the same errors on every rank.
     let mut sim = setup::build(deck, path, opt.threads, comm.clone(), opt.force)?;
+    if let Some(isa) = opt.isa {
+        let chosen = sim
+            .set_isa(isa)
+            .map_err(|e| RunError::Usage(format!("--isa: {e}")));
+        agree(c, chosen)?;
+    }
     if !opt.quiet && rank == 0 {
         crate::say_err_raw!("{}", setup::deck_warnings(deck, path));
         for w in sim.warnings() {
@@ -284,7 +291,7 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
             return Ok(Ending::Done);
         }
         if let Some(every) = r.opt.checkpoint_every {
-            if step > r.start_step && step % every == 0 && step < r.total {
+            if step > r.start_step && step.is_multiple_of(every) && step < r.total {
                 agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
             }
         }

@@ -25,6 +25,8 @@ pub struct RunOptions {
     pub resume: Option<PathBuf>,
     /// Build the model even when its estimated memory exceeds what the machine has free.
     pub force: bool,
+    /// Run the bond loop on this instruction set instead of the fastest found.
+    pub isa: Option<peri_core::Isa>,
 }
 
 /// The deck's outputs with relative paths moved under `dir`.

@@ -32,7 +32,7 @@ impl Cadence {
 
     fn due(&mut self, step: u64, t: f64, dt: f64) -> bool {
         match self.every {
-            Every::Steps(n) => step % n == 0,
+            Every::Steps(n) => step.is_multiple_of(n),
             Every::Time(p) => {
                 // Half a step of slack so that round-off never skips a frame.
                 if t + 0.5 * dt >= self.next_time {

@@ -11,7 +11,7 @@ pub(super) fn announce(r: &Run<'_>) {
     let (sim, ranks) = (&r.sim, r.comm().size());
     if r.prints() {
         crate::say!(
-            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{} (set up in {:.2} s){}",
+            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{}, {} bond loop (set up in {:.2} s){}",
             r.path.display(),
             sim.global_nodes(),
             sim.global_bond_ends(),
@@ -23,6 +23,7 @@ pub(super) fn announce(r: &Run<'_>) {
             } else {
                 String::new()
             },
+            sim.isa(),
             r.setup_s,
             if r.resumed {
                 format!(", resuming at step {}", sim.step_count())
@@ -62,6 +63,7 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
         wall_s,
         bond_ends_per_s: r.sim.global_bond_ends() as f64 * steps as f64 / wall_s.max(1e-9),
         comm_s: comm::max_f64(c, r.sim.comm_seconds() - r.comm_at_start),
+        instruction_set: r.sim.isa().to_string(),
     };
     let rate = timing.bond_ends_per_s;
     let pvds = agree(c, r.out.finish(&r.sim, r.path, timing))?;

@@ -10,7 +10,7 @@
 use crate::forces::batch::{padded, Batch};
 use crate::forces::pmb::{breaks, Family, PairKernel};
 use crate::input::bond_law::{BondBatch, BondLaw, Law};
-use crate::model::bonds::family::WEIGHT_ONE;
+use crate::model::bonds::family::{refined, WEIGHT_ONE};
 use crate::model::pairs::PairProperties;
 
 /// What the general path needs besides the family.
@@ -125,7 +125,7 @@ fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScra
             dy[l] = yj[1] - yi[1];
             dz[l] = yj[2] - yi[2];
             vj[l] = yj[3];
-            inv[l] = il[base + l] as f64;
+            inv[l] = refined(il[base + l], fam.inv_fix[base + l]);
         }
         let mut s = [0.0; L];
         let mut g = [0.0; L];
@@ -160,8 +160,9 @@ fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScra
         sc.dx[b] = d[0] * g;
         sc.dy[b] = d[1] * g;
         sc.dz[b] = d[2] * g;
-        sc.s[b] = r * il[b] as f64 - 1.0;
-        sc.len[b] = 1.0 / il[b] as f64;
+        let inv = refined(il[b], fam.inv_fix[b]);
+        sc.s[b] = r * inv - 1.0;
+        sc.len[b] = 1.0 / inv;
     }
 }
 

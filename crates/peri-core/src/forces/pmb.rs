@@ -13,8 +13,11 @@
 //! end; it is looked up only when the stretch passes a per-pair lower bound of all
 //! thresholds, `s00 − α·max_k s_min,k`, which almost no bond does.
 
+use super::isa::Isa;
+#[cfg(target_arch = "x86_64")]
+use super::pmb_x86 as x86;
 use crate::input::BreakOrder;
-use crate::model::bonds::family::WEIGHT_ONE;
+use crate::model::bonds::family::{refined, WEIGHT_ONE};
 use crate::model::pairs::PairProperties;
 
 /// Pair properties laid out for the hot loop.
@@ -31,6 +34,8 @@ pub(crate) struct PairKernel {
     /// Whether a bond that breaks still acts in the step it breaks in
     /// ([`BreakOrder::NextStep`]).
     pub acts_while_breaking: bool,
+    /// The vector path that runs the bond groups.
+    pub isa: Isa,
 }
 
 impl PairKernel {
@@ -45,6 +50,7 @@ impl PairKernel {
                 .map(|p| p.critical_stretch)
                 .fold(f64::INFINITY, f64::min),
             acts_while_breaking: order == BreakOrder::NextStep,
+            isa: Isa::detect(),
         }
     }
 
@@ -65,13 +71,34 @@ impl PairKernel {
 pub(crate) struct Family<'a> {
     pub neighbour: &'a [u32],
     pub inv_length: &'a [f32],
+    pub inv_fix: &'a [i8],
     pub weight: &'a mut [u16],
     pub pair: &'a [u8],
 }
 
 /// Bonds evaluated side by side: each lane keeps its own sums, added in a fixed order at
-/// the end, so the result depends only on the family, never on threads.
-const LANES: usize = 8;
+/// the end, so the result depends only on the family, never on threads or on the
+/// instruction set that ran it.
+pub(crate) const LANES: usize = 8;
+
+/// The sums of each lane: force density [N/m³] and least stretch of the bonds that act.
+pub(crate) struct Sums {
+    pub fx: [f64; LANES],
+    pub fy: [f64; LANES],
+    pub fz: [f64; LANES],
+    pub s_min: [f64; LANES],
+}
+
+impl Sums {
+    fn new() -> Self {
+        Self {
+            fx: [0.0; LANES],
+            fy: [0.0; LANES],
+            fz: [0.0; LANES],
+            s_min: [f64::INFINITY; LANES],
+        }
+    }
+}
 
 /// Force density [N/m³] on a node at `yi` from its family, breaking bonds past their
 /// threshold; returns the force, the least stretch of the bonds that act (0 when none
@@ -80,25 +107,118 @@ const LANES: usize = 8;
 pub(crate) fn family_force(
     yi: [f64; 4],
     s_min_i: f64,
-    fam: Family<'_>,
+    mut fam: Family<'_>,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+) -> ([f64; 3], f64, bool) {
+    let found = pass(yi, s_min_i, &mut fam, state, s_min_prev, k);
+    if found.2 && !k.acts_while_breaking {
+        return same_step(yi, s_min_i, &mut fam, state, s_min_prev, k);
+    }
+    found
+}
+
+/// [`BreakOrder::SameStep`] once a bond broke: the pass again, in which the bonds just
+/// broken weigh 0 and add nothing, as if they had broken before the step.
+#[cold]
+#[inline(never)]
+fn same_step(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: &mut Family<'_>,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+) -> ([f64; 3], f64, bool) {
+    let (f, s_min, _) = pass(yi, s_min_i, fam, state, s_min_prev, k);
+    (f, s_min, true)
+}
+
+/// One pass over the family in the EMU order: a bond found past its threshold is marked
+/// broken (weight 0) but still acts and counts in the least stretch. Whole groups of
+/// [`LANES`] bonds go to the vector path the kernel was given; the rest, one per lane.
+#[inline(always)]
+fn pass(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: &mut Family<'_>,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
 ) -> ([f64; 3], f64, bool) {
     let n = fam.neighbour.len();
+    let full = n / LANES * LANES;
+    let mut sums = Sums::new();
+    let mut broke = match k.isa {
+        Isa::Portable => groups(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums),
+        // SAFETY: the kernel holds a path only after the CPU was found to have it.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe {
+            x86::groups_avx2(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
+        },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe {
+            x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
+        },
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => unreachable!("no vector path off x86-64"),
+    };
     let (nb, il, wt, pr) = (
         &fam.neighbour[..n],
         &fam.inv_length[..n],
         &mut fam.weight[..n],
         &fam.pair[..n],
     );
-    let mut fx = [0.0; LANES];
-    let mut fy = [0.0; LANES];
-    let mut fz = [0.0; LANES];
-    let mut s_min = [f64::INFINITY; LANES];
+    for (l, b) in (full..n).enumerate() {
+        if wt[b] == 0 {
+            continue;
+        }
+        let j = nb[b] as usize;
+        let yj = state[j];
+        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
+        let r = (dx * dx + dy * dy + dz * dz).sqrt();
+        let s = r * refined(il[b], fam.inv_fix[b]) - 1.0;
+        let p = pr[b] as usize;
+        let f = k.c_scaled[p] * s * wt[b] as f64 * yj[3] / r;
+        if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            wt[b] = 0;
+            broke = true;
+        }
+        sums.fx[l] += f * dx;
+        sums.fy[l] += f * dy;
+        sums.fz[l] += f * dz;
+        sums.s_min[l] = sums.s_min[l].min(s);
+    }
+    let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+    let s_min = sums.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
+    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+    ([sum(sums.fx), sum(sums.fy), sum(sums.fz)], s_min, broke)
+}
+
+/// The portable path: bonds `0..full` in groups of [`LANES`], lane `l` taking bond
+/// `base + l`. Every vector path does these operations, in this order, lane by lane.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn groups(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: &mut Family<'_>,
+    full: usize,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+    sums: &mut Sums,
+) -> bool {
+    let (nb, il, wt, pr) = (
+        &fam.neighbour[..full],
+        &fam.inv_length[..full],
+        &mut fam.weight[..full],
+        &fam.pair[..full],
+    );
     let mut broke = false;
-    let (lower, keep) = (k.lowest, k.acts_while_breaking);
-    let full = n / LANES * LANES;
+    let lower = k.lowest;
     let mut base = 0;
     while base < full {
         let mut dx = [0.0; LANES];
@@ -116,7 +236,7 @@ pub(crate) fn family_force(
             dz[l] = yj[2] - yi[2];
             vj[l] = yj[3];
             w[l] = wt[b] as f64;
-            inv[l] = il[b] as f64;
+            inv[l] = refined(il[b], fam.inv_fix[b]);
             c[l] = k.c_scaled[pr[b] as usize];
         }
         let mut r = [0.0; LANES];
@@ -128,60 +248,47 @@ pub(crate) fn family_force(
             past |= s[l] > lower;
         }
         if past {
-            for l in 0..LANES {
-                let b = base + l;
-                if w[l] != 0.0
-                    && breaks(s[l], pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k)
-                {
-                    wt[b] = 0;
-                    if !keep {
-                        w[l] = 0.0;
-                    }
-                    broke = true;
-                }
-            }
+            broke |= break_lanes(&s, base, s_min_i, nb, wt, pr, s_min_prev, k);
         }
         for l in 0..LANES {
             let f = c[l] * s[l] * w[l] * vj[l] / r[l];
-            fx[l] += f * dx[l];
-            fy[l] += f * dy[l];
-            fz[l] += f * dz[l];
-            s_min[l] = if w[l] != 0.0 {
-                s_min[l].min(s[l])
+            sums.fx[l] += f * dx[l];
+            sums.fy[l] += f * dy[l];
+            sums.fz[l] += f * dz[l];
+            sums.s_min[l] = if w[l] != 0.0 {
+                sums.s_min[l].min(s[l])
             } else {
-                s_min[l]
+                sums.s_min[l]
             };
         }
         base += LANES;
     }
-    // The tail: same arithmetic, one bond per lane.
-    for (l, b) in (full..n).enumerate() {
-        if wt[b] == 0 {
-            continue;
-        }
-        let j = nb[b] as usize;
-        let yj = state[j];
-        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
-        let r = (dx * dx + dy * dy + dz * dz).sqrt();
-        let s = r * il[b] as f64 - 1.0;
-        let (p, w) = (pr[b] as usize, wt[b] as f64);
-        if s > lower && breaks(s, p, s_min_i, j, s_min_prev, k) {
+    broke
+}
+
+/// The exact test for a group of bonds from `base` whose stretches `s` passed the
+/// screen: a live bond past its threshold gets weight 0. Returns whether one broke.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+pub(crate) fn break_lanes(
+    s: &[f64; LANES],
+    base: usize,
+    s_min_i: f64,
+    nb: &[u32],
+    wt: &mut [u16],
+    pr: &[u8],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+) -> bool {
+    let mut broke = false;
+    for (l, &s) in s.iter().enumerate() {
+        let b = base + l;
+        if wt[b] != 0 && breaks(s, pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k) {
             wt[b] = 0;
             broke = true;
-            if !keep {
-                continue;
-            }
         }
-        let f = k.c_scaled[p] * s * w * yj[3] / r;
-        fx[l] += f * dx;
-        fy[l] += f * dy;
-        fz[l] += f * dz;
-        s_min[l] = s_min[l].min(s);
     }
-    let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-    let s_min = s_min.iter().cloned().fold(f64::INFINITY, f64::min);
-    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    ([sum(fx), sum(fy), sum(fz)], s_min, broke)
+    broke
 }
 
 /// The exact test: `s > min(s0_i, s0_j)` with `s0 = s00 − α s_min` of the bond's pair.

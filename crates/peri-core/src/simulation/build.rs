@@ -415,7 +415,8 @@ fn refuse_coincident(
     owned: &[u32],
     comm: &dyn Comm,
 ) -> Result<()> {
-    // |ξ| < 10⁻³ · ½(h_i + h_j), as 1/|ξ| > 2000 / (h_i + h_j).
+    // |ξ| < 10⁻³ · ½(h_i + h_j), as 1/|ξ| > 2000 / (h_i + h_j). The single-precision
+    // value is the one that holds 1/0 = ∞ (the refined one would be NaN).
     let too_close = |i: usize, k: usize| {
         let j = bonds.neighbour[k] as usize;
         bonds.inv_length[k] as f64 * (h[i] + h[j]) > 2000.0

@@ -106,7 +106,7 @@ impl Simulation {
                     * s
                     * (b.weight[k] as f64 / WEIGHT_ONE)
                     * vj
-                    / b.inv_length[k] as f64
+                    / b.inverse_length(k)
             })
             .sum()
     }
@@ -159,7 +159,7 @@ impl Simulation {
         );
         let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        (d, len, len * self.bonds.inv_length[k] as f64 - 1.0)
+        (d, len, len * self.bonds.inverse_length(k) - 1.0)
     }
 
     /// The scalar bond force densities [N/m⁶] of node `i`'s bonds that follow a plugin law
@@ -186,7 +186,7 @@ impl Simulation {
             let picked = batch.gather(
                 r.clone(),
                 |k| b.pair[k] as usize == pi && b.weight[k] != 0,
-                |k| (self.bond_now(i, k).2, 1.0 / b.inv_length[k] as f64),
+                |k| (self.bond_now(i, k).2, 1.0 / b.inverse_length(k)),
                 &self.laws.state,
                 stride,
                 slots,

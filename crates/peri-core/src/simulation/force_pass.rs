@@ -142,6 +142,7 @@ struct Pass<'a> {
     offsets: &'a [u32],
     neighbour: &'a [u32],
     inv_length: &'a [f32],
+    inv_fix: &'a [i8],
     pair: &'a [u8],
     state: &'a [[f64; 4]],
     density: &'a [f64],
@@ -245,6 +246,7 @@ impl<'a> Pass<'a> {
             offsets: &bonds.offsets,
             neighbour: &bonds.neighbour,
             inv_length: &bonds.inv_length,
+            inv_fix: &bonds.inv_length_fix,
             pair: &bonds.pair,
             state,
             density,
@@ -308,6 +310,7 @@ impl<'a> Pass<'a> {
             let fam = Family {
                 neighbour: &self.neighbour[a..b],
                 inv_length: &self.inv_length[a..b],
+                inv_fix: &self.inv_fix[a..b],
                 weight: &mut w[a - b0..b - b0],
                 pair: &self.pair[a..b],
             };

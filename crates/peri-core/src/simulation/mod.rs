@@ -45,6 +45,7 @@ use crate::model::nodes::Nodes;
 use crate::model::pairs::PairProperties;
 use crate::parallel::comm::Comm;
 use crate::parallel::halo::Halo;
+use crate::{CoreError, Isa, Result};
 use guard::Guard;
 
 pub use fields::Field;
@@ -275,6 +276,25 @@ impl Simulation {
     /// How often the contact pair list was rebuilt (0 with contact off).
     pub fn contact_rebuilds(&self) -> u64 {
         self.contact.as_ref().map_or(0, |c| c.rebuilds)
+    }
+
+    /// The instruction set the bond loop runs on.
+    pub fn isa(&self) -> Isa {
+        self.kernel.isa
+    }
+
+    /// Runs the bond loop on `isa` from now on; every path gives the same bits, so this
+    /// changes only speed. Fails if this CPU lacks the instructions.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<()> {
+        if !isa.supported() {
+            let names: Vec<&str> = Isa::available().iter().map(|i| i.name()).collect();
+            return Err(CoreError::UnsupportedIsa {
+                isa,
+                available: names.join(", "),
+            });
+        }
+        self.kernel.isa = isa;
+        Ok(())
     }
 
     /// Worker threads in use.

@@ -28,6 +28,32 @@ use crate::model::bonds::partial_volume;
 /// weights up to 4 are representable with a resolution of 6·10⁻⁵.
 pub const WEIGHT_ONE: f64 = 16384.0;
 
+/// Scale of [`BondFamilies::inv_length_fix`]: 2⁻³¹.
+pub const FIX_SCALE: f64 = 1.0 / 2147483648.0;
+
+/// 1/|ξ| [1/m] from its single-precision value `f` and refinement `fix`:
+/// `f + f·(fix·2⁻³¹)`, within 2.4·10⁻¹⁰ of the exact inverse. Every path of the bond loop
+/// does these three operations in this order.
+#[inline(always)]
+pub fn refined(f: f32, fix: i8) -> f64 {
+    let f = f as f64;
+    f + f * (fix as f64 * FIX_SCALE)
+}
+
+/// `1/r` as a single-precision value and the refinement that [`refined`] adds back: the
+/// f32 alone would leave a bond at rest a stretch of up to 6·10⁻⁸ (a prestress at free
+/// surfaces); with the refinement it is at most 2.4·10⁻¹⁰.
+pub fn split_inverse(r: f64) -> (f32, i8) {
+    let exact = 1.0 / r;
+    let f = exact as f32;
+    if !f.is_finite() || f == 0.0 {
+        return (f, 0);
+    }
+    let rel = exact / f as f64 - 1.0;
+    let fix = (rel / FIX_SCALE).round().clamp(-128.0, 127.0) as i8;
+    (f, fix)
+}
+
 /// The bond families of the owned nodes.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct BondFamilies {
@@ -35,8 +61,11 @@ pub struct BondFamilies {
     pub offsets: Vec<u32>,
     /// Local index of the other end.
     pub neighbour: Vec<u32>,
-    /// 1/|ξ| [1/m], reference length inverted.
+    /// 1/|ξ| [1/m], reference length inverted, in single precision; see
+    /// [`BondFamilies::inverse_length`].
     pub inv_length: Vec<f32>,
+    /// The refinement of `inv_length` in units of 2⁻³¹ of it ([`refined`]).
+    pub inv_length_fix: Vec<i8>,
     /// β (× surface correction) in fixed point [`WEIGHT_ONE`]; 0 = broken.
     pub weight: Vec<u16>,
     /// Index into the pair-property table.
@@ -62,7 +91,13 @@ impl BondFamilies {
 
     /// Bytes of bond storage (per-bond arrays and offsets).
     pub fn bytes(&self) -> usize {
-        self.offsets.len() * 4 + self.len() * (4 + 4 + 2 + 1)
+        self.offsets.len() * 4 + self.len() * (4 + 4 + 1 + 2 + 1)
+    }
+
+    /// 1/|ξ| [1/m] of bond end `k`, as the bond loop uses it.
+    #[inline]
+    pub fn inverse_length(&self, k: usize) -> f64 {
+        refined(self.inv_length[k], self.inv_length_fix[k])
     }
 }
 
@@ -130,7 +165,7 @@ impl FamilyInput<'_> {
 const BUILD_CHUNK: usize = 2048;
 
 /// One bond found by the search: neighbour, 1/|ξ|, weight, pair.
-type Found = (u32, f32, u16, u8);
+type Found = (u32, (f32, i8), u16, u8);
 
 /// Calls `f` for each bond of node `i` in a fixed order (grid cells in order, points in
 /// ascending index within a cell).
@@ -177,7 +212,7 @@ fn for_each_bond(
             return;
         }
         let w = (beta * WEIGHT_ONE).round().clamp(1.0, u16::MAX as f64) as u16;
-        f((j, (1.0 / r) as f32, w, p as u8));
+        f((j, split_inverse(r), w, p as u8));
     });
 }
 
@@ -321,15 +356,17 @@ fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
         offsets,
         neighbour: vec![0; total],
         inv_length: vec![0.0; total],
+        inv_length_fix: vec![0; total],
         weight: vec![0; total],
         pair: vec![0; total],
     };
-    // Hand each task its nodes' slices of the four arrays.
+    // Hand each task its nodes' slices of the five arrays.
     let mut tasks = Vec::with_capacity(n.div_ceil(BUILD_CHUNK));
     {
-        let (mut nb, mut il, mut wt, mut pr) = (
+        let (mut nb, mut il, mut fx, mut wt, mut pr) = (
             &mut f.neighbour[..],
             &mut f.inv_length[..],
+            &mut f.inv_length_fix[..],
             &mut f.weight[..],
             &mut f.pair[..],
         );
@@ -340,28 +377,33 @@ fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
             nb = rest;
             let (b, rest) = std::mem::take(&mut il).split_at_mut(len);
             il = rest;
+            let (e, rest) = std::mem::take(&mut fx).split_at_mut(len);
+            fx = rest;
             let (c, rest) = std::mem::take(&mut wt).split_at_mut(len);
             wt = rest;
             let (d, rest) = std::mem::take(&mut pr).split_at_mut(len);
             pr = rest;
-            tasks.push((start..end, a, b, c, d));
+            tasks.push((start..end, a, b, e, c, d));
         }
     }
-    tasks.into_par_iter().for_each(|(nodes, nb, il, wt, pr)| {
-        let mut k = 0;
-        for h in nodes {
-            let i = holders[h] as usize;
-            let fill = |(j, inv, w, p)| {
-                nb[k] = j;
-                il[k] = inv;
-                wt[k] = w;
-                pr[k] = p;
-                k += 1;
-            };
-            for_each_bond(input, grid, cbrt, max_horizon, i, fill, |_| {});
-        }
-        debug_assert_eq!(k, nb.len());
-    });
+    tasks
+        .into_par_iter()
+        .for_each(|(nodes, nb, il, fx, wt, pr)| {
+            let mut k = 0;
+            for h in nodes {
+                let i = holders[h] as usize;
+                let fill = |(j, (inv, fix), w, p)| {
+                    nb[k] = j;
+                    il[k] = inv;
+                    fx[k] = fix;
+                    wt[k] = w;
+                    pr[k] = p;
+                    k += 1;
+                };
+                for_each_bond(input, grid, cbrt, max_horizon, i, fill, |_| {});
+            }
+            debug_assert_eq!(k, nb.len());
+        });
     Ok(f)
 }
 
@@ -397,6 +439,7 @@ mod tests {
         let k = g.offsets[1] as usize - 1;
         g.neighbour.remove(k);
         g.inv_length.remove(k);
+        g.inv_length_fix.remove(k);
         g.weight.remove(k);
         g.pair.remove(k);
         for o in &mut g.offsets[1..] {

@@ -36,7 +36,7 @@ pub(crate) fn family_sum(
             term(BondTerm {
                 pair: &pairs[bonds.pair[b] as usize],
                 beta: bonds.weight[b] as f64 / WEIGHT_ONE,
-                inv_length: bonds.inv_length[b] as f64,
+                inv_length: bonds.inverse_length(b),
                 volume: state[bonds.neighbour[b] as usize][3],
             })
         })

@@ -1,0 +1,245 @@
+//! The PMB bond groups on x86-64 vector units: the portable `groups` of [`super::pmb`],
+//! lane for lane. Each lane does the same IEEE-754 operations in the same order (separate
+//! multiply and add, never fused), so the sums are the same bits.
+//!
+//! A node's `[x, y, z, V]` is one 256-bit row; four rows transposed give the x, y, z and
+//! V of four bonds.
+
+use std::arch::x86_64::*;
+
+use super::pmb::{break_lanes, Family, PairKernel, Sums, LANES};
+use crate::model::bonds::family::FIX_SCALE;
+
+/// x, y, z and V of bonds `b..b + 4` as four vectors.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn rows(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m256d; 4] {
+    // SAFETY: each row is 4 f64 read through a bounds-checked index.
+    unsafe {
+        let r0 = _mm256_loadu_pd(state[nb[b] as usize].as_ptr());
+        let r1 = _mm256_loadu_pd(state[nb[b + 1] as usize].as_ptr());
+        let r2 = _mm256_loadu_pd(state[nb[b + 2] as usize].as_ptr());
+        let r3 = _mm256_loadu_pd(state[nb[b + 3] as usize].as_ptr());
+        let t0 = _mm256_unpacklo_pd(r0, r1); // x0 x1 z0 z1
+        let t1 = _mm256_unpackhi_pd(r0, r1); // y0 y1 V0 V1
+        let t2 = _mm256_unpacklo_pd(r2, r3); // x2 x3 z2 z3
+        let t3 = _mm256_unpackhi_pd(r2, r3); // y2 y3 V2 V3
+        [
+            _mm256_permute2f128_pd(t0, t2, 0x20),
+            _mm256_permute2f128_pd(t1, t3, 0x20),
+            _mm256_permute2f128_pd(t0, t2, 0x31),
+            _mm256_permute2f128_pd(t1, t3, 0x31),
+        ]
+    }
+}
+
+/// Weight (as f64), 1/|ξ| (refined, as [`refined`]) and c of bonds `b..b + 4`.
+///
+/// [`refined`]: crate::model::bonds::family::refined
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn bond_data(fam: &Family<'_>, k: &PairKernel, b: usize) -> [__m256d; 3] {
+    // SAFETY: the loads read the bounds-checked subslices `b..b + 4`.
+    unsafe {
+        let w = _mm_loadl_epi64(fam.weight[b..b + 4].as_ptr() as *const __m128i);
+        let f = _mm256_cvtps_pd(_mm_loadu_ps(fam.inv_length[b..b + 4].as_ptr()));
+        let fix = fam.inv_fix[b..b + 4].as_ptr() as *const i32;
+        let fix = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(fix.read_unaligned())));
+        let fix = _mm256_mul_pd(fix, _mm256_set1_pd(FIX_SCALE));
+        let c = |l: usize| k.c_scaled[fam.pair[b + l] as usize];
+        [
+            _mm256_cvtepi32_pd(_mm_cvtepu16_epi32(w)),
+            _mm256_add_pd(f, _mm256_mul_pd(f, fix)),
+            _mm256_set_pd(c(3), c(2), c(1), c(0)),
+        ]
+    }
+}
+
+/// The portable `groups` with AVX2: lanes 0–3 and 4–7 of each group in two vectors.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn groups_avx2(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: &mut Family<'_>,
+    full: usize,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+    sums: &mut Sums,
+) -> bool {
+    // SAFETY: every load and store is of a bounds-checked slice or a local array.
+    unsafe {
+        let (xi, yi_, zi) = (
+            _mm256_set1_pd(yi[0]),
+            _mm256_set1_pd(yi[1]),
+            _mm256_set1_pd(yi[2]),
+        );
+        let (lower, one, zero) = (
+            _mm256_set1_pd(k.lowest),
+            _mm256_set1_pd(1.0),
+            _mm256_setzero_pd(),
+        );
+        let mut fx = [zero; 2];
+        let mut fy = [zero; 2];
+        let mut fz = [zero; 2];
+        let mut s_min = [_mm256_set1_pd(f64::INFINITY); 2];
+        let mut broke = false;
+        let mut base = 0;
+        while base < full {
+            let mut s = [zero; 2];
+            let mut past = 0;
+            let mut parts = [[zero; 7]; 2];
+            for h in 0..2 {
+                let b = base + 4 * h;
+                let [x, y, z, v] = rows(state, fam.neighbour, b);
+                let [w, inv, c] = bond_data(fam, k, b);
+                let (dx, dy, dz) = (
+                    _mm256_sub_pd(x, xi),
+                    _mm256_sub_pd(y, yi_),
+                    _mm256_sub_pd(z, zi),
+                );
+                let rr = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                    _mm256_mul_pd(dz, dz),
+                );
+                let r = _mm256_sqrt_pd(rr);
+                s[h] = _mm256_sub_pd(_mm256_mul_pd(r, inv), one);
+                past |= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(s[h], lower));
+                parts[h] = [dx, dy, dz, v, w, c, r];
+            }
+            if past != 0 {
+                let mut st = [0.0; LANES];
+                _mm256_storeu_pd(st.as_mut_ptr(), s[0]);
+                _mm256_storeu_pd(st.as_mut_ptr().add(4), s[1]);
+                broke |= break_lanes(
+                    &st,
+                    base,
+                    s_min_i,
+                    fam.neighbour,
+                    fam.weight,
+                    fam.pair,
+                    s_min_prev,
+                    k,
+                );
+            }
+            for h in 0..2 {
+                let [dx, dy, dz, v, w, c, r] = parts[h];
+                let f = _mm256_div_pd(
+                    _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(c, s[h]), w), v),
+                    r,
+                );
+                fx[h] = _mm256_add_pd(fx[h], _mm256_mul_pd(f, dx));
+                fy[h] = _mm256_add_pd(fy[h], _mm256_mul_pd(f, dy));
+                fz[h] = _mm256_add_pd(fz[h], _mm256_mul_pd(f, dz));
+                // min(s, s_min) keeps s_min where s is NaN, as f64::min does.
+                let live = _mm256_cmp_pd::<_CMP_NEQ_OQ>(w, zero);
+                s_min[h] = _mm256_blendv_pd(s_min[h], _mm256_min_pd(s[h], s_min[h]), live);
+            }
+            base += LANES;
+        }
+        for h in 0..2 {
+            _mm256_storeu_pd(sums.fx.as_mut_ptr().add(4 * h), fx[h]);
+            _mm256_storeu_pd(sums.fy.as_mut_ptr().add(4 * h), fy[h]);
+            _mm256_storeu_pd(sums.fz.as_mut_ptr().add(4 * h), fz[h]);
+            _mm256_storeu_pd(sums.s_min.as_mut_ptr().add(4 * h), s_min[h]);
+        }
+        broke
+    }
+}
+
+/// The portable `groups` with AVX-512F: a whole group of 8 bonds in one vector.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX2.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f,avx2")]
+pub(crate) unsafe fn groups_avx512(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: &mut Family<'_>,
+    full: usize,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+    sums: &mut Sums,
+) -> bool {
+    // SAFETY: every load and store is of a bounds-checked slice or a local array.
+    unsafe {
+        let origin = state.as_ptr() as *const f64;
+        let (xi, yi_, zi) = (
+            _mm512_set1_pd(yi[0]),
+            _mm512_set1_pd(yi[1]),
+            _mm512_set1_pd(yi[2]),
+        );
+        let (lower, one, zero) = (
+            _mm512_set1_pd(k.lowest),
+            _mm512_set1_pd(1.0),
+            _mm512_setzero_pd(),
+        );
+        let (mut fx, mut fy, mut fz) = (zero, zero, zero);
+        let mut s_min = _mm512_set1_pd(f64::INFINITY);
+        let mut broke = false;
+        let mut base = 0;
+        while base < full {
+            // Rows of 4 f64: gather x, y, z and V of 8 nodes at index 4·j + component.
+            let j =
+                _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as *const __m256i);
+            let j = _mm256_slli_epi32::<2>(j);
+            let at = |o: i32| {
+                _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin)
+            };
+            let (x, y, z, v) = (at(0), at(1), at(2), at(3));
+            let w = _mm_loadu_si128(fam.weight[base..base + LANES].as_ptr() as *const __m128i);
+            let w = _mm512_cvtepi32_pd(_mm256_cvtepu16_epi32(w));
+            let f = _mm512_cvtps_pd(_mm256_loadu_ps(fam.inv_length[base..base + LANES].as_ptr()));
+            let fix = _mm_loadl_epi64(fam.inv_fix[base..base + LANES].as_ptr() as *const __m128i);
+            let fix = _mm512_cvtepi32_pd(_mm256_cvtepi8_epi32(fix));
+            let fix = _mm512_mul_pd(fix, _mm512_set1_pd(FIX_SCALE));
+            let inv = _mm512_add_pd(f, _mm512_mul_pd(f, fix));
+            let c = |l: usize| k.c_scaled[fam.pair[base + l] as usize];
+            let c = _mm512_set_pd(c(7), c(6), c(5), c(4), c(3), c(2), c(1), c(0));
+            let (dx, dy, dz) = (
+                _mm512_sub_pd(x, xi),
+                _mm512_sub_pd(y, yi_),
+                _mm512_sub_pd(z, zi),
+            );
+            let rr = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let r = _mm512_sqrt_pd(rr);
+            let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
+            if _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) != 0 {
+                let mut st = [0.0; LANES];
+                _mm512_storeu_pd(st.as_mut_ptr(), s);
+                broke |= break_lanes(
+                    &st,
+                    base,
+                    s_min_i,
+                    fam.neighbour,
+                    fam.weight,
+                    fam.pair,
+                    s_min_prev,
+                    k,
+                );
+            }
+            let f = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(c, s), w), v), r);
+            fx = _mm512_add_pd(fx, _mm512_mul_pd(f, dx));
+            fy = _mm512_add_pd(fy, _mm512_mul_pd(f, dy));
+            fz = _mm512_add_pd(fz, _mm512_mul_pd(f, dz));
+            // min(s, s_min) keeps s_min where s is NaN, as f64::min does.
+            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
+            s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
+            base += LANES;
+        }
+        _mm512_storeu_pd(sums.fx.as_mut_ptr(), fx);
+        _mm512_storeu_pd(sums.fy.as_mut_ptr(), fy);
+        _mm512_storeu_pd(sums.fz.as_mut_ptr(), fz);
+        _mm512_storeu_pd(sums.s_min.as_mut_ptr(), s_min);
+        broke
+    }
+}
