@@ -42,3 +42,4 @@ pub fn coarse_list() -> Result<Vec<CoarseDeck>, String> {
         })
         .collect())
 }
+pub mod lammps;

@@ -6,10 +6,13 @@
 //! - `cargo xtask decks [--full] [--only NAME,…] [--threads N]`: every deck in `decks/`
 //!   run (coarse, or as written with `--full`) and measured against the seed paper; the
 //!   report goes to `out/validation/{coarse,full}/report.md`.
+//! - `cargo xtask lammps [--only NAME,…]`: the LAMMPS cross-check cases of `tests/lammps/`
+//!   run in LAMMPS (`lmp`), their reference files rewritten.
 
 mod bench;
 mod ci;
 mod decks;
+mod lammps;
 
 use std::process::{Command, ExitCode};
 
@@ -19,8 +22,9 @@ fn main() -> ExitCode {
         Some("ci") => ci::run(),
         Some("bench") => bench::run(&args[1..]),
         Some("decks") => decks::run(&args[1..]),
+        Some("lammps") => lammps::run(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N]>");
+            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N] | lammps [--only NAME,…]>");
             return ExitCode::from(2);
         }
     };
