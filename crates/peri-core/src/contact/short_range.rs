@@ -89,6 +89,8 @@ pub(crate) struct ShortRangeContact {
     coefficient: Vec<f64>,
     /// Current positions of the owned nodes at the last build [m].
     built_at: Vec<[f64; 3]>,
+    /// Each node's spacing ∛V [m] (ghosts included), for the contact distances.
+    spacing: Vec<f64>,
     reach: f64,
     skin: f64,
     n_classes: usize,
@@ -145,6 +147,7 @@ impl ShortRangeContact {
                 .map(|p| s.stiffness_factor * p.micromodulus / p.horizon)
                 .collect(),
             built_at: Vec::with_capacity(nodes.n_owned),
+            spacing: Vec::new(),
             reach: 1.35 * max_h,
             skin: s.skin * max_h,
             n_classes,
@@ -191,7 +194,11 @@ impl ShortRangeContact {
             |i| [nodes.state[i][0], nodes.state[i][1], nodes.state[i][2]],
             radius,
         );
-        let (grid, scratch, n_classes) = (&self.grid, &self.scratch, self.n_classes);
+        // One cube root a node, not one a candidate pair.
+        self.spacing.clear();
+        self.spacing.extend(nodes.state.iter().map(|y| y[3].cbrt()));
+        let (grid, scratch, n_classes, h) =
+            (&self.grid, &self.scratch, self.n_classes, &self.spacing[..]);
         self.lists.par_iter_mut().zip(chunks).for_each(|(list, r)| {
             let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             // Each thread takes its own scratch, so the lock is never contended.
@@ -202,6 +209,7 @@ impl ShortRangeContact {
                 nodes,
                 bonds,
                 grid,
+                h,
                 radius,
                 n_classes,
                 &mut guard,
@@ -310,6 +318,7 @@ fn build_chunk(
     nodes: &Nodes,
     bonds: &BondFamilies,
     grid: &NeighbourGrid,
+    h: &[f64],
     radius: f64,
     n_classes: usize,
     s: &mut Scratch,
@@ -335,7 +344,7 @@ fn build_chunk(
             };
         }
         let yi = nodes.state[i];
-        let (xi, hi) = (nodes.reference[i], yi[3].cbrt());
+        let (xi, hi) = (nodes.reference[i], h[i]);
         s.bonded.clear();
         s.free.clear();
         let (stamp, stamp_bond, bonded, free) =
@@ -354,7 +363,7 @@ fn build_chunk(
             let xi_len =
                 ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
                     .sqrt();
-            let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + yj[3].cbrt()));
+            let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
             let c = Candidate {
                 neighbour: j,
                 distance: dij as f32,

@@ -221,6 +221,10 @@ fn groups(
     let lower = k.lowest;
     let mut base = 0;
     while base < full {
+        if all_broken(wt, base) {
+            base += LANES;
+            continue;
+        }
         let mut dx = [0.0; LANES];
         let mut dy = [0.0; LANES];
         let mut dz = [0.0; LANES];
@@ -245,7 +249,7 @@ fn groups(
         for l in 0..LANES {
             r[l] = (dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l]).sqrt();
             s[l] = r[l] * inv[l] - 1.0;
-            past |= s[l] > lower;
+            past |= s[l] > lower && w[l] != 0.0;
         }
         if past {
             broke |= break_lanes(&s, base, s_min_i, nb, wt, pr, s_min_prev, k);
@@ -264,6 +268,14 @@ fn groups(
         base += LANES;
     }
     broke
+}
+
+/// Whether the group of bonds from `base` is broken through. Every path skips such a
+/// group: its bonds would add exactly 0 to the lanes' sums (which are never −0), so
+/// skipping changes no bit, and debris, where most groups are broken, costs nothing.
+#[inline(always)]
+pub(crate) fn all_broken(wt: &[u16], base: usize) -> bool {
+    wt[base..base + LANES].iter().all(|&w| w == 0)
 }
 
 /// The exact test for a group of bonds from `base` whose stretches `s` passed the

@@ -7,7 +7,7 @@
 
 use std::arch::x86_64::*;
 
-use super::pmb::{break_lanes, Family, PairKernel, Sums, LANES};
+use super::pmb::{all_broken, break_lanes, Family, PairKernel, Sums, LANES};
 use crate::model::bonds::family::FIX_SCALE;
 
 /// x, y, z and V of bonds `b..b + 4` as four vectors.
@@ -90,9 +90,13 @@ pub(crate) unsafe fn groups_avx2(
         let mut broke = false;
         let mut base = 0;
         while base < full {
+            if all_broken(fam.weight, base) {
+                base += LANES;
+                continue;
+            }
             let mut s = [zero; 2];
             let mut past = 0;
-            let mut parts = [[zero; 7]; 2];
+            let mut parts = [[zero; 8]; 2];
             for h in 0..2 {
                 let b = base + 4 * h;
                 let [x, y, z, v] = rows(state, fam.neighbour, b);
@@ -108,8 +112,10 @@ pub(crate) unsafe fn groups_avx2(
                 );
                 let r = _mm256_sqrt_pd(rr);
                 s[h] = _mm256_sub_pd(_mm256_mul_pd(r, inv), one);
-                past |= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(s[h], lower));
-                parts[h] = [dx, dy, dz, v, w, c, r];
+                let live = _mm256_cmp_pd::<_CMP_NEQ_OQ>(w, zero);
+                let over = _mm256_cmp_pd::<_CMP_GT_OQ>(s[h], lower);
+                past |= _mm256_movemask_pd(_mm256_and_pd(over, live));
+                parts[h] = [dx, dy, dz, v, live, c, r, w];
             }
             if past != 0 {
                 let mut st = [0.0; LANES];
@@ -127,7 +133,7 @@ pub(crate) unsafe fn groups_avx2(
                 );
             }
             for h in 0..2 {
-                let [dx, dy, dz, v, w, c, r] = parts[h];
+                let [dx, dy, dz, v, live, c, r, w] = parts[h];
                 let f = _mm256_div_pd(
                     _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(c, s[h]), w), v),
                     r,
@@ -136,7 +142,6 @@ pub(crate) unsafe fn groups_avx2(
                 fy[h] = _mm256_add_pd(fy[h], _mm256_mul_pd(f, dy));
                 fz[h] = _mm256_add_pd(fz[h], _mm256_mul_pd(f, dz));
                 // min(s, s_min) keeps s_min where s is NaN, as f64::min does.
-                let live = _mm256_cmp_pd::<_CMP_NEQ_OQ>(w, zero);
                 s_min[h] = _mm256_blendv_pd(s_min[h], _mm256_min_pd(s[h], s_min[h]), live);
             }
             base += LANES;
@@ -185,6 +190,10 @@ pub(crate) unsafe fn groups_avx512(
         let mut broke = false;
         let mut base = 0;
         while base < full {
+            if all_broken(fam.weight, base) {
+                base += LANES;
+                continue;
+            }
             // Rows of 4 f64: gather x, y, z and V of 8 nodes at index 4·j + component.
             let j =
                 _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as *const __m256i);
@@ -213,7 +222,8 @@ pub(crate) unsafe fn groups_avx512(
             );
             let r = _mm512_sqrt_pd(rr);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
-            if _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) != 0 {
+            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
+            if _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live != 0 {
                 let mut st = [0.0; LANES];
                 _mm512_storeu_pd(st.as_mut_ptr(), s);
                 broke |= break_lanes(
@@ -232,7 +242,6 @@ pub(crate) unsafe fn groups_avx512(
             fy = _mm512_add_pd(fy, _mm512_mul_pd(f, dy));
             fz = _mm512_add_pd(fz, _mm512_mul_pd(f, dz));
             // min(s, s_min) keeps s_min where s is NaN, as f64::min does.
-            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
             s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
             base += LANES;
         }
