@@ -48,3 +48,4 @@ pub mod new;
 pub mod plugin_host;
 pub mod plugins;
 pub mod runner;
+pub mod sweep;

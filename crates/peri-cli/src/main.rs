@@ -12,7 +12,7 @@
 //! state that is no longer physics (NaN, a runaway node, energy from nowhere; a last
 //! frame and a checkpoint were written).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 
@@ -90,6 +90,27 @@ enum Command {
         /// this CPU runs, or $PERI_ISA]. Every one gives the same bits.
         #[arg(long, value_name = "NAME")]
         isa: Option<peri_core::Isa>,
+    },
+    /// Run a deck for every combination of values and tabulate what the runs give.
+    ///
+    /// Each run goes to its own folder under --out; the table of the summary figures, with
+    /// each figure's spread across the runs, is printed (Markdown) and written to
+    /// sweep.csv, sweep.md and sweep.svg there.
+    ///
+    /// Example: peri sweep decks/precracked-plate.peri --set dx=2mm,1.5mm,1mm --out sweep
+    Sweep {
+        /// The deck file.
+        deck: PathBuf,
+        /// A `let` of the deck and its values: NAME=V1,V2,… (with units). Repeat for more
+        /// axes; every combination runs, the first --set outermost.
+        #[arg(long = "set", value_name = "NAME=V1,V2,…", required = true)]
+        set: Vec<String>,
+        /// The folder for the runs and the table.
+        #[arg(long, value_name = "DIR", default_value = "sweep")]
+        out: PathBuf,
+        /// Worker threads of each run (0 = one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
     },
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
     ///
@@ -174,6 +195,49 @@ fn overrides(set: &[String]) -> Result<Vec<Override>, String> {
                 .map_err(|_| format!("--set {s}: expected NAME=VALUE, e.g. --set dx=1mm"))
         })
         .collect()
+}
+
+/// `peri sweep`: every combination run, the table printed and written beside the runs.
+fn sweep(deck: &Path, set: &[String], out: &Path, threads: usize) -> ExitCode {
+    use peri_cli::sweep;
+    let axes: Result<Vec<sweep::Axis>, String> = set.iter().map(|s| s.parse()).collect();
+    let axes = match axes {
+        Ok(a) => a,
+        Err(e) => {
+            peri_cli::say_err!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let host = peri_cli::plugin_host::Host::new();
+    let runs = match sweep::sweep(deck, &axes, &[], out, threads, &host) {
+        Ok(r) => r,
+        Err(e) => return exit(Err(e), true),
+    };
+    let md = sweep::markdown(&runs, &axes, deck);
+    let written = [
+        ("sweep.csv", sweep::csv(&runs, &axes)),
+        ("sweep.md", md.clone()),
+    ]
+    .iter()
+    .try_for_each(|(f, text)| {
+        std::fs::write(out.join(f), text).map_err(|e| {
+            runner::RunError::Io(format!("cannot write {}: {e}", out.join(f).display()))
+        })
+    })
+    .and_then(|()| sweep::plot(&out.join("sweep.svg"), &runs));
+    if let Err(e) = written {
+        return exit(Err(e), true);
+    }
+    peri_cli::say_raw!("{md}");
+    let failed = runs.iter().filter(|r| r.error.is_some()).count();
+    if failed > 0 {
+        peri_cli::say_err!(
+            "error: {failed} of {} runs failed (see the table)",
+            runs.len()
+        );
+        return ExitCode::from(1);
+    }
+    ExitCode::SUCCESS
 }
 
 fn plugins(command: Option<PluginCommand>) -> ExitCode {
@@ -297,6 +361,12 @@ fn main() -> ExitCode {
             ref deck, ref set, ..
         } => (deck.clone(), set.clone()),
         Command::Plugins { command } => return plugins(command),
+        Command::Sweep {
+            ref deck,
+            ref set,
+            ref out,
+            threads,
+        } => return sweep(deck, set, out, threads),
         Command::Completions { shell } => {
             // Into memory first: `generate` panics on a closed stdout.
             let mut script = Vec::new();
@@ -341,7 +411,10 @@ fn main() -> ExitCode {
         Command::Check { ranks, force, .. } => {
             runner::check(&checked, deck, ranks.map(|r| r as usize), force)
         }
-        Command::Plugins { .. } | Command::New { .. } | Command::Completions { .. } => {
+        Command::Plugins { .. }
+        | Command::New { .. }
+        | Command::Completions { .. }
+        | Command::Sweep { .. } => {
             unreachable!("handled above")
         }
         Command::Run {

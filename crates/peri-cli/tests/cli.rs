@@ -333,3 +333,89 @@ fn check_with_ranks_shows_a_split_that_covers_the_model_once() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("some rank would own none"));
 }
+
+fn slab_impact() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/lammps/slab-impact/slab-impact.peri")
+}
+
+#[test]
+fn a_sweep_runs_every_combination_and_tabulates_them() {
+    let out = scratch("sweep");
+    let done = peri()
+        .args([
+            "sweep",
+            "--set",
+            "dx=2mm,1mm",
+            "--set",
+            "dt=150ns,75ns",
+            "--threads",
+            "1",
+            "--out",
+        ])
+        .arg(&out)
+        .arg(slab_impact())
+        .assert()
+        .success();
+    let md = text(&done.get_output().stdout);
+    assert!(md.contains("| **spread** |"), "{md}");
+    let mut dirs: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    dirs.sort();
+    assert_eq!(
+        dirs,
+        [
+            "run-01-dx=2mm,dt=150ns",
+            "run-02-dx=2mm,dt=75ns",
+            "run-03-dx=1mm,dt=150ns",
+            "run-04-dx=1mm,dt=75ns"
+        ]
+    );
+    assert!(std::fs::read_to_string(out.join("sweep.svg"))
+        .unwrap()
+        .contains("<svg"));
+    assert_eq!(std::fs::read_to_string(out.join("sweep.md")).unwrap(), md);
+    // The table's row is the run's own summary; at LAMMPS' step the first bond breaks in
+    // step 18, as in LAMMPS (tests/lammps/slab-impact/reference.txt).
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 5, "{csv}");
+    let col = |name: &str| rows[0].iter().position(|c| *c == name).unwrap();
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join(&dirs[2]).join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    let row = &rows[3];
+    assert_eq!(
+        row[col("broken_bond_ends")].parse::<f64>().unwrap(),
+        s["broken_bond_ends"].as_f64().unwrap()
+    );
+    let onset = row[col("first_break_us")].parse::<f64>().unwrap();
+    assert!(
+        (onset - 18.0 * 0.15).abs() < 1e-9,
+        "first break at {onset} µs"
+    );
+    assert!(s["first_break_s"].as_f64().unwrap() > 0.0);
+    // A combination that cannot run is a failed row; the others still run.
+    let bad = scratch("sweep-bad");
+    let failed = peri()
+        .args([
+            "sweep",
+            "--set",
+            "dx=2mm",
+            "--set",
+            "dt=150ns,-1ns",
+            "--out",
+        ])
+        .arg(&bad)
+        .arg(slab_impact())
+        .assert()
+        .code(1);
+    let md = text(&failed.get_output().stdout);
+    assert!(md.contains("| 2 (failed) |"), "{md}");
+    assert!(bad.join("run-01-dx=2mm,dt=150ns/summary.json").exists());
+    assert!(text(&failed.get_output().stderr).contains("1 of 2 runs failed"));
+}

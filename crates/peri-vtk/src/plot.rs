@@ -150,3 +150,49 @@ pub fn impacts(path: &Path, records: &[ImpactRecord]) -> Result<(), OutputError>
     }
     write_atomic(path, svg.as_bytes())
 }
+
+/// A sweep's figures against the run number, one panel each (3 × 4 at most); a run that
+/// lacks a figure is left out of its panel.
+pub fn sweep(path: &Path, series: &[(&str, Vec<Option<f64>>)]) -> Result<(), OutputError> {
+    let err = fail(path);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (SIZE.0 + 300, SIZE.1 + 300)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let panels = root.split_evenly((3, 4));
+        for (panel, (name, values)) in panels.iter().zip(series) {
+            let points: Vec<(f64, f64)> = values
+                .iter()
+                .enumerate()
+                .filter_map(|(k, v)| v.filter(|x| x.is_finite()).map(|x| ((k + 1) as f64, x)))
+                .collect();
+            let (x0, x1) = range(points.iter().map(|p| p.0));
+            let (y0, y1) = range(points.iter().map(|p| p.1));
+            let mut chart = ChartBuilder::on(panel)
+                .caption(*name, ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc("run")
+                .y_label_formatter(&|v| format!("{v:.3e}"))
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().copied(),
+                    BLUE.stroke_width(1),
+                ))
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    write_atomic(path, svg.as_bytes())
+}

@@ -116,6 +116,8 @@ pub struct Summary {
     pub mean_damage: f64,
     /// Broken bond ends.
     pub broken_bond_ends: u64,
+    /// When the first bond broke [s] (`null` if none did): the fracture onset.
+    pub first_break_s: Option<f64>,
     /// Energies at the end.
     pub energies: Energies,
     /// Every impact, in the order they ended.
@@ -143,6 +145,7 @@ impl Summary {
             max_damage: o.max_damage,
             mean_damage: o.mean_damage,
             broken_bond_ends: o.broken_bond_ends,
+            first_break_s: sim.first_break_time(),
             energies: Energies {
                 kinetic_J: o.kinetic_energy,
                 strain_J: o.strain_energy,

@@ -21,6 +21,20 @@ pub enum RunError {
     Fault(String),
 }
 
+impl RunError {
+    /// What went wrong, as the program says it.
+    pub fn text(&self) -> &str {
+        match self {
+            RunError::Deck(t)
+            | RunError::Io(t)
+            | RunError::Plugin(t)
+            | RunError::Usage(t)
+            | RunError::Interrupted(t)
+            | RunError::Fault(t) => t,
+        }
+    }
+}
+
 /// The kind as a letter before the text.
 impl RankError for RunError {
     fn encode(&self) -> String {

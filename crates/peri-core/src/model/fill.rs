@@ -81,8 +81,8 @@ pub struct Footprint {
 /// Bytes per node beyond the node arrays while building (grid, counts, offsets, volumes,
 /// spacings) and for contact lists.
 const BUILD_BYTES_PER_NODE: f64 = 64.0;
-/// Bytes per bond end: 11 stored, and the build's transient counts.
-const BYTES_PER_BOND_END: f64 = 12.0;
+/// Bytes per bond end: 12 stored, and the build's transient counts.
+const BYTES_PER_BOND_END: f64 = 13.0;
 
 /// The model's size from the scenario's counts alone: lattice points counted by
 /// sampling, families as 4π/3 (δ/Δx)³ ends a node. Cheap even for a model far too large

@@ -125,6 +125,7 @@ impl Simulation {
             s_min_next: vec![0.0; n_total],
             chunk_max: vec![0.0; chunks.len()],
             broke: vec![false; n],
+            first_break: None,
             substeps: vec![1; n],
             chunks,
             nodes,

@@ -53,7 +53,9 @@ impl Simulation {
             .par_iter()
             .enumerate()
             .for_each(|(c, r)| pass.chunk(c, r.clone()));
-        self.finish_pass();
+        // The pass evaluates the step's end (the start for the first pass).
+        let t = self.clock.time + if kick.is_some() { dt } else { 0.0 };
+        self.finish_pass(t);
     }
 
     /// Brings the ghosts' positions up to date (other ranks' nodes, periodic images).
@@ -90,8 +92,8 @@ impl Simulation {
 
     /// After the parallel pass: this step's least stretches become the nodes' (and the
     /// ghosts'), the thresholds' bounds follow, the reactions are summed, and a law's
-    /// error reaches every rank.
-    fn finish_pass(&mut self) {
+    /// error reaches every rank; the first break's time `t` [s] is kept.
+    fn finish_pass(&mut self, t: f64) {
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
         let clock = std::time::Instant::now();
         let comm = &*self.ranks.comm;
@@ -103,9 +105,14 @@ impl Simulation {
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
         let worst = self.guard.chunk_worst.iter().cloned().fold(0.0, f64::max);
-        // One reduction for both: the thresholds' bound and the guard's worst node.
-        let mut top = [max_s_min, worst];
+        // One reduction for all three: the thresholds' bound, the guard's worst node and,
+        // until a bond has broken somewhere, whether one did here.
+        let broke_here = self.first_break.is_none() && self.broke.iter().any(|&b| b);
+        let mut top = [max_s_min, worst, if broke_here { 1.0 } else { 0.0 }];
         comm.max_f64(&mut top);
+        if self.first_break.is_none() && top[2] > 0.0 {
+            self.first_break = Some(t);
+        }
         self.kernel.set_bounds(top[0]);
         self.rigid.sum_reactions(self.chunks.len(), comm);
         if self.laws.general {

@@ -99,6 +99,8 @@ pub struct Simulation {
     s_min_next: Vec<f64>,
     /// Per owned node: whether it lost a bond since the contact list was last built.
     broke: Vec<bool>,
+    /// When the first bond broke [s] (the end of its step), once one has.
+    first_break: Option<f64>,
     clock: Clock,
     laws: Laws,
     contact: Option<ShortRangeContact>,
@@ -276,6 +278,12 @@ impl Simulation {
     /// How often the contact pair list was rebuilt (0 with contact off).
     pub fn contact_rebuilds(&self) -> u64 {
         self.contact.as_ref().map_or(0, |c| c.rebuilds)
+    }
+
+    /// When the first bond broke [s]: the end of the step in which a bond of any node was
+    /// first found past its threshold; `None` while none has broken.
+    pub fn first_break_time(&self) -> Option<f64> {
+        self.first_break
     }
 
     /// The instruction set the bond loop runs on.

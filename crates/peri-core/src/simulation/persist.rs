@@ -59,6 +59,7 @@ impl Simulation {
         for r in &self.rigid.records {
             r.save(&mut w);
         }
+        w.f64(self.first_break.unwrap_or(-1.0));
         Ok(w.bytes)
     }
 
@@ -92,11 +93,13 @@ impl Simulation {
         let records = (0..r.u64(ImpactRecord::WHAT)?)
             .map(|_| ImpactRecord::default().read(&mut r))
             .collect::<Result<Vec<_>, _>>()?;
+        let first_break = r.f64("first break time")?;
         r.finish()?;
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
         self.laws.install(laws);
         self.broke = broke.into_iter().map(|b| b != 0).collect();
+        self.first_break = (first_break >= 0.0).then_some(first_break);
         if let (Some(c), Some(saved)) = (&mut self.contact, contact) {
             c.install(saved);
         }

@@ -13,8 +13,8 @@
 //! geometry, lattice offset, join, node file or periodic image. [`Search::build`] checks
 //! it once more on what it built.
 //!
-//! Storage per bond end is 11 bytes: neighbour `u32`, inverse reference length `f32`,
-//! weight `u16` and pair `u8`. The weight holds the partial-volume factor β (times the
+//! Storage per bond end is 12 bytes: neighbour `u32`, inverse reference length `f32`
+//! with a one-byte refinement (`i8`, see [`refined`]), weight `u16` and pair `u8`. The weight holds the partial-volume factor β (times the
 //! surface correction, when on) in fixed point, and **0 marks a broken bond** — breaking
 //! is the irreversible μ of the seed paper folded into the factor the force is scaled by.
 
@@ -331,7 +331,7 @@ fn mix(mut x: u64) -> u64 {
 
 /// The families of `holders`: every j ≠ i within the pair's horizon, bodies joined, bond
 /// not cut, β > 0. Two passes over the neighbour grid — count, then fill the final arrays
-/// in place — so the 11 bytes per bond end are written once.
+/// in place — so the 12 bytes per bond end are written once.
 fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
     let n = holders.len();
     let (input, grid, cbrt, max_horizon) =
