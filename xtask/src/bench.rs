@@ -5,7 +5,10 @@
 //! (`material=plugin-pmb` beside the built-in PMB), the distributed runs (`case=mpi`: the
 //! n = 100 block on 1 and 2 MPI ranks of one thread each, where Open MPI is installed),
 //! then, where gcc is found, the plain C loop of the same arithmetic from
-//! `../shared/bench/pmb_kernel.c` at n = 31 for comparison.
+//! `../shared/bench/pmb_kernel.c` at n = 31 for comparison. The work users do follows:
+//! `case=fracture` (`xtask/bench/fracture.peri`, a sphere driven through a glass block,
+//! beside the same problem in LAMMPS where `lmp` is found) and `case=impacts` (the
+//! concrete deck at full resolution for two impacts).
 
 use std::path::Path;
 use std::process::Command;
@@ -27,6 +30,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .parent()
         .expect("workspace root");
     mpi_cases(root)?;
+    run_in_root(cargo().args(["build", "--release", "-q", "-p", "peri-cli"]))?;
+    fracture_case(root)?;
+    impacts_case(root)?;
     let source = root.join("../shared/bench/pmb_kernel.c");
     if !source.exists() {
         eprintln!("(no {} here: skipping the C reference)", source.display());
@@ -147,5 +153,120 @@ fn mpi_cases(root: &Path) -> Result<(), String> {
             comm / wall
         );
     }
+    Ok(())
+}
+
+/// The summary a `peri run` wrote.
+fn read_summary(path: &Path) -> Result<serde_json::Value, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// `peri run DECK --threads N --quiet --out OUT [ARGS…]` with the release binary.
+fn peri_run(
+    root: &Path,
+    deck: &Path,
+    threads: usize,
+    out: &Path,
+    args: &[&str],
+) -> Result<(), String> {
+    run_in_root(
+        Command::new(root.join("target/release/peri"))
+            .args(["run", "--quiet", "--threads"])
+            .arg(threads.to_string())
+            .arg("--out")
+            .arg(out)
+            .args(args)
+            .arg(deck),
+    )
+}
+
+/// `case=fracture`: a rigid sphere driven at 100 m/s through a glass block (6 912 nodes,
+/// 1000 steps, contact on), on 1 and 2 threads; where `lmp` is found, the same problem in
+/// LAMMPS (`xtask/bench/fracture.in`, one process) and the ratio of the wall times.
+fn fracture_case(root: &Path) -> Result<(), String> {
+    let deck = root.join("xtask/bench/fracture.peri");
+    let dir = root.join("target/bench-fracture");
+    let mut one_thread = f64::NAN;
+    for threads in [1, 2] {
+        let out = dir.join(format!("threads{threads}"));
+        peri_run(root, &deck, threads, &out, &[])?;
+        let v = read_summary(&out.join("summary.json"))?;
+        let t = &v["timing"];
+        let wall = t["wall_s"].as_f64().unwrap_or(f64::NAN);
+        if threads == 1 {
+            one_thread = wall;
+        }
+        let broken = v["broken_bond_ends"].as_f64().unwrap_or(f64::NAN)
+            / v["bond_ends"].as_f64().unwrap_or(f64::NAN);
+        let contact = t["contact_build_s"].as_f64().unwrap_or(f64::NAN) / wall;
+        println!(
+            "case=fracture threads={threads} isa={} nodes={} bond_ends={} steps={} wall_s={wall:.3} bond_ends_per_s={:.4e} broken_fraction={broken:.3} contact_build_share={contact:.3}",
+            t["instruction_set"].as_str().unwrap_or("?"),
+            v["nodes"],
+            v["bond_ends"],
+            v["steps"],
+            t["bond_ends_per_s"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    if Command::new("lmp").arg("-h").output().is_err() {
+        eprintln!("(no lmp here: skipping LAMMPS on case=fracture; apt-get install lammps)");
+        return Ok(());
+    }
+    let lmp_dir = dir.join("lammps");
+    std::fs::create_dir_all(&lmp_dir).map_err(|e| format!("{}: {e}", lmp_dir.display()))?;
+    std::fs::copy(
+        root.join("xtask/bench/fracture.in"),
+        lmp_dir.join("fracture.in"),
+    )
+    .map_err(|e| format!("fracture.in: {e}"))?;
+    let status = Command::new("lmp")
+        .args(["-in", "fracture.in", "-log", "log.txt", "-screen", "none"])
+        .env("OMP_NUM_THREADS", "1")
+        .current_dir(&lmp_dir)
+        .status()
+        .map_err(|e| format!("lmp: {e}"))?;
+    if !status.success() {
+        return Err(format!("lmp failed on fracture.in ({status})"));
+    }
+    let log =
+        std::fs::read_to_string(lmp_dir.join("log.txt")).map_err(|e| format!("LAMMPS log: {e}"))?;
+    // "Loop time of 6.15298 on 1 procs for 1000 steps with 6912 atoms"
+    let lammps = log
+        .lines()
+        .find_map(|l| l.strip_prefix("Loop time of "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|t| t.parse::<f64>().ok())
+        .ok_or("no `Loop time` in the LAMMPS log")?;
+    println!(
+        "case=fracture threads=1 lammps_wall_s={lammps:.3} ratio={:.2}",
+        lammps / one_thread
+    );
+    Ok(())
+}
+
+/// `case=impacts`: the concrete slab of the seed's example 2 at full resolution
+/// (Δx = 0.02 m) for two impacts on 2 threads: seconds and steps per impact.
+fn impacts_case(root: &Path) -> Result<(), String> {
+    let deck = root.join("decks/concrete-multi-impact.peri");
+    let out = root.join("target/bench-impacts");
+    peri_run(
+        root,
+        &deck,
+        2,
+        &out,
+        &["--set", "impacts=2", "--summary", "summary.json"],
+    )?;
+    let v = read_summary(&out.join("summary.json"))?;
+    let impacts = v["impacts"].as_array().map_or(0, Vec::len).max(1);
+    let wall = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN);
+    let steps = v["steps"].as_f64().unwrap_or(f64::NAN);
+    println!(
+        "case=impacts deck=concrete-multi-impact dx=0.02m threads=2 nodes={} impacts={impacts} s_per_impact={:.1} steps_per_impact={:.0} bond_ends_per_s={:.4e}",
+        v["nodes"],
+        wall / impacts as f64,
+        steps / impacts as f64,
+        v["timing"]["bond_ends_per_s"].as_f64().unwrap_or(f64::NAN),
+    );
     Ok(())
 }

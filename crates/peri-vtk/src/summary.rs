@@ -84,6 +84,10 @@ pub struct Timing {
     /// Of `wall_s`, the most any rank spent in the step's exchanges and reductions,
     /// waiting for the others included [s] (next to nothing on one process).
     pub comm_s: f64,
+    /// Of `wall_s`, the time spent keeping contact lists up to date [s].
+    pub contact_build_s: f64,
+    /// How often the contact lists were rebuilt in the run (0 with contact off).
+    pub contact_rebuilds: u64,
     /// The bond loop's instruction set (`portable`, `avx2`, `avx512`): every one gives the
     /// same bits, so it tells speed only.
     pub instruction_set: String,

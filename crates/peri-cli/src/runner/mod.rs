@@ -104,6 +104,8 @@ struct Run<'a> {
     clock: Instant,
     start_step: u64,
     comm_at_start: f64,
+    /// The model's contact-list time when the run started [s].
+    contact_at_start: f64,
     /// The energy bound.
     energy: EnergyGuard,
 }
@@ -195,6 +197,8 @@ impl Run<'_> {
             wall_s: self.clock.elapsed().as_secs_f64(),
             bond_ends_per_s: 0.0,
             comm_s: 0.0,
+            contact_build_s: self.sim.contact_build_seconds() - self.contact_at_start,
+            contact_rebuilds: self.sim.contact_rebuilds(),
             instruction_set: self.sim.isa().to_string(),
         }
     }
@@ -258,6 +262,7 @@ fn start<'a>(
         opt,
         progress: Progress::new(total, start_step, opt.quiet, c),
         comm_at_start: sim.comm_seconds(),
+        contact_at_start: sim.contact_build_seconds(),
         sim,
         out,
         total,

@@ -63,6 +63,8 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
         wall_s,
         bond_ends_per_s: r.sim.global_bond_ends() as f64 * steps as f64 / wall_s.max(1e-9),
         comm_s: comm::max_f64(c, r.sim.comm_seconds() - r.comm_at_start),
+        contact_build_s: comm::max_f64(c, r.sim.contact_build_seconds() - r.contact_at_start),
+        contact_rebuilds: r.sim.contact_rebuilds(),
         instruction_set: r.sim.isa().to_string(),
     };
     let rate = timing.bond_ends_per_s;

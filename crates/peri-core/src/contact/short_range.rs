@@ -24,9 +24,9 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use super::hash_grid::HashGrid;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::model::bonds::family::BondFamilies;
-use crate::model::bonds::neighbour_grid::NeighbourGrid;
 use crate::model::nodes::Nodes;
 use crate::model::pairs::{pair_index, PairProperties};
 
@@ -82,7 +82,7 @@ struct Scratch {
 /// The contact pair list and what rebuilding it needs.
 #[derive(Debug, Default)]
 pub(crate) struct ShortRangeContact {
-    grid: NeighbourGrid,
+    grid: HashGrid,
     lists: Vec<ChunkList>,
     scratch: Vec<Mutex<Scratch>>,
     /// c_s/δ of each pair [N/m⁷].
@@ -139,7 +139,7 @@ impl ShortRangeContact {
             })
             .collect();
         Self {
-            grid: NeighbourGrid::with_capacity(n),
+            grid: HashGrid::default(),
             lists,
             scratch,
             coefficient: pairs
@@ -317,7 +317,7 @@ fn build_chunk(
     r: Range<usize>,
     nodes: &Nodes,
     bonds: &BondFamilies,
-    grid: &NeighbourGrid,
+    grid: &HashGrid,
     h: &[f64],
     radius: f64,
     n_classes: usize,
@@ -349,7 +349,7 @@ fn build_chunk(
         s.free.clear();
         let (stamp, stamp_bond, bonded, free) =
             (&s.stamp, &s.stamp_bond, &mut s.bonded, &mut s.free);
-        grid.for_each_in_ball([yi[0], yi[1], yi[2]], radius, |j| {
+        grid.for_each_near([yi[0], yi[1], yi[2]], |j| {
             let ju = j as usize;
             if ju == i {
                 return;

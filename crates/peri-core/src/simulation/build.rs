@@ -149,6 +149,7 @@ impl Simulation {
             pool,
             warnings,
             family_build_s: fam.seconds,
+            contact_build_s: 0.0,
             cuts: fam.cuts,
             guard: Guard {
                 chunk_worst: vec![0.0; n_chunks],

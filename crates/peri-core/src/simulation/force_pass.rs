@@ -74,7 +74,9 @@ impl Simulation {
         let Some(c) = &self.contact else {
             return;
         };
+        let clock = std::time::Instant::now();
         if !comm::any(&*self.ranks.comm, c.stale(&self.nodes, &self.chunks)) {
+            self.contact_build_s += clock.elapsed().as_secs_f64();
             return;
         }
         if self.ranks.comm.size() > 1 {
@@ -88,6 +90,7 @@ impl Simulation {
             c.rebuild(&self.nodes, &self.bonds, &self.chunks);
         }
         self.broke.iter_mut().for_each(|b| *b = false);
+        self.contact_build_s += clock.elapsed().as_secs_f64();
     }
 
     /// After the parallel pass: this step's least stretches become the nodes' (and the

@@ -111,6 +111,8 @@ pub struct Simulation {
     warnings: Vec<String>,
     /// Wall time spent building the bond families [s].
     family_build_s: f64,
+    /// Wall time in contact-list upkeep: the staleness checks and the rebuilds [s].
+    contact_build_s: f64,
     /// Bond ends each cut (pre-crack, notch) removed at the build, by name.
     cuts: Vec<(String, u64)>,
     /// The step's guard against states that are no longer physics.
@@ -235,6 +237,12 @@ impl Simulation {
     /// Wall time spent building the bond families [s].
     pub fn family_build_seconds(&self) -> f64 {
         self.family_build_s
+    }
+
+    /// Wall time spent keeping the contact lists up to date, checks and rebuilds [s]
+    /// (the contact forces themselves are part of the bond pass).
+    pub fn contact_build_seconds(&self) -> f64 {
+        self.contact_build_s
     }
 
     /// Bond ends each cut removed when the families were built: the pre-cracks in deck
