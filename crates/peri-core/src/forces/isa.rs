@@ -24,11 +24,10 @@ impl Isa {
     /// Every path.
     pub const ALL: [Isa; 3] = [Isa::Portable, Isa::Avx2, Isa::Avx512];
 
-    /// The order [`Isa::detect`] tries. AVX2 comes before AVX-512: the loop is bound by
-    /// divide and square root, which cost the same per lane at both widths, and on the
-    /// Xeon we measured the 512-bit path ran at 0.6–0.8× the 256-bit one (gcc's 512-bit
-    /// build of the plain C loop, at 0.84×).
-    const PREFERENCE: [Isa; 3] = [Isa::Avx2, Isa::Avx512, Isa::Portable];
+    /// The order [`Isa::detect`] tries: the widest first. On the AVX-512 Xeon we measured
+    /// (December 2026, one thread), the intact block ran at 3.0–3.5e8 bond ends/s on
+    /// AVX-512 (its rows gathered), 2.5–2.7e8 on AVX2 and 1.3–1.5e8 portable.
+    const PREFERENCE: [Isa; 3] = [Isa::Avx512, Isa::Avx2, Isa::Portable];
 
     /// The fastest path this CPU runs, unless `PERI_ISA` names another it runs.
     pub fn detect() -> Self {
