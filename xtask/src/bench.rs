@@ -15,24 +15,55 @@ use std::process::Command;
 
 use crate::{cargo, run_in_root};
 
-/// Runs every benchmark; `args` go to the PMB bench (e.g. `n=31 threads=1`).
+/// Runs the benchmarks: every case, or those `--only pmb,deck,vtk,plugin,mpi,fracture,
+/// impacts,reference` names; the other `args` go to the PMB bench (e.g. `n=31 threads=1`).
 pub fn run(args: &[String]) -> Result<(), String> {
-    let mut cmd = cargo();
-    cmd.args(["bench", "-p", "peri-core", "--bench", "pmb", "--"])
-        .args(args);
-    run_in_root(&mut cmd)?;
-    run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "check"]))?;
-    run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;
-    // The plugin path needs the PMB plugin built where the loader looks.
-    run_in_root(cargo().args(["build", "--release", "-p", "peri-pmb"]))?;
-    run_in_root(cargo().args(["bench", "-p", "peri-cli", "--bench", "plugin"]))?;
+    let at = args.iter().position(|a| a == "--only");
+    let only: Option<Vec<&str>> = at
+        .and_then(|i| args.get(i + 1))
+        .map(|v| v.split(',').collect());
+    let wants = |case: &str| only.as_ref().is_none_or(|o| o.contains(&case));
+    let pmb_args: Vec<&String> = args
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| at.is_none_or(|a| *i != a && *i != a + 1))
+        .map(|(_, a)| a)
+        .collect();
+    if wants("pmb") {
+        let mut cmd = cargo();
+        cmd.args(["bench", "-p", "peri-core", "--bench", "pmb", "--"])
+            .args(pmb_args);
+        run_in_root(&mut cmd)?;
+    }
+    if wants("deck") {
+        run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "check"]))?;
+    }
+    if wants("vtk") {
+        run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;
+    }
+    if wants("plugin") {
+        // The plugin path needs the PMB plugin built where the loader looks.
+        run_in_root(cargo().args(["build", "--release", "-p", "peri-pmb"]))?;
+        run_in_root(cargo().args(["bench", "-p", "peri-cli", "--bench", "plugin"]))?;
+    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("workspace root");
-    mpi_cases(root)?;
-    run_in_root(cargo().args(["build", "--release", "-q", "-p", "peri-cli"]))?;
-    fracture_case(root)?;
-    impacts_case(root)?;
+    if wants("mpi") {
+        mpi_cases(root)?;
+    }
+    if wants("fracture") || wants("impacts") {
+        run_in_root(cargo().args(["build", "--release", "-q", "-p", "peri-cli"]))?;
+    }
+    if wants("fracture") {
+        fracture_case(root)?;
+    }
+    if wants("impacts") {
+        impacts_case(root)?;
+    }
+    if !wants("reference") {
+        return Ok(());
+    }
     let source = root.join("../shared/bench/pmb_kernel.c");
     if !source.exists() {
         eprintln!("(no {} here: skipping the C reference)", source.display());
@@ -250,14 +281,8 @@ fn fracture_case(root: &Path) -> Result<(), String> {
 fn impacts_case(root: &Path) -> Result<(), String> {
     let deck = root.join("decks/concrete-multi-impact.peri");
     let out = root.join("target/bench-impacts");
-    peri_run(
-        root,
-        &deck,
-        2,
-        &out,
-        &["--set", "impacts=2", "--summary", "summary.json"],
-    )?;
-    let v = read_summary(&out.join("summary.json"))?;
+    peri_run(root, &deck, 2, &out, &["--set", "impacts=2"])?;
+    let v = read_summary(&out.join("out/concrete/summary.json"))?;
     let impacts = v["impacts"].as_array().map_or(0, Vec::len).max(1);
     let wall = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN);
     let steps = v["steps"].as_f64().unwrap_or(f64::NAN);

@@ -1,7 +1,7 @@
 //! `cargo xtask …`: peri's repository automation.
 //!
 //! - `cargo xtask ci`: formatting, lints and the whole test suite, as CI runs them.
-//! - `cargo xtask bench [ARGS…]`: the benchmarks (PMB stepping, deck parse and check), with
+//! - `cargo xtask bench [--only CASE,…] [ARGS…]`: the benchmarks (PMB stepping, deck parse and check), with
 //!   the plain C reference loop beside them (ARGS go to the PMB bench, e.g. `n=31 threads=1`).
 //! - `cargo xtask decks [--full] [--only NAME,…] [--threads N]`: every deck in `decks/`
 //!   run (coarse, or as written with `--full`) and measured against the seed paper; the
