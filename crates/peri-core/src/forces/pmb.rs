@@ -157,10 +157,16 @@ fn pass(
         Isa::Avx2 => unsafe {
             x86::groups_avx2(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
         },
-        // SAFETY: as above.
+        // SAFETY: as above; the gathers' i32 offsets 4·j + 3 fit (see MAX_GATHERED_NODES).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if state.len() <= x86::MAX_GATHERED_NODES => unsafe {
+            x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
+        },
+        // More nodes than the gathers can address: AVX2, which the AVX-512 path requires.
+        // SAFETY: a CPU with AVX-512 was found to have AVX2 too (`Isa::supported`).
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
-            x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
+            x86::groups_avx2(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
         },
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("no vector path off x86-64"),

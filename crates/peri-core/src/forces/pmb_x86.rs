@@ -156,10 +156,16 @@ pub(crate) unsafe fn groups_avx2(
     }
 }
 
+/// The most nodes (owned and ghosts) whose rows [`groups_avx512`] can gather: its i32
+/// offsets 4·j + 3 into the state must not overflow.
+pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
+
 /// The portable `groups` with AVX-512F: a whole group of 8 bonds in one vector.
 ///
 /// # Safety
-/// The CPU must have AVX-512F and AVX2.
+/// The CPU must have AVX-512F and AVX2; `state` holds at most [`MAX_GATHERED_NODES`]
+/// nodes, and every neighbour index of `fam` is below `state.len()` (so the gathers,
+/// which are not bounds-checked, read inside it).
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx2")]
 pub(crate) unsafe fn groups_avx512(
