@@ -71,8 +71,8 @@ pub use forces::isa::Isa;
 pub use geometry::{RigidShape, Shape, Vec3};
 pub use input::{
     Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings, CycleBatch, Failure,
-    Fatigue, FatigueLaw, Impactor, Indenter, Interface, Law, NodeSource, PmbMaterial, PreCrack,
-    Rest, RigidContact, Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
+    Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Interface, Law, NodeSource, PmbMaterial,
+    PreCrack, Rest, RigidContact, Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::Held;

@@ -115,6 +115,74 @@ fn contact_conserves_momentum_and_is_thread_independent() {
 }
 
 #[test]
+fn an_intact_body_with_contact_on_steps_at_the_bond_only_step() {
+    // Inside an intact body every node near another is bonded to it: no contact spring
+    // can act, so the step is safety × the bond-only estimate throughout (it once was
+    // 0.63 × that for every deck with contact on).
+    let mut sc = block(10, 10, 10, 1e-3, Failure::CriticalStretch(2e-2));
+    sc.boundary_conditions
+        .push(BoundaryCondition::InitialVelocity {
+            region: cuboid([-1.0; 3], [3e-3, 1.0, 1.0]),
+            velocity: [20.0, 0.0, 0.0],
+        });
+    sc.contact = Some(ContactSettings::default());
+    let safety = match sc.timestep {
+        peri_core::Timestep::Auto { safety } => safety,
+        _ => unreachable!("the test blocks step by the rule"),
+    };
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    assert!(sim.adaptive_dt());
+    assert_eq!(sim.base_dt(), safety * sim.stable_dt());
+    sim.run(200);
+    assert_eq!(sim.observables().broken_bond_ends, 0);
+    let base = sim.base_dt();
+    assert_eq!(sim.dt_range(), Some((base, base)));
+    assert_eq!(sim.dt(), base);
+}
+
+#[test]
+fn colliding_blocks_keep_the_bond_only_step() {
+    // Where two faces meet, a face node has fewer bonds than an inner one and only the
+    // facing node within contact reach (the diagonal ones are 1.6 Δx off): its bonds and
+    // that spring stay below an inner node's bonds, so the bond-only step holds, for
+    // intact blocks at 2 × 5 m/s and for blocks that crush each other's faces at 2 × 60
+    // m/s (s0 = 2e-3). (Squeezed fragments do shorten it: see `rigid_contact`.)
+    // Momentum is kept either way.
+    for (speed, breaks) in [(5.0, false), (60.0, true)] {
+        let mut sc = collision(true);
+        if !breaks {
+            sc.materials[0].failure = Failure::Unbreakable;
+        }
+        for bc in &mut sc.boundary_conditions {
+            if let BoundaryCondition::InitialVelocity { velocity, .. } = bc {
+                velocity[0] = velocity[0].signum() * speed;
+            }
+        }
+        let mut sim = Simulation::new(&sc, 2).unwrap();
+        let base = sim.base_dt();
+        assert_eq!(sim.dt(), base, "1 mm apart, nothing touches");
+        let mut closest = f64::INFINITY;
+        while sim.time() < 2e-3 / speed + 60e-6 {
+            sim.run(10);
+            closest = closest.min(closest_approach(&sim));
+        }
+        let shortest = sim.dt_range().unwrap().0;
+        eprintln!(
+            "{speed} m/s: step {base:.4e} s apart, {shortest:.4e} s at the shortest ({:.3} ×), closest approach {:.3} mm, broken {}",
+            shortest / base,
+            closest * 1e3,
+            sim.observables().broken_bond_ends
+        );
+        assert!(closest < 1.35e-3, "the blocks should touch");
+        assert_eq!(sim.observables().broken_bond_ends > 0, breaks);
+        assert_eq!(shortest, base);
+        let p = sim.observables().momentum;
+        let scale = 2.0 * 512.0 * 2200.0 * 1e-9 * speed;
+        assert!(p.iter().all(|x| x.abs() < 1e-12 * scale), "{p:?}");
+    }
+}
+
+#[test]
 fn an_elastic_contact_collision_keeps_its_energy() {
     // Unbreakable blocks at 2 × 5 m/s: contact is a conservative pair potential, so
     // KE + bond energy + contact energy Σ ½ (c_s/δ)(d − r)² V_i V_j stays constant up to

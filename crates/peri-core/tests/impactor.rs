@@ -256,13 +256,18 @@ fn impact_records_are_identical_for_one_and_two_threads() {
 }
 
 #[test]
-fn a_five_impact_schedule_records_falling_peak_acceleration() {
+fn a_five_impact_schedule_records_a_softening_target() {
     // Seed example 2 in small: a ball strikes a weak block again and again. Each impact is
     // recorded; as damage accumulates the target softens, so the peak acceleration of the
     // ball falls (the seed reports about half after 125 impacts). The block is weak
     // (s0 = 1.5e-3) so that five impacts break it up and the softening is plain: at
     // 2.5e-3 the damage stays near 2 % and the peak acceleration moves by a few per cent
-    // either way with the break order.
+    // either way with the break order. Softening is judged by the mean force of each
+    // impact, its impulse m (v0 + v_rebound) over its duration: once the block is rubble
+    // the 2 g ball meets loose fragments of 2.4 mg, whose strikes make the peak
+    // acceleration of a single impact a matter of chance (between 0.2 and 4 times the
+    // first's for critical stretches 1.5e-3 to 2.25e-3 and time steps 0.63 to 1 times
+    // the bond-only one), while the mean force falls in every such case.
     let sim = run_scenario(&five_impacts_on(1.5e-3), 2);
     let r = sim.impact_records();
     for x in r {
@@ -281,10 +286,18 @@ fn a_five_impact_schedule_records_falling_peak_acceleration() {
         r[0].broken_bond_ends > 0,
         "the first impact damages the block"
     );
-    assert!(
-        r[4].peak_acceleration < r[0].peak_acceleration,
-        "peak acceleration falls as damage accumulates"
-    );
+    let mean_force = |x: &peri_core::ImpactRecord| {
+        0.002 * (15.0 + x.rebound_speed) / (x.end_time - x.start_time)
+    };
+    for x in &r[1..] {
+        assert!(
+            mean_force(x) < mean_force(&r[0]),
+            "impact {}: mean force {:.3e} N, the first's {:.3e} N: the damaged block is no softer",
+            x.index,
+            mean_force(x),
+            mean_force(&r[0])
+        );
+    }
     for x in r {
         assert!((x.peak_acceleration - x.peak_force / 0.002).abs() <= 1e-9 * x.peak_acceleration);
         assert!(x.energy_lost > 0.0 && x.rebound_speed < 15.0);
@@ -489,6 +502,9 @@ fn an_impactor_put_back_onto_material_is_moved_clear_of_it() {
         nodes.state[top][1] = start[1];
         nodes.state[top][2] = start[2] - radius + 0.5e-3;
         nodes.velocity[top] = [0.0; 3];
+        // Heavy, so that one step's push (in substeps, at any time step) cannot take it
+        // out of the ball: the clearing must.
+        nodes.density[top] *= 1e4;
     }
     sim.refresh();
     sim.step();

@@ -142,7 +142,8 @@ fn repeated_drops_on_a_thin_block_on_a_floor_stay_within_their_input() {
     // the hammer and the floor. The total energy must stay within what was put in (the
     // first drop's and each re-drop's kinetic energy) plus 1 %, at every sample; the
     // hammer must meet the floor rather than pass through it once the fragments are
-    // gone, and all three impacts must end. (With a plain step and no push between the
+    // gone, and all three impacts must end; the step shortens while fragments are
+    // squeezed. (With a plain step and no push between the
     // hammer and the floor: 1640 % above the input, the hammer 53 mm into the floor.)
     let mut sc = block(16, 16, 2, 1e-3, Failure::CriticalStretch(2e-3));
     sc.supports.push(floor(None));
@@ -161,11 +162,13 @@ fn repeated_drops_on_a_thin_block_on_a_floor_stay_within_their_input() {
         worst = worst.max(total_energy(&sim) / input - 1.0);
         lowest = lowest.min(sim.impactors()[0].position[2] - 2e-3);
     }
+    let shortest = sim.dt_range().unwrap().0;
     eprintln!(
-        "{} impacts in {steps} steps; energy at most {:+.3} % of the input; hammer's face down to {:.1} µm",
+        "{} impacts in {steps} steps; energy at most {:+.3} % of the input; hammer's face down to {:.1} µm; shortest step {:.3} × the bond-only one",
         sim.impact_records().len(),
         100.0 * worst,
-        lowest * 1e6
+        lowest * 1e6,
+        shortest / sim.base_dt()
     );
     assert!(
         sim.schedules_finished(),
@@ -178,6 +181,12 @@ fn repeated_drops_on_a_thin_block_on_a_floor_stay_within_their_input() {
         100.0 * worst
     );
     assert!(sim.fault().is_none());
+    // Fragments squeezed by their neighbours' contact springs (each five times a nearest
+    // bond's stiffness) need a shorter step, and get it.
+    assert!(
+        shortest < 0.9 * sim.base_dt() && shortest > 0.3 * sim.base_dt(),
+        "shortest step {shortest:e} s"
+    );
     assert!(
         lowest > -50e-6,
         "the hammer went {lowest:e} m into the floor"

@@ -106,8 +106,11 @@ pub struct Summary {
     pub bond_ends: usize,
     /// Steps taken.
     pub steps: u64,
-    /// The step Δt [s].
+    /// The step Δt the deck's rule gives from the bond-only stable estimate [s]; with
+    /// `timestep = auto` and contact on the step follows the contacts, at most this.
     pub timestep_s: f64,
+    /// The smallest step taken [s] (`timestep_s` before the first step).
+    pub smallest_timestep_s: f64,
     /// Simulated time [s].
     pub simulated_time_s: f64,
     /// Worker threads (on each rank).
@@ -142,7 +145,8 @@ impl Summary {
             nodes: sim.global_nodes() as usize,
             bond_ends: sim.global_bond_ends() as usize,
             steps: sim.step_count(),
-            timestep_s: sim.dt(),
+            timestep_s: sim.base_dt(),
+            smallest_timestep_s: sim.dt_range().map_or(sim.base_dt(), |r| r.0),
             simulated_time_s: sim.time(),
             threads: sim.threads(),
             ranks: sim.comm().size(),

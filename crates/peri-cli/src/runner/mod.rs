@@ -93,7 +93,8 @@ struct Run<'a> {
     sim: Simulation,
     out: Outputs,
     progress: Progress,
-    /// Steps the run is long.
+    /// Steps the run is long, as estimated at the start (the step may follow the
+    /// contacts; [`Run::over`] says when it is over).
     total: u64,
     /// This rank's checkpoint file.
     checkpoint: PathBuf,
@@ -183,6 +184,12 @@ fn total_energy(sim: &Simulation) -> f64 {
 impl Run<'_> {
     fn comm(&self) -> &dyn Comm {
         self.sim.comm()
+    }
+
+    /// Whether the run has reached its length.
+    fn over(&self) -> bool {
+        let s = &self.sim;
+        setup::over(self.deck.run, s.step_count(), s.time(), s.dt())
     }
 
     /// Whether this rank prints (rank 0 of a run not asked to be quiet).
@@ -296,11 +303,11 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
             return Ok(Ending::Done);
         }
         if let Some(every) = r.opt.checkpoint_every {
-            if step > r.start_step && step.is_multiple_of(every) && step < r.total {
+            if step > r.start_step && step.is_multiple_of(every) && !r.over() {
                 agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
             }
         }
-        if step >= r.total {
+        if r.over() {
             return Ok(Ending::Done);
         }
         if comm::any(c, STOP.load(Ordering::SeqCst)) {
@@ -308,20 +315,28 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         // Step up to the next output, checkpoint or energy check in one call to keep the
         // pool busy; coming back that often also notices a request to stop.
-        let mut chunk = (r.total - step)
+        let left = setup::steps_left(r.deck.run, step, r.sim.time(), r.sim.dt());
+        let mut chunk = left
             .min(r.out.steps_to_next(&r.sim))
             .min(r.energy.steps_to_next(step));
         if let Some(every) = r.opt.checkpoint_every {
             chunk = chunk.min(every - step % every);
         }
-        r.sim.run(chunk.max(1));
+        // A step that follows the contacts may grow within the chunk: stop at a time
+        // output or the end rather than step past them.
+        let (length, next) = (r.deck.run, r.out.next_time());
+        r.sim.run_until(chunk.max(1), |t, dt| {
+            setup::time_over(length, t, dt) || t + 0.5 * dt >= next
+        });
         r.energy.check(&mut r.sim);
         if r.sim.fault().is_some() {
             return stop_on_fault(r).map(Ending::Early);
         }
         let elapsed = r.clock.elapsed().as_secs_f64();
         let rate = (r.sim.step_count() - r.start_step) as f64 / elapsed.max(1e-9);
-        r.progress.update(&r.sim, rate);
+        let total = r.sim.step_count()
+            + setup::steps_left(r.deck.run, r.sim.step_count(), r.sim.time(), r.sim.dt());
+        r.progress.update(&r.sim, rate, total);
         if let Some(why) = r.sim.law_error() {
             return Ok(Ending::Early(RunError::Plugin(format!(
                 "the run stopped at step {} (t = {:.4e} s): {why}; the outputs written until then are complete",

@@ -243,15 +243,24 @@ impl Outputs {
         Ok(wrote_frame)
     }
 
+    /// The cadences of the periodic outputs: the frame series', then the histories'.
+    fn cadences(&self) -> impl Iterator<Item = &Cadence> {
+        let series = self.series.iter().map(|(s, _, _)| s);
+        series.chain(self.histories.iter().map(|(s, _)| s))
+    }
+
+    /// When the next output by time is due [s]: when time + Δt/2 reaches it (∞ with none).
+    pub fn next_time(&self) -> f64 {
+        self.cadences()
+            .filter(|s| matches!(s.every, Every::Time(_)))
+            .map(|s| s.next_time)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Steps until the next periodic output is due (at least 1).
     pub fn steps_to_next(&self, sim: &Simulation) -> u64 {
         let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
-        let scheds = self
-            .series
-            .iter()
-            .map(|(s, _, _)| s)
-            .chain(self.histories.iter().map(|(s, _)| s));
-        scheds
+        self.cadences()
             .map(|s| s.steps_to_next(step, t, dt))
             .min()
             .unwrap_or(u64::MAX)

@@ -43,9 +43,17 @@ impl Progress {
         }
     }
 
-    pub fn update(&mut self, sim: &Simulation, rate: f64) {
+    /// Shows step `sim.step_count()` of `total` (an estimate that a step following the
+    /// contacts revises), at `rate` [steps/s].
+    pub fn update(&mut self, sim: &Simulation, rate: f64, total: u64) {
         if self.quiet {
             return;
+        }
+        if total != self.total {
+            self.total = total;
+            if let Some(b) = &self.bar {
+                b.set_length(total);
+            }
         }
         let step = sim.step_count();
         let line = |broken: u64| {

@@ -80,6 +80,31 @@ pub fn steps(len: RunLength, dt: f64) -> u64 {
     }
 }
 
+/// Whether a run of length `len` is over at step `step`, time `t` [s], with the next
+/// step `dt` [s]: a duration is met once the time has reached it (to a millionth of a
+/// step, so that round-off in the sum of the steps adds none).
+pub fn over(len: RunLength, step: u64, t: f64, dt: f64) -> bool {
+    matches!(len, RunLength::Steps(n) if step >= n) || time_over(len, t, dt)
+}
+
+/// Whether a run of length `len` has reached its duration at time `t` [s] with the next
+/// step `dt` [s] (never for a length in steps).
+pub fn time_over(len: RunLength, t: f64, dt: f64) -> bool {
+    matches!(len, RunLength::Duration(d) if t >= d - 1e-6 * dt)
+}
+
+/// Steps still to go at step `step`, time `t` [s], at the present step `dt` [s] (an
+/// estimate when the step follows the contacts).
+pub fn steps_left(len: RunLength, step: u64, t: f64, dt: f64) -> u64 {
+    if over(len, step, t, dt) {
+        return 0;
+    }
+    match len {
+        RunLength::Steps(n) => n - step,
+        RunLength::Duration(d) => (((d - t) / dt).ceil() as u64).max(1),
+    }
+}
+
 /// Builds the model and prints what it is: bodies, nodes, bonds, memory, time step; with
 /// `ranks`, how a run on that many MPI ranks would split it.
 pub fn check(
@@ -115,15 +140,23 @@ pub fn check(
         Timestep::Auto { safety } => format!("auto, safety {safety}"),
         Timestep::Fixed(_) => "fixed".to_owned(),
     };
-    crate::say!("  stable Δt  {:>12.4e} s", sim.stable_dt());
-    crate::say!("  Δt         {:>12.4e} s ({rule})", sim.dt());
-    let n = steps(deck.run, sim.dt());
+    crate::say!("  stable Δt  {:>12.4e} s (bonds)", sim.stable_dt());
+    crate::say!("  Δt         {:>12.4e} s ({rule})", sim.base_dt());
+    if sim.adaptive_dt() {
+        crate::say!(
+            "             at most; shorter where nodes touch (contact springs are stiffer than bonds), {:.4e} s now",
+            sim.dt()
+        );
+    }
+    let n = steps(deck.run, sim.base_dt());
     crate::say!(
         "  steps      {:>12} ({:.4e} s){}",
         n,
-        n as f64 * sim.dt(),
+        n as f64 * sim.base_dt(),
         if deck.scenario.stop_after_impacts {
             ", or fewer: the run ends when the impacts are done"
+        } else if sim.adaptive_dt() {
+            ", or more where nodes touch"
         } else {
             ""
         }

@@ -2,17 +2,17 @@
 //! back at its starting point with its starting velocity, N times in all, while the target
 //! keeps its damage (the input is [`crate::input::Schedule`]).
 //!
-//! An impact starts with the first step of contact force and is over when, after that,
-//! the impactor has either separated — no contact force and a velocity no longer along its
-//! initial direction, for `settle_steps` steps running — or come to rest — speed below
-//! `rest_fraction` of its initial speed for `settle_steps` steps running. Each impact
+//! An impact starts with the first step of contact force; what ends it is the schedule's
+//! [`ImpactEnd`]: by default the impactor's first rest (below [`STOP_SPEED`] of its first
+//! speed for as long as it took to get there from the first contact) or its rebound
+//! (`settle_steps` steps away from the target). Each impact
 //! leaves an [`ImpactRecord`]. While a [`crate::input::Rest`] is under way the impactor
 //! waits at its start and the target's velocities decay.
 
 use crate::bodies::rigid::RigidState;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::geometry::norm;
-use crate::input::Schedule;
+use crate::input::{ImpactEnd, Schedule};
 
 /// What one impact did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -41,6 +41,12 @@ pub struct ImpactRecord {
     pub max_damage: f64,
 }
 
+/// With [`ImpactEnd::FirstStop`], the speed, as a fraction of the first, below which an
+/// impactor is slow: a tenth, so that it keeps a hundredth of its kinetic energy (one
+/// that pushes on into rubble at that speed can take many times the impact's duration to
+/// lose the rest).
+pub const STOP_SPEED: f64 = 0.1;
+
 /// Follows one scheduled impactor.
 #[derive(Debug, Clone)]
 pub(crate) struct Tracker {
@@ -52,8 +58,12 @@ pub(crate) struct Tracker {
     pub done: u32,
     contact_since: Option<f64>,
     peak_force: f64,
+    /// Steps running separated (no contact force, not moving on along the approach).
     quiet: u32,
+    /// Steps running below the rest speed.
     slow: u32,
+    /// With [`ImpactEnd::FirstStop`]: when the impactor last became slow, if it still is.
+    slow_since: Option<f64>,
     /// While resting between impacts: when the rest ends [s].
     resting_until: Option<f64>,
     /// Whether the last [`Self::update`] put the impactor at its start (the host then
@@ -82,6 +92,7 @@ impl Tracker {
             peak_force: 0.0,
             quiet: 0,
             slow: 0,
+            slow_since: None,
             resting_until: None,
             placed: false,
         }
@@ -127,26 +138,38 @@ impl Tracker {
         }
         let start = self.contact_since?;
         self.peak_force = self.peak_force.max(f);
-        let v = norm(rb.velocity);
+        let (v, v_in) = (norm(rb.velocity), self.start_velocity);
+        let v0 = norm(v_in);
+        // Speed on along the approach, times v0.
+        let onward = rb.velocity[0] * v_in[0] + rb.velocity[1] * v_in[1] + rb.velocity[2] * v_in[2];
         // Separating: no contact, and not moving on in the direction it came (so that
         // grazing a loose fragment on the way in does not end the impact).
-        let v_in = self.start_velocity;
-        let receding =
-            rb.velocity[0] * v_in[0] + rb.velocity[1] * v_in[1] + rb.velocity[2] * v_in[2] <= 0.0;
-        self.quiet = if f == 0.0 && receding {
+        self.quiet = if f == 0.0 && onward <= 0.0 {
             self.quiet + 1
         } else {
             0
         };
-        self.slow = if v <= self.schedule.rest_fraction * norm(self.start_velocity) {
+        self.slow = if v <= self.schedule.rest_fraction * v0 {
             self.slow + 1
         } else {
             0
         };
-        if self.quiet < self.schedule.settle_steps && self.slow < self.schedule.settle_steps {
+        self.slow_since = match self.slow_since {
+            _ if v > STOP_SPEED * v0 => None,
+            None => Some(t),
+            since => since,
+        };
+        let settle = self.schedule.settle_steps;
+        let over = self.quiet >= settle
+            || match self.schedule.end {
+                // Slow for as long as it took to get slow: an elastic rebound turns in a
+                // fraction of that; a hammer sunk into rubble creeps on.
+                ImpactEnd::FirstStop => self.slow_since.is_some_and(|s| t - s >= s - start),
+                ImpactEnd::Settled => self.slow >= settle,
+            };
+        if !over {
             return None;
         }
-        let v0 = norm(self.start_velocity);
         let ended = Ended {
             start_time: start,
             peak_force: self.peak_force,
@@ -159,6 +182,7 @@ impl Tracker {
         self.peak_force = 0.0;
         self.quiet = 0;
         self.slow = 0;
+        self.slow_since = None;
         if !self.finished() {
             let v = match self.schedule.rest {
                 Some(r) => {
@@ -193,6 +217,7 @@ impl Persist for Tracker {
         w.f64(self.peak_force);
         w.u64(self.quiet as u64);
         w.u64(self.slow as u64);
+        w.f64(self.slow_since.unwrap_or(f64::NAN));
         w.f64(self.resting_until.unwrap_or(f64::NAN));
     }
 
@@ -204,6 +229,8 @@ impl Persist for Tracker {
         t.peak_force = r.f64("schedule")?;
         t.quiet = r.u64("schedule")? as u32;
         t.slow = r.u64("schedule")? as u32;
+        let since = r.f64("schedule")?;
+        t.slow_since = (!since.is_nan()).then_some(since);
         let until = r.f64("schedule")?;
         t.resting_until = (!until.is_nan()).then_some(until);
         Ok(t)
@@ -259,5 +286,96 @@ impl Persist for ImpactRecord {
 
     fn install(&mut self, saved: ImpactRecord) {
         *self = saved;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::RigidShape;
+    use crate::input::Impactor;
+
+    /// The step [s]: a power of two, so that the times are exact.
+    const DT: f64 = 1.0 / 1_048_576.0;
+
+    /// A 1 kg hammer struck at 5 m/s down, and its tracker with criterion `end`.
+    fn hammer(end: ImpactEnd) -> (Tracker, RigidState) {
+        let imp = Impactor {
+            name: "hammer".into(),
+            shape: RigidShape::Sphere { radius: 0.01 },
+            mass: 1.0,
+            position: [0.0; 3],
+            velocity: [0.0, 0.0, -5.0],
+            stiffness: Some(1.0),
+            schedule: None,
+        };
+        let rb = RigidState::new(&imp, 1.0);
+        let schedule = Schedule {
+            end,
+            ..Schedule::new(2)
+        };
+        (Tracker::new(0, schedule, &rb), rb)
+    }
+
+    /// Feeds the tracker the history `at(step) → (vertical velocity [m/s], contact force
+    /// [N])` from step 1, one step of [`DT`] each, until an impact ends (or `steps` pass);
+    /// the step it ended at and its record.
+    fn follow(end: ImpactEnd, steps: u64, at: impl Fn(u64) -> (f64, f64)) -> Option<(u64, Ended)> {
+        let (mut t, mut rb) = hammer(end);
+        (1..=steps).find_map(|k| {
+            let (v, f) = at(k);
+            rb.velocity = [0.0, 0.0, v];
+            rb.force = [0.0, 0.0, f];
+            t.update(&mut rb, k as f64 * DT).map(|e| (k, e))
+        })
+    }
+
+    /// An elastic rebound: contact from step 10, the velocity turning from −5 to +3 m/s
+    /// by step 90 under a force that dips to nothing around the turn (the chatter of a
+    /// lattice face under a flat punch), then free flight at +3 m/s.
+    fn rebound(k: u64) -> (f64, f64) {
+        match k {
+            0..10 => (-5.0, 0.0),
+            10..90 => {
+                let v = -5.0 + 8.0 * (k - 10) as f64 / 80.0;
+                let f = if v.abs() < 0.6 { 0.0 } else { 1e5 };
+                (v, f)
+            }
+            _ => (3.0, 0.0),
+        }
+    }
+
+    /// A hammer sinking into rubble: contact from step 10, slowed to 0.4 m/s by step 50,
+    /// then creeping on at 0.3 m/s under a weak push for good.
+    fn sinking(k: u64) -> (f64, f64) {
+        match k {
+            0..10 => (-5.0, 0.0),
+            10..50 => (-5.0 + 4.6 * (k - 10) as f64 / 40.0, 2e4),
+            _ => (-0.3, 500.0),
+        }
+    }
+
+    #[test]
+    fn a_rebound_ends_once_the_hammer_has_been_away_for_the_settle_steps() {
+        // Both criteria: not at the turn (slow from step 55 to 65, 45 steps after the first
+        // contact), but in the 20th step after the contact ends at step 90.
+        for end in ImpactEnd::ALL {
+            let (k, e) = follow(end, 1000, rebound).expect("the impact ends");
+            assert_eq!(k, 90 + 19, "{end:?}");
+            assert_eq!(e.rebound_speed, 3.0);
+            assert_eq!(e.start_time, 10.0 * DT);
+            assert_eq!(e.energy_lost, 0.5 * (25.0 - 9.0));
+        }
+    }
+
+    #[test]
+    fn a_hammer_sunk_into_rubble_is_at_rest_after_as_long_again_as_it_took_to_slow() {
+        // Slow (below 0.5 m/s) from step 50, 40 steps after the first contact: at rest at
+        // step 50 + 40. Waiting for 1 % of its speed, as `settled` does, it never ends.
+        let (k, e) = follow(ImpactEnd::FirstStop, 100_000, sinking).expect("the impact ends");
+        assert_eq!(k, 50 + 40);
+        assert_eq!(e.rebound_speed, 0.3);
+        assert_eq!(e.peak_force, 2e4);
+        assert!(follow(ImpactEnd::Settled, 100_000, sinking).is_none());
     }
 }

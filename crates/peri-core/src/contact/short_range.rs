@@ -27,6 +27,8 @@ use rayon::prelude::*;
 use super::hash_grid::HashGrid;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::model::bonds::family::BondFamilies;
+use crate::model::bonds::stiffness::{bond_stiffness, BondTerm};
+use crate::model::bonds::WEIGHT_ONE;
 use crate::model::nodes::Nodes;
 use crate::model::pairs::{pair_index, PairProperties};
 
@@ -44,10 +46,28 @@ pub(crate) struct ChunkList {
     /// For a bonded candidate, the bond's place in node i's family.
     bond: Vec<u32>,
     pair: Vec<u8>,
+    /// Each node's live bond stiffness Σ_j c β V_j/|ξ| at the build [N/m⁴]: bonds only
+    /// break, so until the next build it bounds the present one from above.
+    bond_stiffness: Vec<f64>,
 }
 
 /// `stamp_bond` of a neighbour whose bond is broken.
 const NO_BOND: u32 = u32::MAX;
+
+/// How near, as a multiple of its contact distance, a candidate counts in a node's contact
+/// stiffness: in contact, or a tenth of the distance short of it (a node moves far less
+/// than that in a step).
+const NEAR: f64 = 1.1;
+
+/// What a chunk's build looks up: the nodes, their bonds, the grid over them, each node's
+/// spacing ∛V [m] and the pairs' bond properties.
+struct Lookup<'a> {
+    nodes: &'a Nodes,
+    bonds: &'a BondFamilies,
+    grid: &'a HashGrid,
+    h: &'a [f64],
+    pairs: &'a [PairProperties],
+}
 
 /// One candidate, as stored.
 #[derive(Debug, Clone, Copy)]
@@ -125,6 +145,7 @@ impl ShortRangeContact {
                     distance: Vec::with_capacity(m),
                     bond: Vec::with_capacity(m),
                     pair: Vec::with_capacity(m),
+                    bond_stiffness: Vec::with_capacity(r.len()),
                 }
             })
             .collect();
@@ -179,7 +200,13 @@ impl ShortRangeContact {
 
     /// Rebuilds the candidate lists in the current configuration; bonds broken by now
     /// count as absent.
-    pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies, chunks: &[Range<usize>]) {
+    pub fn rebuild(
+        &mut self,
+        nodes: &Nodes,
+        bonds: &BondFamilies,
+        pairs: &[PairProperties],
+        chunks: &[Range<usize>],
+    ) {
         let radius = self.radius();
         // A distributed run's contact ghosts change from one build to the next.
         for s in &mut self.scratch {
@@ -206,10 +233,13 @@ impl ShortRangeContact {
             build_chunk(
                 list,
                 r.clone(),
-                nodes,
-                bonds,
-                grid,
-                h,
+                Lookup {
+                    nodes,
+                    bonds,
+                    grid,
+                    h,
+                    pairs,
+                },
                 radius,
                 n_classes,
                 &mut guard,
@@ -230,13 +260,14 @@ impl ShortRangeContact {
         &self.lists[c]
     }
 
-    /// Visits the active contacts of node `li` of `list` (at `yi`): calls `f(j, overlap
-    /// d − r [m], coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`. `weight` holds node i's
-    /// bond weights; `broke` says whether it lost a bond since the last build (else its
-    /// bonded candidates are skipped unread).
+    /// Visits the contacts of node `li` of `list` (at `yi`) closer than `near` × their
+    /// contact distance: calls `f(j, overlap d − r [m] (negative short of contact),
+    /// coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`. `weight` holds node i's bond
+    /// weights; `broke` says whether it lost a bond since the last build (else its bonded
+    /// candidates are skipped unread).
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    fn for_each_active(
+    fn for_each_near(
         &self,
         list: &ChunkList,
         li: usize,
@@ -244,6 +275,7 @@ impl ShortRangeContact {
         state: &[[f64; 4]],
         weight: &[u16],
         broke: bool,
+        near: f64,
         mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
         let a = list.offsets[li] as usize;
@@ -262,7 +294,7 @@ impl ShortRangeContact {
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let dij = list.distance[k] as f64;
-            if r >= dij || r == 0.0 {
+            if r >= near * dij || r == 0.0 {
                 continue;
             }
             f(j, dij - r, self.coefficient[list.pair[k] as usize], d, r);
@@ -270,7 +302,9 @@ impl ShortRangeContact {
     }
 
     /// Contact force density [N/m³] on node `li` of `list` at `yi` (see
-    /// [`Self::for_each_active`] for `weight` and `broke`).
+    /// [`Self::for_each_near`] for `weight` and `broke`), and its contact stiffness per
+    /// unit volume Σ_j (c_s/δ) V_j [N/m⁴] over the candidates in contact or within a tenth
+    /// of their contact distance of it (those that can press on it in the next step).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn force(
@@ -281,15 +315,25 @@ impl ShortRangeContact {
         state: &[[f64; 4]],
         weight: &[u16],
         broke: bool,
-    ) -> [f64; 3] {
-        let mut f = [0.0; 3];
-        self.for_each_active(list, li, yi, state, weight, broke, |j, o, c, d, r| {
-            let s = -c * o * state[j][3] / r;
-            for k in 0..3 {
-                f[k] += s * d[k];
+    ) -> ([f64; 3], f64) {
+        let (mut f, mut stiffness) = ([0.0; 3], 0.0);
+        self.for_each_near(list, li, yi, state, weight, broke, NEAR, |j, o, c, d, r| {
+            let v = state[j][3];
+            stiffness += c * v;
+            if o > 0.0 {
+                let s = -c * o * v / r;
+                for a in 0..3 {
+                    f[a] += s * d[a];
+                }
             }
         });
-        f
+        (f, stiffness)
+    }
+
+    /// Node `li`'s live bond stiffness at the last build, Σ_j c β V_j/|ξ| [N/m⁴].
+    #[inline]
+    pub fn bond_stiffness(list: &ChunkList, li: usize) -> f64 {
+        list.bond_stiffness[li]
     }
 
     /// Σ_j ½ (c_s/δ) (d_ij − r)² V_j [J/m³] over node `li`'s active contacts: times V_i and
@@ -303,7 +347,7 @@ impl ShortRangeContact {
         weight: &[u16],
     ) -> f64 {
         let mut e = 0.0;
-        self.for_each_active(list, li, yi, state, weight, true, |j, o, c, _, _| {
+        self.for_each_near(list, li, yi, state, weight, true, 1.0, |j, o, c, _, _| {
             e += 0.5 * c * o * o * state[j][3];
         });
         e
@@ -315,15 +359,20 @@ impl ShortRangeContact {
 fn build_chunk(
     list: &mut ChunkList,
     r: Range<usize>,
-    nodes: &Nodes,
-    bonds: &BondFamilies,
-    grid: &HashGrid,
-    h: &[f64],
+    at: Lookup<'_>,
     radius: f64,
     n_classes: usize,
     s: &mut Scratch,
 ) {
+    let Lookup {
+        nodes,
+        bonds,
+        grid,
+        h,
+        pairs,
+    } = at;
     list.offsets.clear();
+    list.bond_stiffness.clear();
     list.bonded.clear();
     list.neighbour.clear();
     list.distance.clear();
@@ -333,16 +382,25 @@ fn build_chunk(
     let r2 = radius * radius;
     for i in r {
         let base = bonds.offsets[i] as usize;
+        let mut kb = 0.0;
         for k in bonds.range(i) {
             let j = bonds.neighbour[k] as usize;
             s.stamp[j] = i as u32;
             // A broken bond is as good as none.
-            s.stamp_bond[j] = if bonds.weight[k] != 0 {
+            let w = bonds.weight[k];
+            s.stamp_bond[j] = if w != 0 {
+                kb += bond_stiffness(BondTerm {
+                    pair: &pairs[bonds.pair[k] as usize],
+                    beta: w as f64 / WEIGHT_ONE,
+                    inv_length: bonds.inverse_length(k),
+                    volume: nodes.state[j][3],
+                });
                 (k - base) as u32
             } else {
                 NO_BOND
             };
         }
+        list.bond_stiffness.push(kb);
         let yi = nodes.state[i];
         let (xi, hi) = (nodes.reference[i], h[i]);
         s.bonded.clear();
@@ -408,6 +466,7 @@ impl Persist for ShortRangeContact {
             w.f32s(&l.distance);
             w.u32s(&l.bond);
             w.u8s(&l.pair);
+            w.f64s(l.bond_stiffness.iter().copied());
         }
         w.f64s(self.built_at.as_flattened().iter().copied());
         w.u64(self.rebuilds);
@@ -430,6 +489,7 @@ impl Persist for ShortRangeContact {
                 distance: r.f32s("contact distances")?,
                 bond: r.u32s("contact bonds")?,
                 pair: r.u8s("contact pairs", None)?,
+                bond_stiffness: r.f64s("contact bond stiffnesses", Some(nodes))?,
             };
             let m = l.neighbour.len();
             let consistent = l.offsets.len() == nodes + 1

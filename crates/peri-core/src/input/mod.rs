@@ -18,7 +18,7 @@ pub use boundary::{BoundaryCondition, PreCrack};
 pub use contact::ContactSettings;
 pub use material::{Failure, Interface, PmbMaterial, Stiffness};
 pub use rigid::{Impactor, Indenter, Support, Waypoint};
-pub use schedule::{Rest, Schedule};
+pub use schedule::{ImpactEnd, Rest, Schedule};
 
 use crate::geometry::{Shape, Vec3};
 

@@ -15,13 +15,47 @@ use crate::error::{CoreError, Result};
 pub struct Schedule {
     /// Number of impacts, ≥ 1.
     pub impacts: u32,
-    /// Steps without contact (or at rest) that end an impact; default 20.
+    /// What ends an impact; default [`ImpactEnd::FirstStop`].
+    pub end: ImpactEnd,
+    /// Steps separated (with [`ImpactEnd::Settled`] also steps slow) that end an impact;
+    /// default 20.
     pub settle_steps: u32,
-    /// Speed, as a fraction of the initial speed, below which the impactor is at rest;
-    /// default 0.01.
+    /// With [`ImpactEnd::Settled`]: speed, as a fraction of the initial speed, below
+    /// which the impactor is at rest; default 0.01.
     pub rest_fraction: f64,
     /// A damped pause between impacts; `None` strikes again at once.
     pub rest: Option<Rest>,
+}
+
+/// What ends an impact (each starts with the first step of contact force).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ImpactEnd {
+    /// The impactor's first rest, or its rebound. At rest: below a tenth of its first
+    /// speed (a hundredth of its kinetic energy left) for as long as it took to get
+    /// there from the first contact — an elastic rebound turns in a fraction of that,
+    /// while a hammer sunk into rubble would creep on for many times the impact's
+    /// duration. Rebound: `settle_steps` steps running out of contact and not moving on
+    /// along its approach. The seed's hammer is brought back "when it comes to rest
+    /// after its initial impact". The default.
+    #[default]
+    FirstStop,
+    /// `settle_steps` steps running either separated, as above, or below `rest_fraction`
+    /// of its first speed: an impactor in contact with a ringing, damaged target can take
+    /// many times the contact's duration to be that slow for that long.
+    Settled,
+}
+
+impl ImpactEnd {
+    /// Every criterion, the default first.
+    pub const ALL: [ImpactEnd; 2] = [ImpactEnd::FirstStop, ImpactEnd::Settled];
+
+    /// The deck's word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImpactEnd::FirstStop => "first_stop",
+            ImpactEnd::Settled => "settled",
+        }
+    }
 }
 
 /// A pause between impacts while the target is damped.
@@ -39,6 +73,7 @@ impl Schedule {
     pub fn new(impacts: u32) -> Self {
         Self {
             impacts,
+            end: ImpactEnd::FirstStop,
             settle_steps: 20,
             rest_fraction: 0.01,
             rest: None,

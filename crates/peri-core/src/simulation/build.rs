@@ -123,7 +123,7 @@ impl Simulation {
         let mut sim = Simulation {
             kernel: PairKernel::new(&pairs, sc.break_order),
             s_min_next: vec![0.0; n_total],
-            chunk_max: vec![0.0; chunks.len()],
+            chunk_max: vec![[0.0; 2]; chunks.len()],
             broke: vec![false; n],
             first_break: None,
             substeps: vec![1; n],
@@ -132,7 +132,10 @@ impl Simulation {
             bonds,
             pairs,
             held,
-            clock: Clock::default(),
+            clock: Clock {
+                dt_taken: (f64::INFINITY, 0.0),
+                ..Clock::default()
+            },
             laws,
             contact: None,
             rigid: RigidBodies {
@@ -162,8 +165,13 @@ impl Simulation {
         let h_max = sim.largest_spacing();
         sim.set_up_contact(sc.contact, h_max, classes.len(), threads);
         sim.set_up_rigid_bodies(sc, h_max)?;
-        sim.clock.stable_dt = sim.estimate_stable_dt(sc.contact);
+        sim.clock.stable_dt = sim.estimate_stable_dt();
         sim.clock.dt = sim.choose_dt(sc.timestep)?;
+        sim.clock.base_dt = sim.clock.dt;
+        sim.clock.adaptive = match sc.timestep {
+            Timestep::Auto { safety } if sc.contact.is_some() => Some(safety),
+            _ => None,
+        };
         let phase = crate::bodies::substeps::PHASE_PER_SUBSTEP / sim.clock.dt;
         for rb in &mut sim.rigid.impactors {
             rb.support_stiffness = rb.mass * phase * phase;
@@ -331,30 +339,11 @@ impl Simulation {
         )
     }
 
-    /// The stiffness per unit volume [N/m⁴] node `i` can reach with contact on: each of
-    /// its nearest neighbours (|ξ| < 1.5 h, the 18 that fit within contact reach on a
-    /// cubic lattice) counted at the stiffer of its bond, c β/|ξ|, and its contact spring,
-    /// c_s/δ, which replaces the bond once it is broken.
-    fn node_stiffness_with_contact(&self, i: usize, factor: f64) -> f64 {
-        let near = 1.5 * self.nodes.state[i][3].cbrt();
-        family_sum(&self.bonds, i, &self.pairs, &self.nodes.state, |b| {
-            let p = b.pair;
-            let bond = p.micromodulus * b.beta * b.inv_length;
-            let k = if 1.0 / b.inv_length < near {
-                bond.max(factor * p.micromodulus / p.horizon)
-            } else {
-                bond
-            };
-            k * b.volume
-        })
-    }
-
     /// Δt_crit = min_i sqrt(2ρ_i / Σ_j V_j c_ij β_ij / |ξ_ij|) [s] (Silling & Askari 2005);
-    /// ∞ when no node has a bond. With short-range contact on, the sum counts the contact
-    /// springs a node's nearest neighbours can press on it with once their bonds are
-    /// broken (see `node_stiffness_with_contact`): in compacted debris they are up to five
-    /// times stiffer than the bonds they replace, and a step that ignores them blows up.
-    fn estimate_stable_dt(&self, contact: Option<ContactSettings>) -> f64 {
+    /// ∞ when no node has a bond. Contact springs are not in it: with contact on and
+    /// `timestep = auto` the step follows the contacts as they come
+    /// ([`Simulation::adaptive_dt`]).
+    fn estimate_stable_dt(&self) -> f64 {
         let nodes = &self.nodes;
         let dt = self
             .chunks
@@ -362,10 +351,7 @@ impl Simulation {
             .map(|r| {
                 r.clone()
                     .map(|i| {
-                        let stiff = match contact {
-                            Some(c) => self.node_stiffness_with_contact(i, c.stiffness_factor),
-                            None => self.node_stiffness(i),
-                        };
+                        let stiff = self.node_stiffness(i);
                         if stiff > 0.0 {
                             (2.0 * nodes.density[i] / stiff).sqrt()
                         } else {

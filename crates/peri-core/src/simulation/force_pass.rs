@@ -87,7 +87,7 @@ impl Simulation {
             self.install_contact_ghosts(&lists);
         }
         if let Some(c) = &mut self.contact {
-            c.rebuild(&self.nodes, &self.bonds, &self.chunks);
+            c.rebuild(&self.nodes, &self.bonds, &self.pairs, &self.chunks);
         }
         self.broke.iter_mut().for_each(|b| *b = false);
         self.contact_build_s += clock.elapsed().as_secs_f64();
@@ -102,20 +102,24 @@ impl Simulation {
         let comm = &*self.ranks.comm;
         self.ranks.halo.stretches(&mut self.nodes.s_min, comm);
         self.nodes.update_ghost_stretch();
-        let max_s_min = self
-            .chunk_max
-            .iter()
-            .cloned()
-            .fold(f64::NEG_INFINITY, f64::max);
+        let most = |k: usize, from: f64| self.chunk_max.iter().map(|c| c[k]).fold(from, f64::max);
+        let (max_s_min, stiffest) = (most(0, f64::NEG_INFINITY), most(1, 0.0));
         let worst = self.guard.chunk_worst.iter().cloned().fold(0.0, f64::max);
-        // One reduction for all three: the thresholds' bound, the guard's worst node and,
-        // until a bond has broken somewhere, whether one did here.
+        // One reduction for all four: the thresholds' bound, the guard's worst node,
+        // until a bond has broken somewhere whether one did here, and the stiffest node
+        // in contact.
         let broke_here = self.first_break.is_none() && self.broke.iter().any(|&b| b);
-        let mut top = [max_s_min, worst, if broke_here { 1.0 } else { 0.0 }];
+        let mut top = [
+            max_s_min,
+            worst,
+            if broke_here { 1.0 } else { 0.0 },
+            stiffest,
+        ];
         comm.max_f64(&mut top);
         if self.first_break.is_none() && top[2] > 0.0 {
             self.first_break = Some(t);
         }
+        self.clock.follow_contacts(top[3]);
         self.kernel.set_bounds(top[0]);
         self.rigid.sum_reactions(self.chunks.len(), comm);
         if self.laws.general {
@@ -174,7 +178,9 @@ struct Pass<'a> {
     velocity: Disjoint<[f64; 3]>,
     acceleration: Disjoint<[f64; 3]>,
     s_next: Disjoint<f64>,
-    chunk_max: Disjoint<f64>,
+    /// Per chunk: its nodes' largest least stretch, and the largest stiffness over
+    /// density of a node in contact, (K_bonds + K_contact)/ρ [1/s²].
+    chunk_max: Disjoint<[f64; 2]>,
     /// Per chunk: the guard's worst node measure.
     chunk_worst: Disjoint<f64>,
     /// Per chunk: the work done on its nodes this step by prescribed velocities and body
@@ -314,7 +320,7 @@ impl<'a> Pass<'a> {
         }
         let list = self.contact.map(|ct| ct.list(c));
         let mut laws = self.general.as_ref().map(|g| g.chunk(b0..b1));
-        let mut m = f64::NEG_INFINITY;
+        let (mut m, mut stiffest) = (f64::NEG_INFINITY, 0.0f64);
         for (li, i) in r.clone().enumerate() {
             let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
             let fam = Family {
@@ -339,10 +345,15 @@ impl<'a> Pass<'a> {
             sn[li] = smin;
             m = m.max(smin);
             br[li] |= broke_now;
+            let inv_rho = 1.0 / self.density[i];
             if let (Some(ct), Some(list)) = (self.contact, list) {
-                let cf = ct.force(list, li, yi, self.state, &w[a - b0..b - b0], br[li]);
+                let (cf, springs) = ct.force(list, li, yi, self.state, &w[a - b0..b - b0], br[li]);
                 for k in 0..3 {
                     f[k] += cf[k];
+                }
+                if springs > 0.0 {
+                    let bonds = ShortRangeContact::bond_stiffness(list, li);
+                    stiffest = stiffest.max((bonds + springs) * inv_rho);
                 }
             }
             // The rigid bodies' pushes [N/m³], and the substeps of the step ending.
@@ -350,7 +361,6 @@ impl<'a> Pass<'a> {
             if self.any_rigid {
                 pushes = self.rigid_pushes(yi, &mut f, re, closing);
             }
-            let inv_rho = 1.0 / self.density[i];
             let bf = self.body_force[i];
             let acc = [
                 (f[0] + bf[0]) * inv_rho,
@@ -370,7 +380,7 @@ impl<'a> Pass<'a> {
                 velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], a, held);
             }
         }
-        cm[0] = m;
+        cm[0] = [m, stiffest];
         // The guard's pass, apart from the force loop so as not to crowd it: the worst
         // node, and the work this step [J] of the body force on the free components and
         // of the constraint (which cancels the whole force, ρ a) on the held ones.

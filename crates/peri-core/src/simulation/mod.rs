@@ -93,8 +93,9 @@ pub struct Simulation {
     held: Vec<Held>,
     /// The step's node ranges, one parallel task each.
     chunks: Vec<Range<usize>>,
-    /// Per chunk: the largest least stretch of its nodes this step.
-    chunk_max: Vec<f64>,
+    /// Per chunk: the largest least stretch of its nodes this step, and the largest
+    /// (K_bonds + K_contact)/ρ of a node in contact [1/s²].
+    chunk_max: Vec<[f64; 2]>,
     /// The least stretches being computed, swapped with `Nodes::s_min` after each pass.
     s_min_next: Vec<f64>,
     /// Per owned node: whether it lost a bond since the contact list was last built.
@@ -125,14 +126,44 @@ pub struct Simulation {
 /// Time and steps.
 #[derive(Debug, Clone, Copy, Default)]
 struct Clock {
-    /// The time step Δt [s].
+    /// The time step Δt of the next step [s].
     dt: f64,
-    /// The stable step estimate min_i Δt_crit,i [s].
+    /// The step the scenario's rule gives from the bond-only estimate [s]: the step of a
+    /// run whose nodes touch nowhere, and the most an adaptive step can be.
+    base_dt: f64,
+    /// The stable step estimate of the bonds alone, min_i Δt_crit,i [s].
     stable_dt: f64,
+    /// With `timestep = auto` and contact on: the safety factor, and Δt follows the
+    /// contacts from step to step ([`Clock::follow_contacts`]).
+    adaptive: Option<f64>,
+    /// The smallest and largest step taken [s] (∞ and 0 before the first).
+    dt_taken: (f64, f64),
     /// Simulated time [s].
     time: f64,
     /// Steps taken.
     step: u64,
+}
+
+impl Clock {
+    /// After a force pass whose stiffest node in contact has (K_bonds + K_contact)/ρ =
+    /// `stiffest` [1/s²] (0 with none): an adaptive step becomes safety × the least of
+    /// the bond-only estimate and sqrt(2/stiffest). Contact springs are up to five times
+    /// stiffer than the bonds they replace, so compacted debris needs a shorter step than
+    /// the intact body; a body that touches nothing keeps the bond-only step.
+    fn follow_contacts(&mut self, stiffest: f64) {
+        let Some(safety) = self.adaptive else {
+            return;
+        };
+        let bonds = 2.0 / (self.stable_dt * self.stable_dt);
+        self.dt = safety * (2.0 / stiffest.max(bonds)).sqrt();
+    }
+
+    /// Counts a step of `dt` [s] taken.
+    fn took(&mut self, dt: f64) {
+        self.time += dt;
+        self.step += 1;
+        self.dt_taken = (self.dt_taken.0.min(dt), self.dt_taken.1.max(dt));
+    }
 }
 
 /// This process's place among the ranks of a run (one rank: [`crate::comm::Solo`]).
@@ -196,12 +227,31 @@ impl Simulation {
         &self.held
     }
 
-    /// The time step Δt [s].
+    /// The time step Δt of the next step [s]. With `timestep = auto` and contact on it
+    /// follows the contacts from step to step (see [`Simulation::adaptive_dt`]).
     pub fn dt(&self) -> f64 {
         self.clock.dt
     }
 
-    /// The stable step estimate min_i Δt_crit,i [s].
+    /// The step the scenario's rule gives from the bond-only stable estimate [s]: the
+    /// step of a run whose nodes touch nowhere, and the most an adaptive step can be.
+    pub fn base_dt(&self) -> f64 {
+        self.clock.base_dt
+    }
+
+    /// Whether the time step follows the contacts (`timestep = auto` with contact on):
+    /// safety × the stable step of the stiffest node in contact, bonds and contact
+    /// springs together, or the bond-only step where nothing touches.
+    pub fn adaptive_dt(&self) -> bool {
+        self.clock.adaptive.is_some()
+    }
+
+    /// The smallest and largest step taken so far [s], `None` before the first.
+    pub fn dt_range(&self) -> Option<(f64, f64)> {
+        (self.clock.step > 0 && self.clock.dt_taken.1 > 0.0).then_some(self.clock.dt_taken)
+    }
+
+    /// The stable step estimate of the bonds alone, min_i Δt_crit,i [s].
     pub fn stable_dt(&self) -> f64 {
         self.clock.stable_dt
     }

@@ -30,7 +30,7 @@ impl Simulation {
         w.f64(self.clock.time);
         w.u64(self.clock.step);
         w.u64(self.laws.cycles);
-        w.f64(self.clock.dt);
+        w.f64(self.clock.base_dt);
         // The contact ghosts this rank sends, so that a restart holds the same ones.
         let ranks = self.ranks.comm.size();
         w.u64(ranks as u64);
@@ -60,6 +60,8 @@ impl Simulation {
             r.save(&mut w);
         }
         w.f64(self.first_break.unwrap_or(-1.0));
+        // The step now (an adaptive one follows the contacts) and the range taken.
+        w.f64s([self.clock.dt, self.clock.dt_taken.0, self.clock.dt_taken.1].into_iter());
         Ok(w.bytes)
     }
 
@@ -94,6 +96,13 @@ impl Simulation {
             .map(|_| ImpactRecord::default().read(&mut r))
             .collect::<Result<Vec<_>, _>>()?;
         let first_break = r.f64("first break time")?;
+        let steps = r.f64s("time steps", Some(3))?;
+        if !(steps[0] > 0.0 && steps[0] <= self.clock.base_dt) {
+            return Err(format!(
+                "the checkpoint's time step {:e} s is not in (0, {:e}] s: it is damaged",
+                steps[0], self.clock.base_dt
+            ));
+        }
         r.finish()?;
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
@@ -109,6 +118,8 @@ impl Simulation {
         self.rigid.records = records;
         self.clock.time = time;
         self.clock.step = step;
+        self.clock.dt = steps[0];
+        self.clock.dt_taken = (steps[1], steps[2]);
         self.laws.cycles = cycles;
         let max_s_min = self.nodes.s_min[..self.nodes.n_owned]
             .iter()
@@ -126,10 +137,10 @@ impl Simulation {
         r: &mut Reader<'_>,
         dt: f64,
     ) -> std::result::Result<Vec<Vec<u32>>, String> {
-        if dt.to_bits() != self.clock.dt.to_bits() {
+        if dt.to_bits() != self.clock.base_dt.to_bits() {
             return Err(format!(
                 "the checkpoint's time step {dt:e} s differs from this model's {:e} s: it was written for another deck or resolution",
-                self.clock.dt
+                self.clock.base_dt
             ));
         }
         let ranks = self.ranks.comm.size();

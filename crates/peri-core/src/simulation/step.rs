@@ -21,12 +21,20 @@ impl Simulation {
     /// state is no longer physics ([`Self::fault`]) or the scenario stops after its
     /// impacts and they are done ([`Self::stopped_after_impacts`]).
     pub fn run(&mut self, steps: u64) {
+        self.run_until(steps, |_, _| false);
+    }
+
+    /// As [`Self::run`], and also stopping before a step when `stop(time [s], Δt [s])`
+    /// holds: with a step that follows the contacts ([`Self::adaptive_dt`]) a time is
+    /// met this way, not by counting steps.
+    pub fn run_until(&mut self, steps: u64, stop: impl Fn(f64, f64) -> bool + Send + Sync) {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
             for _ in 0..steps {
                 if self.laws.error.first.is_some()
                     || self.guard.fault.is_some()
                     || self.stopped_after_impacts()
+                    || stop(self.clock.time, self.clock.dt)
                 {
                     break;
                 }
@@ -131,8 +139,7 @@ impl Simulation {
                 rb.velocity[c] += 0.5 * dt * rb.closing[c];
             }
         }
-        self.clock.time += dt;
-        self.clock.step += 1;
+        self.clock.took(dt);
         self.follow_schedules();
     }
 

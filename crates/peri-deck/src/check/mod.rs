@@ -11,7 +11,7 @@
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
 //! | `support NAME` | `shape` = `half_space(point, normal)`, `box(min, max)`, `sphere(centre, radius)` or `cylinder(base, axis, radius, height)`; `stiffness` (N/m); fixed, pushes nodes out |
-//! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times), `rest_time` and `rest_decay` (between impacts the impactor waits that long while the target's velocities decay with that time constant; a rest time of 0 is none) |
+//! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times), `rest_time` and `rest_decay` (between impacts the impactor waits that long while the target's velocities decay with that time constant; a rest time of 0 is none), `impact_end = first_stop | settled` (an impact ends when the impactor first comes to rest or has rebounded, the default, or once it has been away or slow for 20 steps running) |
 //! | `indenter NAME` | `shape` as for an impactor, or `plane(normal)`; `path = ((t, (x, y, z)), …)`, moving at constant velocity between waypoints; `stiffness` (N/m² of F = K p², default from the material) |
 //! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |

@@ -88,6 +88,24 @@ impl Checker<'_> {
                 .help(eg),
             ),
         }
+        if let Some(e) = f.take("impact_end") {
+            use peri_core::ImpactEnd;
+            let ends = ImpactEnd::ALL.map(|e| (e.name(), e));
+            let end = self.one_of(&e, "impact_end", &ends,
+                "`first_stop` (the default): an impact ends when the impactor first comes to rest or has rebounded; `settled`: once it has been away from the target or slow for 20 steps running");
+            match (&mut schedule, end) {
+                (Some(s), Some(end)) => s.end = end,
+                (None, Some(_)) => self.diags.push(
+                    Diagnostic::new(
+                        e.span,
+                        "an impact end needs impacts",
+                        "no `impacts` on this impactor",
+                    )
+                    .help("add `impacts = N`, or drop `impact_end`"),
+                ),
+                _ => {}
+            }
+        }
         self.finish(
             f,
             &[
@@ -99,6 +117,7 @@ impl Checker<'_> {
                 "impacts",
                 "rest_time",
                 "rest_decay",
+                "impact_end",
             ],
         );
         let imp = peri_core::Impactor {

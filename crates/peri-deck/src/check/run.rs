@@ -122,7 +122,7 @@ impl Checker<'_> {
 
     /// The value that the word `v` of `key` names among `options`, or a diagnostic that
     /// lists them, with `help`.
-    fn one_of<T: Copy>(
+    pub(super) fn one_of<T: Copy>(
         &mut self,
         v: &Val,
         key: &str,
