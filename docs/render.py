@@ -2,9 +2,11 @@
 
 Run with ParaView's Python under a virtual display:
     xvfb-run -a pvpython docs/render.py FRAME.vtu OUT.png [--view x|y|z|iso]
-        [--section W] [--damage-above D] [--damage-below D] [--warp F] [--size W H]
+        [--section W] [--within X0 Y0 Z0 X1 Y1 Z1] [--damage-above D] [--damage-below D]
+        [--warp F] [--size W H]
 
 --section W keeps the nodes with |y| <= W/2 [m] (a cross-section through the axis);
+--within keeps those inside the box [m] (the body, without debris that flew far);
 --damage-above keeps damaged nodes only; --damage-below drops detached ones; --warp
 moves nodes by F times their displacement.
 """
@@ -22,6 +24,7 @@ p.add_argument("frame")
 p.add_argument("out")
 p.add_argument("--view", default="iso")
 p.add_argument("--section", type=float, default=None)
+p.add_argument("--within", type=float, nargs=6, default=None)
 p.add_argument("--damage-above", type=float, default=None)
 p.add_argument("--damage-below", type=float, default=None)
 p.add_argument("--warp", type=float, default=None)
@@ -38,6 +41,15 @@ if a.section is not None:
         src = Clip(Input=src, ClipType="Plane", Crinkleclip=1)
         src.ClipType.Normal = [0, sign, 0]
         src.ClipType.Origin = [0, sign * a.section / 2, 0]
+if a.within is not None:
+    lo, hi = a.within[:3], a.within[3:]
+    for axis in range(3):
+        for sign, at in ((1, lo[axis]), (-1, hi[axis])):
+            normal = [0, 0, 0]
+            normal[axis] = -sign
+            src = Clip(Input=src, ClipType="Plane", Crinkleclip=1)
+            src.ClipType.Normal = normal
+            src.ClipType.Origin = [at if k == axis else 0 for k in range(3)]
 if a.damage_above is not None or a.damage_below is not None:
     src = Threshold(Input=src, Scalars=["POINTS", "damage"])
     src.LowerThreshold = a.damage_above if a.damage_above is not None else 0.0
