@@ -269,9 +269,19 @@ fn fracture_case(root: &Path) -> Result<(), String> {
         .and_then(|l| l.split_whitespace().next())
         .and_then(|t| t.parse::<f64>().ok())
         .ok_or("no `Loop time` in the LAMMPS log")?;
+    // "Neighbor list builds = 186" and "Dangerous builds = 0": a dangerous build means
+    // contacts were missed, and the comparison would flatter LAMMPS.
+    let count = |what: &str| {
+        log.lines()
+            .find_map(|l| l.strip_prefix(what))
+            .map_or("?", str::trim)
+            .to_string()
+    };
     println!(
-        "case=fracture threads=1 lammps_wall_s={lammps:.3} ratio={:.2}",
-        lammps / one_thread
+        "case=fracture threads=1 lammps_wall_s={lammps:.3} ratio={:.2} lammps_builds={} lammps_dangerous_builds={}",
+        lammps / one_thread,
+        count("Neighbor list builds ="),
+        count("Dangerous builds ="),
     );
     Ok(())
 }

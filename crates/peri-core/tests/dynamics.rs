@@ -346,12 +346,24 @@ fn bimaterial_impact(order: BreakOrder) -> Scenario {
     }
 }
 
+/// The same impact on one block of one material: every pair has the same s00 and α, so
+/// the vector paths test the exact thresholds themselves.
+fn one_material_impact(order: BreakOrder) -> Scenario {
+    let mut sc = bimaterial_impact(order);
+    sc.materials.truncate(1);
+    sc.bodies[1].material = 0;
+    sc.interfaces.clear();
+    sc
+}
+
 #[test]
 fn every_instruction_set_gives_identical_bits() {
     let paths = Isa::available();
     eprintln!("instruction sets run here: {paths:?}");
-    for order in [BreakOrder::NextStep, BreakOrder::SameStep] {
-        let sc = bimaterial_impact(order);
+    let cases = [BreakOrder::NextStep, BreakOrder::SameStep]
+        .into_iter()
+        .flat_map(|o| [bimaterial_impact(o), one_material_impact(o)].map(|sc| (o, sc)));
+    for (order, sc) in cases {
         let runs: Vec<Simulation> = paths
             .iter()
             .map(|&isa| {

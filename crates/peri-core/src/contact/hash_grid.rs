@@ -9,14 +9,22 @@
 //! and the caller's own distance test drops what other cells share a bucket with. Within a
 //! bucket points keep ascending index order, and the contact lists sort their candidates by
 //! global id, so nothing depends on the hashing.
+//!
+//! Each bucket keeps its points' coordinates beside their indices, so a query streams
+//! through memory instead of gathering the nodes, and it skips the cells around its point
+//! that lie wholly beyond the radius (a quarter of the 27 on average).
 
 /// Points bucketed by the hash of their cell.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct HashGrid {
     inv_cell: f64,
     mask: usize,
+    /// The query radius [m], squared.
+    radius2: f64,
     bucket_start: Vec<u32>,
     items: Vec<u32>,
+    /// The coordinates of `items` [m], in the same order.
+    at: Vec<[f64; 3]>,
     bucket_of: Vec<u32>,
 }
 
@@ -40,6 +48,7 @@ impl HashGrid {
         // A cell a hair wider than the radius: a point within the radius is then in one of
         // the 27 cells around, whatever the round-off of the cell coordinates.
         self.inv_cell = 1.0 / (radius.max(f64::MIN_POSITIVE) * (1.0 + 1e-6));
+        self.radius2 = radius * radius;
         let buckets = (2 * n.max(1)).next_power_of_two();
         self.mask = buckets - 1;
         self.bucket_start.clear();
@@ -55,9 +64,12 @@ impl HashGrid {
         }
         self.items.clear();
         self.items.resize(n, 0);
+        self.at.clear();
+        self.at.resize(n, [0.0; 3]);
         for (i, &b) in self.bucket_of.iter().enumerate() {
             let slot = &mut self.bucket_start[b as usize];
             self.items[*slot as usize] = i as u32;
+            self.at[*slot as usize] = point(i);
             *slot += 1;
         }
         for b in (1..=buckets).rev() {
@@ -66,29 +78,65 @@ impl HashGrid {
         self.bucket_start[0] = 0;
     }
 
-    /// Calls `f(j)` once for every point j in the buckets of the 27 cells around `p`: a
-    /// superset of the points within the rebuild's radius of `p`.
+    /// Puts `(j, q_j − p)` for every point j within the rebuild's radius of `p` at the
+    /// start of `found`, bucket by bucket (so in no useful order), and returns how many;
+    /// `found` grows as needed and keeps its length for the next query.
     #[inline]
-    pub fn for_each_near(&self, p: [f64; 3], mut f: impl FnMut(u32)) {
+    pub fn near(&self, p: [f64; 3], found: &mut Vec<(u32, [f64; 3])>) -> usize {
+        let mut n = 0;
         let c = cell(p, self.inv_cell);
+        // How far p is from the lower and upper faces of its cell along each axis, less a
+        // margin for the round-off of the cell coordinates: a neighbouring cell whose box is
+        // farther than the radius holds no point within it.
+        let side = 1.0 / self.inv_cell;
+        let slack = 1e-9 * side;
+        let gap = |a: usize, d: i64| -> f64 {
+            let g = match d {
+                -1 => p[a] - c[a] as f64 * side,
+                1 => (c[a] + 1) as f64 * side - p[a],
+                _ => return 0.0,
+            };
+            (g - slack).max(0.0).powi(2)
+        };
         let mut seen = [usize::MAX; 27];
         let mut k = 0;
         for dz in -1..=1 {
+            let gz = gap(2, dz);
             for dy in -1..=1 {
+                let gyz = gz + gap(1, dy);
+                if gyz > self.radius2 {
+                    continue;
+                }
                 for dx in -1..=1 {
+                    if gyz + gap(0, dx) > self.radius2 {
+                        continue;
+                    }
                     let b = hash([c[0] + dx, c[1] + dy, c[2] + dz], self.mask);
                     if seen[..k].contains(&b) {
                         continue;
                     }
                     seen[k] = b;
                     k += 1;
-                    let (a, e) = (self.bucket_start[b], self.bucket_start[b + 1]);
-                    for &j in &self.items[a as usize..e as usize] {
-                        f(j);
+                    let (a, e) = (
+                        self.bucket_start[b] as usize,
+                        self.bucket_start[b + 1] as usize,
+                    );
+                    // Branch-free: every point is written, and the count moves on for
+                    // those within the radius (a test that fails five times in six
+                    // would defeat the branch predictor).
+                    // The buffer only ever grows, so it is rarely written twice over.
+                    if found.len() < n + (e - a) {
+                        found.resize(2 * (n + e - a), (0, [0.0; 3]));
+                    }
+                    for (&j, q) in self.items[a..e].iter().zip(&self.at[a..e]) {
+                        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+                        found[n] = (j, d);
+                        n += usize::from(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= self.radius2);
                     }
                 }
             }
         }
+        n
     }
 }
 
@@ -112,8 +160,13 @@ mod tests {
         let mut g = HashGrid::default();
         g.rebuild(pts.len(), |i| pts[i], radius);
         for (i, p) in pts.iter().enumerate() {
+            let mut near = Vec::new();
+            let n = g.near(*p, &mut near);
             let mut found = Vec::new();
-            g.for_each_near(*p, |j| found.push(j as usize));
+            for &(j, d) in &near[..n] {
+                assert_eq!(d, [0, 1, 2].map(|k| pts[j as usize][k] - p[k]));
+                found.push(j as usize);
+            }
             let mut sorted = found.clone();
             sorted.sort_unstable();
             sorted.dedup();
@@ -123,9 +176,7 @@ mod tests {
                     (0..3).map(|k| (pts[j][k] - p[k]).powi(2)).sum::<f64>() <= radius * radius
                 })
                 .collect();
-            for j in near {
-                assert!(sorted.binary_search(&j).is_ok(), "point {i} misses {j}");
-            }
+            assert_eq!(sorted, near, "point {i}");
         }
     }
 }

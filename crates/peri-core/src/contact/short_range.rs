@@ -69,9 +69,10 @@ struct Lookup<'a> {
     pairs: &'a [PairProperties],
 }
 
-/// One candidate, as stored.
+/// One candidate, as stored, and its neighbour's global id to sort by.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
+    key: u64,
     neighbour: u32,
     distance: f32,
     bond: u32,
@@ -97,6 +98,8 @@ struct Scratch {
     bonded: Vec<Candidate>,
     /// Its unbonded candidates.
     free: Vec<Candidate>,
+    /// The points near it, with their offsets [m].
+    near: Vec<(u32, [f64; 3])>,
 }
 
 /// The contact pair list and what rebuilding it needs.
@@ -156,6 +159,7 @@ impl ShortRangeContact {
                     stamp_bond: vec![0; n],
                     bonded: Vec::with_capacity(256),
                     free: Vec::with_capacity(256),
+                    near: Vec::new(),
                 })
             })
             .collect();
@@ -240,7 +244,6 @@ impl ShortRangeContact {
                     h,
                     pairs,
                 },
-                radius,
                 n_classes,
                 &mut guard,
             );
@@ -360,7 +363,6 @@ fn build_chunk(
     list: &mut ChunkList,
     r: Range<usize>,
     at: Lookup<'_>,
-    radius: f64,
     n_classes: usize,
     s: &mut Scratch,
 ) {
@@ -379,7 +381,6 @@ fn build_chunk(
     list.bond.clear();
     list.pair.clear();
     list.offsets.push(0);
-    let r2 = radius * radius;
     for i in r {
         let base = bonds.offsets[i] as usize;
         let mut kb = 0.0;
@@ -407,15 +408,11 @@ fn build_chunk(
         s.free.clear();
         let (stamp, stamp_bond, bonded, free) =
             (&s.stamp, &s.stamp_bond, &mut s.bonded, &mut s.free);
-        grid.for_each_near([yi[0], yi[1], yi[2]], |j| {
+        let found = grid.near([yi[0], yi[1], yi[2]], &mut s.near);
+        for &(j, _) in &s.near[..found] {
             let ju = j as usize;
             if ju == i {
-                return;
-            }
-            let yj = nodes.state[ju];
-            let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
-            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > r2 {
-                return;
+                continue;
             }
             let xj = nodes.reference[ju];
             let xi_len =
@@ -423,6 +420,7 @@ fn build_chunk(
                     .sqrt();
             let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
             let c = Candidate {
+                key: nodes.global_id[ju],
                 neighbour: j,
                 distance: dij as f32,
                 bond: stamp_bond[ju],
@@ -434,10 +432,10 @@ fn build_chunk(
             } else {
                 free.push(c);
             }
-        });
-        let gid = |c: &Candidate| (nodes.global_id[c.neighbour as usize], c.neighbour);
-        s.free.sort_unstable_by_key(gid);
-        s.bonded.sort_unstable_by_key(gid);
+        }
+        // Periodic images share their node's id; their local numbers tell them apart.
+        s.free.sort_unstable_by_key(|c| (c.key, c.neighbour));
+        s.bonded.sort_unstable_by_key(|c| (c.key, c.neighbour));
         for &c in s.free.iter() {
             list.push(c);
         }

@@ -31,6 +31,9 @@ pub(crate) struct PairKernel {
     pub lower: Vec<f64>,
     /// The least of `lower` over all pairs: one comparison screens a group of bonds.
     pub lowest: f64,
+    /// `(s00, α)` when every pair has the same: the vector paths then test the exact
+    /// thresholds of a group that passed the screen before they look at it lane by lane.
+    pub uniform: Option<(f64, f64)>,
     /// Whether a bond that breaks still acts in the step it breaks in
     /// ([`BreakOrder::NextStep`]).
     pub acts_while_breaking: bool,
@@ -49,6 +52,14 @@ impl PairKernel {
                 .iter()
                 .map(|p| p.critical_stretch)
                 .fold(f64::INFINITY, f64::min),
+            uniform: pairs
+                .iter()
+                .all(|p| {
+                    (p.critical_stretch, p.compression)
+                        == (pairs[0].critical_stretch, pairs[0].compression)
+                })
+                .then(|| pairs.first().map(|p| (p.critical_stretch, p.compression)))
+                .flatten(),
             acts_while_breaking: order == BreakOrder::NextStep,
             isa: Isa::detect(),
         }
@@ -135,6 +146,13 @@ fn same_step(
     (f, s_min, true)
 }
 
+/// Whether the AVX-512 path's unchecked gathers can address `state` and `s_min_prev`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gatherable(state: &[[f64; 4]], s_min_prev: &[f64]) -> bool {
+    state.len() <= x86::MAX_GATHERED_NODES && s_min_prev.len() >= state.len()
+}
+
 /// One pass over the family in the EMU order: a bond found past its threshold is marked
 /// broken (weight 0) but still acts and counts in the least stretch. Whole groups of
 /// [`LANES`] bonds go to the vector path the kernel was given; the rest, one per lane.
@@ -157,11 +175,12 @@ fn pass(
         Isa::Avx2 => unsafe {
             x86::groups_avx2(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
         },
-        // SAFETY: as above; the gathers' i32 offsets 4·j + 3 fit (see MAX_GATHERED_NODES).
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if state.len() <= x86::MAX_GATHERED_NODES => unsafe {
-            x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
-        },
+        Isa::Avx512 if gatherable(state, s_min_prev) => {
+            // SAFETY: as above; the gathers' i32 offsets 4·j + 3 fit (see
+            // MAX_GATHERED_NODES), and s_min_prev covers every node the state does.
+            unsafe { x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums) }
+        }
         // More nodes than the gathers can address: AVX2, which the AVX-512 path requires.
         // SAFETY: a CPU with AVX-512 was found to have AVX2 too (`Isa::supported`).
         #[cfg(target_arch = "x86_64")]

@@ -114,8 +114,26 @@ pub(crate) unsafe fn groups_avx2(
                 s[h] = _mm256_sub_pd(_mm256_mul_pd(r, inv), one);
                 let live = _mm256_cmp_pd::<_CMP_NEQ_OQ>(w, zero);
                 let over = _mm256_cmp_pd::<_CMP_GT_OQ>(s[h], lower);
-                past |= _mm256_movemask_pd(_mm256_and_pd(over, live));
+                past |= _mm256_movemask_pd(_mm256_and_pd(over, live)) << (4 * h);
                 parts[h] = [dx, dy, dz, v, live, c, r, w];
+            }
+            if past != 0 {
+                if let Some((s00, alpha)) = k.uniform {
+                    // The exact thresholds, as in `groups_avx512`.
+                    let mut exact = 0;
+                    for h in 0..2 {
+                        let far = |l: usize| s_min_prev[fam.neighbour[base + 4 * h + l] as usize];
+                        let far = _mm256_set_pd(far(3), far(2), far(1), far(0));
+                        let most = _mm256_max_pd(far, _mm256_set1_pd(s_min_i));
+                        let thr = _mm256_sub_pd(
+                            _mm256_set1_pd(s00),
+                            _mm256_mul_pd(_mm256_set1_pd(alpha), most),
+                        );
+                        let over = _mm256_cmp_pd::<_CMP_GT_OQ>(s[h], thr);
+                        exact |= _mm256_movemask_pd(over) << (4 * h);
+                    }
+                    past &= exact;
+                }
             }
             if past != 0 {
                 let mut st = [0.0; LANES];
@@ -164,8 +182,8 @@ pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
 ///
 /// # Safety
 /// The CPU must have AVX-512F and AVX2; `state` holds at most [`MAX_GATHERED_NODES`]
-/// nodes, and every neighbour index of `fam` is below `state.len()` (so the gathers,
-/// which are not bounds-checked, read inside it).
+/// nodes, `s_min_prev` at least as many as `state`, and every neighbour index of `fam` is
+/// below `state.len()` (so the gathers, which are not bounds-checked, read inside both).
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx2")]
 pub(crate) unsafe fn groups_avx512(
@@ -201,9 +219,9 @@ pub(crate) unsafe fn groups_avx512(
                 continue;
             }
             // Rows of 4 f64: gather x, y, z and V of 8 nodes at index 4·j + component.
-            let j =
+            let jn =
                 _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as *const __m256i);
-            let j = _mm256_slli_epi32::<2>(j);
+            let j = _mm256_slli_epi32::<2>(jn);
             let at = |o: i32| {
                 _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin)
             };
@@ -229,7 +247,22 @@ pub(crate) unsafe fn groups_avx512(
             let r = _mm512_sqrt_pd(rr);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
-            if _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live != 0 {
+            let mut past = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
+            if past != 0 {
+                if let Some((s00, alpha)) = k.uniform {
+                    // The exact thresholds s00 − α max(s_min,i, s_min,j), as `breaks`
+                    // computes them (s_min is never NaN), so that the scalar test runs
+                    // only where a bond does break.
+                    let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
+                    let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
+                    let thr = _mm512_sub_pd(
+                        _mm512_set1_pd(s00),
+                        _mm512_mul_pd(_mm512_set1_pd(alpha), most),
+                    );
+                    past &= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, thr);
+                }
+            }
+            if past != 0 {
                 let mut st = [0.0; LANES];
                 _mm512_storeu_pd(st.as_mut_ptr(), s);
                 broke |= break_lanes(
