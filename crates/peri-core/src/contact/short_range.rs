@@ -159,7 +159,9 @@ impl ShortRangeContact {
                     stamp_bond: vec![0; n],
                     bonded: Vec::with_capacity(256),
                     free: Vec::with_capacity(256),
-                    near: Vec::new(),
+                    // About 170 points in the 27 cells around a node of an undeformed
+                    // lattice: room for three times that.
+                    near: vec![(0, [0.0; 3]); 512],
                 })
             })
             .collect();
