@@ -115,6 +115,48 @@ fn contact_conserves_momentum_and_is_thread_independent() {
 }
 
 #[test]
+fn contact_results_do_not_depend_on_when_the_lists_are_rebuilt() {
+    // The candidate lists are a cache of who is near whom: a wider skin rebuilds them less
+    // often, and the step (which follows the contacts) and every force must come out the
+    // same bits, though pairs whose bond broke between two builds sit in another run.
+    let run = |skin| {
+        let mut sc = collision(true);
+        // Contact springs stiff enough to shorten the step where faces touch.
+        sc.contact = Some(ContactSettings {
+            skin,
+            stiffness_factor: 60.0,
+        });
+        let mut sim = Simulation::new(&sc, 1).unwrap();
+        sim.run(400);
+        sim
+    };
+    let (a, b) = (run(0.5), run(1.3));
+    eprintln!(
+        "rebuilds: {} and {}; broken bond ends {}; steps {:?}",
+        a.contact_rebuilds(),
+        b.contact_rebuilds(),
+        a.observables().broken_bond_ends,
+        a.dt_range()
+    );
+    assert!(a.contact_rebuilds() > b.contact_rebuilds() + 5);
+    assert!(a.observables().broken_bond_ends > 1000);
+    let (lo, hi) = a.dt_range().unwrap();
+    assert!(lo < hi, "the step should follow the contacts");
+    let bits = |s: &Simulation| {
+        let n = s.nodes();
+        n.state
+            .iter()
+            .flatten()
+            .chain(n.velocity.iter().flatten())
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    };
+    assert!(bits(&a) == bits(&b), "the state depends on the skin");
+    assert_eq!(a.time().to_bits(), b.time().to_bits());
+    assert_eq!(a.bonds().weight, b.bonds().weight);
+}
+
+#[test]
 fn an_intact_body_with_contact_on_steps_at_the_bond_only_step() {
     // Inside an intact body every node near another is bonded to it: no contact spring
     // can act, so the step is safety × the bond-only estimate throughout (it once was

@@ -27,8 +27,6 @@ use rayon::prelude::*;
 use super::hash_grid::HashGrid;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::model::bonds::family::BondFamilies;
-use crate::model::bonds::stiffness::{bond_stiffness, BondTerm};
-use crate::model::bonds::WEIGHT_ONE;
 use crate::model::nodes::Nodes;
 use crate::model::pairs::{pair_index, PairProperties};
 
@@ -46,9 +44,6 @@ pub(crate) struct ChunkList {
     /// For a bonded candidate, the bond's place in node i's family.
     bond: Vec<u32>,
     pair: Vec<u8>,
-    /// Each node's live bond stiffness Σ_j c β V_j/|ξ| at the build [N/m⁴]: bonds only
-    /// break, so until the next build it bounds the present one from above.
-    bond_stiffness: Vec<f64>,
 }
 
 /// `stamp_bond` of a neighbour whose bond is broken.
@@ -59,14 +54,13 @@ const NO_BOND: u32 = u32::MAX;
 /// than that in a step).
 const NEAR: f64 = 1.1;
 
-/// What a chunk's build looks up: the nodes, their bonds, the grid over them, each node's
-/// spacing ∛V [m] and the pairs' bond properties.
+/// What a chunk's build looks up: the nodes, their bonds, the grid over them and each
+/// node's spacing ∛V [m].
 struct Lookup<'a> {
     nodes: &'a Nodes,
     bonds: &'a BondFamilies,
     grid: &'a HashGrid,
     h: &'a [f64],
-    pairs: &'a [PairProperties],
 }
 
 /// One candidate, as stored, and its neighbour's global id to sort by.
@@ -148,7 +142,6 @@ impl ShortRangeContact {
                     distance: Vec::with_capacity(m),
                     bond: Vec::with_capacity(m),
                     pair: Vec::with_capacity(m),
-                    bond_stiffness: Vec::with_capacity(r.len()),
                 }
             })
             .collect();
@@ -206,13 +199,7 @@ impl ShortRangeContact {
 
     /// Rebuilds the candidate lists in the current configuration; bonds broken by now
     /// count as absent.
-    pub fn rebuild(
-        &mut self,
-        nodes: &Nodes,
-        bonds: &BondFamilies,
-        pairs: &[PairProperties],
-        chunks: &[Range<usize>],
-    ) {
+    pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies, chunks: &[Range<usize>]) {
         let radius = self.radius();
         // A distributed run's contact ghosts change from one build to the next.
         for s in &mut self.scratch {
@@ -244,7 +231,6 @@ impl ShortRangeContact {
                     bonds,
                     grid,
                     h,
-                    pairs,
                 },
                 n_classes,
                 &mut guard,
@@ -266,10 +252,14 @@ impl ShortRangeContact {
     }
 
     /// Visits the contacts of node `li` of `list` (at `yi`) closer than `near` × their
-    /// contact distance: calls `f(j, overlap d − r [m] (negative short of contact),
-    /// coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`. `weight` holds node i's bond
-    /// weights; `broke` says whether it lost a bond since the last build (else its bonded
-    /// candidates are skipped unread).
+    /// contact distance, in ascending global id (`gid`): calls `f(j, overlap d − r [m]
+    /// (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
+    /// `weight` holds node i's bond weights; `broke` says whether it lost a bond since the
+    /// last build (else its bonded candidates are skipped unread).
+    ///
+    /// A bond that broke before the build put its pair in the unbonded run, one that broke
+    /// since is in the bonded run: the two are merged by global id, so the sums are the
+    /// same bits whenever the lists were built (any skin, any rank count).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     fn for_each_near(
@@ -277,32 +267,43 @@ impl ShortRangeContact {
         list: &ChunkList,
         li: usize,
         yi: [f64; 4],
-        state: &[[f64; 4]],
+        (state, gid): (&[[f64; 4]], &[u64]),
         weight: &[u16],
         broke: bool,
         near: f64,
         mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
-        let a = list.offsets[li] as usize;
-        let m = list.bonded[li] as usize;
-        let e = if broke {
-            list.offsets[li + 1] as usize
-        } else {
-            m
-        };
-        for k in a..e {
-            if k >= m && weight[list.bond[k] as usize] != 0 {
-                continue;
-            }
+        let mut visit = |k: usize| {
             let j = list.neighbour[k] as usize;
             let yj = state[j];
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let dij = list.distance[k] as f64;
-            if r >= near * dij || r == 0.0 {
-                continue;
+            if r < near * dij && r != 0.0 {
+                f(j, dij - r, self.coefficient[list.pair[k] as usize], d, r);
             }
-            f(j, dij - r, self.coefficient[list.pair[k] as usize], d, r);
+        };
+        let (a, m) = (list.offsets[li] as usize, list.bonded[li] as usize);
+        if !broke {
+            (a..m).for_each(visit);
+            return;
+        }
+        let e = list.offsets[li + 1] as usize;
+        let key = |k: usize| {
+            let j = list.neighbour[k];
+            (gid[j as usize], j)
+        };
+        let (mut p, mut q) = (a, m);
+        while p < m || q < e {
+            if q == e || (p < m && key(p) < key(q)) {
+                visit(p);
+                p += 1;
+            } else {
+                if weight[list.bond[q] as usize] == 0 {
+                    visit(q);
+                }
+                q += 1;
+            }
         }
     }
 
@@ -317,12 +318,13 @@ impl ShortRangeContact {
         list: &ChunkList,
         li: usize,
         yi: [f64; 4],
-        state: &[[f64; 4]],
+        (state, gid): (&[[f64; 4]], &[u64]),
         weight: &[u16],
         broke: bool,
     ) -> ([f64; 3], f64) {
         let (mut f, mut stiffness) = ([0.0; 3], 0.0);
-        self.for_each_near(list, li, yi, state, weight, broke, NEAR, |j, o, c, d, r| {
+        let at = (state, gid);
+        self.for_each_near(list, li, yi, at, weight, broke, NEAR, |j, o, c, d, r| {
             let v = state[j][3];
             stiffness += c * v;
             if o > 0.0 {
@@ -335,12 +337,6 @@ impl ShortRangeContact {
         (f, stiffness)
     }
 
-    /// Node `li`'s live bond stiffness at the last build, Σ_j c β V_j/|ξ| [N/m⁴].
-    #[inline]
-    pub fn bond_stiffness(list: &ChunkList, li: usize) -> f64 {
-        list.bond_stiffness[li]
-    }
-
     /// Σ_j ½ (c_s/δ) (d_ij − r)² V_j [J/m³] over node `li`'s active contacts: times V_i and
     /// halved (each pair is seen from both ends), node i's share of the contact energy.
     pub fn energy_density(
@@ -348,13 +344,22 @@ impl ShortRangeContact {
         list: &ChunkList,
         li: usize,
         yi: [f64; 4],
-        state: &[[f64; 4]],
+        (state, gid): (&[[f64; 4]], &[u64]),
         weight: &[u16],
     ) -> f64 {
         let mut e = 0.0;
-        self.for_each_near(list, li, yi, state, weight, true, 1.0, |j, o, c, _, _| {
-            e += 0.5 * c * o * o * state[j][3];
-        });
+        self.for_each_near(
+            list,
+            li,
+            yi,
+            (state, gid),
+            weight,
+            true,
+            1.0,
+            |j, o, c, _, _| {
+                e += 0.5 * c * o * o * state[j][3];
+            },
+        );
         e
     }
 }
@@ -373,10 +378,8 @@ fn build_chunk(
         bonds,
         grid,
         h,
-        pairs,
     } = at;
     list.offsets.clear();
-    list.bond_stiffness.clear();
     list.bonded.clear();
     list.neighbour.clear();
     list.distance.clear();
@@ -385,25 +388,16 @@ fn build_chunk(
     list.offsets.push(0);
     for i in r {
         let base = bonds.offsets[i] as usize;
-        let mut kb = 0.0;
         for k in bonds.range(i) {
             let j = bonds.neighbour[k] as usize;
             s.stamp[j] = i as u32;
             // A broken bond is as good as none.
-            let w = bonds.weight[k];
-            s.stamp_bond[j] = if w != 0 {
-                kb += bond_stiffness(BondTerm {
-                    pair: &pairs[bonds.pair[k] as usize],
-                    beta: w as f64 / WEIGHT_ONE,
-                    inv_length: bonds.inverse_length(k),
-                    volume: nodes.state[j][3],
-                });
+            s.stamp_bond[j] = if bonds.weight[k] != 0 {
                 (k - base) as u32
             } else {
                 NO_BOND
             };
         }
-        list.bond_stiffness.push(kb);
         let yi = nodes.state[i];
         let (xi, hi) = (nodes.reference[i], h[i]);
         s.bonded.clear();
@@ -466,7 +460,6 @@ impl Persist for ShortRangeContact {
             w.f32s(&l.distance);
             w.u32s(&l.bond);
             w.u8s(&l.pair);
-            w.f64s(l.bond_stiffness.iter().copied());
         }
         w.f64s(self.built_at.as_flattened().iter().copied());
         w.u64(self.rebuilds);
@@ -489,7 +482,6 @@ impl Persist for ShortRangeContact {
                 distance: r.f32s("contact distances")?,
                 bond: r.u32s("contact bonds")?,
                 pair: r.u8s("contact pairs", None)?,
-                bond_stiffness: r.f64s("contact bond stiffnesses", Some(nodes))?,
             };
             let m = l.neighbour.len();
             let consistent = l.offsets.len() == nodes + 1

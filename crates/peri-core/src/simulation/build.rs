@@ -125,6 +125,7 @@ impl Simulation {
             s_min_next: vec![0.0; n_total],
             chunk_max: vec![[0.0; 2]; chunks.len()],
             broke: vec![false; n],
+            bond_stiffness: Vec::new(),
             first_break: None,
             substeps: vec![1; n],
             chunks,
@@ -177,6 +178,7 @@ impl Simulation {
             rb.support_stiffness = rb.mass * phase * phase;
         }
         sim.refuse_impactors_in_supports(sc)?;
+        sim.refresh_bond_stiffness();
         sim.set_guard(h_max);
         sim.force_pass(false);
         Ok(sim)
@@ -326,6 +328,17 @@ impl Simulation {
                 Ok(state)
             })
             .collect()
+    }
+
+    /// Where the step follows the contacts: every owned node's bond stiffness, as the
+    /// force pass keeps it (from the bonds as they are now).
+    pub(super) fn refresh_bond_stiffness(&mut self) {
+        self.bond_stiffness = match self.clock.adaptive {
+            Some(_) => (0..self.nodes.n_owned)
+                .map(|i| self.node_stiffness(i))
+                .collect(),
+            None => Vec::new(),
+        };
     }
 
     /// Σ_j V_j c_ij β_ij / |ξ_ij| of node `i` [N/m⁴]: its bond stiffness per unit volume.

@@ -27,5 +27,7 @@ impl Simulation {
         pool.install(|| laws.cycle(bonds, pairs, chunks, broke));
         self.laws.error.take(&*self.ranks.comm);
         self.laws.cycles += 1;
+        // Spent bonds broke outside the force pass.
+        self.refresh_bond_stiffness();
     }
 }

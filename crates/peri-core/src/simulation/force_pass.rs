@@ -25,8 +25,10 @@ use crate::forces::laws::LawError;
 use crate::forces::pmb::{family_force, Family, PairKernel};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
+use crate::model::bonds::stiffness::{bond_stiffness, slices_sum, FamilySlices};
 use crate::model::constraints::{held_of, Held};
 use crate::model::nodes::Nodes;
+use crate::model::pairs::PairProperties;
 use crate::parallel::comm;
 use crate::parallel::exact_sum::ExactSum;
 
@@ -87,7 +89,7 @@ impl Simulation {
             self.install_contact_ghosts(&lists);
         }
         if let Some(c) = &mut self.contact {
-            c.rebuild(&self.nodes, &self.bonds, &self.pairs, &self.chunks);
+            c.rebuild(&self.nodes, &self.bonds, &self.chunks);
         }
         self.broke.iter_mut().for_each(|b| *b = false);
         self.contact_build_s += clock.elapsed().as_secs_f64();
@@ -189,6 +191,11 @@ struct Pass<'a> {
     /// Whether any prescribed velocity or body force can do work.
     does_work: bool,
     broke: Disjoint<bool>,
+    /// Per node, where the step follows the contacts: its live bond stiffness [N/m⁴].
+    bond_stiffness: Option<Disjoint<f64>>,
+    /// Node ids over all ranks, which order the contact sums.
+    global_id: &'a [u64],
+    pairs: &'a [PairProperties],
     reaction: Disjoint<[ExactSum; 3]>,
     /// Per node: the contact substeps of the step now ending.
     substeps: &'a [u8],
@@ -221,6 +228,7 @@ impl<'a> Pass<'a> {
             chunk_max,
             s_min_next,
             broke,
+            bond_stiffness,
             laws,
             contact,
             rigid,
@@ -236,6 +244,7 @@ impl<'a> Pass<'a> {
             body_force,
             constraint,
             s_min,
+            global_id,
             ..
         } = nodes;
         let (kernel, pairs) = (&*kernel, &*pairs);
@@ -288,6 +297,9 @@ impl<'a> Pass<'a> {
             does_work: guard.does_work,
             chunk_work: Disjoint::new(&mut guard.chunk_work),
             broke: Disjoint::new(broke),
+            bond_stiffness: (!bond_stiffness.is_empty()).then(|| Disjoint::new(bond_stiffness)),
+            global_id,
+            pairs,
             reaction: Disjoint::new(&mut rigid.chunk_reaction),
             substeps,
         };
@@ -300,8 +312,9 @@ impl<'a> Pass<'a> {
         let nr = self.reaction_slots;
         // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
         // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
-        let (w, ve, ac, sn, cm, cw, wk, br, re) = unsafe {
+        let (mut kb, w, ve, ac, sn, cm, cw, wk, br, re) = unsafe {
             (
+                self.bond_stiffness.as_ref().map(|k| k.slice(r.clone())),
                 self.weight.slice(b0..b1),
                 self.velocity.slice(r.clone()),
                 self.acceleration.slice(r.clone()),
@@ -347,13 +360,25 @@ impl<'a> Pass<'a> {
             br[li] |= broke_now;
             let inv_rho = 1.0 / self.density[i];
             if let (Some(ct), Some(list)) = (self.contact, list) {
-                let (cf, springs) = ct.force(list, li, yi, self.state, &w[a - b0..b - b0], br[li]);
+                let at = (self.state, self.global_id);
+                let (cf, springs) = ct.force(list, li, yi, at, &w[a - b0..b - b0], br[li]);
                 for k in 0..3 {
                     f[k] += cf[k];
                 }
-                if springs > 0.0 {
-                    let bonds = ShortRangeContact::bond_stiffness(list, li);
-                    stiffest = stiffest.max((bonds + springs) * inv_rho);
+                if let Some(kb) = kb.as_deref_mut() {
+                    if broke_now {
+                        let fam = FamilySlices {
+                            neighbour: &self.neighbour[a..b],
+                            inv_length: &self.inv_length[a..b],
+                            inv_fix: &self.inv_fix[a..b],
+                            weight: &w[a - b0..b - b0],
+                            pair: &self.pair[a..b],
+                        };
+                        kb[li] = slices_sum(&fam, self.pairs, self.state, bond_stiffness);
+                    }
+                    if springs > 0.0 {
+                        stiffest = stiffest.max((kb[li] + springs) * inv_rho);
+                    }
                 }
             }
             // The rigid bodies' pushes [N/m³], and the substeps of the step ending.

@@ -100,6 +100,9 @@ pub struct Simulation {
     s_min_next: Vec<f64>,
     /// Per owned node: whether it lost a bond since the contact list was last built.
     broke: Vec<bool>,
+    /// Where the step follows the contacts (else empty), per owned node: Σ_j c β V_j/|ξ|
+    /// over its live bonds [N/m⁴], summed again whenever it loses one.
+    bond_stiffness: Vec<f64>,
     /// When the first bond broke [s] (the end of its step), once one has.
     first_break: Option<f64>,
     clock: Clock,

@@ -67,12 +67,12 @@ impl Simulation {
             }
             rigid_ke += rb.kinetic_energy();
         }
-        let (st, b) = (&self.nodes.state, &self.bonds);
+        let (st, gid, b) = (&self.nodes.state, &self.nodes.global_id, &self.bonds);
         let [contact_energy] = self.reduce(|c, li, i| {
             let y = st[i];
             let nodes_near = self.contact.as_ref().map_or(0.0, |ct| {
                 let w = &b.weight[b.range(i)];
-                0.5 * y[3] * ct.energy_density(ct.list(c), li, y, st, w)
+                0.5 * y[3] * ct.energy_density(ct.list(c), li, y, (st, gid), w)
             });
             [self.rigid.contact_energy(y) + nodes_near]
         });

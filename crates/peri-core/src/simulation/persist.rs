@@ -106,6 +106,7 @@ impl Simulation {
         r.finish()?;
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
+        self.refresh_bond_stiffness();
         self.laws.install(laws);
         self.broke = broke.into_iter().map(|b| b != 0).collect();
         self.first_break = (first_break >= 0.0).then_some(first_break);

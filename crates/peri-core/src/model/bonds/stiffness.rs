@@ -4,6 +4,7 @@
 //! correction) and the family weight Σ β V_j (damage) are all such sums; each is written
 //! as its term alone, and the sum is always this one loop, in storage order.
 
+use crate::model::bonds::family::refined;
 use crate::model::bonds::{BondFamilies, WEIGHT_ONE};
 use crate::model::pairs::PairProperties;
 
@@ -30,14 +31,41 @@ pub(crate) fn family_sum(
     state: &[[f64; 4]],
     term: impl Fn(BondTerm<'_>) -> f64,
 ) -> f64 {
-    bonds
-        .range(h)
+    let r = bonds.range(h);
+    let fam = FamilySlices {
+        neighbour: &bonds.neighbour[r.clone()],
+        inv_length: &bonds.inv_length[r.clone()],
+        inv_fix: &bonds.inv_length_fix[r.clone()],
+        weight: &bonds.weight[r.clone()],
+        pair: &bonds.pair[r],
+    };
+    slices_sum(&fam, pairs, state, term)
+}
+
+/// One family's bond arrays, as the force pass holds them.
+pub(crate) struct FamilySlices<'a> {
+    pub neighbour: &'a [u32],
+    pub inv_length: &'a [f32],
+    pub inv_fix: &'a [i8],
+    pub weight: &'a [u16],
+    pub pair: &'a [u8],
+}
+
+/// [`family_sum`] over a family given as its slices: the same terms in the same order.
+#[inline]
+pub(crate) fn slices_sum(
+    fam: &FamilySlices<'_>,
+    pairs: &[PairProperties],
+    state: &[[f64; 4]],
+    term: impl Fn(BondTerm<'_>) -> f64,
+) -> f64 {
+    (0..fam.neighbour.len())
         .map(|b| {
             term(BondTerm {
-                pair: &pairs[bonds.pair[b] as usize],
-                beta: bonds.weight[b] as f64 / WEIGHT_ONE,
-                inv_length: bonds.inverse_length(b),
-                volume: state[bonds.neighbour[b] as usize][3],
+                pair: &pairs[fam.pair[b] as usize],
+                beta: fam.weight[b] as f64 / WEIGHT_ONE,
+                inv_length: refined(fam.inv_length[b], fam.inv_fix[b]),
+                volume: state[fam.neighbour[b] as usize][3],
             })
         })
         .sum()
