@@ -51,7 +51,7 @@ const NO_BOND: u32 = u32::MAX;
 
 /// How near, as a multiple of its contact distance, a candidate counts in a node's contact
 /// stiffness: in contact, or a tenth of the distance short of it (a node moves far less
-/// than that in a step).
+/// than that in a step), though never beyond the largest contact distance.
 const NEAR: f64 = 1.1;
 
 /// What a chunk's build looks up: the nodes, their bonds, the grid over them and each
@@ -108,6 +108,7 @@ pub(crate) struct ShortRangeContact {
     built_at: Vec<[f64; 3]>,
     /// Each node's spacing ∛V [m] (ghosts included), for the contact distances.
     spacing: Vec<f64>,
+    /// The largest contact distance [m]: the lists hold every pair closer than this.
     reach: f64,
     skin: f64,
     n_classes: usize,
@@ -176,9 +177,10 @@ impl ShortRangeContact {
         }
     }
 
-    /// How far [m] candidates are looked for: the largest contact distance plus the skin.
+    /// How far [m] candidates are looked for: the largest contact distance (and a hair,
+    /// for the f32 rounding of the distances) plus the skin.
     pub fn radius(&self) -> f64 {
-        self.reach + self.skin
+        self.reach * (1.0 + 1e-6) + self.skin
     }
 
     /// Whether some owned node moved more than half a skin since the last build (ghosts
@@ -273,14 +275,17 @@ impl ShortRangeContact {
         near: f64,
         mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
+        let (reach, coefficient) = (self.reach, &self.coefficient[..]);
         let mut visit = |k: usize| {
             let j = list.neighbour[k] as usize;
             let yj = state[j];
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let dij = list.distance[k] as f64;
-            if r < near * dij && r != 0.0 {
-                f(j, dij - r, self.coefficient[list.pair[k] as usize], d, r);
+            // Not beyond the reach the lists are complete to, so that what is counted
+            // does not depend on when they were built.
+            if r < (near * dij).min(reach) && r != 0.0 {
+                f(j, dij - r, coefficient[list.pair[k] as usize], d, r);
             }
         };
         let (a, m) = (list.offsets[li] as usize, list.bonded[li] as usize);
