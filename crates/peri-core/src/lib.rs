@@ -66,6 +66,7 @@ pub mod units;
 
 pub use bodies::rigid::{IndenterState, RigidState};
 pub use bodies::schedule::ImpactRecord;
+pub use checkpoint::Section;
 pub use error::{CoreError, Result};
 pub use forces::isa::Isa;
 pub use geometry::{RigidShape, Shape, Vec3};
@@ -80,4 +81,4 @@ pub use model::fill::{estimate, Footprint};
 pub use model::nodes::Nodes;
 pub use model::pairs::PairProperties;
 pub use parallel::{comm, decomposition, exact_sum};
-pub use simulation::{Field, Observables, Simulation};
+pub use simulation::{Field, Observables, Simulation, StateInfo};

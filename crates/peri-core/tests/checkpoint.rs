@@ -107,3 +107,53 @@ fn a_state_from_another_model_is_refused() {
     let e = wrong.restore_state(b"hello").unwrap_err();
     assert!(e.contains("not a peri simulation state"), "{e}");
 }
+
+#[test]
+fn a_damaged_state_is_refused_with_its_section_named_and_changes_nothing() {
+    let sc = scenario();
+    let mut sim = Simulation::new(&sc, 1).unwrap();
+    sim.run(300);
+    let saved = sim.save_state().unwrap();
+    let info = Simulation::inspect_state(&saved).unwrap();
+    assert_eq!(info.step, 300);
+    assert_eq!(info.time.to_bits(), sim.time().to_bits());
+    let names: Vec<&str> = info.sections.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "clock",
+            "contact ghosts",
+            "nodes",
+            "bond laws",
+            "contact lists",
+            "rigid bodies"
+        ]
+    );
+    let mut target = Simulation::new(&sc, 1).unwrap();
+    target.run(7);
+    let before = bits(&target);
+    // One bit flipped anywhere: 97 places spread over the whole file, the tag aside.
+    let (mut refused, mut named) = (0, 0);
+    for k in 0..97 {
+        let at = 8 + k * (saved.len() - 9) / 96;
+        let mut bad = saved.clone();
+        bad[at] ^= 1 << (k % 8);
+        let e = target.restore_state(&bad).unwrap_err();
+        refused += 1;
+        if names.iter().any(|n| e.contains(&format!("`{n}`"))) {
+            named += 1;
+        }
+        assert!(
+            e.contains("damaged") || e.contains("ends early"),
+            "byte {at}: {e}"
+        );
+        assert!(Simulation::inspect_state(&bad).is_err(), "byte {at}");
+    }
+    eprintln!("{refused} damaged states refused, {named} with their section named");
+    assert!(named >= 90, "only {named} of 97 named the section");
+    assert_eq!(bits(&target), before, "a refused state changed the model");
+    assert_eq!(target.step_count(), 7);
+    // The undamaged one still restores.
+    target.restore_state(&saved).unwrap();
+    assert_eq!(bits(&target), bits(&sim));
+}

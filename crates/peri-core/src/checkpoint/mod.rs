@@ -10,10 +10,13 @@
 //! Each component that changes says how it is saved and read back once, in its
 //! [`Persist`] implementation; the owner only lists the components in order.
 //! Layout: little-endian; each array is its length (u64) then its elements; a fixed
-//! 8-byte tag opens the block so that a file of another kind is refused at once.
+//! 8-byte tag opens the block so that a file of another kind is refused at once, and the
+//! values are grouped in named sections, each with its CRC-32, all checked before a value
+//! is read.
 
 mod codec;
 
+pub use codec::Section;
 pub(crate) use codec::{Reader, Writer};
 
 /// A component's evolving state, saved and read back in one place.

@@ -51,6 +51,7 @@ use guard::Guard;
 pub use fields::Field;
 pub use guard::{Fault, FaultKind, FaultNode, SPEED_FACTOR};
 pub use observe::Observables;
+pub use persist::StateInfo;
 
 /// A running simulation.
 ///

@@ -16,7 +16,39 @@ struct NodeState {
     weight: Vec<u16>,
 }
 
+/// What a saved state holds, checked ([`Simulation::inspect_state`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateInfo {
+    /// Simulated time [s].
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// The time step of the next step [s].
+    pub dt: f64,
+    /// Its sections, in order, each of which passed its checksum.
+    pub sections: Vec<crate::Section>,
+}
+
 impl Simulation {
+    /// Checks every section of a state written by [`Simulation::save_state`] and reads
+    /// its clock, without a model to restore it into: for inspecting checkpoints.
+    pub fn inspect_state(bytes: &[u8]) -> std::result::Result<StateInfo, String> {
+        let mut r = Reader::new(bytes)?;
+        let sections = r.sections.clone();
+        r.section("clock", |r| {
+            let (time, step) = (r.f64("time")?, r.u64("step")?);
+            let (_cycles, _base) = (r.u64("cycles")?, r.f64("time step")?);
+            let dt = r.f64s("time steps", Some(3))?[0];
+            r.f64("first break time")?;
+            Ok(StateInfo {
+                time,
+                step,
+                dt,
+                sections,
+            })
+        })
+    }
+
     /// The evolving state as bytes, to continue later with [`Simulation::restore_state`]
     /// on a simulation built from the same scenario (see `checkpoint`). Refused after a
     /// failure, which cannot be continued.
@@ -27,41 +59,50 @@ impl Simulation {
             ));
         }
         let mut w = Writer::new();
-        w.f64(self.clock.time);
-        w.u64(self.clock.step);
-        w.u64(self.laws.cycles);
-        w.f64(self.clock.base_dt);
+        let c = &self.clock;
+        w.section("clock", |w| {
+            w.f64(c.time);
+            w.u64(c.step);
+            w.u64(self.laws.cycles);
+            w.f64(c.base_dt);
+            // The step now (an adaptive one follows the contacts) and the range taken.
+            w.f64s([c.dt, c.dt_taken.0, c.dt_taken.1].into_iter());
+            w.f64(self.first_break.unwrap_or(-1.0));
+        });
         // The contact ghosts this rank sends, so that a restart holds the same ones.
-        let ranks = self.ranks.comm.size();
-        w.u64(ranks as u64);
-        for l in self.ranks.halo.contact_lists(ranks) {
-            w.u32s(&l);
-        }
+        w.section("contact ghosts", |w| {
+            let ranks = self.ranks.comm.size();
+            w.u64(ranks as u64);
+            for l in self.ranks.halo.contact_lists(ranks) {
+                w.u32s(&l);
+            }
+        });
         let nd = &self.nodes;
-        w.f64s(nd.state.as_flattened().iter().copied());
-        w.f64s(nd.velocity.as_flattened().iter().copied());
-        w.f64s(nd.acceleration.as_flattened().iter().copied());
-        w.f64s(nd.s_min.iter().copied());
-        w.u16s(&self.bonds.weight);
-        self.laws.save(&mut w);
-        w.u8s(&self.broke.iter().map(|&b| b as u8).collect::<Vec<_>>());
-        match &self.contact {
+        w.section("nodes", |w| {
+            w.f64s(nd.state.as_flattened().iter().copied());
+            w.f64s(nd.velocity.as_flattened().iter().copied());
+            w.f64s(nd.acceleration.as_flattened().iter().copied());
+            w.f64s(nd.s_min.iter().copied());
+            w.u16s(&self.bonds.weight);
+            w.u8s(&self.broke.iter().map(|&b| b as u8).collect::<Vec<_>>());
+        });
+        w.section("bond laws", |w| self.laws.save(w));
+        w.section("contact lists", |w| match &self.contact {
             Some(c) => {
                 w.u64(1);
-                c.save(&mut w);
+                c.save(w);
             }
             None => w.u64(0),
-        }
-        self.rigid.impactors.save(&mut w);
-        self.rigid.indenters.save(&mut w);
-        self.rigid.trackers.save(&mut w);
-        w.u64(self.rigid.records.len() as u64);
-        for r in &self.rigid.records {
-            r.save(&mut w);
-        }
-        w.f64(self.first_break.unwrap_or(-1.0));
-        // The step now (an adaptive one follows the contacts) and the range taken.
-        w.f64s([self.clock.dt, self.clock.dt_taken.0, self.clock.dt_taken.1].into_iter());
+        });
+        w.section("rigid bodies", |w| {
+            self.rigid.impactors.save(w);
+            self.rigid.indenters.save(w);
+            self.rigid.trackers.save(w);
+            w.u64(self.rigid.records.len() as u64);
+            for r in &self.rigid.records {
+                r.save(w);
+            }
+        });
         Ok(w.bytes)
     }
 
@@ -69,40 +110,52 @@ impl Simulation {
     /// scenario: stepping on then gives the same bits as the run that wrote it.
     pub fn restore_state(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
         let mut r = Reader::new(bytes)?;
-        let (time, step, cycles, dt) = (
-            r.f64("time")?,
-            r.u64("step")?,
-            r.u64("cycles")?,
-            r.f64("time step")?,
-        );
-        let lists = self.read_contact_ghosts(&mut r, dt);
-        // Installing ghosts is collective: every rank must get this far.
-        let lists = comm::agree(&*self.ranks.comm, lists)?;
-        if self.ranks.comm.size() > 1 {
-            self.install_contact_ghosts(&lists);
-        }
-        let nodes = self.read_nodes(&mut r)?;
-        let laws = self.laws.read(&mut r)?;
-        let broke = r.u8s("break flags", Some(self.broke.len()))?;
-        let has_contact = r.u64("contact")? == 1;
-        if has_contact != self.contact.is_some() {
-            return Err("the checkpoint and this model differ in contact: another deck".into());
-        }
-        let contact = self.contact.as_ref().map(|c| c.read(&mut r)).transpose()?;
-        let impactors = self.rigid.impactors.read(&mut r)?;
-        let indenters = self.rigid.indenters.read(&mut r)?;
-        let trackers = self.rigid.trackers.read(&mut r)?;
-        let records = (0..r.u64(ImpactRecord::WHAT)?)
-            .map(|_| ImpactRecord::default().read(&mut r))
-            .collect::<Result<Vec<_>, _>>()?;
-        let first_break = r.f64("first break time")?;
-        let steps = r.f64s("time steps", Some(3))?;
+        let (time, step, cycles, dt, steps, first_break) = r.section("clock", |r| {
+            Ok((
+                r.f64("time")?,
+                r.u64("step")?,
+                r.u64("cycles")?,
+                r.f64("time step")?,
+                r.f64s("time steps", Some(3))?,
+                r.f64("first break time")?,
+            ))
+        })?;
         if !(steps[0] > 0.0 && steps[0] <= self.clock.base_dt) {
             return Err(format!(
                 "the checkpoint's time step {:e} s is not in (0, {:e}] s: it is damaged",
                 steps[0], self.clock.base_dt
             ));
         }
+        let lists = r.section("contact ghosts", |r| self.read_contact_ghosts(r, dt));
+        // Installing ghosts is collective: every rank must get this far.
+        let lists = comm::agree(&*self.ranks.comm, lists)?;
+        if self.ranks.comm.size() > 1 {
+            self.install_contact_ghosts(&lists);
+        }
+        let (nodes, broke) = r.section("nodes", |r| {
+            Ok((
+                self.read_nodes(r)?,
+                r.u8s("break flags", Some(self.broke.len()))?,
+            ))
+        })?;
+        let laws = r.section("bond laws", |r| self.laws.read(r))?;
+        let contact = r.section("contact lists", |r| {
+            let has_contact = r.u64("contact")? == 1;
+            if has_contact != self.contact.is_some() {
+                return Err("the checkpoint and this model differ in contact: another deck".into());
+            }
+            self.contact.as_ref().map(|c| c.read(r)).transpose()
+        })?;
+        let (impactors, indenters, trackers, records) = r.section("rigid bodies", |r| {
+            Ok((
+                self.rigid.impactors.read(r)?,
+                self.rigid.indenters.read(r)?,
+                self.rigid.trackers.read(r)?,
+                (0..r.u64(ImpactRecord::WHAT)?)
+                    .map(|_| ImpactRecord::default().read(r))
+                    .collect::<Result<Vec<_>, _>>()?,
+            ))
+        })?;
         r.finish()?;
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
