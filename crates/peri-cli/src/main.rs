@@ -79,6 +79,11 @@ enum Command {
         /// The checkpoint file [default: DECK.checkpoint in --out or here].
         #[arg(long, value_name = "FILE")]
         checkpoint: Option<PathBuf>,
+        /// Keep the N newest checkpoints: FILE, then FILE.1 (the one before), FILE.2, ….
+        /// A new one is complete on disk before the older ones move down.
+        #[arg(long, value_name = "N", default_value_t = 1,
+              value_parser = clap::value_parser!(u32).range(1..1000))]
+        keep_checkpoints: u32,
         /// Continue from a checkpoint of this deck; ends bit for bit as the run that
         /// was not interrupted would have.
         #[arg(long, value_name = "FILE")]
@@ -90,6 +95,14 @@ enum Command {
         /// this CPU runs, or $PERI_ISA]. Every one gives the same bits.
         #[arg(long, value_name = "NAME")]
         isa: Option<peri_core::Isa>,
+    },
+    /// Check a checkpoint and say what it holds: version, deck fingerprint, rank, step,
+    /// time and the state's sections, every checksum verified (exit 2 when damaged).
+    ///
+    /// Example: peri inspect out/glass-hertz.checkpoint
+    Inspect {
+        /// The checkpoint file.
+        checkpoint: PathBuf,
     },
     /// Run a deck for every combination of values and tabulate what the runs give.
     ///
@@ -361,6 +374,14 @@ fn main() -> ExitCode {
             ref deck, ref set, ..
         } => (deck.clone(), set.clone()),
         Command::Plugins { command } => return plugins(command),
+        Command::Inspect { ref checkpoint } => {
+            return exit(
+                runner::inspect(checkpoint).map(|t| {
+                    peri_cli::say_raw!("{t}");
+                }),
+                true,
+            )
+        }
         Command::Sweep {
             ref deck,
             ref set,
@@ -412,6 +433,7 @@ fn main() -> ExitCode {
             runner::check(&checked, deck, ranks.map(|r| r as usize), force)
         }
         Command::Plugins { .. }
+        | Command::Inspect { .. }
         | Command::New { .. }
         | Command::Completions { .. }
         | Command::Sweep { .. } => {
@@ -424,6 +446,7 @@ fn main() -> ExitCode {
             ref out,
             checkpoint_every,
             ref checkpoint,
+            keep_checkpoints,
             ref resume,
             force,
             isa,
@@ -441,6 +464,7 @@ fn main() -> ExitCode {
                     out_dir: out.clone(),
                     checkpoint: checkpoint.clone(),
                     checkpoint_every,
+                    keep_checkpoints: keep_checkpoints as usize,
                     resume: resume.clone(),
                     force,
                     isa,

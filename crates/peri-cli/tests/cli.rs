@@ -95,6 +95,86 @@ fn a_run_writes_its_outputs_and_a_resumed_one_ends_identically() {
 }
 
 #[test]
+fn a_damaged_checkpoint_is_refused_and_the_one_kept_before_it_resumes() {
+    let dir = scratch("damaged");
+    peri()
+        .args(["run", "--quiet", "--checkpoint-every", "1000"])
+        .args(["--keep-checkpoints", "3", "--out"])
+        .arg(&dir)
+        .arg(deck())
+        .assert()
+        .success();
+    let newest = dir.join("three-impacts.checkpoint");
+    let older = dir.join("three-impacts.checkpoint.1");
+    let step = |f: &Path| {
+        let out = peri().arg("inspect").arg(f).output().unwrap();
+        let t = text(&out.stdout);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        assert!(
+            t.contains("every checksum good") && t.contains("contact lists"),
+            "{t}"
+        );
+        t.split("step ")
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse::<u64>()
+            .unwrap()
+    };
+    assert!(
+        step(&older) < step(&newest),
+        "FILE.1 is the one before FILE"
+    );
+    let whole = summary(&dir);
+    // One bit flipped half way through the newest.
+    let mut bytes = std::fs::read(&newest).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x10;
+    std::fs::write(&newest, &bytes).unwrap();
+    let out = peri().arg("inspect").arg(&newest).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("damaged"),
+        "{}",
+        text(&out.stderr)
+    );
+    let written = std::fs::read(dir.join("out/summary.json")).unwrap();
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg("--resume")
+        .arg(&newest)
+        .arg(deck())
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("section `") && err.contains("damaged") && err.contains("checkpoint.1"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("out/summary.json")).unwrap(),
+        written,
+        "a refused resume changed the outputs"
+    );
+    // The one kept before it carries the run to the same end.
+    let out = peri()
+        .args(["run", "--quiet", "--out"])
+        .arg(&dir)
+        .arg("--resume")
+        .arg(&older)
+        .arg(deck())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(summary(&dir), whole);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn sigterm_writes_a_checkpoint_and_a_frame_then_exits_non_zero_and_resumes() {
     let dir = scratch("term");
     let long = dir.join("long.peri");

@@ -1,7 +1,10 @@
 //! Checkpoint files: a header line of JSON (peri version, deck fingerprint, ranks, step,
-//! the outputs' schedules and collections) before the simulation's state, one file per
-//! rank in a distributed run; refused, with the reason and nothing overwritten, when
-//! written for another deck, version or rank count.
+//! the outputs' schedules and collections) and a line with its CRC-32 before the
+//! simulation's state (whose sections carry their own), one file per rank in a
+//! distributed run; refused, with the reason and nothing overwritten, when damaged or
+//! written for another deck, version or rank count. Written atomically (a temporary
+//! name, fsync, rename); with `--keep-checkpoints N` the N − 1 before it stay beside it
+//! as `FILE.1` (the last but one), `FILE.2`, ….
 
 use std::path::{Path, PathBuf};
 
@@ -39,8 +42,10 @@ fn fingerprint(deck: &CheckedDeck) -> String {
     format!("{h:016x}")
 }
 
+/// Writes the checkpoint `path`, keeping the `keep − 1` before it (see the module).
 pub(crate) fn write_checkpoint(
     path: &Path,
+    keep: usize,
     deck: &CheckedDeck,
     sim: &Simulation,
     out: &Outputs,
@@ -55,17 +60,102 @@ pub(crate) fn write_checkpoint(
         next_times: out.next_times(),
         series: out.collections(),
     };
-    let mut bytes = format!(
-        "{CHECKPOINT_MAGIC}\n{}\n",
-        // Strings, numbers and lists of them, no maps: serialising cannot fail.
-        serde_json::to_string(&header).expect("plain data")
-    )
-    .into_bytes();
+    // Strings, numbers and lists of them, no maps: serialising cannot fail.
+    let json = serde_json::to_string(&header).expect("plain data");
+    let crc = crc32fast::hash(json.as_bytes());
+    let mut bytes = format!("{CHECKPOINT_MAGIC}\n{json}\n{crc:08x}\n").into_bytes();
     bytes.extend_from_slice(&state);
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         peri_vtk::prepare_dir(dir).map_err(io)?;
     }
-    peri_vtk::write_atomic(path, &bytes).map_err(io)
+    if keep <= 1 {
+        return peri_vtk::write_atomic(path, &bytes).map_err(io);
+    }
+    // The new one complete on disk first; only then do the older ones move down.
+    let fresh = numbered(path, "new");
+    peri_vtk::write_atomic(&fresh, &bytes).map_err(io)?;
+    let moved = |from: &Path, to: &Path| match std::fs::rename(from, to) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(RunError::Io(format!(
+            "cannot move checkpoint {} to {}: {e}",
+            from.display(),
+            to.display()
+        ))),
+        _ => Ok(()),
+    };
+    for k in (1..keep - 1).rev() {
+        moved(
+            &numbered(path, &k.to_string()),
+            &numbered(path, &(k + 1).to_string()),
+        )?;
+    }
+    moved(path, &numbered(path, "1"))?;
+    moved(&fresh, path)
+}
+
+/// `path` with `.suffix` added to its name.
+fn numbered(path: &Path, suffix: &str) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(format!(".{suffix}"));
+    PathBuf::from(name)
+}
+
+/// A checkpoint file taken apart: its header, checked against its CRC-32, and its
+/// state's bytes (not yet checked: [`Simulation::inspect_state`] and
+/// [`Simulation::restore_state`] do that).
+fn split(bytes: &[u8]) -> Result<(CheckpointHeader, &[u8]), String> {
+    let mut parts = bytes.splitn(4, |&b| b == b'\n');
+    let (magic, header, crc) = (parts.next(), parts.next(), parts.next());
+    if magic != Some(CHECKPOINT_MAGIC.as_bytes()) {
+        return Err("not a peri checkpoint".into());
+    }
+    let (header, crc) = header.zip(crc).ok_or("it ends in its header: truncated")?;
+    let stored = std::str::from_utf8(crc)
+        .ok()
+        .and_then(|c| u32::from_str_radix(c, 16).ok());
+    if stored != Some(crc32fast::hash(header)) {
+        return Err("its header is damaged (its CRC-32 does not match)".into());
+    }
+    let header = serde_json::from_slice(header)
+        .map_err(|e| format!("its header is not one this peri reads ({e})"))?;
+    Ok((header, parts.next().unwrap_or_default()))
+}
+
+/// `peri inspect`: what the checkpoint `path` holds, after checking every checksum in it.
+pub fn inspect(path: &Path) -> Result<String, RunError> {
+    let bad = |why: String| RunError::Usage(format!("{}: {why}", path.display()));
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read it ({e})")))?;
+    let (h, state) = split(&bytes).map_err(bad)?;
+    let info = Simulation::inspect_state(state).map_err(bad)?;
+    let mut text = format!(
+        "{}: a checkpoint of peri {}, every checksum good\n  deck fingerprint {}\n  rank {} of {}\n  step {}, time {:.6e} s, next time step {:.6e} s\n  {} bytes of state in {} sections:\n",
+        path.display(),
+        h.peri_version,
+        h.deck_fingerprint,
+        h.rank,
+        h.ranks,
+        info.step,
+        info.time,
+        info.dt,
+        state.len(),
+        info.sections.len()
+    );
+    for s in &info.sections {
+        text += &format!("    {:<16} {:>12} bytes\n", s.name, s.bytes);
+    }
+    if info.step != h.step {
+        return Err(bad(format!(
+            "its header says step {} and its state step {}: it was put together from two files",
+            h.step, info.step
+        )));
+    }
+    if h.peri_version != env!("CARGO_PKG_VERSION") {
+        text += &format!(
+            "  (this is peri {}: resume it with peri {})\n",
+            env!("CARGO_PKG_VERSION"),
+            h.peri_version
+        );
+    }
+    Ok(text)
 }
 
 /// The checkpoint file of rank `rank` of `ranks` for the checkpoint `path`: `path` itself
@@ -122,14 +212,17 @@ pub(crate) fn read_checkpoint(
         };
         bad(format!("cannot read it ({e}){hint}"))
     })?;
-    let mut parts = bytes.splitn(3, |&b| b == b'\n');
-    let (magic, header, state) = (parts.next(), parts.next(), parts.next());
-    if magic != Some(CHECKPOINT_MAGIC.as_bytes()) {
-        return Err(bad("not a peri checkpoint".into()));
-    }
-    let header: CheckpointHeader = header
-        .and_then(|h| serde_json::from_slice(h).ok())
-        .ok_or_else(|| bad("its header is damaged".into()))?;
+    // Every checksum before the model is built (which may take long).
+    let older = numbered(path, "1");
+    let bad_file = |why: String| match older.exists() {
+        true => bad(format!(
+            "{why}; the one before it is {}: resume from that",
+            older.display()
+        )),
+        false => bad(why),
+    };
+    let (header, state) = split(&bytes).map_err(bad_file)?;
+    Simulation::inspect_state(state).map_err(bad_file)?;
     if header.peri_version != env!("CARGO_PKG_VERSION") {
         return Err(bad(format!(
             "written by peri {}, this is peri {}: resume it with that version",
@@ -148,5 +241,5 @@ pub(crate) fn read_checkpoint(
             "written for another deck (or other --set values): resume with the deck and settings that wrote it".into(),
         ));
     }
-    Ok((header, state.unwrap_or_default().to_vec()))
+    Ok((header, state.to_vec()))
 }

@@ -30,7 +30,7 @@ use peri_core::Simulation;
 use peri_deck::CheckedDeck;
 use peri_vtk::summary::Timing;
 
-pub use checkpoint::rank_path;
+pub use checkpoint::{inspect, rank_path};
 pub use error::RunError;
 pub use options::RunOptions;
 pub use setup::{check, steps};
@@ -304,7 +304,16 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         if let Some(every) = r.opt.checkpoint_every {
             if step > r.start_step && step.is_multiple_of(every) && !r.over() {
-                agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
+                agree(
+                    c,
+                    write_checkpoint(
+                        &r.checkpoint,
+                        r.opt.keep_checkpoints,
+                        r.deck,
+                        &r.sim,
+                        &r.out,
+                    ),
+                )?;
             }
         }
         if r.over() {
@@ -352,7 +361,16 @@ fn stop_on_fault(r: &mut Run<'_>) -> Result<RunError, RunError> {
     r.progress.done();
     let c = r.sim.comm();
     agree(c, r.out.write_frame_now(&r.sim))?;
-    agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
+    agree(
+        c,
+        write_checkpoint(
+            &r.checkpoint,
+            r.opt.keep_checkpoints,
+            r.deck,
+            &r.sim,
+            &r.out,
+        ),
+    )?;
     let fault = r.sim.fault().map(|f| f.to_string()).unwrap_or_default();
     Ok(RunError::Fault(format!(
         "the run stopped at {fault}. A last frame and a checkpoint ({}) were written; the outputs until then are complete",
@@ -365,7 +383,16 @@ fn interrupt(r: &mut Run<'_>) -> Result<RunError, RunError> {
     r.progress.done();
     let c = r.sim.comm();
     agree(c, r.out.write_frame_now(&r.sim))?;
-    agree(c, write_checkpoint(&r.checkpoint, r.deck, &r.sim, &r.out))?;
+    agree(
+        c,
+        write_checkpoint(
+            &r.checkpoint,
+            r.opt.keep_checkpoints,
+            r.deck,
+            &r.sim,
+            &r.out,
+        ),
+    )?;
     let ranks = r.comm().size();
     let resume_with = if ranks > 1 {
         r.opt

@@ -21,6 +21,9 @@ pub struct RunOptions {
     pub checkpoint: Option<PathBuf>,
     /// Write a checkpoint every so many steps.
     pub checkpoint_every: Option<u64>,
+    /// How many checkpoints to keep: the newest and the ones before it (`FILE.1`, …);
+    /// 0 or 1 keeps the newest alone.
+    pub keep_checkpoints: usize,
     /// Continue from this checkpoint.
     pub resume: Option<PathBuf>,
     /// Build the model even when its estimated memory exceeds what the machine has free.
