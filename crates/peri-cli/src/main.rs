@@ -2,8 +2,10 @@
 //!
 //! `peri check DECK` reads a deck and reports what is wrong with it, or what it builds;
 //! `peri run DECK` runs it and writes its outputs (with progress, checkpoints and
-//! `--resume`); `peri plugins` lists plugins and draws their curves; `peri new` starts a
-//! deck or a plugin; `peri completions SHELL` prints a completion script.
+//! `--resume`); `peri inspect CHECKPOINT` verifies a checkpoint and says what it holds;
+//! `peri sweep` runs a deck over combinations of values; `peri plugins` lists plugins
+//! and draws their curves; `peri new` starts a deck or a plugin; `peri completions SHELL`
+//! prints a completion script.
 //!
 //! Built with the `mpi` feature, `mpirun -np N peri run DECK` runs the deck over N ranks.
 //!
