@@ -21,6 +21,17 @@ fn scratch(tag: &str) -> PathBuf {
     d
 }
 
+/// `peri run --quiet --out OUT --resume CHECKPOINT DECK`.
+fn resume(out: &Path, checkpoint: &Path, deck: &Path) -> Command {
+    let mut c = peri();
+    c.args(["run", "--quiet", "--out"])
+        .arg(out)
+        .arg("--resume")
+        .arg(checkpoint)
+        .arg(deck);
+    c
+}
+
 fn summary(dir: &Path) -> serde_json::Value {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
@@ -62,14 +73,7 @@ fn a_run_writes_its_outputs_and_a_resumed_one_ends_identically() {
         .unwrap();
     }
     std::fs::remove_file(parts.join("out/summary.json")).unwrap();
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&parts)
-        .arg("--resume")
-        .arg(&ckpt)
-        .arg(deck())
-        .output()
-        .unwrap();
+    let out = resume(&parts, &ckpt, &deck()).output().unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(summary(&whole), summary(&parts));
     // Frames after step 2000 (2500 and 3000) were written again and are identical.
@@ -141,14 +145,7 @@ fn a_damaged_checkpoint_is_refused_and_the_one_kept_before_it_resumes() {
         text(&out.stderr)
     );
     let written = std::fs::read(dir.join("out/summary.json")).unwrap();
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg("--resume")
-        .arg(&newest)
-        .arg(deck())
-        .output()
-        .unwrap();
+    let out = resume(&dir, &newest, &deck()).output().unwrap();
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
@@ -161,14 +158,7 @@ fn a_damaged_checkpoint_is_refused_and_the_one_kept_before_it_resumes() {
         "a refused resume changed the outputs"
     );
     // The one kept before it carries the run to the same end.
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg("--resume")
-        .arg(&older)
-        .arg(deck())
-        .output()
-        .unwrap();
+    let out = resume(&dir, &older, &deck()).output().unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(summary(&dir), whole);
     std::fs::remove_dir_all(dir).unwrap();
@@ -212,26 +202,14 @@ fn sigterm_writes_a_checkpoint_and_a_frame_then_exits_non_zero_and_resumes() {
     let pvd = std::fs::read_to_string(dir.join("out/frames/frames.pvd")).unwrap();
     assert!(pvd.contains("</VTKFile>"), "the collection is complete");
     // It carries on from there (a short deck would be refused: see below).
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg("--resume")
-        .arg(&ckpt)
-        .arg(&long)
+    let out = resume(&dir, &ckpt, &long)
         .timeout(Duration::from_secs(300))
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     // A checkpoint of another deck: refused, exit 2, nothing overwritten.
     let before = std::fs::read(dir.join("out/summary.json")).unwrap();
-    let out = peri()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .arg("--resume")
-        .arg(&ckpt)
-        .arg(deck())
-        .output()
-        .unwrap();
+    let out = resume(&dir, &ckpt, &deck()).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("written for another deck"));
     assert_eq!(std::fs::read(dir.join("out/summary.json")).unwrap(), before);

@@ -192,6 +192,18 @@ impl Run<'_> {
         setup::over(self.deck.run, s.step_count(), s.time(), s.dt())
     }
 
+    /// Writes the checkpoint now, on every rank, keeping as many as asked.
+    fn write_checkpoint(&self) -> Result<(), RunError> {
+        let written = write_checkpoint(
+            &self.checkpoint,
+            self.opt.keep_checkpoints,
+            self.deck,
+            &self.sim,
+            &self.out,
+        );
+        agree(self.comm(), written)
+    }
+
     /// Whether this rank prints (rank 0 of a run not asked to be quiet).
     fn prints(&self) -> bool {
         !self.opt.quiet && self.comm().rank() == 0
@@ -304,16 +316,7 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         if let Some(every) = r.opt.checkpoint_every {
             if step > r.start_step && step.is_multiple_of(every) && !r.over() {
-                agree(
-                    c,
-                    write_checkpoint(
-                        &r.checkpoint,
-                        r.opt.keep_checkpoints,
-                        r.deck,
-                        &r.sim,
-                        &r.out,
-                    ),
-                )?;
+                r.write_checkpoint()?;
             }
         }
         if r.over() {
@@ -361,16 +364,7 @@ fn stop_on_fault(r: &mut Run<'_>) -> Result<RunError, RunError> {
     r.progress.done();
     let c = r.sim.comm();
     agree(c, r.out.write_frame_now(&r.sim))?;
-    agree(
-        c,
-        write_checkpoint(
-            &r.checkpoint,
-            r.opt.keep_checkpoints,
-            r.deck,
-            &r.sim,
-            &r.out,
-        ),
-    )?;
+    r.write_checkpoint()?;
     let fault = r.sim.fault().map(|f| f.to_string()).unwrap_or_default();
     Ok(RunError::Fault(format!(
         "the run stopped at {fault}. A last frame and a checkpoint ({}) were written; the outputs until then are complete",
@@ -383,16 +377,7 @@ fn interrupt(r: &mut Run<'_>) -> Result<RunError, RunError> {
     r.progress.done();
     let c = r.sim.comm();
     agree(c, r.out.write_frame_now(&r.sim))?;
-    agree(
-        c,
-        write_checkpoint(
-            &r.checkpoint,
-            r.opt.keep_checkpoints,
-            r.deck,
-            &r.sim,
-            &r.out,
-        ),
-    )?;
+    r.write_checkpoint()?;
     let ranks = r.comm().size();
     let resume_with = if ranks > 1 {
         r.opt

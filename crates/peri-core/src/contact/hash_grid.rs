@@ -78,11 +78,11 @@ impl HashGrid {
         self.bucket_start[0] = 0;
     }
 
-    /// Puts `(j, q_j − p)` for every point j within the rebuild's radius of `p` at the
-    /// start of `found`, bucket by bucket (so in no useful order), and returns how many;
-    /// `found` grows as needed and keeps its length for the next query.
+    /// Puts every point j within the rebuild's radius of `p` at the start of `found`,
+    /// bucket by bucket (so in no useful order), and returns how many; `found` grows as
+    /// needed and keeps its length for the next query.
     #[inline]
-    pub fn near(&self, p: [f64; 3], found: &mut Vec<(u32, [f64; 3])>) -> usize {
+    pub fn near(&self, p: [f64; 3], found: &mut Vec<u32>) -> usize {
         let mut n = 0;
         let c = cell(p, self.inv_cell);
         // How far p is from the lower and upper faces of its cell along each axis, less a
@@ -126,11 +126,11 @@ impl HashGrid {
                     // would defeat the branch predictor).
                     // The buffer only ever grows, so it is rarely written twice over.
                     if found.len() < n + (e - a) {
-                        found.resize(2 * (n + e - a), (0, [0.0; 3]));
+                        found.resize(2 * (n + e - a), 0);
                     }
                     for (&j, q) in self.items[a..e].iter().zip(&self.at[a..e]) {
                         let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
-                        found[n] = (j, d);
+                        found[n] = j;
                         n += usize::from(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= self.radius2);
                     }
                 }
@@ -162,11 +162,7 @@ mod tests {
         for (i, p) in pts.iter().enumerate() {
             let mut near = Vec::new();
             let n = g.near(*p, &mut near);
-            let mut found = Vec::new();
-            for &(j, d) in &near[..n] {
-                assert_eq!(d, [0, 1, 2].map(|k| pts[j as usize][k] - p[k]));
-                found.push(j as usize);
-            }
+            let found: Vec<usize> = near[..n].iter().map(|&j| j as usize).collect();
             let mut sorted = found.clone();
             sorted.sort_unstable();
             sorted.dedup();

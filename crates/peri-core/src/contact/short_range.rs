@@ -92,8 +92,8 @@ struct Scratch {
     bonded: Vec<Candidate>,
     /// Its unbonded candidates.
     free: Vec<Candidate>,
-    /// The points near it, with their offsets [m].
-    near: Vec<(u32, [f64; 3])>,
+    /// The points near it.
+    near: Vec<u32>,
 }
 
 /// The contact pair list and what rebuilding it needs.
@@ -155,7 +155,7 @@ impl ShortRangeContact {
                     free: Vec::with_capacity(256),
                     // About 170 points in the 27 cells around a node of an undeformed
                     // lattice: room for three times that.
-                    near: vec![(0, [0.0; 3]); 512],
+                    near: vec![0; 512],
                 })
             })
             .collect();
@@ -410,7 +410,7 @@ fn build_chunk(
         let (stamp, stamp_bond, bonded, free) =
             (&s.stamp, &s.stamp_bond, &mut s.bonded, &mut s.free);
         let found = grid.near([yi[0], yi[1], yi[2]], &mut s.near);
-        for &(j, _) in &s.near[..found] {
+        for &j in &s.near[..found] {
             let ju = j as usize;
             if ju == i {
                 continue;

@@ -53,13 +53,13 @@ impl PairKernel {
                 .map(|p| p.critical_stretch)
                 .fold(f64::INFINITY, f64::min),
             uniform: pairs
-                .iter()
-                .all(|p| {
-                    (p.critical_stretch, p.compression)
-                        == (pairs[0].critical_stretch, pairs[0].compression)
-                })
-                .then(|| pairs.first().map(|p| (p.critical_stretch, p.compression)))
-                .flatten(),
+                .first()
+                .map(|p| (p.critical_stretch, p.compression))
+                .filter(|&u| {
+                    pairs
+                        .iter()
+                        .all(|p| (p.critical_stretch, p.compression) == u)
+                }),
             acts_while_breaking: order == BreakOrder::NextStep,
             isa: Isa::detect(),
         }

@@ -16,6 +16,28 @@ struct NodeState {
     weight: Vec<u16>,
 }
 
+/// The clock section as saved: time [s], step, load cycles, base Δt [s], the current
+/// Δt and the least and largest taken [s], and the first break's time [s] (−1 if none).
+struct SavedClock {
+    time: f64,
+    step: u64,
+    cycles: u64,
+    base_dt: f64,
+    steps: Vec<f64>,
+    first_break: f64,
+}
+
+fn read_clock(r: &mut Reader<'_>) -> std::result::Result<SavedClock, String> {
+    Ok(SavedClock {
+        time: r.f64("time")?,
+        step: r.u64("step")?,
+        cycles: r.u64("cycles")?,
+        base_dt: r.f64("time step")?,
+        steps: r.f64s("time steps", Some(3))?,
+        first_break: r.f64("first break time")?,
+    })
+}
+
 /// What a saved state holds, checked ([`Simulation::inspect_state`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateInfo {
@@ -35,17 +57,12 @@ impl Simulation {
     pub fn inspect_state(bytes: &[u8]) -> std::result::Result<StateInfo, String> {
         let mut r = Reader::new(bytes)?;
         let sections = r.sections.clone();
-        r.section("clock", |r| {
-            let (time, step) = (r.f64("time")?, r.u64("step")?);
-            let (_cycles, _base) = (r.u64("cycles")?, r.f64("time step")?);
-            let dt = r.f64s("time steps", Some(3))?[0];
-            r.f64("first break time")?;
-            Ok(StateInfo {
-                time,
-                step,
-                dt,
-                sections,
-            })
+        let c = r.section("clock", read_clock)?;
+        Ok(StateInfo {
+            time: c.time,
+            step: c.step,
+            dt: c.steps[0],
+            sections,
         })
     }
 
@@ -110,16 +127,14 @@ impl Simulation {
     /// scenario: stepping on then gives the same bits as the run that wrote it.
     pub fn restore_state(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
         let mut r = Reader::new(bytes)?;
-        let (time, step, cycles, dt, steps, first_break) = r.section("clock", |r| {
-            Ok((
-                r.f64("time")?,
-                r.u64("step")?,
-                r.u64("cycles")?,
-                r.f64("time step")?,
-                r.f64s("time steps", Some(3))?,
-                r.f64("first break time")?,
-            ))
-        })?;
+        let SavedClock {
+            time,
+            step,
+            cycles,
+            base_dt: dt,
+            steps,
+            first_break,
+        } = r.section("clock", read_clock)?;
         if !(steps[0] > 0.0 && steps[0] <= self.clock.base_dt) {
             return Err(format!(
                 "the checkpoint's time step {:e} s is not in (0, {:e}] s: it is damaged",
