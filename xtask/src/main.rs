@@ -8,10 +8,14 @@
 //!   report goes to `out/validation/{coarse,full}/report.md`.
 //! - `cargo xtask lammps [--only NAME,…]`: the LAMMPS cross-check cases of `tests/lammps/`
 //!   run in LAMMPS (`lmp`), their reference files rewritten.
+//! - `cargo xtask fuzz [--minutes N | --seconds N] [--only TARGET,…] [--merge]`: the
+//!   coverage-guided fuzz targets of `fuzz/` (deck, nodes, checkpoint, descriptor), each
+//!   for the time given, from its corpus in `fuzz/corpus/`.
 
 mod bench;
 mod ci;
 mod decks;
+mod fuzz;
 mod lammps;
 
 use std::process::{Command, ExitCode};
@@ -23,8 +27,9 @@ fn main() -> ExitCode {
         Some("bench") => bench::run(&args[1..]),
         Some("decks") => decks::run(&args[1..]),
         Some("lammps") => lammps::run(&args[1..]),
+        Some("fuzz") => fuzz::run(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N] | lammps [--only NAME,…]>");
+            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N] | lammps [--only NAME,…] | fuzz [--minutes N] [--only TARGET,…] [--merge]>");
             return ExitCode::from(2);
         }
     };

@@ -19,7 +19,7 @@ pub mod check;
 pub mod diagnostic;
 pub mod eval;
 pub mod lowered;
-mod nodes_file;
+pub mod nodes_file;
 pub mod parse;
 pub mod plugin_host;
 mod suggest;

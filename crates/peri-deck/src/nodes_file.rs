@@ -11,7 +11,14 @@ pub type NodeList = (Vec<[f64; 3]>, Vec<f64>, Option<Vec<String>>);
 /// Reads a node file; coordinates are multiplied by `scale` (the file's length unit in
 /// metres) and volumes by `scale³`.
 pub fn read(path: &Path, scale: f64) -> Result<NodeList, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    parse(
+        &std::fs::read_to_string(path).map_err(|e| e.to_string())?,
+        scale,
+    )
+}
+
+/// Reads the text of a node file, as [`read`] does; the errors name the line.
+pub fn parse(text: &str, scale: f64) -> Result<NodeList, String> {
     let mut positions = Vec::new();
     let mut volumes = Vec::new();
     let mut materials: Vec<String> = Vec::new();
@@ -71,9 +78,22 @@ pub fn read(path: &Path, scale: f64) -> Result<NodeList, String> {
             }
             _ => {}
         }
+        let (x, vol) = (
+            [v[0] * scale, v[1] * scale, v[2] * scale],
+            v[3] * scale.powi(3),
+        );
+        if !(x.iter().all(|c| c.is_finite()) && vol.is_finite() && vol > 0.0) {
+            return Err(format!(
+                "line {}: the node is out of range in metres (position ({:e}, {:e}, {:e}) m, volume {vol:e} m^3); check the file's length unit",
+                k + 1,
+                x[0],
+                x[1],
+                x[2]
+            ));
+        }
         lines.push(k + 1);
-        positions.push([v[0] * scale, v[1] * scale, v[2] * scale]);
-        volumes.push(v[3] * scale.powi(3));
+        positions.push(x);
+        volumes.push(vol);
     }
     if positions.is_empty() {
         return Err("the file holds no nodes".into());

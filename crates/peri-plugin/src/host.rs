@@ -198,15 +198,172 @@ pub fn discover(extra: &[PathBuf]) -> Vec<Result<Plugin, PluginError>> {
     out
 }
 
+/// The longest name a plugin or parameter may have [bytes].
+const LONGEST_NAME: usize = 64;
+/// The longest version or description text read from a descriptor [bytes].
+const LONGEST_TEXT: usize = 4096;
+/// The most parameters a plugin may declare.
+const MOST_PARAMS: usize = 64;
+/// The most state values per bond a material plugin may declare.
+const MOST_STATE_SLOTS: usize = 64;
+
+/// The string at `p`, read up to its NUL but never more than `limit` bytes: `Err` when
+/// it is null, longer, or not UTF-8 (`what` names it).
+///
 /// # Safety
-/// `p` must be null or a NUL-terminated string that lives as long as the library.
-unsafe fn text(p: *const c_char) -> String {
+/// `p` must be null or point to readable bytes up to a NUL or `limit` bytes, whichever
+/// comes first.
+unsafe fn text(p: *const c_char, limit: usize, what: &str) -> Result<String, String> {
     if p.is_null() {
-        String::new()
-    } else {
-        // SAFETY: per the contract above.
-        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        return Err(format!("its {what} is a null pointer"));
     }
+    let mut bytes = Vec::new();
+    loop {
+        // SAFETY: per the contract above, every byte up to the NUL or `limit` is readable.
+        let b = unsafe { *p.add(bytes.len()) } as u8;
+        if b == 0 {
+            break;
+        }
+        if bytes.len() == limit {
+            return Err(format!(
+                "its {what} is longer than {limit} bytes (or not NUL-terminated)"
+            ));
+        }
+        bytes.push(b);
+    }
+    String::from_utf8(bytes).map_err(|_| format!("its {what} is not UTF-8"))
+}
+
+/// Whether `s` is a name a deck can write: a letter or `_`, then letters, digits, `_`
+/// (and `-` where `dash`), at most [`LONGEST_NAME`] bytes.
+fn is_name(s: &str, dash: bool) -> bool {
+    let mut c = s.chars();
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || (dash && ch == '-'))
+        && s.len() <= LONGEST_NAME
+}
+
+/// What a descriptor says, read and checked: everything of a [`Plugin`] but its file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Description {
+    /// Model name.
+    pub name: String,
+    /// Plugin version.
+    pub version: String,
+    /// Description.
+    pub doc: String,
+    /// Kind.
+    pub kind: Kind,
+    /// Parameters, in the order `create` takes them.
+    pub params: Vec<ParamInfo>,
+    /// State values per bond (materials).
+    pub state_slots: usize,
+}
+
+/// Reads and checks a descriptor whose ABI version and size are right: its kind has its
+/// function; its name and every parameter name are names a deck can write (parameter
+/// names unique), its texts bounded UTF-8, its defaults finite, its counts bounded. The
+/// error says what is wrong, for the plugin's author.
+///
+/// # Safety
+/// `d.params` must hold `d.n_params` readable entries when `d.n_params` is at most 64,
+/// and every string pointer must be null or readable up to its NUL or 4 KiB.
+pub unsafe fn read_descriptor(d: &Descriptor) -> Result<Description, String> {
+    let kind = match (d.kind, d.material.is_some(), d.fatigue.is_some()) {
+        (abi::KIND_MATERIAL, true, _) => Kind::Material,
+        (abi::KIND_FATIGUE, _, true) => Kind::Fatigue,
+        (k, _, _) => {
+            return Err(format!(
+                "its descriptor has kind {k} without the matching function"
+            ))
+        }
+    };
+    // SAFETY: per the contract above.
+    let name = unsafe { text(d.name, LONGEST_NAME, "name") }?;
+    if !is_name(&name, true) {
+        return Err(format!("its name `{}` is not a name a deck can write (a letter, then letters, digits, `_` or `-`, at most {LONGEST_NAME} bytes)", name.escape_debug()));
+    }
+    // SAFETY: per the contract above.
+    let (version, doc) = unsafe {
+        (
+            text(d.version, LONGEST_TEXT, "version")?,
+            text(d.doc, LONGEST_TEXT, "description")?,
+        )
+    };
+    if d.n_params > MOST_PARAMS {
+        return Err(format!(
+            "it declares {} parameters, more than the {MOST_PARAMS} a plugin may have",
+            d.n_params
+        ));
+    }
+    if d.n_params > 0 && d.params.is_null() {
+        return Err(format!(
+            "it declares {} parameters but gives no table of them",
+            d.n_params
+        ));
+    }
+    if kind == Kind::Material && d.state_slots > MOST_STATE_SLOTS {
+        return Err(format!("it declares {} state values per bond, more than the {MOST_STATE_SLOTS} a plugin may have", d.state_slots));
+    }
+    let mut params: Vec<ParamInfo> = Vec::with_capacity(d.n_params);
+    for k in 0..d.n_params {
+        // SAFETY: `params` holds `n_params` entries (checked non-null and bounded above).
+        let p = unsafe { &*d.params.add(k) };
+        let what = |w: &str| format!("parameter {}'s {w}", k + 1);
+        // SAFETY: per the contract above.
+        let (name, unit, pdoc) = unsafe {
+            (
+                text(p.name, LONGEST_NAME, &what("name"))?,
+                text(p.unit, LONGEST_NAME, &what("unit"))?,
+                text(p.doc, LONGEST_TEXT, &what("description"))?,
+            )
+        };
+        if !is_name(&name, false) {
+            return Err(format!("its parameter {} is called `{}`, not a name a deck can write (a letter, then letters, digits or `_`, at most {LONGEST_NAME} bytes)", k + 1, name.escape_debug()));
+        }
+        if params.iter().any(|q| q.name == name) {
+            return Err(format!("it declares the parameter `{name}` twice"));
+        }
+        if unit.trim().is_empty() {
+            return Err(format!(
+                "its parameter `{name}` has no unit (write `1` for a plain number)"
+            ));
+        }
+        let default = match p.required {
+            0 if p.default.is_finite() => Some(p.default),
+            0 => {
+                return Err(format!(
+                    "its parameter `{name}` has the default {}, not a finite number",
+                    p.default
+                ))
+            }
+            1 => None,
+            r => {
+                return Err(format!(
+                    "its parameter `{name}` has `required` = {r}, not 0 or 1"
+                ))
+            }
+        };
+        params.push(ParamInfo {
+            name,
+            unit,
+            doc: pdoc,
+            default,
+        });
+    }
+    Ok(Description {
+        name,
+        version,
+        doc,
+        kind,
+        params,
+        state_slots: if kind == Kind::Material {
+            d.state_slots
+        } else {
+            0
+        },
+    })
 }
 
 /// Opens and checks the plugin library at `path`.
@@ -261,41 +418,22 @@ pub fn open(path: &Path) -> Result<Plugin, PluginError> {
     }
     // SAFETY: version and size checked; the descriptor is static in the library.
     let d: &'static Descriptor = unsafe { &*d };
-    let kind = match (d.kind, d.material.is_some(), d.fatigue.is_some()) {
-        (abi::KIND_MATERIAL, true, _) => Kind::Material,
-        (abi::KIND_FATIGUE, _, true) => Kind::Fatigue,
-        (k, _, _) => {
-            return Err(err(
-                &shown,
-                format!("its descriptor has kind {k} without the matching function"),
-            ))
-        }
-    };
-    let params = (0..d.n_params)
-        .map(|k| {
-            // SAFETY: `params` holds `n_params` entries with static strings.
-            let p = unsafe { &*d.params.add(k) };
-            // SAFETY: as above.
-            unsafe {
-                ParamInfo {
-                    name: text(p.name),
-                    unit: text(p.unit),
-                    doc: text(p.doc),
-                    default: (p.required == 0).then_some(p.default),
-                }
-            }
-        })
-        .collect();
-    // SAFETY: static strings of the descriptor.
-    let (name, version, doc) = unsafe { (text(d.name), text(d.version), text(d.doc)) };
+    // SAFETY: the descriptor and what it points to are static in the library, written by
+    // `export_material!`/`export_fatigue!` or a C author to the ABI's rules.
+    let desc = unsafe { read_descriptor(d) }.map_err(|why| {
+        err(
+            &shown,
+            format!("{why}: the plugin is broken, ask its author"),
+        )
+    })?;
     Ok(Plugin {
         path: path.to_owned(),
-        name,
-        version,
-        doc,
-        kind,
-        params,
-        state_slots: d.state_slots,
+        name: desc.name,
+        version: desc.version,
+        doc: desc.doc,
+        kind: desc.kind,
+        params: desc.params,
+        state_slots: desc.state_slots,
         descriptor: d,
     })
 }

@@ -124,11 +124,18 @@ fn split(bytes: &[u8]) -> Result<(CheckpointHeader, &[u8]), String> {
 pub fn inspect(path: &Path) -> Result<String, RunError> {
     let bad = |why: String| RunError::Usage(format!("{}: {why}", path.display()));
     let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read it ({e})")))?;
-    let (h, state) = split(&bytes).map_err(bad)?;
-    let info = Simulation::inspect_state(state).map_err(bad)?;
+    describe_checkpoint(&bytes)
+        .map(|text| format!("{}: {text}", path.display()))
+        .map_err(bad)
+}
+
+/// What the bytes of a checkpoint file hold, after checking every checksum in them (as
+/// `peri inspect` prints it, without the file's name); the error says what is wrong.
+pub fn describe_checkpoint(bytes: &[u8]) -> Result<String, String> {
+    let (h, state) = split(bytes)?;
+    let info = Simulation::inspect_state(state)?;
     let mut text = format!(
-        "{}: a checkpoint of peri {}, every checksum good\n  deck fingerprint {}\n  rank {} of {}\n  step {}, time {:.6e} s, next time step {:.6e} s\n  {} bytes of state in {} sections:\n",
-        path.display(),
+        "a checkpoint of peri {}, every checksum good\n  deck fingerprint {}\n  rank {} of {}\n  step {}, time {:.6e} s, next time step {:.6e} s\n  {} bytes of state in {} sections:\n",
         h.peri_version,
         h.deck_fingerprint,
         h.rank,
@@ -143,10 +150,10 @@ pub fn inspect(path: &Path) -> Result<String, RunError> {
         text += &format!("    {:<16} {:>12} bytes\n", s.name, s.bytes);
     }
     if info.step != h.step {
-        return Err(bad(format!(
+        return Err(format!(
             "its header says step {} and its state step {}: it was put together from two files",
             h.step, info.step
-        )));
+        ));
     }
     if h.peri_version != env!("CARGO_PKG_VERSION") {
         text += &format!(

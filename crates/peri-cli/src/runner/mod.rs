@@ -30,7 +30,7 @@ use peri_core::Simulation;
 use peri_deck::CheckedDeck;
 use peri_vtk::summary::Timing;
 
-pub use checkpoint::{inspect, rank_path};
+pub use checkpoint::{describe_checkpoint, inspect, rank_path};
 pub use error::RunError;
 pub use options::RunOptions;
 pub use setup::{check, steps};

@@ -506,8 +506,60 @@ impl Persist for ShortRangeContact {
     }
 
     fn install(&mut self, (lists, built_at, rebuilds): Self::Saved) {
+        debug_assert!(built_at.len() == self.chunk_nodes.iter().sum::<usize>());
         self.lists = lists;
         self.built_at = built_at;
         self.rebuilds = rebuilds;
+    }
+}
+
+impl ShortRangeContact {
+    /// Whether contact lists read from a checkpoint index only what this model has: every
+    /// node's runs in order within its list, each candidate one of the `n_local` nodes
+    /// (ghosts included) with a known pair, each bonded one a bond of the node's family
+    /// (`family_len(i)` bonds for owned node `i`, chunks `chunks`), the build positions
+    /// one per owned node and finite. A damaged or foreign checkpoint whose checksums
+    /// were made right again is refused here rather than read out of bounds later.
+    pub fn fits(
+        &self,
+        (lists, built_at, _): &<Self as Persist>::Saved,
+        n_local: usize,
+        chunks: &[Range<usize>],
+        family_len: impl Fn(usize) -> usize,
+    ) -> Result<(), String> {
+        let bad = |what: &str| {
+            Err(format!("the checkpoint's contact lists hold {what}: it is damaged or was written for another deck"))
+        };
+        if built_at.len() != chunks.iter().map(|c| c.len()).sum::<usize>() {
+            return bad("build positions for another number of nodes");
+        }
+        if built_at.iter().flatten().any(|x| !x.is_finite()) {
+            return bad("a build position that is not finite");
+        }
+        for (l, chunk) in lists.iter().zip(chunks) {
+            if l.offsets[0] != 0 {
+                return bad("a list that does not start at its beginning");
+            }
+            for (li, i) in chunk.clone().enumerate() {
+                let (a, m, e) = (l.offsets[li], l.bonded[li], l.offsets[li + 1]);
+                if !(a <= m && m <= e && e as usize <= l.neighbour.len()) {
+                    return bad("runs out of order");
+                }
+                let ok = |k: usize| {
+                    (l.neighbour[k] as usize) < n_local
+                        && (l.pair[k] as usize) < self.coefficient.len()
+                        && l.distance[k].is_finite()
+                        && l.distance[k] > 0.0
+                };
+                if !(a as usize..e as usize).all(ok) {
+                    return bad("a candidate this model does not have");
+                }
+                let n_bonds = family_len(i);
+                if !(m as usize..e as usize).all(|k| (l.bond[k] as usize) < n_bonds) {
+                    return bad("a bond this model does not have");
+                }
+            }
+        }
+        Ok(())
     }
 }

@@ -159,7 +159,13 @@ impl Simulation {
             if has_contact != self.contact.is_some() {
                 return Err("the checkpoint and this model differ in contact: another deck".into());
             }
-            self.contact.as_ref().map(|c| c.read(r)).transpose()
+            let saved = self.contact.as_ref().map(|c| c.read(r)).transpose()?;
+            if let (Some(c), Some(saved)) = (&self.contact, &saved) {
+                c.fits(saved, self.nodes.len(), &self.chunks, |i| {
+                    self.bonds.range(i).len()
+                })?;
+            }
+            Ok(saved)
         })?;
         let (impactors, indenters, trackers, records) = r.section("rigid bodies", |r| {
             Ok((
@@ -172,6 +178,7 @@ impl Simulation {
             ))
         })?;
         r.finish()?;
+        self.fits(&nodes, &records)?;
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
         self.refresh_bond_stiffness();
@@ -227,6 +234,27 @@ impl Simulation {
             return Err("the checkpoint's contact ghosts do not fit this model".into());
         }
         Ok(lists)
+    }
+
+    /// Whether what was read can be this model's state: node values finite (a state
+    /// with NaN in it was never written by a run, which stops on one), impact records of
+    /// impactors that exist. The checksums catch damage; this catches a state whose
+    /// checksums were made right again, or a writer's bug, before it is installed.
+    fn fits(&self, nodes: &NodeState, records: &[ImpactRecord]) -> std::result::Result<(), String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(finite(&nodes.state) && finite(&nodes.velocity) && finite(&nodes.acceleration))
+            || nodes.s_min.iter().any(|s| s.is_nan())
+        {
+            return Err(
+                "the checkpoint's node state holds values that are not finite: it is damaged"
+                    .into(),
+            );
+        }
+        let n = self.rigid.impactors.len();
+        if records.iter().any(|r| r.impactor >= n) {
+            return Err("the checkpoint's impact records name an impactor this model does not have: it was written for another deck".into());
+        }
+        Ok(())
     }
 
     fn read_nodes(&self, r: &mut Reader<'_>) -> std::result::Result<NodeState, String> {
