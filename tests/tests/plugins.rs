@@ -487,3 +487,118 @@ fn fatigue_alone_damages_a_block_under_repeated_impact_the_same_on_any_thread_co
         r.iter().map(|x| x.peak_acceleration).collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn a_plugin_returning_infinity_or_making_energy_stops_the_run_naming_the_law() {
+    let (out, result) = run_broken("inf");
+    match result {
+        Err(peri_cli::runner::RunError::Fault(msg)) => {
+            assert!(
+                msg.contains("not finite") && msg.contains("the bond law `inf`"),
+                "{msg}"
+            );
+        }
+        other => panic!("expected a fault, got {other:?}"),
+    }
+    let history = std::fs::read_to_string(out.join("out/history.csv")).unwrap();
+    assert!(!history.to_lowercase().contains("inf"), "{history}");
+    std::fs::remove_dir_all(&out).unwrap();
+    // Negative damping: every bond gives back more than it took, a little each step, so
+    // the energy grows without bound long before any node is fast enough to run away.
+    let (out, result) = run_broken("pump");
+    match result {
+        Err(peri_cli::runner::RunError::Fault(msg)) => {
+            for needle in [
+                "the energy rose to",
+                "above the",
+                "of body `b`",
+                "a bond law that makes energy",
+                "the bond law `pump`",
+            ] {
+                assert!(msg.contains(needle), "`{needle}` in {msg}");
+            }
+        }
+        other => panic!("expected a fault, got {other:?}"),
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_deck_from_elsewhere_is_checked_without_running_its_plugins() {
+    // Loading a library runs its code: the tattler's writes a file as it is loaded.
+    let lib = broken_plugins().join(host::file_name("tattler"));
+    let marker = std::env::temp_dir().join(format!("peri-tattler-{}", std::process::id()));
+    let _ = std::fs::remove_file(&marker);
+    let deck = material_deck(&format!("plugin(\"{}\")", lib.display()));
+    let e = peri_deck::load_str_with(
+        &deck,
+        "elsewhere.peri",
+        Path::new("."),
+        &[],
+        &Host::find_only(),
+    )
+    .unwrap_err()
+    .render();
+    for needle in [
+        "--no-plugins",
+        "would be loaded from",
+        &lib.display().to_string(),
+        "nothing was loaded",
+    ] {
+        assert!(e.contains(needle), "`{needle}` in {e}");
+    }
+    // Everything else was checked: the same deck with a mistake elsewhere says so too.
+    let bad = deck.replace("density = 2200 kg/m^3", "density = 2200 kg");
+    let e2 = peri_deck::load_str_with(
+        &bad,
+        "elsewhere.peri",
+        Path::new("."),
+        &[],
+        &Host::find_only(),
+    )
+    .unwrap_err()
+    .render();
+    assert!(
+        e2.contains("would be loaded from") && e2.contains("density"),
+        "{e2}"
+    );
+    assert!(!marker.exists(), "--no-plugins ran the plugin's code");
+    // Trusted, it loads, and its code ran.
+    peri_deck::load_str_with(&deck, "trusted.peri", Path::new("."), &[], &Host::new())
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    assert!(
+        marker.exists(),
+        "the tattler did not run: the test proves nothing"
+    );
+    std::fs::remove_file(&marker).unwrap();
+}
+
+#[test]
+fn a_plugin_that_anyone_may_change_is_refused_before_it_is_loaded() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = std::env::temp_dir().join(format!("peri-open-plugin-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let lib = dir.join(host::file_name("pmb"));
+    std::fs::copy(plugin_dir().join(host::file_name("pmb")), &lib).unwrap();
+    let mode =
+        |p: &Path, m: u32| std::fs::set_permissions(p, std::fs::Permissions::from_mode(m)).unwrap();
+    mode(&lib, 0o666);
+    let e = host::open(&lib).unwrap_err();
+    assert!(
+        e.why.contains("writable by every user (mode 666)") && e.why.contains("chmod o-w"),
+        "{e}"
+    );
+    mode(&lib, 0o644);
+    mode(&dir, 0o777);
+    let e = host::open(&lib).unwrap_err();
+    assert!(
+        e.why.contains("its folder") && e.why.contains("writable by every user"),
+        "{e}"
+    );
+    // A shared folder with the sticky bit (as /tmp) lets no one replace another's file.
+    mode(&dir, 0o1777);
+    host::open(&lib).unwrap_or_else(|e| panic!("{e}"));
+    mode(&dir, 0o755);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

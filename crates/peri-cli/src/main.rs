@@ -52,6 +52,11 @@ enum Command {
         /// Build the model even when its estimated memory exceeds what the machine has free.
         #[arg(long)]
         force: bool,
+        /// Load no plugin: check everything else, and say which file each plugin the deck
+        /// names would be loaded from (loading a plugin runs its code). For decks from
+        /// elsewhere, before you trust them.
+        #[arg(long)]
+        no_plugins: bool,
     },
     /// Run a deck and write its outputs.
     ///
@@ -97,6 +102,11 @@ enum Command {
         /// this CPU runs, or $PERI_ISA]. Every one gives the same bits.
         #[arg(long, value_name = "NAME")]
         isa: Option<peri_core::Isa>,
+        /// Load no plugin: check everything else, and say which file each plugin the deck
+        /// names would be loaded from (loading a plugin runs its code). For decks from
+        /// elsewhere, before you trust them.
+        #[arg(long)]
+        no_plugins: bool,
     },
     /// Check a checkpoint and say what it holds: version, deck fingerprint, rank, step,
     /// time and the state's sections, every checksum verified (exit 2 when damaged).
@@ -368,13 +378,19 @@ fn job() -> Result<Arc<dyn Comm>, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (deck, set) = match cli.command {
+    let (deck, set, no_plugins) = match cli.command {
         Command::Check {
-            ref deck, ref set, ..
+            ref deck,
+            ref set,
+            no_plugins,
+            ..
         }
         | Command::Run {
-            ref deck, ref set, ..
-        } => (deck.clone(), set.clone()),
+            ref deck,
+            ref set,
+            no_plugins,
+            ..
+        } => (deck.clone(), set.clone(), no_plugins),
         Command::Plugins { command } => return plugins(command),
         Command::Inspect { ref checkpoint } => {
             return exit(
@@ -421,7 +437,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let checked = match peri_deck::load_with(deck, &ov, &peri_cli::plugin_host::Host::new()) {
+    let host = if no_plugins {
+        peri_cli::plugin_host::Host::find_only()
+    } else {
+        peri_cli::plugin_host::Host::new()
+    };
+    let checked = match peri_deck::load_with(deck, &ov, &host) {
         Ok(c) => c,
         Err(e) => {
             if root {

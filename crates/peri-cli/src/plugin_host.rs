@@ -54,6 +54,8 @@ impl FatigueLaw for PluginFatigue {
 #[derive(Default)]
 pub struct Host {
     opened: Mutex<Vec<Arc<Plugin>>>,
+    /// Find plugins but load none (`--no-plugins`).
+    find_only: bool,
 }
 
 impl Host {
@@ -62,16 +64,38 @@ impl Host {
         Self::default()
     }
 
+    /// A host that finds the plugins a deck names but loads none of them (loading runs a
+    /// library's code): each is refused with the file it would have loaded.
+    pub fn find_only() -> Self {
+        Self {
+            find_only: true,
+            ..Self::default()
+        }
+    }
+
     /// The plugin `name_or_path` for a deck in `base_dir` (the deck's directory is searched
     /// first), opened or from those opened before.
     pub fn open(&self, name_or_path: &str, base_dir: &Path) -> Result<Arc<Plugin>, String> {
-        let base = if base_dir.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            base_dir
-        };
-        let path = host::find(name_or_path, base, &[base.to_owned()]).map_err(|e| e.to_string())?;
+        let path = Self::find(name_or_path, base_dir)?;
+        if self.find_only {
+            return Err(format!(
+                "--no-plugins: this plugin would be loaded from {}, which runs its code; nothing was loaded (run without --no-plugins once you trust that file)",
+                std::path::absolute(&path).unwrap_or(path).display()
+            ));
+        }
         self.open_path(&path)
+    }
+
+    /// Where the plugin `name_or_path` of a deck in `base_dir` is: a path relative to the
+    /// deck, or a name searched for beside the deck and along the loader's search path
+    /// (never in the working directory unless the deck is there).
+    fn find(name_or_path: &str, base_dir: &Path) -> Result<std::path::PathBuf, String> {
+        let (base, extra) = if base_dir.as_os_str().is_empty() {
+            (Path::new("."), vec![])
+        } else {
+            (base_dir, vec![base_dir.to_owned()])
+        };
+        host::find(name_or_path, base, &extra).map_err(|e| e.to_string())
     }
 
     /// The plugin library at `path`, opened or from those opened before.
@@ -125,7 +149,7 @@ pub fn wrap(i: Instance) -> PluginModel {
 /// Opens material plugin `name` (along the search path) and makes it with `values`:
 /// for programs and benches that build scenarios without a deck.
 pub fn wrap_material(name: &str, values: &[f64]) -> Result<Law<dyn BondLaw>, String> {
-    let p = Host::new().open(name, Path::new("."))?;
+    let p = Host::new().open(name, Path::new(""))?;
     if p.kind != Kind::Material {
         return Err(format!("`{name}` is not a material plugin"));
     }

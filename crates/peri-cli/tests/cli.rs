@@ -477,3 +477,60 @@ fn a_sweep_runs_every_combination_and_tabulates_them() {
     assert!(bad.join("run-01-dx=2mm,dt=150ns/summary.json").exists());
     assert!(text(&failed.get_output().stderr).contains("1 of 2 runs failed"));
 }
+
+#[test]
+fn no_plugins_names_the_file_it_would_load_and_the_working_directory_is_never_searched() {
+    let dir = scratch("no-plugins");
+    let work = dir.join("work");
+    std::fs::create_dir_all(&work).unwrap();
+    // Not a library at all: what matters is that it is found, and never opened.
+    std::fs::write(dir.join("libperi_local.so"), "not a library").unwrap();
+    let deck = dir.join("d.peri");
+    let text = |model: &str| {
+        format!(
+            r#"material m {{ model = plugin("{model}")  density = 2200 kg/m^3  bulk_modulus = 14.9 GPa }}
+body b {{ material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (4 mm, 4 mm, 4 mm)) }}
+run {{ steps = 2 }}
+"#
+        )
+    };
+    std::fs::write(&deck, text("./libperi_local.so")).unwrap();
+    for cmd in ["check", "run"] {
+        let out = peri()
+            .current_dir(&work)
+            .args([cmd, "--no-plugins"])
+            .arg(&deck)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd}: {e}");
+        assert!(
+            e.contains("--no-plugins: this plugin would be loaded from")
+                && e.contains("libperi_local.so")
+                && e.contains("nothing was loaded"),
+            "{cmd}: {e}"
+        );
+        assert!(!work.join("out").exists() && !dir.join("out").exists());
+    }
+    // Without the flag it is opened, and refused as what it is.
+    let out = peri().current_dir(&work).arg("check").arg(&deck).output().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("cannot be loaded as a shared library"), "{e}");
+    // A name is looked for beside the deck and on PERI_PLUGIN_PATH's absolute folders;
+    // a relative entry (here `.`, the working directory, which holds the file) is not.
+    std::fs::write(&deck, text("stray")).unwrap();
+    std::fs::write(work.join("libperi_stray.so"), "not a library").unwrap();
+    let out = peri()
+        .current_dir(&work)
+        .env("PERI_PLUGIN_PATH", ".")
+        .arg("check")
+        .arg(&deck)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("libperi_stray.so is not in any of") && e.contains("relative entries `.` are ignored"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -85,7 +85,10 @@ fn load_inner(
     load_str_inner(
         &source,
         &file,
-        path.parent().unwrap_or(Path::new(".")),
+        // A deck in the working directory has "" as its parent: its directory is ".".
+        path.parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new(".")),
         overrides,
         host,
     )

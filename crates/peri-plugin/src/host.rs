@@ -2,9 +2,14 @@
 //!
 //! A plugin named `NAME` is the file `libperi_NAME.so` (`peri_NAME.dll`,
 //! `libperi_NAME.dylib`), searched for in order: the extra directories the caller gives
-//! (the deck's own), each directory of `PERI_PLUGIN_PATH` (`:`-separated), the directory
-//! of the running program, and `target/release` and `target/debug` beside it. A path
-//! (anything with a `/` or the library suffix) is used as given.
+//! (the deck's own), each absolute directory of `PERI_PLUGIN_PATH` (`:`-separated;
+//! relative entries are ignored, so the working directory is never searched unasked), the
+//! directory of the running program, and `target/release` and `target/debug` beside it. A
+//! path (anything with a `/` or the library suffix) is used as given.
+//!
+//! Loading a library runs its code: a plugin is trusted as a build script is. A library
+//! that every user may write (or that sits in a folder every user may write, without the
+//! sticky bit) is refused before it is loaded.
 //!
 //! Opening checks, in order, each with its own message: the file is a shared library;
 //! it exports `peri_plugin_v1` (or else which other version it exports); its descriptor
@@ -105,8 +110,10 @@ pub fn file_name(name: &str) -> String {
 /// The directories searched for plugins, `extra` first.
 pub fn search_path(extra: &[PathBuf]) -> Vec<PathBuf> {
     let mut dirs: Vec<PathBuf> = extra.to_vec();
+    // Only absolute entries: an empty or relative one would search wherever peri is
+    // started, and the working directory is never searched unasked.
     if let Some(p) = std::env::var_os("PERI_PLUGIN_PATH") {
-        dirs.extend(std::env::split_paths(&p).filter(|d| !d.as_os_str().is_empty()));
+        dirs.extend(std::env::split_paths(&p).filter(|d| d.is_absolute()));
     }
     if let Some(exe_dir) = std::env::current_exe()
         .ok()
@@ -153,6 +160,22 @@ pub fn find(name_or_path: &str, base: &Path, extra: &[PathBuf]) -> Result<PathBu
     }
     let file = file_name(name_or_path);
     let dirs = search_path(extra);
+    let relative: Vec<String> = std::env::var_os("PERI_PLUGIN_PATH")
+        .map(|p| {
+            std::env::split_paths(&p)
+                .filter(|d| !d.is_absolute())
+                .map(|d| format!("`{}`", d.display()))
+                .collect()
+        })
+        .unwrap_or_default();
+    let ignored = if relative.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " (PERI_PLUGIN_PATH's relative entries {} are ignored: give absolute folders)",
+            relative.join(", ")
+        )
+    };
     dirs.iter()
         .map(|d| d.join(&file))
         .find(|p| p.is_file())
@@ -160,7 +183,7 @@ pub fn find(name_or_path: &str, base: &Path, extra: &[PathBuf]) -> Result<PathBu
             err(
                 format!("`{name_or_path}`"),
                 format!(
-                    "{file} is not in any of {}; build it (`cargo build --release -p peri-{name_or_path}` in the workspace) or add its directory to PERI_PLUGIN_PATH",
+                    "{file} is not in any of {}{ignored}; build it (`cargo build --release -p peri-{name_or_path}` in the workspace) or add its directory to PERI_PLUGIN_PATH",
                     dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
                 ),
             )
@@ -263,7 +286,7 @@ pub struct Description {
 
 /// Reads and checks a descriptor whose ABI version and size are right: its kind has its
 /// function; its name and every parameter name are names a deck can write (parameter
-/// names unique), its texts bounded UTF-8, its defaults finite, its counts bounded. The
+/// names unique), its texts bounded UTF-8, its defaults numbers (not NaN), its counts bounded. The
 /// error says what is wrong, for the plugin's author.
 ///
 /// # Safety
@@ -331,11 +354,10 @@ pub unsafe fn read_descriptor(d: &Descriptor) -> Result<Description, String> {
             ));
         }
         let default = match p.required {
-            0 if p.default.is_finite() => Some(p.default),
+            0 if !p.default.is_nan() => Some(p.default),
             0 => {
                 return Err(format!(
-                    "its parameter `{name}` has the default {}, not a finite number",
-                    p.default
+                    "its parameter `{name}` has the default NaN, not a number"
                 ))
             }
             1 => None,
@@ -366,9 +388,44 @@ pub unsafe fn read_descriptor(d: &Descriptor) -> Result<Description, String> {
     })
 }
 
-/// Opens and checks the plugin library at `path`.
+/// Why the library at `path` must not be loaded although it exists: it, or a folder
+/// that holds it without the sticky bit, is writable by every user, so anyone on the
+/// machine could change the code peri would run.
+#[cfg(unix)]
+fn untrusted(path: &Path) -> Option<String> {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path| std::fs::metadata(p).ok().map(|m| m.permissions().mode());
+    let file = mode(path)?;
+    if file & 0o002 != 0 {
+        return Some(format!(
+            "it is writable by every user (mode {:o}), so anyone on this machine could change the code peri would run: `chmod o-w {}` if you trust it",
+            file & 0o7777,
+            path.display()
+        ));
+    }
+    let dir = std::fs::canonicalize(path).ok()?.parent()?.to_owned();
+    let d = mode(&dir)?;
+    (d & 0o002 != 0 && d & 0o1000 == 0).then(|| {
+        format!(
+            "its folder {} is writable by every user, so anyone on this machine could replace it: keep plugins in a folder only you can write",
+            dir.display()
+        )
+    })
+}
+
+#[cfg(not(unix))]
+fn untrusted(_: &Path) -> Option<String> {
+    None
+}
+
+/// Opens and checks the plugin library at `path`. A library writable by every user (or
+/// in a folder that is, without the sticky bit) is refused before it is loaded: loading
+/// runs its code.
 pub fn open(path: &Path) -> Result<Plugin, PluginError> {
     let shown = path.display();
+    if let Some(why) = untrusted(path) {
+        return Err(err(&shown, why));
+    }
     // SAFETY: loading a library runs its initialisers; a peri plugin has none beyond
     // Rust's. That is the trust a user extends by naming the file.
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| {

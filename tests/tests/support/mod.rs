@@ -61,7 +61,7 @@ pub fn broken_plugins() -> &'static Path {
         let root = std::env::temp_dir().join(format!("peri-broken-plugins-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         let dep = workspace().join("crates/peri-plugin").display().to_string();
-        let crates: [(&str, &str); 6] = [
+        let crates: [(&str, &str); 9] = [
             ("nosym", "pub fn nothing_here() {}\n"),
             (
                 "abi2",
@@ -136,6 +136,77 @@ impl Material for M {
     }
 }
 peri_plugin::export_material!(M);
+"#,
+            ),
+            (
+                "inf",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "inf";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "PMB that returns an infinite force past a stretch of 1e-4";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() {
+            b.force[k] = if b.stretch[k] > 1e-4 { f64::INFINITY } else { b.micromodulus * b.stretch[k] };
+        }
+    }
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+            (
+                "pump",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "pump";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "PMB with negative damping: more tension while a bond shortens, less while it stretches";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 1;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() {
+            let s = b.stretch[k];
+            b.force[k] = b.micromodulus * (s - 0.5 * (s - b.state[k]));
+            b.state[k] = s;
+        }
+    }
+}
+peri_plugin::export_material!(M);
+"#,
+            ),
+            (
+                "tattler",
+                r#"
+use peri_plugin::{Bonds, Material, Param};
+pub struct M;
+impl Material for M {
+    const NAME: &'static str = "tattler";
+    const VERSION: &'static str = "0";
+    const DOC: &'static str = "PMB whose library writes a file when it is loaded";
+    const PARAMS: &'static [Param] = &[];
+    const STATE_SLOTS: usize = 0;
+    fn create(_: &[f64]) -> Result<Self, String> { Ok(M) }
+    fn forces(&self, b: &mut Bonds<'_>) {
+        for k in 0..b.stretch.len() { b.force[k] = b.micromodulus * b.stretch[k]; }
+    }
+}
+peri_plugin::export_material!(M);
+/// Runs as the library is loaded, before peri reads a byte of it: any code can.
+extern "C" fn tell() {
+    let marker = std::env::temp_dir().join(format!("peri-tattler-{}", std::process::id()));
+    let _ = std::fs::write(marker, "loaded");
+}
+#[used]
+#[link_section = ".init_array"]
+static TELL: extern "C" fn() = tell;
 "#,
             ),
             (

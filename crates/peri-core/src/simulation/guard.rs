@@ -103,6 +103,14 @@ impl fmt::Display for Fault {
                 "; worst at node {} of body `{}` (reference position ({:.4e}, {:.4e}, {:.4e}) m, speed {:.3e} m/s)",
                 n.id, n.body, n.position[0], n.position[1], n.position[2], n.speed
             )?;
+            if !n.laws.is_empty() && self.kind != FaultKind::NonFinite {
+                write!(
+                    f,
+                    "; its bonds follow the bond law{} `{}` of a plugin",
+                    if n.laws.len() > 1 { "s" } else { "" },
+                    n.laws.join("`, `")
+                )?;
+            }
         }
         if self.dt_ratio > 1.0 {
             write!(
