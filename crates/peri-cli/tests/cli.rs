@@ -513,7 +513,12 @@ run {{ steps = 2 }}
         assert!(!work.join("out").exists() && !dir.join("out").exists());
     }
     // Without the flag it is opened, and refused as what it is.
-    let out = peri().current_dir(&work).arg("check").arg(&deck).output().unwrap();
+    let out = peri()
+        .current_dir(&work)
+        .arg("check")
+        .arg(&deck)
+        .output()
+        .unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("cannot be loaded as a shared library"), "{e}");
     // A name is looked for beside the deck and on PERI_PLUGIN_PATH's absolute folders;
@@ -529,7 +534,8 @@ run {{ steps = 2 }}
         .unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
-        e.contains("libperi_stray.so is not in any of") && e.contains("relative entries `.` are ignored"),
+        e.contains("libperi_stray.so is not in any of")
+            && e.contains("relative entries `.` are ignored"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

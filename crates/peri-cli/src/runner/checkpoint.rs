@@ -42,10 +42,10 @@ fn fingerprint(deck: &CheckedDeck) -> String {
     format!("{h:016x}")
 }
 
-/// Writes the checkpoint `path`, keeping the `keep − 1` before it (see the module).
-pub(crate) fn write_checkpoint(
+/// Writes this rank's next checkpoint for `path` complete to disk as `PATH.new` (see
+/// the module); [`commit_checkpoint`] puts it in place once every rank has done so.
+pub(crate) fn stage_checkpoint(
     path: &Path,
-    keep: usize,
     deck: &CheckedDeck,
     sim: &Simulation,
     out: &Outputs,
@@ -68,12 +68,13 @@ pub(crate) fn write_checkpoint(
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         peri_vtk::prepare_dir(dir).map_err(io)?;
     }
-    if keep <= 1 {
-        return peri_vtk::write_atomic(path, &bytes).map_err(io);
-    }
-    // The new one complete on disk first; only then do the older ones move down.
-    let fresh = numbered(path, "new");
-    peri_vtk::write_atomic(&fresh, &bytes).map_err(io)?;
+    peri_vtk::write_atomic(&numbered(path, "new"), &bytes).map_err(io)
+}
+
+/// Puts the staged `PATH.new` in place as `path`, the `keep − 1` before it moved down to
+/// `PATH.1`, `PATH.2`, … (the oldest dropped). A run killed between the two steps leaves
+/// a complete `PATH.new`, which a resume finds.
+pub(crate) fn commit_checkpoint(path: &Path, keep: usize) -> Result<(), RunError> {
     let moved = |from: &Path, to: &Path| match std::fs::rename(from, to) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(RunError::Io(format!(
             "cannot move checkpoint {} to {}: {e}",
@@ -82,14 +83,16 @@ pub(crate) fn write_checkpoint(
         ))),
         _ => Ok(()),
     };
-    for k in (1..keep - 1).rev() {
-        moved(
-            &numbered(path, &k.to_string()),
-            &numbered(path, &(k + 1).to_string()),
-        )?;
+    if keep > 1 {
+        for k in (1..keep - 1).rev() {
+            moved(
+                &numbered(path, &k.to_string()),
+                &numbered(path, &(k + 1).to_string()),
+            )?;
+        }
+        moved(path, &numbered(path, "1"))?;
     }
-    moved(path, &numbered(path, "1"))?;
-    moved(&fresh, path)
+    moved(&numbered(path, "new"), path)
 }
 
 /// `path` with `.suffix` added to its name.
@@ -185,6 +188,163 @@ fn written_by_ranks(base: &Path) -> Option<usize> {
         .find_map(|f| f.strip_prefix(&name)?.parse().ok())
 }
 
+/// A checkpoint file of this rank that passed every check, for the step it holds.
+pub(crate) struct Candidate {
+    path: PathBuf,
+    header: CheckpointHeader,
+    state: Vec<u8>,
+}
+
+/// This rank's checkpoints for `--resume base`: the file itself, checked through and
+/// refused with the reason when damaged or foreign (nothing overwritten), then any
+/// complete `FILE.new` a run killed while committing one left (newer), and the older
+/// ones kept beside it (`FILE.1`, …), each used only if it passes every check. A missing
+/// file is no error when a `FILE.new` stands in for it.
+pub(crate) fn find_checkpoints(
+    base: &Path,
+    deck: &CheckedDeck,
+    rank: usize,
+    ranks: usize,
+) -> Result<Vec<Candidate>, RunError> {
+    let path = rank_path(base, rank, ranks);
+    let one = |p: &Path| -> Option<Candidate> {
+        let bytes = std::fs::read(p).ok()?;
+        let (header, state) = check_file(&bytes, deck, rank, ranks).ok()?;
+        Some(Candidate {
+            path: p.to_owned(),
+            header,
+            state: state.to_vec(),
+        })
+    };
+    let fresh = one(&numbered(&path, "new"));
+    let mut found: Vec<Candidate> = Vec::new();
+    match (read_checkpoint(base, deck, rank, ranks), fresh) {
+        (Ok((header, state)), fresh) => {
+            found.extend(fresh);
+            found.push(Candidate {
+                path: path.clone(),
+                header,
+                state,
+            });
+        }
+        (Err(_), Some(fresh)) if !path.exists() => found.push(fresh),
+        (Err(e), _) => return Err(e),
+    }
+    found.extend(
+        (1..)
+            .map(|k| numbered(&path, &k.to_string()))
+            .take_while(|p| p.exists())
+            .filter_map(|p| one(&p)),
+    );
+    Ok(found)
+}
+
+/// The checkpoint every rank resumes from: the latest step all ranks have one of (a rank
+/// killed while they were written leaves them at different steps), with a note when that
+/// is not the file named. Collective; every rank gets the same answer.
+pub(crate) fn choose_checkpoint(
+    found: Vec<Candidate>,
+    comm: &dyn peri_core::comm::Comm,
+) -> Result<(CheckpointHeader, Vec<u8>, Option<String>), RunError> {
+    let steps: Vec<u8> = found
+        .iter()
+        .flat_map(|c| c.header.step.to_le_bytes())
+        .collect();
+    let all: Vec<Vec<u64>> = comm
+        .all_to_all(vec![steps; comm.size()])
+        .iter()
+        .map(|b| {
+            b.chunks_exact(8)
+                .map(|w| u64::from_le_bytes(w.try_into().expect("8 bytes")))
+                .collect()
+        })
+        .collect();
+    let common = all[0]
+        .iter()
+        .copied()
+        .filter(|s| all.iter().all(|r| r.contains(s)))
+        .max();
+    let Some(step) = common else {
+        let listed: Vec<String> = all
+            .iter()
+            .enumerate()
+            .map(|(r, s)| {
+                format!(
+                    "rank {r} has step{} {s:?}",
+                    if s.len() == 1 { "" } else { "s" }
+                )
+            })
+            .collect();
+        return Err(RunError::Usage(format!(
+            "--resume: the ranks' checkpoints hold no step in common ({}): a rank stopped while they were written; with --keep-checkpoints 2 or more an older common one is kept. Nothing was overwritten",
+            listed.join(", ")
+        )));
+    };
+    let latest = all
+        .iter()
+        .map(|s| s.iter().copied().max().unwrap_or(0))
+        .max()
+        .unwrap_or(0);
+    let c = found
+        .into_iter()
+        .find(|c| c.header.step == step)
+        .expect("the common step is one of this rank's");
+    let note = (c.path.extension().is_some_and(|e| e == "new") || step < latest).then(|| {
+        format!(
+            "note: resuming from step {step} ({} on this rank): {}",
+            c.path.display(),
+            if step < latest {
+                "the newest checkpoint is not complete on every rank (one was stopped while they were written)"
+            } else {
+                "a run stopped while putting its newest checkpoint in place left it complete"
+            }
+        )
+    });
+    Ok((c.header, c.state, note))
+}
+
+/// A checkpoint file's bytes checked through: header, every checksum, version, rank and
+/// deck; its header and state, or why not.
+fn check_file<'b>(
+    bytes: &'b [u8],
+    deck: &CheckedDeck,
+    rank: usize,
+    ranks: usize,
+) -> Result<(CheckpointHeader, &'b [u8]), String> {
+    let (header, state) = split(bytes)?;
+    Simulation::inspect_state(state)?;
+    check_origin(&header, deck, rank, ranks)?;
+    Ok((header, state))
+}
+
+/// Whether a checkpoint's header says it is this peri's, this rank's and this deck's.
+fn check_origin(
+    header: &CheckpointHeader,
+    deck: &CheckedDeck,
+    rank: usize,
+    ranks: usize,
+) -> Result<(), String> {
+    if header.peri_version != env!("CARGO_PKG_VERSION") {
+        return Err(format!(
+            "written by peri {}, this is peri {}: resume it with that version",
+            header.peri_version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    if header.ranks != ranks || header.rank != rank {
+        return Err(format!(
+            "written by rank {} of a run on {} ranks, this is rank {rank} of {ranks}: resume on {} ranks (mpirun -np {})",
+            header.rank, header.ranks, header.ranks, header.ranks
+        ));
+    }
+    if header.deck_fingerprint != fingerprint(deck) {
+        return Err(
+            "written for another deck (or other --set values): resume with the deck and settings that wrote it".into(),
+        );
+    }
+    Ok(())
+}
+
 /// Reads rank `rank`'s checkpoint of `ranks` (see [`rank_path`]) for `deck`: refuses one of
 /// another deck, peri version or rank count.
 pub(crate) fn read_checkpoint(
@@ -221,32 +381,15 @@ pub(crate) fn read_checkpoint(
     })?;
     // Every checksum before the model is built (which may take long).
     let older = numbered(path, "1");
-    let bad_file = |why: String| match older.exists() {
+    let damaged = |why: String| match older.exists() {
         true => bad(format!(
             "{why}; the one before it is {}: resume from that",
             older.display()
         )),
         false => bad(why),
     };
-    let (header, state) = split(&bytes).map_err(bad_file)?;
-    Simulation::inspect_state(state).map_err(bad_file)?;
-    if header.peri_version != env!("CARGO_PKG_VERSION") {
-        return Err(bad(format!(
-            "written by peri {}, this is peri {}: resume it with that version",
-            header.peri_version,
-            env!("CARGO_PKG_VERSION")
-        )));
-    }
-    if header.ranks != ranks || header.rank != rank {
-        return Err(bad(format!(
-            "written by rank {} of a run on {} ranks, this is rank {rank} of {ranks}: resume on {} ranks (mpirun -np {})",
-            header.rank, header.ranks, header.ranks, header.ranks
-        )));
-    }
-    if header.deck_fingerprint != fingerprint(deck) {
-        return Err(bad(
-            "written for another deck (or other --set values): resume with the deck and settings that wrote it".into(),
-        ));
-    }
+    let (header, state) = split(&bytes).map_err(damaged)?;
+    Simulation::inspect_state(state).map_err(damaged)?;
+    check_origin(&header, deck, rank, ranks).map_err(bad)?;
     Ok((header, state.to_vec()))
 }

@@ -35,7 +35,9 @@ pub use error::RunError;
 pub use options::RunOptions;
 pub use setup::{check, steps};
 
-use checkpoint::{read_checkpoint, write_checkpoint, CheckpointHeader};
+use checkpoint::{
+    choose_checkpoint, commit_checkpoint, find_checkpoints, stage_checkpoint, CheckpointHeader,
+};
 use options::{default_checkpoint, relocate};
 use outputs::Outputs;
 use progress::Progress;
@@ -194,14 +196,12 @@ impl Run<'_> {
 
     /// Writes the checkpoint now, on every rank, keeping as many as asked.
     fn write_checkpoint(&self) -> Result<(), RunError> {
-        let written = write_checkpoint(
-            &self.checkpoint,
-            self.opt.keep_checkpoints,
-            self.deck,
-            &self.sim,
-            &self.out,
-        );
-        agree(self.comm(), written)
+        // Complete on every rank before any is put in place: a rank killed in between
+        // leaves the ranks' newest checkpoints at one step, or a complete FILE.new.
+        let staged = stage_checkpoint(&self.checkpoint, self.deck, &self.sim, &self.out);
+        agree(self.comm(), staged)?;
+        let committed = commit_checkpoint(&self.checkpoint, self.opt.keep_checkpoints);
+        agree(self.comm(), committed)
     }
 
     /// Whether this rank prints (rank 0 of a run not asked to be quiet).
@@ -234,13 +234,23 @@ fn start<'a>(
     let c = &*comm;
     let (rank, ranks) = (c.rank(), c.size());
     let clock = Instant::now();
-    let resume = agree(
+    let found = agree(
         c,
         opt.resume
             .as_ref()
-            .map(|p| read_checkpoint(p, deck, rank, ranks))
+            .map(|p| find_checkpoints(p, deck, rank, ranks))
             .transpose(),
     )?;
+    let resume = match found {
+        Some(found) => {
+            let (header, state, note) = choose_checkpoint(found, c)?;
+            if let Some(note) = note.filter(|_| !opt.quiet && rank == 0) {
+                crate::say_err!("{note}");
+            }
+            Some((header, state))
+        }
+        None => None,
+    };
     // The same deck gives the same errors on every rank.
     let mut sim = setup::build(deck, path, opt.threads, comm.clone(), opt.force)?;
     if let Some(isa) = opt.isa {
