@@ -577,3 +577,152 @@ fn every_deck_in_decks_gives_one_process_bits_on_two_ranks() {
         eprintln!("{}: the same on two ranks", d.file);
     }
 }
+
+/// Every file under `dir` with its bytes, by path relative to `dir`, sorted.
+fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut todo = vec![dir.to_owned()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                todo.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_owned(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The processes whose command line holds `needle`, but for `except` (mpirun itself).
+fn processes_with(needle: &str, except: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|&pid| pid != except)
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| {
+                let c = String::from_utf8_lossy(&c);
+                c.contains(needle) && c.split('\0').next().is_some_and(|a| a.ends_with("/peri"))
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn one_rank_killed_ends_the_job_with_a_message_and_it_resumes_to_the_same_bytes() {
+    let Some(peri) = mpi_peri() else { return };
+    let deck_text = r#"
+material glass { density = 2200 kg/m^3  bulk_modulus = 14.9 GPa  critical_stretch = 2e-3 }
+body block { material = glass  lattice = cubic(spacing = 1 mm)  horizon = 3.0001 mm
+             shape = box(min = (0, 0, 0), max = (16 mm, 12 mm, 6 mm)) }
+impactor ball { shape = sphere(radius = 3 mm)  mass = 2 g  position = (8 mm, 6 mm, 9.01 mm)
+                velocity = (0, 0, -30 m/s) }
+run { steps = 2000  contact = true }
+output {
+  vtk     { every = 50 steps  to = "out/frames"  fields = (displacement, damage) }
+  history { every = 10 steps  to = "out/history.csv" }
+}
+"#;
+    let root = scratch("rank-kill");
+    let (reference, killed) = (root.join("reference"), root.join("killed"));
+    for d in [&reference, &killed] {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::write(d.join("kill.peri"), deck_text).unwrap();
+    }
+    let args = |d: &Path| -> Vec<String> {
+        [
+            "run",
+            d.join("kill.peri").to_str().unwrap(),
+            "--threads",
+            "1",
+            "--quiet",
+            "--checkpoint-every",
+            "50",
+            "--keep-checkpoints",
+            "2",
+            "--out",
+            d.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let started = std::time::Instant::now();
+    let o = mpirun(
+        peri,
+        2,
+        &args(&reference)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let wall = started.elapsed();
+    // The same job, one rank killed with SIGKILL two thirds of the way through.
+    let mut job = Command::new("mpirun")
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2"])
+        .arg(peri)
+        .args(args(&killed))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(wall.mul_f64(0.66));
+    let needle = killed.join("kill.peri").display().to_string();
+    let ranks = processes_with(&needle, job.id());
+    assert_eq!(ranks.len(), 2, "rank processes {ranks:?}");
+    Command::new("kill")
+        .args(["-KILL", &ranks[1].to_string()])
+        .status()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while job.try_wait().unwrap().is_none() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the job hangs with one rank killed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let out = job.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("signal 9") || err.contains("Killed"),
+        "mpirun says why: {err}"
+    );
+    assert!(
+        processes_with(&needle, 0).is_empty(),
+        "a rank outlived the job"
+    );
+    // Resumed on two ranks from what is on disk: the same bytes as never stopping.
+    let ck = killed.join("kill.checkpoint");
+    assert!(
+        killed.join("kill.checkpoint.r0of2").exists(),
+        "no checkpoint two thirds in"
+    );
+    let mut resume = args(&killed);
+    resume.extend(["--resume".into(), ck.display().to_string()]);
+    let o = mpirun(
+        peri,
+        2,
+        &resume.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (want, got) = (tree(&reference.join("out")), tree(&killed.join("out")));
+    let names = |v: &[(PathBuf, Vec<u8>)]| v.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&got), names(&want));
+    for ((p, a), (_, b)) in got.iter().zip(&want) {
+        assert!(
+            a == b,
+            "{} differs from the uninterrupted job's",
+            p.display()
+        );
+    }
+    std::fs::remove_dir_all(&root).unwrap();
+}
