@@ -384,6 +384,7 @@ fn a_plugin_returning_nan_stops_the_run_naming_the_law_and_the_node() {
                 "not finite",
                 "of body `b`",
                 "the bond law `nan` of a plugin returning NaN",
+                "gets a force that is not finite from the bond law `nan`",
             ] {
                 assert!(msg.contains(needle), "`{needle}` in {msg}");
             }
@@ -497,6 +498,15 @@ fn a_plugin_returning_infinity_or_making_energy_stops_the_run_naming_the_law() {
                 msg.contains("not finite") && msg.contains("the bond law `inf`"),
                 "{msg}"
             );
+            // The bond, by the node at its other end and its stretch past the law's 1e-4.
+            let at = msg.find("its bond to node ").expect("the bond is named");
+            let stretch: f64 = msg[at..]
+                .split("(stretch ")
+                .nth(1)
+                .and_then(|t| t.split(')').next())
+                .and_then(|t| t.parse().ok())
+                .unwrap_or_else(|| panic!("{msg}"));
+            assert!(stretch > 1e-4, "{msg}");
         }
         other => panic!("expected a fault, got {other:?}"),
     }

@@ -71,6 +71,20 @@ pub struct FaultNode {
     pub speed: f64,
     /// The bond laws of plugins among its bonds.
     pub laws: Vec<String>,
+    /// For a value that is not finite: the first of its bonds whose plugin law gives a
+    /// force that is not finite (or an error) at the bond's stretch then.
+    pub bond: Option<FaultBond>,
+}
+
+/// The bond a [`Fault`] names: the one whose law misbehaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultBond {
+    /// The global number of the node at its other end.
+    pub neighbour: u64,
+    /// Its stretch then.
+    pub stretch: f64,
+    /// The plugin bond law that gave the force.
+    pub law: String,
 }
 
 impl fmt::Display for Fault {
@@ -103,6 +117,13 @@ impl fmt::Display for Fault {
                 "; worst at node {} of body `{}` (reference position ({:.4e}, {:.4e}, {:.4e}) m, speed {:.3e} m/s)",
                 n.id, n.body, n.position[0], n.position[1], n.position[2], n.speed
             )?;
+            if let Some(b) = &n.bond {
+                write!(
+                    f,
+                    "; its bond to node {} (stretch {:.4e}) gets a force that is not finite from the bond law `{}`",
+                    b.neighbour, b.stretch, b.law
+                )?;
+            }
             if !n.laws.is_empty() && self.kind != FaultKind::NonFinite {
                 write!(
                     f,
@@ -258,6 +279,7 @@ impl Simulation {
         let mine = best.filter(|&(q, _)| q >= top.min(worst)).map(|(_, i)| {
             let (v, x) = (nd.velocity[i], nd.reference[i]);
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let bond = self.bad_bond(i);
             let head = [
                 nd.global_id[i] as f64,
                 nd.body[i] as f64,
@@ -265,6 +287,10 @@ impl Simulation {
                 x[1],
                 x[2],
                 speed,
+                bond.map_or(0.0, |_| 1.0),
+                bond.map_or(0.0, |b| b.0 as f64),
+                bond.map_or(0.0, |b| b.1),
+                bond.map_or(0.0, |b| b.2 as f64),
             ];
             let laws = self.plugin_laws_of(i).into_iter().map(|l| l as f64);
             head.into_iter().chain(laws).collect::<Vec<f64>>()
@@ -276,10 +302,57 @@ impl Simulation {
             body: self.guard.bodies[f[1] as usize].clone(),
             position: [f[2], f[3], f[4]],
             speed: f[5],
-            laws: f[6..]
+            bond: (f[6] == 1.0).then(|| FaultBond {
+                neighbour: f[7] as u64,
+                stretch: f[8],
+                law: laws[f[9] as usize].0.name().to_owned(),
+            }),
+            laws: f[10..]
                 .iter()
                 .map(|&l| laws[l as usize].0.name().to_owned())
                 .collect(),
+        })
+    }
+
+    /// The first bond of owned node `i` whose plugin law gives a force that is not finite
+    /// (or fails) at its stretch now: its neighbour's global number, the stretch and the
+    /// law's number in the law table. Each bond is evaluated alone, on a copy of its law
+    /// state, so the run's state is untouched; `None` unless `i`'s own values are not
+    /// finite. A slow scan, made once.
+    fn bad_bond(&self, i: usize) -> Option<(u64, f64, usize)> {
+        let nd = &self.nodes;
+        if worst_of(nd.velocity[i], nd.acceleration[i]).is_finite() {
+            return None;
+        }
+        let (yi, stride) = (nd.state[i], self.laws.stride);
+        self.bonds.range(i).find_map(|k| {
+            let p = &self.pairs[self.bonds.pair[k] as usize];
+            if p.law == 0 || self.bonds.weight[k] == 0 {
+                return None;
+            }
+            let j = self.bonds.neighbour[k] as usize;
+            let (yj, id) = (nd.state[j], *nd.global_id.get(j)?);
+            let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+            let inv = self.bonds.inverse_length(k);
+            let stretch = [(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * inv - 1.0];
+            let law = &self.laws.table.bond[p.law as usize - 1].0;
+            let slots = law.state_slots();
+            let mut state = self
+                .laws
+                .state
+                .get(k * stride..k * stride + slots)?
+                .to_vec();
+            let (mut force, mut broken) = ([0.0], [0u8]);
+            let given = law.forces(&mut crate::BondBatch {
+                micromodulus: p.micromodulus,
+                horizon: p.horizon,
+                stretch: &stretch,
+                length: &[1.0 / inv],
+                state: &mut state,
+                force: &mut force,
+                broken: &mut broken,
+            });
+            (given.is_err() || !force[0].is_finite()).then(|| (id, stretch[0], p.law as usize - 1))
         })
     }
 

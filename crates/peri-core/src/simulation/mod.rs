@@ -49,7 +49,7 @@ use crate::{CoreError, Isa, Result};
 use guard::Guard;
 
 pub use fields::Field;
-pub use guard::{Fault, FaultKind, FaultNode, SPEED_FACTOR};
+pub use guard::{Fault, FaultBond, FaultKind, FaultNode, SPEED_FACTOR};
 pub use observe::Observables;
 pub use persist::StateInfo;
 
