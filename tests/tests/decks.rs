@@ -196,7 +196,27 @@ fn set_overrides_a_let_with_units() {
         value: "2 kg".into(),
     }];
     let e = load_str(src, "x.peri", base, &bad).unwrap_err().render();
-    assert!(e.contains("expects a length"), "{e}");
+    assert!(
+        e.contains("--set dx=2 kg (on the command line): the deck's `dx` is a length, this value is a mass"),
+        "{e}"
+    );
+    // Without its unit: refused on the command line's account, once, with the fix; not
+    // at every place the variable is used.
+    let bare = [Override {
+        name: "dx".into(),
+        value: "2".into(),
+    }];
+    let e = load_str(src, "x.peri", base, &bare).unwrap_err();
+    assert_eq!(e.diagnostics.len(), 1, "{}", e.render());
+    let e = e.render();
+    assert!(
+        e.contains("this value is a plain number") && e.contains("`--set dx=2mm`"),
+        "{e}"
+    );
+    // A byte-order mark before the deck is no part of it.
+    let with_bom = format!("\u{feff}{src}");
+    let bom = load_str(&with_bom, "x.peri", base, &[]).unwrap_or_else(|e| panic!("{}", e.render()));
+    assert_eq!(bom.scenario.bodies[0].horizon, 3e-3);
     let unknown = [Override {
         name: "dy".into(),
         value: "2 mm".into(),

@@ -491,6 +491,7 @@ fn main() -> ExitCode {
                     resume: resume.clone(),
                     force,
                     isa,
+                    sets: set.clone(),
                 },
                 comm.clone(),
             )

@@ -117,11 +117,13 @@ support floor { shape = half_space(point = (0, 0, 0), normal = z) }
 impactor ball {
   shape    = sphere(radius = 3 mm)
   mass     = 0.9 g
-  position = (10 mm, 10 mm, 11.6 mm)
-  velocity = (0, 0, -30 m/s)
+  # Just above the top layer of nodes (at 8 mm − dx/2), whatever dx: it strikes at once.
+  position = (10 mm, 10 mm, 8 mm - dx / 2 + 3.1 mm)
+  velocity = (0, 0, -20 m/s)
 }
 
-run { duration = 20 us  timestep = auto(safety = 0.8)  contact = true }
+# Contact after ~5 µs, a crater and cracks by 30 µs.
+run { duration = 30 us  timestep = auto(safety = 0.8)  contact = true }
 
 output {
   vtk     { every = 1 us      to = "out/NAME" }

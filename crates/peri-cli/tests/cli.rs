@@ -201,12 +201,37 @@ fn sigterm_writes_a_checkpoint_and_a_frame_then_exits_non_zero_and_resumes() {
     assert!(ckpt.exists(), "{err}");
     let pvd = std::fs::read_to_string(dir.join("out/frames/frames.pvd")).unwrap();
     assert!(pvd.contains("</VTKFile>"), "the collection is complete");
-    // It carries on from there (a short deck would be refused: see below).
-    let out = resume(&dir, &ckpt, &long)
+    // The summary so far says the run was cut short, and why.
+    let s = summary(&dir);
+    assert_eq!(s["interrupted"], true, "{s}");
+    assert!(
+        s["stopped"]
+            .as_str()
+            .unwrap()
+            .contains("interrupted at step"),
+        "{s}"
+    );
+    // It carries on from there with the command it printed, as printed: the same
+    // outputs folder and options (a short deck would be refused: see below).
+    let command = err.split('`').nth(1).unwrap_or_else(|| panic!("{err}"));
+    let words: Vec<&str> = command.split(' ').collect();
+    assert_eq!(words[..2], ["peri", "run"], "{command}");
+    let out_dir = format!("--out {}", dir.display());
+    assert!(
+        command.contains(&out_dir) && command.contains("--quiet"),
+        "{command}"
+    );
+    let out = Command::new(&exe)
+        .args(&words[1..])
         .timeout(Duration::from_secs(300))
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = summary(&dir);
+    assert_eq!(
+        (&s["interrupted"], &s["stopped"]),
+        (&false.into(), &serde_json::Value::Null)
+    );
     // A checkpoint of another deck: refused, exit 2, nothing overwritten.
     let before = std::fs::read(dir.join("out/summary.json")).unwrap();
     let out = resume(&dir, &ckpt, &deck()).output().unwrap();
@@ -310,6 +335,11 @@ fn new_decks_run_and_completions_print() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(dir.join("out/first/first.pvd").exists());
+    // The impact happens and breaks bonds, at the deck's own resolution too.
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/first/summary.json")).unwrap())
+            .unwrap();
+    assert!(s["broken_bond_ends"].as_u64().unwrap() > 0, "{s}");
     // Not over an existing one.
     let out = peri()
         .args(["new", "deck", "first", "--dir"])

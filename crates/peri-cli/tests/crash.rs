@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// A block struck by a sphere, on one thread: bonds break, debris flies, contact lists
 /// are rebuilt; a frame every 20 steps, a history row every 5, a checkpoint every 25.

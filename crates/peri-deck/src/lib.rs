@@ -123,6 +123,8 @@ fn load_str_inner(
     overrides: &[Override],
     host: Option<&dyn PluginHost>,
 ) -> Result<CheckedDeck, DeckError> {
+    // A byte-order mark (some Windows editors write one) is no part of the deck.
+    let source = source.strip_prefix('\u{feff}').unwrap_or(source);
     let fail = |diagnostics| DeckError {
         file: file.to_owned(),
         source: source.to_owned(),

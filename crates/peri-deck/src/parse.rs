@@ -25,10 +25,15 @@ pub fn parse(source: &str) -> Result<Deck, Diagnostic> {
     check_nesting(source)?;
     let mut pairs = DeckParser::parse(Rule::deck, source).map_err(|e| {
         let at_end = matches!(e.location, pest::error::InputLocation::Pos(p) if source[p..].trim().is_empty());
-        match unclosed_brace(source).filter(|_| at_end) {
-            Some(open) => Diagnostic::new(open, "this block is never closed", "opened here")
+        let at = match e.location {
+            pest::error::InputLocation::Pos(p) => p,
+            pest::error::InputLocation::Span((a, _)) => a,
+        };
+        match (unclosed_brace(source).filter(|_| at_end), unknown_unit(source, at)) {
+            (Some(open), _) => Diagnostic::new(open, "this block is never closed", "opened here")
                 .help("add the missing `}`"),
-            None => syntax_error(e),
+            (None, Some(d)) => d,
+            (None, None) => syntax_error(e),
         }
     })?;
     let deck = pairs
@@ -409,6 +414,98 @@ fn unclosed_brace(source: &str) -> Option<Span> {
         start: k,
         end: k + 1,
     })
+}
+
+/// A word that stands where a unit would, after the last number before a syntax error at
+/// `at` on the same line (`14.9 psi`, `5 usec`): the grammar reads only the units it
+/// knows, so anything else makes a confusing error further on. Comments and strings are
+/// skipped; a word followed by `=`, `(` or `{`, or by a name, is a key, call or block.
+fn unknown_unit(source: &str, at: usize) -> Option<Diagnostic> {
+    // The error's line and the one before it (a unit that ends a line is found wanting
+    // at the next).
+    let at = at.min(source.len());
+    let this_line = source[..at].rfind('\n').map_or(0, |k| k + 1);
+    let line_start = source[..this_line.saturating_sub(1)]
+        .rfind('\n')
+        .map_or(0, |k| k + 1);
+    let line_end = source[at..].find('\n').map_or(source.len(), |k| at + k);
+    let line = &source[line_start..line_end];
+    let b = line.as_bytes();
+    let mut found = None;
+    let mut k = 0;
+    while k < b.len() {
+        match b[k] {
+            b'#' => break,
+            b'"' => {
+                k += 1;
+                while k < b.len() && b[k] != b'"' {
+                    k += 1 + usize::from(b[k] == b'\\');
+                }
+                k += 1;
+            }
+            c if c.is_ascii_digit()
+                && (k == 0 || !(b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_')) =>
+            {
+                // A number, its exponent included, then spaces, then a word.
+                while k < b.len() && (b[k].is_ascii_digit() || b[k] == b'.') {
+                    k += 1;
+                }
+                if k + 1 < b.len()
+                    && (b[k] == b'e' || b[k] == b'E')
+                    && (b[k + 1].is_ascii_digit() || b[k + 1] == b'-' || b[k + 1] == b'+')
+                {
+                    k += 2;
+                    while k < b.len() && b[k].is_ascii_digit() {
+                        k += 1;
+                    }
+                }
+                let mut w = k;
+                while w < b.len() && b[w] == b' ' {
+                    w += 1;
+                }
+                let start = w;
+                while w < b.len() && (b[w].is_ascii_alphanumeric() || b[w] == b'_') {
+                    w += 1;
+                }
+                // (Not `5e-4e3`: a second exponent is a bad number, not a unit.)
+                let exponent = w > start
+                    && start == k
+                    && matches!(b[start], b'e' | b'E')
+                    && b.get(start + 1).is_some_and(|c| c.is_ascii_digit());
+                if w > start && b[start].is_ascii_alphabetic() && !exponent {
+                    let word = &line[start..w];
+                    // A key (`n = 3  contact = true`), a call, or a block (`kind name {`).
+                    let after = line[w..].trim_start();
+                    let next_word =
+                        after.trim_start_matches(|c: char| c.is_ascii_alphanumeric() || c == '_');
+                    let key_like = after.starts_with(['=', '(', '{'])
+                        || (next_word.len() < after.len()
+                            && next_word.trim_start().starts_with('{'));
+                    if !crate::units::is_unit_name(word) && !key_like {
+                        found = Some((line_start + start, word.to_owned()));
+                    }
+                }
+                k = w.max(k + 1);
+            }
+            _ => k += 1,
+        }
+    }
+    let (start, word) = found?;
+    Some(
+        Diagnostic::new(
+            Span {
+                start,
+                end: start + word.len(),
+            },
+            format!("unknown unit `{word}`"),
+            "not a unit peri reads",
+        )
+        .help(format!(
+            "{}. Units peri reads: {}",
+            crate::units::instead_of(&word),
+            crate::units::ACCEPTED
+        )),
+    )
 }
 
 fn syntax_error(e: pest::error::Error<Rule>) -> Diagnostic {

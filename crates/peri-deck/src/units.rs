@@ -229,3 +229,44 @@ pub fn is_unit_name(name: &str) -> bool {
             | "steps"
     )
 }
+
+/// Every unit a deck may write, grouped by what it measures, for help lines.
+pub const ACCEPTED: &str = "length m km cm mm um (µm) nm; time s ms us (µs) ns; mass kg g mg; force N kN MN; pressure Pa kPa MPa GPa; energy J kJ mJ; angle rad deg; a count of time steps steps (step); and products and quotients of them (kg/m^3, J/m^2, m/s)";
+
+/// What to write instead of a unit peri does not read: the nearest unit it reads, or
+/// for a common unit of another system its value in SI.
+pub fn instead_of(name: &str) -> String {
+    let foreign = match name {
+        "psi" => Some("1 psi = 6.894757 kPa"),
+        "ksi" => Some("1 ksi = 6.894757 MPa"),
+        "bar" => Some("1 bar = 100 kPa"),
+        "in" | "inch" | "inches" => Some("1 in = 25.4 mm"),
+        "ft" | "foot" | "feet" => Some("1 ft = 304.8 mm"),
+        "lb" | "lbs" | "lbm" => Some("1 lb = 453.59237 g"),
+        "lbf" => Some("1 lbf = 4.448222 N"),
+        "min" => Some("1 min = 60 s"),
+        "h" | "hr" => Some("1 h = 3600 s"),
+        "micron" | "microns" => Some("1 micron = 1 um"),
+        "sec" | "secs" => Some("write `s`"),
+        "msec" => Some("write `ms`"),
+        "usec" | "microsec" => Some("write `us`"),
+        "nsec" => Some("write `ns`"),
+        "degree" | "degrees" => Some("write `deg`"),
+        _ => None,
+    };
+    if let Some(f) = foreign {
+        return f.to_owned();
+    }
+    let names = [
+        "km", "m", "cm", "mm", "um", "nm", "s", "ms", "us", "ns", "kg", "g", "mg", "N", "kN", "MN",
+        "Pa", "kPa", "MPa", "GPa", "J", "kJ", "mJ", "rad", "deg", "steps",
+    ];
+    // Case first (`gpa`, `MM`), then spelling.
+    if let Some(n) = names.iter().find(|n| n.eq_ignore_ascii_case(name)) {
+        return format!("did you mean `{n}`? (units are case-sensitive)");
+    }
+    match crate::suggest::did_you_mean(name, names.iter().copied()) {
+        Some(n) => format!("did you mean `{n}`?"),
+        None => "write the value in a unit peri reads".into(),
+    }
+}

@@ -129,14 +129,27 @@ pub struct Summary {
     pub energies: Energies,
     /// Every impact, in the order they ended.
     pub impacts: Vec<Impact>,
+    /// Whether the run ended before its length: stopped by a request (Ctrl-C, SIGTERM),
+    /// a state that is no longer physics, or a plugin's failure. Its figures are those of
+    /// the last step taken.
+    pub interrupted: bool,
+    /// Why it ended early (`null` when it did not).
+    pub stopped: Option<String>,
     /// Wall-clock measures.
     pub timing: Timing,
 }
 
 impl Summary {
-    /// The summary of `sim` now; `names` are the impactors' names by index. Collective
-    /// in a distributed run (it sums over the ranks).
-    pub fn new(sim: &Simulation, deck: &str, names: &[String], timing: Timing) -> Self {
+    /// The summary of `sim` now; `names` are the impactors' names by index, `stopped`
+    /// why the run ended early if it did. Collective in a distributed run (it sums over
+    /// the ranks).
+    pub fn new(
+        sim: &Simulation,
+        deck: &str,
+        names: &[String],
+        stopped: Option<&str>,
+        timing: Timing,
+    ) -> Self {
         let o = sim.observables();
         let total = o.kinetic_energy + o.strain_energy + o.rigid_kinetic_energy + o.contact_energy;
         Self {
@@ -166,6 +179,8 @@ impl Summary {
                 .iter()
                 .map(|r| Impact::new(r, names.get(r.impactor).map_or("?", |s| s.as_str())))
                 .collect(),
+            interrupted: stopped.is_some(),
+            stopped: stopped.map(str::to_owned),
             timing,
         }
     }

@@ -72,7 +72,7 @@ pub fn run_on(
             // Close what is open (frames, history, summary so far), then say why.
             r.progress.done();
             let timing = r.stopped_timing();
-            let _ = r.out.finish(&r.sim, r.path, timing);
+            let _ = r.out.finish(&r.sim, r.path, Some(why.text()), timing);
             Err(why)
         }
     }
@@ -398,11 +398,10 @@ fn interrupt(r: &mut Run<'_>) -> Result<RunError, RunError> {
         r.checkpoint.clone()
     };
     Ok(RunError::Interrupted(format!(
-        "interrupted at step {} (t = {:.4e} s); checkpoint written to {}: continue with `peri run {} --resume {}`",
+        "interrupted at step {} (t = {:.4e} s); checkpoint written to {}: continue with `{}`",
         r.sim.step_count(),
         r.sim.time(),
         r.checkpoint.display(),
-        r.path.display(),
-        resume_with.display()
+        r.opt.resume_command(r.path, &resume_with, ranks)
     )))
 }

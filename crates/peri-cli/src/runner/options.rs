@@ -30,6 +30,66 @@ pub struct RunOptions {
     pub force: bool,
     /// Run the bond loop on this instruction set instead of the fastest found.
     pub isa: Option<peri_core::Isa>,
+    /// The `--set NAME=VALUE` overrides as given, for the command that resumes the run.
+    pub sets: Vec<String>,
+}
+
+/// `arg` as a POSIX shell reads it back: as it is when plain, else in single quotes.
+fn quoted(arg: &str) -> String {
+    let plain = !arg.is_empty()
+        && arg
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=,:+@%^".contains(c));
+    if plain {
+        arg.to_owned()
+    } else {
+        format!("'{}'", arg.replace('\'', "'\\''"))
+    }
+}
+
+impl RunOptions {
+    /// The command that continues the run of `deck` from `checkpoint` with the same
+    /// `--set`s, outputs and options (under `mpirun -np RANKS` on several ranks).
+    pub fn resume_command(&self, deck: &Path, checkpoint: &Path, ranks: usize) -> String {
+        let mut a: Vec<String> = Vec::new();
+        if ranks > 1 {
+            a.extend(["mpirun".into(), "-np".into(), ranks.to_string()]);
+        }
+        a.extend(["peri".into(), "run".into(), deck.display().to_string()]);
+        for s in &self.sets {
+            a.extend(["--set".into(), s.clone()]);
+        }
+        let path = |p: &Path| p.display().to_string();
+        let mut opt = |name: &str, value: Option<String>| {
+            if let Some(v) = value {
+                a.extend([name.to_owned(), v]);
+            }
+        };
+        opt("--out", self.out_dir.as_deref().map(path));
+        opt(
+            "--threads",
+            (self.threads != 0).then(|| self.threads.to_string()),
+        );
+        opt("--summary", self.summary.as_deref().map(path));
+        opt(
+            "--checkpoint-every",
+            self.checkpoint_every.map(|n| n.to_string()),
+        );
+        opt("--checkpoint", self.checkpoint.as_deref().map(path));
+        opt(
+            "--keep-checkpoints",
+            (self.keep_checkpoints > 1).then(|| self.keep_checkpoints.to_string()),
+        );
+        opt("--isa", self.isa.map(|i| i.to_string()));
+        if self.quiet {
+            a.push("--quiet".into());
+        }
+        if self.force {
+            a.push("--force".into());
+        }
+        a.extend(["--resume".into(), checkpoint.display().to_string()]);
+        a.iter().map(|x| quoted(x)).collect::<Vec<_>>().join(" ")
+    }
 }
 
 /// The deck's outputs with relative paths moved under `dir`.

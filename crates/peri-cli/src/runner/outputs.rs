@@ -267,11 +267,12 @@ impl Outputs {
     }
 
     /// Waits for the frames, closes the histories, draws the plots and writes the
-    /// summaries.
+    /// summaries (saying why, when the run `stopped` early).
     pub fn finish(
         self,
         sim: &Simulation,
         deck: &Path,
+        stopped: Option<&str>,
         timing: Timing,
     ) -> Result<Vec<PathBuf>, RunError> {
         let mut pvds = Vec::new();
@@ -299,6 +300,7 @@ impl Outputs {
             sim,
             &deck.display().to_string(),
             &self.impactor_names,
+            stopped,
             timing,
         );
         for to in &self.summaries {

@@ -68,7 +68,7 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
         instruction_set: r.sim.isa().to_string(),
     };
     let rate = timing.bond_ends_per_s;
-    let pvds = agree(c, r.out.finish(&r.sim, r.path, timing))?;
+    let pvds = agree(c, r.out.finish(&r.sim, r.path, None, timing))?;
     if r.opt.quiet {
         return Ok(());
     }

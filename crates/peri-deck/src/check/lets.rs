@@ -5,12 +5,12 @@ use std::collections::HashMap;
 
 use super::context::*;
 use super::Checker;
-use crate::ast::{Deck, Item, Name, Span};
+use crate::ast::{Deck, Expr, Item, Name, Span};
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Val, Value};
 use crate::lowered::*;
 use crate::suggest::did_you_mean;
-use crate::units::{self};
+use crate::units::{self, Dim};
 
 impl Checker<'_> {
     pub(super) fn lets(&mut self, deck: &Deck, overrides: &[Override]) {
@@ -46,7 +46,7 @@ impl Checker<'_> {
             let v = match overrides.iter().position(|o| o.name == name.text) {
                 Some(k) => {
                     used[k] = true;
-                    self.override_value(&overrides[k], name)
+                    self.override_value(&overrides[k], name, value)
                 }
                 None => self.env.eval(value, &mut self.diags),
             };
@@ -70,7 +70,10 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn override_value(&mut self, o: &Override, at: &Name) -> Val {
+    /// The value of `--set NAME=VALUE` for the `let` at `at`. Against the deck's own
+    /// `value`, a value of another dimension is refused here, on the command line's
+    /// account, rather than wherever the variable is used.
+    pub(super) fn override_value(&mut self, o: &Override, at: &Name, value: &Expr) -> Val {
         let bad = |msg: String| {
             Diagnostic::new(
                 at.span,
@@ -89,6 +92,37 @@ impl Checker<'_> {
                         v: Value::Poison,
                         span: at.span,
                     };
+                }
+                let own = self.env.eval(value, &mut Vec::new()).v;
+                if let (Value::Num { dim: given, .. }, Value::Num { dim: wanted, .. }) =
+                    (&v.v, &own)
+                {
+                    if given != wanted {
+                        let name = |d: &Dim| {
+                            d.name()
+                                .map_or_else(|| format!("in {}", d.si_unit()), str::to_owned)
+                        };
+                        let unit = wanted.example();
+                        self.diags.push(
+                            Diagnostic::new(
+                                at.span,
+                                format!(
+                                    "--set {}={} (on the command line): the deck's `{}` is {}, this value is {}",
+                                    o.name, o.value, o.name, name(wanted), name(given)
+                                ),
+                                "the variable set from the command line",
+                            )
+                            .help(if *wanted == Dim::NONE {
+                                format!("give a plain number: `--set {}=…`", o.name)
+                            } else {
+                                format!("give it with its unit: `--set {}={}{unit}`", o.name, o.value)
+                            }),
+                        );
+                        return Val {
+                            v: Value::Poison,
+                            span: at.span,
+                        };
+                    }
                 }
                 Val {
                     v: v.v,
