@@ -359,7 +359,7 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
     match result {
         Err(peri_cli::runner::RunError::Plugin(msg)) => {
             assert!(
-                msg.contains("panicked") && msg.contains("too much for me"),
+                msg.contains("panicked at panicky/src/lib.rs:13:") && msg.contains("too much for me"),
                 "{msg}"
             );
             assert!(msg.contains("libperi_panicky"), "names the file: {msg}");
@@ -419,6 +419,14 @@ fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
         .join(host::file_name("softening"));
     let p = Arc::new(host::open(&lib).unwrap_or_else(|e| panic!("{e}")));
     assert_eq!(p.name, "softening");
+    // Its README's curve command names the library it built, from the crate's folder.
+    let readme = std::fs::read_to_string(krate.join("README.md")).unwrap();
+    let command = readme
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("peri plugins curve "))
+        .expect("the README shows a curve command");
+    let named = command.split(' ').next().unwrap();
+    assert_eq!(krate.join(named), lib, "{command}");
     // Its curve: linear to the peak, softening after, broken at the failure stretch.
     let rows = parse(&curve(&p, &[1e-3, 3e-3], &[0.0, 0.002, 0.0, 0.004], 2).unwrap());
     assert_eq!(rows[1][1], 1e-3);

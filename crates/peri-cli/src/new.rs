@@ -204,7 +204,10 @@ which makes `target/release/libperi_NAME.so`. Use it in a deck:
     }
 
 (a relative path starts at the deck's directory), or put the directory on
-`PERI_PLUGIN_PATH` and write `plugin("NAME", …)`. `peri plugins` lists what peri finds;
-`peri plugins curve NAME --param peak_stretch=1e-3 --param failure_stretch=5e-3 --path 0,0.002,0,0.006`
-prints the force along a stretch path.
+`PERI_PLUGIN_PATH` (absolute) and write `plugin("NAME", …)`. Print the force along a
+stretch path, from this directory:
+
+    peri plugins curve target/release/libperi_NAME.so --param peak_stretch=1e-3 --param failure_stretch=5e-3 --path 0,0.002,0,0.006
+
+`peri plugins` lists the plugins peri finds by name.
 "#;

@@ -27,6 +27,7 @@
 //! peri_plugin::export_material!(Linear);
 //! ```
 
+use std::cell::Cell;
 use std::ffi::{c_char, c_void, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -289,18 +290,52 @@ fn say(msg: *mut Message, text: &str) {
     }
 }
 
+thread_local! {
+    /// Whether this thread is inside a call from the host (see [`guarded`]).
+    static INSIDE: Cell<bool> = const { Cell::new(false) };
+    /// Where the last panic inside a call happened (`file:line:column`).
+    static PANICKED_AT: Cell<Option<String>> = const { Cell::new(None) };
+}
+
+/// Installs, once, a panic hook that keeps quiet about panics inside calls from the host
+/// (their message, with the place, goes back to the host, which reports it once) and
+/// hands every other panic to the hook there was before.
+fn quiet_panics_inside_calls() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let before = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if INSIDE.with(Cell::get) {
+                let at = info
+                    .location()
+                    .map(|l| format!("{}:{}:{}", l.file(), l.line(), l.column()));
+                PANICKED_AT.with(|p| p.set(at));
+            } else {
+                before(info);
+            }
+        }));
+    });
+}
+
 fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
     let what = p
         .downcast_ref::<&str>()
         .map(|s| s.to_string())
         .or_else(|| p.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "(no message)".into());
-    format!("the plugin panicked: {what}")
+    match PANICKED_AT.with(Cell::take) {
+        Some(at) => format!("the plugin panicked at {at}: {what}"),
+        None => format!("the plugin panicked: {what}"),
+    }
 }
 
 /// Runs `f`, turning an error or a panic into a status code and a message.
 fn guarded(msg: *mut Message, f: impl FnOnce() -> Result<(), String>) -> i32 {
-    match catch_unwind(AssertUnwindSafe(f)) {
+    quiet_panics_inside_calls();
+    INSIDE.with(|i| i.set(true));
+    let result = catch_unwind(AssertUnwindSafe(f));
+    INSIDE.with(|i| i.set(false));
+    match result {
         Ok(Ok(())) => abi::OK,
         Ok(Err(e)) => {
             say(msg, &e);
