@@ -359,7 +359,8 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
     match result {
         Err(peri_cli::runner::RunError::Plugin(msg)) => {
             assert!(
-                msg.contains("panicked at panicky/src/lib.rs:13:") && msg.contains("too much for me"),
+                msg.contains("panicked at panicky/src/lib.rs:13:")
+                    && msg.contains("too much for me"),
                 "{msg}"
             );
             assert!(msg.contains("libperi_panicky"), "names the file: {msg}");

@@ -72,7 +72,7 @@ fn seed(target: &str, corpus: &Path) -> Result<(), String> {
         }
         _ => {
             let mut d = vec![1, 1, 1, 0, 0];
-            d.extend_from_slice(b"\0softening\0001.0\0a law\0k\0Pa\0stiffness\0");
+            d.extend_from_slice(b"\0softening\x001.0\0a law\0k\0Pa\0stiffness\0");
             d.extend_from_slice(&2.0f64.to_le_bytes());
             d.push(0);
             seeds.push(("material".into(), d));
