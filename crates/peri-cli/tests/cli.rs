@@ -340,6 +340,16 @@ fn new_decks_run_and_completions_print() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/first/summary.json")).unwrap())
             .unwrap();
     assert!(s["broken_bond_ends"].as_u64().unwrap() > 0, "{s}");
+    // Its last frame is of its last state, though the run ends between two frame times.
+    let pvd = std::fs::read_to_string(dir.join("out/first/first.pvd")).unwrap();
+    let last: f64 = pvd
+        .rsplit("timestep=\"")
+        .next()
+        .and_then(|t| t.split('"').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{pvd}"));
+    let end = s["simulated_time_s"].as_f64().unwrap();
+    assert!((last - end).abs() <= 1e-9 * end, "{last} s, the run ended at {end} s: {pvd}");
     // Not over an existing one.
     let out = peri()
         .args(["new", "deck", "first", "--dir"])

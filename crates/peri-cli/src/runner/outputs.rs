@@ -195,12 +195,12 @@ impl Outputs {
     fn write_frames(
         &mut self,
         sim: &Simulation,
-        mut due: impl FnMut(&mut Cadence) -> bool,
+        mut due: impl FnMut(&mut Cadence, &peri_vtk::Series) -> bool,
     ) -> Result<bool, RunError> {
         let mut rigid = None;
         let mut wrote = false;
         for (sched, s, fields) in &mut self.series {
-            if !due(sched) {
+            if !due(sched, s) {
                 continue;
             }
             let surfaces = rigid.get_or_insert_with(|| {
@@ -217,13 +217,25 @@ impl Outputs {
 
     /// A frame of every vtk output now, due or not (before stopping early).
     pub fn write_frame_now(&mut self, sim: &Simulation) -> Result<(), RunError> {
-        self.write_frames(sim, |_| true).map(drop)
+        self.write_frames(sim, |_, _| true).map(drop)
+    }
+
+    /// A frame of every vtk output whose last frame is not of the state now: a run that
+    /// ends between two frame times leaves its last state too.
+    pub fn write_last_frames(&mut self, sim: &Simulation) -> Result<(), RunError> {
+        let t = sim.time();
+        self.write_frames(sim, |_, s| {
+            s.entries()
+                .last()
+                .is_none_or(|e| e.0.to_bits() != t.to_bits())
+        })
+        .map(drop)
     }
 
     /// Writes whatever is due at the current step.
     pub fn write_due(&mut self, sim: &Simulation) -> Result<bool, RunError> {
         let (step, t, dt) = (sim.step_count(), sim.time(), sim.dt());
-        let wrote_frame = self.write_frames(sim, |sched| sched.due(step, t, dt))?;
+        let wrote_frame = self.write_frames(sim, |sched, _| sched.due(step, t, dt))?;
         let mut observed = None;
         for (sched, h) in &mut self.histories {
             if sched.due(step, t, dt) {

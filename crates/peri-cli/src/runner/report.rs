@@ -53,7 +53,7 @@ pub(super) fn announce(r: &Run<'_>) {
 }
 
 /// Closes the outputs of a finished run and prints what it did.
-pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
+pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     r.progress.done();
     let c = r.sim.comm();
     let wall_s = r.clock.elapsed().as_secs_f64();
@@ -68,6 +68,7 @@ pub(super) fn report(r: Run<'_>) -> Result<(), RunError> {
         instruction_set: r.sim.isa().to_string(),
     };
     let rate = timing.bond_ends_per_s;
+    agree(c, r.out.write_last_frames(&r.sim))?;
     let pvds = agree(c, r.out.finish(&r.sim, r.path, None, timing))?;
     if r.opt.quiet {
         return Ok(());
