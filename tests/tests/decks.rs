@@ -229,3 +229,48 @@ fn set_overrides_a_let_with_units() {
         "{e}"
     );
 }
+
+#[test]
+fn youngs_modulus_and_poisson_ratio_give_the_bulk_modulus_and_pmb_keeps_its_quarter() {
+    let deck = |stiffness: &str| {
+        format!(
+            "material m {{ density = 2200 kg/m^3  {stiffness}  critical_stretch = 1e-3 }}\n\
+             body b {{ material = m  lattice = cubic(spacing = 1 mm)  horizon = 3 mm  shape = box(min = (0, 0, 0), max = (6 mm, 6 mm, 6 mm)) }}\n\
+             run {{ steps = 1 }}\n"
+        )
+    };
+    let base = Path::new(".");
+    let c = |stiffness: &str| {
+        let d = load_str(&deck(stiffness), "e.peri", base, &[])
+            .unwrap_or_else(|e| panic!("{}", e.render()));
+        Simulation::new(&d.scenario, 1).unwrap().pairs()[0].micromodulus
+    };
+    // K = E/(3(1 − 2ν)) = 22.35 GPa / 1.5 = 14.9 GPa: the same micromodulus 18K/(πδ⁴).
+    let (from_e, from_k) = (
+        c("youngs_modulus = 22.35 GPa  poisson_ratio = 0.25"),
+        c("bulk_modulus = 14.9 GPa"),
+    );
+    assert!(
+        (from_e - from_k).abs() <= 1e-12 * from_k,
+        "{from_e} vs {from_k}"
+    );
+    let refused = |stiffness: &str| {
+        load_str(&deck(stiffness), "e.peri", base, &[])
+            .unwrap_err()
+            .render()
+    };
+    let e = refused("youngs_modulus = 30 GPa  poisson_ratio = 0.2");
+    assert!(
+        e.contains("cannot have Poisson's ratio 0.2") && e.contains("fixes Poisson's ratio at 1/4"),
+        "{e}"
+    );
+    let e = refused("youngs_modulus = 30 GPa");
+    assert!(e.contains("poisson_ratio"), "{e}");
+    let e = refused("youngs_modulus = 30 GPa  poisson_ratio = 0.25  bulk_modulus = 20 GPa");
+    assert!(e.contains("give one stiffness"), "{e}");
+    let e = refused("bulk_modulus = 20 GPa  poisson_ratio = 0.25");
+    assert!(
+        e.contains("`poisson_ratio` goes with `youngs_modulus`"),
+        "{e}"
+    );
+}

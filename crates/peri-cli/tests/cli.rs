@@ -349,7 +349,10 @@ fn new_decks_run_and_completions_print() {
         .and_then(|t| t.parse().ok())
         .unwrap_or_else(|| panic!("{pvd}"));
     let end = s["simulated_time_s"].as_f64().unwrap();
-    assert!((last - end).abs() <= 1e-9 * end, "{last} s, the run ended at {end} s: {pvd}");
+    assert!(
+        (last - end).abs() <= 1e-9 * end,
+        "{last} s, the run ended at {end} s: {pvd}"
+    );
     // Not over an existing one.
     let out = peri()
         .args(["new", "deck", "first", "--dir"])

@@ -59,6 +59,8 @@ impl Checker<'_> {
                 "density",
                 "bulk_modulus",
                 "micromodulus",
+                "youngs_modulus",
+                "poisson_ratio",
                 "critical_stretch",
                 "fracture_energy",
                 "unbreakable",
@@ -154,16 +156,67 @@ impl Checker<'_> {
         None
     }
 
-    /// `bulk_modulus` or `micromodulus` (one of them).
+    /// `youngs_modulus` with `poisson_ratio`, as an engineer states an elastic solid: the
+    /// bulk modulus K = E/(3(1 − 2ν)). Bond-based PMB has ν = 1/4 in 3-D whatever its
+    /// stiffness, so any other ν is refused with the reason.
+    fn youngs(&mut self, e: &Val, nu: Option<Val>, b: &Block) -> Option<Stiffness> {
+        let Some(nu) = nu else {
+            self.missing(
+                b,
+                "poisson_ratio",
+                "`youngs_modulus` goes with `poisson_ratio = 0.25` (a PMB material's ν is 1/4)",
+            );
+            return None;
+        };
+        let (e_si, nu_si) = (
+            self.positive(e, Dim::PRESSURE, "youngs_modulus"),
+            self.quantity(&nu, Dim::NONE, "poisson_ratio"),
+        );
+        let (e_si, nu_si) = (e_si?, nu_si?);
+        if (nu_si - 0.25).abs() > 1e-9 {
+            self.diags.push(
+                Diagnostic::new(nu.span, format!("a PMB material cannot have Poisson's ratio {nu_si}"), "not 1/4")
+                    .help("bond-based peridynamics (PMB) fixes Poisson's ratio at 1/4 in 3-D: give `poisson_ratio = 0.25` (then K = E/1.5), or the bulk modulus you want to match (`bulk_modulus = …`); other ratios need a state-based model"),
+            );
+            return None;
+        }
+        Some(Stiffness::BulkModulus(e_si / (3.0 * (1.0 - 2.0 * nu_si))))
+    }
+
+    /// `bulk_modulus`, `micromodulus`, or `youngs_modulus` with `poisson_ratio` (one of
+    /// them).
     fn stiffness(&mut self, f: &mut Fields<'_>, b: &Block) -> Option<Stiffness> {
-        match (f.take("bulk_modulus"), f.take("micromodulus")) {
-            (Some(k), None) => self
+        let (e, nu) = (f.take("youngs_modulus"), f.take("poisson_ratio"));
+        if let (None, Some(nu)) = (&e, &nu) {
+            self.diags.push(
+                Diagnostic::new(
+                    nu.span,
+                    "`poisson_ratio` goes with `youngs_modulus`",
+                    "alone",
+                )
+                .help(
+                    "give `youngs_modulus = …` beside it, or drop it and give `bulk_modulus = …`",
+                ),
+            );
+        }
+        match (f.take("bulk_modulus"), f.take("micromodulus"), e) {
+            (None, None, Some(e)) => self.youngs(&e, nu, b),
+            (k, c, Some(e)) if k.is_some() || c.is_some() => {
+                let other = k.or(c).expect("one of them");
+                self.diags.push(
+                    Diagnostic::new(e.span, "give one stiffness: `youngs_modulus` (with `poisson_ratio`), `bulk_modulus` or `micromodulus`", "second stiffness")
+                        .also(other.span, "first stiffness")
+                        .help("for PMB, K = E/(3(1 − 2ν)) = E/1.5 at its ν = 1/4"),
+                );
+                None
+            }
+            (Some(k), None, _) => self
                 .positive(&k, Dim::PRESSURE, "bulk_modulus")
                 .map(Stiffness::BulkModulus),
-            (None, Some(c)) => self
+            (None, Some(c), _) => self
                 .positive(&c, Dim::MICROMODULUS, "micromodulus")
                 .map(Stiffness::Micromodulus),
-            (Some(k), Some(c)) => {
+            (Some(k), Some(c), _) => {
                 self.diags.push(
                     Diagnostic::new(
                         c.span,
@@ -175,11 +228,11 @@ impl Checker<'_> {
                 );
                 None
             }
-            (None, None) => {
+            (None, None, _) => {
                 self.missing(
                     b,
                     "bulk_modulus",
-                    "e.g. `bulk_modulus = 14.9 GPa` (or `micromodulus = … N/m^6`)",
+                    "e.g. `bulk_modulus = 14.9 GPa` (or `micromodulus = … N/m^6`, or `youngs_modulus = 22.35 GPa  poisson_ratio = 0.25`)",
                 );
                 None
             }

@@ -6,7 +6,7 @@
 //!
 //! | block | keys |
 //! | --- | --- |
-//! | `material NAME` | `model = pmb`, `density`, `bulk_modulus` or `micromodulus`, `critical_stretch` or `fracture_energy` or `unbreakable = true`, `compression` |
+//! | `material NAME` | `model = pmb`, `density`, `bulk_modulus` or `micromodulus` or `youngs_modulus` with `poisson_ratio` (0.25 for PMB), `critical_stretch` or `fracture_energy` or `unbreakable = true`, `compression` |
 //! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
