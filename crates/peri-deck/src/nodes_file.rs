@@ -1,5 +1,6 @@
 //! Node lists from files: one node per line, `x y z volume [material]`, separated by
-//! commas (CSV) or whitespace (.xyz). `#` starts a comment; a first line with letters in
+//! commas (CSV) or whitespace (.xyz); Peridigm's order (`x y z block volume`) is
+//! recognised and refused with the fix. `#` starts a comment; a first line with letters in
 //! its number columns is a header. The material column, if any line has it, names a
 //! material of the deck for that node; then every line must have it.
 
@@ -46,6 +47,16 @@ pub fn parse(text: &str, scale: f64) -> Result<NodeList, String> {
                 k + 1,
                 cols.len()
             ));
+        }
+        // Peridigm's text files put the block before the volume: `x y z block volume`.
+        if let (Some(block), Some(vol)) = (cols.get(3), cols.get(4)) {
+            if block.parse::<u32>().is_ok() && vol.parse::<f64>().is_ok() {
+                return Err(format!(
+                    "line {}: `{}` looks like Peridigm's column order (x y z block volume); peri reads x, y, z, volume and an optional material name: swap the last two columns (e.g. `awk '{{print $1, $2, $3, $5}}'`) and name materials instead of block numbers",
+                    k + 1,
+                    cols.join(" ")
+                ));
+            }
         }
         let mut v = [0.0; 4];
         for (c, slot) in cols[..4].iter().zip(v.iter_mut()) {
