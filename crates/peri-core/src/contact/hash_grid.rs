@@ -31,7 +31,10 @@ pub(crate) struct HashGrid {
 /// The integer cell of `p` at `inv_cell` [1/m].
 #[inline]
 fn cell(p: [f64; 3], inv_cell: f64) -> [i64; 3] {
-    p.map(|x| (x * inv_cell).floor() as i64)
+    // Clamped to ±2⁵² cells (past which f64 tells no cells apart), so that a neighbour's
+    // coordinate c ± 1 never overflows, however far a node has flown.
+    const LIMIT: f64 = 4_503_599_627_370_496.0;
+    p.map(|x| (x * inv_cell).floor().clamp(-LIMIT, LIMIT) as i64)
 }
 
 #[inline]
