@@ -34,6 +34,13 @@ struct Job {
     entries: Vec<Entry>,
 }
 
+/// What the writer thread is sent: a frame to write, or a request to say when every
+/// frame before it is on disk.
+enum Message {
+    Frame(Job),
+    Flush(SyncSender<()>),
+}
+
 /// A dataset of the collection: time [s], part (0 nodes, 1 rigid bodies), file name.
 pub type Entry = (f64, u32, String);
 
@@ -42,7 +49,7 @@ pub type Entry = (f64, u32, String);
 pub struct Series {
     dir: PathBuf,
     name: String,
-    queue: Option<SyncSender<Job>>,
+    queue: Option<SyncSender<Message>>,
     writer: Option<JoinHandle<Result<(), OutputError>>>,
     submitted: usize,
     entries: Vec<Entry>,
@@ -79,7 +86,7 @@ impl Series {
         ranks: usize,
     ) -> Result<Self, OutputError> {
         prepare_dir(dir)?;
-        let (tx, rx) = sync_channel::<Job>(1);
+        let (tx, rx) = sync_channel::<Message>(1);
         let (d, n) = (dir.to_owned(), name.to_owned());
         let piece = (rank, ranks.max(1));
         let writer = std::thread::Builder::new()
@@ -114,7 +121,7 @@ impl Series {
             entries: entries.clone(),
         };
         let sent = match &self.queue {
-            Some(q) => q.send(job).is_ok(),
+            Some(q) => q.send(Message::Frame(job)).is_ok(),
             None => false,
         };
         if !sent {
@@ -131,6 +138,23 @@ impl Series {
     /// The collection's datasets so far (written or queued).
     pub fn entries(&self) -> &[Entry] {
         &self.entries
+    }
+
+    /// Waits until every frame queued so far is on disk, the collection listing them
+    /// included (before a checkpoint, which lists them); an error of the writer is
+    /// returned here.
+    pub fn flush(&mut self) -> Result<(), OutputError> {
+        let (ack, done) = sync_channel(1);
+        let sent = self
+            .queue
+            .as_ref()
+            .is_some_and(|q| q.send(Message::Flush(ack)).is_ok());
+        if sent && done.recv().is_ok() {
+            return Ok(());
+        }
+        Err(self.stop().err().unwrap_or(OutputError::WriterGone {
+            dir: self.dir.clone(),
+        }))
     }
 
     /// Waits until every queued frame is on disk; returns the first error, if any.
@@ -211,9 +235,16 @@ fn write_loop(
     name: &str,
     compression: Compression,
     (rank, ranks): (usize, usize),
-    jobs: Receiver<Job>,
+    messages: Receiver<Message>,
 ) -> Result<(), OutputError> {
-    for job in jobs {
+    for m in messages {
+        let job = match m {
+            Message::Frame(job) => job,
+            Message::Flush(ack) => {
+                let _ = ack.send(());
+                continue;
+            }
+        };
         if ranks > 1 {
             let arrays = job.nodes.arrays();
             let file = piece_file(name, job.index, rank);

@@ -195,9 +195,12 @@ impl Run<'_> {
     }
 
     /// Writes the checkpoint now, on every rank, keeping as many as asked.
-    fn write_checkpoint(&self) -> Result<(), RunError> {
-        // Complete on every rank before any is put in place: a rank killed in between
-        // leaves the ranks' newest checkpoints at one step, or a complete FILE.new.
+    fn write_checkpoint(&mut self) -> Result<(), RunError> {
+        // The frames it lists on disk first; then complete on every rank before any is
+        // put in place: a rank killed in between leaves the ranks' newest checkpoints at
+        // one step, or a complete FILE.new.
+        let flushed = self.out.flush_frames();
+        agree(self.comm(), flushed)?;
         let staged = stage_checkpoint(&self.checkpoint, self.deck, &self.sim, &self.out);
         agree(self.comm(), staged)?;
         let committed = commit_checkpoint(&self.checkpoint, self.opt.keep_checkpoints);
@@ -332,7 +335,7 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         if r.over() {
             return Ok(Ending::Done);
         }
-        if comm::any(c, STOP.load(Ordering::SeqCst)) {
+        if comm::any(r.comm(), STOP.load(Ordering::SeqCst)) {
             return interrupt(r).map(Ending::Early);
         }
         // Step up to the next output, checkpoint or energy check in one call to keep the

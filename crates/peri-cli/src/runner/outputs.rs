@@ -215,6 +215,15 @@ impl Outputs {
         Ok(wrote)
     }
 
+    /// Waits until every frame submitted so far is on disk (before a checkpoint, which
+    /// lists them: a run killed after it must not find a frame missing that the checkpoint
+    /// says was written).
+    pub fn flush_frames(&mut self) -> Result<(), RunError> {
+        self.series
+            .iter_mut()
+            .try_for_each(|(_, s, _)| s.flush().map_err(io))
+    }
+
     /// A frame of every vtk output now, due or not (before stopping early).
     pub fn write_frame_now(&mut self, sim: &Simulation) -> Result<(), RunError> {
         self.write_frames(sim, |_, _| true).map(drop)
