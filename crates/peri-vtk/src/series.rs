@@ -37,7 +37,7 @@ struct Job {
 /// What the writer thread is sent: a frame to write, or a request to say when every
 /// frame before it is on disk.
 enum Message {
-    Frame(Job),
+    Frame(Box<Job>),
     Flush(SyncSender<()>),
 }
 
@@ -121,7 +121,7 @@ impl Series {
             entries: entries.clone(),
         };
         let sent = match &self.queue {
-            Some(q) => q.send(Message::Frame(job)).is_ok(),
+            Some(q) => q.send(Message::Frame(Box::new(job))).is_ok(),
             None => false,
         };
         if !sent {
@@ -239,7 +239,7 @@ fn write_loop(
 ) -> Result<(), OutputError> {
     for m in messages {
         let job = match m {
-            Message::Frame(job) => job,
+            Message::Frame(job) => *job,
             Message::Flush(ack) => {
                 let _ = ack.send(());
                 continue;
