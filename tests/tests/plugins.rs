@@ -353,6 +353,15 @@ fn run_broken(name: &str) -> (PathBuf, Result<(), peri_cli::runner::RunError>) {
     (out, result)
 }
 
+/// Runs the broken plugin `name` as [`run_broken`] does; its output directory and the
+/// message of the fault that must have stopped the run.
+fn fault_of(name: &str) -> (PathBuf, String) {
+    match run_broken(name) {
+        (out, Err(peri_cli::runner::RunError::Fault(msg))) => (out, msg),
+        (_, other) => panic!("{name}: expected a fault, got {other:?}"),
+    }
+}
+
 #[test]
 fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
     let (out, result) = run_broken("panicky");
@@ -378,19 +387,14 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
 #[test]
 fn a_plugin_returning_nan_stops_the_run_naming_the_law_and_the_node() {
     // Before: "done", exit 0, NaN in every frame and `null` in the summary.
-    let (out, result) = run_broken("nan");
-    match result {
-        Err(peri_cli::runner::RunError::Fault(msg)) => {
-            for needle in [
-                "not finite",
-                "of body `b`",
-                "the bond law `nan` of a plugin returning NaN",
-                "gets a force that is not finite from the bond law `nan`",
-            ] {
-                assert!(msg.contains(needle), "`{needle}` in {msg}");
-            }
-        }
-        other => panic!("expected a fault, got {other:?}"),
+    let (out, msg) = fault_of("nan");
+    for needle in [
+        "not finite",
+        "of body `b`",
+        "the bond law `nan` of a plugin returning NaN",
+        "gets a force that is not finite from the bond law `nan`",
+    ] {
+        assert!(msg.contains(needle), "`{needle}` in {msg}");
     }
     // The history up to the fault has no NaN in it: the run stopped at the step it
     // appeared, before any row could hold it.
@@ -500,44 +504,34 @@ fn fatigue_alone_damages_a_block_under_repeated_impact_the_same_on_any_thread_co
 
 #[test]
 fn a_plugin_returning_infinity_or_making_energy_stops_the_run_naming_the_law() {
-    let (out, result) = run_broken("inf");
-    match result {
-        Err(peri_cli::runner::RunError::Fault(msg)) => {
-            assert!(
-                msg.contains("not finite") && msg.contains("the bond law `inf`"),
-                "{msg}"
-            );
-            // The bond, by the node at its other end and its stretch past the law's 1e-4.
-            let at = msg.find("its bond to node ").expect("the bond is named");
-            let stretch: f64 = msg[at..]
-                .split("(stretch ")
-                .nth(1)
-                .and_then(|t| t.split(')').next())
-                .and_then(|t| t.parse().ok())
-                .unwrap_or_else(|| panic!("{msg}"));
-            assert!(stretch > 1e-4, "{msg}");
-        }
-        other => panic!("expected a fault, got {other:?}"),
-    }
+    let (out, msg) = fault_of("inf");
+    assert!(
+        msg.contains("not finite") && msg.contains("the bond law `inf`"),
+        "{msg}"
+    );
+    // The bond, by the node at its other end and its stretch past the law's 1e-4.
+    let at = msg.find("its bond to node ").expect("the bond is named");
+    let stretch: f64 = msg[at..]
+        .split("(stretch ")
+        .nth(1)
+        .and_then(|t| t.split(')').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{msg}"));
+    assert!(stretch > 1e-4, "{msg}");
     let history = std::fs::read_to_string(out.join("out/history.csv")).unwrap();
     assert!(!history.to_lowercase().contains("inf"), "{history}");
     std::fs::remove_dir_all(&out).unwrap();
     // Negative damping: every bond gives back more than it took, a little each step, so
     // the energy grows without bound long before any node is fast enough to run away.
-    let (out, result) = run_broken("pump");
-    match result {
-        Err(peri_cli::runner::RunError::Fault(msg)) => {
-            for needle in [
-                "the energy rose to",
-                "above the",
-                "of body `b`",
-                "a bond law that makes energy",
-                "the bond law `pump`",
-            ] {
-                assert!(msg.contains(needle), "`{needle}` in {msg}");
-            }
-        }
-        other => panic!("expected a fault, got {other:?}"),
+    let (out, msg) = fault_of("pump");
+    for needle in [
+        "the energy rose to",
+        "above the",
+        "of body `b`",
+        "a bond law that makes energy",
+        "the bond law `pump`",
+    ] {
+        assert!(msg.contains(needle), "`{needle}` in {msg}");
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
