@@ -83,8 +83,11 @@ impl Diagnostic {
             source: NamedSource::new(file, source.to_owned()),
         };
         let mut out = String::new();
+        // Messages are never wrapped: a path or a phrase stays whole on its line, so a log
+        // can be searched and the text does not depend on how long the paths in it are.
         GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor())
             .with_width(100)
+            .with_wrap_lines(false)
             .render_report(&mut out, &report)
             .expect("rendering into a String cannot fail");
         out
