@@ -53,13 +53,23 @@ fn a_multi_impact_run_leaves_complete_consistent_outputs() {
 
     // Per-impact table: three rows, the same numbers as the summary.
     let (header, rows) = csv(&one.join("impacts.csv"));
-    assert_eq!(header[4], "peak_force_N");
+    assert_eq!(header.join(","), peri_vtk::history::IMPACTS_HEADER);
     assert_eq!(rows.len(), 3);
+    let at = |name: &str| header.iter().position(|h| h == name).unwrap();
     let impacts = s1["impacts"].as_array().unwrap();
     for (row, imp) in rows.iter().zip(impacts) {
-        let peak: f64 = row[4].parse().unwrap();
-        let want = imp["peak_force_N"].as_f64().unwrap();
-        assert!((peak / want - 1.0).abs() < 1e-9, "{peak} vs {want}");
+        for key in ["peak_force_N", "exit_time_s", "energy_lost_J"] {
+            let got: f64 = row[at(key)].parse().unwrap();
+            let want = imp[key].as_f64().unwrap();
+            assert!((got / want - 1.0).abs() < 1e-9, "{key}: {got} vs {want}");
+        }
+        assert_eq!(row[at("outcome")], imp["outcome"].as_str().unwrap());
+        let speed: f64 = row[at("rebound_speed_m_s")].parse().unwrap();
+        let v: Vec<f64> = ["x", "y", "z"]
+            .map(|c| row[at(&format!("residual_v{c}_m_s"))].parse().unwrap())
+            .into();
+        let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        assert!((norm / speed - 1.0).abs() < 1e-8, "{v:?} vs {speed}");
     }
 
     // History: one row per 50 steps plus the start; energy never grows by more than

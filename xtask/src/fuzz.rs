@@ -66,7 +66,7 @@ fn seed(target: &str, corpus: &Path) -> Result<(), String> {
             ));
         }
         "checkpoint" => {
-            seeds.push(("raw".into(), b"\x00PERISTv4".to_vec()));
+            seeds.push(("raw".into(), b"\x00PERISTv5".to_vec()));
             seeds.push(("flip".into(), vec![1, 0, 40, 0, 0, 0, 1]));
             seeds.push(("sealed".into(), vec![2, 0, 40, 0, 0, 0, 1]));
         }

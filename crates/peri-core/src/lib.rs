@@ -65,7 +65,7 @@ pub mod simulation;
 pub mod units;
 
 pub use bodies::rigid::{IndenterState, RigidState};
-pub use bodies::schedule::ImpactRecord;
+pub use bodies::schedule::{ImpactRecord, Outcome};
 pub use checkpoint::Section;
 pub use error::{CoreError, Result};
 pub use forces::isa::Isa;

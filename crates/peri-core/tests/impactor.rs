@@ -523,3 +523,50 @@ fn an_impactor_put_back_onto_material_is_moved_clear_of_it() {
     assert_eq!(rb.position[0], start[0]);
     assert_eq!(rb.velocity, [0.0; 3]);
 }
+
+#[test]
+fn a_ball_that_perforates_a_plate_leaves_a_record_of_its_residual_velocity() {
+    // A 4 g ball of radius 2 mm at 150 m/s down onto a brittle plate 16 × 16 × 3 mm: it
+    // punches through and flies on. It has no schedule, yet its impact is recorded, and a
+    // run that stops after the impacts ends once it is through.
+    let (v0, m) = (150.0, 4e-3);
+    let imp = ball(m, 2e-3, [8e-3, 8e-3, 5.2e-3], [0.0, 0.0, -v0]);
+    let mut sc = target(16, 3, Failure::CriticalStretch(1e-3), imp);
+    sc.stop_after_impacts = true;
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let p0 = sim.observables().momentum;
+    sim.run(20_000);
+    assert!(
+        sim.stopped_after_impacts(),
+        "the run should end after the perforation"
+    );
+    let r = sim.impact_records().to_vec();
+    assert_eq!(r.len(), 1);
+    let r = r[0];
+    assert_eq!(r.outcome, peri_core::Outcome::Perforated);
+    let v = r.residual_velocity;
+    let rb = &sim.impactors()[0];
+    assert_eq!(v, rb.velocity, "the record holds the velocity at the end");
+    // On downwards, slower, and with its energy lost as recorded.
+    assert!(v[2] < 0.0 && -v[2] < v0, "{v:?}");
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    assert_eq!(r.rebound_speed, speed);
+    let lost = 0.5 * m * (v0 * v0 - speed * speed);
+    assert!((r.energy_lost / lost - 1.0).abs() < 1e-12);
+    // Its rear is below the plate's underside, and it left the plate before the end.
+    assert!(rb.position[2] - 2e-3 < 0.0, "{:?}", rb.position);
+    assert!(
+        r.start_time < r.exit_time && r.exit_time < r.end_time,
+        "{r:?}"
+    );
+    // The plate took the momentum the ball lost.
+    let p = sim.observables().momentum;
+    assert!((p[2] - p0[2]).abs() < 1e-10 * m * v0, "{p:?} vs {p0:?}");
+    eprintln!(
+        "perforation: residual {:.1} m/s of {v0} m/s, {:.3} J lost, contact {:.2} µs, judged through {:.2} µs later",
+        -v[2],
+        r.energy_lost,
+        (r.exit_time - r.start_time) * 1e6,
+        (r.end_time - r.exit_time) * 1e6
+    );
+}

@@ -197,7 +197,7 @@ impl History {
 }
 
 /// The per-impact table's header.
-pub const IMPACTS_HEADER: &str = "impactor,impact,start_time_s,end_time_s,peak_force_N,peak_acceleration_m_s2,rebound_speed_m_s,energy_lost_J,broken_bond_ends,mean_damage,max_damage";
+pub const IMPACTS_HEADER: &str = "impactor,impact,outcome,start_time_s,exit_time_s,end_time_s,peak_force_N,peak_acceleration_m_s2,rebound_speed_m_s,residual_vx_m_s,residual_vy_m_s,residual_vz_m_s,energy_lost_J,broken_bond_ends,mean_damage,max_damage";
 
 /// Writes the per-impact table (one row per record; `names` by impactor index) to
 /// `path`, atomically: call it after each impact and the file is always whole.
@@ -212,13 +212,18 @@ pub fn write_impacts(
         let name = names.get(r.impactor).map_or("?", |s| s.as_str());
         let _ = writeln!(
             t,
-            "{name},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}",
+            "{name},{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}",
             r.index,
+            r.outcome.name(),
             r.start_time,
+            r.exit_time,
             r.end_time,
             r.peak_force,
             r.peak_acceleration,
             r.rebound_speed,
+            r.residual_velocity[0],
+            r.residual_velocity[1],
+            r.residual_velocity[2],
             r.energy_lost,
             r.broken_bond_ends,
             r.mean_damage,

@@ -35,6 +35,10 @@ pub struct Impact {
     pub index: u32,
     /// First step with contact [s].
     pub start_time_s: f64,
+    /// How it ended: `rebound`, `stopped` or `perforated`.
+    pub outcome: &'static str,
+    /// Last step with contact [s]: when the impactor left the target.
+    pub exit_time_s: f64,
     /// When the impact was judged over [s].
     pub end_time_s: f64,
     /// Largest contact force [N].
@@ -43,6 +47,8 @@ pub struct Impact {
     pub peak_acceleration_m_s2: f64,
     /// Speed at the end [m/s].
     pub rebound_speed_m_s: f64,
+    /// Velocity at the end [m/s]: for a perforation, the residual velocity.
+    pub residual_velocity_m_s: [f64; 3],
     /// Kinetic energy lost [J].
     pub energy_lost_J: f64,
     /// Broken bond ends after the impact.
@@ -59,11 +65,14 @@ impl Impact {
         Self {
             impactor: name.to_owned(),
             index: r.index,
+            outcome: r.outcome.name(),
+            exit_time_s: r.exit_time,
             start_time_s: r.start_time,
             end_time_s: r.end_time,
             peak_force_N: r.peak_force,
             peak_acceleration_m_s2: r.peak_acceleration,
             rebound_speed_m_s: r.rebound_speed,
+            residual_velocity_m_s: r.residual_velocity,
             energy_lost_J: r.energy_lost,
             broken_bond_ends: r.broken_bond_ends,
             mean_damage: r.mean_damage,

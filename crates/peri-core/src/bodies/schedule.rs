@@ -5,14 +5,42 @@
 //! An impact starts with the first step of contact force; what ends it is the schedule's
 //! [`ImpactEnd`]: by default the impactor's first rest (below [`STOP_SPEED`] of its first
 //! speed for as long as it took to get there from the first contact) or its rebound
-//! (`settle_steps` steps away from the target). Each impact
-//! leaves an [`ImpactRecord`]. While a [`crate::input::Rest`] is under way the impactor
+//! (`settle_steps` steps away from the target); whatever the criterion, an impactor that
+//! has passed through the target (`settle_steps` steps without contact, moving on, its
+//! rear beyond the target's far side as built) has perforated it. Each impact leaves an
+//! [`ImpactRecord`]; an impactor without a schedule is followed through one impact. While a [`crate::input::Rest`] is under way the impactor
 //! waits at its start and the target's velocities decay.
 
 use crate::bodies::rigid::RigidState;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::geometry::norm;
 use crate::input::{ImpactEnd, Schedule};
+
+/// How an impact ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Outcome {
+    /// The impactor came back off the target.
+    #[default]
+    Rebound,
+    /// The impactor came to rest in or on the target.
+    Stopped,
+    /// The impactor passed through the target and flew on.
+    Perforated,
+}
+
+impl Outcome {
+    /// Every outcome, in the order of their numbers in a checkpoint.
+    pub const ALL: [Outcome; 3] = [Outcome::Rebound, Outcome::Stopped, Outcome::Perforated];
+
+    /// The word in `impacts.csv` and the summary.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Rebound => "rebound",
+            Outcome::Stopped => "stopped",
+            Outcome::Perforated => "perforated",
+        }
+    }
+}
 
 /// What one impact did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -25,11 +53,18 @@ pub struct ImpactRecord {
     pub start_time: f64,
     /// When the impact was judged over [s].
     pub end_time: f64,
+    /// Last step with contact force [s]: when the impactor left the target (for a
+    /// perforation, its exit; for one that stopped, the end).
+    pub exit_time: f64,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Velocity of the impactor at the end [m/s]: for a perforation, the residual velocity.
+    pub residual_velocity: [f64; 3],
     /// Largest contact force on the impactor [N].
     pub peak_force: f64,
     /// Largest acceleration of the impactor [m/s²].
     pub peak_acceleration: f64,
-    /// Speed of the impactor at the end [m/s].
+    /// Speed of the impactor at the end [m/s] (rebound or residual speed).
     pub rebound_speed: f64,
     /// Kinetic energy of the impactor lost in the impact [J].
     pub energy_lost: f64,
@@ -57,9 +92,17 @@ pub(crate) struct Tracker {
     /// Impacts finished.
     pub done: u32,
     contact_since: Option<f64>,
+    /// Last time with contact force in this impact [s].
+    last_contact: f64,
     peak_force: f64,
     /// Steps running separated (no contact force, not moving on along the approach).
     quiet: u32,
+    /// Steps running through: no contact force, moving on along the approach, the rear
+    /// of the impactor beyond `far`.
+    through: u32,
+    /// How far along the approach the target reaches, as built: the largest reference
+    /// position of any node along it [m] (+∞, never passed, until the host sets it).
+    pub far: f64,
     /// Steps running below the rest speed.
     slow: u32,
     /// With [`ImpactEnd::FirstStop`]: when the impactor last became slow, if it still is.
@@ -74,6 +117,9 @@ pub(crate) struct Tracker {
 /// An impact that has just ended, before the target's damage is added.
 pub(crate) struct Ended {
     pub start_time: f64,
+    pub exit_time: f64,
+    pub outcome: Outcome,
+    pub residual_velocity: [f64; 3],
     pub peak_force: f64,
     pub peak_acceleration: f64,
     pub rebound_speed: f64,
@@ -81,6 +127,7 @@ pub(crate) struct Ended {
 }
 
 impl Tracker {
+    /// Follows impactor number `impactor`, starting as `start`.
     pub fn new(impactor: usize, schedule: Schedule, start: &RigidState) -> Self {
         Self {
             impactor,
@@ -89,8 +136,11 @@ impl Tracker {
             start_velocity: start.velocity,
             done: 0,
             contact_since: None,
+            last_contact: 0.0,
             peak_force: 0.0,
             quiet: 0,
+            through: 0,
+            far: f64::INFINITY,
             slow: 0,
             slow_since: None,
             resting_until: None,
@@ -137,6 +187,9 @@ impl Tracker {
             self.contact_since = Some(t);
         }
         let start = self.contact_since?;
+        if f > 0.0 {
+            self.last_contact = t;
+        }
         self.peak_force = self.peak_force.max(f);
         let (v, v_in) = (norm(rb.velocity), self.start_velocity);
         let v0 = norm(v_in);
@@ -146,6 +199,16 @@ impl Tracker {
         // grazing a loose fragment on the way in does not end the impact).
         self.quiet = if f == 0.0 && onward <= 0.0 {
             self.quiet + 1
+        } else {
+            0
+        };
+        // Through: free, moving on, and wholly past the far side of the target.
+        let beyond = self.approach().is_some_and(|dir| {
+            let rear = rb.shape.extreme(rb.position, dir.map(|c| -c));
+            dir[0] * rear[0] + dir[1] * rear[1] + dir[2] * rear[2] > self.far
+        });
+        self.through = if f == 0.0 && onward > 0.0 && beyond {
+            self.through + 1
         } else {
             0
         };
@@ -160,18 +223,30 @@ impl Tracker {
             since => since,
         };
         let settle = self.schedule.settle_steps;
-        let over = self.quiet >= settle
-            || match self.schedule.end {
-                // Slow for as long as it took to get slow: an elastic rebound turns in a
-                // fraction of that; a hammer sunk into rubble creeps on.
-                ImpactEnd::FirstStop => self.slow_since.is_some_and(|s| t - s >= s - start),
-                ImpactEnd::Settled => self.slow >= settle,
-            };
-        if !over {
+        let stopped = match self.schedule.end {
+            // Slow for as long as it took to get slow: an elastic rebound turns in a
+            // fraction of that; a hammer sunk into rubble creeps on.
+            ImpactEnd::FirstStop => self.slow_since.is_some_and(|s| t - s >= s - start),
+            ImpactEnd::Settled => self.slow >= settle,
+        };
+        let outcome = if self.through >= settle {
+            Outcome::Perforated
+        } else if self.quiet >= settle {
+            Outcome::Rebound
+        } else if stopped {
+            Outcome::Stopped
+        } else {
             return None;
-        }
+        };
         let ended = Ended {
             start_time: start,
+            exit_time: if outcome == Outcome::Stopped {
+                t
+            } else {
+                self.last_contact
+            },
+            outcome,
+            residual_velocity: rb.velocity,
             peak_force: self.peak_force,
             peak_acceleration: self.peak_force / rb.mass,
             rebound_speed: v,
@@ -181,6 +256,7 @@ impl Tracker {
         self.contact_since = None;
         self.peak_force = 0.0;
         self.quiet = 0;
+        self.through = 0;
         self.slow = 0;
         self.slow_since = None;
         if !self.finished() {
@@ -214,8 +290,10 @@ impl Persist for Tracker {
     fn save(&self, w: &mut Writer) {
         w.u64(self.done as u64);
         w.f64(self.contact_since.unwrap_or(f64::NAN));
+        w.f64(self.last_contact);
         w.f64(self.peak_force);
         w.u64(self.quiet as u64);
+        w.u64(self.through as u64);
         w.u64(self.slow as u64);
         w.f64(self.slow_since.unwrap_or(f64::NAN));
         w.f64(self.resting_until.unwrap_or(f64::NAN));
@@ -226,8 +304,10 @@ impl Persist for Tracker {
         t.done = r.u64("schedule")? as u32;
         let since = r.f64("schedule")?;
         t.contact_since = (!since.is_nan()).then_some(since);
+        t.last_contact = r.f64("schedule")?;
         t.peak_force = r.f64("schedule")?;
         t.quiet = r.u64("schedule")? as u32;
+        t.through = r.u64("schedule")? as u32;
         t.slow = r.u64("schedule")? as u32;
         let since = r.f64("schedule")?;
         t.slow_since = (!since.is_nan()).then_some(since);
@@ -250,10 +330,15 @@ impl Persist for ImpactRecord {
         w.u64(self.impactor as u64);
         w.u64(self.index as u64);
         w.u64(self.broken_bond_ends);
+        w.u64(self.outcome as u64);
         w.f64s(
             [
                 self.start_time,
                 self.end_time,
+                self.exit_time,
+                self.residual_velocity[0],
+                self.residual_velocity[1],
+                self.residual_velocity[2],
                 self.peak_force,
                 self.peak_acceleration,
                 self.rebound_speed,
@@ -268,19 +353,25 @@ impl Persist for ImpactRecord {
     fn read(&self, r: &mut Reader<'_>) -> Result<ImpactRecord, String> {
         let what = Self::WHAT;
         let (impactor, index, broken) = (r.u64(what)? as usize, r.u64(what)? as u32, r.u64(what)?);
-        let v = r.f64s(what, Some(8))?;
+        let outcome = *Outcome::ALL
+            .get(r.u64(what)? as usize)
+            .ok_or("an impact record's outcome is not one of those known")?;
+        let v = r.f64s(what, Some(12))?;
         Ok(ImpactRecord {
             impactor,
             index,
             start_time: v[0],
             end_time: v[1],
-            peak_force: v[2],
-            peak_acceleration: v[3],
-            rebound_speed: v[4],
-            energy_lost: v[5],
+            exit_time: v[2],
+            outcome,
+            residual_velocity: [v[3], v[4], v[5]],
+            peak_force: v[6],
+            peak_acceleration: v[7],
+            rebound_speed: v[8],
+            energy_lost: v[9],
             broken_bond_ends: broken,
-            mean_damage: v[6],
-            max_damage: v[7],
+            mean_damage: v[10],
+            max_damage: v[11],
         })
     }
 
@@ -298,7 +389,8 @@ mod tests {
     /// The step [s]: a power of two, so that the times are exact.
     const DT: f64 = 1.0 / 1_048_576.0;
 
-    /// A 1 kg hammer struck at 5 m/s down, and its tracker with criterion `end`.
+    /// A 1 kg hammer of radius 1 cm at the origin struck at 5 m/s down, and its tracker with
+    /// criterion `end`, at a target whose lowest node is 2 cm below the origin.
     fn hammer(end: ImpactEnd) -> (Tracker, RigidState) {
         let imp = Impactor {
             name: "hammer".into(),
@@ -314,17 +406,20 @@ mod tests {
             end,
             ..Schedule::new(2)
         };
-        (Tracker::new(0, schedule, &rb), rb)
+        let mut t = Tracker::new(0, schedule, &rb);
+        t.far = 0.02;
+        (t, rb)
     }
 
     /// Feeds the tracker the history `at(step) → (vertical velocity [m/s], contact force
-    /// [N])` from step 1, one step of [`DT`] each, until an impact ends (or `steps` pass);
-    /// the step it ended at and its record.
+    /// [N])` from step 1, one step of [`DT`] each, the hammer moving with that velocity,
+    /// until an impact ends (or `steps` pass); the step it ended at and its record.
     fn follow(end: ImpactEnd, steps: u64, at: impl Fn(u64) -> (f64, f64)) -> Option<(u64, Ended)> {
         let (mut t, mut rb) = hammer(end);
         (1..=steps).find_map(|k| {
             let (v, f) = at(k);
             rb.velocity = [0.0, 0.0, v];
+            rb.position[2] += v * DT;
             rb.force = [0.0, 0.0, f];
             t.update(&mut rb, k as f64 * DT).map(|e| (k, e))
         })
@@ -365,6 +460,35 @@ mod tests {
             assert_eq!(e.rebound_speed, 3.0);
             assert_eq!(e.start_time, 10.0 * DT);
             assert_eq!(e.energy_lost, 0.5 * (25.0 - 9.0));
+            assert_eq!(e.outcome, Outcome::Rebound);
+            assert_eq!(e.exit_time, 89.0 * DT);
+        }
+    }
+
+    /// A hammer punching through: contact from step 10, slowed from 5 to 3 m/s by step
+    /// 40, then flying on at 3 m/s down, its rear passing the target's far side 2 cm
+    /// below the start after 0.03 m at about 3 m/s.
+    fn punching(k: u64) -> (f64, f64) {
+        match k {
+            0..10 => (-5.0, 0.0),
+            10..40 => (-5.0 + 2.0 * (k - 10) as f64 / 30.0, 3e4),
+            _ => (-3.0, 0.0),
+        }
+    }
+
+    #[test]
+    fn a_hammer_that_passes_through_has_perforated_once_its_rear_is_past_the_far_side() {
+        for end in ImpactEnd::ALL {
+            let (k, e) = follow(end, 100_000, punching).expect("the impact ends");
+            assert_eq!(e.outcome, Outcome::Perforated, "{end:?}");
+            assert_eq!(e.residual_velocity, [0.0, 0.0, -3.0]);
+            assert_eq!(e.exit_time, 39.0 * DT);
+            assert_eq!(e.energy_lost, 0.5 * (25.0 - 9.0));
+            // The rear (1 cm above the centre) below −2 cm: the centre below −3 cm, which
+            // the hammer passes after 10 steps at 5 m/s, 30 at about 4, and the rest at 3.
+            let travelled = |k: u64| (1..=k).map(|i| -punching(i).0 * DT).sum::<f64>();
+            let first = (1..).find(|&i| travelled(i) > 0.03).unwrap();
+            assert_eq!(k, first + 19, "{end:?}");
         }
     }
 
@@ -376,6 +500,7 @@ mod tests {
         assert_eq!(k, 50 + 40);
         assert_eq!(e.rebound_speed, 0.3);
         assert_eq!(e.peak_force, 2e4);
+        assert_eq!(e.outcome, Outcome::Stopped);
         assert!(follow(ImpactEnd::Settled, 100_000, sinking).is_none());
     }
 }

@@ -243,16 +243,22 @@ impl Simulation {
         }
         self.rigid.substeps = sc.rigid_contact == crate::RigidContact::Substeps;
         self.rigid.size_reactions(self.chunks.len());
-        let rigid = &self.rigid;
-        self.rigid.trackers = sc
-            .impactors
-            .iter()
-            .enumerate()
-            .filter_map(|(k, imp)| {
-                imp.schedule
-                    .map(|s| Tracker::new(k, s, &rigid.impactors[k]))
-            })
-            .collect();
+        // Every impactor is followed, one without a schedule through one impact; each
+        // knows how far the target reaches along its approach, to tell a perforation.
+        let mut trackers = Vec::with_capacity(sc.impactors.len());
+        for (k, imp) in sc.impactors.iter().enumerate() {
+            let schedule = imp.schedule.unwrap_or(crate::Schedule::new(1));
+            let mut t = Tracker::new(k, schedule, &self.rigid.impactors[k]);
+            let dir = t.approach().unwrap_or_default();
+            let nd = &self.nodes;
+            let far = nd.reference[..nd.n_owned]
+                .iter()
+                .map(|x| x[0] * dir[0] + x[1] * dir[1] + x[2] * dir[2])
+                .fold(f64::NEG_INFINITY, f64::max);
+            t.far = comm::max_f64(&*self.ranks.comm, far);
+            trackers.push(t);
+        }
+        self.rigid.trackers = trackers;
         Ok(())
     }
 

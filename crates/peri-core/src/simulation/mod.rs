@@ -316,7 +316,8 @@ impl Simulation {
         self.rigid.stop_after_impacts && self.schedules_finished()
     }
 
-    /// Whether every scheduled impactor has made all its impacts (true with none).
+    /// Whether every impactor has made all its impacts (true with none; one without a
+    /// schedule makes one).
     pub fn schedules_finished(&self) -> bool {
         self.rigid.schedules_finished()
     }

@@ -89,12 +89,12 @@ impl Checker<'_> {
         if let Some(u) = f.take("until") {
             match word(&u).as_deref() {
                 Some("impacts_done") => {
-                    if sc.impactors.iter().any(|i| i.schedule.is_some()) {
+                    if !sc.impactors.is_empty() {
                         sc.stop_after_impacts = true;
                     } else {
                         self.diags.push(
-                            Diagnostic::new(u.span, "no impactor has impacts to wait for", "nothing to wait for")
-                                .help("give an impactor `impacts = N`, or drop `until` and let `duration` end the run"),
+                            Diagnostic::new(u.span, "no impactor to wait for", "nothing to wait for")
+                                .help("add an `impactor` block (one without `impacts` makes one impact), or drop `until` and let `duration` end the run"),
                         );
                     }
                 }
