@@ -104,7 +104,7 @@ fn bad_decks_fail_with_a_diagnostic() {
 /// Every deck in `decks/` checks clean as written, and runs to the end at its coarse
 /// settings through the CLI's runner, leaving a finite summary; the decks into which no
 /// boundary or impactor reset feeds energy end with no more energy than they began with
-/// (2 % for the leapfrog's oscillation and contact).
+/// (2 % for the leapfrog's oscillation and contact), and every energy balance closes.
 #[test]
 fn every_deck_in_decks_checks_clean_and_runs_coarse() {
     let dir = support::workspace().join("decks");
@@ -153,6 +153,29 @@ fn every_deck_in_decks_checks_clean_and_runs_coarse() {
         assert!(summary["steps"].as_u64().unwrap() > 0, "{file}");
         let total = summary["energies"]["total_J"].as_f64().unwrap();
         assert!(total.is_finite(), "{file}: total energy {total}");
+        let balance = &summary["balance"];
+        let relative = balance["relative_residual"].as_f64().unwrap();
+        eprintln!(
+            "{file}: energy balance residual {:.3e} J ({:.2} % of initial + work), broken {:.3e} J, covers every bond: {}",
+            balance["residual_J"].as_f64().unwrap(),
+            100.0 * relative,
+            balance["broken_J"].as_f64().unwrap(),
+            balance["covers_every_bond"]
+        );
+        // The balance closes to the step's error: within 1 % on every deck at its coarse
+        // settings but the hammer's, whose blows on coarse concrete gain 7.5 % (the
+        // penalty contact at the default step; see docs/validation.md).
+        let bound = if file == "concrete-multi-impact.peri" {
+            0.1
+        } else {
+            0.01
+        };
+        if balance["covers_every_bond"] == true {
+            assert!(
+                relative.abs() < bound,
+                "{file}: the energy balance misses by {relative}"
+            );
+        }
         if ["charpy.peri", "glass-hertz.peri", "glass-plate.peri"].contains(&file.as_str()) {
             let history = deck
                 .outputs

@@ -159,3 +159,82 @@ fn an_unwritable_output_directory_stops_the_run_before_it_starts() {
     assert_eq!(std::fs::read(base.join("out")).unwrap(), b"keep me");
     std::fs::remove_dir_all(&base).unwrap();
 }
+
+#[test]
+fn a_tensile_test_reports_its_grips_forces_work_and_a_closed_energy_balance() {
+    // decks/tensile-bar.peri at Δx = 2 mm: grips named in the deck, their force and work
+    // in the history and the summary, a force–displacement plot, the balance closed.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../decks/tensile-bar.peri");
+    let sets = ["dx=2mm".parse().unwrap()];
+    let deck = peri_deck::load(&path, &sets).unwrap_or_else(|e| panic!("{}", e.render()));
+    assert_eq!(deck.region_names, ["grip", "pull"]);
+    let out = std::env::temp_dir().join(format!("peri-tensile-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opt = RunOptions {
+        threads: 2,
+        quiet: true,
+        out_dir: Some(out.clone()),
+        ..Default::default()
+    };
+    runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+    let dir = out.join("out/tensile");
+    let (header, rows) = csv(&dir.join("history.csv"));
+    let col = |name: &str| {
+        let k = header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("{name}"));
+        rows.iter()
+            .map(|r| r[k].parse::<f64>().unwrap())
+            .collect::<Vec<_>>()
+    };
+    let (t, pull, grip, work) = (
+        col("time_s"),
+        col("pull_fx_N"),
+        col("grip_fx_N"),
+        col("pull_work_J"),
+    );
+    // The pull carries load, then the bar breaks and it falls to (near) nothing.
+    let peak = pull.iter().cloned().fold(0.0, f64::max);
+    let last = *pull.last().unwrap();
+    assert!(
+        peak > 100.0 && last.abs() < 0.2 * peak,
+        "peak {peak} N, last {last} N"
+    );
+    // The grip holds the other way; it never moves, so it does no work.
+    assert!(grip.iter().cloned().fold(0.0, f64::min) < -0.2 * peak);
+    assert!(col("grip_work_J").iter().all(|&w| w == 0.0));
+    // The pull's work is the integral of its force over its displacement, 2 m/s × t
+    // (trapezoid over the history's rows, which sample what the ledger sums every step).
+    let integral: f64 = (1..t.len())
+        .map(|k| 0.5 * (pull[k] + pull[k - 1]) * 2.0 * (t[k] - t[k - 1]))
+        .sum();
+    let w = *work.last().unwrap();
+    assert!(
+        (integral / w - 1.0).abs() < 0.05,
+        "∫F dx {integral:e} J vs work {w:e} J"
+    );
+    // The balance in every row and in the summary.
+    let residual = col("energy_residual_J");
+    let worst = residual.iter().map(|r| r.abs()).fold(0.0, f64::max);
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let b = &s["balance"];
+    eprintln!(
+        "tensile bar: peak {peak:.1} N, work {w:.4e} J, worst residual {worst:.3e} J, summary {b}"
+    );
+    assert!(worst < 0.01 * w);
+    assert_eq!(
+        b["work_J"].as_f64().unwrap(),
+        b["boundary_work_J"].as_f64().unwrap()
+    );
+    assert!(b["broken_J"].as_f64().unwrap() > 0.0);
+    assert_eq!(s["regions"][1]["name"], "pull");
+    assert_eq!(
+        s["regions"][1]["work_J"].as_f64().unwrap(),
+        b["work_J"].as_f64().unwrap()
+    );
+    let svg = std::fs::read_to_string(dir.join("history-force-displacement.svg")).unwrap();
+    assert!(svg.contains("<polyline") && svg.contains("pull"));
+    std::fs::remove_dir_all(&out).unwrap();
+}

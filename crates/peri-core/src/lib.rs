@@ -81,4 +81,4 @@ pub use model::fill::{estimate, Footprint};
 pub use model::nodes::Nodes;
 pub use model::pairs::PairProperties;
 pub use parallel::{comm, decomposition, exact_sum};
-pub use simulation::{Field, Observables, Simulation, StateInfo};
+pub use simulation::{EnergyLedger, Field, Observables, RegionLoad, Simulation, StateInfo};

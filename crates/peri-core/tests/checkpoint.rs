@@ -53,6 +53,18 @@ fn bits(sim: &Simulation) -> Vec<u64> {
     for rb in sim.impactors() {
         v.extend(rb.position.iter().chain(&rb.velocity).map(|x| x.to_bits()));
     }
+    // The energy ledger goes on where it was, too.
+    let l = sim.energy_ledger();
+    v.extend(
+        [
+            l.constraint_work,
+            l.body_force_work,
+            l.rigid_work,
+            l.broken,
+            l.damped,
+        ]
+        .map(f64::to_bits),
+    );
     v
 }
 
@@ -124,6 +136,7 @@ fn a_damaged_state_is_refused_with_its_section_named_and_changes_nothing() {
             "clock",
             "contact ghosts",
             "nodes",
+            "energy ledger",
             "bond laws",
             "contact lists",
             "rigid bodies"

@@ -106,6 +106,11 @@ pub struct CheckedDeck {
     pub support_spans: Vec<Span>,
     /// The span of each indenter's block, by index.
     pub indenter_spans: Vec<Span>,
+    /// The name of each kinematic boundary condition (`fixed`, `velocity`), in deck
+    /// order: the block's label (`fixed grip { … }`), else its kind and number among
+    /// those of its kind (`fixed1`, `velocity2`). Histories and summaries report their
+    /// loads under these names.
+    pub region_names: Vec<String>,
     /// Values outside their plausible ranges (a modulus in Pa meant as GPa, a horizon of
     /// 40 spacings): the deck runs, but likely not as meant.
     pub warnings: Vec<crate::Diagnostic>,

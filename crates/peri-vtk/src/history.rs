@@ -7,16 +7,20 @@
 //!
 //! History columns: `time_s, step, kinetic_energy_J, strain_energy_J,
 //! rigid_kinetic_energy_J, contact_energy_J, total_energy_J, momentum_{x,y,z}_kg_m_s,
-//! broken_bond_ends, mean_damage, max_damage`, then for each impactor `NAME_{x,y,z}_m,
-//! NAME_v{x,y,z}_m_s, NAME_f{x,y,z}_N` (contact force on it) and for each indenter
-//! `NAME_{x,y,z}_m, NAME_f{x,y,z}_N` (its reaction).
+//! broken_bond_ends, mean_damage, max_damage`, the energy ledger `work_J` (boundary
+//! conditions, body forces, indenters, impactors put back), `broken_energy_J`,
+//! `damped_energy_J` and `energy_residual_J` (total + broken + damped − initial − work),
+//! then for each impactor `NAME_{x,y,z}_m, NAME_v{x,y,z}_m_s, NAME_f{x,y,z}_N` (contact
+//! force on it), for each indenter `NAME_{x,y,z}_m, NAME_f{x,y,z}_N` (its reaction) and
+//! for each kinematic boundary condition `NAME_f{x,y,z}_N, NAME_work_J` (the force it
+//! exerts on the body and the work it has done).
 
 use std::fmt::Write as _;
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use peri_core::{ImpactRecord, Observables, Simulation};
+use peri_core::{ImpactRecord, Observables, RegionLoad, Simulation};
 
 use crate::{io_err, prepare_dir, temporary, write_atomic, OutputError};
 
@@ -33,6 +37,9 @@ pub struct EnergySample {
     pub rigid_kinetic: f64,
     /// Contact energy [J].
     pub contact: f64,
+    /// What the balance allows: initial energy + work − dissipated [J] (the total, but for
+    /// the balance's residual).
+    pub budget: f64,
 }
 
 impl EnergySample {
@@ -40,6 +47,17 @@ impl EnergySample {
     pub fn total(&self) -> f64 {
         self.kinetic + self.strain + self.rigid_kinetic + self.contact
     }
+}
+
+/// The names of a history's column groups.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Names {
+    /// Impactors, in scenario order.
+    pub impactors: Vec<String>,
+    /// Indenters, in scenario order.
+    pub indenters: Vec<String>,
+    /// Kinematic boundary conditions, in scenario order.
+    pub regions: Vec<String>,
 }
 
 /// An open CSV history.
@@ -51,16 +69,14 @@ pub struct History {
     row: String,
     /// The energies of every row so far.
     pub samples: Vec<EnergySample>,
+    /// The force [N] of each kinematic boundary condition in every row so far.
+    pub loads: Vec<Vec<[f64; 3]>>,
 }
 
 impl History {
-    /// Opens the history at `path` with a column group for each named impactor and
-    /// indenter.
-    pub fn create(
-        path: &Path,
-        impactors: &[String],
-        indenters: &[String],
-    ) -> Result<Self, OutputError> {
+    /// Opens the history at `path` with a column group for each named impactor, indenter
+    /// and kinematic boundary condition (`names`).
+    pub fn create(path: &Path, names: &Names) -> Result<Self, OutputError> {
         prepare_dir(path.parent().unwrap_or(Path::new(".")))?;
         let partial = temporary(path);
         let f = fs::File::create(&partial).map_err(io_err(&partial))?;
@@ -70,19 +86,25 @@ impl History {
             out: Some(BufWriter::new(f)),
             row: String::new(),
             samples: Vec::new(),
+            loads: Vec::new(),
         };
         let mut header = String::from(
-            "time_s,step,kinetic_energy_J,strain_energy_J,rigid_kinetic_energy_J,contact_energy_J,total_energy_J,momentum_x_kg_m_s,momentum_y_kg_m_s,momentum_z_kg_m_s,broken_bond_ends,mean_damage,max_damage",
+            "time_s,step,kinetic_energy_J,strain_energy_J,rigid_kinetic_energy_J,contact_energy_J,total_energy_J,momentum_x_kg_m_s,momentum_y_kg_m_s,momentum_z_kg_m_s,broken_bond_ends,mean_damage,max_damage,work_J,broken_energy_J,damped_energy_J,energy_residual_J",
         );
-        for n in impactors {
+        for n in &names.impactors {
             for q in [
                 "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "fx_N", "fy_N", "fz_N",
             ] {
                 let _ = write!(header, ",{n}_{q}");
             }
         }
-        for n in indenters {
+        for n in &names.indenters {
             for q in ["x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"] {
+                let _ = write!(header, ",{n}_{q}");
+            }
+        }
+        for n in &names.regions {
+            for q in ["fx_N", "fy_N", "fz_N", "work_J"] {
                 let _ = write!(header, ",{n}_{q}");
             }
         }
@@ -94,36 +116,42 @@ impl History {
     /// Opens the history at `path` to go on from an earlier run: its rows up to step
     /// `through` (from the finished file, or the `.partial` of a run that died) are kept,
     /// later ones dropped, and new rows follow.
-    pub fn resume(
-        path: &Path,
-        impactors: &[String],
-        indenters: &[String],
-        through: u64,
-    ) -> Result<Self, OutputError> {
+    pub fn resume(path: &Path, names: &Names, through: u64) -> Result<Self, OutputError> {
         let old = fs::read_to_string(path)
             .or_else(|_| fs::read_to_string(temporary(path)))
             .unwrap_or_default();
-        let mut h = Self::create(path, impactors, indenters)?;
+        let mut h = Self::create(path, names)?;
         let mut kept = String::new();
+        // Where the kinematic conditions' columns start: after the ledger, 9 columns an
+        // impactor and 6 an indenter.
+        let regions_at = 17 + 9 * names.impactors.len() + 6 * names.indenters.len();
         for line in old.lines().skip(1) {
             let cols: Vec<&str> = line.split(',').collect();
             let step: Option<u64> = cols.get(1).and_then(|s| s.parse().ok());
             let num = |k: usize| cols.get(k).and_then(|s| s.parse::<f64>().ok());
-            match (step, num(0), num(2), num(3), num(4), num(5)) {
-                (Some(st), Some(time), Some(kinetic), Some(strain), Some(rk), Some(c))
-                    if st <= through =>
-                {
+            let sample = (|| {
+                Some(EnergySample {
+                    time: num(0)?,
+                    kinetic: num(2)?,
+                    strain: num(3)?,
+                    rigid_kinetic: num(4)?,
+                    contact: num(5)?,
+                    budget: num(6)? - num(16)?,
+                })
+            })();
+            let loads: Option<Vec<[f64; 3]>> = (0..names.regions.len())
+                .map(|k| {
+                    let at = regions_at + 4 * k;
+                    Some([num(at)?, num(at + 1)?, num(at + 2)?])
+                })
+                .collect();
+            if let (Some(st), Some(e), Some(l)) = (step, sample, loads) {
+                if st <= through {
                     kept.push_str(line);
                     kept.push('\n');
-                    h.samples.push(EnergySample {
-                        time,
-                        kinetic,
-                        strain,
-                        rigid_kinetic: rk,
-                        contact: c,
-                    });
+                    h.samples.push(e);
+                    h.loads.push(l);
                 }
-                _ => {}
             }
         }
         h.write(&kept)?;
@@ -138,21 +166,29 @@ impl History {
             .map_err(io_err(partial))
     }
 
-    /// Appends the row of `sim` now, with its observables `o`.
-    pub fn record(&mut self, sim: &Simulation, o: &Observables) -> Result<(), OutputError> {
+    /// Appends the row of `sim` now, with its observables `o` and the loads of its
+    /// kinematic boundary conditions ([`Simulation::region_loads`]).
+    pub fn record(
+        &mut self,
+        sim: &Simulation,
+        o: &Observables,
+        loads: &[RegionLoad],
+    ) -> Result<(), OutputError> {
         let e = EnergySample {
             time: o.time,
             kinetic: o.kinetic_energy,
             strain: o.strain_energy,
             rigid_kinetic: o.rigid_kinetic_energy,
             contact: o.contact_energy,
+            budget: o.total_energy() - o.energy_residual(),
         };
         self.samples.push(e);
+        self.loads.push(loads.iter().map(|l| l.force).collect());
         let mut r = std::mem::take(&mut self.row);
         r.clear();
         let _ = write!(
             r,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
             o.time,
             o.step,
             e.kinetic,
@@ -165,7 +201,11 @@ impl History {
             o.momentum[2],
             o.broken_bond_ends,
             o.mean_damage,
-            o.max_damage
+            o.max_damage,
+            o.ledger.work(),
+            o.ledger.broken,
+            o.ledger.damped,
+            o.energy_residual()
         );
         for rb in sim.impactors() {
             for v in rb.position.iter().chain(&rb.velocity).chain(&rb.force) {
@@ -174,6 +214,11 @@ impl History {
         }
         for d in sim.indenters() {
             for v in d.position.iter().chain(&d.force) {
+                let _ = write!(r, ",{v:.9e}");
+            }
+        }
+        for l in loads {
+            for v in l.force.iter().chain([&l.work]) {
                 let _ = write!(r, ",{v:.9e}");
             }
         }

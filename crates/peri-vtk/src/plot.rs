@@ -1,5 +1,6 @@
-//! SVG plots beside the CSVs: energies against time, and for impact schedules the peak
-//! acceleration and the energy lost against the impact number.
+//! SVG plots beside the CSVs: energies against time (with what the energy balance allows),
+//! force against displacement for each moving boundary condition, and for impact
+//! schedules the peak acceleration and the energy lost against the impact number.
 
 use std::path::Path;
 
@@ -45,7 +46,8 @@ fn fail(path: &Path) -> impl Fn(String) -> OutputError + '_ {
     }
 }
 
-/// Energies [J] against time [µs]: kinetic, strain, rigid kinetic, contact and total.
+/// Energies [J] against time [µs]: kinetic, strain, rigid kinetic, contact and total, and
+/// the balance's budget (initial + work − dissipated), which the total follows.
 pub fn energy(path: &Path, samples: &[EnergySample]) -> Result<(), OutputError> {
     let err = fail(path);
     let mut svg = String::new();
@@ -53,12 +55,17 @@ pub fn energy(path: &Path, samples: &[EnergySample]) -> Result<(), OutputError> 
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let t = |s: &EnergySample| s.time * 1e6;
-        let series: [Curve<EnergySample>; 5] = [
+        let series: [Curve<EnergySample>; 6] = [
             ("kinetic (nodes)", |s| s.kinetic, BLUE),
             ("bond strain", |s| s.strain, RED),
             ("impactors", |s| s.rigid_kinetic, GREEN),
             ("contact", |s| s.contact, MAGENTA),
             ("total", |s| s.total(), BLACK),
+            (
+                "initial + work − dissipated",
+                |s| s.budget,
+                RGBColor(150, 150, 150),
+            ),
         ];
         let (x0, x1) = range(samples.iter().map(t));
         let (y0, y1) = range(
@@ -88,6 +95,58 @@ pub fn energy(path: &Path, samples: &[EnergySample]) -> Result<(), OutputError> 
                 ))
                 .map_err(|e| err(e.to_string()))?
                 .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// Force [N] against displacement [mm] of each moving boundary condition: `curves` are
+/// its name and its (displacement [m], force along its motion [N]) points.
+pub fn force_displacement(
+    path: &Path,
+    curves: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), OutputError> {
+    let err = fail(path);
+    let colors = [BLUE, RED, GREEN, MAGENTA, BLACK];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let points = || curves.iter().flat_map(|c| c.1.iter());
+        let (x0, x1) = range(points().map(|p| p.0 * 1e3));
+        let (y0, y1) = range(points().map(|p| p.1));
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Force against displacement", ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("displacement [mm]")
+            .y_desc("force along the motion [N]")
+            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        for ((name, pts), &color) in curves.iter().zip(colors.iter().cycle()) {
+            chart
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.0 * 1e3, p.1)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| err(e.to_string()))?
+                .label(name.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
                 });

@@ -5,6 +5,8 @@
 use std::path::Path;
 
 use peri_core::{ImpactRecord, Simulation};
+
+use crate::history::Names;
 use serde::Serialize;
 
 use crate::{prepare_dir, write_atomic, OutputError};
@@ -23,6 +25,47 @@ pub struct Energies {
     pub contact_J: f64,
     /// Their sum [J].
     pub total_J: f64,
+}
+
+/// The energy balance at the end [J]: `total_J` (of [`Energies`]) + `broken_J` +
+/// `damped_J` = `initial_J` + `work_J`, but for `residual_J`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[allow(non_snake_case)]
+pub struct Balance {
+    /// Total energy once built [J].
+    pub initial_J: f64,
+    /// Work of the kinematic boundary conditions [J].
+    pub boundary_work_J: f64,
+    /// Work of the body forces [J].
+    pub body_force_work_J: f64,
+    /// Work of the indenters, and energy given to (and taken from) impactors put back [J].
+    pub rigid_work_J: f64,
+    /// All the work [J].
+    pub work_J: f64,
+    /// Strain energy that broken bonds held when they broke [J].
+    pub broken_J: f64,
+    /// Kinetic energy taken by damping during rests [J].
+    pub damped_J: f64,
+    /// total + broken + damped − initial − work [J]: the time step's error (first order
+    /// in Δt where bonds break), unless `covers_every_bond` is false.
+    pub residual_J: f64,
+    /// `residual_J` over the energy that went through the model, initial + |work| [J/J].
+    pub relative_residual: f64,
+    /// Whether the balance covers every bond: false where plugin bond laws (whose energy
+    /// is their own) or fatigue laws take part.
+    pub covers_every_bond: bool,
+}
+
+/// A kinematic boundary condition's load at the end.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[allow(non_snake_case)]
+pub struct Region {
+    /// Its name (the block's label, or its kind and number: `fixed1`).
+    pub name: String,
+    /// The force it exerts on the body [N].
+    pub force_N: [f64; 3],
+    /// The work it has done on the body [J].
+    pub work_J: f64,
 }
 
 /// One impact, as in the per-impact table.
@@ -136,6 +179,10 @@ pub struct Summary {
     pub first_break_s: Option<f64>,
     /// Energies at the end.
     pub energies: Energies,
+    /// The energy balance at the end.
+    pub balance: Balance,
+    /// Each kinematic boundary condition's load at the end, in deck order.
+    pub regions: Vec<Region>,
     /// Every impact, in the order they ended.
     pub impacts: Vec<Impact>,
     /// Whether the run ended before its length: stopped by a request (Ctrl-C, SIGTERM),
@@ -149,18 +196,46 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// The summary of `sim` now; `names` are the impactors' names by index, `stopped`
-    /// why the run ended early if it did. Collective in a distributed run (it sums over
-    /// the ranks).
+    /// The summary of `sim` now; `names` those of its impactors and kinematic boundary
+    /// conditions, `stopped` why the run ended early if it did. Collective in a
+    /// distributed run (it sums over the ranks).
     pub fn new(
         sim: &Simulation,
         deck: &str,
-        names: &[String],
+        names: &Names,
         stopped: Option<&str>,
         timing: Timing,
     ) -> Self {
         let o = sim.observables();
-        let total = o.kinetic_energy + o.strain_energy + o.rigid_kinetic_energy + o.contact_energy;
+        let total = o.total_energy();
+        let l = o.ledger;
+        let through = o.initial_energy.abs() + l.work().abs();
+        let balance = Balance {
+            initial_J: o.initial_energy,
+            boundary_work_J: l.constraint_work,
+            body_force_work_J: l.body_force_work,
+            rigid_work_J: l.rigid_work,
+            work_J: l.work(),
+            broken_J: l.broken,
+            damped_J: l.damped,
+            residual_J: o.energy_residual(),
+            relative_residual: if through > 0.0 {
+                o.energy_residual() / through
+            } else {
+                0.0
+            },
+            covers_every_bond: sim.balance_covers_every_bond(),
+        };
+        let regions = sim
+            .region_loads()
+            .iter()
+            .zip(&names.regions)
+            .map(|(r, name)| Region {
+                name: name.clone(),
+                force_N: r.force,
+                work_J: r.work,
+            })
+            .collect();
         Self {
             deck: deck.to_owned(),
             peri_version: env!("CARGO_PKG_VERSION").to_owned(),
@@ -183,10 +258,15 @@ impl Summary {
                 contact_J: o.contact_energy,
                 total_J: total,
             },
+            balance,
+            regions,
             impacts: sim
                 .impact_records()
                 .iter()
-                .map(|r| Impact::new(r, names.get(r.impactor).map_or("?", |s| s.as_str())))
+                .map(|r| {
+                    let name = names.impactors.get(r.impactor).map_or("?", |s| s.as_str());
+                    Impact::new(r, name)
+                })
                 .collect(),
             interrupted: stopped.is_some(),
             stopped: stopped.map(str::to_owned),

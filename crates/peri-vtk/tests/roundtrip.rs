@@ -225,10 +225,14 @@ fn a_history_is_complete_under_its_name_only_when_finished() {
     let sim = damaged();
     let dir = scratch("history");
     let path = dir.join("h.csv");
-    let mut h = History::create(&path, &["ball".into()], &[]).unwrap();
+    let names = peri_vtk::history::Names {
+        impactors: vec!["ball".into()],
+        ..Default::default()
+    };
+    let mut h = History::create(&path, &names).unwrap();
     let o = sim.observables();
-    h.record(&sim, &o).unwrap();
-    h.record(&sim, &o).unwrap();
+    h.record(&sim, &o, &[]).unwrap();
+    h.record(&sim, &o, &[]).unwrap();
     assert!(!path.exists(), "not under its name before it is finished");
     let partial = dir.join(".h.csv.partial");
     assert_eq!(
@@ -238,8 +242,10 @@ fn a_history_is_complete_under_its_name_only_when_finished() {
     h.finish().unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 13 + 9);
-    assert_eq!(header[13], "ball_x_m");
+    assert_eq!(header.len(), 17 + 9);
+    assert_eq!(header[13], "work_J");
+    assert_eq!(header[16], "energy_residual_J");
+    assert_eq!(header[17], "ball_x_m");
     let row: Vec<f64> = text
         .lines()
         .nth(1)
@@ -250,7 +256,8 @@ fn a_history_is_complete_under_its_name_only_when_finished() {
     let printed = |x: f64| format!("{x:.9e}").parse::<f64>().unwrap();
     assert_eq!(row[2], printed(o.kinetic_energy));
     assert_eq!(row[10], o.broken_bond_ends as f64);
-    assert_eq!(row[15], 8e-3, "the ball's z");
+    assert_eq!(row[19], 8e-3, "the ball's z");
+    assert_eq!(row[16], printed(o.energy_residual()));
     assert!(!partial.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -263,7 +270,7 @@ fn an_unwritable_directory_is_refused_before_anything_is_written() {
     std::fs::write(&file, b"x").unwrap();
     let e = Series::create(&file.join("frames"), "f", Compression::Lz4).unwrap_err();
     assert!(e.to_string().contains("a-file"), "{e}");
-    let e = History::create(&file.join("h.csv"), &[], &[]).unwrap_err();
+    let e = History::create(&file.join("h.csv"), &Default::default()).unwrap_err();
     assert!(e.to_string().contains("cannot write"), "{e}");
     assert_eq!(std::fs::read(&file).unwrap(), b"x", "nothing overwritten");
     std::fs::remove_dir_all(&dir).unwrap();

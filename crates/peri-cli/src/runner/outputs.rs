@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use peri_core::Simulation;
+use peri_core::{BoundaryCondition, Simulation};
 use peri_deck::{CheckedDeck, Compression, Every, Output};
 use peri_vtk::history::{self, History};
 use peri_vtk::summary::Timing;
@@ -74,7 +74,11 @@ pub(crate) struct Outputs {
     summaries: Vec<PathBuf>,
     /// Plane size [m] and model centre for drawing rigid bodies.
     view: (f64, [f64; 3]),
-    impactor_names: Vec<String>,
+    /// The impactors', indenters' and kinematic boundary conditions' names.
+    names: history::Names,
+    /// Each kinematic boundary condition's prescribed velocity on the components it
+    /// holds [m/s] (0 for `fixed`): those that move get a force–displacement plot.
+    motions: Vec<[f64; 3]>,
     written_impacts: usize,
 }
 
@@ -91,8 +95,11 @@ impl Outputs {
         let sc = &deck.scenario;
         let (rank, ranks) = (sim.comm().rank(), sim.comm().size());
         let root = rank == 0;
-        let impactor_names: Vec<String> = sc.impactors.iter().map(|i| i.name.clone()).collect();
-        let indenter_names: Vec<String> = sc.indenters.iter().map(|i| i.name.clone()).collect();
+        let names = history::Names {
+            impactors: sc.impactors.iter().map(|i| i.name.clone()).collect(),
+            indenters: sc.indenters.iter().map(|i| i.name.clone()).collect(),
+            regions: deck.region_names.clone(),
+        };
         let mut out = Outputs {
             series: Vec::new(),
             histories: Vec::new(),
@@ -104,7 +111,20 @@ impl Outputs {
                 .filter(|_| root)
                 .collect(),
             view: view(sim),
-            impactor_names,
+            names: names.clone(),
+            motions: sc
+                .boundary_conditions
+                .iter()
+                .filter_map(|bc| match bc {
+                    BoundaryCondition::Fixed { .. } => Some([0.0; 3]),
+                    BoundaryCondition::Velocity {
+                        velocity,
+                        components,
+                        ..
+                    } => Some([0, 1, 2].map(|d| if components[d] { velocity[d] } else { 0.0 })),
+                    _ => None,
+                })
+                .collect(),
             written_impacts: 0,
         };
         for o in outputs {
@@ -137,14 +157,8 @@ impl Outputs {
                 Output::History { every, to } => {
                     let h = match (root, resume) {
                         (false, _) => None,
-                        (true, Some(r)) => Some(
-                            History::resume(to, &out.impactor_names, &indenter_names, r.step)
-                                .map_err(io)?,
-                        ),
-                        (true, None) => Some(
-                            History::create(to, &out.impactor_names, &indenter_names)
-                                .map_err(io)?,
-                        ),
+                        (true, Some(r)) => Some(History::resume(to, &names, r.step).map_err(io)?),
+                        (true, None) => Some(History::create(to, &names).map_err(io)?),
                     };
                     out.histories.push((Cadence::new(*every), h));
                 }
@@ -248,16 +262,17 @@ impl Outputs {
         let mut observed = None;
         for (sched, h) in &mut self.histories {
             if sched.due(step, t, dt) {
-                let o = *observed.get_or_insert_with(|| sim.observables());
+                let (o, loads) =
+                    observed.get_or_insert_with(|| (sim.observables(), sim.region_loads()));
                 if let Some(h) = h {
-                    h.record(sim, &o).map_err(io)?;
+                    h.record(sim, o, loads).map_err(io)?;
                 }
             }
         }
         let records = sim.impact_records();
         if records.len() > self.written_impacts {
             for to in &self.impacts {
-                history::write_impacts(to, records, &self.impactor_names).map_err(io)?;
+                history::write_impacts(to, records, &self.names.impactors).map_err(io)?;
             }
             self.written_impacts = records.len();
         }
@@ -306,12 +321,18 @@ impl Outputs {
             .into_iter()
             .filter_map(|(_, h)| h.map(|h| ((), h)))
         {
-            let samples = h.samples.clone();
+            let (samples, loads) = (h.samples.clone(), h.loads.clone());
             let path = h.finish().map_err(io)?;
             peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
+            let curves = force_displacement(&self.motions, &self.names.regions, &samples, &loads);
+            if !curves.is_empty() {
+                let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+                let to = path.with_file_name(format!("{stem}-force-displacement.svg"));
+                peri_vtk::plot::force_displacement(&to, &curves).map_err(io)?;
+            }
         }
         for to in &self.impacts {
-            history::write_impacts(to, sim.impact_records(), &self.impactor_names).map_err(io)?;
+            history::write_impacts(to, sim.impact_records(), &self.names.impactors).map_err(io)?;
             if !sim.impact_records().is_empty() {
                 peri_vtk::plot::impacts(&to.with_extension("svg"), sim.impact_records())
                     .map_err(io)?;
@@ -320,7 +341,7 @@ impl Outputs {
         let summary = Summary::new(
             sim,
             &deck.display().to_string(),
-            &self.impactor_names,
+            &self.names,
             stopped,
             timing,
         );
@@ -329,6 +350,34 @@ impl Outputs {
         }
         Ok(pvds)
     }
+}
+
+/// For each kinematic boundary condition that moves (`motions`, its prescribed velocity
+/// [m/s], 0 for `fixed`): its name and its (displacement [m], force along its motion [N])
+/// at each history row.
+fn force_displacement(
+    motions: &[[f64; 3]],
+    names: &[String],
+    samples: &[history::EnergySample],
+    loads: &[Vec<[f64; 3]>],
+) -> Vec<(String, Vec<(f64, f64)>)> {
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    motions
+        .iter()
+        .zip(names)
+        .enumerate()
+        .filter(|(_, (v, _))| dot(**v, **v) > 0.0)
+        .map(|(k, (&v, name))| {
+            let speed = dot(v, v).sqrt();
+            let u = v.map(|c| c / speed);
+            let points = samples
+                .iter()
+                .zip(loads)
+                .filter_map(|(s, l)| Some((speed * s.time, dot(*l.get(k)?, u))))
+                .collect();
+            (name.clone(), points)
+        })
+        .collect()
 }
 
 /// The directory of `p` (`.` for a bare name).

@@ -2,7 +2,8 @@
 //!
 //! Only what changes as the run goes is stored — positions, velocities, accelerations,
 //! least stretches, bond weights, bond-law and fatigue state, the contact lists exactly
-//! as built, rigid bodies, schedule trackers, impact records, time and step. The rest
+//! as built, rigid bodies, schedule trackers, impact records, the energy ledger, time and
+//! step. The rest
 //! (nodes, families, pairs) is rebuilt from the same scenario, so a checkpoint is only
 //! valid for the scenario that wrote it; the caller checks that (peri stores a hash of the
 //! deck beside it). Restoring and stepping on gives the same bits as never stopping.

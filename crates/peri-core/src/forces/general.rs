@@ -8,7 +8,7 @@
 //! results do not depend on threads.
 
 use crate::forces::batch::{padded, Batch};
-use crate::forces::pmb::{breaks, Family, PairKernel};
+use crate::forces::pmb::{breaks, Family, PairKernel, Released};
 use crate::input::bond_law::{BondBatch, BondLaw, Law};
 use crate::model::bonds::family::{refined, WEIGHT_ONE};
 use crate::model::pairs::PairProperties;
@@ -64,7 +64,8 @@ pub(crate) struct Extremes<'a> {
 const L: usize = 8;
 
 /// Force density [N/m³] on a node at `yi` from its family, as `family_force` returns
-/// it (force, least live stretch, whether a bond broke), with `law_state` the family's
+/// it (force, least live stretch, whether a bond broke, the strain energy density
+/// [J/m³] its PMB bonds broken now held: a plugin law's energy is its own), with `law_state` the family's
 /// slots (`stride` per bond end) and `extremes` updated when fatigue is on.
 ///
 /// Stages: every bond's geometry; then either the whole family in one call to its one
@@ -82,18 +83,18 @@ pub(crate) fn general_family_force(
     law_state: &mut [f64],
     extremes: Option<Extremes<'_>>,
     sc: &mut LawScratch,
-) -> Result<([f64; 3], f64, bool), String> {
+) -> Result<([f64; 3], f64, bool, Released), String> {
     geometry(yi, &fam, state, sc);
     if extremes.is_none() {
         if let Some(p0) = uniform_pair(&fam, cx) {
             return uniform_family(p0, fam, cx, law_state, sc);
         }
     }
-    let mut acc = pmb_bonds(s_min_i, &mut fam, s_min_prev, cx, extremes, sc);
+    let mut acc = pmb_bonds(s_min_i, &mut fam, state, s_min_prev, cx, extremes, sc);
     law_batches(&mut fam, cx, law_state, sc, &mut acc)?;
-    let (f, s_min, broke) = acc;
+    let (f, s_min, broke, released) = acc;
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    Ok((f, s_min, broke))
+    Ok((f, s_min, broke, released))
 }
 
 /// Every bond's stretch, |ξ| and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
@@ -189,7 +190,7 @@ fn uniform_family(
     cx: &GeneralContext<'_>,
     law_state: &mut [f64],
     sc: &mut LawScratch,
-) -> Result<([f64; 3], f64, bool), String> {
+) -> Result<([f64; 3], f64, bool, Released), String> {
     let n = fam.neighbour.len();
     let full = n / L * L;
     let p = &cx.pairs[p0];
@@ -269,25 +270,27 @@ fn uniform_family(
     let s_min = smin.iter().cloned().fold(f64::INFINITY, f64::min);
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
     let f = [sum(fx), sum(fy), sum(fz)];
-    Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke))
+    Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke, Released::default()))
 }
 
 /// The PMB bonds of a family (breaking those past their threshold), summed, with the
 /// fatiguing bonds' stretch extremes updated: the force, the least live stretch (∞ with
-/// none) and whether a bond broke.
+/// none), whether a bond broke and the energy density [J/m³] the broken ones held.
 #[inline(always)]
 fn pmb_bonds(
     s_min_i: f64,
     fam: &mut Family<'_>,
+    state: &[[f64; 4]],
     s_min_prev: &[f64],
     cx: &GeneralContext<'_>,
     mut extremes: Option<Extremes<'_>>,
     sc: &LawScratch,
-) -> ([f64; 3], f64, bool) {
+) -> ([f64; 3], f64, bool, Released) {
     let n = fam.neighbour.len();
     let mut f = [0.0; 3];
     let mut s_min = f64::INFINITY;
     let mut broke = false;
+    let mut released = Released::default();
     let k = cx.kernel;
     for b in 0..n {
         if fam.weight[b] == 0 {
@@ -306,6 +309,18 @@ fn pmb_bonds(
         }
         let (j, w) = (fam.neighbour[b] as usize, fam.weight[b] as f64);
         if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            // (The scratch's (y_j − y_i) V_j/|y_j − y_i| has the far volume in it.)
+            let d = [sc.dx[b], sc.dy[b], sc.dz[b]];
+            released.add(
+                s,
+                p,
+                fam.weight[b],
+                state[j][3],
+                sc.len[b],
+                k.c_scaled[p] * s * w,
+                d,
+                k,
+            );
             fam.weight[b] = 0;
             broke = true;
             if !k.acts_while_breaking {
@@ -318,7 +333,7 @@ fn pmb_bonds(
         f[2] += c * sc.dz[b];
         s_min = s_min.min(s);
     }
-    (f, s_min, broke)
+    (f, s_min, broke, released)
 }
 
 /// One batch per plugin pair of the family, its forces added to `acc` (force, least live
@@ -329,7 +344,7 @@ fn law_batches(
     cx: &GeneralContext<'_>,
     law_state: &mut [f64],
     sc: &mut LawScratch,
-    acc: &mut ([f64; 3], f64, bool),
+    acc: &mut ([f64; 3], f64, bool, Released),
 ) -> Result<(), String> {
     let n = fam.neighbour.len();
     let (f, s_min, broke) = (&mut acc.0, &mut acc.1, &mut acc.2);

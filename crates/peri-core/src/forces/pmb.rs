@@ -92,12 +92,48 @@ pub(crate) struct Family<'a> {
 /// instruction set that ran it.
 pub(crate) const LANES: usize = 8;
 
-/// The sums of each lane: force density [N/m³] and least stretch of the bonds that act.
+/// The sums of each lane: force density [N/m³] and least stretch of the bonds that act;
+/// and what the bonds broken in the pass held.
 pub(crate) struct Sums {
     pub fx: [f64; LANES],
     pub fy: [f64; LANES],
     pub fz: [f64; LANES],
     pub s_min: [f64; LANES],
+    pub released: Released,
+}
+
+/// What the bonds that broke at a node's end in a pass held there: their strain energy
+/// density, the node's share (¼ c s² |ξ| β V_j each, as in
+/// [`crate::Simulation::strain_energy_density`]) [J/m³], and their force density on the
+/// node at the break [N/m³] (for the energy ledger's account of the step they break in).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Released {
+    pub energy: f64,
+    pub force: [f64; 3],
+}
+
+impl Released {
+    /// Adds a bond of pair `p` at stretch `s`, weight `w`, length |ξ| `length` [m] and
+    /// far volume `vj` [m³], whose force density on the node is `f` times the vector
+    /// `d` to its far end [N/m³].
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn add(
+        &mut self,
+        s: f64,
+        p: usize,
+        w: u16,
+        vj: f64,
+        length: f64,
+        f: f64,
+        d: [f64; 3],
+        k: &PairKernel,
+    ) {
+        self.energy += 0.25 * k.c_scaled[p] * s * s * w as f64 * vj * length;
+        for c in 0..3 {
+            self.force[c] += f * d[c];
+        }
+    }
 }
 
 impl Sums {
@@ -107,13 +143,14 @@ impl Sums {
             fy: [0.0; LANES],
             fz: [0.0; LANES],
             s_min: [f64::INFINITY; LANES],
+            released: Released::default(),
         }
     }
 }
 
 /// Force density [N/m³] on a node at `yi` from its family, breaking bonds past their
 /// threshold; returns the force, the least stretch of the bonds that act (0 when none
-/// does) and whether a bond broke now.
+/// does), whether a bond broke now and what the bonds broken now held ([`Released`]).
 #[inline]
 pub(crate) fn family_force(
     yi: [f64; 4],
@@ -122,16 +159,17 @@ pub(crate) fn family_force(
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
-) -> ([f64; 3], f64, bool) {
+) -> ([f64; 3], f64, bool, Released) {
     let found = pass(yi, s_min_i, &mut fam, state, s_min_prev, k);
     if found.2 && !k.acts_while_breaking {
-        return same_step(yi, s_min_i, &mut fam, state, s_min_prev, k);
+        return same_step(yi, s_min_i, &mut fam, state, s_min_prev, k, found.3);
     }
     found
 }
 
 /// [`BreakOrder::SameStep`] once a bond broke: the pass again, in which the bonds just
-/// broken weigh 0 and add nothing, as if they had broken before the step.
+/// broken weigh 0 and add nothing, as if they had broken before the step (they held
+/// `released` in the first).
 #[cold]
 #[inline(never)]
 fn same_step(
@@ -141,9 +179,10 @@ fn same_step(
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
-) -> ([f64; 3], f64, bool) {
-    let (f, s_min, _) = pass(yi, s_min_i, fam, state, s_min_prev, k);
-    (f, s_min, true)
+    released: Released,
+) -> ([f64; 3], f64, bool, Released) {
+    let (f, s_min, _, _) = pass(yi, s_min_i, fam, state, s_min_prev, k);
+    (f, s_min, true, released)
 }
 
 /// Whether the AVX-512 path's unchecked gathers can address `state` and `s_min_prev`.
@@ -164,7 +203,7 @@ fn pass(
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
-) -> ([f64; 3], f64, bool) {
+) -> ([f64; 3], f64, bool, Released) {
     let n = fam.neighbour.len();
     let full = n / LANES * LANES;
     let mut sums = Sums::new();
@@ -208,6 +247,9 @@ fn pass(
         let p = pr[b] as usize;
         let f = k.c_scaled[p] * s * wt[b] as f64 * yj[3] / r;
         if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            let length = 1.0 / refined(il[b], fam.inv_fix[b]);
+            let d = [dx, dy, dz];
+            sums.released.add(s, p, wt[b], yj[3], length, f, d, k);
             wt[b] = 0;
             broke = true;
         }
@@ -219,7 +261,8 @@ fn pass(
     let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
     let s_min = sums.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    ([sum(sums.fx), sum(sums.fy), sum(sums.fz)], s_min, broke)
+    let f = [sum(sums.fx), sum(sums.fy), sum(sums.fz)];
+    (f, s_min, broke, sums.released)
 }
 
 /// The portable path: bonds `0..full` in groups of [`LANES`], lane `l` taking bond
@@ -236,17 +279,12 @@ fn groups(
     k: &PairKernel,
     sums: &mut Sums,
 ) -> bool {
-    let (nb, il, wt, pr) = (
-        &fam.neighbour[..full],
-        &fam.inv_length[..full],
-        &mut fam.weight[..full],
-        &fam.pair[..full],
-    );
+    let (nb, il, pr) = (fam.neighbour, fam.inv_length, fam.pair);
     let mut broke = false;
     let lower = k.lowest;
     let mut base = 0;
     while base < full {
-        if all_broken(wt, base) {
+        if all_broken(fam.weight, base) {
             base += LANES;
             continue;
         }
@@ -264,7 +302,7 @@ fn groups(
             dy[l] = yj[1] - yi[1];
             dz[l] = yj[2] - yi[2];
             vj[l] = yj[3];
-            w[l] = wt[b] as f64;
+            w[l] = fam.weight[b] as f64;
             inv[l] = refined(il[b], fam.inv_fix[b]);
             c[l] = k.c_scaled[pr[b] as usize];
         }
@@ -277,7 +315,7 @@ fn groups(
             past |= s[l] > lower && w[l] != 0.0;
         }
         if past {
-            broke |= break_lanes(&s, base, s_min_i, nb, wt, pr, s_min_prev, k);
+            broke |= break_lanes(&s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
         }
         for l in 0..LANES {
             let f = c[l] * s[l] * w[l] * vj[l] / r[l];
@@ -304,24 +342,37 @@ pub(crate) fn all_broken(wt: &[u16], base: usize) -> bool {
 }
 
 /// The exact test for a group of bonds from `base` whose stretches `s` passed the
-/// screen: a live bond past its threshold gets weight 0. Returns whether one broke.
+/// screen: a live bond past its threshold gets weight 0, the energy it held added to
+/// [`Sums::released`]. Returns whether one broke.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub(crate) fn break_lanes(
     s: &[f64; LANES],
     base: usize,
+    yi: [f64; 4],
     s_min_i: f64,
-    nb: &[u32],
-    wt: &mut [u16],
-    pr: &[u8],
+    fam: &mut Family<'_>,
+    state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
+    sums: &mut Sums,
 ) -> bool {
     let mut broke = false;
     for (l, &s) in s.iter().enumerate() {
         let b = base + l;
-        if wt[b] != 0 && breaks(s, pr[b] as usize, s_min_i, nb[b] as usize, s_min_prev, k) {
-            wt[b] = 0;
+        let (j, p, w) = (
+            fam.neighbour[b] as usize,
+            fam.pair[b] as usize,
+            fam.weight[b],
+        );
+        if w != 0 && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            let length = 1.0 / refined(fam.inv_length[b], fam.inv_fix[b]);
+            let yj = state[j];
+            let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let f = k.c_scaled[p] * s * w as f64 * yj[3] / r;
+            sums.released.add(s, p, w, yj[3], length, f, d, k);
+            fam.weight[b] = 0;
             broke = true;
         }
     }

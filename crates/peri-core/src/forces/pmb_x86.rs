@@ -139,16 +139,7 @@ pub(crate) unsafe fn groups_avx2(
                 let mut st = [0.0; LANES];
                 _mm256_storeu_pd(st.as_mut_ptr(), s[0]);
                 _mm256_storeu_pd(st.as_mut_ptr().add(4), s[1]);
-                broke |= break_lanes(
-                    &st,
-                    base,
-                    s_min_i,
-                    fam.neighbour,
-                    fam.weight,
-                    fam.pair,
-                    s_min_prev,
-                    k,
-                );
+                broke |= break_lanes(&st, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
             }
             for h in 0..2 {
                 let [dx, dy, dz, v, live, c, r, w] = parts[h];
@@ -265,16 +256,7 @@ pub(crate) unsafe fn groups_avx512(
             if past != 0 {
                 let mut st = [0.0; LANES];
                 _mm512_storeu_pd(st.as_mut_ptr(), s);
-                broke |= break_lanes(
-                    &st,
-                    base,
-                    s_min_i,
-                    fam.neighbour,
-                    fam.weight,
-                    fam.pair,
-                    s_min_prev,
-                    k,
-                );
+                broke |= break_lanes(&st, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
             }
             let f = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(c, s), w), v), r);
             fx = _mm512_add_pd(fx, _mm512_mul_pd(f, dx));

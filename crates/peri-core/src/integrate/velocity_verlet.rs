@@ -53,20 +53,25 @@ pub(crate) fn kick_drift(
 
 /// Second half kick of one node, then the free components scaled by `damp` (1 but while
 /// a target rests between impacts, when it is exp(−Δt/τ): viscous damping of decay time τ).
+/// Returns the kinetic energy per mass the damping took [J/kg] (0 without).
 #[inline]
-pub(crate) fn kick(half_dt: f64, damp: f64, v: &mut [f64; 3], a: [f64; 3], held: Option<&Held>) {
-    match held {
-        None => {
-            for k in 0..3 {
-                v[k] = (v[k] + half_dt * a[k]) * damp;
-            }
+pub(crate) fn kick(
+    half_dt: f64,
+    damp: f64,
+    v: &mut [f64; 3],
+    a: [f64; 3],
+    held: Option<&Held>,
+) -> f64 {
+    let mut taken = 0.0;
+    for k in 0..3 {
+        if held.is_some_and(|h| h.mask[k]) {
+            continue;
         }
-        Some(h) => {
-            for k in 0..3 {
-                if !h.mask[k] {
-                    v[k] = (v[k] + half_dt * a[k]) * damp;
-                }
-            }
+        let u = v[k] + half_dt * a[k];
+        v[k] = u * damp;
+        if damp != 1.0 {
+            taken += 0.5 * (u * u - v[k] * v[k]);
         }
     }
+    taken
 }

@@ -128,6 +128,8 @@ impl Simulation {
             bond_stiffness: Vec::new(),
             first_break: None,
             substeps: vec![1; n],
+            ledger: vec![[0.0; 4]; n],
+            initial_energy: 0.0,
             chunks,
             nodes,
             bonds,
@@ -157,7 +159,6 @@ impl Simulation {
             cuts: fam.cuts,
             guard: Guard {
                 chunk_worst: vec![0.0; n_chunks],
-                chunk_work: vec![0.0; n_chunks],
                 limit2: f64::INFINITY,
                 bodies: sc.bodies.iter().map(|b| b.name.clone()).collect(),
                 ..Guard::default()
@@ -181,6 +182,7 @@ impl Simulation {
         sim.refresh_bond_stiffness();
         sim.set_guard(h_max);
         sim.force_pass(false);
+        sim.initial_energy = sim.observables().total_energy();
         Ok(sim)
     }
 

@@ -15,14 +15,14 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::{guard, Simulation};
+use super::{guard, ledger, Simulation};
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
 use crate::bodies::Reaction;
 use crate::contact::short_range::ShortRangeContact;
 use crate::forces::general::{general_family_force, Extremes, GeneralContext, LawScratch};
 use crate::forces::laws::LawError;
-use crate::forces::pmb::{family_force, Family, PairKernel};
+use crate::forces::pmb::{family_force, Family, PairKernel, Released};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
 use crate::model::bonds::stiffness::{bond_stiffness, slices_sum, FamilySlices};
@@ -128,7 +128,6 @@ impl Simulation {
             self.laws.error.take(comm);
         }
         self.ranks.comm_s += clock.elapsed().as_secs_f64();
-        self.guard.work_here += self.guard.chunk_work.iter().sum::<f64>();
         self.judge(top[1]);
     }
 }
@@ -185,9 +184,8 @@ struct Pass<'a> {
     chunk_max: Disjoint<[f64; 2]>,
     /// Per chunk: the guard's worst node measure.
     chunk_worst: Disjoint<f64>,
-    /// Per chunk: the work done on its nodes this step by prescribed velocities and body
-    /// forces [J].
-    chunk_work: Disjoint<f64>,
+    /// Per node: its energy ledger ([`super::ledger`]).
+    ledger: Disjoint<[f64; 4]>,
     /// Whether any prescribed velocity or body force can do work.
     does_work: bool,
     broke: Disjoint<bool>,
@@ -234,6 +232,7 @@ impl<'a> Pass<'a> {
             rigid,
             guard,
             substeps,
+            ledger,
             ..
         } = sim;
         let Nodes {
@@ -295,7 +294,7 @@ impl<'a> Pass<'a> {
             chunk_max: Disjoint::new(chunk_max),
             chunk_worst: Disjoint::new(&mut guard.chunk_worst),
             does_work: guard.does_work,
-            chunk_work: Disjoint::new(&mut guard.chunk_work),
+            ledger: Disjoint::new(ledger),
             broke: Disjoint::new(broke),
             bond_stiffness: (!bond_stiffness.is_empty()).then(|| Disjoint::new(bond_stiffness)),
             global_id,
@@ -312,7 +311,7 @@ impl<'a> Pass<'a> {
         let nr = self.reaction_slots;
         // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
         // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
-        let (mut kb, w, ve, ac, sn, cm, cw, wk, br, re) = unsafe {
+        let (mut kb, w, ve, ac, sn, cm, cw, ld, br, re) = unsafe {
             (
                 self.bond_stiffness.as_ref().map(|k| k.slice(r.clone())),
                 self.weight.slice(b0..b1),
@@ -321,7 +320,7 @@ impl<'a> Pass<'a> {
                 self.s_next.slice(r.clone()),
                 self.chunk_max.slice(c..c + 1),
                 self.chunk_worst.slice(c..c + 1),
-                self.chunk_work.slice(c..c + 1),
+                self.ledger.slice(r.clone()),
                 self.broke.slice(r.clone()),
                 self.reaction.slice(c * nr..(c + 1) * nr),
             )
@@ -344,7 +343,7 @@ impl<'a> Pass<'a> {
                 pair: &self.pair[a..b],
             };
             let yi = self.state[i];
-            let (mut f, smin, broke_now) = match laws.as_mut() {
+            let (mut f, smin, broke_now, released) = match laws.as_mut() {
                 None => family_force(
                     yi,
                     self.s_prev[i],
@@ -358,6 +357,10 @@ impl<'a> Pass<'a> {
             sn[li] = smin;
             m = m.max(smin);
             br[li] |= broke_now;
+            if broke_now {
+                let last = self.kick.map(|k| (2.0 * k.half_dt, ve[li]));
+                ld[li][ledger::BROKEN] += broken_energy(released, yi[3], last, self.kernel);
+            }
             let inv_rho = 1.0 / self.density[i];
             if let (Some(ct), Some(list)) = (self.contact, list) {
                 let at = (self.state, self.global_id);
@@ -392,9 +395,13 @@ impl<'a> Pass<'a> {
                 (f[1] + bf[1]) * inv_rho,
                 (f[2] + bf[2]) * inv_rho,
             ];
-            ac[li] = acc;
+            let before = std::mem::replace(&mut ac[li], acc);
             if let Some(k) = self.kick {
                 let held = held_of(self.held, self.constraint[i]);
+                if self.does_work {
+                    let (dt, mass) = (2.0 * k.half_dt, (self.density[i], yi[3]));
+                    work(&mut ld[li], dt, ve[li], (before, acc), mass, bf, held);
+                }
                 // A node that took substeps has had all but 1/N of its push's share.
                 let a = if closing > 1 {
                     let rest = (1.0 - 1.0 / f64::from(closing)) * inv_rho;
@@ -402,38 +409,18 @@ impl<'a> Pass<'a> {
                 } else {
                     acc
                 };
-                velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], a, held);
-            }
-        }
-        cm[0] = [m, stiffest];
-        // The guard's pass, apart from the force loop so as not to crowd it: the worst
-        // node, and the work this step [J] of the body force on the free components and
-        // of the constraint (which cancels the whole force, ρ a) on the held ones.
-        let mut worst = 0.0f64;
-        let mut work = 0.0;
-        for (li, i) in r.enumerate() {
-            let (v, a) = (ve[li], ac[li]);
-            worst = worst.max(guard::worst_of(v, a));
-            let Some(k) = self.kick.filter(|_| self.does_work) else {
-                continue;
-            };
-            let held = held_of(self.held, self.constraint[i]);
-            let bf = self.body_force[i];
-            if held.is_some() || bf != [0.0; 3] {
-                let dt_v = 2.0 * k.half_dt * self.state[i][3];
-                let rho = self.density[i];
-                for d in 0..3 {
-                    work += dt_v
-                        * v[d]
-                        * match held {
-                            Some(h) if h.mask[d] => -rho * a[d],
-                            _ => bf[d],
-                        };
+                let taken = velocity_verlet::kick(k.half_dt, k.damp, &mut ve[li], a, held);
+                if taken != 0.0 {
+                    ld[li][ledger::DAMPED] += taken * self.density[i] * yi[3];
                 }
             }
         }
+        cm[0] = [m, stiffest];
+        // The guard's pass, apart from the force loop so as not to crowd it.
+        let worst = (0..r.len())
+            .map(|li| guard::worst_of(ve[li], ac[li]))
+            .fold(0.0f64, f64::max);
         cw[0] = worst;
-        wk[0] = work;
     }
 
     /// The general path's force on node `i` at `yi` from `fam`, whose bond ends are
@@ -446,10 +433,10 @@ impl<'a> Pass<'a> {
         fam: Family<'_>,
         ends: Range<usize>,
         l: &mut ChunkLaws<'_>,
-    ) -> ([f64; 3], f64, bool) {
+    ) -> ([f64; 3], f64, bool, Released) {
         let g = l.general;
         if g.failed.load(Ordering::Relaxed) {
-            return ([0.0; 3], 0.0, false);
+            return ([0.0; 3], 0.0, false, Released::default());
         }
         let stride = g.context.stride;
         let ext = g.extremes.as_ref().map(|&(_, _, pair_fatigues)| Extremes {
@@ -474,7 +461,7 @@ impl<'a> Pass<'a> {
             Err(e) => {
                 g.failed.store(true, Ordering::Relaxed);
                 g.error.report(e);
-                ([0.0; 3], 0.0, false)
+                ([0.0; 3], 0.0, false, Released::default())
             }
         }
     }
@@ -546,4 +533,51 @@ impl<'a> General<'a> {
             scratch,
         }
     }
+}
+
+/// Adds a step's work [J] on a node of density `rho` [kg/m³] and volume `volume` [m³]
+/// to its ledger: its body force `bf` [N/m³] and, on the components `held` prescribes,
+/// the constraint's reaction (minus every other force on the node, the mean of the step's
+/// two ends: accelerations `a`), each times the step's displacement Δt·v, `v` the
+/// velocity of the drift [m/s].
+#[inline(never)]
+fn work(
+    ledger: &mut [f64; 4],
+    dt: f64,
+    v: [f64; 3],
+    a: ([f64; 3], [f64; 3]),
+    (rho, volume): (f64, f64),
+    bf: [f64; 3],
+    held: Option<&Held>,
+) {
+    let m = rho * volume;
+    for d in 0..3 {
+        let moved = dt * v[d];
+        if held.is_some_and(|h| h.mask[d]) {
+            ledger[ledger::HELD] -= 0.5 * m * (a.0[d] + a.1[d]) * moved;
+        }
+        ledger[ledger::BODY] += volume * bf[d] * moved;
+    }
+}
+
+/// The energy [J] that bonds broken at a node's end of volume `volume` [m³] take from
+/// the balance: what they held (`released`), and the work their force does in the step
+/// they break in, which the bond energy does not see. A bond that still acts in that step
+/// pulls on for the next drift; one gone at once stopped pulling in the drift just made:
+/// ½ F·Δy either way, Δy the node's drift Δt v of the step (`last`: Δt [s], v [m/s]) for
+/// the next, to first order.
+#[inline(never)]
+fn broken_energy(
+    released: Released,
+    volume: f64,
+    last: Option<(f64, [f64; 3])>,
+    k: &PairKernel,
+) -> f64 {
+    let Some((dt, v)) = last else {
+        return released.energy * volume;
+    };
+    let f = released.force;
+    let work = 0.5 * dt * (f[0] * v[0] + f[1] * v[1] + f[2] * v[2]);
+    let work = if k.acts_while_breaking { -work } else { work };
+    (released.energy + work) * volume
 }

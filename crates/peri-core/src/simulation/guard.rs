@@ -15,7 +15,6 @@ use std::fmt;
 use super::Simulation;
 use crate::geometry::norm;
 use crate::parallel::comm;
-use crate::parallel::exact_sum::ExactSum;
 
 /// A node is a runaway when it moves faster than this times the larger of a lattice
 /// spacing per step and the fastest speed the scenario gives (initial velocities,
@@ -154,14 +153,11 @@ pub(crate) struct Guard {
     pub limit2: f64,
     /// What stopped the run, once found.
     pub fault: Option<Fault>,
-    /// Per chunk: work done on its nodes this step by prescribed velocities and body
-    /// forces [J].
-    pub chunk_work: Vec<f64>,
     /// Whether a prescribed non-zero velocity or a body force can do work on a node.
     pub does_work: bool,
-    /// This rank's work of prescribed velocities, body forces and indenters since the
-    /// build [J], plus the kinetic energy given to impactors put back for another impact.
-    pub work_here: f64,
+    /// The work of the indenters on the nodes since the build [J], plus the kinetic
+    /// energy given to impactors put back for another impact: the same on every rank.
+    pub rigid_work: f64,
     /// Body names, for messages.
     pub bodies: Vec<String>,
 }
@@ -186,16 +182,6 @@ impl Simulation {
     /// The guard's speed bound [m/s].
     pub fn speed_limit(&self) -> f64 {
         self.guard.limit2.sqrt()
-    }
-
-    /// The energy put into the model since it was built [J]: the work of prescribed
-    /// velocities, body forces and indenters on the nodes, and the kinetic energy given to
-    /// impactors put back for another impact. With the initial total energy, what the
-    /// total may not exceed (less what breakage and damping dissipate). Collective.
-    pub fn energy_supplied(&self) -> f64 {
-        let mut s = ExactSum::new();
-        s.add(self.guard.work_here);
-        comm::sum_exact(&*self.ranks.comm, &[s])[0]
     }
 
     /// Stops the run with an energy fault (the driver's check): `energy` [J] above

@@ -25,6 +25,7 @@ mod fatigue;
 mod fields;
 mod force_pass;
 mod guard;
+mod ledger;
 mod observe;
 mod persist;
 mod step;
@@ -50,6 +51,7 @@ use guard::Guard;
 
 pub use fields::Field;
 pub use guard::{Fault, FaultBond, FaultKind, FaultNode, SPEED_FACTOR};
+pub use ledger::{EnergyLedger, RegionLoad};
 pub use observe::Observables;
 pub use persist::StateInfo;
 
@@ -125,6 +127,11 @@ pub struct Simulation {
     /// Per owned node: the substeps in which it takes the rigid bodies' pushes in the
     /// next step ([`crate::bodies::substeps`]; 1 away from them).
     substeps: Vec<u8>,
+    /// Per owned node: its energy ledger, columns [`ledger::HELD`] … [`ledger::DAMPED`] [J].
+    ledger: Vec<[f64; 4]>,
+    /// The total energy (kinetic, strain, contact) once built [J], or once edited before
+    /// the first step ([`Self::refresh`]).
+    initial_energy: f64,
 }
 
 /// Time and steps.

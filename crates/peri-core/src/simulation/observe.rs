@@ -3,6 +3,7 @@
 
 use rayon::prelude::*;
 
+use super::ledger::{EnergyLedger, BODY, BROKEN, DAMPED, HELD};
 use super::Simulation;
 use crate::parallel::comm;
 use crate::parallel::exact_sum::ExactSum;
@@ -31,6 +32,23 @@ pub struct Observables {
     pub mean_damage: f64,
     /// Largest damage of any node.
     pub max_damage: f64,
+    /// The work done on the model and the energy dissipated since the build.
+    pub ledger: EnergyLedger,
+    /// The total energy at the build [J] ([`Simulation::refresh`]).
+    pub initial_energy: f64,
+}
+
+impl Observables {
+    /// Kinetic (nodes and impactors), strain and contact energy [J].
+    pub fn total_energy(&self) -> f64 {
+        self.kinetic_energy + self.strain_energy + self.rigid_kinetic_energy + self.contact_energy
+    }
+
+    /// What the energy balance leaves over [J]: total + dissipated − initial − work, zero
+    /// but for the step's error when every bond is a built-in PMB bond ([`EnergyLedger`]).
+    pub fn energy_residual(&self) -> f64 {
+        self.total_energy() + self.ledger.dissipated() - self.initial_energy - self.ledger.work()
+    }
 }
 
 impl Simulation {
@@ -38,20 +56,26 @@ impl Simulation {
     /// Collective: every rank of a distributed run must call it at the same step.
     pub fn observables(&self) -> Observables {
         let n = self.nodes.n_owned;
-        let [ke, se, px, py, pz, broken, dsum] = self.reduce(|_, _, i| {
-            let nd = &self.nodes;
-            let v = nd.velocity[i];
-            let m = nd.density[i] * nd.state[i][3];
-            [
-                0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
-                self.strain_energy_density(i) * nd.state[i][3],
-                m * v[0],
-                m * v[1],
-                m * v[2],
-                self.broken_bond_ends(i) as f64,
-                self.damage(i),
-            ]
-        });
+        let [ke, se, px, py, pz, broken, dsum, held, body, lost, damped] =
+            self.reduce(|_, _, i| {
+                let nd = &self.nodes;
+                let v = nd.velocity[i];
+                let m = nd.density[i] * nd.state[i][3];
+                let l = self.ledger[i];
+                [
+                    0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
+                    self.strain_energy_density(i) * nd.state[i][3],
+                    m * v[0],
+                    m * v[1],
+                    m * v[2],
+                    self.broken_bond_ends(i) as f64,
+                    self.damage(i),
+                    l[HELD],
+                    l[BODY],
+                    l[BROKEN],
+                    l[DAMPED],
+                ]
+            });
         let max_damage = self.pool.install(|| {
             (0..n)
                 .into_par_iter()
@@ -87,6 +111,14 @@ impl Simulation {
             broken_bond_ends: broken as u64,
             mean_damage: dsum / self.ranks.global_nodes as f64,
             max_damage,
+            ledger: EnergyLedger {
+                constraint_work: held,
+                body_force_work: body,
+                rigid_work: self.guard.rigid_work,
+                broken: lost,
+                damped,
+            },
+            initial_energy: self.initial_energy,
         }
     }
 
@@ -108,7 +140,7 @@ impl Simulation {
 
     /// Sums `f(chunk, place in chunk, node)` over the owned nodes of every rank exactly,
     /// so the result depends on neither the thread count nor the ranks (collective).
-    fn reduce<const K: usize>(
+    pub(super) fn reduce<const K: usize>(
         &self,
         f: impl Fn(usize, usize, usize) -> [f64; K] + Sync,
     ) -> [f64; K] {

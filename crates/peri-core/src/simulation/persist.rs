@@ -103,6 +103,10 @@ impl Simulation {
             w.u16s(&self.bonds.weight);
             w.u8s(&self.broke.iter().map(|&b| b as u8).collect::<Vec<_>>());
         });
+        w.section("energy ledger", |w| {
+            w.f64s(self.ledger.as_flattened().iter().copied());
+            w.f64(self.guard.rigid_work);
+        });
         w.section("bond laws", |w| self.laws.save(w));
         w.section("contact lists", |w| match &self.contact {
             Some(c) => {
@@ -153,6 +157,14 @@ impl Simulation {
                 r.u8s("break flags", Some(self.broke.len()))?,
             ))
         })?;
+        let (ledger, rigid_work) = r.section("energy ledger", |r| {
+            let ledger = r.f64s("energy ledger", Some(4 * self.ledger.len()))?;
+            let rigid_work = r.f64("rigid bodies' work")?;
+            if !(ledger.iter().all(|x| x.is_finite()) && rigid_work.is_finite()) {
+                return Err("the checkpoint's energy ledger holds values that are not finite: it is damaged".to_owned());
+            }
+            Ok((ledger, rigid_work))
+        })?;
         let laws = r.section("bond laws", |r| self.laws.read(r))?;
         let contact = r.section("contact lists", |r| {
             let has_contact = r.u64("contact")? == 1;
@@ -181,6 +193,8 @@ impl Simulation {
         self.fits(&nodes, &records)?;
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
+        self.ledger.as_flattened_mut().copy_from_slice(&ledger);
+        self.guard.rigid_work = rigid_work;
         self.refresh_bond_stiffness();
         self.laws.install(laws);
         self.broke = broke.into_iter().map(|b| b != 0).collect();

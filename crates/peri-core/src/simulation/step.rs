@@ -49,10 +49,16 @@ impl Simulation {
     }
 
     /// Recomputes accelerations after positions or velocities were edited from outside
-    /// (through [`Simulation::nodes_mut`]); bonds past their threshold break.
+    /// (through [`Simulation::nodes_mut`]); bonds past their threshold break. Before the
+    /// first step the energy now is the initial energy of the balance
+    /// ([`crate::Observables::energy_residual`]); an edit after it is outside the balance.
+    /// Collective.
     pub fn refresh(&mut self) {
         let pool = Arc::clone(&self.pool);
         pool.install(|| self.force_pass(false));
+        if self.clock.step == 0 {
+            self.initial_energy = self.observables().total_energy();
+        }
     }
 
     /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike);
@@ -124,15 +130,12 @@ impl Simulation {
         });
         self.force_pass(true);
         // The indenters' work on the nodes [J]: minus their reaction's mean over the step
-        // along its move; the same on every rank, counted on rank 0.
+        // along its move; the same on every rank (the reactions are summed over them).
         let t = self.clock.time;
-        let first = self.ranks.comm.rank() == 0;
         for ind in &mut self.rigid.indenters {
             (0..3).for_each(|c| ind.impulse[c] += 0.5 * dt * ind.closing[c]);
-            if first {
-                let moved = ind.displacement(t, t + dt);
-                self.guard.work_here -= (0..3).map(|c| ind.impulse[c] * moved[c]).sum::<f64>() / dt;
-            }
+            let moved = ind.displacement(t, t + dt);
+            self.guard.rigid_work -= (0..3).map(|c| ind.impulse[c] * moved[c]).sum::<f64>() / dt;
         }
         for rb in &mut self.rigid.impactors {
             for c in 0..3 {
@@ -155,7 +158,7 @@ impl Simulation {
             if t.placed {
                 // Put back for another impact: the energy it is given is supplied.
                 let after = self.rigid.impactors[i].kinetic_energy();
-                self.guard.work_here += (after - before).max(0.0);
+                self.guard.rigid_work += after - before;
                 if let Some(dir) = t.approach() {
                     self.clear_impactor(i, dir);
                 }

@@ -152,10 +152,36 @@ pub fn check_with(
     }
     sc.joins.extend(c.part_joins.iter().copied());
     // Boundary conditions keep deck order: a later kinematic one wins on overlap.
+    let mut region_names: Vec<String> = Vec::new();
+    let mut of_kind = [0usize; 2];
     for item in &deck.items {
         if let Item::Block(b) = item {
-            if let "fixed" | "velocity" | "body_force" | "initial_velocity" = b.kind.text.as_str() {
-                sc.boundary_conditions.extend(c.boundary(b));
+            let kind = b.kind.text.as_str();
+            if let "fixed" | "velocity" | "body_force" | "initial_velocity" = kind {
+                let bc = c.boundary(b);
+                if let (Some(_), Some(k)) =
+                    (&bc, ["fixed", "velocity"].iter().position(|&x| x == kind))
+                {
+                    of_kind[k] += 1;
+                    let name = match b.labels.first() {
+                        Some(_) => c
+                            .labels(b, 1, &format!("one name: `{kind} NAME {{ … }}`"))
+                            .map(|l| l[0].text.clone()),
+                        None => Some(format!("{kind}{}", of_kind[k])),
+                    };
+                    if let Some(name) = name {
+                        if region_names.contains(&name) {
+                            c.diags.push(
+                                Diagnostic::new(b.labels.first().map_or(b.kind.span, |l| l.span), format!("two boundary conditions are called `{name}`"), "the second")
+                                    .help("give each `fixed` or `velocity` block its own name; their loads are reported under it"),
+                            );
+                        }
+                        region_names.push(name);
+                    }
+                } else if bc.is_some() && !b.labels.is_empty() {
+                    c.labels(b, 0, &format!("no name: `{kind} {{ … }}`"));
+                }
+                sc.boundary_conditions.extend(bc);
             }
         }
     }
@@ -193,6 +219,7 @@ pub fn check_with(
     let mut deck = c.lower(sc, run, outputs, impactor_spans)?;
     deck.support_spans = support_spans;
     deck.indenter_spans = indenter_spans;
+    deck.region_names = region_names;
     deck.warnings = plausibility::warnings(&deck, &blocks);
     Ok(deck)
 }
@@ -284,6 +311,7 @@ impl<'a> Checker<'a> {
             impactor_spans,
             support_spans: Vec::new(),
             indenter_spans: Vec::new(),
+            region_names: Vec::new(),
             warnings: Vec::new(),
         })
     }

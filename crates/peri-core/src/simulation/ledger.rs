@@ -1,0 +1,117 @@
+//! The energy ledger: what the boundary conditions and the indenters put into the model,
+//! and what breakage and rest damping take out of it, so that the energy balance
+//!
+//! kinetic (nodes and impactors) + strain + contact + broken + damped = initial + work
+//!
+//! can be checked at any time. Each owned node keeps its own running sums (so the totals
+//! are the same bits for any thread or rank count): the work of its kinematic constraint
+//! and of its body force, the strain energy its ends of broken bonds held when they broke,
+//! and the kinetic energy damping took from it. Work is counted as velocity Verlet moves
+//! a node: force times the step's displacement, the constraint's reaction averaged over
+//! the step's two ends.
+//!
+//! What is not counted: the energy of plugin bond laws (neither their strain energy nor
+//! what their bonds hold when they break) and the bonds a fatigue law breaks between
+//! impacts. A model with either closes its balance only for its built-in PMB bonds.
+
+use super::Simulation;
+
+/// Column of a node's ledger: work of its kinematic constraint [J].
+pub(crate) const HELD: usize = 0;
+/// Column: work of its body force [J].
+pub(crate) const BODY: usize = 1;
+/// Column: strain energy its ends of broken bonds held when they broke [J].
+pub(crate) const BROKEN: usize = 2;
+/// Column: kinetic energy damping took from it [J].
+pub(crate) const DAMPED: usize = 3;
+
+/// The energy put in and taken out since the model was built, over every rank.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergyLedger {
+    /// Work of the kinematic boundary conditions (`fixed`, `velocity`) on the nodes [J].
+    pub constraint_work: f64,
+    /// Work of the body forces [J].
+    pub body_force_work: f64,
+    /// Work of the indenters on the nodes, and the kinetic energy given to impactors put
+    /// back for another impact [J].
+    pub rigid_work: f64,
+    /// Strain energy that broken PMB bonds held when they broke [J].
+    pub broken: f64,
+    /// Kinetic energy taken by damping during rests between impacts [J].
+    pub damped: f64,
+}
+
+impl EnergyLedger {
+    /// All the work done on the model [J].
+    pub fn work(&self) -> f64 {
+        self.constraint_work + self.body_force_work + self.rigid_work
+    }
+
+    /// All the energy that left the model's accounts [J].
+    pub fn dissipated(&self) -> f64 {
+        self.broken + self.damped
+    }
+}
+
+/// The load a kinematic boundary condition carries.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RegionLoad {
+    /// The force the condition exerts on the body now (its reaction) [N]: on the
+    /// components it holds, minus the sum of the other forces on its nodes.
+    pub force: [f64; 3],
+    /// The work it has done on the body since the build [J].
+    pub work: f64,
+}
+
+impl Simulation {
+    /// The ledger now: the work done on the model and the energy dissipated. Collective.
+    pub fn energy_ledger(&self) -> EnergyLedger {
+        let [held, body, broken, damped] = self.reduce(|_, _, i| self.ledger[i]);
+        EnergyLedger {
+            constraint_work: held,
+            body_force_work: body,
+            rigid_work: self.guard.rigid_work,
+            broken,
+            damped,
+        }
+    }
+
+    /// Each kinematic boundary condition's load, in deck order (`fixed` and `velocity`
+    /// conditions; a node both cover belongs to the later). Collective.
+    pub fn region_loads(&self) -> Vec<RegionLoad> {
+        let nd = &self.nodes;
+        (0..self.held.len())
+            .map(|c| {
+                let h = self.held[c];
+                let tag = (c + 1) as u8;
+                let [fx, fy, fz, work] = self.reduce(|_, _, i| {
+                    if nd.constraint[i] != tag {
+                        return [0.0; 4];
+                    }
+                    let m = nd.density[i] * nd.state[i][3];
+                    let a = nd.acceleration[i];
+                    let r = |d: usize| if h.mask[d] { -m * a[d] } else { 0.0 };
+                    [r(0), r(1), r(2), self.ledger[i][HELD]]
+                });
+                RegionLoad {
+                    force: [fx, fy, fz],
+                    work,
+                }
+            })
+            .collect()
+    }
+
+    /// Whether the energy balance covers every bond: none has a plugin law (whose energy
+    /// is its own) or a fatigue law (whose breaks between impacts are not counted).
+    pub fn balance_covers_every_bond(&self) -> bool {
+        self.pairs.iter().all(|p| p.law == 0 && p.fatigue == 0)
+    }
+
+    /// The energy put into the model since it was built [J]: the work of the boundary
+    /// conditions, body forces and indenters, and the kinetic energy given to impactors
+    /// put back for another impact. With the initial total energy, what the total may not
+    /// exceed (less what breakage and damping dissipate). Collective.
+    pub fn energy_supplied(&self) -> f64 {
+        self.energy_ledger().work()
+    }
+}
