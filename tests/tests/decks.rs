@@ -297,3 +297,14 @@ fn youngs_modulus_and_poisson_ratio_give_the_bulk_modulus_and_pmb_keeps_its_quar
         "{e}"
     );
 }
+
+/// The tensile bar's outputs through the same snapshot users take (`peri snapshot`,
+/// `peri_cli::snapshot::take`): summary, history rows and every frame's statistics.
+#[test]
+fn the_tensile_bar_matches_its_snapshot() {
+    let path = support::workspace().join("decks/tensile-bar.peri");
+    let snap = peri_cli::snapshot::take(&path, &["dx=2mm".parse().unwrap()])
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    assert!(snap.frames.len() > 2 && snap.history.len() == peri_cli::snapshot::HISTORY_ROWS);
+    insta::assert_yaml_snapshot!(snap);
+}

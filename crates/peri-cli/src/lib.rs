@@ -48,4 +48,5 @@ pub mod new;
 pub mod plugin_host;
 pub mod plugins;
 pub mod runner;
+pub mod snapshot;
 pub mod sweep;

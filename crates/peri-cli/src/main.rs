@@ -137,6 +137,27 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// Run a deck and print a snapshot of its outputs (summary without timings, impacts,
+    /// history rows, each frame's field statistics and checksums) as JSON, or compare the
+    /// run with a snapshot kept earlier (exit 1 on a difference, each one printed).
+    ///
+    /// Example: peri snapshot decks/glass-plate.peri --set dx=2mm --check glass-plate.snap.json
+    Snapshot {
+        /// The deck file.
+        deck: PathBuf,
+        /// Override a `let` of the deck: NAME=VALUE, with units (e.g. dx=2mm).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Compare with this snapshot instead of printing one.
+        #[arg(long, value_name = "FILE")]
+        check: Option<PathBuf>,
+        /// Relative tolerance of the comparison (0: exact, checksums included).
+        #[arg(long, default_value_t = 1e-9)]
+        rtol: f64,
+        /// Absolute tolerance of the comparison, for values near zero.
+        #[arg(long, default_value_t = 1e-12)]
+        atol: f64,
+    },
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
     ///
     /// Example: peri completions bash > ~/.local/share/bash-completion/completions/peri
@@ -220,6 +241,61 @@ fn overrides(set: &[String]) -> Result<Vec<Override>, String> {
                 .map_err(|_| format!("--set {s}: expected NAME=VALUE, e.g. --set dx=1mm"))
         })
         .collect()
+}
+
+/// `peri snapshot`: the run's snapshot printed, or compared with the one in `check`.
+fn snapshot(deck: &Path, set: &[String], check: Option<&Path>, rtol: f64, atol: f64) -> ExitCode {
+    use peri_cli::snapshot::{compare, take, Snapshot, Tolerance};
+    let ov = match overrides(set) {
+        Ok(o) => o,
+        Err(e) => {
+            peri_cli::say_err!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !(rtol >= 0.0 && atol >= 0.0) {
+        peri_cli::say_err!("error: --rtol {rtol} --atol {atol}: tolerances are zero or positive");
+        return ExitCode::from(2);
+    }
+    // The snapshot kept earlier is read first: a wrong path is said before the run.
+    let then = match check.map(|p| {
+        std::fs::read_to_string(p)
+            .map_err(|e| format!("cannot read {}: {e}", p.display()))
+            .and_then(|t| Snapshot::from_json(&t).map_err(|e| format!("{}: {e}", p.display())))
+    }) {
+        Some(Err(e)) => return exit(Err(runner::RunError::Io(e)), true),
+        Some(Ok(s)) => Some(s),
+        None => None,
+    };
+    let now = match take(deck, &ov) {
+        Ok(s) => s,
+        Err(e) => return exit(Err(e), true),
+    };
+    let Some(then) = then else {
+        peri_cli::say_raw!("{}", now.to_json());
+        return ExitCode::SUCCESS;
+    };
+    let diffs = compare(
+        &then,
+        &now,
+        Tolerance {
+            relative: rtol,
+            absolute: atol,
+        },
+    );
+    if diffs.is_empty() {
+        peri_cli::say!("{}: the run matches the snapshot", deck.display());
+        return ExitCode::SUCCESS;
+    }
+    peri_cli::say!(
+        "{}: {} difference(s) from the snapshot (then → now):",
+        deck.display(),
+        diffs.len()
+    );
+    for d in &diffs {
+        peri_cli::say!("  {d}");
+    }
+    ExitCode::from(1)
 }
 
 /// `peri sweep`: every combination run, the table printed and written beside the runs.
@@ -406,6 +482,13 @@ fn main() -> ExitCode {
             ref out,
             threads,
         } => return sweep(deck, set, out, threads),
+        Command::Snapshot {
+            ref deck,
+            ref set,
+            ref check,
+            rtol,
+            atol,
+        } => return snapshot(deck, set, check.as_deref(), rtol, atol),
         Command::Completions { shell } => {
             // Into memory first: `generate` panics on a closed stdout.
             let mut script = Vec::new();
@@ -459,6 +542,7 @@ fn main() -> ExitCode {
         | Command::Inspect { .. }
         | Command::New { .. }
         | Command::Completions { .. }
+        | Command::Snapshot { .. }
         | Command::Sweep { .. } => {
             unreachable!("handled above")
         }

@@ -583,3 +583,103 @@ run {{ steps = 2 }}
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn check_says_when_each_impactor_first_reaches_a_node() {
+    // The three-impacts ball: its centre 3.8 mm above the top layer of nodes (half a
+    // spacing below the face) and half a spacing off the nearest column in x and y, so
+    // its surface 3.8 mm − √(3² − 0.5) mm above that node, at 15 m/s.
+    let out = peri().arg("check").arg(deck()).output().unwrap();
+    let s = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let t: f64 = s
+        .lines()
+        .find_map(|l| l.split("reaches the first node after ").nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no first touch in:\n{s}"));
+    let want = (3.8 - (9.0f64 - 0.5).sqrt()) * 1e-3 / 15.0;
+    assert!((t / want - 1.0).abs() < 1e-3, "{t} s vs {want} s");
+    // The same ball a metre up never gets there in the run: a warning says so.
+    let dir = scratch("far-ball");
+    let far = dir.join("far.peri");
+    let deck_text = std::fs::read_to_string(deck()).unwrap();
+    std::fs::write(&far, deck_text.replace("11.3 mm)", "1 m)")).unwrap();
+    let out = peri().arg("check").arg(&far).output().unwrap();
+    let s = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        s.contains("warning: impactor `ball` reaches no node in the run's"),
+        "{s}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_snapshot_matches_its_run_and_names_what_differs() {
+    let dir = scratch("snapshot");
+    let snap = dir.join("three-impacts.snap.json");
+    let out = peri().arg("snapshot").arg(deck()).output().unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    std::fs::write(&snap, &out.stdout).unwrap();
+    let s = peri_cli::snapshot::Snapshot::from_json(&text(&out.stdout)).unwrap();
+    // What it keeps: the three impacts, 11 history rows from the first to the last, and
+    // every frame (3000 steps, one every 500, and the start) with its field statistics.
+    assert_eq!(s.deck, "three-impacts.peri");
+    assert_eq!(s.impacts.len(), 3);
+    assert_eq!(s.history.len(), peri_cli::snapshot::HISTORY_ROWS);
+    assert_eq!(s.history.last().unwrap()["step"], 3000.0);
+    assert_eq!(s.frames.len(), 7);
+    let last = s.frames.last().unwrap();
+    assert_eq!(last.nodes, 1568);
+    let damage = &last.fields["damage"];
+    assert!(damage.max > 0.0 && damage.max <= 1.0 && damage.min >= 0.0);
+    assert!(s.summary.get("timing").is_none() && s.summary.get("threads").is_none());
+    // The same run matches, exactly too.
+    for extra in [&[][..], &["--rtol", "0", "--atol", "0"][..]] {
+        let out = peri()
+            .arg("snapshot")
+            .arg(deck())
+            .arg("--check")
+            .arg(&snap)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{extra:?}: {}", text(&out.stdout));
+        assert!(text(&out.stdout).contains("the run matches the snapshot"));
+    }
+    // A snapshot whose largest damage was 1 % higher: exit 1, the figure named.
+    let mut edited: serde_json::Value = serde_json::from_str(&text(&out.stdout)).unwrap();
+    let d = edited["summary"]["max_damage"].as_f64().unwrap();
+    edited["summary"]["max_damage"] = serde_json::json!(d * 1.01);
+    std::fs::write(&snap, serde_json::to_string_pretty(&edited).unwrap()).unwrap();
+    let out = peri()
+        .arg("snapshot")
+        .arg(deck())
+        .arg("--check")
+        .arg(&snap)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let said = text(&out.stdout);
+    assert!(
+        said.contains("1 difference(s)") && said.contains(".summary.max_damage:"),
+        "{said}"
+    );
+    // Not a snapshot at all: said before anything runs.
+    std::fs::write(&snap, "{}").unwrap();
+    let out = peri()
+        .arg("snapshot")
+        .arg(deck())
+        .arg("--check")
+        .arg(&snap)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    assert!(
+        text(&out.stderr).contains("not a peri snapshot"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

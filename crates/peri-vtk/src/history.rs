@@ -40,6 +40,10 @@ pub struct EnergySample {
     /// What the balance allows: initial energy + work − dissipated [J] (the total, but for
     /// the balance's residual).
     pub budget: f64,
+    /// Mean damage over nodes.
+    pub mean_damage: f64,
+    /// Largest damage of any node.
+    pub max_damage: f64,
 }
 
 impl EnergySample {
@@ -137,6 +141,8 @@ impl History {
                     rigid_kinetic: num(4)?,
                     contact: num(5)?,
                     budget: num(6)? - num(16)?,
+                    mean_damage: num(11)?,
+                    max_damage: num(12)?,
                 })
             })();
             let loads: Option<Vec<[f64; 3]>> = (0..names.regions.len())
@@ -181,6 +187,8 @@ impl History {
             rigid_kinetic: o.rigid_kinetic_energy,
             contact: o.contact_energy,
             budget: o.total_energy() - o.energy_residual(),
+            mean_damage: o.mean_damage,
+            max_damage: o.max_damage,
         };
         self.samples.push(e);
         self.loads.push(loads.iter().map(|l| l.force).collect());

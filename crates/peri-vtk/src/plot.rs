@@ -39,6 +39,15 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A whole number's label; nothing for a tick between two.
+fn whole(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-6 {
+        format!("{:.0}", v.round())
+    } else {
+        String::new()
+    }
+}
+
 fn fail(path: &Path) -> impl Fn(String) -> OutputError + '_ {
     move |message| OutputError::Plot {
         path: path.to_owned(),
@@ -47,15 +56,17 @@ fn fail(path: &Path) -> impl Fn(String) -> OutputError + '_ {
 }
 
 /// Energies [J] against time [µs]: kinetic, strain, rigid kinetic, contact and total, and
-/// the balance's budget (initial + work − dissipated), which the total follows.
+/// the balance's budget (initial + work − dissipated), which the total follows; below,
+/// the mean and the largest damage against time.
 pub fn energy(path: &Path, samples: &[EnergySample]) -> Result<(), OutputError> {
     let err = fail(path);
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (SIZE.0, 2 * SIZE.1 - 140)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let t = |s: &EnergySample| s.time * 1e6;
-        let series: [Curve<EnergySample>; 6] = [
+        let (top, bottom) = root.split_vertically(SIZE.1);
+        let energies: [Curve<EnergySample>; 6] = [
             ("kinetic (nodes)", |s| s.kinetic, BLUE),
             ("bond strain", |s| s.strain, RED),
             ("impactors", |s| s.rigid_kinetic, GREEN),
@@ -67,47 +78,63 @@ pub fn energy(path: &Path, samples: &[EnergySample]) -> Result<(), OutputError> 
                 RGBColor(150, 150, 150),
             ),
         ];
-        let (x0, x1) = range(samples.iter().map(t));
-        let (y0, y1) = range(
-            samples
-                .iter()
-                .flat_map(|s| series.iter().map(move |(_, f, _)| f(s))),
-        );
-        let mut chart = ChartBuilder::on(&root)
-            .caption("Energy", ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| err(e.to_string()))?;
-        chart
-            .configure_mesh()
-            .x_desc("time [µs]")
-            .y_desc("energy [J]")
-            .y_label_formatter(&|v| format!("{v:.3e}"))
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-        for (name, f, color) in series {
-            chart
-                .draw_series(LineSeries::new(
-                    samples.iter().map(|s| (t(s), f(s))),
-                    color.stroke_width(2),
-                ))
-                .map_err(|e| err(e.to_string()))?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
+        over_time(&top, "Energy", "energy [J]", samples, &energies).map_err(&err)?;
+        let damage: [Curve<EnergySample>; 2] = [
+            ("mean", |s| s.mean_damage, BLUE),
+            ("largest", |s| s.max_damage, RED),
+        ];
+        over_time(&bottom, "Damage", "damage", samples, &damage).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
     write_atomic(path, svg.as_bytes())
+}
+
+/// One panel of `curves` against time [µs], with their legend.
+fn over_time<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    y_desc: &str,
+    samples: &[EnergySample],
+    curves: &[Curve<EnergySample>],
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let t = |s: &EnergySample| s.time * 1e6;
+    let (x0, x1) = range(samples.iter().map(t));
+    let (y0, y1) = range(
+        samples
+            .iter()
+            .flat_map(|s| curves.iter().map(move |(_, f, _)| f(s))),
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("time [µs]")
+        .y_desc(y_desc)
+        .y_label_formatter(&|v| format!("{v:.3e}"))
+        .draw()
+        .map_err(e)?;
+    for &(name, f, color) in curves {
+        chart
+            .draw_series(LineSeries::new(
+                samples.iter().map(|s| (t(s), f(s))),
+                color.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(e)
 }
 
 /// Force [N] against displacement [mm] of each moving boundary condition: `curves` are
@@ -190,8 +217,11 @@ pub fn impacts(path: &Path, records: &[ImpactRecord]) -> Result<(), OutputError>
                 .y_label_area_size(80)
                 .build_cartesian_2d(n0..n1, y0..y1)
                 .map_err(|e| err(e.to_string()))?;
+            // Ticks at whole impacts only (an axis of 1.2, 1.4 … impacts reads as nonsense).
             chart
                 .configure_mesh()
+                .x_labels(records.len().clamp(2, 12))
+                .x_label_formatter(&whole)
                 .x_desc("impact")
                 .y_desc(desc)
                 .y_label_formatter(&|v| format!("{v:.3e}"))
@@ -237,6 +267,8 @@ pub fn sweep(path: &Path, series: &[(&str, Vec<Option<f64>>)]) -> Result<(), Out
                 .map_err(|e| err(e.to_string()))?;
             chart
                 .configure_mesh()
+                .x_labels(values.len().clamp(2, 12))
+                .x_label_formatter(&whole)
                 .x_desc("run")
                 .y_label_formatter(&|v| format!("{v:.3e}"))
                 .draw()

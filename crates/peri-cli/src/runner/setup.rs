@@ -161,6 +161,27 @@ pub fn check(
             ""
         }
     );
+    // How long each impactor flies before it first reaches a node, and how far.
+    let length = n as f64 * sim.base_dt();
+    for (k, imp) in sc.impactors.iter().enumerate() {
+        let v = imp.velocity;
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        match sim.first_touch(k, length) {
+            _ if speed == 0.0 => crate::say!("  impactor   {} at rest: it touches only what comes to it", imp.name),
+            Some(t) => crate::say!(
+                "  impactor   {} reaches the first node after {:.4e} s of flight ({:.4e} m at {speed} m/s; {:.0} % of the run)",
+                imp.name,
+                t,
+                t * speed,
+                100.0 * t / length
+            ),
+            None => crate::say!(
+                "  warning: impactor `{}` reaches no node in the run's {length:.4e} s ({:.4e} m of flight at {speed} m/s): move it closer, or run longer",
+                imp.name,
+                length * speed
+            ),
+        }
+    }
     for w in sim.warnings() {
         crate::say!("  warning: {w}");
     }

@@ -62,16 +62,39 @@ pub(crate) fn kick(
     a: [f64; 3],
     held: Option<&Held>,
 ) -> f64 {
-    let mut taken = 0.0;
-    for k in 0..3 {
-        if held.is_some_and(|h| h.mask[k]) {
-            continue;
+    let free = |k: usize| held.is_none_or(|h| !h.mask[k]);
+    if damp != 1.0 {
+        return damped_kick(half_dt, damp, v, a, free);
+    }
+    match held {
+        None => {
+            for k in 0..3 {
+                v[k] += half_dt * a[k];
+            }
         }
+        Some(_) => {
+            for k in (0..3).filter(|&k| free(k)) {
+                v[k] += half_dt * a[k];
+            }
+        }
+    }
+    0.0
+}
+
+/// [`kick`] while a rest damps the target.
+#[cold]
+fn damped_kick(
+    half_dt: f64,
+    damp: f64,
+    v: &mut [f64; 3],
+    a: [f64; 3],
+    free: impl Fn(usize) -> bool,
+) -> f64 {
+    let mut taken = 0.0;
+    for k in (0..3).filter(|&k| free(k)) {
         let u = v[k] + half_dt * a[k];
         v[k] = u * damp;
-        if damp != 1.0 {
-            taken += 0.5 * (u * u - v[k] * v[k]);
-        }
+        taken += 0.5 * (u * u - v[k] * v[k]);
     }
     taken
 }

@@ -398,7 +398,7 @@ impl<'a> Pass<'a> {
             let before = std::mem::replace(&mut ac[li], acc);
             if let Some(k) = self.kick {
                 let held = held_of(self.held, self.constraint[i]);
-                if self.does_work {
+                if self.does_work && (held.is_some() || bf != [0.0; 3]) {
                     let (dt, mass) = (2.0 * k.half_dt, (self.density[i], yi[3]));
                     work(&mut ld[li], dt, ve[li], (before, acc), mass, bf, held);
                 }

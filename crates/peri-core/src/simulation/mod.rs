@@ -334,6 +334,55 @@ impl Simulation {
         &self.rigid.impactors
     }
 
+    /// When impactor `k`, flying on at its velocity now, first reaches a node [s from
+    /// now], looked for up to `within` [s]: `None` if it reaches none by then (or does not
+    /// move). Steps of a quarter of the least node spacing of flight, then bisection to
+    /// 1e-3 of one; a scan of this rank's nodes per try, for checking a deck before it
+    /// runs.
+    pub fn first_touch(&self, k: usize, within: f64) -> Option<f64> {
+        let rb = self.rigid.impactors.get(k)?;
+        let v = rb.velocity;
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if speed == 0.0 || within.is_nan() || within <= 0.0 {
+            return None;
+        }
+        let n = self.nodes.n_owned;
+        let touches = |t: f64| {
+            let at = [0, 1, 2].map(|c| rb.position[c] + v[c] * t);
+            self.nodes.state[..n]
+                .iter()
+                .any(|&y| rb.shape.penetration_at(at, y).is_some())
+        };
+        if touches(0.0) {
+            return Some(0.0);
+        }
+        let h = self.nodes.state[..n]
+            .iter()
+            .map(|y| y[3].cbrt())
+            .fold(f64::INFINITY, f64::min);
+        let step = 0.25 * h / speed;
+        let tries = ((within / step).ceil() as u64).min(1_000_000);
+        let (mut lo, mut hi) = (0.0, None);
+        for i in 1..=tries {
+            let t = (i as f64 * step).min(within);
+            if touches(t) {
+                hi = Some(t);
+                break;
+            }
+            lo = t;
+        }
+        let mut hi = hi?;
+        while hi - lo > 1e-3 * step {
+            let mid = 0.5 * (lo + hi);
+            if touches(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some(hi)
+    }
+
     /// Every rigid body's shape and position now [m], for drawing: the impactors, then
     /// the supports, then the indenters, each in scenario order.
     pub fn rigid_bodies(&self) -> Vec<(RigidShape, [f64; 3])> {
