@@ -100,7 +100,7 @@ pub enum CoreError {
         fix: &'static str,
     },
     /// A boundary condition whose region holds no node.
-    #[error("boundary condition #{index} selects no node: its region misses every body")]
+    #[error("boundary condition {} (in deck order) selects no node: its region misses every body", index + 1)]
     EmptyRegion {
         /// Position of the condition in the scenario's list.
         index: usize,

@@ -131,7 +131,7 @@ fn references_timesteps_and_regions() {
     sc.boundary_conditions.push(BoundaryCondition::Fixed {
         region: cuboid([1.0; 3], [2.0; 3]),
     });
-    assert!(refused(&sc).contains("boundary condition #0 selects no node"));
+    assert!(refused(&sc).contains("boundary condition 1 (in deck order) selects no node"));
     let mut sc = ok();
     sc.boundary_conditions.push(BoundaryCondition::BodyForce {
         region: cuboid([0.0; 3], [1.0; 3]),

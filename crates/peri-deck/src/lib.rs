@@ -167,6 +167,7 @@ pub fn core_error(e: &peri_core::CoreError, deck: &CheckedDeck) -> Diagnostic {
             .iter()
             .position(|x| &x.name == name)
             .and_then(|i| deck.indenter_spans.get(i)),
+        E::EmptyRegion { index } => deck.boundary_spans.get(*index),
         _ => None,
     };
     let body = body.or(match e {

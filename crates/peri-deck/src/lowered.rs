@@ -106,6 +106,8 @@ pub struct CheckedDeck {
     pub support_spans: Vec<Span>,
     /// The span of each indenter's block, by index.
     pub indenter_spans: Vec<Span>,
+    /// The span of each boundary condition's block, in scenario order.
+    pub boundary_spans: Vec<Span>,
     /// The name of each kinematic boundary condition (`fixed`, `velocity`), in deck
     /// order: the block's label (`fixed grip { … }`), else its kind and number among
     /// those of its kind (`fixed1`, `velocity2`). Histories and summaries report their

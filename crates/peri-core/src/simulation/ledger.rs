@@ -66,13 +66,17 @@ pub struct RegionLoad {
 impl Simulation {
     /// The ledger now: the work done on the model and the energy dissipated. Collective.
     pub fn energy_ledger(&self) -> EnergyLedger {
-        let [held, body, broken, damped] = self.reduce(|_, _, i| self.ledger[i]);
+        self.ledger_of(self.reduce(|_, _, i| self.ledger[i]))
+    }
+
+    /// The ledger from the nodes' columns summed over every rank, `sums`.
+    pub(super) fn ledger_of(&self, sums: [f64; 4]) -> EnergyLedger {
         EnergyLedger {
-            constraint_work: held,
-            body_force_work: body,
+            constraint_work: sums[HELD],
+            body_force_work: sums[BODY],
             rigid_work: self.guard.rigid_work,
-            broken,
-            damped,
+            broken: sums[BROKEN],
+            damped: sums[DAMPED],
         }
     }
 

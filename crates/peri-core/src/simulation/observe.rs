@@ -111,13 +111,7 @@ impl Simulation {
             broken_bond_ends: broken as u64,
             mean_damage: dsum / self.ranks.global_nodes as f64,
             max_damage,
-            ledger: EnergyLedger {
-                constraint_work: held,
-                body_force_work: body,
-                rigid_work: self.guard.rigid_work,
-                broken: lost,
-                damped,
-            },
+            ledger: self.ledger_of([held, body, lost, damped]),
             initial_energy: self.initial_energy,
         }
     }

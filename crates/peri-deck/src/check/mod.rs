@@ -153,6 +153,7 @@ pub fn check_with(
     sc.joins.extend(c.part_joins.iter().copied());
     // Boundary conditions keep deck order: a later kinematic one wins on overlap.
     let mut region_names: Vec<String> = Vec::new();
+    let mut boundary_spans = Vec::new();
     let mut of_kind = [0usize; 2];
     for item in &deck.items {
         if let Item::Block(b) = item {
@@ -180,6 +181,9 @@ pub fn check_with(
                     }
                 } else if bc.is_some() && !b.labels.is_empty() {
                     c.labels(b, 0, &format!("no name: `{kind} {{ … }}`"));
+                }
+                if bc.is_some() {
+                    boundary_spans.push(b.span);
                 }
                 sc.boundary_conditions.extend(bc);
             }
@@ -220,6 +224,7 @@ pub fn check_with(
     deck.support_spans = support_spans;
     deck.indenter_spans = indenter_spans;
     deck.region_names = region_names;
+    deck.boundary_spans = boundary_spans;
     deck.warnings = plausibility::warnings(&deck, &blocks);
     Ok(deck)
 }
@@ -312,6 +317,7 @@ impl<'a> Checker<'a> {
             support_spans: Vec::new(),
             indenter_spans: Vec::new(),
             region_names: Vec::new(),
+            boundary_spans: Vec::new(),
             warnings: Vec::new(),
         })
     }
