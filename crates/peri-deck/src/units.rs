@@ -230,6 +230,25 @@ pub fn is_unit_name(name: &str) -> bool {
     )
 }
 
+/// A number as a message shows it: ten significant digits at most, trailing zeros
+/// dropped, so that `5 us` read as 4.9999999999999996e-6 s shows as `5e-6` and 15 m/s as
+/// `15` (plain decimals from 0.01 to 1e6, else `me±n`).
+pub fn show(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let s = format!("{x:.9e}");
+    let (m, e) = s.split_once('e').expect("an exponent in {:e}");
+    let m = m.trim_end_matches('0').trim_end_matches('.');
+    let e: i32 = e.parse().expect("a whole exponent");
+    if (-2..6).contains(&e) {
+        let rounded: f64 = format!("{m}e{e}").parse().expect("a number");
+        format!("{rounded}")
+    } else {
+        format!("{m}e{e}")
+    }
+}
+
 /// Every unit a deck may write, grouped by what it measures, for help lines.
 pub const ACCEPTED: &str = "length m km cm mm um (µm) nm; time s ms us (µs) ns; mass kg g mg; force N kN MN; pressure Pa kPa MPa GPa; energy J kJ mJ; angle rad deg; a count of time steps steps (step); and products and quotients of them (kg/m^3, J/m^2, m/s)";
 
@@ -268,5 +287,23 @@ pub fn instead_of(name: &str) -> String {
     match crate::suggest::did_you_mean(name, names.iter().copied()) {
         Some(n) => format!("did you mean `{n}`?"),
         None => "write the value in a unit peri reads".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::show;
+
+    #[test]
+    fn numbers_show_as_they_were_written() {
+        assert_eq!(show(5.0 * 1e-6), "5e-6");
+        assert_eq!(show(15.0), "15");
+        assert_eq!(show(0.25), "0.25");
+        assert_eq!(show(-2.5e-3), "-2.5e-3");
+        assert_eq!(show(0.05), "0.05");
+        assert_eq!(show(14.9e9), "1.49e10");
+        assert_eq!(show(1.0 / 3.0), "0.3333333333");
+        assert_eq!(show(0.0), "0");
+        assert_eq!(show(f64::INFINITY), "inf");
     }
 }

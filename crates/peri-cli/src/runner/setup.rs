@@ -169,16 +169,18 @@ pub fn check(
         match sim.first_touch(k, length) {
             _ if speed == 0.0 => crate::say!("  impactor   {} at rest: it touches only what comes to it", imp.name),
             Some(t) => crate::say!(
-                "  impactor   {} reaches the first node after {:.4e} s of flight ({:.4e} m at {speed} m/s; {:.0} % of the run)",
+                "  impactor   {} reaches the first node after {:.4e} s of flight ({:.4e} m at {} m/s; {:.0} % of the run)",
                 imp.name,
                 t,
                 t * speed,
+                peri_deck::units::show(speed),
                 100.0 * t / length
             ),
             None => crate::say!(
-                "  warning: impactor `{}` reaches no node in the run's {length:.4e} s ({:.4e} m of flight at {speed} m/s): move it closer, or run longer",
+                "  warning: impactor `{}` reaches no node in the run's {length:.4e} s ({:.4e} m of flight at {} m/s): move it closer, or run longer",
                 imp.name,
-                length * speed
+                length * speed,
+                peri_deck::units::show(speed)
             ),
         }
     }

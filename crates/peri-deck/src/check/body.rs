@@ -9,7 +9,7 @@ use crate::ast::{Block, Name, Span};
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Val, Value};
 use crate::nodes_file;
-use crate::units::Dim;
+use crate::units::{show, Dim};
 
 impl Checker<'_> {
     pub(super) fn body(&mut self, b: &Block) {
@@ -44,7 +44,7 @@ impl Checker<'_> {
                             Diagnostic::new(
                                 horizon_val.as_ref().expect("horizon was read").span,
                                 "the horizon is smaller than the lattice spacing",
-                                format!("{h:e} m < spacing {spacing:e} m"),
+                                format!("{} m < spacing {} m", show(h), show(spacing)),
                             )
                             .also(sp, "the spacing")
                             .help("no bonds would form; the usual horizon is 3 × spacing"),

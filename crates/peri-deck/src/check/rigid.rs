@@ -8,7 +8,7 @@ use crate::ast::{Block, Name};
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Val, Value};
 use crate::suggest::did_you_mean;
-use crate::units::Dim;
+use crate::units::{show, Dim};
 
 impl Checker<'_> {
     pub(super) fn impactor(
@@ -59,7 +59,7 @@ impl Checker<'_> {
                     Some(x) if x >= 0.0 => Some(x),
                     Some(x) => {
                         self.diags.push(
-                            Diagnostic::new(t.span, "`rest_time` must be zero or positive", format!("{x} s < 0"))
+                            Diagnostic::new(t.span, "`rest_time` must be zero or positive", format!("{} s < 0", show(x)))
                                 .help("0 strikes again at once; e.g. `rest_time = 5 ms` lets the target settle"),
                         );
                         None

@@ -9,7 +9,7 @@ use crate::ast::Block;
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Val, Value};
 use crate::lowered::*;
-use crate::units::Dim;
+use crate::units::{show, Dim};
 
 impl Checker<'_> {
     pub(super) fn run(&mut self, b: &Block, sc: &mut Scenario) -> Option<RunLength> {
@@ -170,7 +170,7 @@ impl Checker<'_> {
                         Diagnostic::new(
                             s.span,
                             "the safety factor must be at most 1",
-                            format!("{x} > 1"),
+                            format!("{} > 1", show(x)),
                         )
                         .help("0.8 is usual; above 1 the step exceeds the stable estimate"),
                     );

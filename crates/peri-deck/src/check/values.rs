@@ -11,7 +11,7 @@ use crate::ast::Name;
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Val, Value};
 use crate::suggest::did_you_mean;
-use crate::units::Dim;
+use crate::units::{show, Dim};
 
 impl Checker<'_> {
     /// Named arguments of a call, checked against `allowed`.
@@ -192,7 +192,7 @@ impl Checker<'_> {
                 Diagnostic::new(
                     v.span,
                     format!("`{key}` must be positive"),
-                    format!("{x:e} is not > 0"),
+                    format!("{} is not > 0", show(x)),
                 )
                 .help("a size, modulus or density cannot be zero or negative"),
             );
@@ -209,7 +209,7 @@ impl Checker<'_> {
                 Diagnostic::new(
                     v.span,
                     format!("`{key}` must be zero or positive"),
-                    format!("{x} < 0"),
+                    format!("{} < 0", show(x)),
                 )
                 .help("0 switches the compression effect off; the seed paper uses 0.25 for glass"),
             );
@@ -232,7 +232,7 @@ impl Checker<'_> {
                 Diagnostic::new(
                     v.span,
                     format!("`{key}` must be a whole number of steps, at least 1"),
-                    format!("{x} steps"),
+                    format!("{} steps", show(x)),
                 )
                 .help("write e.g. `10 steps`"),
             );
