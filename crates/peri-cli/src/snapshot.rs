@@ -30,7 +30,7 @@
 //! when the tolerance is zero, since a value that moves within it changes them.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -135,8 +135,10 @@ pub fn take(deck: &Path, sets: &[Override]) -> Result<Snapshot, RunError> {
         out_dir: Some(scratch.clone()),
         ..Default::default()
     };
+    // Where the run puts the deck's outputs (relative paths under the scratch folder).
+    let outputs = runner::relocate(&checked.outputs, &scratch);
     let result = runner::run(&checked, deck, &opt)
-        .and_then(|()| record(deck, sets, &checked.outputs, &scratch).map_err(RunError::Io));
+        .and_then(|()| record(deck, sets, &outputs, &scratch).map_err(RunError::Io));
     let _ = std::fs::remove_dir_all(&scratch);
     result
 }
@@ -144,20 +146,13 @@ pub fn take(deck: &Path, sets: &[Override]) -> Result<Snapshot, RunError> {
 /// Scratch folders of one process, numbered.
 static SCRATCH: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-/// The snapshot of the outputs a run of the deck at `deck` left under `dir`.
+/// The snapshot of the `outputs` a run of the deck at `deck` left, its summary in `dir`.
 fn record(
     deck: &Path,
     sets: &[Override],
     outputs: &[Output],
     dir: &Path,
 ) -> Result<Snapshot, String> {
-    let under = |p: &PathBuf| {
-        if p.is_absolute() {
-            p.clone()
-        } else {
-            dir.join(p)
-        }
-    };
     let read = |p: &Path| {
         std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
     };
@@ -184,7 +179,7 @@ fn record(
     for o in outputs {
         match o {
             Output::Impacts { to } if snap.impacts.is_empty() => {
-                let t = peri_vtk::read::read_csv(&under(to))?;
+                let t = peri_vtk::read::read_csv(to)?;
                 snap.impacts = t
                     .rows
                     .iter()
@@ -198,7 +193,7 @@ fn record(
                     .collect();
             }
             Output::History { to, .. } if snap.history.is_empty() => {
-                let t = peri_vtk::read::read_csv(&under(to))?;
+                let t = peri_vtk::read::read_csv(to)?;
                 snap.history = spread(t.rows.len())
                     .map(|k| {
                         t.header
@@ -209,7 +204,7 @@ fn record(
                     })
                     .collect();
             }
-            Output::Vtk { to, .. } => snap.frames.extend(frames(&under(to))?),
+            Output::Vtk { to, .. } => snap.frames.extend(frames(to)?),
             _ => {}
         }
     }

@@ -635,16 +635,20 @@ fn a_snapshot_matches_its_run_and_names_what_differs() {
     let damage = &last.fields["damage"];
     assert!(damage.max > 0.0 && damage.max <= 1.0 && damage.min >= 0.0);
     assert!(s.summary.get("timing").is_none() && s.summary.get("threads").is_none());
-    // The same run matches, exactly too.
-    for extra in [&[][..], &["--rtol", "0", "--atol", "0"][..]] {
-        let out = peri()
+    // `peri snapshot DECK --check SNAP [EXTRA…]`.
+    let check = |extra: &[&str]| {
+        peri()
             .arg("snapshot")
             .arg(deck())
             .arg("--check")
             .arg(&snap)
             .args(extra)
             .output()
-            .unwrap();
+            .unwrap()
+    };
+    // The same run matches, exactly too.
+    for extra in [&[][..], &["--rtol", "0", "--atol", "0"][..]] {
+        let out = check(extra);
         assert!(out.status.success(), "{extra:?}: {}", text(&out.stdout));
         assert!(text(&out.stdout).contains("the run matches the snapshot"));
     }
@@ -653,13 +657,7 @@ fn a_snapshot_matches_its_run_and_names_what_differs() {
     let d = edited["summary"]["max_damage"].as_f64().unwrap();
     edited["summary"]["max_damage"] = serde_json::json!(d * 1.01);
     std::fs::write(&snap, serde_json::to_string_pretty(&edited).unwrap()).unwrap();
-    let out = peri()
-        .arg("snapshot")
-        .arg(deck())
-        .arg("--check")
-        .arg(&snap)
-        .output()
-        .unwrap();
+    let out = check(&[]);
     assert_eq!(out.status.code(), Some(1));
     let said = text(&out.stdout);
     assert!(
@@ -668,13 +666,7 @@ fn a_snapshot_matches_its_run_and_names_what_differs() {
     );
     // Not a snapshot at all: said before anything runs.
     std::fs::write(&snap, "{}").unwrap();
-    let out = peri()
-        .arg("snapshot")
-        .arg(deck())
-        .arg("--check")
-        .arg(&snap)
-        .output()
-        .unwrap();
+    let out = check(&[]);
     assert_eq!(out.status.code(), Some(4));
     assert!(
         text(&out.stderr).contains("not a peri snapshot"),

@@ -53,6 +53,17 @@ impl EnergySample {
     }
 }
 
+/// The columns every history has, in order.
+const COLUMNS: &str = "time_s,step,kinetic_energy_J,strain_energy_J,rigid_kinetic_energy_J,contact_energy_J,total_energy_J,momentum_x_kg_m_s,momentum_y_kg_m_s,momentum_z_kg_m_s,broken_bond_ends,mean_damage,max_damage,work_J,broken_energy_J,damped_energy_J,energy_residual_J";
+/// Each impactor's columns, after its name.
+const IMPACTOR_COLUMNS: [&str; 9] = [
+    "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "fx_N", "fy_N", "fz_N",
+];
+/// Each indenter's columns.
+const INDENTER_COLUMNS: [&str; 6] = ["x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"];
+/// Each kinematic boundary condition's columns.
+const REGION_COLUMNS: [&str; 4] = ["fx_N", "fy_N", "fz_N", "work_J"];
+
 /// The names of a history's column groups.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Names {
@@ -92,24 +103,17 @@ impl History {
             samples: Vec::new(),
             loads: Vec::new(),
         };
-        let mut header = String::from(
-            "time_s,step,kinetic_energy_J,strain_energy_J,rigid_kinetic_energy_J,contact_energy_J,total_energy_J,momentum_x_kg_m_s,momentum_y_kg_m_s,momentum_z_kg_m_s,broken_bond_ends,mean_damage,max_damage,work_J,broken_energy_J,damped_energy_J,energy_residual_J",
-        );
-        for n in &names.impactors {
-            for q in [
-                "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "fx_N", "fy_N", "fz_N",
-            ] {
-                let _ = write!(header, ",{n}_{q}");
-            }
-        }
-        for n in &names.indenters {
-            for q in ["x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"] {
-                let _ = write!(header, ",{n}_{q}");
-            }
-        }
-        for n in &names.regions {
-            for q in ["fx_N", "fy_N", "fz_N", "work_J"] {
-                let _ = write!(header, ",{n}_{q}");
+        let mut header = String::from(COLUMNS);
+        let groups = [
+            (&names.impactors, &IMPACTOR_COLUMNS[..]),
+            (&names.indenters, &INDENTER_COLUMNS[..]),
+            (&names.regions, &REGION_COLUMNS[..]),
+        ];
+        for (group, columns) in groups {
+            for n in group {
+                for q in columns {
+                    let _ = write!(header, ",{n}_{q}");
+                }
             }
         }
         header.push('\n');
@@ -126,9 +130,11 @@ impl History {
             .unwrap_or_default();
         let mut h = Self::create(path, names)?;
         let mut kept = String::new();
-        // Where the kinematic conditions' columns start: after the ledger, 9 columns an
-        // impactor and 6 an indenter.
-        let regions_at = 17 + 9 * names.impactors.len() + 6 * names.indenters.len();
+        // Where the kinematic conditions' columns start: after the impactors' and the
+        // indenters'.
+        let regions_at = COLUMNS.split(',').count()
+            + IMPACTOR_COLUMNS.len() * names.impactors.len()
+            + INDENTER_COLUMNS.len() * names.indenters.len();
         for line in old.lines().skip(1) {
             let cols: Vec<&str> = line.split(',').collect();
             let step: Option<u64> = cols.get(1).and_then(|s| s.parse().ok());
@@ -147,7 +153,7 @@ impl History {
             })();
             let loads: Option<Vec<[f64; 3]>> = (0..names.regions.len())
                 .map(|k| {
-                    let at = regions_at + 4 * k;
+                    let at = regions_at + REGION_COLUMNS.len() * k;
                     Some([num(at)?, num(at + 1)?, num(at + 2)?])
                 })
                 .collect();

@@ -97,14 +97,33 @@ fn over_time<DB: DrawingBackend>(
     samples: &[EnergySample],
     curves: &[Curve<EnergySample>],
 ) -> Result<(), String> {
+    let lines: Vec<Line<'_>> = curves
+        .iter()
+        .map(|&(name, f, color)| {
+            (
+                name,
+                samples.iter().map(|s| (s.time * 1e6, f(s))).collect(),
+                color,
+            )
+        })
+        .collect();
+    lines_panel(area, caption, ("time [µs]", y_desc), &lines)
+}
+
+/// A curve as points: its legend, its (x, y) points, its colour.
+type Line<'a> = (&'a str, Vec<(f64, f64)>, RGBColor);
+
+/// One panel of `lines`, with axes `desc` (x, y) and a legend.
+fn lines_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    (x_desc, y_desc): (&str, &str),
+    lines: &[Line<'_>],
+) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    let t = |s: &EnergySample| s.time * 1e6;
-    let (x0, x1) = range(samples.iter().map(t));
-    let (y0, y1) = range(
-        samples
-            .iter()
-            .flat_map(|s| curves.iter().map(move |(_, f, _)| f(s))),
-    );
+    let points = || lines.iter().flat_map(|l| l.1.iter());
+    let (x0, x1) = range(points().map(|p| p.0));
+    let (y0, y1) = range(points().map(|p| p.1));
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 22))
         .margin(12)
@@ -114,19 +133,17 @@ fn over_time<DB: DrawingBackend>(
         .map_err(e)?;
     chart
         .configure_mesh()
-        .x_desc("time [µs]")
+        .x_desc(x_desc)
         .y_desc(y_desc)
         .y_label_formatter(&|v| format!("{v:.3e}"))
         .draw()
         .map_err(e)?;
-    for &(name, f, color) in curves {
+    for (name, pts, color) in lines {
+        let color = *color;
         chart
-            .draw_series(LineSeries::new(
-                samples.iter().map(|s| (t(s), f(s))),
-                color.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
             .map_err(e)?
-            .label(name)
+            .label(*name)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
     }
     chart
@@ -145,45 +162,23 @@ pub fn force_displacement(
 ) -> Result<(), OutputError> {
     let err = fail(path);
     let colors = [BLUE, RED, GREEN, MAGENTA, BLACK];
+    let lines: Vec<Line<'_>> = curves
+        .iter()
+        .zip(colors.iter().cycle())
+        .map(|((name, pts), &color)| {
+            (
+                name.as_str(),
+                pts.iter().map(|p| (p.0 * 1e3, p.1)).collect(),
+                color,
+            )
+        })
+        .collect();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let points = || curves.iter().flat_map(|c| c.1.iter());
-        let (x0, x1) = range(points().map(|p| p.0 * 1e3));
-        let (y0, y1) = range(points().map(|p| p.1));
-        let mut chart = ChartBuilder::on(&root)
-            .caption("Force against displacement", ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| err(e.to_string()))?;
-        chart
-            .configure_mesh()
-            .x_desc("displacement [mm]")
-            .y_desc("force along the motion [N]")
-            .y_label_formatter(&|v| format!("{v:.3e}"))
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-        for ((name, pts), &color) in curves.iter().zip(colors.iter().cycle()) {
-            chart
-                .draw_series(LineSeries::new(
-                    pts.iter().map(|p| (p.0 * 1e3, p.1)),
-                    color.stroke_width(2),
-                ))
-                .map_err(|e| err(e.to_string()))?
-                .label(name.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
+        let axes = ("displacement [mm]", "force along the motion [N]");
+        lines_panel(&root, "Force against displacement", axes, &lines).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
     write_atomic(path, svg.as_bytes())

@@ -5,10 +5,9 @@
 use std::path::Path;
 
 use peri_core::{ImpactRecord, Simulation};
-
-use crate::history::Names;
 use serde::Serialize;
 
+use crate::history::Names;
 use crate::{prepare_dir, write_atomic, OutputError};
 
 /// Energies at the end [J].

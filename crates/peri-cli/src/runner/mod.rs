@@ -32,13 +32,14 @@ use peri_vtk::summary::Timing;
 
 pub use checkpoint::{describe_checkpoint, inspect, rank_path};
 pub use error::RunError;
+pub(crate) use options::relocate;
 pub use options::RunOptions;
 pub use setup::{check, steps};
 
 use checkpoint::{
     choose_checkpoint, commit_checkpoint, find_checkpoints, stage_checkpoint, CheckpointHeader,
 };
-use options::{default_checkpoint, relocate};
+use options::default_checkpoint;
 use outputs::Outputs;
 use progress::Progress;
 use report::{announce, report};

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use peri_core::{BoundaryCondition, Simulation};
+use peri_core::{Held, Simulation};
 use peri_deck::{CheckedDeck, Compression, Every, Output};
 use peri_vtk::history::{self, History};
 use peri_vtk::summary::Timing;
@@ -76,9 +76,6 @@ pub(crate) struct Outputs {
     view: (f64, [f64; 3]),
     /// The impactors', indenters' and kinematic boundary conditions' names.
     names: history::Names,
-    /// Each kinematic boundary condition's prescribed velocity on the components it
-    /// holds [m/s] (0 for `fixed`): those that move get a force–displacement plot.
-    motions: Vec<[f64; 3]>,
     written_impacts: usize,
 }
 
@@ -112,19 +109,6 @@ impl Outputs {
                 .collect(),
             view: view(sim),
             names: names.clone(),
-            motions: sc
-                .boundary_conditions
-                .iter()
-                .filter_map(|bc| match bc {
-                    BoundaryCondition::Fixed { .. } => Some([0.0; 3]),
-                    BoundaryCondition::Velocity {
-                        velocity,
-                        components,
-                        ..
-                    } => Some([0, 1, 2].map(|d| if components[d] { velocity[d] } else { 0.0 })),
-                    _ => None,
-                })
-                .collect(),
             written_impacts: 0,
         };
         for o in outputs {
@@ -324,7 +308,7 @@ impl Outputs {
             let (samples, loads) = (h.samples.clone(), h.loads.clone());
             let path = h.finish().map_err(io)?;
             peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
-            let curves = force_displacement(&self.motions, &self.names.regions, &samples, &loads);
+            let curves = force_displacement(sim.held(), &self.names.regions, &samples, &loads);
             if !curves.is_empty() {
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
                 let to = path.with_file_name(format!("{stem}-force-displacement.svg"));
@@ -352,22 +336,24 @@ impl Outputs {
     }
 }
 
-/// For each kinematic boundary condition that moves (`motions`, its prescribed velocity
-/// [m/s], 0 for `fixed`): its name and its (displacement [m], force along its motion [N])
-/// at each history row.
+/// For each kinematic boundary condition (`held`, named `names`) that moves: its name and
+/// its (displacement [m], force along its motion [N]) at each history row.
 fn force_displacement(
-    motions: &[[f64; 3]],
+    held: &[Held],
     names: &[String],
     samples: &[history::EnergySample],
     loads: &[Vec<[f64; 3]>],
 ) -> Vec<(String, Vec<(f64, f64)>)> {
     let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    motions
+    // The prescribed velocity on the components each holds [m/s].
+    let motions = held
         .iter()
+        .map(|h| [0, 1, 2].map(|d| if h.mask[d] { h.velocity[d] } else { 0.0 }));
+    motions
         .zip(names)
         .enumerate()
-        .filter(|(_, (v, _))| dot(**v, **v) > 0.0)
-        .map(|(k, (&v, name))| {
+        .filter(|(_, (v, _))| dot(*v, *v) > 0.0)
+        .map(|(k, (v, name))| {
             let speed = dot(v, v).sqrt();
             let u = v.map(|c| c / speed);
             let points = samples

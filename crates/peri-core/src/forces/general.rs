@@ -64,9 +64,9 @@ pub(crate) struct Extremes<'a> {
 const L: usize = 8;
 
 /// Force density [N/m³] on a node at `yi` from its family, as `family_force` returns
-/// it (force, least live stretch, whether a bond broke, the strain energy density
-/// [J/m³] its PMB bonds broken now held: a plugin law's energy is its own), with `law_state` the family's
-/// slots (`stride` per bond end) and `extremes` updated when fatigue is on.
+/// it (force, least live stretch, whether a bond broke, what its PMB bonds broken now
+/// held: a plugin law's energy is its own), with `law_state` the family's slots
+/// (`stride` per bond end) and `extremes` updated when fatigue is on.
 ///
 /// Stages: every bond's geometry; then either the whole family in one call to its one
 /// plugin law (the usual case), or the PMB bonds summed at once and one batch per plugin
@@ -275,7 +275,7 @@ fn uniform_family(
 
 /// The PMB bonds of a family (breaking those past their threshold), summed, with the
 /// fatiguing bonds' stretch extremes updated: the force, the least live stretch (∞ with
-/// none), whether a bond broke and the energy density [J/m³] the broken ones held.
+/// none), whether a bond broke and what the broken ones held ([`Released`]).
 #[inline(always)]
 fn pmb_bonds(
     s_min_i: f64,

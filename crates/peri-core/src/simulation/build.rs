@@ -129,6 +129,7 @@ impl Simulation {
             first_break: None,
             substeps: vec![1; n],
             ledger: vec![[0.0; 4]; n],
+            rigid_work: 0.0,
             initial_energy: 0.0,
             chunks,
             nodes,

@@ -155,9 +155,6 @@ pub(crate) struct Guard {
     pub fault: Option<Fault>,
     /// Whether a prescribed non-zero velocity or a body force can do work on a node.
     pub does_work: bool,
-    /// The work of the indenters on the nodes since the build [J], plus the kinetic
-    /// energy given to impactors put back for another impact: the same on every rank.
-    pub rigid_work: f64,
     /// Body names, for messages.
     pub bodies: Vec<String>,
 }

@@ -74,7 +74,7 @@ impl Simulation {
         EnergyLedger {
             constraint_work: sums[HELD],
             body_force_work: sums[BODY],
-            rigid_work: self.guard.rigid_work,
+            rigid_work: self.rigid_work,
             broken: sums[BROKEN],
             damped: sums[DAMPED],
         }

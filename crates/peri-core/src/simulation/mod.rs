@@ -129,6 +129,10 @@ pub struct Simulation {
     substeps: Vec<u8>,
     /// Per owned node: its energy ledger, columns [`ledger::HELD`] … [`ledger::DAMPED`] [J].
     ledger: Vec<[f64; 4]>,
+    /// The ledger's part that is the same on every rank: the work of the indenters on the
+    /// nodes since the build, and the kinetic energy given to (less that taken from)
+    /// impactors put back for another impact [J].
+    rigid_work: f64,
     /// The total energy (kinetic, strain, contact) once built [J], or once edited before
     /// the first step ([`Self::refresh`]).
     initial_energy: f64,
@@ -341,8 +345,7 @@ impl Simulation {
     /// runs.
     pub fn first_touch(&self, k: usize, within: f64) -> Option<f64> {
         let rb = self.rigid.impactors.get(k)?;
-        let v = rb.velocity;
-        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let (v, speed) = (rb.velocity, crate::geometry::norm(rb.velocity));
         if speed == 0.0 || within.is_nan() || within <= 0.0 {
             return None;
         }

@@ -105,7 +105,7 @@ impl Simulation {
         });
         w.section("energy ledger", |w| {
             w.f64s(self.ledger.as_flattened().iter().copied());
-            w.f64(self.guard.rigid_work);
+            w.f64(self.rigid_work);
         });
         w.section("bond laws", |w| self.laws.save(w));
         w.section("contact lists", |w| match &self.contact {
@@ -194,7 +194,7 @@ impl Simulation {
         // Everything read and checked: now change the model.
         self.install_nodes(nodes);
         self.ledger.as_flattened_mut().copy_from_slice(&ledger);
-        self.guard.rigid_work = rigid_work;
+        self.rigid_work = rigid_work;
         self.refresh_bond_stiffness();
         self.laws.install(laws);
         self.broke = broke.into_iter().map(|b| b != 0).collect();

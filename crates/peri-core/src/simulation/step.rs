@@ -135,7 +135,7 @@ impl Simulation {
         for ind in &mut self.rigid.indenters {
             (0..3).for_each(|c| ind.impulse[c] += 0.5 * dt * ind.closing[c]);
             let moved = ind.displacement(t, t + dt);
-            self.guard.rigid_work -= (0..3).map(|c| ind.impulse[c] * moved[c]).sum::<f64>() / dt;
+            self.rigid_work -= (0..3).map(|c| ind.impulse[c] * moved[c]).sum::<f64>() / dt;
         }
         for rb in &mut self.rigid.impactors {
             for c in 0..3 {
@@ -156,9 +156,10 @@ impl Simulation {
             let before = self.rigid.impactors[i].kinetic_energy();
             let ended = t.update(&mut self.rigid.impactors[i], self.clock.time);
             if t.placed {
-                // Put back for another impact: the energy it is given is supplied.
+                // Put back for another impact: the energy it is given, less what it took
+                // away, is work done on the model.
                 let after = self.rigid.impactors[i].kinetic_energy();
-                self.guard.rigid_work += after - before;
+                self.rigid_work += after - before;
                 if let Some(dir) = t.approach() {
                     self.clear_impactor(i, dir);
                 }
