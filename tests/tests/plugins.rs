@@ -380,7 +380,7 @@ fn a_panic_inside_a_plugin_ends_the_run_cleanly_with_its_outputs_intact() {
     let history = std::fs::read_to_string(out.join("out/history.csv")).unwrap();
     assert!(history.lines().count() >= 2, "{history}");
     let columns = history.lines().next().unwrap().split(',').count();
-    assert_eq!(columns, 17 + 2 * 4, "the ledger and the two grips' loads");
+    assert_eq!(columns, 17 + 2 * 7, "the ledger and the two grips' loads");
     assert!(history.lines().all(|l| l.split(',').count() == columns));
     assert!(out.join("out/summary.json").exists());
     std::fs::remove_dir_all(&out).unwrap();

@@ -66,6 +66,8 @@ pub enum CoreError {
     BadIndex {
         /// Where the reference was found.
         what: String,
+        /// The part of the scenario it was found in, where one can be named.
+        place: Option<Place>,
         /// What kind of thing it refers to ("material", "body").
         kind: &'static str,
         /// The index given.
@@ -78,6 +80,8 @@ pub enum CoreError {
     LengthMismatch {
         /// Where.
         what: String,
+        /// The part of the scenario it was found in, where one can be named.
+        place: Option<Place>,
         /// First array.
         left: &'static str,
         /// Its length.
@@ -98,12 +102,25 @@ pub enum CoreError {
         limit: usize,
         /// How to get under it.
         fix: &'static str,
+        /// The part of the scenario that went past it, where one can be named (none
+        /// for a model too large as a whole).
+        place: Option<Place>,
     },
     /// A boundary condition whose region holds no node.
     #[error("boundary condition {} (in deck order) selects no node: its region misses every body", index + 1)]
     EmptyRegion {
         /// Position of the condition in the scenario's list.
         index: usize,
+    },
+    /// Two loads that vary in time with different amplitudes act on one node.
+    #[error("boundary conditions {} and {} (in deck order) both load node {node} but follow different amplitudes: a node takes loads of one amplitude only", first + 1, second + 1)]
+    AmplitudesOverlap {
+        /// Position of the first condition in the scenario's list.
+        first: usize,
+        /// Position of the second.
+        second: usize,
+        /// The node's global number (as in output frames).
+        node: u64,
     },
     /// `timestep = auto` with no bond anywhere to estimate it from.
     #[error("no node has a bond, so no stable timestep can be estimated: give a fixed timestep")]
@@ -244,4 +261,47 @@ pub(crate) fn finite3(what: impl Fn() -> String, v: [f64; 3]) -> Result<[f64; 3]
         finite(&what, c)?;
     }
     Ok(v)
+}
+
+/// A part of a scenario an error is about, for a front end to point at what caused it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Place {
+    /// A body, by name.
+    Body(String),
+    /// A boundary condition, by its position in the scenario's list.
+    Condition(usize),
+    /// An impactor, by name.
+    Impactor(String),
+    /// A support, by name.
+    Support(String),
+    /// An indenter, by name.
+    Indenter(String),
+}
+
+impl CoreError {
+    /// The part of the scenario the error is about, where it names one.
+    pub fn place(&self) -> Option<Place> {
+        use CoreError as E;
+        match self {
+            E::EmptyBody { body, .. }
+            | E::HorizonBelowSpacing { body, .. }
+            | E::UnboundedShape { body }
+            | E::CoincidentNodes { body_a: body, .. } => Some(Place::Body(body.clone())),
+            E::ImpactorInsideBody { name, .. } | E::ImpactorInSupport { impactor: name, .. } => {
+                Some(Place::Impactor(name.clone()))
+            }
+            E::RigidInsideBody {
+                kind: "support",
+                name,
+                ..
+            } => Some(Place::Support(name.clone())),
+            E::RigidInsideBody { name, .. } => Some(Place::Indenter(name.clone())),
+            E::EmptyRegion { index } => Some(Place::Condition(*index)),
+            E::AmplitudesOverlap { second, .. } => Some(Place::Condition(*second)),
+            E::TooMany { place, .. }
+            | E::BadIndex { place, .. }
+            | E::LengthMismatch { place, .. } => place.clone(),
+            _ => None,
+        }
+    }
 }

@@ -67,16 +67,17 @@ pub mod units;
 pub use bodies::rigid::{IndenterState, RigidState};
 pub use bodies::schedule::{ImpactRecord, Outcome};
 pub use checkpoint::Section;
-pub use error::{CoreError, Result};
+pub use error::{CoreError, Place, Result};
 pub use forces::isa::Isa;
 pub use geometry::{RigidShape, Shape, Vec3};
 pub use input::{
-    Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings, CycleBatch, Failure,
-    Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Interface, Law, NodeSource, PmbMaterial,
-    PreCrack, Rest, RigidContact, Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
+    Amplitude, Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings,
+    CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Interface, Law,
+    NodeSource, PmbMaterial, PreCrack, Rest, RigidContact, Scenario, Schedule, Stiffness, Support,
+    Timestep, Waypoint,
 };
 pub use model::bonds::partial_volume;
-pub use model::constraints::Held;
+pub use model::constraints::{BodyLoad, Held};
 pub use model::fill::{estimate, Footprint};
 pub use model::nodes::Nodes;
 pub use model::pairs::PairProperties;

@@ -4,8 +4,8 @@ mod common;
 
 use common::*;
 use peri_core::{
-    BoundaryCondition, CoreError, Failure, NodeSource, Scenario, Shape, Simulation, Stiffness,
-    Timestep, Vec3,
+    Amplitude, BoundaryCondition, CoreError, Failure, NodeSource, Scenario, Shape, Simulation,
+    Stiffness, Timestep, Vec3,
 };
 
 fn refused(sc: &Scenario) -> String {
@@ -136,6 +136,7 @@ fn references_timesteps_and_regions() {
     sc.boundary_conditions.push(BoundaryCondition::BodyForce {
         region: cuboid([0.0; 3], [1.0; 3]),
         force_density: [0.0, f64::NAN, 0.0],
+        amplitude: Amplitude::constant(),
     });
     assert!(refused(&sc).contains("value of boundary condition #0"));
     let mut sc = ok();

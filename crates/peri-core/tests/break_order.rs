@@ -5,7 +5,9 @@
 mod common;
 
 use common::*;
-use peri_core::{BoundaryCondition, BreakOrder, Failure, Scenario, Simulation, Timestep};
+use peri_core::{
+    Amplitude, BoundaryCondition, BreakOrder, Failure, Scenario, Simulation, Timestep,
+};
 
 /// Two nodes 1 mm apart, one bond (δ = 1.5 Δx): the left pulled at 5 m/s, the right free.
 fn pair(order: BreakOrder) -> Scenario {
@@ -16,6 +18,7 @@ fn pair(order: BreakOrder) -> Scenario {
         region: cuboid([-1.0; 3], [dx, 1.0, 1.0]),
         velocity: [-5.0, 0.0, 0.0],
         components: [true; 3],
+        amplitude: Amplitude::constant(),
     });
     sc.break_order = order;
     // 5e-5 of stretch a step: the bond breaks at about the twentieth.

@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use peri_core::{
-    BoundaryCondition, BreakOrder, Failure, Impactor, RigidShape, Simulation, Timestep,
+    Amplitude, BoundaryCondition, BreakOrder, Failure, Impactor, RigidShape, Simulation, Timestep,
 };
 
 /// Runs `steps` steps in chunks of `every`, returning the largest |residual| [J] of the
@@ -36,6 +36,7 @@ fn pulled_bar(s0: Option<f64>, safety: f64, order: BreakOrder) -> Simulation {
             region: cuboid([22e-3, -1.0, -1.0], [1.0; 3]),
             velocity: [4.0, 0.0, 0.0],
             components: [true, false, false],
+            amplitude: Amplitude::constant(),
         },
     ];
     Simulation::new(&sc, 2).unwrap()
@@ -164,6 +165,7 @@ fn a_body_force_layer_does_the_work_its_nodes_move_through() {
     sc.boundary_conditions.push(BoundaryCondition::BodyForce {
         region: cuboid([-1.0, -1.0, 5e-3], [1.0; 3]),
         force_density: [0.0, 0.0, b],
+        amplitude: Amplitude::constant(),
     });
     let sim = Simulation::new(&sc, 2).unwrap();
     let steps = 400;

@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use peri_core::{
-    BoundaryCondition, CoreError, Failure, Impactor, RigidShape, Scenario, Simulation,
+    Amplitude, BoundaryCondition, CoreError, Failure, Impactor, RigidShape, Scenario, Simulation,
 };
 
 fn ball(mass: f64, radius: f64, position: [f64; 3], velocity: [f64; 3]) -> Impactor {
@@ -349,6 +349,7 @@ fn rests_on(shape: RigidShape, position: [f64; 3], check_fall: bool) {
     sc.boundary_conditions.push(BoundaryCondition::BodyForce {
         region: cuboid([-1.0; 3], [1.0; 3]),
         force_density: [0.0, 0.0, -b],
+        amplitude: Amplitude::constant(),
     });
     // The bottom layer is at z = Δx/2; the support's surface there.
     sc.supports.push(peri_core::Support {

@@ -6,7 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::*;
-use peri_core::{BoundaryCondition, Failure, Simulation};
+use peri_core::{Amplitude, BoundaryCondition, Failure, Simulation};
 
 struct Counting;
 
@@ -50,6 +50,7 @@ fn stepping_allocates_nothing() {
         BoundaryCondition::BodyForce {
             region: cuboid([-1.0; 3], [1.0; 3]),
             force_density: [0.0, 0.0, -1e6],
+            amplitude: Amplitude::constant(),
         },
     ];
     let mut sim = Simulation::new(&sc, 2).unwrap();

@@ -7,8 +7,8 @@ mod common;
 
 use common::*;
 use peri_core::{
-    partial_volume::lattice_calibration, Failure, Interface, PreCrack, Scenario, Simulation,
-    Stiffness, Vec3,
+    partial_volume::lattice_calibration, Amplitude, Failure, Interface, PreCrack, Scenario,
+    Simulation, Stiffness, Vec3,
 };
 
 /// Sets y = X + u(X) for every node and recomputes forces (and breakage).
@@ -275,11 +275,13 @@ fn a_weak_interface_fails_first_when_the_bar_is_pulled_apart() {
             region: end(-1.0, -17.0 * dx),
             velocity: [-1.5, 0.0, 0.0],
             components: [true, false, false],
+            amplitude: Amplitude::constant(),
         },
         peri_core::BoundaryCondition::Velocity {
             region: end(17.0 * dx, 1.0),
             velocity: [1.5, 0.0, 0.0],
             components: [true, false, false],
+            amplitude: Amplitude::constant(),
         },
     ];
     let mut sim = Simulation::new(&sc, 2).unwrap();

@@ -135,57 +135,45 @@ fn load_str_inner(
 }
 
 /// Points an error of peri-core (raised while building the simulation) at the deck: at
-/// the block of the body it names, else at the start.
+/// the block of the body, boundary condition or rigid body it is about
+/// ([`peri_core::CoreError::place`]), else at the start.
 pub fn core_error(e: &peri_core::CoreError, deck: &CheckedDeck) -> Diagnostic {
-    use peri_core::CoreError as E;
-    let body = match e {
-        E::EmptyBody { body, .. }
-        | E::HorizonBelowSpacing { body, .. }
-        | E::UnboundedShape { body } => Some(body),
-        _ => None,
-    };
-    let rigid = match e {
-        E::ImpactorInsideBody { name, .. } | E::ImpactorInSupport { impactor: name, .. } => deck
-            .scenario
-            .impactors
-            .iter()
-            .position(|x| &x.name == name)
-            .and_then(|i| deck.impactor_spans.get(i)),
-        E::RigidInsideBody {
-            kind: "support",
-            name,
-            ..
-        } => deck
-            .scenario
-            .supports
-            .iter()
-            .position(|x| &x.name == name)
-            .and_then(|i| deck.support_spans.get(i)),
-        E::RigidInsideBody { name, .. } => deck
-            .scenario
-            .indenters
-            .iter()
-            .position(|x| &x.name == name)
-            .and_then(|i| deck.indenter_spans.get(i)),
-        E::EmptyRegion { index } => deck.boundary_spans.get(*index),
-        _ => None,
-    };
-    let body = body.or(match e {
-        E::CoincidentNodes { body_a, .. } => Some(body_a),
-        _ => None,
+    use peri_core::Place;
+    let sc = &deck.scenario;
+    fn find<'a>(
+        mut names: impl Iterator<Item = &'a String>,
+        name: &str,
+        spans: &[Span],
+    ) -> Option<Span> {
+        names
+            .position(|n| n == name)
+            .and_then(|i| spans.get(i).copied())
+    }
+    let span = e.place().and_then(|p| match p {
+        // A body read from a node file with a material column is named `body/material`.
+        Place::Body(b) => {
+            let stem = b.split('/').next().unwrap_or(&b).to_owned();
+            (sc.bodies.iter())
+                .position(|x| x.name == b || x.name == stem)
+                .map(|i| deck.body_spans[i])
+        }
+        Place::Condition(k) => deck.boundary_spans.get(k).copied(),
+        Place::Impactor(n) => find(
+            sc.impactors.iter().map(|x| &x.name),
+            &n,
+            &deck.impactor_spans,
+        ),
+        Place::Support(n) => find(sc.supports.iter().map(|x| &x.name), &n, &deck.support_spans),
+        Place::Indenter(n) => find(
+            sc.indenters.iter().map(|x| &x.name),
+            &n,
+            &deck.indenter_spans,
+        ),
     });
-    // A body read from a node file with a material column is named `body/material`.
-    let block_of = |b: &String| {
-        let stem = b.split('/').next().unwrap_or(b);
-        deck.scenario
-            .bodies
-            .iter()
-            .position(|x| &x.name == b || x.name == stem)
-    };
-    let span = rigid
-        .copied()
-        .or_else(|| body.and_then(block_of).map(|i| deck.body_spans[i]))
-        .unwrap_or_default();
-    Diagnostic::new(span, e.to_string(), "while building the simulation")
-        .help("fix the deck where it says; `peri check` shows the model it builds")
+    Diagnostic::new(
+        span.unwrap_or_default(),
+        e.to_string(),
+        "while building the simulation",
+    )
+    .help("fix the deck where it says; `peri check` shows the model it builds")
 }

@@ -62,7 +62,7 @@ const IMPACTOR_COLUMNS: [&str; 9] = [
 /// Each indenter's columns.
 const INDENTER_COLUMNS: [&str; 6] = ["x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"];
 /// Each kinematic boundary condition's columns.
-const REGION_COLUMNS: [&str; 4] = ["fx_N", "fy_N", "fz_N", "work_J"];
+const REGION_COLUMNS: [&str; 7] = ["ux_m", "uy_m", "uz_m", "fx_N", "fy_N", "fz_N", "work_J"];
 
 /// The names of a history's column groups.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -84,8 +84,8 @@ pub struct History {
     row: String,
     /// The energies of every row so far.
     pub samples: Vec<EnergySample>,
-    /// The force [N] of each kinematic boundary condition in every row so far.
-    pub loads: Vec<Vec<[f64; 3]>>,
+    /// The load of each kinematic boundary condition in every row so far.
+    pub loads: Vec<Vec<RegionLoad>>,
 }
 
 impl History {
@@ -151,10 +151,15 @@ impl History {
                     max_damage: num(12)?,
                 })
             })();
-            let loads: Option<Vec<[f64; 3]>> = (0..names.regions.len())
+            let loads: Option<Vec<RegionLoad>> = (0..names.regions.len())
                 .map(|k| {
                     let at = regions_at + REGION_COLUMNS.len() * k;
-                    Some([num(at)?, num(at + 1)?, num(at + 2)?])
+                    let v = |from: usize| Some([num(from)?, num(from + 1)?, num(from + 2)?]);
+                    Some(RegionLoad {
+                        displacement: v(at)?,
+                        force: v(at + 3)?,
+                        work: num(at + 6)?,
+                    })
                 })
                 .collect();
             if let (Some(st), Some(e), Some(l)) = (step, sample, loads) {
@@ -197,7 +202,7 @@ impl History {
             max_damage: o.max_damage,
         };
         self.samples.push(e);
-        self.loads.push(loads.iter().map(|l| l.force).collect());
+        self.loads.push(loads.to_vec());
         let mut r = std::mem::take(&mut self.row);
         r.clear();
         let _ = write!(
@@ -232,7 +237,7 @@ impl History {
             }
         }
         for l in loads {
-            for v in l.force.iter().chain([&l.work]) {
+            for v in l.displacement.iter().chain(&l.force).chain([&l.work]) {
                 let _ = write!(r, ",{v:.9e}");
             }
         }

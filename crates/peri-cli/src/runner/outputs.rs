@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use peri_core::{Held, Simulation};
+use peri_core::{RegionLoad, Simulation};
 use peri_deck::{CheckedDeck, Compression, Every, Output};
 use peri_vtk::history::{self, History};
 use peri_vtk::summary::Timing;
@@ -308,7 +308,7 @@ impl Outputs {
             let (samples, loads) = (h.samples.clone(), h.loads.clone());
             let path = h.finish().map_err(io)?;
             peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
-            let curves = force_displacement(sim.held(), &self.names.regions, &samples, &loads);
+            let curves = force_displacement(&self.names.regions, &loads);
             if !curves.is_empty() {
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
                 let to = path.with_file_name(format!("{stem}-force-displacement.svg"));
@@ -336,32 +336,34 @@ impl Outputs {
     }
 }
 
-/// For each kinematic boundary condition (`held`, named `names`) that moves: its name and
-/// its (displacement [m], force along its motion [N]) at each history row.
+/// For each kinematic boundary condition (named `names`) that moves: its name and its
+/// (displacement [m], force [N]) along its motion at each history row (`loads`), the
+/// motion's direction that of its largest displacement.
 fn force_displacement(
-    held: &[Held],
     names: &[String],
-    samples: &[history::EnergySample],
-    loads: &[Vec<[f64; 3]>],
+    loads: &[Vec<RegionLoad>],
 ) -> Vec<(String, Vec<(f64, f64)>)> {
     let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    // The prescribed velocity on the components each holds [m/s].
-    let motions = held
+    names
         .iter()
-        .map(|h| [0, 1, 2].map(|d| if h.mask[d] { h.velocity[d] } else { 0.0 }));
-    motions
-        .zip(names)
         .enumerate()
-        .filter(|(_, (v, _))| dot(*v, *v) > 0.0)
-        .map(|(k, (v, name))| {
-            let speed = dot(v, v).sqrt();
-            let u = v.map(|c| c / speed);
-            let points = samples
+        .filter_map(|(k, name)| {
+            let of = |row: &Vec<RegionLoad>| row.get(k).copied();
+            let far = loads
                 .iter()
-                .zip(loads)
-                .filter_map(|(s, l)| Some((speed * s.time, dot(*l.get(k)?, u))))
-                .collect();
-            (name.clone(), points)
+                .filter_map(of)
+                .map(|l| l.displacement)
+                .max_by(|a, b| dot(*a, *a).total_cmp(&dot(*b, *b)))?;
+            let reach = dot(far, far).sqrt();
+            (reach > 0.0).then(|| {
+                let u = far.map(|c| c / reach);
+                let points = loads
+                    .iter()
+                    .filter_map(of)
+                    .map(|l| (dot(l.displacement, u), dot(l.force, u)))
+                    .collect();
+                (name.clone(), points)
+            })
         })
         .collect()
 }

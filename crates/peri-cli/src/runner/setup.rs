@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use peri_core::comm::{Comm, Solo};
-use peri_core::{Simulation, Timestep};
+use peri_core::{BoundaryCondition, Simulation, Timestep};
 use peri_deck::{CheckedDeck, Every, Output, RunLength};
 
 use super::error::RunError;
@@ -183,6 +183,28 @@ pub fn check(
                 peri_deck::units::show(speed)
             ),
         }
+    }
+    // What each body force and traction carries in all (a traction: over the face found).
+    for l in sim.body_loads() {
+        let bc = &sc.boundary_conditions[l.condition];
+        let [fx, fy, fz] = l.force;
+        let face = match bc {
+            BoundaryCondition::Traction { .. } => format!(" over {:.4e} m² of face", l.area),
+            _ => String::new(),
+        };
+        let amplitude = match bc.amplitude() {
+            Some(a) if !a.is_constant() => " at amplitude 1 (times a(t))",
+            _ => "",
+        };
+        crate::say!(
+            "  {:<10} {} nodes carry ({fx:.4e}, {fy:.4e}, {fz:.4e}) N{face}{amplitude}",
+            if face.is_empty() {
+                "body force"
+            } else {
+                "traction"
+            },
+            l.nodes,
+        );
     }
     for w in sim.warnings() {
         crate::say!("  warning: {w}");

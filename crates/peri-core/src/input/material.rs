@@ -137,6 +137,7 @@ impl Interface {
                     kind: "material",
                     index: m,
                     count: nmat,
+                    place: None,
                 });
             }
         }

@@ -14,7 +14,7 @@ pub mod rigid;
 pub mod schedule;
 
 pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
-pub use boundary::{BoundaryCondition, PreCrack};
+pub use boundary::{Amplitude, BoundaryCondition, PreCrack};
 pub use contact::ContactSettings;
 pub use material::{Failure, Interface, PmbMaterial, Stiffness};
 pub use rigid::{Impactor, Indenter, Support, Waypoint};

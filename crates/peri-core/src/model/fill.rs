@@ -3,7 +3,7 @@
 //! ([`fill_bodies`]): a lattice over the body's shape with the lattice calibration κ of
 //! its horizon, or the nodes the scenario lists one by one.
 
-use crate::error::{finite3, positive, CoreError, Result};
+use crate::error::{finite3, positive, CoreError, Place, Result};
 use crate::geometry::lattice::{count_cubic, fill_cubic};
 use crate::input::{Body, NodeSource, PmbMaterial, Scenario, Stiffness, Timestep};
 use crate::model::bonds::partial_volume::lattice_calibration;
@@ -47,6 +47,7 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
             count: sc.bodies.len(),
             limit: u16::MAX as usize,
             fix: "merge bodies of the same material",
+            place: Some(Place::Body(sc.bodies[u16::MAX as usize].name.clone())),
         });
     }
     for j in &sc.joins {
@@ -57,6 +58,7 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
                     kind: "body",
                     index: b,
                     count: sc.bodies.len(),
+                    place: None,
                 });
             }
         }
@@ -129,6 +131,7 @@ pub(crate) fn fill_bodies(sc: &Scenario) -> Result<(Nodes, Vec<BondClass>)> {
                 kind: "material",
                 index: body.material,
                 count: sc.materials.len(),
+                place: Some(Place::Body(name.clone())),
             });
         }
         let mat = &sc.materials[body.material];
@@ -164,6 +167,7 @@ pub(crate) fn fill_bodies(sc: &Scenario) -> Result<(Nodes, Vec<BondClass>)> {
                 count: classes.len(),
                 limit: MAX_CLASSES,
                 fix: "give bodies of one material the same horizon and spacing",
+                place: Some(Place::Body(name.clone())),
             });
         }
         for (p, v) in positions.into_iter().zip(volumes) {
@@ -222,6 +226,7 @@ fn body_nodes(body: &Body, mat: &PmbMaterial) -> Result<(Vec<[f64; 3]>, Vec<f64>
                     left_len: positions.len(),
                     right: "volumes",
                     right_len: volumes.len(),
+                    place: Some(Place::Body(name.clone())),
                 });
             }
             for (k, (p, &v)) in positions.iter().zip(volumes).enumerate() {

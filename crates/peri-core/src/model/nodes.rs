@@ -24,8 +24,13 @@ pub struct Nodes {
     pub acceleration: Vec<[f64; 3]>,
     /// Mass density ρ [kg/m³].
     pub density: Vec<f64>,
-    /// External body-force density b [N/m³].
+    /// External body-force density b [N/m³] of the loads that stay constant.
     pub body_force: Vec<[f64; 3]>,
+    /// 0: no load that varies in time; k: such a load of amplitude k − 1 (of the
+    /// simulation's list) acts, with density `load_density`.
+    pub load_amplitude: Vec<u8>,
+    /// The body-force density [N/m³] at amplitude 1 of the load that varies in time.
+    pub load_density: Vec<[f64; 3]>,
     /// 0 = free, k = held by constraint k − 1.
     pub constraint: Vec<u8>,
     /// Material index.
@@ -79,6 +84,8 @@ impl Nodes {
             acceleration: pick(&self.acceleration, ids),
             density: pick(&self.density, ids),
             body_force: pick(&self.body_force, ids),
+            load_amplitude: pick(&self.load_amplitude, ids),
+            load_density: pick(&self.load_density, ids),
             constraint: pick(&self.constraint, ids),
             material: pick(&self.material, ids),
             body: pick(&self.body, ids),
@@ -99,6 +106,8 @@ impl Nodes {
         self.acceleration.push([0.0; 3]);
         self.density.push(g.density);
         self.body_force.push([0.0; 3]);
+        self.load_amplitude.push(0);
+        self.load_density.push([0.0; 3]);
         self.constraint.push(0);
         self.material.push(g.material);
         self.body.push(g.body);
@@ -131,6 +140,8 @@ impl Nodes {
         self.acceleration.truncate(len);
         self.density.truncate(len);
         self.body_force.truncate(len);
+        self.load_amplitude.truncate(len);
+        self.load_density.truncate(len);
         self.constraint.truncate(len);
         self.material.truncate(len);
         self.body.truncate(len);

@@ -87,6 +87,7 @@ pub(crate) fn add_periodic_ghosts(
             count: nodes.len(),
             limit: u32::MAX as usize,
             fix: "coarsen the lattice",
+            place: None,
         });
     }
     Ok(())

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::{Clock, Guard, Ranks, Simulation};
+use super::{Clock, Guard, Ranks, Simulation, Timed};
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
 use crate::bodies::RigidBodies;
@@ -85,6 +85,7 @@ impl Simulation {
                 count: n,
                 limit: u32::MAX as usize,
                 fix: "coarsen the lattice or split the run over MPI ranks",
+                place: None,
             });
         }
         nodes.n_owned = n;
@@ -94,10 +95,12 @@ impl Simulation {
         let n_total = nodes.len();
         nodes.acceleration = vec![[0.0; 3]; n_total];
         nodes.body_force = vec![[0.0; 3]; n_total];
+        nodes.load_amplitude = vec![0; n_total];
+        nodes.load_density = vec![[0.0; 3]; n_total];
         nodes.constraint = vec![0; n_total];
         nodes.s_min = vec![0.0; n_total];
         let fam = find_families(sc, &mut nodes, &pairs, &classes, &*comm)?;
-        let held = apply_boundary_conditions(sc, &mut nodes)?;
+        let prescribed = apply_boundary_conditions(sc, &mut nodes)?;
         let global_nodes = n as u64;
         let (nodes, bonds, halo, global_bond_ends) = if comm.size() > 1 {
             let (nodes, bonds, halo) =
@@ -135,7 +138,15 @@ impl Simulation {
             nodes,
             bonds,
             pairs,
-            held,
+            held: prescribed.held,
+            timed: Timed {
+                motions: prescribed.motions,
+                factors: (prescribed.amplitudes.iter())
+                    .map(|a| [a.at(0.0); 2])
+                    .collect(),
+                amplitudes: prescribed.amplitudes,
+                loads: prescribed.loads,
+            },
             clock: Clock {
                 dt_taken: (f64::INFINITY, 0.0),
                 ..Clock::default()

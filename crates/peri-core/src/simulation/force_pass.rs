@@ -26,7 +26,7 @@ use crate::forces::pmb::{family_force, Family, PairKernel, Released};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
 use crate::model::bonds::stiffness::{bond_stiffness, slices_sum, FamilySlices};
-use crate::model::constraints::{held_of, Held};
+use crate::model::constraints::{held_of, Held, Motion};
 use crate::model::nodes::Nodes;
 use crate::model::pairs::PairProperties;
 use crate::parallel::comm;
@@ -162,10 +162,15 @@ struct Pass<'a> {
     state: &'a [[f64; 4]],
     density: &'a [f64],
     body_force: &'a [[f64; 3]],
+    load_amplitude: &'a [u8],
+    load_density: &'a [[f64; 3]],
+    /// Per amplitude of a load: its factors at the step's start and end.
+    factors: &'a [[f64; 2]],
     constraint: &'a [u8],
     s_prev: &'a [f64],
     kernel: &'a PairKernel,
     held: &'a [Held],
+    motions: &'a [Motion],
     contact: Option<&'a ShortRangeContact>,
     impactors: &'a [RigidState],
     supports: &'a [SupportState],
@@ -222,6 +227,7 @@ impl<'a> Pass<'a> {
             pairs,
             kernel,
             held,
+            timed,
             chunks,
             chunk_max,
             s_min_next,
@@ -241,6 +247,8 @@ impl<'a> Pass<'a> {
             acceleration,
             density,
             body_force,
+            load_amplitude,
+            load_density,
             constraint,
             s_min,
             global_id,
@@ -275,10 +283,14 @@ impl<'a> Pass<'a> {
             state,
             density,
             body_force,
+            load_amplitude,
+            load_density,
+            factors: &timed.factors,
             constraint,
             s_prev: s_min,
             kernel,
             held,
+            motions: &timed.motions,
             contact: contact.as_ref(),
             impactors: &rigid.impactors,
             supports: &rigid.supports,
@@ -389,7 +401,7 @@ impl<'a> Pass<'a> {
             if self.any_rigid {
                 pushes = self.rigid_pushes(yi, &mut f, re, closing);
             }
-            let bf = self.body_force[i];
+            let (bf, bf_before) = self.body_force_of(i);
             let acc = [
                 (f[0] + bf[0]) * inv_rho,
                 (f[1] + bf[1]) * inv_rho,
@@ -397,9 +409,12 @@ impl<'a> Pass<'a> {
             ];
             let before = std::mem::replace(&mut ac[li], acc);
             if let Some(k) = self.kick {
-                let held = held_of(self.held, self.constraint[i]);
-                if self.does_work && (held.is_some() || bf != [0.0; 3]) {
+                let c = self.constraint[i];
+                let held = held_of(self.held, c);
+                if self.does_work && (held.is_some() || bf != [0.0; 3] || bf_before != [0.0; 3]) {
                     let (dt, mass) = (2.0 * k.half_dt, (self.density[i], yi[3]));
+                    let held = held.map(|h| (h, self.motions[c as usize - 1].before));
+                    let bf = (bf_before, bf);
                     work(&mut ld[li], dt, ve[li], (before, acc), mass, bf, held);
                 }
                 // A node that took substeps has had all but 1/N of its push's share.
@@ -421,6 +436,21 @@ impl<'a> Pass<'a> {
             .map(|li| guard::worst_of(ve[li], ac[li]))
             .fold(0.0f64, f64::max);
         cw[0] = worst;
+    }
+
+    /// Node `i`'s body-force density [N/m³] at the step's end and at its start: the
+    /// constant loads and, where one acts, the load that varies times its factors.
+    #[inline]
+    fn body_force_of(&self, i: usize) -> ([f64; 3], [f64; 3]) {
+        let b = self.body_force[i];
+        match self.load_amplitude[i] {
+            0 => (b, b),
+            k => {
+                let ([f0, f1], d) = (self.factors[k as usize - 1], self.load_density[i]);
+                let at = |f: f64| [0, 1, 2].map(|c| b[c] + f * d[c]);
+                (at(f1), at(f0))
+            }
+        }
     }
 
     /// The general path's force on node `i` at `yi` from `fam`, whose bond ends are
@@ -536,10 +566,12 @@ impl<'a> General<'a> {
 }
 
 /// Adds a step's work [J] on a node of density `rho` [kg/m³] and volume `volume` [m³]
-/// to its ledger: its body force `bf` [N/m³] and, on the components `held` prescribes,
-/// the constraint's reaction (minus every other force on the node, the mean of the step's
-/// two ends: accelerations `a`), each times the step's displacement Δt·v, `v` the
-/// velocity of the drift [m/s].
+/// to its ledger: its body force (the mean of `bf`, at the step's start and end [N/m³])
+/// and, on the components `held` prescribes, the constraint's reaction, each times the
+/// step's displacement Δt·v, `v` the velocity of the drift [m/s]. The reaction is what
+/// changes the node's velocity from the one held the step before (`held.1` [m/s]) to the
+/// one held now, less every other force on the node (the mean of the step's two ends:
+/// accelerations `a`).
 #[inline(never)]
 fn work(
     ledger: &mut [f64; 4],
@@ -547,16 +579,19 @@ fn work(
     v: [f64; 3],
     a: ([f64; 3], [f64; 3]),
     (rho, volume): (f64, f64),
-    bf: [f64; 3],
-    held: Option<&Held>,
+    bf: ([f64; 3], [f64; 3]),
+    held: Option<(&Held, [f64; 3])>,
 ) {
     let m = rho * volume;
     for d in 0..3 {
         let moved = dt * v[d];
-        if held.is_some_and(|h| h.mask[d]) {
+        if let Some((_, before)) = held.filter(|h| h.0.mask[d]) {
+            if v[d] != before[d] {
+                ledger[ledger::HELD] += 0.5 * m * (v[d] * v[d] - before[d] * before[d]);
+            }
             ledger[ledger::HELD] -= 0.5 * m * (a.0[d] + a.1[d]) * moved;
         }
-        ledger[ledger::BODY] += volume * bf[d] * moved;
+        ledger[ledger::BODY] += volume * (0.5 * (bf.0[d] + bf.1[d])) * moved;
     }
 }
 

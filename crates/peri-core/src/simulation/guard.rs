@@ -14,6 +14,7 @@ use std::fmt;
 
 use super::Simulation;
 use crate::geometry::norm;
+use crate::model::constraints::{Held, Motion};
 use crate::parallel::comm;
 
 /// A node is a runaway when it moves faster than this times the larger of a lattice
@@ -200,7 +201,10 @@ impl Simulation {
     pub(super) fn set_guard(&mut self, h_max: f64) {
         let n = self.nodes.n_owned;
         let nodes = self.nodes.velocity[..n].iter().map(|&v| norm(v));
-        let held = self.held.iter().map(|h| norm(h.velocity));
+        let motions = &self.timed.motions;
+        let held = motions
+            .iter()
+            .map(|m| norm(m.velocity) * m.amplitude.largest());
         let rigid = self.rigid.impactors.iter().map(|r| norm(r.velocity));
         let paths = self.rigid.indenters.iter().map(|i| i.fastest_speed());
         let given = nodes
@@ -211,10 +215,11 @@ impl Simulation {
         let given = comm::max_f64(&*self.ranks.comm, given);
         let v = SPEED_FACTOR * given.max(h_max / self.clock.dt);
         self.guard.limit2 = v * v;
-        self.guard.does_work = self
-            .held
-            .iter()
-            .any(|h| (0..3).any(|k| h.mask[k] && h.velocity[k] != 0.0))
+        let moving = |(h, m): (&Held, &Motion)| {
+            (0..3).any(|k| h.mask[k] && m.velocity[k] * m.amplitude.largest() != 0.0)
+        };
+        self.guard.does_work = self.held.iter().zip(motions).any(moving)
+            || !self.timed.amplitudes.is_empty()
             || self.nodes.body_force[..n]
                 .iter()
                 .any(|b| b.iter().any(|&x| x != 0.0));

@@ -57,10 +57,14 @@ impl EnergyLedger {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RegionLoad {
     /// The force the condition exerts on the body now (its reaction) [N]: on the
-    /// components it holds, minus the sum of the other forces on its nodes.
+    /// components it holds, what the prescribed acceleration of the last step takes
+    /// (m·a, nothing at a constant velocity) less the other forces on its nodes.
     pub force: [f64; 3],
     /// The work it has done on the body since the build [J].
     pub work: f64,
+    /// The displacement it has prescribed since the start [m], on the components it
+    /// holds (0 on the others).
+    pub displacement: [f64; 3],
 }
 
 impl Simulation {
@@ -86,7 +90,8 @@ impl Simulation {
         let nd = &self.nodes;
         (0..self.held.len())
             .map(|c| {
-                let h = self.held[c];
+                let (h, motion) = (self.held[c], &self.timed.motions[c]);
+                let prescribed = motion.acceleration;
                 let tag = (c + 1) as u8;
                 let [fx, fy, fz, work] = self.reduce(|_, _, i| {
                     if nd.constraint[i] != tag {
@@ -94,12 +99,21 @@ impl Simulation {
                     }
                     let m = nd.density[i] * nd.state[i][3];
                     let a = nd.acceleration[i];
-                    let r = |d: usize| if h.mask[d] { -m * a[d] } else { 0.0 };
+                    let r = |d: usize| match h.mask[d] {
+                        true if prescribed[d] != 0.0 => m * (prescribed[d] - a[d]),
+                        true => -m * a[d],
+                        false => 0.0,
+                    };
                     [r(0), r(1), r(2), self.ledger[i][HELD]]
                 });
+                let moved = motion.amplitude.integral(0.0, self.clock.time.max(0.0));
                 RegionLoad {
                     force: [fx, fy, fz],
                     work,
+                    displacement: [0, 1, 2].map(|d| match h.mask[d] {
+                        true => motion.velocity[d] * moved,
+                        false => 0.0,
+                    }),
                 }
             })
             .collect()

@@ -40,8 +40,9 @@ use crate::contact::short_range::ShortRangeContact;
 use crate::forces::laws::Laws;
 use crate::forces::pmb::PairKernel;
 use crate::geometry::RigidShape;
+use crate::input::Amplitude;
 use crate::model::bonds::BondFamilies;
-use crate::model::constraints::Held;
+use crate::model::constraints::{BodyLoad, Held, Motion};
 use crate::model::nodes::Nodes;
 use crate::model::pairs::PairProperties;
 use crate::parallel::comm::Comm;
@@ -94,6 +95,8 @@ pub struct Simulation {
     kernel: PairKernel,
     /// Kinematic constraints, indexed by `Nodes::constraint − 1`.
     held: Vec<Held>,
+    /// How the constraints' velocities and the loads go in time.
+    timed: Timed,
     /// The step's node ranges, one parallel task each.
     chunks: Vec<Range<usize>>,
     /// Per chunk: the largest least stretch of its nodes this step, and the largest
@@ -136,6 +139,22 @@ pub struct Simulation {
     /// The total energy (kinetic, strain, contact) once built [J], or once edited before
     /// the first step ([`Self::refresh`]).
     initial_energy: f64,
+}
+
+/// How prescribed velocities and loads go in time. All of it follows from the scenario
+/// and the time (a checkpoint needs none of it but the velocities held, which the nodes
+/// carry).
+#[derive(Debug, Default)]
+struct Timed {
+    /// Per kinematic constraint, how its velocity goes.
+    motions: Vec<Motion>,
+    /// The amplitudes of the loads that vary, indexed by `Nodes::load_amplitude − 1`.
+    amplitudes: Vec<Amplitude>,
+    /// Per amplitude: its factor at the start of the step and at its end (where the last
+    /// force pass evaluated the loads).
+    factors: Vec<[f64; 2]>,
+    /// What each body force and traction loads (over every rank).
+    loads: Vec<BodyLoad>,
 }
 
 /// Time and steps.
@@ -240,6 +259,11 @@ impl Simulation {
     /// The kinematic constraints, indexed by `Nodes::constraint − 1`.
     pub fn held(&self) -> &[Held] {
         &self.held
+    }
+
+    /// What each body force and traction condition loads at amplitude 1, in deck order.
+    pub fn body_loads(&self) -> &[BodyLoad] {
+        &self.timed.loads
     }
 
     /// The time step Δt of the next step [s]. With `timestep = auto` and contact on it

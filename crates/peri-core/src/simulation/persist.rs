@@ -211,6 +211,7 @@ impl Simulation {
         self.clock.dt = steps[0];
         self.clock.dt_taken = (steps[1], steps[2]);
         self.laws.cycles = cycles;
+        self.resume_prescribed();
         let max_s_min = self.nodes.s_min[..self.nodes.n_owned]
             .iter()
             .cloned()
@@ -218,6 +219,36 @@ impl Simulation {
         self.kernel
             .set_bounds(comm::max_f64(&*self.ranks.comm, max_s_min));
         Ok(())
+    }
+
+    /// The prescribed velocities and load factors at the restored time. A velocity held
+    /// with an amplitude is the one its nodes have (the drift's, which follows from the
+    /// steps taken, not from the time alone); a load's factor follows from the time.
+    fn resume_prescribed(&mut self) {
+        let t = self.clock.time;
+        for (f, a) in self.timed.factors.iter_mut().zip(&self.timed.amplitudes) {
+            *f = [a.at(t); 2];
+        }
+        let nd = &self.nodes;
+        for (c, (h, m)) in self
+            .held
+            .iter_mut()
+            .zip(&mut self.timed.motions)
+            .enumerate()
+        {
+            if m.amplitude.is_constant() {
+                continue;
+            }
+            let tag = (c + 1) as u8;
+            let node = nd.constraint[..nd.n_owned].iter().position(|&k| k == tag);
+            h.velocity = match node {
+                Some(i) => [0, 1, 2].map(|k| if h.mask[k] { nd.velocity[i][k] } else { 0.0 }),
+                // No node of it here: nothing on this rank uses it.
+                None => m.velocity.map(|v| v * m.amplitude.at(t)),
+            };
+            m.before = h.velocity;
+            m.acceleration = [0.0; 3];
+        }
     }
 
     /// The contact ghosts each rank sent when the checkpoint was written, after checking

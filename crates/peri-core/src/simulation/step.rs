@@ -65,6 +65,7 @@ impl Simulation {
     /// nodes at a rigid body take its push in substeps ([`crate::bodies::substeps`]).
     fn advance(&mut self) {
         let dt = self.clock.dt;
+        self.prescribe(self.clock.time, dt);
         for rb in &mut self.rigid.impactors {
             rb.start = rb.position;
             for c in 0..3 {
@@ -144,6 +145,24 @@ impl Simulation {
         }
         self.clock.took(dt);
         self.follow_schedules();
+    }
+
+    /// The prescribed velocities and load factors of the step from `t` over `dt` [s]: a
+    /// held velocity moves its nodes by what its amplitude integrates to over the step,
+    /// and the loads take their factors at its end. Constant ones are left as they are.
+    fn prescribe(&mut self, t: f64, dt: f64) {
+        for (h, m) in self.held.iter_mut().zip(&mut self.timed.motions) {
+            if m.amplitude.is_constant() {
+                continue;
+            }
+            let f = m.amplitude.mean(t, t + dt);
+            m.before = h.velocity;
+            h.velocity = m.velocity.map(|v| v * f);
+            m.acceleration = [0, 1, 2].map(|c| (h.velocity[c] - m.before[c]) / dt);
+        }
+        for (f, a) in self.timed.factors.iter_mut().zip(&self.timed.amplitudes) {
+            *f = [f[1], a.at(t + dt)];
+        }
     }
 
     /// Ends impacts that are over (each ending a fatigue cycle), records them, and puts

@@ -1,14 +1,14 @@
-//! Boundary conditions (`fixed`, `velocity`, `body_force`, `initial_velocity`),
-//! `pre_crack` and `periodic` blocks.
+//! Boundary conditions (`fixed`, `velocity`, `body_force`, `traction`,
+//! `initial_velocity`) with their amplitudes, `pre_crack` and `periodic` blocks.
 
-use peri_core::{BoundaryCondition, PreCrack, Vec3};
+use peri_core::{Amplitude, BoundaryCondition, PreCrack, Vec3};
 
 use super::context::*;
 use super::Checker;
 use crate::ast::Block;
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Val, Value};
-use crate::units::Dim;
+use crate::units::{show, Dim};
 
 impl Checker<'_> {
     pub(super) fn boundary(&mut self, b: &Block) -> Option<BoundaryCondition> {
@@ -34,17 +34,40 @@ impl Checker<'_> {
             let eg = match kind {
                 "velocity" => "e.g. `value = (free, 1 m/s, free)`",
                 "body_force" => "e.g. `value = (0, 0, -2e10 N/m^3)`",
+                "traction" => "e.g. `value = (0, 0, -5 MPa)`",
                 _ => "e.g. `value = (0, 0, -35 m/s)`",
             };
             self.missing(b, "value", eg);
         }
-        let allowed: &[&str] = if kind == "fixed" {
-            &["region"]
-        } else {
-            &["region", "value"]
+        let timed = matches!(kind, "velocity" | "body_force" | "traction");
+        // (Not taken where there is none to have: `finish` then reports it.)
+        let amplitude = match timed.then(|| f.take("amplitude")).flatten() {
+            Some(a) => self.amplitude(&a),
+            None => Some(Amplitude::constant()),
+        };
+        let normal = match (
+            kind,
+            (kind == "traction").then(|| f.take("normal")).flatten(),
+        ) {
+            ("traction", Some(n)) => self.direction(&n),
+            ("traction", None) => {
+                self.missing(
+                    b,
+                    "normal",
+                    "the face's outward normal, e.g. `normal = z` or `normal = (0, 0, -1)`",
+                );
+                None
+            }
+            _ => None,
+        };
+        let allowed: &[&str] = match kind {
+            "fixed" => &["region"],
+            "initial_velocity" => &["region", "value"],
+            "traction" => &["region", "normal", "value", "amplitude"],
+            _ => &["region", "value", "amplitude"],
         };
         self.finish(f, allowed);
-        let region = region?;
+        let (region, amplitude) = (region?, amplitude?);
         match kind {
             "fixed" => Some(BoundaryCondition::Fixed { region }),
             "velocity" => {
@@ -54,16 +77,125 @@ impl Checker<'_> {
                     region,
                     velocity,
                     components,
+                    amplitude,
                 })
             }
             "body_force" => Some(BoundaryCondition::BodyForce {
                 region,
                 force_density: self.vector(&value?, Dim::FORCE_DENSITY, "value")?,
+                amplitude,
+            }),
+            "traction" => Some(BoundaryCondition::Traction {
+                region,
+                traction: self.vector(&value?, Dim::PRESSURE, "value")?,
+                normal: normal?,
+                amplitude,
             }),
             _ => Some(BoundaryCondition::InitialVelocity {
                 region,
                 velocity: self.vector(&value?, Dim::VELOCITY, "value")?,
             }),
+        }
+    }
+
+    /// `ramp(rise = …, hold = …, fall = …)` or `table((t, a), …)`.
+    fn amplitude(&mut self, v: &Val) -> Option<Amplitude> {
+        const HELP: &str = "write `amplitude = ramp(rise = 10 us)` (up to 1, then held), `ramp(rise = 10 us, hold = 50 us, fall = 10 us)` or `table((0 s, 0), (10 us, 1), (60 us, 1), (70 us, 0))`";
+        let Some((name, args)) = call(v) else {
+            if v.v != Value::Poison {
+                self.diags.push(
+                    Diagnostic::new(
+                        v.span,
+                        "an amplitude is `ramp(…)` or `table(…)`",
+                        "not an amplitude",
+                    )
+                    .help(HELP),
+                );
+            }
+            return None;
+        };
+        let (name, args) = (name.clone(), args.to_vec());
+        match name.text.as_str() {
+            "ramp" => {
+                let mut a = self.args(&name, &args, &["rise", "hold", "fall"]);
+                let rise = self
+                    .required_arg(&mut a, &name, "rise")
+                    .and_then(|x| self.positive(&x, Dim::TIME, "rise"));
+                let hold = a
+                    .remove("hold")
+                    .map(|x| self.positive(&x, Dim::TIME, "hold"));
+                let fall = a
+                    .remove("fall")
+                    .map(|x| self.positive(&x, Dim::TIME, "fall"));
+                if matches!(hold, Some(None)) || matches!(fall, Some(None)) {
+                    return None;
+                }
+                Some(Amplitude::ramp(
+                    rise?,
+                    hold.flatten(),
+                    fall.flatten().unwrap_or(0.0),
+                ))
+            }
+            "table" => {
+                let mut points: Vec<[f64; 2]> = Vec::new();
+                for (label, p) in &args {
+                    if let Some(l) = label {
+                        self.diags.push(
+                            Diagnostic::new(l.span, "`table` takes points, not names", "a name")
+                                .help(HELP),
+                        );
+                        return None;
+                    }
+                    let point = match &p.v {
+                        Value::Tuple(items) if items.len() == 2 => {
+                            let t = self.component(&items[0], Dim::TIME, "time");
+                            let f = self.quantity(&items[1], Dim::NONE, "factor");
+                            t.zip(f)
+                        }
+                        _ => {
+                            self.diags.push(
+                                Diagnostic::new(
+                                    p.span,
+                                    "a point of a table is `(time, factor)`",
+                                    "not (t, a)",
+                                )
+                                .help(HELP),
+                            );
+                            None
+                        }
+                    }?;
+                    if let Some(last) = points.last().filter(|last| point.0 < last[0]) {
+                        self.diags.push(
+                            Diagnostic::new(
+                                p.span,
+                                "the table's times must not go back",
+                                format!("{} s comes after {} s", show(point.0), show(last[0])),
+                            )
+                            .help("list the points in time order; two at one time make a jump"),
+                        );
+                        return None;
+                    }
+                    points.push([point.0, point.1]);
+                }
+                if points.is_empty() {
+                    self.diags.push(
+                        Diagnostic::new(name.span, "the table has no points", "empty").help(HELP),
+                    );
+                    return None;
+                }
+                Some(Amplitude::table(points))
+            }
+            _ => {
+                self.diags.push(
+                    Diagnostic::new(
+                        name.span,
+                        format!("no amplitude `{}`", name.text),
+                        "not an amplitude",
+                    )
+                    .help(HELP),
+                );
+                None
+            }
         }
     }
 

@@ -13,7 +13,7 @@
 //! | `support NAME` | `shape` = `half_space(point, normal)`, `box(min, max)`, `sphere(centre, radius)` or `cylinder(base, axis, radius, height)`; `stiffness` (N/m); fixed, pushes nodes out |
 //! | `impactor NAME` | `shape` = `sphere(radius)`, `cylinder(radius, height, axis)` or `box(size)`, centred on `position`; `mass`, `velocity`, `stiffness` (N/m, default from the material), `impacts` (repeat N times; without it, one impact), `rest_time` and `rest_decay` (between impacts the impactor waits that long while the target's velocities decay with that time constant; a rest time of 0 is none), `impact_end = first_stop | settled` (an impact ends when the impactor first comes to rest or has rebounded, the default, or once it has been away or slow for 20 steps running; either way an impactor 20 steps out of contact, moving on and wholly past the target's far side has perforated it); every impact is a row of `impacts.csv`: outcome (`rebound`, `stopped`, `perforated`), start, exit and end times, peak force and acceleration, speed and velocity at the end (the residual velocity of a perforation), energy lost, damage |
 //! | `indenter NAME` | `shape` as for an impactor, or `plane(normal)`; `path = ((t, (x, y, z)), …)`, moving at constant velocity between waypoints; `stiffness` (N/m² of F = K p², default from the material) |
-//! | `fixed`, `velocity`, `body_force`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`) |
+//! | `fixed`, `velocity`, `body_force`, `traction`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`); `traction` (Pa) also `normal` (the face's outward normal: the region's outer layer of nodes along it carries the traction as t/h, h = V^(1/3)); `velocity`, `body_force` and `traction` may have `amplitude = ramp(rise, hold, fall)` or `table((t, a), …)` (the value times a(t), piecewise linear; a node takes loads of one amplitude) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
 //! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default), `break_order = next_step | same_step` (whether a bond found past its threshold still acts in that step, as EMU and LAMMPS do, the default, or is gone at once), `rigid_contact = substeps | plain_step` (a node takes a rigid body's push in substeps, the default, or once a step as LAMMPS' `fix indent`), `until = impacts_done` (end early once every impactor's impacts are over) |
@@ -48,7 +48,7 @@ use crate::plugin_host::PluginHost;
 use crate::suggest::did_you_mean;
 
 /// The block kinds peri knows.
-const BLOCKS: [&str; 15] = [
+const BLOCKS: [&str; 16] = [
     "material",
     "impactor",
     "support",
@@ -59,6 +59,7 @@ const BLOCKS: [&str; 15] = [
     "fixed",
     "velocity",
     "body_force",
+    "traction",
     "initial_velocity",
     "pre_crack",
     "periodic",
@@ -158,7 +159,7 @@ pub fn check_with(
     for item in &deck.items {
         if let Item::Block(b) = item {
             let kind = b.kind.text.as_str();
-            if let "fixed" | "velocity" | "body_force" | "initial_velocity" = kind {
+            if let "fixed" | "velocity" | "body_force" | "traction" | "initial_velocity" = kind {
                 let bc = c.boundary(b);
                 if let (Some(_), Some(k)) =
                     (&bc, ["fixed", "velocity"].iter().position(|&x| x == kind))

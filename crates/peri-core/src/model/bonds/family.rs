@@ -348,6 +348,7 @@ fn build_from(search: &Search<'_>, holders: &[u32]) -> Result<BondFamilies> {
                 count: total,
                 limit: u32::MAX as usize,
                 fix: "coarsen the lattice, shrink the horizon, or split the run over MPI ranks",
+                place: None,
             });
         }
         offsets.push(total as u32);
