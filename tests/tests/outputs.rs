@@ -98,6 +98,19 @@ fn a_multi_impact_run_leaves_complete_consistent_outputs() {
         );
         assert!(text.contains("<polyline"), "{svg} has no curve");
     }
+    // The impacts' forces over time, overlaid from the history's rows.
+    let impacts_svg = std::fs::read_to_string(one.join("impacts.svg")).unwrap();
+    for text in [
+        "Contact force of each impact",
+        "impact 1",
+        "impact 3",
+        "Rebound speed",
+    ] {
+        assert!(
+            impacts_svg.contains(&format!("\n{text}\n")),
+            "impacts.svg lacks {text}"
+        );
+    }
 
     // Frames every 500 steps (0…3000) with the ball, listed in the .pvd.
     let pvd = std::fs::read_to_string(one.join("frames/frames.pvd")).unwrap();

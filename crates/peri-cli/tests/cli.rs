@@ -353,6 +353,14 @@ fn new_decks_run_and_completions_print() {
         (last - end).abs() <= 1e-9 * end,
         "{last} s, the run ended at {end} s: {pvd}"
     );
+    // So is the history's last row, and only once.
+    let history = std::fs::read_to_string(dir.join("out/first/history.csv")).unwrap();
+    let times: Vec<f64> = (history.lines().skip(1))
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let last = times[times.len() - 1];
+    assert!((last - end).abs() <= 1e-9 * end, "{last} s against {end} s");
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
     // Not over an existing one.
     let out = peri()
         .args(["new", "deck", "first", "--dir"])

@@ -86,6 +86,8 @@ pub struct History {
     pub samples: Vec<EnergySample>,
     /// The load of each kinematic boundary condition in every row so far.
     pub loads: Vec<Vec<RegionLoad>>,
+    /// The contact force on each impactor [N] in every row so far.
+    pub impactor_forces: Vec<Vec<[f64; 3]>>,
 }
 
 impl History {
@@ -102,6 +104,7 @@ impl History {
             row: String::new(),
             samples: Vec::new(),
             loads: Vec::new(),
+            impactor_forces: Vec::new(),
         };
         let mut header = String::from(COLUMNS);
         let groups = [
@@ -130,9 +133,10 @@ impl History {
             .unwrap_or_default();
         let mut h = Self::create(path, names)?;
         let mut kept = String::new();
-        // Where the kinematic conditions' columns start: after the impactors' and the
-        // indenters'.
-        let regions_at = COLUMNS.split(',').count()
+        // Where the impactors' columns start, and the kinematic conditions': after the
+        // impactors' and the indenters'.
+        let impactors_at = COLUMNS.split(',').count();
+        let regions_at = impactors_at
             + IMPACTOR_COLUMNS.len() * names.impactors.len()
             + INDENTER_COLUMNS.len() * names.indenters.len();
         for line in old.lines().skip(1) {
@@ -162,12 +166,20 @@ impl History {
                     })
                 })
                 .collect();
-            if let (Some(st), Some(e), Some(l)) = (step, sample, loads) {
+            // The force is the impactor's last three columns.
+            let forces: Option<Vec<[f64; 3]>> = (0..names.impactors.len())
+                .map(|k| {
+                    let at = impactors_at + IMPACTOR_COLUMNS.len() * (k + 1) - 3;
+                    Some([num(at)?, num(at + 1)?, num(at + 2)?])
+                })
+                .collect();
+            if let (Some(st), Some(e), Some(l), Some(f)) = (step, sample, loads, forces) {
                 if st <= through {
                     kept.push_str(line);
                     kept.push('\n');
                     h.samples.push(e);
                     h.loads.push(l);
+                    h.impactor_forces.push(f);
                 }
             }
         }
@@ -203,6 +215,7 @@ impl History {
         };
         self.samples.push(e);
         self.loads.push(loads.to_vec());
+        (self.impactor_forces).push(sim.impactors().iter().map(|rb| rb.force).collect());
         let mut r = std::mem::take(&mut self.row);
         r.clear();
         let _ = write!(

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use peri_core::{RegionLoad, Simulation};
+use peri_core::{ImpactRecord, RegionLoad, Simulation};
 use peri_deck::{CheckedDeck, Compression, Every, Output};
 use peri_vtk::history::{self, History};
 use peri_vtk::summary::Timing;
@@ -76,6 +76,8 @@ pub(crate) struct Outputs {
     view: (f64, [f64; 3]),
     /// The impactors', indenters' and kinematic boundary conditions' names.
     names: history::Names,
+    /// Each impactor's impacts and rest between them [s] (none without).
+    schedules: Vec<(u32, Option<f64>)>,
     written_impacts: usize,
 }
 
@@ -109,6 +111,12 @@ impl Outputs {
                 .collect(),
             view: view(sim),
             names: names.clone(),
+            schedules: (sc.impactors.iter())
+                .map(|i| {
+                    let s = i.schedule.unwrap_or(peri_core::Schedule::new(1));
+                    (s.impacts, s.rest.map(|r| r.time))
+                })
+                .collect(),
             written_impacts: 0,
         };
         for o in outputs {
@@ -227,16 +235,24 @@ impl Outputs {
         self.write_frames(sim, |_, _| true).map(drop)
     }
 
-    /// A frame of every vtk output whose last frame is not of the state now: a run that
-    /// ends between two frame times leaves its last state too.
-    pub fn write_last_frames(&mut self, sim: &Simulation) -> Result<(), RunError> {
+    /// A frame of every vtk output and a row of every history whose last is not of the
+    /// state now: a run that ends between two output times leaves its last state too.
+    /// Collective.
+    pub fn write_last(&mut self, sim: &Simulation) -> Result<(), RunError> {
         let t = sim.time();
-        self.write_frames(sim, |_, s| {
-            s.entries()
-                .last()
-                .is_none_or(|e| e.0.to_bits() != t.to_bits())
-        })
-        .map(drop)
+        let is_now = |last: Option<f64>| last.is_some_and(|l| l.to_bits() == t.to_bits());
+        self.write_frames(sim, |_, s| !is_now(s.entries().last().map(|e| e.0)))?;
+        if self.histories.is_empty() {
+            return Ok(());
+        }
+        // Every rank sums the observables; the writing rank knows its last row.
+        let (o, loads) = (sim.observables(), sim.region_loads());
+        for h in self.histories.iter_mut().filter_map(|(_, h)| h.as_mut()) {
+            if !is_now(h.samples.last().map(|s| s.time)) {
+                h.record(sim, &o, &loads).map_err(io)?;
+            }
+        }
+        Ok(())
     }
 
     /// Writes whatever is due at the current step.
@@ -300,14 +316,21 @@ impl Outputs {
             pvds.push(s.pvd_path());
             s.finish().map_err(io)?;
         }
+        let records = sim.impact_records();
+        let rests = rest_phases(records, &self.schedules);
+        // The first history's rows give each impact's force over time.
+        let mut traces = None;
         for (_, h) in self
             .histories
             .into_iter()
             .filter_map(|(_, h)| h.map(|h| ((), h)))
         {
             let (samples, loads) = (h.samples.clone(), h.loads.clone());
+            if traces.is_none() {
+                traces = Some(impact_traces(records, &samples, &h.impactor_forces));
+            }
             let path = h.finish().map_err(io)?;
-            peri_vtk::plot::energy(&path.with_extension("svg"), &samples).map_err(io)?;
+            peri_vtk::plot::energy(&path.with_extension("svg"), &samples, &rests).map_err(io)?;
             let curves = force_displacement(&self.names.regions, &loads);
             if !curves.is_empty() {
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
@@ -317,9 +340,9 @@ impl Outputs {
         }
         for to in &self.impacts {
             history::write_impacts(to, sim.impact_records(), &self.names.impactors).map_err(io)?;
-            if !sim.impact_records().is_empty() {
-                peri_vtk::plot::impacts(&to.with_extension("svg"), sim.impact_records())
-                    .map_err(io)?;
+            if !records.is_empty() {
+                let traces = traces.as_deref().unwrap_or_default();
+                peri_vtk::plot::impacts(&to.with_extension("svg"), records, traces).map_err(io)?;
             }
         }
         let summary = Summary::new(
@@ -364,6 +387,40 @@ fn force_displacement(
                     .collect();
                 (name.clone(), points)
             })
+        })
+        .collect()
+}
+
+/// The rests between impacts (start, end [s]): after each impact that another of its
+/// impactor's `schedules` (impacts, rest time) follows, for the rest time.
+fn rest_phases(records: &[ImpactRecord], schedules: &[(u32, Option<f64>)]) -> Vec<(f64, f64)> {
+    records
+        .iter()
+        .filter_map(|r| {
+            let (impacts, rest) = *schedules.get(r.impactor)?;
+            rest.filter(|_| r.index < impacts)
+                .map(|t| (r.end_time, r.end_time + t))
+        })
+        .collect()
+}
+
+/// Each impact's contact force against the time since it began, from the history rows
+/// (`samples`, with each impactor's force in `forces`) within it.
+fn impact_traces(
+    records: &[ImpactRecord],
+    samples: &[history::EnergySample],
+    forces: &[Vec<[f64; 3]>],
+) -> Vec<peri_vtk::plot::ImpactTrace> {
+    let norm = |f: [f64; 3]| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+    records
+        .iter()
+        .map(|r| {
+            let rows = samples.iter().zip(forces);
+            let within = rows.filter(|(s, _)| (r.start_time..=r.end_time).contains(&s.time));
+            let points = within
+                .filter_map(|(s, f)| Some((s.time - r.start_time, norm(*f.get(r.impactor)?))))
+                .collect();
+            (r.index, points)
         })
         .collect()
 }

@@ -68,7 +68,7 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
         instruction_set: r.sim.isa().to_string(),
     };
     let rate = timing.bond_ends_per_s;
-    agree(c, r.out.write_last_frames(&r.sim))?;
+    agree(c, r.out.write_last(&r.sim))?;
     let pvds = agree(c, r.out.finish(&r.sim, r.path, None, timing))?;
     if r.opt.quiet {
         return Ok(());
