@@ -27,6 +27,7 @@ fn end_traction(amplitude: Amplitude) -> BoundaryCondition {
     BoundaryCondition::Traction {
         region: cuboid([20e-3, -1.0, -1.0], [1.0; 3]),
         normal: Vec3::x(),
+        depth: None,
         traction: [5e6, 0.0, 0.0],
         amplitude,
     }
@@ -51,6 +52,14 @@ fn a_traction_loads_the_outer_layer_and_pushes_with_its_amplitudes_impulse() {
         load.force
     );
     assert!((load.area / 16e-6 - 1.0).abs() < 1e-12);
+    // Spread three layers deep: three times the nodes, the same force.
+    let mut deep = end_traction(ramp.clone());
+    if let BoundaryCondition::Traction { depth, .. } = &mut deep {
+        *depth = Some(3e-3);
+    }
+    let spread = Simulation::new(&bar(vec![deep]), 1).unwrap().body_loads()[0];
+    assert_eq!(spread.nodes, 48);
+    assert!((spread.force[0] / 80.0 - 1.0).abs() < 1e-12, "{spread:?}");
     let mut worst = 0.0f64;
     for (steps, t) in [(30u64, 3e-6), (170, 2e-5)] {
         sim.run(steps - sim.step_count());

@@ -167,15 +167,19 @@ pub enum BoundaryCondition {
         /// The density at time t is `force_density` × a(t).
         amplitude: Amplitude,
     },
-    /// A traction t [Pa] (force per area) on a face: it acts on the outer layer of the
-    /// region's nodes along `normal` — those within half a node spacing h = V^(1/3) of
-    /// the outermost — as the body-force density t/h, so each carries t·V/h and a
-    /// lattice face of area A carries t·A in all.
+    /// A traction t [Pa] (force per area) on a face, as a body force in the layer of the
+    /// region's nodes `depth` deep from the face along `normal` (the face half a node
+    /// spacing h = V^(1/3) beyond the outermost node): each carries t·V/d with d the
+    /// layer's volume over the face's area (the outer layer's Σ V/h), so the face carries
+    /// t·A in all. A suddenly applied traction on one layer of nodes can tear that layer
+    /// off; a depth of about a horizon spreads it.
     Traction {
         /// Where: a region around the face (its outer layer is found in it).
         region: Shape,
         /// The face's outward normal (any length but zero).
         normal: Vec3,
+        /// How deep the loaded layer reaches from the face [m]; `None`: one node layer.
+        depth: Option<f64>,
         /// Force per area [Pa].
         traction: [f64; 3],
         /// The traction at time t is `traction` × a(t).
@@ -221,8 +225,14 @@ impl BoundaryCondition {
             BoundaryCondition::BodyForce { force_density, .. } => *force_density,
             BoundaryCondition::InitialVelocity { velocity, .. } => *velocity,
             BoundaryCondition::Traction {
-                traction, normal, ..
+                traction,
+                normal,
+                depth,
+                ..
             } => {
+                if let Some(d) = depth {
+                    positive(|| format!("depth of {owner} [m]"), *d)?;
+                }
                 let n = finite3(
                     || format!("normal of {owner}"),
                     [normal.x, normal.y, normal.z],

@@ -4,7 +4,7 @@
 //! a later kinematic one wins. Velocities and loads may follow an amplitude in time.
 
 use crate::error::{CoreError, Place, Result};
-use crate::geometry::Vec3;
+use crate::geometry::{norm, Vec3};
 use crate::input::{Amplitude, BoundaryCondition, Scenario};
 use crate::model::nodes::Nodes;
 
@@ -135,13 +135,14 @@ pub(crate) fn apply_boundary_conditions(sc: &Scenario, nodes: &mut Nodes) -> Res
                 vec![*force_density; selected.len()]
             }
             BoundaryCondition::Traction {
-                normal, traction, ..
+                normal,
+                traction,
+                depth,
+                ..
             } => {
-                selected = outer_layer(nodes, &selected, *normal);
-                selected
-                    .iter()
-                    .map(|&i| traction.map(|t| t / spacing_of(nodes.state[i][3])))
-                    .collect()
+                let (layer, thickness) = loaded_layer(nodes, &selected, *normal, *depth);
+                selected = layer;
+                vec![traction.map(|t| t / thickness); selected.len()]
             }
         };
         let volume = |i: usize| nodes.state[i][3];
@@ -153,9 +154,11 @@ pub(crate) fn apply_boundary_conditions(sc: &Scenario, nodes: &mut Nodes) -> Res
         };
         for (&i, b) in selected.iter().zip(&density) {
             (0..3).for_each(|c| load.force[c] += volume(i) * b[c]);
-            if let BoundaryCondition::Traction { .. } = bc {
-                load.area += volume(i) / spacing_of(volume(i));
-            }
+        }
+        if let BoundaryCondition::Traction { traction, .. } = bc {
+            // The face's area is what the force comes to per traction.
+            let (t, f) = (norm(*traction), norm(load.force));
+            load.area = if t > 0.0 { f / t } else { 0.0 };
         }
         out.loads.push(load);
         let amplitude = bc.amplitude().expect("a load has an amplitude");
@@ -220,18 +223,38 @@ pub(crate) fn spacing_of(v: f64) -> f64 {
     v.cbrt()
 }
 
-/// The nodes of `selected` in the outer layer along `normal`: within half their spacing
-/// of the outermost one.
-fn outer_layer(nodes: &Nodes, selected: &[usize], normal: Vec3) -> Vec<usize> {
+/// The nodes of `selected` a traction on the face along `normal` loads, and the layer's
+/// thickness d [m] (its volume over the face's area): those within `depth` of the face,
+/// which lies half a spacing beyond the outermost node (one layer, those within half
+/// their spacing of the outermost, without a depth); the face's area is the outer
+/// layer's Σ V/h.
+fn loaded_layer(
+    nodes: &Nodes,
+    selected: &[usize],
+    normal: Vec3,
+    depth: Option<f64>,
+) -> (Vec<usize>, f64) {
     let n = normal / normal.norm();
     let along = |i: usize| Vec3::from(nodes.reference[i]).dot(&n);
+    let h = |i: usize| spacing_of(nodes.state[i][3]);
     let top = selected
         .iter()
         .map(|&i| along(i))
         .fold(f64::NEG_INFINITY, f64::max);
-    selected
-        .iter()
-        .copied()
-        .filter(|&i| along(i) >= top - 0.5 * spacing_of(nodes.state[i][3]))
-        .collect()
+    let within = |i: usize, d: f64| along(i) >= top + 0.5 * h(i) - d;
+    let pick = |d: &dyn Fn(usize) -> f64| -> Vec<usize> {
+        selected
+            .iter()
+            .copied()
+            .filter(|&i| within(i, d(i)))
+            .collect()
+    };
+    let outer = pick(&h);
+    let area: f64 = outer.iter().map(|&i| nodes.state[i][3] / h(i)).sum();
+    let layer = match depth {
+        None => outer,
+        Some(d) => pick(&|i| d.max(h(i))),
+    };
+    let volume: f64 = layer.iter().map(|&i| nodes.state[i][3]).sum();
+    (layer, volume / area)
 }

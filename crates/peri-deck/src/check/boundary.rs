@@ -60,10 +60,14 @@ impl Checker<'_> {
             }
             _ => None,
         };
+        let depth = match (kind == "traction").then(|| f.take("depth")).flatten() {
+            Some(d) => self.positive(&d, Dim::LENGTH, "depth").map(Some),
+            None => Some(None),
+        };
         let allowed: &[&str] = match kind {
             "fixed" => &["region"],
             "initial_velocity" => &["region", "value"],
-            "traction" => &["region", "normal", "value", "amplitude"],
+            "traction" => &["region", "normal", "depth", "value", "amplitude"],
             _ => &["region", "value", "amplitude"],
         };
         self.finish(f, allowed);
@@ -87,6 +91,7 @@ impl Checker<'_> {
             }),
             "traction" => Some(BoundaryCondition::Traction {
                 region,
+                depth: depth?,
                 traction: self.vector(&value?, Dim::PRESSURE, "value")?,
                 normal: normal?,
                 amplitude,
