@@ -217,3 +217,46 @@ fn loads_of_two_amplitudes_on_one_node_are_refused_and_of_one_amplitude_add() {
     assert_eq!(n.body_force[end][0], 1e9);
     assert_eq!(sim.body_loads().len(), 3);
 }
+
+#[test]
+fn no_fail_zones_keep_their_bonds_while_the_rest_breaks() {
+    // A bar held at one end and pulled at the other at 4 m/s breaks (s0 = 1e-3); with
+    // its grips' thirds in no-fail zones, no node whose every bond has an end in a zone
+    // loses one, and the bar still breaks between them; all in one zone, nothing breaks.
+    let pulled = |zones: Vec<peri_core::Shape>| {
+        let mut sc = block(24, 4, 4, DX, Failure::CriticalStretch(1e-3));
+        sc.boundary_conditions = vec![
+            BoundaryCondition::Fixed {
+                region: cuboid([-1.0; 3], [2e-3, 1.0, 1.0]),
+            },
+            BoundaryCondition::Velocity {
+                region: cuboid([22e-3, -1.0, -1.0], [1.0; 3]),
+                velocity: [4.0, 0.0, 0.0],
+                components: [true, false, false],
+                amplitude: Amplitude::constant(),
+            },
+        ];
+        sc.no_fail = zones;
+        let mut sim = Simulation::new(&sc, 1).unwrap();
+        sim.run((40e-6 / sim.dt()) as u64);
+        sim
+    };
+    let free = pulled(vec![]).observables().broken_bond_ends;
+    let ends = pulled(vec![
+        cuboid([-1.0; 3], [8e-3, 1.0, 1.0]),
+        cuboid([16e-3, -1.0, -1.0], [1.0; 3]),
+    ]);
+    let held = ends.observables().broken_bond_ends;
+    let n = ends.nodes();
+    // Nodes a horizon inside a zone: every bond of theirs has an end in it.
+    let deep = (0..n.n_owned).filter(|&i| {
+        let x = n.reference[i][0];
+        x < 8e-3 - 3.1e-3 || x > 16e-3 + 3.1e-3
+    });
+    let lost = deep.filter(|&i| ends.damage(i) > 0.0).count();
+    eprintln!("no-fail: {free} broken bond ends without zones, {held} with the grips' thirds held");
+    assert!(free > 1000 && held > 100, "{free} {held}");
+    assert_eq!(lost, 0, "nodes deep in a zone lost bonds");
+    let all = pulled(vec![cuboid([-1.0; 3], [1.0; 3])]);
+    assert_eq!(all.observables().broken_bond_ends, 0);
+}

@@ -117,6 +117,10 @@ pub struct Scenario {
     pub boundary_conditions: Vec<BoundaryCondition>,
     /// Pre-cracks: bonds crossing them are never made.
     pub pre_cracks: Vec<PreCrack>,
+    /// No-fail zones: a bond with an end whose reference position lies in one never
+    /// breaks (by stretch or fatigue; a plugin law still decides for itself), as used
+    /// where loads are applied so that they cannot tear off the layer they act on.
+    pub no_fail: Vec<Shape>,
     /// The time step rule.
     pub timestep: Timestep,
     /// Periodic axes: `periodic[k] = Some([lo, hi])` makes axis k periodic with period

@@ -5,6 +5,7 @@
 
 use crate::error::{finite3, positive, CoreError, Place, Result};
 use crate::geometry::lattice::{count_cubic, fill_cubic};
+use crate::geometry::Vec3;
 use crate::input::{Body, NodeSource, PmbMaterial, Scenario, Stiffness, Timestep};
 use crate::model::bonds::partial_volume::lattice_calibration;
 use crate::model::nodes::Nodes;
@@ -26,6 +27,9 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
     }
     for (k, c) in sc.pre_cracks.iter().enumerate() {
         c.validate(k)?;
+    }
+    for (k, z) in sc.no_fail.iter().enumerate() {
+        z.validate(&format!("no-fail zone #{k}"))?;
     }
     match sc.timestep {
         Timestep::Auto { safety } => {
@@ -153,24 +157,39 @@ pub(crate) fn fill_bodies(sc: &Scenario) -> Result<(Nodes, Vec<BondClass>)> {
             material: body.material,
             horizon: body.horizon,
             kappa,
+            no_fail: false,
         };
-        let ci = match classes.iter().position(|c| *c == class) {
-            Some(ci) => ci,
-            None => {
-                classes.push(class);
-                classes.len() - 1
+        let mut class_of = |class: BondClass| {
+            let ci = match classes.iter().position(|c| *c == class) {
+                Some(ci) => ci,
+                None => {
+                    classes.push(class);
+                    classes.len() - 1
+                }
+            };
+            if classes.len() > MAX_CLASSES {
+                return Err(CoreError::TooMany {
+                    what: "distinct (material, horizon, lattice, no-fail) combinations",
+                    count: classes.len(),
+                    limit: MAX_CLASSES,
+                    fix: "give bodies of one material the same horizon and spacing",
+                    place: Some(Place::Body(name.clone())),
+                });
             }
+            Ok(ci)
         };
-        if classes.len() > MAX_CLASSES {
-            return Err(CoreError::TooMany {
-                what: "distinct (material, horizon, lattice) combinations",
-                count: classes.len(),
-                limit: MAX_CLASSES,
-                fix: "give bodies of one material the same horizon and spacing",
-                place: Some(Place::Body(name.clone())),
-            });
-        }
+        let ci = class_of(class)?;
+        // Nodes in a no-fail zone get the class's unbreakable twin.
+        let in_zone = |p: &[f64; 3]| sc.no_fail.iter().any(|z| z.contains(&Vec3::from(*p)));
+        let ci_zone = match positions.iter().any(in_zone) {
+            true => class_of(BondClass {
+                no_fail: true,
+                ..class
+            })?,
+            false => ci,
+        };
         for (p, v) in positions.into_iter().zip(volumes) {
+            let ci = if in_zone(&p) { ci_zone } else { ci };
             nodes.global_id.push(nodes.reference.len() as u64);
             nodes.reference.push(p);
             nodes.state.push([p[0], p[1], p[2], v]);

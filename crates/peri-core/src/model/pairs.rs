@@ -23,6 +23,8 @@ pub(crate) struct BondClass {
     pub horizon: f64,
     /// Lattice calibration κ (1 for explicit node lists).
     pub kappa: f64,
+    /// In a no-fail zone: its bonds never break.
+    pub no_fail: bool,
 }
 
 /// Bond properties of one pair of classes.
@@ -165,13 +167,18 @@ pub(crate) fn pair_table(
                 _ => stretch_from_energy(g, c_cont, horizon),
             };
             let (na, nb) = (numbers[a.material], numbers[b.material]);
+            let no_fail = a.no_fail || b.no_fail;
             out.push(PairProperties {
                 micromodulus: c,
-                critical_stretch,
+                critical_stretch: if no_fail {
+                    f64::INFINITY
+                } else {
+                    critical_stretch
+                },
                 compression: alpha,
                 horizon,
                 law: if na.0 == nb.0 { na.0 } else { 0 },
-                fatigue: if na.1 == nb.1 { na.1 } else { 0 },
+                fatigue: if na.1 == nb.1 && !no_fail { na.1 } else { 0 },
             });
         }
     }
@@ -197,6 +204,7 @@ mod tests {
             material: 0,
             horizon: 1.5e-3,
             kappa: 1.11,
+            no_fail: false,
         };
         let p = pair_table(&[cl], &[m], &[]).0[0];
         let expect = (5.0 * 10.0 / (9.0 * 14.9e9 * 1.5e-3f64)).sqrt();

@@ -1,7 +1,7 @@
 //! Boundary conditions (`fixed`, `velocity`, `body_force`, `traction`,
-//! `initial_velocity`) with their amplitudes, `pre_crack` and `periodic` blocks.
+//! `initial_velocity`) with their amplitudes, `no_fail`, `pre_crack` and `periodic` blocks.
 
-use peri_core::{Amplitude, BoundaryCondition, PreCrack, Vec3};
+use peri_core::{Amplitude, BoundaryCondition, PreCrack, Shape, Vec3};
 
 use super::context::*;
 use super::Checker;
@@ -225,6 +225,24 @@ impl Checker<'_> {
             }
         }
         Some((out, mask))
+    }
+
+    /// `no_fail { region = SHAPE }`: bonds with an end in it never break.
+    pub(super) fn no_fail(&mut self, b: &Block) -> Option<Shape> {
+        let mut f = self.fields(b, false);
+        let region = match f.take("region") {
+            Some(r) => self.shape(&r),
+            None => {
+                self.missing(
+                    b,
+                    "region",
+                    "where bonds must hold, e.g. `region = box(min = (-1 m, 38 mm, -1 m), max = (1 m, 1 m, 1 m))`",
+                );
+                None
+            }
+        };
+        self.finish(f, &["region"]);
+        region
     }
 
     pub(super) fn pre_crack(&mut self, b: &Block) -> Option<PreCrack> {

@@ -15,6 +15,7 @@
 //! | `indenter NAME` | `shape` as for an impactor, or `plane(normal)`; `path = ((t, (x, y, z)), …)`, moving at constant velocity between waypoints; `stiffness` (N/m² of F = K p², default from the material) |
 //! | `fixed`, `velocity`, `body_force`, `traction`, `initial_velocity` | `region = SHAPE`, and `value` (not for `fixed`); `traction` (Pa) also `normal` (the face's outward normal: the region's nodes within `depth` of the face, default one layer, carry the traction as a body force t/d, d the layer's volume over the face's area); `velocity`, `body_force` and `traction` may have `amplitude = ramp(rise, hold, fall)` or `table((t, a), …)` (the value times a(t), piecewise linear; a node takes loads of one amplitude) |
 //! | `pre_crack` | `origin`, `edge_a`, `edge_b` |
+//! | `no_fail` | `region = SHAPE`: a bond with an end in it never breaks (by stretch or fatigue), e.g. where a load is applied |
 //! | `periodic` | `x`, `y`, `z` = `(lo, hi)` |
 //! | `run` | `duration` or `steps`, `timestep = auto(safety = …)` or a time, `surface_correction`, `contact` (short-range contact between nodes, off by default), `break_order = next_step | same_step` (whether a bond found past its threshold still acts in that step, as EMU and LAMMPS do, the default, or is gone at once), `rigid_contact = substeps | plain_step` (a node takes a rigid body's push in substeps, the default, or once a step as LAMMPS' `fix indent`), `until = impacts_done` (end early once every impactor's impacts are over) |
 //! | `output` | nested `vtk { every, to, fields, compression }` (frames and `.pvd` in directory `to`; `compression = lz4`, `zlib` or `none`), `history { every, to }` (CSV, with an energy plot `.svg` beside it), `impacts { to }` (per-impact CSV and plot), `summary { to }` (JSON) |
@@ -48,7 +49,7 @@ use crate::plugin_host::PluginHost;
 use crate::suggest::did_you_mean;
 
 /// The block kinds peri knows.
-const BLOCKS: [&str; 16] = [
+const BLOCKS: [&str; 17] = [
     "material",
     "impactor",
     "support",
@@ -62,6 +63,7 @@ const BLOCKS: [&str; 16] = [
     "traction",
     "initial_velocity",
     "pre_crack",
+    "no_fail",
     "periodic",
     "run",
     "output",
@@ -212,6 +214,9 @@ pub fn check_with(
     sc.pre_cracks = get("pre_crack")
         .into_iter()
         .filter_map(|b| c.pre_crack(b))
+        .collect();
+    sc.no_fail = (get("no_fail").into_iter())
+        .filter_map(|b| c.no_fail(b))
         .collect();
     for b in get("periodic") {
         c.periodic(b, &mut sc.periodic);
