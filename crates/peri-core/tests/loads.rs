@@ -251,7 +251,7 @@ fn no_fail_zones_keep_their_bonds_while_the_rest_breaks() {
     // Nodes a horizon inside a zone: every bond of theirs has an end in it.
     let deep = (0..n.n_owned).filter(|&i| {
         let x = n.reference[i][0];
-        x < 8e-3 - 3.1e-3 || x > 16e-3 + 3.1e-3
+        !(8e-3 - 3.1e-3..=16e-3 + 3.1e-3).contains(&x)
     });
     let lost = deep.filter(|&i| ends.damage(i) > 0.0).count();
     eprintln!("no-fail: {free} broken bond ends without zones, {held} with the grips' thirds held");
