@@ -1,7 +1,8 @@
 //! Boundary conditions on the nodes: kinematic constraints (fixed, prescribed velocity per
-//! component), body-force layers and tractions (the peridynamic stand-in for a traction,
-//! seed §8, on a face's outer layer) and initial velocities, applied in deck order so that
-//! a later kinematic one wins. Velocities and loads may follow an amplitude in time.
+//! component), body-force layers and tractions (as body forces in a layer at a face, the
+//! peridynamic stand-in for a traction, seed §8) and initial velocities, applied in deck
+//! order so that a later kinematic one wins. Velocities and loads may follow an amplitude
+//! in time.
 
 use crate::error::{CoreError, Place, Result};
 use crate::geometry::{norm, Vec3};
@@ -37,11 +38,11 @@ pub(crate) struct Motion {
 pub struct BodyLoad {
     /// Its position among the scenario's boundary conditions.
     pub condition: usize,
-    /// The nodes it acts on (a traction: the face's outer layer).
+    /// The nodes it acts on (a traction: those of its loaded layer).
     pub nodes: usize,
     /// The force on them all [N]: Σ V b.
     pub force: [f64; 3],
-    /// A traction's face area Σ V/h [m²] (0 for a body force).
+    /// A traction's face area [m²]: its force over the traction (0 for a body force).
     pub area: f64,
 }
 
@@ -219,7 +220,7 @@ pub(crate) fn apply_boundary_conditions(sc: &Scenario, nodes: &mut Nodes) -> Res
 
 /// A node's spacing h = V^(1/3) [m] from its volume `v` [m³]: the lattice spacing on a
 /// lattice, the side of a cube of its volume otherwise.
-pub(crate) fn spacing_of(v: f64) -> f64 {
+fn spacing_of(v: f64) -> f64 {
     v.cbrt()
 }
 
