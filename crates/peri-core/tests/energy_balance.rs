@@ -20,25 +20,12 @@ fn worst_residual(mut sim: Simulation, steps: u64, every: u64) -> (f64, Simulati
     (worst, sim)
 }
 
-/// A 24 × 4 × 4 mm glass bar (Δx = 1 mm), held at x < 2 mm and pulled at 4 m/s along x
-/// at x > 22 mm, breaking at stretch `s0` (none with `None`), at the step safety factor
-/// `safety`.
+/// The common pulled bar, breaking at stretch `s0` (none with `None`), at the step
+/// safety factor `safety`.
 fn pulled_bar(s0: Option<f64>, safety: f64, order: BreakOrder) -> Simulation {
-    let failure = s0.map_or(Failure::Unbreakable, Failure::CriticalStretch);
-    let mut sc = block(24, 4, 4, 1e-3, failure);
+    let mut sc = common::pulled_bar(s0.map_or(Failure::Unbreakable, Failure::CriticalStretch));
     sc.timestep = Timestep::Auto { safety };
     sc.break_order = order;
-    sc.boundary_conditions = vec![
-        BoundaryCondition::Fixed {
-            region: cuboid([-1.0; 3], [2e-3, 1.0, 1.0]),
-        },
-        BoundaryCondition::Velocity {
-            region: cuboid([22e-3, -1.0, -1.0], [1.0; 3]),
-            velocity: [4.0, 0.0, 0.0],
-            components: [true, false, false],
-            amplitude: Amplitude::constant(),
-        },
-    ];
     Simulation::new(&sc, 2).unwrap()
 }
 

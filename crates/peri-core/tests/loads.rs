@@ -224,18 +224,7 @@ fn no_fail_zones_keep_their_bonds_while_the_rest_breaks() {
     // its grips' thirds in no-fail zones, no node whose every bond has an end in a zone
     // loses one, and the bar still breaks between them; all in one zone, nothing breaks.
     let pulled = |zones: Vec<peri_core::Shape>| {
-        let mut sc = block(24, 4, 4, DX, Failure::CriticalStretch(1e-3));
-        sc.boundary_conditions = vec![
-            BoundaryCondition::Fixed {
-                region: cuboid([-1.0; 3], [2e-3, 1.0, 1.0]),
-            },
-            BoundaryCondition::Velocity {
-                region: cuboid([22e-3, -1.0, -1.0], [1.0; 3]),
-                velocity: [4.0, 0.0, 0.0],
-                components: [true, false, false],
-                amplitude: Amplitude::constant(),
-            },
-        ];
+        let mut sc = pulled_bar(Failure::CriticalStretch(1e-3));
         sc.no_fail = zones;
         let mut sim = Simulation::new(&sc, 1).unwrap();
         sim.run((40e-6 / sim.dt()) as u64);

@@ -1,7 +1,9 @@
 //! Scenario builders shared by the verification tests.
 #![allow(dead_code)]
 
-use peri_core::{Body, Failure, NodeSource, PmbMaterial, Scenario, Shape, Vec3};
+use peri_core::{
+    Amplitude, Body, BoundaryCondition, Failure, NodeSource, PmbMaterial, Scenario, Shape, Vec3,
+};
 
 /// Glass-like PMB material: ρ 2200 kg/m³, k 14.9 GPa.
 pub fn glass(failure: Failure) -> PmbMaterial {
@@ -39,6 +41,24 @@ pub fn block(nx: usize, ny: usize, nz: usize, dx: f64, failure: Failure) -> Scen
         bodies: vec![body("block", 0, cuboid([0.0; 3], max), dx, 3.0001)],
         ..Default::default()
     }
+}
+
+/// A 24 × 4 × 4 mm glass bar (Δx = 1 mm) of `failure`, held at x < 2 mm and pulled at
+/// 4 m/s along x at x > 22 mm.
+pub fn pulled_bar(failure: Failure) -> Scenario {
+    let mut sc = block(24, 4, 4, 1e-3, failure);
+    sc.boundary_conditions = vec![
+        BoundaryCondition::Fixed {
+            region: cuboid([-1.0; 3], [2e-3, 1.0, 1.0]),
+        },
+        BoundaryCondition::Velocity {
+            region: cuboid([22e-3, -1.0, -1.0], [1.0; 3]),
+            velocity: [4.0, 0.0, 0.0],
+            components: [true, false, false],
+            amplitude: Amplitude::constant(),
+        },
+    ];
+    sc
 }
 
 /// A deterministic pseudo-random number in [−½, ½) from a counter (xorshift).

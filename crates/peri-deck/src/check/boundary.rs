@@ -11,19 +11,21 @@ use crate::eval::{Val, Value};
 use crate::units::{show, Dim};
 
 impl Checker<'_> {
-    pub(super) fn boundary(&mut self, b: &Block) -> Option<BoundaryCondition> {
-        let mut f = self.fields(b, false);
-        let region = match f.take("region") {
+    /// The block's `region`, or a diagnostic with the example `eg` where it has none.
+    fn region(&mut self, f: &mut Fields<'_>, b: &Block, eg: &str) -> Option<Shape> {
+        match f.take("region") {
             Some(r) => self.shape(&r),
             None => {
-                self.missing(
-                    b,
-                    "region",
-                    "e.g. `region = box(min = (0, 0, 0), max = (1 mm, 10 mm, 10 mm))`",
-                );
+                self.missing(b, "region", eg);
                 None
             }
-        };
+        }
+    }
+
+    pub(super) fn boundary(&mut self, b: &Block) -> Option<BoundaryCondition> {
+        let mut f = self.fields(b, false);
+        let eg = "e.g. `region = box(min = (0, 0, 0), max = (1 mm, 10 mm, 10 mm))`";
+        let region = self.region(&mut f, b, eg);
         let kind = b.kind.text.as_str();
         let value = if kind == "fixed" {
             None
@@ -230,17 +232,8 @@ impl Checker<'_> {
     /// `no_fail { region = SHAPE }`: bonds with an end in it never break.
     pub(super) fn no_fail(&mut self, b: &Block) -> Option<Shape> {
         let mut f = self.fields(b, false);
-        let region = match f.take("region") {
-            Some(r) => self.shape(&r),
-            None => {
-                self.missing(
-                    b,
-                    "region",
-                    "where bonds must hold, e.g. `region = box(min = (-1 m, 38 mm, -1 m), max = (1 m, 1 m, 1 m))`",
-                );
-                None
-            }
-        };
+        let eg = "where bonds must hold, e.g. `region = box(min = (-1 m, 38 mm, -1 m), max = (1 m, 1 m, 1 m))`";
+        let region = self.region(&mut f, b, eg);
         self.finish(f, &["region"]);
         region
     }
