@@ -116,6 +116,25 @@ pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
         dir
     };
     fs::create_dir_all(dir).map_err(io_err(dir))?;
+    // An unnamed file where the system has them: a process killed meanwhile leaves
+    // nothing behind (a named probe would stay).
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        let unnamed = fs::OpenOptions::new()
+            .write(true)
+            .custom_flags(libc::O_TMPFILE)
+            .open(dir);
+        match unnamed {
+            Ok(_) => return Ok(()),
+            // Refused for want of rights: the directory is not writable.
+            Err(e) if e.kind() == std::io::ErrorKind::PermissionDenied => {
+                return Err(io_err(dir)(e))
+            }
+            // A file system without unnamed files: the named probe below.
+            Err(_) => {}
+        }
+    }
     // One probe per process: the ranks of a distributed run prepare the same directory.
     let probe = dir.join(format!(".peri-write-test-{}", std::process::id()));
     fs::write(&probe, b"").map_err(io_err(dir))?;

@@ -123,11 +123,11 @@ pub fn check(
             .filter(|&&x| x as usize == b)
             .count();
         crate::say!(
-            "  body {:<12} {:>9} nodes   material {}, horizon {:.4e} m",
+            "  body {:<12} {:>9} nodes   material {}, horizon {} m",
             body.name,
             n,
             sc.materials[body.material].name,
-            body.horizon
+            peri_deck::units::show(body.horizon)
         );
     }
     crate::say!("  nodes      {:>12}", sim.nodes().n_owned);
