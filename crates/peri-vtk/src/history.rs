@@ -64,6 +64,14 @@ const INDENTER_COLUMNS: [&str; 6] = ["x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"
 /// Each kinematic boundary condition's columns.
 const REGION_COLUMNS: [&str; 7] = ["ux_m", "uy_m", "uz_m", "fx_N", "fy_N", "fz_N", "work_J"];
 
+/// Where the column `name` stands in a column group.
+fn column(group: &[&str], name: &str) -> usize {
+    group
+        .iter()
+        .position(|c| *c == name)
+        .expect("a column of the group")
+}
+
 /// The names of a history's column groups.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Names {
@@ -155,22 +163,21 @@ impl History {
                     max_damage: num(12)?,
                 })
             })();
+            let vector = |at: usize| Some([num(at)?, num(at + 1)?, num(at + 2)?]);
             let loads: Option<Vec<RegionLoad>> = (0..names.regions.len())
                 .map(|k| {
                     let at = regions_at + REGION_COLUMNS.len() * k;
-                    let v = |from: usize| Some([num(from)?, num(from + 1)?, num(from + 2)?]);
                     Some(RegionLoad {
-                        displacement: v(at)?,
-                        force: v(at + 3)?,
-                        work: num(at + 6)?,
+                        displacement: vector(at + column(&REGION_COLUMNS, "ux_m"))?,
+                        force: vector(at + column(&REGION_COLUMNS, "fx_N"))?,
+                        work: num(at + column(&REGION_COLUMNS, "work_J"))?,
                     })
                 })
                 .collect();
-            // The force is the impactor's last three columns.
             let forces: Option<Vec<[f64; 3]>> = (0..names.impactors.len())
                 .map(|k| {
-                    let at = impactors_at + IMPACTOR_COLUMNS.len() * (k + 1) - 3;
-                    Some([num(at)?, num(at + 1)?, num(at + 2)?])
+                    let at = impactors_at + IMPACTOR_COLUMNS.len() * k;
+                    vector(at + column(&IMPACTOR_COLUMNS, "fx_N"))
                 })
                 .collect();
             if let (Some(st), Some(e), Some(l), Some(f)) = (step, sample, loads, forces) {

@@ -260,6 +260,8 @@ pub fn impacts(
         }
         if !traces.is_empty() {
             let last = traces.len().saturating_sub(1).max(1) as f64;
+            // The legend names a few, spread from the first to the last.
+            let step = traces.len().div_ceil(12).max(1);
             let lines: Vec<Line<'_>> = traces
                 .iter()
                 .enumerate()
@@ -267,23 +269,17 @@ pub fn impacts(
                     let f = k as f64 / last;
                     let color = RGBColor((255.0 * f) as u8, 40, (255.0 * (1.0 - f)) as u8);
                     let pts = pts.iter().map(|p| (p.0 * 1e6, p.1)).collect();
-                    (format!("impact {n}").into(), pts, color)
-                })
-                .collect();
-            // The legend names a few, spread from the first to the last.
-            let step = lines.len().div_ceil(12).max(1);
-            let named: Vec<Line<'_>> = (lines.iter().enumerate())
-                .map(|(k, (name, pts, c))| {
-                    let shown = k % step == 0 || k + 1 == lines.len();
-                    (
-                        if shown { name.clone() } else { "".into() },
-                        pts.clone(),
-                        *c,
-                    )
+                    let shown = k % step == 0 || k + 1 == traces.len();
+                    let name = if shown {
+                        format!("impact {n}")
+                    } else {
+                        String::new()
+                    };
+                    (name.into(), pts, color)
                 })
                 .collect();
             let axes = ("time since the impact began [µs]", "contact force [N]");
-            lines_panel(&below, "Contact force of each impact", axes, &named, None)
+            lines_panel(&below, "Contact force of each impact", axes, &lines, None)
                 .map_err(&err)?;
         }
         root.present().map_err(|e| err(e.to_string()))?;
@@ -294,8 +290,7 @@ pub fn impacts(
 /// A quantity of each impact and its colour.
 type Per = (fn(&ImpactRecord) -> f64, RGBColor);
 
-/// One panel of `series` against the impact number, with ticks at whole impacts only
-/// (an axis of 1.2, 1.4 … impacts reads as nonsense).
+/// One panel of `series` against the impact number.
 fn per_impact<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     caption: &str,
@@ -303,32 +298,66 @@ fn per_impact<DB: DrawingBackend>(
     records: &[ImpactRecord],
     series: &[Per],
 ) -> Result<(), String> {
+    let series: Vec<(Vec<(f64, f64)>, RGBColor)> = series
+        .iter()
+        .map(|&(f, color)| {
+            (
+                records.iter().map(|r| (r.index as f64, f(r))).collect(),
+                color,
+            )
+        })
+        .collect();
+    let axes = ("impact", Some(desc));
+    numbered_panel(area, caption, PANEL, axes, records.len(), &series)
+}
+
+/// A panel's sizes [px]: caption font, margin, x and y label areas.
+type Sizes = (u32, u32, u32, u32);
+/// An impact plot's panel.
+const PANEL: Sizes = (18, 10, 36, 80);
+/// A sweep's panel, twelve to a figure.
+const SMALL: Sizes = (16, 8, 28, 70);
+
+/// One panel of `series` (points, colour) against whole numbers (impacts, runs), each a
+/// line with its points marked, with ticks at whole numbers only (an axis of 1.2, 1.4 …
+/// impacts reads as nonsense), as many as `count` up to 12; axes `desc` (x, y).
+fn numbered_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    (font, margin, x_area, y_area): Sizes,
+    (x_desc, y_desc): (&str, Option<&str>),
+    count: usize,
+    series: &[(Vec<(f64, f64)>, RGBColor)],
+) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    let (n0, n1) = range(records.iter().map(|r| r.index as f64));
-    let (y0, y1) = range(series.iter().flat_map(|(f, _)| records.iter().map(f)));
+    let points = || series.iter().flat_map(|s| s.0.iter());
+    let (x0, x1) = range(points().map(|p| p.0));
+    let (y0, y1) = range(points().map(|p| p.1));
     let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(80)
-        .build_cartesian_2d(n0..n1, y0..y1)
+        .caption(caption, ("sans-serif", font))
+        .margin(margin)
+        .x_label_area_size(x_area)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_labels(records.len().clamp(2, 12))
+    let mut mesh = chart.configure_mesh();
+    mesh.x_labels(count.clamp(2, 12))
         .x_label_formatter(&whole)
-        .x_desc("impact")
-        .y_desc(desc)
-        .y_label_formatter(&|v| format!("{v:.3e}"))
-        .draw()
-        .map_err(e)?;
-    for &(f, color) in series {
-        let points = records.iter().map(|r| (r.index as f64, f(r)));
+        .x_desc(x_desc)
+        .y_label_formatter(&|v| format!("{v:.3e}"));
+    if let Some(d) = y_desc {
+        mesh.y_desc(d);
+    }
+    mesh.draw().map_err(e)?;
+    for (points, color) in series {
         chart
-            .draw_series(LineSeries::new(points.clone(), color.stroke_width(1)))
+            .draw_series(LineSeries::new(
+                points.iter().copied(),
+                color.stroke_width(1),
+            ))
             .map_err(e)?;
         chart
-            .draw_series(points.map(|p| Circle::new(p, 3, color.filled())))
+            .draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(e)?;
     }
     Ok(())
@@ -350,32 +379,9 @@ pub fn sweep(path: &Path, series: &[(&str, Vec<Option<f64>>)]) -> Result<(), Out
                 .enumerate()
                 .filter_map(|(k, v)| v.filter(|x| x.is_finite()).map(|x| ((k + 1) as f64, x)))
                 .collect();
-            let (x0, x1) = range(points.iter().map(|p| p.0));
-            let (y0, y1) = range(points.iter().map(|p| p.1));
-            let mut chart = ChartBuilder::on(panel)
-                .caption(*name, ("sans-serif", 16))
-                .margin(8)
-                .x_label_area_size(28)
-                .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_labels(values.len().clamp(2, 12))
-                .x_label_formatter(&whole)
-                .x_desc("run")
-                .y_label_formatter(&|v| format!("{v:.3e}"))
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .draw_series(LineSeries::new(
-                    points.iter().copied(),
-                    BLUE.stroke_width(1),
-                ))
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .draw_series(points.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))
-                .map_err(|e| err(e.to_string()))?;
+            let series = [(points, BLUE)];
+            numbered_panel(panel, name, SMALL, ("run", None), values.len(), &series)
+                .map_err(&err)?;
         }
         root.present().map_err(|e| err(e.to_string()))?;
     }
