@@ -42,4 +42,5 @@ pub fn coarse_list() -> Result<Vec<CoarseDeck>, String> {
         })
         .collect())
 }
+pub mod geometry;
 pub mod lammps;

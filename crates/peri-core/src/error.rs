@@ -215,6 +215,14 @@ pub enum CoreError {
          this is a defect in peri: please report it with the deck"
     )]
     AsymmetricBonds,
+    /// A surface, mesh or set that cannot be used as given.
+    #[error("{what}: {why}")]
+    BadGeometry {
+        /// The surface, mesh or set.
+        what: String,
+        /// What is wrong with it.
+        why: String,
+    },
     /// The scenario has no nodes at all.
     #[error("the scenario has no bodies with nodes: add at least one body")]
     NoNodes,

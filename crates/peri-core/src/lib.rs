@@ -69,7 +69,10 @@ pub use bodies::schedule::{ImpactRecord, Outcome};
 pub use checkpoint::Section;
 pub use error::{CoreError, Place, Result};
 pub use forces::isa::Isa;
-pub use geometry::{RigidShape, Shape, Vec3};
+pub use geometry::{
+    volume_centroid, ElementFault, ElementKind, Hole, PointSet, RigidShape, Shape, Surface,
+    SurfaceReport, Vec3,
+};
 pub use input::{
     Amplitude, Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings,
     CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Interface, Law,

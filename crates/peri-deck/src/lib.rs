@@ -19,10 +19,12 @@ pub mod check;
 pub mod diagnostic;
 pub mod eval;
 pub mod lowered;
+pub mod mesh_file;
 pub mod nodes_file;
 pub mod parse;
 pub mod plugin_host;
 mod suggest;
+pub mod surface_file;
 pub mod units;
 
 use std::path::Path;

@@ -116,6 +116,20 @@ pub struct CheckedDeck {
     /// Values outside their plausible ranges (a modulus in Pa meant as GPa, a horizon of
     /// 40 spacings): the deck runs, but likely not as meant.
     pub warnings: Vec<crate::Diagnostic>,
+    /// What each surface and mesh file the deck reads holds (counts, volume, box, sets),
+    /// in deck order.
+    pub geometry: Vec<GeometryFile>,
+}
+
+/// A surface or mesh file a deck reads, as `peri check` describes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometryFile {
+    /// The path as the deck gives it.
+    pub path: String,
+    /// `surface` or `mesh`.
+    pub kind: &'static str,
+    /// What it holds, one fact a line.
+    pub lines: Vec<String>,
 }
 
 /// A `--set NAME=VALUE` override of a `let`.

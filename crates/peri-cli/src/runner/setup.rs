@@ -117,6 +117,12 @@ pub fn check(
     let sim = build(deck, path, 0, Arc::new(Solo), force)?;
     let sc = &deck.scenario;
     crate::say!("{}: ok", path.display());
+    for g in &deck.geometry {
+        crate::say!("  {} {}", g.kind, g.path);
+        for line in &g.lines {
+            crate::say!("             {line}");
+        }
+    }
     for (b, body) in sc.bodies.iter().enumerate() {
         let n = sim.nodes().body[..sim.nodes().n_owned]
             .iter()

@@ -1,29 +1,37 @@
 //! Filling a shape with nodes on a simple cubic lattice.
 
+use rayon::prelude::*;
+
 use crate::geometry::{Shape, Vec3};
 
 /// Points of the simple cubic lattice `anchor + Δx·(i, j, k)` that lie in `shape`, ordered
 /// z-major then y then x (neighbours in space are close in memory). `anchor` defaults to
 /// the shape's lower bound plus Δx/2, so a box of n·Δx holds n nodes per side, each at
-/// the centre of its cell of volume Δx³. Returns `None` for an unbounded shape.
+/// the centre of its cell of volume Δx³. Returns `None` for an unbounded shape. The
+/// planes are filled in parallel on the current rayon pool; the order is the same.
 pub fn fill_cubic(shape: &Shape, spacing: f64, anchor: Option<Vec3>) -> Option<Vec<[f64; 3]>> {
     let b = shape.bounds()?;
     let anchor = anchor.unwrap_or(b.min + Vec3::repeat(0.5 * spacing));
     // A little slack so that points exactly on the bounds are tested, not skipped.
     let lo = |k: usize| ((b.min[k] - anchor[k]) / spacing - 1e-9).ceil() as i64;
     let hi = |k: usize| ((b.max[k] - anchor[k]) / spacing + 1e-9).floor() as i64;
-    let mut out = Vec::new();
-    for k in lo(2)..=hi(2) {
-        for j in lo(1)..=hi(1) {
-            for i in lo(0)..=hi(0) {
-                let p = anchor + Vec3::new(i as f64, j as f64, k as f64) * spacing;
-                if shape.contains(&p) {
-                    out.push([p.x, p.y, p.z]);
+    // Planes in parallel (a surface's inside test is the cost), joined in order.
+    let planes: Vec<Vec<[f64; 3]>> = (lo(2)..=hi(2))
+        .into_par_iter()
+        .map(|k| {
+            let mut out = Vec::new();
+            for j in lo(1)..=hi(1) {
+                for i in lo(0)..=hi(0) {
+                    let p = anchor + Vec3::new(i as f64, j as f64, k as f64) * spacing;
+                    if shape.contains(&p) {
+                        out.push([p.x, p.y, p.z]);
+                    }
                 }
             }
-        }
-    }
-    Some(out)
+            out
+        })
+        .collect();
+    Some(planes.concat())
 }
 
 /// About how many points [`fill_cubic`] would give, without making them: the points of

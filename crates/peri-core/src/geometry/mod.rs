@@ -2,12 +2,16 @@
 //! lattice that fills them ([`lattice`]), and the shapes of rigid bodies with their
 //! penetration depth ([`rigid_shape`]). Pure functions of positions: no run-time state.
 
+pub mod element;
 pub mod lattice;
 pub mod rigid_shape;
 pub mod shape;
+pub mod surface;
 
+pub use element::{volume_centroid, ElementFault, ElementKind};
 pub use rigid_shape::RigidShape;
 pub use shape::{Shape, Vec3};
+pub use surface::{Hole, PointSet, Surface, SurfaceReport};
 
 /// |v| of a 3-vector.
 #[inline]

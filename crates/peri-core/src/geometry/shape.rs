@@ -5,6 +5,8 @@
 //! wedge) compose by union, intersection, difference and translation, which is enough for
 //! a Charpy V-notch specimen (a box minus a wedge) or a cylinder target. All lengths [m].
 
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
 use crate::error::{finite3, positive, CoreError, Result};
@@ -94,6 +96,10 @@ pub enum Shape {
         /// Extent along `axis` [m], > 0.
         length: f64,
     },
+    /// The solid a closed triangle surface bounds (an STL or OBJ part).
+    Surface(Arc<crate::geometry::Surface>),
+    /// Exactly the points of a set (a mesh set's element centroids): a region.
+    Points(Arc<crate::geometry::PointSet>),
     /// Points in any of the parts.
     Union(Vec<Shape>),
     /// Points in all of the parts.
@@ -132,6 +138,8 @@ impl Shape {
                     && across <= along * half_tan
                     && d.dot(&a).abs() <= 0.5 * length
             }
+            Shape::Surface(s) => s.contains(p),
+            Shape::Points(s) => s.contains(p),
             Shape::Union(parts) => parts.iter().any(|s| s.contains(p)),
             Shape::Intersection(parts) => parts.iter().all(|s| s.contains(p)),
             Shape::Difference(a, b) => a.contains(p) && !b.contains(p),
@@ -217,6 +225,8 @@ impl Shape {
                 })
             }
             Shape::HalfSpace { .. } => None,
+            Shape::Surface(s) => Some(s.bounds()),
+            Shape::Points(s) => Some(s.bounds()),
             Shape::Wedge { apex, .. } => {
                 let (a, o, t, half_tan, depth, length) = self.wedge_frame();
                 let w = depth * half_tan;
@@ -324,6 +334,8 @@ impl Shape {
                 positive(|| format!("wedge depth of {what} [m]"), *depth)?;
                 positive(|| format!("wedge length of {what} [m]"), *length).map(|_| ())
             }
+            // Checked when they were built.
+            Shape::Surface(_) | Shape::Points(_) => Ok(()),
             Shape::Union(parts) | Shape::Intersection(parts) => {
                 parts.iter().try_for_each(|s| s.validate(what))
             }

@@ -59,6 +59,9 @@ impl Checker<'_> {
                     None
                 }
             }
+            (None, None, Some(file)) if call(&file).is_some_and(|(n, _)| n.text == "mesh") => {
+                return self.body_from_mesh(b, f, name, material_val, horizon, velocity, &file)
+            }
             (None, None, Some(file)) => {
                 return self.body_from_file(b, f, name, material_val, horizon, velocity, &file)
             }
@@ -196,6 +199,19 @@ impl Checker<'_> {
             }
             None => {}
         }
+        self.push_parts(b, name, horizon, velocity, made);
+    }
+
+    /// Records the bodies one `body` block made (`NAME` alone, or its parts
+    /// `NAME/PART`), the parts joined to each other.
+    pub(super) fn push_parts(
+        &mut self,
+        b: &Block,
+        name: Name,
+        horizon: Option<f64>,
+        velocity: Option<[f64; 3]>,
+        made: Vec<(String, Option<usize>, NodeSource)>,
+    ) {
         let first = self.bodies.len();
         for (n, material, nodes) in made {
             let body = match (material, horizon, velocity) {
@@ -260,8 +276,8 @@ impl Checker<'_> {
     pub(super) fn nodes_file(&mut self, v: &Val) -> Option<nodes_file::NodeList> {
         let Some((name, args)) = call(v).filter(|(n, _)| n.text == "file") else {
             self.diags.push(
-                Diagnostic::new(v.span, "`nodes` takes `file(\"PATH\")`", "not a file").help(
-                    "write `nodes = file(\"nodes.csv\", unit = mm)`; columns x, y, z, volume",
+                Diagnostic::new(v.span, "`nodes` takes `file(\"PATH\")` or `mesh(\"PATH\")`", "not a file").help(
+                    "write `nodes = file(\"nodes.csv\", unit = mm)` (columns x, y, z, volume) or `nodes = mesh(\"part.msh\", unit = mm)` (Gmsh or Abaqus)",
                 ),
             );
             return None;
@@ -279,6 +295,11 @@ impl Checker<'_> {
         let scale = match a.remove("unit") {
             Some(u) => match &u.v {
                 Value::Num { si, dim } if *dim == Dim::LENGTH => *si,
+                Value::Word(w)
+                    if crate::units::is_unit_name(w) && crate::units::unit(w).1 == Dim::LENGTH =>
+                {
+                    crate::units::unit(w).0
+                }
                 _ => {
                     self.diags.push(
                         Diagnostic::new(

@@ -25,6 +25,7 @@
 mod body;
 mod boundary;
 mod context;
+mod geometry;
 mod interface;
 mod lets;
 mod material;
@@ -86,6 +87,10 @@ struct Checker<'a> {
     groups: Vec<(Name, Vec<usize>)>,
     /// Joins between the parts of one group.
     part_joins: Vec<[usize; 2]>,
+    /// The named sets of the meshes read so far, as regions.
+    mesh_sets: Vec<geometry::MeshSet>,
+    /// What each surface and mesh file read holds, for `peri check`.
+    geometry: Vec<GeometryFile>,
 }
 
 /// Checks `deck` (read from a file in `base_dir`, against which relative paths resolve)
@@ -133,6 +138,8 @@ pub fn check_with(
         bodies: Vec::new(),
         groups: Vec::new(),
         part_joins: Vec::new(),
+        mesh_sets: Vec::new(),
+        geometry: Vec::new(),
     };
     c.lets(deck, overrides);
     let blocks = c.blocks_by_kind(deck);
@@ -325,6 +332,7 @@ impl<'a> Checker<'a> {
             region_names: Vec::new(),
             boundary_spans: Vec::new(),
             warnings: Vec::new(),
+            geometry: self.geometry,
         })
     }
 }

@@ -19,7 +19,7 @@ impl Checker<'_> {
         let Some((name, args)) = call(v) else {
             self.diags.push(
                 Diagnostic::new(v.span, "expected a shape", "not a shape")
-                    .help("shapes: box(min, max), sphere(centre, radius), cylinder(base, axis, radius, height), half_space(point, normal), wedge(…), union(…), intersection(…), difference(a, b), translate(shape, by)"),
+                    .help("shapes: box(min, max), sphere(centre, radius), cylinder(base, axis, radius, height), half_space(point, normal), wedge(…), surface(\"part.stl\", unit = mm), set(\"NAME\") (a mesh's set), union(…), intersection(…), difference(a, b), translate(shape, by)"),
             );
             return None;
         };
@@ -62,6 +62,8 @@ impl Checker<'_> {
                 }
             }
             "wedge" => self.wedge(&name, &args)?,
+            "surface" => self.surface_shape(&name, &args)?,
+            "set" => self.set_region(&name, &args)?,
             "union" | "intersection" => self.all_of(v, &name, &args)?,
             "difference" => self.difference(v, &args)?,
             "translate" => self.translate(v, &name, &args)?,
@@ -72,6 +74,8 @@ impl Checker<'_> {
                     "cylinder",
                     "half_space",
                     "wedge",
+                    "surface",
+                    "set",
                     "union",
                     "intersection",
                     "difference",
