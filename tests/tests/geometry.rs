@@ -421,3 +421,75 @@ fn bad_meshes_name_the_element_and_the_fix() {
         "{e}"
     );
 }
+/// k_i = 2 W_i / (9 ε²) [Pa] of each node under a uniform expansion ε = 1e-4.
+fn bulk_moduli(d: &CheckedDeck) -> (Simulation, Vec<f64>) {
+    let mut sim = Simulation::new(&d.scenario, 2).unwrap();
+    let eps = 1e-4;
+    let nodes = sim.nodes_mut();
+    for (y, x) in nodes.state.iter_mut().zip(&nodes.reference) {
+        for k in 0..3 {
+            y[k] = x[k] * (1.0 + eps);
+        }
+    }
+    sim.refresh();
+    let k = (0..sim.nodes().n_owned)
+        .map(|i| 2.0 * sim.strain_energy_density(i) / (9.0 * eps * eps))
+        .collect();
+    (sim, k)
+}
+
+/// The 5 %, 50 % and 95 % points of k / 14.9 GPa over the nodes `deep` holds.
+fn quantiles(sim: &Simulation, k: &[f64], deep: impl Fn(&[f64; 3]) -> bool) -> (usize, [f64; 3]) {
+    let mut inner: Vec<f64> = (0..k.len())
+        .filter(|&i| deep(&sim.nodes().reference[i]))
+        .map(|i| k[i] / 14.9e9)
+        .collect();
+    inner.sort_by(f64::total_cmp);
+    let q = |f: f64| inner[((inner.len() - 1) as f64 * f) as usize];
+    (inner.len(), [q(0.05), q(0.5), q(0.95)])
+}
+
+#[test]
+fn mesh_bodies_have_the_bulk_modulus_they_are_given_inside() {
+    // The deck's glass: k = 14.9 GPa, δ = 3 mm. A structured mesh of bricks is a
+    // lattice, and the calibration measured on its nodes the lattice's: its nodes a
+    // horizon deep have the modulus. (Bricks of 0.99 mm: at exactly 3 spacings the
+    // round-off in the centroids would decide which of the 30 bonds of length δ exist.)
+    let dir = scratch("modulus");
+    let h = 0.99e-3;
+    std::fs::write(dir.join("cube.inp"), abaqus_box([11, 11, 11], 0.99)).unwrap();
+    let d = deck(&dir, "nodes = mesh(\"cube.inp\", unit = mm)", "").unwrap();
+    let (sim, k) = bulk_moduli(&d);
+    let (n, [lo, mid, hi]) = quantiles(&sim, &k, |x| {
+        x.iter().all(|c| (3.4 * h..7.6 * h).contains(c))
+    });
+    eprintln!(
+        "brick mesh, {n} interior nodes: k / k_deck 5 % {lo:.4}, median {mid:.4}, 95 % {hi:.4}"
+    );
+    assert!(
+        n == 125 && (mid - 1.0).abs() < 0.02,
+        "median k / k_deck = {mid}"
+    );
+    // The Charpy mesh is unstructured (quadrilaterals of 0.8–1.3 mm, extruded): the same
+    // for its nodes deeper than a horizon under every face.
+    let d = deck(
+        &charpy(),
+        "nodes = mesh(\"geometry/charpy.msh\", unit = mm)",
+        "",
+    )
+    .unwrap();
+    let (sim, k) = bulk_moduli(&d);
+    let (n, [lo, mid, hi]) = quantiles(&sim, &k, |x| {
+        (3.5e-3..51.5e-3).contains(&x[0])
+            && (3.5e-3..6.5e-3).contains(&x[1])
+            && (3.5e-3..6.5e-3).contains(&x[2])
+            && (x[0] - 27.5e-3).abs() > 4e-3
+    });
+    eprintln!(
+        "Charpy mesh, {n} interior nodes: k / k_deck 5 % {lo:.4}, median {mid:.4}, 95 % {hi:.4}"
+    );
+    assert!(
+        n > 100 && (mid - 1.0).abs() < 0.02,
+        "median k / k_deck = {mid}"
+    );
+}

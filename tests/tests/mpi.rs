@@ -554,6 +554,8 @@ fn every_deck_in_decks_gives_one_process_bits_on_two_ranks() {
     // between impacts, supports, pre-cracks, periodic axes and contact, each on two
     // ranks against one process.
     let root = scratch("decks");
+    // The meshes and surfaces the decks read, beside the copies.
+    std::os::unix::fs::symlink(workspace().join("decks/geometry"), root.join("geometry")).unwrap();
     for d in peri_tests::coarse_list().unwrap() {
         let text = support::with_built_plugins(
             &std::fs::read_to_string(workspace().join("decks").join(&d.file)).unwrap(),

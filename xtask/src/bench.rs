@@ -1,6 +1,7 @@
 //! `cargo xtask bench`: peri's benchmarks, one `key=value` line per case.
 //!
-//! Runs the PMB bench of peri-core, the deck parse-and-check bench of peri-deck and the
+//! Runs the PMB bench of peri-core, the deck parse-and-check bench of peri-deck, its
+//! surface bench (`case=surface`: a 10⁶-triangle STL read and filled with 10⁶ nodes), the
 //! frame output bench of peri-vtk (`case=vtk`), the plugin-path bench of peri-cli
 //! (`material=plugin-pmb` beside the built-in PMB), the distributed runs (`case=mpi`: the
 //! n = 100 block on 1 and 2 MPI ranks of one thread each, where Open MPI is installed),
@@ -15,7 +16,7 @@ use std::process::Command;
 
 use crate::{cargo, run_in_root};
 
-/// Runs the benchmarks: every case, or those `--only pmb,deck,vtk,plugin,mpi,fracture,
+/// Runs the benchmarks: every case, or those `--only pmb,deck,surface,vtk,plugin,mpi,fracture,
 /// impacts,reference` names; the other `args` go to the PMB bench (e.g. `n=31 threads=1`).
 pub fn run(args: &[String]) -> Result<(), String> {
     let at = args.iter().position(|a| a == "--only");
@@ -37,6 +38,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     if wants("deck") {
         run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "check"]))?;
+    }
+    if wants("surface") {
+        run_in_root(cargo().args(["bench", "-p", "peri-deck", "--bench", "surface"]))?;
     }
     if wants("vtk") {
         run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;

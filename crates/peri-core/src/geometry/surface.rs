@@ -17,6 +17,7 @@
 
 use std::fmt;
 
+use rayon::prelude::*;
 use robust::{orient2d, orient3d, Coord, Coord3D};
 
 use crate::error::{CoreError, Result};
@@ -551,7 +552,7 @@ fn topology(vertices: &[[f64; 3]], tris: &mut [[u32; 3]]) -> Topology {
             edges.push((a.min(b), a.max(b), t as u32, a < b));
         }
     }
-    edges.sort_unstable();
+    edges.par_sort_unstable();
     // Neighbours across manifold edges: (other triangle, whether they agree as they are).
     let mut start = vec![0u32; tris.len() + 1];
     let mut pairs = Vec::new();
@@ -575,7 +576,7 @@ fn topology(vertices: &[[f64; 3]], tris: &mut [[u32; 3]]) -> Topology {
         }
         i = j;
     }
-    pairs.sort_unstable();
+    pairs.par_sort_unstable();
     for &(a, _, _) in &pairs {
         start[a as usize + 1] += 1;
     }

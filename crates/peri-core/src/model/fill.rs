@@ -7,7 +7,7 @@ use crate::error::{finite3, positive, CoreError, Place, Result};
 use crate::geometry::lattice::{count_cubic, fill_cubic};
 use crate::geometry::Vec3;
 use crate::input::{Body, NodeSource, PmbMaterial, Scenario, Stiffness, Timestep};
-use crate::model::bonds::partial_volume::lattice_calibration;
+use crate::model::bonds::partial_volume::{lattice_calibration, measured_calibration};
 use crate::model::nodes::Nodes;
 use crate::model::pairs::BondClass;
 
@@ -252,7 +252,11 @@ fn body_nodes(body: &Body, mat: &PmbMaterial) -> Result<(Vec<[f64; 3]>, Vec<f64>
                 finite3(|| format!("position of node {k} of `{name}` [m]"), *p)?;
                 positive(|| format!("volume of node {k} of `{name}` [m^3]"), v)?;
             }
-            Ok((positions.clone(), volumes.clone(), 1.0))
+            let kappa = match mat.stiffness {
+                Stiffness::BulkModulus(_) => measured_calibration(positions, volumes, body.horizon),
+                Stiffness::Micromodulus(_) => 1.0,
+            };
+            Ok((positions.clone(), volumes.clone(), kappa))
         }
     }
 }
