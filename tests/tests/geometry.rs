@@ -376,7 +376,7 @@ fn bad_meshes_name_the_element_and_the_fix() {
                 "1, 1, 4, 5, 2, 7, 10, 11, 8",
                 1,
             ),
-            "element 1 (line 17) (hexahedron) cannot be a node: it is inverted",
+            "element 1 (a hexahedron, line 17) cannot be a node: it is inverted",
         ),
         (
             good.replacen(

@@ -17,7 +17,14 @@ use std::time::Instant;
 use crate::{cargo, root};
 
 /// Every target, in the order they run.
-pub const TARGETS: &[&str] = &["deck", "nodes", "checkpoint", "descriptor"];
+pub const TARGETS: &[&str] = &[
+    "deck",
+    "nodes",
+    "checkpoint",
+    "descriptor",
+    "mesh",
+    "surface",
+];
 
 /// The coverage instrumentation libFuzzer needs, on the stable toolchain.
 const RUSTFLAGS: &str = "-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \
@@ -64,6 +71,45 @@ fn seed(target: &str, corpus: &Path) -> Result<(), String> {
                 "xyz".into(),
                 b"\x00# a comment\n0 0 0 1e-9 glass\n1e-3 0 0 1e-9 steel\n".to_vec(),
             ));
+        }
+        "mesh" => {
+            // Even first bytes read Gmsh, odd ones Abaqus.
+            let gmsh2 = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n1\n3 1 \"part\"\n$EndPhysicalNames\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n$EndNodes\n$Elements\n2\n1 2 2 0 1 1 2 3\n2 4 2 1 1 1 2 3 4\n$EndElements\n";
+            let gmsh4 = "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 0 1\n1 0 0 0 1 1 1 1 7 0\n$EndEntities\n$Nodes\n1 4 1 4\n3 1 0 4\n1\n2\n3\n4\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n$EndNodes\n$Elements\n1 1 1 1\n3 1 4 1\n1 1 2 3 4\n$EndElements\n";
+            let mut two = vec![0u8];
+            two.extend_from_slice(gmsh2.as_bytes());
+            let mut four = vec![2u8];
+            four.extend_from_slice(gmsh4.as_bytes());
+            let mut inp = vec![1u8];
+            inp.extend_from_slice(peri_tests::geometry::abaqus_box([2, 1, 1], 1.0).as_bytes());
+            seeds.extend([
+                ("gmsh22".into(), two),
+                ("gmsh41".into(), four),
+                ("abaqus".into(), inp),
+            ]);
+        }
+        "surface" => {
+            // The icosahedron as ASCII and binary STL (even first bytes) and OBJ (odd).
+            let ico = peri_tests::geometry::sphere(1.0, 0);
+            let dir = std::env::temp_dir().join(format!("peri-fuzz-seed-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+            for (name, first, write) in [
+                (
+                    "stl-ascii",
+                    0u8,
+                    peri_tests::geometry::write_stl_ascii
+                        as fn(&Path, &peri_tests::geometry::Soup) -> std::io::Result<()>,
+                ),
+                ("stl-binary", 0, peri_tests::geometry::write_stl_binary),
+                ("obj", 1, peri_tests::geometry::write_obj),
+            ] {
+                let f = dir.join(name);
+                write(&f, &ico).map_err(|e| e.to_string())?;
+                let mut bytes = vec![first];
+                bytes.extend(std::fs::read(&f).map_err(|e| e.to_string())?);
+                seeds.push((name.into(), bytes));
+            }
+            let _ = std::fs::remove_dir_all(&dir);
         }
         "checkpoint" => {
             seeds.push(("raw".into(), b"\x00PERISTv5".to_vec()));

@@ -11,11 +11,14 @@
 //! - `cargo xtask fuzz [--minutes N | --seconds N] [--only TARGET,…] [--merge]`: the
 //!   coverage-guided fuzz targets of `fuzz/` (deck, nodes, checkpoint, descriptor), each
 //!   for the time given, from its corpus in `fuzz/corpus/`.
+//! - `cargo xtask geometry`: the surfaces and meshes the decks and tests read, written
+//!   again (the meshes by Gmsh, where it is installed).
 
 mod bench;
 mod ci;
 mod decks;
 mod fuzz;
+mod geometry;
 mod lammps;
 
 use std::process::{Command, ExitCode};
@@ -28,8 +31,9 @@ fn main() -> ExitCode {
         Some("decks") => decks::run(&args[1..]),
         Some("lammps") => lammps::run(&args[1..]),
         Some("fuzz") => fuzz::run(&args[1..]),
+        Some("geometry") => geometry::run(),
         _ => {
-            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N] | lammps [--only NAME,…] | fuzz [--minutes N] [--only TARGET,…] [--merge]>");
+            eprintln!("usage: cargo xtask <ci | bench [n=31,100] [threads=1,2] | decks [--full] [--only NAME,…] [--threads N] | lammps [--only NAME,…] | fuzz [--minutes N] [--only TARGET,…] [--merge] | geometry>");
             return ExitCode::from(2);
         }
     };

@@ -127,6 +127,16 @@ impl Surface {
             volume += a.dot(&b.cross(&c)) / 6.0;
             area += 0.5 * (b - a).cross(&(c - a)).norm();
         }
+        if !(volume.is_finite() && area.is_finite()) {
+            return Err(bad(
+                "its coordinates are out of range (its volume overflows): check the unit".into(),
+            ));
+        }
+        if topo.holes.is_empty() && volume.abs() <= 1e-12 * area.powf(1.5) {
+            return Err(bad(format!(
+                "it encloses no volume ({volume:e} m^3 inside {area:e} m^2 of triangles): a sheet, not a solid's surface"
+            )));
+        }
         let mut flipped = topo.flipped;
         if volume < 0.0 {
             tris.iter_mut().for_each(|t| t.swap(1, 2));

@@ -266,6 +266,7 @@ impl Checker<'_> {
         {
             Some((bn, bargs)) => {
                 let mut owner: Vec<Option<usize>> = vec![None; mesh.positions.len()];
+                let mut all_found = true;
                 for (k, (key, v)) in bargs.iter().enumerate() {
                     let Some(key) = key else {
                         self.diags.push(
@@ -291,6 +292,7 @@ impl Checker<'_> {
                             (same.len() == 1).then(|| same[0].to_string())
                         });
                     let Some(set) = found else {
+                        all_found = false;
                         let mut d = Diagnostic::new(
                             key.span,
                             format!("`{p}` has no set `{}`", key.text),
@@ -330,7 +332,7 @@ impl Checker<'_> {
                     made.push((format!("{}/{set}", name.text), material, source(members)));
                 }
                 let left = owner.iter().filter(|o| o.is_none()).count();
-                if left > 0 && !made.is_empty() {
+                if left > 0 && all_found {
                     self.diags.push(
                         Diagnostic::new(bn.span, format!("{left} of the mesh's {} volume elements are in none of the sets listed", mesh.positions.len()), "not every element")
                             .help(format!("list a set for every element; the mesh's sets: {}", set_names.join(", "))),

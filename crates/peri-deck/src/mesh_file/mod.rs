@@ -94,12 +94,12 @@ pub fn parse(bytes: &[u8], ext: &str, scale: f64) -> Result<MeshNodes, String> {
     nodes(&mesh)
 }
 
-/// Where an element is, for messages.
+/// Which element, of what kind, and where, for messages.
 fn place(e: &Element) -> String {
     if e.line > 0 {
-        format!("element {} (line {})", e.id, e.line)
+        format!("element {} (a {}, line {})", e.id, e.kind.name(), e.line)
     } else {
-        format!("element {}", e.id)
+        format!("element {} (a {})", e.id, e.kind.name())
     }
 }
 
@@ -122,9 +122,8 @@ pub fn nodes(mesh: &Mesh) -> Result<MeshNodes, String> {
         let x: Vec<[f64; 3]> = e.corners.iter().map(|&i| mesh.nodes[i as usize]).collect();
         let (v, c) = volume_centroid(e.kind, &x).map_err(|f| {
             format!(
-                "{} ({}) cannot be a node: {f}{}",
+                "{} cannot be a node: {f}{}",
                 place(e),
-                e.kind.name(),
                 match f {
                     peri_core::ElementFault::Inverted { .. } =>
                         "; renumber it (or mesh again with positive Jacobians: Gmsh's `Mesh › Reverse`)",
