@@ -70,6 +70,11 @@ fn a_tessellated_sphere_and_torus_fill_to_their_volumes() {
     .unwrap();
     let (p, v) = nodes(&d);
     let exact = 4.0 / 3.0 * PI * 1e-6;
+    eprintln!(
+        "sphere: {} nodes, n Δx³ / (4πr³/3) − 1 = {:+.4} %",
+        p.len(),
+        100.0 * (v / exact - 1.0)
+    );
     assert!(
         (v / exact - 1.0).abs() < 5e-3,
         "sphere: {} nodes, {v:e} m^3 of {exact:e}",
@@ -84,6 +89,11 @@ fn a_tessellated_sphere_and_torus_fill_to_their_volumes() {
     )
     .unwrap();
     let (q, _) = nodes(&a);
+    eprintln!(
+        "analytic sphere: {} nodes ({:.3} % more)",
+        q.len(),
+        100.0 * (q.len() as f64 / p.len() as f64 - 1.0)
+    );
     assert!(
         p.len() <= q.len() && (q.len() - p.len()) as f64 / (q.len() as f64) < 1e-3,
         "{} nodes in the facets, {} in the sphere",
@@ -99,11 +109,16 @@ fn a_tessellated_sphere_and_torus_fill_to_their_volumes() {
     for file in ["ring.stl", "ring.obj"] {
         let d = deck(
             &dir,
-            &format!("lattice = cubic(spacing = 0.4 mm)\n  shape = surface(\"{file}\", unit = mm)"),
+            &format!("lattice = cubic(spacing = 0.4 mm, origin = (0.13 mm, 0.07 mm, 0.21 mm))\n  shape = surface(\"{file}\", unit = mm)"),
             "",
         )
         .unwrap();
         let (p, v) = nodes(&d);
+        eprintln!(
+            "{file}: {} nodes, n Δx³ / (2π²Rr²) − 1 = {:+.4} %",
+            p.len(),
+            100.0 * (v / exact - 1.0)
+        );
         assert!(
             (v / exact - 1.0).abs() < 5e-3,
             "{file}: {v:e} m^3 of {exact:e}"

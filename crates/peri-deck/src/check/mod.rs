@@ -7,7 +7,7 @@
 //! | block | keys |
 //! | --- | --- |
 //! | `material NAME` | `model = pmb`, `density`, `bulk_modulus` or `micromodulus` or `youngs_modulus` with `poisson_ratio` (0.25 for PMB), `critical_stretch` or `fracture_energy` or `unbreakable = true`, `compression` |
-//! | `body NAME` | `material`, `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)`; `velocity` |
+//! | `body NAME` | `material` (or, for a mesh, `blocks(SET = MATERIAL, …)`: one body `NAME/SET` per set, joined), `horizon`, `lattice = cubic(spacing = …, origin = (…))` with `shape = …`, or `nodes = file("…", unit = mm)` (x, y, z, volume), or `nodes = mesh("part.msh" \| "part.inp", unit = mm)` (each volume element of a Gmsh or Abaqus mesh a node at its centroid with its volume); `velocity` |
 //! | `interface A B` | `micromodulus`, `critical_stretch` or `fracture_energy`, `compression` |
 //! | `join A B` | (no keys) bonds bodies A and B to each other |
 //! | `support NAME` | `shape` = `half_space(point, normal)`, `box(min, max)`, `sphere(centre, radius)` or `cylinder(base, axis, radius, height)`; `stiffness` (N/m); fixed, pushes nodes out |
@@ -21,6 +21,12 @@
 //! | `output` | nested `vtk { every, to, fields, compression }` (frames and `.pvd` in directory `to`; `compression = lz4`, `zlib` or `none`), `history { every, to }` (CSV, with an energy plot `.svg` beside it), `impacts { to }` (per-impact CSV and plot), `summary { to }` (JSON) |
 //!
 //! Shapes: `box(min, max)`, `sphere(centre, radius)`, `cylinder(base, axis, radius,
+//! height)`, `half_space(point, normal)`, `wedge(apex, opening, axis, angle, depth,
+//! length)`, `surface("part.stl" | "part.obj", unit = mm, gap = …)` (the solid a closed
+//! triangle surface bounds; holes up to `gap` across accepted, larger ones refused with
+//! their place and size), `set("NAME", body = B)` (as a region: the elements of a mesh's
+//! named set), and their compositions `union(…)`, `intersection(…)`, `difference(a, b)`,
+//! `translate(shape, by)`.
 
 mod body;
 mod boundary;
