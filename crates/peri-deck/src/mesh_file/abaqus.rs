@@ -24,6 +24,9 @@ enum Data {
 #[derive(Default)]
 struct Listed {
     ids: Vec<(u64, usize)>,
+    /// `GENERATE` lines: first, last, step, line; expanded only as far as the file has
+    /// the items (a range past them is refused at its first missing number).
+    ranges: Vec<(u64, u64, u64, usize)>,
     sets: Vec<(String, usize)>,
 }
 
@@ -240,12 +243,10 @@ pub(super) fn parse(text: &str, scale: f64) -> Result<Mesh, String> {
                             ))
                         }
                     };
-                    if b < a || (b - a) / step > 100_000_000 {
-                        return Err(format!("line {line_no}: GENERATE from {a} to {b} by {step} is empty or too long"));
+                    if b < a {
+                        return Err(format!("line {line_no}: GENERATE from {a} to {b} is empty"));
                     }
-                    entry
-                        .ids
-                        .extend((*a..=*b).step_by(step as usize).map(|i| (i, line_no)));
+                    entry.ranges.push((*a, *b, step, line_no));
                 } else {
                     for (f, p) in fields.iter().filter(|f| !f.is_empty()).zip(parsed) {
                         match p {
@@ -276,7 +277,12 @@ pub(super) fn parse(text: &str, scale: f64) -> Result<Mesh, String> {
             let mut seen = vec![name.clone()];
             while let Some(s) = stack.pop() {
                 let l = &sets[&s];
-                for &(id, line) in &l.ids {
+                let ranges = l.ranges.iter().flat_map(|&(a, b, step, line)| {
+                    (a..=b)
+                        .step_by(step.min(usize::MAX as u64) as usize)
+                        .map(move |i| (i, line))
+                });
+                for (id, line) in l.ids.iter().copied().chain(ranges) {
                     members.push(lookup(id).ok_or_else(|| {
                         format!(
                             "line {line}: set {s} lists {kind} {id}, which the file does not give"
@@ -315,4 +321,18 @@ pub(super) fn parse(text: &str, scale: f64) -> Result<Mesh, String> {
         mesh.groups.entry(name).or_insert_with(Group::default).nodes = members;
     }
     Ok(mesh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_generated_range_past_the_file_stops_at_its_first_missing_number() {
+        // Found by the fuzzer: a range was expanded whole before its numbers were looked
+        // up (10¹² of them would take 16 TB).
+        let text = "*NODE\n1, 0, 0, 0\n*ELSET, ELSET=A, GENERATE\n1, 1000000000000, 1\n";
+        let e = parse(text, 1.0).unwrap_err();
+        assert!(e.contains("line 4: set A lists element 1"), "{e}");
+    }
 }
