@@ -240,8 +240,10 @@ impl Checker<'_> {
         let (call_name, args) = call(file).expect("a mesh(…) call");
         let (call_name, args) = (call_name.clone(), args.to_vec());
         let mut a = self.args(&call_name, &args, &["path", "unit"]);
+        // A body that could not be read is still named, so that what refers to it does
+        // not draw a second, misleading error.
         let Some((full, p, span, scale)) = self.geometry_file(&call_name, &mut a, "mesh") else {
-            return;
+            return self.push_parts(b, name, horizon, velocity, Vec::new());
         };
         let mesh = match mesh_file::read(&full, scale) {
             Ok(m) => m,
@@ -250,7 +252,7 @@ impl Checker<'_> {
                     Diagnostic::new(span, format!("cannot read a mesh from `{p}` (relative to the deck's directory): {e}"), "this file")
                         .help("a mesh is a Gmsh `.msh` (format 2.2 or 4.1, ASCII or binary) or an Abaqus `.inp` of volume elements"),
                 );
-                return;
+                return self.push_parts(b, name, horizon, velocity, Vec::new());
             }
         };
         let set_names: Vec<&str> = mesh.sets.keys().map(String::as_str).collect();
