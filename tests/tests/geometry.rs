@@ -2,6 +2,8 @@
 //! shapes, meshes (Gmsh written by Gmsh, Abaqus written by the generator) as nodes with
 //! their sets as regions, and the errors a user's bad file gets.
 
+mod support;
+
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -12,10 +14,7 @@ use peri_tests::geometry::*;
 
 /// A fresh directory for one test's files.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("peri-geometry-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    support::scratch("geometry", name)
 }
 
 const MATERIAL: &str = "material glass { density = 2200 kg/m^3  bulk_modulus = 14.9 GPa  critical_stretch = 5e-4 }\nrun { steps = 1 }\n";

@@ -67,10 +67,7 @@ fn mpirun(peri: &Path, ranks: usize, args: &[&str]) -> Output {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("peri-mpi-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    support::scratch("mpi", name)
 }
 
 /// Runs `deck` (with `sets`) on one process through the runner, into `out`, with its

@@ -17,10 +17,10 @@ pub fn read(path: &Path, scale: f64) -> Result<Soup, String> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let bytes = || std::fs::read(path).map_err(|e| e.to_string());
     match ext.as_deref() {
-        Some("stl") => parse_stl(&bytes, scale),
-        Some("obj") => parse_obj(&String::from_utf8_lossy(&bytes), scale),
+        Some("stl") => parse_stl(&bytes()?, scale),
+        Some("obj") => parse_obj(&String::from_utf8_lossy(&bytes()?), scale),
         _ => Err("a surface is read from an `.stl` or `.obj` file".into()),
     }
 }

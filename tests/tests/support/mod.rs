@@ -8,6 +8,14 @@ use std::sync::OnceLock;
 
 pub use peri_tests::workspace;
 
+/// A fresh, empty directory `peri-TEST-NAME-PID` under the system's temporary one.
+pub fn scratch(test: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("peri-{test}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
 /// cargo, as running this test.
 pub fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))

@@ -11,6 +11,11 @@ use crate::eval::{Val, Value};
 use crate::nodes_file;
 use crate::units::{show, Dim};
 
+/// The keys of a `body` block.
+const BODY_KEYS: &[&str] = &[
+    "material", "horizon", "lattice", "shape", "nodes", "velocity",
+];
+
 impl Checker<'_> {
     pub(super) fn body(&mut self, b: &Block) {
         let taken = self.groups.iter().map(|(n, _)| n.clone()).collect();
@@ -59,11 +64,13 @@ impl Checker<'_> {
                     None
                 }
             }
-            (None, None, Some(file)) if call(&file).is_some_and(|(n, _)| n.text == "mesh") => {
-                return self.body_from_mesh(b, f, name, material_val, horizon, velocity, &file)
-            }
             (None, None, Some(file)) => {
-                return self.body_from_file(b, f, name, material_val, horizon, velocity, &file)
+                self.finish(f, BODY_KEYS);
+                return if call(&file).is_some_and(|(n, _)| n.text == "mesh") {
+                    self.body_from_mesh(b, name, material_val, horizon, velocity, &file)
+                } else {
+                    self.body_from_file(b, name, material_val, horizon, velocity, &file)
+                };
             }
             (None, None, None) => {
                 self.missing(b, "lattice", "give `lattice = cubic(spacing = …)` with `shape = …`, or `nodes = file(\"nodes.csv\")`");
@@ -91,12 +98,7 @@ impl Checker<'_> {
                 None
             }
         };
-        self.finish(
-            f,
-            &[
-                "material", "horizon", "lattice", "shape", "nodes", "velocity",
-            ],
-        );
+        self.finish(f, BODY_KEYS);
         let material = match material_val {
             Some(m) => self.material_ref(&m),
             None => {
@@ -120,23 +122,15 @@ impl Checker<'_> {
 
     /// A body whose nodes come from a file: one body, or with a material column one body
     /// per material (`NAME/MATERIAL`), joined to each other.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn body_from_file(
         &mut self,
         b: &Block,
-        f: Fields<'_>,
         name: Name,
         material_val: Option<Val>,
         horizon: Option<f64>,
         velocity: Option<[f64; 3]>,
         file: &Val,
     ) {
-        self.finish(
-            f,
-            &[
-                "material", "horizon", "lattice", "shape", "nodes", "velocity",
-            ],
-        );
         let parts = self.nodes_file(file);
         let mut made = Vec::new();
         match parts {
@@ -293,25 +287,7 @@ impl Checker<'_> {
             return None;
         };
         let scale = match a.remove("unit") {
-            Some(u) => match &u.v {
-                Value::Num { si, dim } if *dim == Dim::LENGTH => *si,
-                Value::Word(w)
-                    if crate::units::is_unit_name(w) && crate::units::unit(w).1 == Dim::LENGTH =>
-                {
-                    crate::units::unit(w).0
-                }
-                _ => {
-                    self.diags.push(
-                        Diagnostic::new(
-                            u.span,
-                            "`unit` is the length unit of the file's coordinates",
-                            "not a length",
-                        )
-                        .help("write e.g. `unit = 1 mm`"),
-                    );
-                    return None;
-                }
-            },
+            Some(u) => self.length_unit(&u)?,
             None => 1.0,
         };
         let full = self.base_dir.join(p);

@@ -72,25 +72,7 @@ impl Checker<'_> {
             None => None,
         };
         let scale = match unit {
-            Some(u) => match &u.v {
-                Value::Num { si, dim } if *dim == Dim::LENGTH && *si > 0.0 => Some(*si),
-                Value::Word(w)
-                    if crate::units::is_unit_name(w) && crate::units::unit(w).1 == Dim::LENGTH =>
-                {
-                    Some(crate::units::unit(w).0)
-                }
-                _ => {
-                    self.diags.push(
-                        Diagnostic::new(
-                            u.span,
-                            "`unit` is the length unit of the file's coordinates",
-                            "not a length",
-                        )
-                        .help("write e.g. `unit = mm`"),
-                    );
-                    None
-                }
-            },
+            Some(u) => self.length_unit(&u),
             None => {
                 self.diags.push(
                     Diagnostic::new(
@@ -220,23 +202,15 @@ impl Checker<'_> {
 
     /// A body whose nodes are a mesh's volume elements: one body, or with
     /// `material = blocks(SET = MATERIAL, …)` one body per set (`NAME/SET`), joined.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn body_from_mesh(
         &mut self,
         b: &Block,
-        f: Fields<'_>,
         name: Name,
         material_val: Option<Val>,
         horizon: Option<f64>,
         velocity: Option<[f64; 3]>,
         file: &Val,
     ) {
-        self.finish(
-            f,
-            &[
-                "material", "horizon", "lattice", "shape", "nodes", "velocity",
-            ],
-        );
         let (call_name, args) = call(file).expect("a mesh(…) call");
         let (call_name, args) = (call_name.clone(), args.to_vec());
         let mut a = self.args(&call_name, &args, &["path", "unit"]);

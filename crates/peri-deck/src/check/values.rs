@@ -183,6 +183,29 @@ impl Checker<'_> {
         }
     }
 
+    /// A file's `unit`: a positive length (`1 mm`) or a length unit's name (`mm`), in m.
+    pub(super) fn length_unit(&mut self, u: &Val) -> Option<f64> {
+        match &u.v {
+            Value::Num { si, dim } if *dim == Dim::LENGTH && *si > 0.0 => Some(*si),
+            Value::Word(w)
+                if crate::units::is_unit_name(w) && crate::units::unit(w).1 == Dim::LENGTH =>
+            {
+                Some(crate::units::unit(w).0)
+            }
+            _ => {
+                self.diags.push(
+                    Diagnostic::new(
+                        u.span,
+                        "`unit` is the length unit of the file's coordinates",
+                        "not a length",
+                    )
+                    .help("write e.g. `unit = mm`"),
+                );
+                None
+            }
+        }
+    }
+
     pub(super) fn positive(&mut self, v: &Val, dim: Dim, key: &str) -> Option<f64> {
         let x = self.quantity(v, dim, key)?;
         if x > 0.0 {

@@ -76,16 +76,15 @@ pub fn read(path: &Path, scale: f64) -> Result<MeshNodes, String> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
-    let mesh = match ext.as_deref() {
-        Some("msh") => gmsh::parse(&bytes, scale)?,
-        Some("inp") => abaqus::parse(&String::from_utf8_lossy(&bytes), scale)?,
-        _ => return Err("a mesh is read from a Gmsh `.msh` or an Abaqus `.inp` file".into()),
-    };
-    nodes(&mesh)
+    match ext.as_deref() {
+        Some(ext @ ("msh" | "inp")) => {
+            parse(&std::fs::read(path).map_err(|e| e.to_string())?, ext, scale)
+        }
+        _ => Err("a mesh is read from a Gmsh `.msh` or an Abaqus `.inp` file".into()),
+    }
 }
 
-/// Parses mesh bytes as the format `ext` (`msh` or `inp`) says; for fuzzing and tests.
+/// Parses mesh bytes as the format `ext` says: `msh` Gmsh, anything else Abaqus.
 pub fn parse(bytes: &[u8], ext: &str, scale: f64) -> Result<MeshNodes, String> {
     let mesh = match ext {
         "msh" => gmsh::parse(bytes, scale)?,
