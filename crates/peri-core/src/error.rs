@@ -193,6 +193,14 @@ pub enum CoreError {
         /// What is wrong, with the fix.
         why: &'static str,
     },
+    /// A material whose parts do not go together.
+    #[error("{what}: {why}")]
+    BadMaterial {
+        /// The material, e.g. "material `steel`".
+        what: String,
+        /// What is wrong, with the fix.
+        why: &'static str,
+    },
     /// The worker threads could not be started.
     #[error("cannot start {threads} worker threads (0 = one per core): {reason}; ask for fewer")]
     ThreadPool {

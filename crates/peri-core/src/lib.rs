@@ -75,9 +75,9 @@ pub use geometry::{
 };
 pub use input::{
     Amplitude, Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings,
-    CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Interface, Law,
-    NodeSource, PmbMaterial, PreCrack, Rest, RigidContact, Scenario, Schedule, Stiffness, Support,
-    Timestep, Waypoint,
+    CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Influence, Interface,
+    Law, Lps, NodeSource, PmbMaterial, PreCrack, Rest, RigidContact, Scenario, Schedule, Stiffness,
+    Support, Timestep, Waypoint,
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::{BodyLoad, Held};

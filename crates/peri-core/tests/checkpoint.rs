@@ -70,7 +70,28 @@ fn bits(sim: &Simulation) -> Vec<u64> {
 
 #[test]
 fn a_resumed_run_ends_bitwise_where_the_uninterrupted_one_does() {
-    let sc = scenario();
+    resumes_bitwise(scenario());
+}
+
+#[test]
+fn a_resumed_lps_run_ends_bitwise_where_the_uninterrupted_one_does() {
+    // θ is found anew from the restored positions and bonds, m from the model.
+    let mut sc = scenario();
+    let (k, mu) = (14.9e9, 8.0e9);
+    sc.materials[0] = peri_core::PmbMaterial {
+        compression: 0.25,
+        ..peri_core::PmbMaterial::lps(
+            "lps",
+            2200.0,
+            (k, mu),
+            peri_core::Influence::Unit,
+            Failure::CriticalStretch(2e-3),
+        )
+    };
+    resumes_bitwise(sc);
+}
+
+fn resumes_bitwise(sc: peri_core::Scenario) {
     let total = 1200;
     let mut whole = Simulation::new(&sc, 2).unwrap();
     whole.run(total);

@@ -6,6 +6,7 @@ pub(crate) mod batch;
 pub(crate) mod general;
 pub mod isa;
 pub(crate) mod laws;
+pub(crate) mod lps;
 pub(crate) mod pmb;
 #[cfg(target_arch = "x86_64")]
 mod pmb_x86;

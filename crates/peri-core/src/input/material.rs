@@ -6,6 +6,10 @@
 //! `s00 = sqrt(5G/(9kδ))` from the fracture energy G, and a compression-dependent critical
 //! stretch `s0_i = s00 − α·s_min,i`. How these become the properties of each pair of bond
 //! classes is [`crate::model::pairs`].
+//!
+//! A material may instead be the ordinary state-based linear peridynamic solid (LPS,
+//! Silling et al. 2007), with its own bulk and shear moduli ([`Lps`]); its bonds fail by the
+//! same critical stretch and α rule.
 
 use crate::error::{finite, positive, CoreError, Result};
 use crate::input::bond_law::{BondLaw, Fatigue, Law};
@@ -30,8 +34,54 @@ pub enum Stiffness {
     Micromodulus(f64),
 }
 
-/// A material: PMB bonds, or bonds of another [`BondLaw`] (a plugin's), optionally
-/// fatiguing.
+/// The influence function ω(|ξ|) of a state-based material: how much a bond weighs in
+/// the node's weighted volume and dilatation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Influence {
+    /// ω = 1.
+    Unit,
+    /// ω = δ/|ξ| (LAMMPS' `peri/lps` uses 1/|ξ|, which gives the same forces: ω enters as
+    /// ω/m only).
+    Inverse,
+}
+
+/// The linear peridynamic solid (LPS): force state
+/// `t = (3K θ/m) ω |ξ| + (15μ/m) ω e^d`, with weighted volume `m = Σ ω |ξ|² β V_j`,
+/// dilatation `θ = (3/m) Σ ω |ξ| e β V_j`, extension `e = |ξ+η| − |ξ|` and its deviatoric
+/// part `e^d = e − θ|ξ|/3`. The bulk modulus K is the material's
+/// [`Stiffness::BulkModulus`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lps {
+    /// Shear modulus μ [Pa], > 0.
+    pub shear_modulus: f64,
+    /// The influence function.
+    pub influence: Influence,
+}
+
+impl Lps {
+    /// The deviatoric and dilatational factors (A, B) of the fracture energy of LPS bonds,
+    /// G = s00² δ (A μ + B (K − 5μ/3)): the energy of the bonds that cross a unit plane
+    /// (Madenci & Oterkus 2014 for ω = δ/|ξ|, whose A = 3; with ω = 1 the same integral
+    /// gives A = 25/8; B = (3/4)⁴ for both). At ν = 1/4 (K = 5μ/3) it is PMB's
+    /// G = 9kδ s00²/5.
+    pub fn fracture_factors(&self) -> (f64, f64) {
+        let b = 0.75f64.powi(4);
+        match self.influence {
+            Influence::Unit => (25.0 / 8.0, b),
+            Influence::Inverse => (3.0, b),
+        }
+    }
+
+    /// G / s00² [J/m²] of bonds of horizon `delta` [m] for bulk modulus `k` [Pa].
+    pub fn energy_per_stretch2(&self, k: f64, delta: f64) -> f64 {
+        let (a, b) = self.fracture_factors();
+        let mu = self.shear_modulus;
+        delta * (a * mu + b * (k - 5.0 * mu / 3.0))
+    }
+}
+
+/// A material: PMB bonds, LPS states, or bonds of another [`BondLaw`] (a plugin's),
+/// optionally fatiguing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PmbMaterial {
     /// Name, for messages.
@@ -49,6 +99,9 @@ pub struct PmbMaterial {
     pub law: Option<Law<dyn BondLaw>>,
     /// Bond fatigue, if any.
     pub fatigue: Option<Fatigue>,
+    /// The linear peridynamic solid instead of PMB bonds; needs a bulk modulus, no plugin
+    /// law and no fatigue.
+    pub lps: Option<Lps>,
 }
 
 impl PmbMaterial {
@@ -62,6 +115,25 @@ impl PmbMaterial {
             compression: 0.0,
             law: None,
             fatigue: None,
+            lps: None,
+        }
+    }
+
+    /// An LPS material with bulk modulus k [Pa], shear modulus μ [Pa], influence function
+    /// ω and failure, α = 0.
+    pub fn lps(
+        name: &str,
+        density: f64,
+        (bulk_modulus, shear_modulus): (f64, f64),
+        influence: Influence,
+        failure: Failure,
+    ) -> Self {
+        Self {
+            lps: Some(Lps {
+                shear_modulus,
+                influence,
+            }),
+            ..Self::new(name, density, bulk_modulus, failure)
         }
     }
 
@@ -76,6 +148,24 @@ impl PmbMaterial {
             Stiffness::Micromodulus(c) => positive(|| format!("micromodulus of `{n}` [N/m^6]"), c)?,
         };
         validate_failure(self.failure, &format!("material `{n}`"))?;
+        if let Some(l) = &self.lps {
+            positive(|| format!("shear modulus of `{n}` [Pa]"), l.shear_modulus)?;
+            let why = if !matches!(self.stiffness, Stiffness::BulkModulus(_)) {
+                Some("an LPS material takes a bulk modulus, not a micromodulus")
+            } else if self.law.is_some() {
+                Some("an LPS material has no plugin bond law: drop one of them")
+            } else if self.fatigue.is_some() {
+                Some("LPS bonds do not fatigue yet: drop the fatigue model or use PMB")
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                return Err(CoreError::BadMaterial {
+                    what: format!("material `{n}`"),
+                    why,
+                });
+            }
+        }
         if let Some(f) = &self.fatigue {
             if !(f.cycles_per_impact >= 1.0 && f.cycles_per_impact.is_finite()) {
                 return Err(CoreError::OutOfRange {

@@ -16,7 +16,7 @@ pub mod schedule;
 pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
 pub use boundary::{Amplitude, BoundaryCondition, PreCrack};
 pub use contact::ContactSettings;
-pub use material::{Failure, Interface, PmbMaterial, Stiffness};
+pub use material::{Failure, Influence, Interface, Lps, PmbMaterial, Stiffness};
 pub use rigid::{Impactor, Indenter, Support, Waypoint};
 pub use schedule::{ImpactEnd, Rest, Schedule};
 

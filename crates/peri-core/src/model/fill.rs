@@ -21,6 +21,30 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
     }
     for i in &sc.interfaces {
         i.validate(sc.materials.len())?;
+        let lps = |m: usize| sc.materials[m].lps.is_some();
+        if i.micromodulus.is_some() && lps(i.a) && lps(i.b) {
+            return Err(CoreError::BadMaterial {
+                what: format!(
+                    "the interface `{}`–`{}`",
+                    sc.materials[i.a].name, sc.materials[i.b].name
+                ),
+                why: "bonds between two LPS materials take their forces from both ends' \
+                      moduli, so a micromodulus has nothing to set: drop it",
+            });
+        }
+    }
+    let lps = sc.materials.iter().any(|m| m.lps.is_some());
+    if lps
+        && sc
+            .materials
+            .iter()
+            .any(|m| m.law.is_some() || m.fatigue.is_some())
+    {
+        return Err(CoreError::BadMaterial {
+            what: "the scenario's materials".into(),
+            why: "LPS materials do not yet run beside plugin laws or fatigue in one scenario: \
+                  use PMB for the others, or split the run",
+        });
     }
     for (k, bc) in sc.boundary_conditions.iter().enumerate() {
         bc.validate(k)?;

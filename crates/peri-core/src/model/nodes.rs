@@ -69,6 +69,15 @@ impl Nodes {
         }
     }
 
+    /// Copies a per-node value `v` (indexed as the nodes) from each periodic image's
+    /// source to the image.
+    pub(crate) fn copy_to_images<T: Copy>(&self, v: &mut [T]) {
+        let n = self.n_owned;
+        for (g, &src) in self.ghost_source.iter().enumerate() {
+            v[n + g] = v[src as usize];
+        }
+    }
+
     /// The nodes `ids` (indices into these arrays), in that order, all owned: the part of
     /// a distributed run's model that one rank keeps.
     pub(crate) fn gather(&self, ids: &[u32]) -> Nodes {

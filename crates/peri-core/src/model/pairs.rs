@@ -9,6 +9,14 @@
 //! weaker of the two governs, which makes a bimaterial interface no stronger than its
 //! weaker side), and the smaller compression factor. The horizon of a cross pair is the
 //! smaller of the two.
+//!
+//! A pair of two LPS classes has LPS bonds ([`PairProperties::lps`]): their forces come
+//! from both ends' states, and the micromodulus is only what the stable time step and the
+//! contact stiffness read, that of the PMB solid with the same P-wave modulus,
+//! K_eq = (K + 4μ/3)/1.8. A pair of an LPS and a PMB class is a PMB bond with the harmonic
+//! mean of the two micromoduli. For the fracture energy an LPS class counts with the
+//! micromodulus that gives its G = s00² δ (A μ + B (K − 5μ/3)) by PMB's G = π c s00² δ⁵/10
+//! ([`crate::input::Lps::fracture_factors`]), so the rules above carry over.
 
 use std::f64::consts::PI;
 
@@ -42,6 +50,8 @@ pub struct PairProperties {
     pub law: u8,
     /// The fatigue law: 0 for none, k for entry k − 1 of [`PairLaws::fatigue`].
     pub fatigue: u8,
+    /// Both classes are LPS: the bond's force comes from the two ends' states.
+    pub lps: bool,
 }
 
 /// The distinct laws the pairs refer to.
@@ -91,15 +101,21 @@ impl PairLaws {
     }
 }
 
-/// Properties of a class alone: calibrated c, continuum-equivalent c, and G [J/m²].
+/// Properties of a class alone: calibrated c, the continuum c that relates its critical
+/// stretch and fracture energy, and G [J/m²].
 fn class_props(m: &PmbMaterial, cl: &BondClass) -> (f64, f64, f64) {
     let d4 = cl.horizon.powi(4);
-    let (c, c_cont) = match m.stiffness {
-        Stiffness::BulkModulus(k) => {
+    let (c, c_cont) = match (m.stiffness, m.lps) {
+        (Stiffness::BulkModulus(k), None) => {
             let c0 = 18.0 * k / (PI * d4);
             (cl.kappa * c0, c0)
         }
-        Stiffness::Micromodulus(c) => (c, c),
+        (Stiffness::BulkModulus(k), Some(l)) => {
+            let k_eq = (k + 4.0 * l.shear_modulus / 3.0) / 1.8;
+            let c_fracture = 10.0 * l.energy_per_stretch2(k, cl.horizon) / (PI * d4 * cl.horizon);
+            (cl.kappa * 18.0 * k_eq / (PI * d4), c_fracture)
+        }
+        (Stiffness::Micromodulus(c), _) => (c, c),
     };
     let g = match m.failure {
         Failure::Unbreakable => f64::INFINITY,
@@ -179,6 +195,7 @@ pub(crate) fn pair_table(
                 horizon,
                 law: if na.0 == nb.0 { na.0 } else { 0 },
                 fatigue: if na.1 == nb.1 && !no_fail { na.1 } else { 0 },
+                lps: ma.lps.is_some() && mb.lps.is_some(),
             });
         }
     }

@@ -13,6 +13,7 @@ use crate::bodies::RigidBodies;
 use crate::contact::short_range::ShortRangeContact;
 use crate::error::{CoreError, Result};
 use crate::forces::laws::Laws;
+use crate::forces::lps::Lps;
 use crate::forces::pmb::PairKernel;
 use crate::input::{ContactSettings, Scenario, Timestep};
 use crate::integrate::chunks::chunk_ranges;
@@ -111,6 +112,14 @@ impl Simulation {
             (nodes, fam.bonds, Halo::default(), ends)
         };
         let (n, n_total) = (nodes.n_owned, nodes.len());
+        let mut halo = halo;
+        let lps = Lps::new(&classes, &sc.materials, &pairs).map(|mut l| {
+            l.weigh(&bonds, &nodes.class, &nodes.state, n_total);
+            // The ghosts' weighted volumes, once: they never change.
+            halo.stretches(&mut l.m, &*comm);
+            nodes.copy_to_images(&mut l.m);
+            l
+        });
         let chunks = chunk_ranges(&bonds, n);
         let n_chunks = chunks.len();
         let threads = pool.current_num_threads();
@@ -152,6 +161,7 @@ impl Simulation {
                 ..Clock::default()
             },
             laws,
+            lps,
             contact: None,
             rigid: RigidBodies {
                 stop_after_impacts: sc.stop_after_impacts,

@@ -4,6 +4,7 @@
 
 use super::Simulation;
 use crate::forces::batch::Batch;
+use crate::forces::lps::{sums, FamilyView};
 use crate::model::bonds::stiffness::{family_sum, weighted_volume};
 use crate::model::bonds::WEIGHT_ONE;
 
@@ -91,24 +92,40 @@ impl Simulation {
             .count() as u32
     }
 
-    /// Bond strain energy density W_i = Σ_j ¼ c s² |ξ| β V_j of node `i` [J/m³] (half of
-    /// each bond's energy is node i's, half the other end's), over its PMB bonds: the
-    /// bonds of plugin laws are left out, since a plugin reports forces, not energies.
+    /// Strain energy density of node `i` [J/m³]: over its PMB bonds W_i = Σ_j ¼ c s² |ξ| β V_j
+    /// (half of each bond's energy is node i's, half the other end's); over its LPS bonds
+    /// W_i = K θ²/2 + (15μ/2m) Σ ω (e^d)² β V_j ([`crate::input::Lps`]). The bonds of plugin
+    /// laws are left out, since a plugin reports forces, not energies.
     pub fn strain_energy_density(&self, i: usize) -> f64 {
         let b = &self.bonds;
-        b.range(i)
-            .filter(|&k| self.pairs[b.pair[k] as usize].law == 0)
-            .map(|k| {
-                let (_, _, s) = self.bond_now(i, k);
-                let vj = self.nodes.state[b.neighbour[k] as usize][3];
-                0.25 * self.pairs[b.pair[k] as usize].micromodulus
-                    * s
-                    * s
-                    * (b.weight[k] as f64 / WEIGHT_ONE)
-                    * vj
-                    / b.inverse_length(k)
-            })
-            .sum()
+        let lps = self.lps.as_ref().and_then(|l| {
+            let lc = l.class(self.nodes.class[i])?;
+            let k = b.range(i);
+            let fam = FamilyView {
+                neighbour: &b.neighbour[k.clone()],
+                inv_length: &b.inv_length[k.clone()],
+                inv_fix: &b.inv_length_fix[k.clone()],
+                weight: &b.weight[k.clone()],
+                pair: &b.pair[k],
+            };
+            let s = sums(self.nodes.state[i], lc, &fam, &self.nodes.state, &l.pair);
+            Some(lc.energy(s.map(|x| x / WEIGHT_ONE), l.m[i]))
+        });
+        let lps_pair = |p: u8| self.lps.as_ref().is_some_and(|l| l.pair[p as usize]);
+        lps.unwrap_or(0.0)
+            + b.range(i)
+                .filter(|&k| self.pairs[b.pair[k] as usize].law == 0 && !lps_pair(b.pair[k]))
+                .map(|k| {
+                    let (_, _, s) = self.bond_now(i, k);
+                    let vj = self.nodes.state[b.neighbour[k] as usize][3];
+                    0.25 * self.pairs[b.pair[k] as usize].micromodulus
+                        * s
+                        * s
+                        * (b.weight[k] as f64 / WEIGHT_ONE)
+                        * vj
+                        / b.inverse_length(k)
+                })
+                .sum::<f64>()
     }
 
     /// Bond-based stress of node `i` [Pa], row-major 3 × 3: σ_i = ½ Σ_j f_ij ⊗ ξ_ij V_j,
@@ -134,9 +151,15 @@ impl Simulation {
             let x = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
             let (d, len, s) = self.bond_now(i, k);
             // c/WEIGHT_ONE · weight: the fixed-point β folded in, as in the force; a
-            // plugin law's scalar force where the bond has one.
-            let cs = match &law_forces {
-                Some(f) if self.pairs[pr].law != 0 => f[local] / WEIGHT_ONE,
+            // plugin law's scalar force where the bond has one; an LPS bond's t_ij + t_ji.
+            let cs = match (&law_forces, &self.lps) {
+                (Some(f), _) if self.pairs[pr].law != 0 => f[local] / WEIGHT_ONE,
+                (_, Some(l)) if l.pair[pr] => {
+                    let (ci, cj, inv) = (l.coef[i], l.coef[j], b.inverse_length(k));
+                    (ci[0] + cj[0]) / inv
+                        + (ci[1] + cj[1])
+                        + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s / inv
+                }
                 _ => c[pr] * s,
             };
             let f = cs * wt as f64 * nd.state[j][3] / len;

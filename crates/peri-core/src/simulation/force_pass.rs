@@ -22,6 +22,7 @@ use crate::bodies::Reaction;
 use crate::contact::short_range::ShortRangeContact;
 use crate::forces::general::{general_family_force, Extremes, GeneralContext, LawScratch};
 use crate::forces::laws::LawError;
+use crate::forces::lps::{dilatation, lps_family_force, FamilyView, Lps, LpsContext};
 use crate::forces::pmb::{family_force, Family, PairKernel, Released};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
@@ -37,6 +38,7 @@ impl Simulation {
     pub(super) fn force_pass(&mut self, kick: bool) {
         self.exchange_positions();
         self.refresh_contact();
+        self.lps_pass(true);
         let dt = self.clock.dt;
         // (× 1 is exact: without a rest under way, velocities are what they were.)
         let damp = self
@@ -68,6 +70,48 @@ impl Simulation {
             .positions(&mut self.nodes, &*self.ranks.comm);
         self.ranks.comm_s += clock.elapsed().as_secs_f64();
         self.nodes.update_ghost_positions();
+    }
+
+    /// The LPS node pass: each LPS node's dilatation from its live bonds and its force
+    /// coefficients, then the ghosts' (with `exchange`, collectively, other ranks' from
+    /// their owners; periodic images from their sources). Nothing without LPS materials.
+    pub(super) fn lps_pass(&mut self, exchange: bool) {
+        let Some(lps) = &mut self.lps else {
+            return;
+        };
+        let (nodes, bonds) = (&self.nodes, &self.bonds);
+        let (theta, coef) = (Disjoint::new(&mut lps.theta), Disjoint::new(&mut lps.coef));
+        let (classes, m, pair) = (&lps.classes, &lps.m, &lps.pair);
+        self.chunks.par_iter().for_each(|r| {
+            // SAFETY: each chunk writes its own nodes' entries.
+            let (th, co) = unsafe { (theta.slice(r.clone()), coef.slice(r.clone())) };
+            for (li, i) in r.clone().enumerate() {
+                let Some(lc) = &classes[nodes.class[i] as usize] else {
+                    continue;
+                };
+                let k = bonds.range(i);
+                let fam = FamilyView {
+                    neighbour: &bonds.neighbour[k.clone()],
+                    inv_length: &bonds.inv_length[k.clone()],
+                    inv_fix: &bonds.inv_length_fix[k.clone()],
+                    weight: &bonds.weight[k.clone()],
+                    pair: &bonds.pair[k],
+                };
+                th[li] = dilatation(nodes.state[i], lc, m[i], &fam, &nodes.state, pair);
+                co[li] = lc.coefficients(th[li], m[i]);
+            }
+        });
+        if exchange {
+            let clock = std::time::Instant::now();
+            self.ranks.halo.stretches(&mut lps.theta, &*self.ranks.comm);
+            self.ranks.comm_s += clock.elapsed().as_secs_f64();
+        }
+        nodes.copy_to_images(&mut lps.theta);
+        for j in nodes.n_owned..lps.coef.len() {
+            if let Some(lc) = lps.class(nodes.class[j]) {
+                lps.coef[j] = lc.coefficients(lps.theta[j], lps.m[j]);
+            }
+        }
     }
 
     /// Rebuilds the contact lists (and, on several ranks, chooses the contact ghosts
@@ -179,6 +223,8 @@ struct Pass<'a> {
     reaction_slots: usize,
     any_rigid: bool,
     general: Option<General<'a>>,
+    /// The LPS part, and each node's bond class.
+    lps: Option<(&'a Lps, &'a [u8])>,
     kick: Option<Kick>,
     weight: Disjoint<u16>,
     velocity: Disjoint<[f64; 3]>,
@@ -226,6 +272,7 @@ impl<'a> Pass<'a> {
             bonds,
             pairs,
             kernel,
+            lps,
             held,
             timed,
             chunks,
@@ -252,6 +299,7 @@ impl<'a> Pass<'a> {
             constraint,
             s_min,
             global_id,
+            class,
             ..
         } = nodes;
         let (kernel, pairs) = (&*kernel, &*pairs);
@@ -298,6 +346,7 @@ impl<'a> Pass<'a> {
             reaction_slots: rigid.reaction_slots(),
             any_rigid: rigid.any(),
             general,
+            lps: lps.as_ref().map(|l| (l, &class[..])),
             kick,
             weight: Disjoint::new(&mut bonds.weight),
             velocity: Disjoint::new(velocity),
@@ -355,8 +404,26 @@ impl<'a> Pass<'a> {
                 pair: &self.pair[a..b],
             };
             let yi = self.state[i];
-            let (mut f, smin, broke_now, released) = match laws.as_mut() {
-                None => family_force(
+            let lps = self.lps.and_then(|(l, class)| {
+                l.class(class[i]).map(|lc| LpsContext {
+                    coef: &l.coef,
+                    pair: &l.pair,
+                    class: lc,
+                    m: l.m[i],
+                })
+            });
+            let (mut f, smin, broke_now, released) = match (laws.as_mut(), lps) {
+                (_, Some(cx)) => lps_family_force(
+                    yi,
+                    i,
+                    self.s_prev[i],
+                    fam,
+                    self.state,
+                    self.s_prev,
+                    self.kernel,
+                    &cx,
+                ),
+                (None, None) => family_force(
                     yi,
                     self.s_prev[i],
                     fam,
@@ -364,7 +431,7 @@ impl<'a> Pass<'a> {
                     self.s_prev,
                     self.kernel,
                 ),
-                Some(l) => self.general_force(i, yi, fam, a - b0..b - b0, l),
+                (Some(l), None) => self.general_force(i, yi, fam, a - b0..b - b0, l),
             };
             sn[li] = smin;
             m = m.max(smin);

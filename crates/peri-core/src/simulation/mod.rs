@@ -38,6 +38,7 @@ use crate::bodies::schedule::ImpactRecord;
 use crate::bodies::RigidBodies;
 use crate::contact::short_range::ShortRangeContact;
 use crate::forces::laws::Laws;
+use crate::forces::lps::Lps;
 use crate::forces::pmb::PairKernel;
 use crate::geometry::RigidShape;
 use crate::input::Amplitude;
@@ -113,6 +114,8 @@ pub struct Simulation {
     first_break: Option<f64>,
     clock: Clock,
     laws: Laws,
+    /// The LPS part, where some material is LPS: per node m, θ and the force coefficients.
+    lps: Option<Lps>,
     contact: Option<ShortRangeContact>,
     rigid: RigidBodies,
     ranks: Ranks,

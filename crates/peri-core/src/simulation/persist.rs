@@ -218,6 +218,11 @@ impl Simulation {
             .fold(f64::NEG_INFINITY, f64::max);
         self.kernel
             .set_bounds(comm::max_f64(&*self.ranks.comm, max_s_min));
+        // θ of the restored state for output before the next step, which finds it anew
+        // (not collective: a rank may have refused the checkpoint above, so other ranks'
+        // ghosts keep theirs until then).
+        let pool = std::sync::Arc::clone(&self.pool);
+        pool.install(|| self.lps_pass(false));
         Ok(())
     }
 

@@ -1,8 +1,9 @@
 //! `material NAME { … }`: density, stiffness (bulk modulus or micromodulus), failure
 //! (critical stretch, fracture energy or unbreakable), compression factor, and the bond
-//! law and fatigue models (built-in PMB, or plugins).
+//! law and fatigue models (built-in PMB, built-in LPS with its two moduli and influence
+//! function, or plugins).
 
-use peri_core::{BondLaw, Failure, FatigueLaw, Law, PmbMaterial, Stiffness};
+use peri_core::{BondLaw, Failure, FatigueLaw, Influence, Law, Lps, PmbMaterial, Stiffness};
 
 use super::context::*;
 use super::Checker;
@@ -19,7 +20,7 @@ impl Checker<'_> {
             return;
         };
         let mut f = self.fields(b, false);
-        let (law, fatigue, cycles) = self.laws(&mut f);
+        let (law, fatigue, cycles, lps) = self.laws(&mut f);
         let density = match f.take("density") {
             Some(v) => self.positive(&v, Dim::DENSITY, "density"),
             None => {
@@ -27,7 +28,14 @@ impl Checker<'_> {
                 None
             }
         };
-        let stiffness = self.stiffness(&mut f, b);
+        let (stiffness, lps) = if lps {
+            match self.lps_moduli(&mut f, b) {
+                Some((k, l)) => (Some(Stiffness::BulkModulus(k)), Some(Some(l))),
+                None => (None, Some(None)),
+            }
+        } else {
+            (self.stiffness(&mut f, b), None)
+        };
         let (failure, compression) = if law.is_some() {
             // A plugin breaks its bonds by its own law.
             for key in [
@@ -61,6 +69,8 @@ impl Checker<'_> {
                 "micromodulus",
                 "youngs_modulus",
                 "poisson_ratio",
+                "shear_modulus",
+                "influence",
                 "critical_stretch",
                 "fracture_energy",
                 "unbreakable",
@@ -84,6 +94,11 @@ impl Checker<'_> {
                     Some(None) => return self.materials.push((name, None)),
                     None => None,
                 };
+                let lps = match lps {
+                    Some(Some(l)) => Some(l),
+                    Some(None) => return self.materials.push((name, None)),
+                    None => None,
+                };
                 Some(PmbMaterial {
                     name: name.text.clone(),
                     density,
@@ -92,6 +107,7 @@ impl Checker<'_> {
                     compression,
                     law,
                     fatigue,
+                    lps,
                 })
             }
             _ => None,
@@ -176,11 +192,105 @@ impl Checker<'_> {
         if (nu_si - 0.25).abs() > 1e-9 {
             self.diags.push(
                 Diagnostic::new(nu.span, format!("a PMB material cannot have Poisson's ratio {nu_si}"), "not 1/4")
-                    .help("bond-based peridynamics (PMB) fixes Poisson's ratio at 1/4 in 3-D: give `poisson_ratio = 0.25` (then K = E/1.5), or the bulk modulus you want to match (`bulk_modulus = …`); other ratios need a state-based model"),
+                    .help("bond-based peridynamics (PMB) fixes Poisson's ratio at 1/4 in 3-D: give `poisson_ratio = 0.25` (then K = E/1.5), or the bulk modulus you want to match (`bulk_modulus = …`); other ratios need the state-based `model = lps`"),
             );
             return None;
         }
         Some(Stiffness::BulkModulus(e_si / (3.0 * (1.0 - 2.0 * nu_si))))
+    }
+
+    /// An LPS material's bulk modulus [Pa] and its [`Lps`]: two of `bulk_modulus`,
+    /// `shear_modulus`, `youngs_modulus`, `poisson_ratio` (not E with μ, which leaves ν
+    /// ill-conditioned near 1/2: give ν), and `influence = unit | inverse`.
+    fn lps_moduli(&mut self, f: &mut Fields<'_>, b: &Block) -> Option<(f64, Lps)> {
+        let influence = match f.take("influence") {
+            None => Some(Influence::Unit),
+            Some(v) => match word(&v).as_deref() {
+                Some("unit") => Some(Influence::Unit),
+                Some("inverse") => Some(Influence::Inverse),
+                _ => {
+                    self.diags.push(
+                        Diagnostic::new(v.span, "unknown influence function", "not `unit` or `inverse`")
+                            .help("`influence = unit` weighs every bond alike (ω = 1), `influence = inverse` by δ/|ξ| (as LAMMPS' peri/lps)"),
+                    );
+                    None
+                }
+            },
+        };
+        if let Some(c) = f.take("micromodulus") {
+            self.diags.push(
+                Diagnostic::new(c.span, "an LPS material has no micromodulus", "bond-based only")
+                    .help("give `bulk_modulus` with `shear_modulus` or `poisson_ratio` (or `youngs_modulus` with `poisson_ratio`)"),
+            );
+            return None;
+        }
+        let k = f.take("bulk_modulus");
+        let mu = f.take("shear_modulus");
+        let e = f.take("youngs_modulus");
+        let nu = f.take("poisson_ratio");
+        let given: Vec<&Val> = [&k, &mu, &e, &nu].into_iter().flatten().collect();
+        let eg = "e.g. `bulk_modulus = 13.9 GPa  poisson_ratio = 0.2`, `bulk_modulus = …  shear_modulus = …` or `youngs_modulus = …  poisson_ratio = …`";
+        if given.len() < 2 {
+            let missing = if k.is_some() || e.is_some() {
+                "poisson_ratio"
+            } else {
+                "bulk_modulus"
+            };
+            self.missing(
+                b,
+                missing,
+                &format!("an LPS material needs two elastic constants, {eg}"),
+            );
+            return None;
+        }
+        if given.len() > 2 || (e.is_some() && mu.is_some()) {
+            self.diags.push(
+                Diagnostic::new(
+                    given[given.len() - 1].span,
+                    "give two elastic constants of an LPS material",
+                    "one too many, or E with μ",
+                )
+                .also(given[0].span, "first")
+                .help(eg),
+            );
+            return None;
+        }
+        let k = k.and_then(|v| self.positive(&v, Dim::PRESSURE, "bulk_modulus"));
+        let mu_v = mu.and_then(|v| self.positive(&v, Dim::PRESSURE, "shear_modulus"));
+        let e = e.and_then(|v| self.positive(&v, Dim::PRESSURE, "youngs_modulus"));
+        let nu_v = match nu {
+            Some(v) => {
+                let x = self.quantity(&v, Dim::NONE, "poisson_ratio")?;
+                if !(x > -1.0 && x < 0.5) {
+                    self.diags.push(
+                        Diagnostic::new(v.span, format!("Poisson's ratio {x} is not that of a stable solid"), "not in (−1, 1/2)")
+                            .help("an isotropic solid has −1 < ν < 1/2; concrete is about 0.2, steel 0.3, rubber close to (but below) 0.5"),
+                    );
+                    return None;
+                }
+                Some(x)
+            }
+            None => None,
+        };
+        let (k, mu) = match (k, mu_v, e, nu_v) {
+            (Some(k), Some(mu), None, None) => (k, mu),
+            (Some(k), None, None, Some(nu)) => (k, 3.0 * k * (1.0 - 2.0 * nu) / (2.0 * (1.0 + nu))),
+            (None, None, Some(e), Some(nu)) => {
+                (e / (3.0 * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu)))
+            }
+            (None, Some(mu), None, Some(nu)) => {
+                (2.0 * mu * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu)), mu)
+            }
+            // A value refused above (reported).
+            _ => return None,
+        };
+        Some((
+            k,
+            Lps {
+                shear_modulus: mu,
+                influence: influence?,
+            },
+        ))
     }
 
     /// `bulk_modulus`, `micromodulus`, or `youngs_modulus` with `poisson_ratio` (one of
@@ -239,9 +349,9 @@ impl Checker<'_> {
         }
     }
 
-    /// `model` (PMB or a plugin), `fatigue` and `cycles_per_impact`: `None` is PMB (or no
-    /// fatigue), `Some(None)` a plugin that failed (reported); the cycles are `None` after
-    /// an error.
+    /// `model` (PMB, LPS or a plugin), `fatigue` and `cycles_per_impact`: `None` is PMB
+    /// or LPS (or no fatigue), `Some(None)` a plugin that failed (reported); the cycles
+    /// are `None` after an error; last, whether the model is LPS.
     #[allow(clippy::type_complexity)]
     fn laws(
         &mut self,
@@ -250,7 +360,9 @@ impl Checker<'_> {
         Option<Option<Law<dyn BondLaw>>>,
         Option<Option<Law<dyn FatigueLaw>>>,
         Option<f64>,
+        bool,
     ) {
+        let mut lps = false;
         // `None`: PMB; `Some(None)`: a plugin that failed (reported).
         let mut law: Option<Option<Law<dyn BondLaw>>> = None;
         if let Some(m) = f.take("model") {
@@ -262,9 +374,10 @@ impl Checker<'_> {
                 });
             }
             _ if word(&m).as_deref() == Some("pmb") => {}
+            _ if word(&m).as_deref() == Some("lps") => lps = true,
             _ => self.diags.push(
-                Diagnostic::new(m.span, "unknown material model", "not `pmb` or a plugin")
-                    .help("write `model = pmb` (built in) or `model = plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`; `peri plugins` lists the plugins found"),
+                Diagnostic::new(m.span, "unknown material model", "not `pmb`, `lps` or a plugin")
+                    .help("write `model = pmb` (bond-based, built in), `model = lps` (state-based, built in) or `model = plugin(\"microplastic\", yield_stretch = 0.00164, break_stretch = 0.25)`; `peri plugins` lists the plugins found"),
             ),
         }
         }
@@ -290,6 +403,6 @@ impl Checker<'_> {
             }
             None => Some(1.0),
         };
-        (law, fatigue, cycles)
+        (law, fatigue, cycles, lps)
     }
 }

@@ -1,0 +1,334 @@
+//! The linear peridynamic solid (LPS, Silling et al. 2007; the discrete form of Mitchell
+//! 2011 and LAMMPS' `peri/lps`): a node pass, then the family force.
+//!
+//! For a node i of an LPS material, over its live LPS bonds (β the partial volume, ω the
+//! influence function, ξ = |ξ|, e = |ξ+η| − ξ):
+//!
+//! - weighted volume `m_i = Σ ω ξ² β V_j` of the reference family (fixed: a broken bond
+//!   leaves it as it was, as in LAMMPS and Peridigm);
+//! - dilatation `θ_i = (3/m_i) Σ ω ξ e β V_j`;
+//! - scalar force state `t_ij = ω ((3K − 5μ) θ_i/m_i · ξ + 15μ/m_i · e)`, i.e.
+//!   `(3Kθ/m) ω ξ + (15μ/m) ω e^d` with `e^d = e − θξ/3`;
+//! - force density on i: `Σ (t_ij + t_ji) β V_j (y_j − y_i)/|y_j − y_i|`, which pairs
+//!   exactly with the one on j, so momentum is kept bond by bond.
+//!
+//! With ω = p + q/ξ (p = 1, q = 0 for ω = 1; p = 0, q = δ for ω = δ/ξ) the factor
+//! ω(a ξ + b e), a = (3K − 5μ)θ/m, b = 15μ/m, is `p a ξ + q a + (p b + q b/ξ) e`: each node
+//! carries its four coefficients `[p a, q a, p b, q b]` (with β's fixed-point scale folded
+//! in), and a bond adds its two ends'. Bonds of a pair that is not LPS (an LPS node bonded
+//! to a PMB one) are PMB bonds. Bonds break by the PMB rule ([`super::pmb::breaks`]), the
+//! bond found past its threshold acting in the step it breaks in, as there.
+//!
+//! The strain energy density is `W_i = K θ_i²/2 + (15μ/2m_i) Σ ω (e^d)² β V_j`; the force
+//! is its exact gradient while the family is whole (with bonds broken and m kept, as in
+//! the peers, it is to first order).
+
+use super::pmb::{breaks, Family, PairKernel, Released};
+use crate::input::{Influence, PmbMaterial};
+use crate::model::bonds::family::{refined, BondFamilies, WEIGHT_ONE};
+use crate::model::pairs::{BondClass, PairProperties};
+
+/// The constants of an LPS bond class: bulk and shear moduli and ω = p + q/ξ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LpsClass {
+    /// Bulk modulus K [Pa].
+    pub k: f64,
+    /// Shear modulus μ [Pa].
+    pub mu: f64,
+    /// ω's constant part (dimensionless).
+    pub p: f64,
+    /// ω's 1/ξ part [m].
+    pub q: f64,
+}
+
+impl LpsClass {
+    /// ω(ξ) from 1/ξ `inv` [1/m].
+    #[inline(always)]
+    pub fn omega(&self, inv: f64) -> f64 {
+        self.p + self.q * inv
+    }
+
+    /// The node's coefficients `[p a, q a, p b, q b]` for dilatation θ and weighted volume
+    /// `m` [m⁵ for ω = 1], β's fixed-point scale folded in (a node without LPS bonds, m = 0,
+    /// adds nothing).
+    #[inline]
+    pub fn coefficients(&self, theta: f64, m: f64) -> [f64; 4] {
+        if m <= 0.0 {
+            return [0.0; 4];
+        }
+        let a = (3.0 * self.k - 5.0 * self.mu) * theta / (m * WEIGHT_ONE);
+        let b = 15.0 * self.mu / (m * WEIGHT_ONE);
+        [self.p * a, self.q * a, self.p * b, self.q * b]
+    }
+
+    /// W = K θ²/2 + (15μ/2m)(S2 − (2θ/3) S1 + (θ²/9) S0) [J/m³] from the sums over bonds
+    /// `S2 = Σ ω e² β V`, `S1 = Σ ω ξ e β V`, `S0 = Σ ω ξ² β V` and weighted volume `m`
+    /// (θ = 3 S1/m).
+    pub fn energy(&self, [s2, s1, s0]: [f64; 3], m: f64) -> f64 {
+        if m <= 0.0 {
+            return 0.0;
+        }
+        let theta = 3.0 * s1 / m;
+        let dev = s2 - 2.0 * theta / 3.0 * s1 + theta * theta / 9.0 * s0;
+        0.5 * self.k * theta * theta + 7.5 * self.mu / m * dev
+    }
+}
+
+/// The LPS part of a model: per class its constants, per pair whether its bonds are LPS,
+/// and per node (owned, periodic images and bond ghosts) m, θ and the coefficients.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Lps {
+    /// Per bond class: its constants, `None` for a class that is not LPS.
+    pub classes: Vec<Option<LpsClass>>,
+    /// Per pair: whether its bonds are LPS.
+    pub pair: Vec<bool>,
+    /// Weighted volume m_i [m⁵] (ω is dimensionless either way).
+    pub m: Vec<f64>,
+    /// Dilatation θ_i (dimensionless) at the last force pass.
+    pub theta: Vec<f64>,
+    /// `[p a, q a, p b, q b]` of each node at the last force pass ([`LpsClass::coefficients`]).
+    pub coef: Vec<[f64; 4]>,
+}
+
+impl Lps {
+    /// The LPS part of a model of these classes and pairs; `None` without LPS materials.
+    pub fn new(
+        classes: &[BondClass],
+        materials: &[PmbMaterial],
+        pairs: &[PairProperties],
+    ) -> Option<Self> {
+        let of = |c: &BondClass| {
+            let m = &materials[c.material];
+            let l = m.lps?;
+            let k = match m.stiffness {
+                crate::input::Stiffness::BulkModulus(k) => k,
+                crate::input::Stiffness::Micromodulus(_) => return None,
+            };
+            let (p, q) = match l.influence {
+                Influence::Unit => (1.0, 0.0),
+                Influence::Inverse => (0.0, c.horizon),
+            };
+            Some(LpsClass {
+                k,
+                mu: l.shear_modulus,
+                p,
+                q,
+            })
+        };
+        let classes: Vec<_> = classes.iter().map(of).collect();
+        classes.iter().any(Option::is_some).then(|| Self {
+            classes,
+            pair: pairs.iter().map(|p| p.lps).collect(),
+            ..Self::default()
+        })
+    }
+
+    /// The LPS constants of class `c`, if it is LPS.
+    #[inline(always)]
+    pub fn class(&self, c: u8) -> Option<&LpsClass> {
+        self.classes[c as usize].as_ref()
+    }
+
+    /// Sets m of the owned nodes from their (whole) families, and sizes θ and the
+    /// coefficients for `len` nodes; the ghosts' m is the caller's to bring.
+    pub fn weigh(&mut self, bonds: &BondFamilies, class: &[u8], state: &[[f64; 4]], len: usize) {
+        let n = bonds.offsets.len() - 1;
+        self.m = vec![0.0; len];
+        self.theta = vec![0.0; len];
+        self.coef = vec![[0.0; 4]; len];
+        for i in 0..n {
+            let Some(lc) = self.class(class[i]) else {
+                continue;
+            };
+            let mut m = 0.0;
+            for k in bonds.range(i) {
+                if !self.pair[bonds.pair[k] as usize] || bonds.weight[k] == 0 {
+                    continue;
+                }
+                let inv = bonds.inverse_length(k);
+                let vj = state[bonds.neighbour[k] as usize][3];
+                m += lc.omega(inv) / (inv * inv) * bonds.weight[k] as f64 * vj;
+            }
+            self.m[i] = m / WEIGHT_ONE;
+        }
+    }
+}
+
+/// The dilatation θ_i of a node of class `lc` at `yi`, weighted volume `m` [m⁵], over
+/// its live LPS bonds `fam` (`lps_pair` per pair).
+#[inline]
+pub(crate) fn dilatation(
+    yi: [f64; 4],
+    lc: &LpsClass,
+    m: f64,
+    fam: &FamilyView<'_>,
+    state: &[[f64; 4]],
+    lps_pair: &[bool],
+) -> f64 {
+    if m <= 0.0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for b in 0..fam.neighbour.len() {
+        let w = fam.weight[b];
+        if w == 0 || !lps_pair[fam.pair[b] as usize] {
+            continue;
+        }
+        let yj = state[fam.neighbour[b] as usize];
+        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
+        let r = (dx * dx + dy * dy + dz * dz).sqrt();
+        let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
+        let s = r * inv - 1.0;
+        // ω ξ e = ω ξ² s.
+        sum += lc.omega(inv) * s / (inv * inv) * w as f64 * yj[3];
+    }
+    3.0 * sum / (m * WEIGHT_ONE)
+}
+
+/// A node's bond arrays, read only.
+pub(crate) struct FamilyView<'a> {
+    pub neighbour: &'a [u32],
+    pub inv_length: &'a [f32],
+    pub inv_fix: &'a [i8],
+    pub weight: &'a [u16],
+    pub pair: &'a [u8],
+}
+
+/// What the LPS family force reads besides the family: the nodes' coefficients, the LPS
+/// pairs, and the node's own class and weighted volume (for the energy of bonds broken).
+pub(crate) struct LpsContext<'a> {
+    pub coef: &'a [[f64; 4]],
+    pub pair: &'a [bool],
+    pub class: &'a LpsClass,
+    pub m: f64,
+}
+
+/// Force density [N/m³] on an LPS node i at `yi` from its family, breaking bonds past
+/// their threshold as [`super::pmb::family_force`] does; returns the force, the least
+/// stretch of the bonds that act (0 when none does), whether a bond broke now, and what the
+/// bonds broken now held at this end ([`Released`]: for LPS bonds the fall of W_i).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn lps_family_force(
+    yi: [f64; 4],
+    i: usize,
+    s_min_i: f64,
+    fam: Family<'_>,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+    cx: &LpsContext<'_>,
+) -> ([f64; 3], f64, bool, Released) {
+    let ci = cx.coef[i];
+    let (mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0);
+    let mut s_min = f64::INFINITY;
+    let mut released = Released::default();
+    // The broken LPS bonds' S2, S1, S0 (see [`LpsClass::energy`]), β unscaled.
+    let mut gone = [0.0; 3];
+    let mut broke = false;
+    let n = fam.neighbour.len();
+    for b in 0..n {
+        let w = fam.weight[b];
+        if w == 0 {
+            continue;
+        }
+        let j = fam.neighbour[b] as usize;
+        let yj = state[j];
+        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
+        let r = (dx * dx + dy * dy + dz * dz).sqrt();
+        let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
+        let s = r * inv - 1.0;
+        let p = fam.pair[b] as usize;
+        let wv = w as f64 * yj[3];
+        let f = if cx.pair[p] {
+            let cj = cx.coef[j];
+            let len = 1.0 / inv;
+            // T = (PA ξ + QA) + (PB + QB/ξ) e, e = ξ s.
+            let t = (ci[0] + cj[0]) * len
+                + (ci[1] + cj[1])
+                + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * len * s;
+            t * wv / r
+        } else {
+            k.c_scaled[p] * s * wv / r
+        };
+        if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+            if cx.pair[p] {
+                let len = 1.0 / inv;
+                let om = cx.class.omega(inv) * wv;
+                let e = len * s;
+                gone[0] += om * e * e;
+                gone[1] += om * len * e;
+                gone[2] += om * len * len;
+                for (c, d) in released.force.iter_mut().zip([dx, dy, dz]) {
+                    *c += f * d;
+                }
+            } else {
+                released.add(s, p, w, yj[3], 1.0 / inv, f, [dx, dy, dz], k);
+            }
+            fam.weight[b] = 0;
+            broke = true;
+        }
+        fx += f * dx;
+        fy += f * dy;
+        fz += f * dz;
+        s_min = s_min.min(s);
+    }
+    if gone[2] != 0.0 {
+        released.energy += broken_energy(yi, &fam, state, cx, gone);
+    }
+    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+    ([fx, fy, fz], s_min, broke, released)
+}
+
+/// The fall of W_i [J/m³] as the LPS bonds whose sums are `gone` (β unscaled) leave the
+/// family `fam` (which no longer holds them).
+#[cold]
+#[inline(never)]
+fn broken_energy(
+    yi: [f64; 4],
+    fam: &Family<'_>,
+    state: &[[f64; 4]],
+    cx: &LpsContext<'_>,
+    gone: [f64; 3],
+) -> f64 {
+    let view = FamilyView {
+        neighbour: fam.neighbour,
+        inv_length: fam.inv_length,
+        inv_fix: fam.inv_fix,
+        weight: fam.weight,
+        pair: fam.pair,
+    };
+    let kept = sums(yi, cx.class, &view, state, cx.pair);
+    let scale = |s: [f64; 3]| s.map(|x| x / WEIGHT_ONE);
+    let before = [0, 1, 2].map(|c| kept[c] + gone[c]);
+    cx.class.energy(scale(before), cx.m) - cx.class.energy(scale(kept), cx.m)
+}
+
+/// `[S2, S1, S0]` of [`LpsClass::energy`] over the live LPS bonds of `fam`, β unscaled
+/// (times [`WEIGHT_ONE`]).
+pub(crate) fn sums(
+    yi: [f64; 4],
+    lc: &LpsClass,
+    fam: &FamilyView<'_>,
+    state: &[[f64; 4]],
+    lps_pair: &[bool],
+) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for b in 0..fam.neighbour.len() {
+        let w = fam.weight[b];
+        if w == 0 || !lps_pair[fam.pair[b] as usize] {
+            continue;
+        }
+        let yj = state[fam.neighbour[b] as usize];
+        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
+        let r = (dx * dx + dy * dy + dz * dz).sqrt();
+        let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
+        let len = 1.0 / inv;
+        let e = len * (r * inv - 1.0);
+        let om = lc.omega(inv) * w as f64 * yj[3];
+        out[0] += om * e * e;
+        out[1] += om * len * e;
+        out[2] += om * len * len;
+    }
+    out
+}
