@@ -164,8 +164,8 @@ fn every_deck_in_decks_checks_clean_and_runs_coarse() {
         );
         // The balance closes to the step's error: within 1 % on every deck at its coarse
         // settings but the hammer's, whose blows on coarse concrete gain 7.5 % (the
-        // penalty contact at the default step; see docs/validation.md).
-        let bound = if file == "concrete-multi-impact.peri" {
+        // penalty contact at the default step; see docs/validation.md), PMB or LPS.
+        let bound = if file.starts_with("concrete-") {
             0.1
         } else {
             0.01

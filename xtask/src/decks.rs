@@ -154,7 +154,7 @@ fn measure(r: &Ran) -> Result<String, String> {
                 ke[0]
             )
         }
-        "concrete-multi-impact" => {
+        "concrete-multi-impact" | "concrete-lps" => {
             let imp = m["impacts"].as_array().cloned().unwrap_or_default();
             let (Some(a), Some(b)) = (imp.first(), imp.last()) else {
                 return Ok(format!("no impact finished; {damage}"));

@@ -1,20 +1,28 @@
-//! PMB throughput on the reference block: an n³ simple-cubic glass block, Δx = 0.5 mm,
+//! Bond-loop throughput on the reference block: an n³ simple-cubic glass block, Δx = 0.5 mm,
 //! δ = 3.0001 Δx (122 bonds per interior node), k = 14.9 GPa, s00 = 5e-4, α = 0.25,
-//! Δt = 1e-7 s, small pseudo-random initial velocities.
+//! Δt = 1e-7 s, small pseudo-random initial velocities; PMB bonds (`material=pmb`) or the
+//! linear peridynamic solid at ν = 0.2, ω = 1 (`material=lps`: its node pass included).
 //!
-//! `cargo bench -p peri-core --bench pmb [-- n=31,100 threads=1,2 contact=off,on]` prints
-//! one line per case of `key=value` pairs; by default contact runs on at n = 31 only.
+//! `cargo bench -p peri-core --bench pmb [-- n=31,100 threads=1,2 contact=off,on
+//! material=pmb,lps]` prints one line per case of `key=value` pairs; by default contact runs
+//! on at n = 31 only.
 
 use std::time::Instant;
 
 use peri_core::{
-    Body, ContactSettings, Failure, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep,
-    Vec3,
+    Body, ContactSettings, Failure, Influence, NodeSource, PmbMaterial, Scenario, Shape,
+    Simulation, Timestep, Vec3,
 };
 
-fn block(n: usize) -> Scenario {
+fn block(n: usize, lps: bool) -> Scenario {
     let dx = 0.5e-3;
-    let mut glass = PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::CriticalStretch(5e-4));
+    let (k, failure) = (14.9e9, Failure::CriticalStretch(5e-4));
+    let mut glass = if lps {
+        // μ = 3K(1 − 2ν)/(2(1 + ν)) at ν = 0.2.
+        PmbMaterial::lps("glass", 2200.0, (k, 0.75 * k), Influence::Unit, failure)
+    } else {
+        PmbMaterial::new("glass", 2200.0, k, failure)
+    };
     glass.compression = 0.25;
     Scenario {
         materials: vec![glass],
@@ -51,7 +59,20 @@ fn main() {
         .find_map(|a| a.strip_prefix("contact="))
         .map(|v| v.split(',').map(|x| x == "on").collect())
         .unwrap_or_default();
-    for n in list(&args, "n", &[31, 100]) {
+    let materials: Vec<String> = args
+        .iter()
+        .find_map(|a| a.strip_prefix("material="))
+        .unwrap_or("pmb,lps")
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    for material in &materials {
+        cases(&args, &contacts, material == "lps");
+    }
+}
+
+fn cases(args: &[String], contacts: &[bool], lps: bool) {
+    for n in list(args, "n", &[31, 100]) {
         let cases = if contacts.is_empty() {
             if n == 31 {
                 vec![false, true]
@@ -59,11 +80,11 @@ fn main() {
                 vec![false]
             }
         } else {
-            contacts.clone()
+            contacts.to_vec()
         };
         for contact in cases {
-            for threads in list(&args, "threads", &[1, 2]) {
-                let mut sc = block(n);
+            for threads in list(args, "threads", &[1, 2]) {
+                let mut sc = block(n, lps);
                 sc.contact = contact.then(ContactSettings::default);
                 let mut sim = Simulation::new(&sc, threads).expect("the bench block is valid");
                 let mut seed = 0x9e3779b97f4a7c15u64;
@@ -84,8 +105,9 @@ fn main() {
                 sim.run(steps);
                 let wall = t.elapsed().as_secs_f64();
                 println!(
-                "case=pmb material=pmb contact={} n={n} threads={threads} nodes={} bond_ends={ends} steps={steps} \
+                "case=pmb material={} contact={} n={n} threads={threads} nodes={} bond_ends={ends} steps={steps} \
                  wall_s={wall:.3} bond_ends_per_s={:.4e} bytes_per_bond_end={:.3} family_build_s={:.3} broken={} contact_rebuilds={}",
+                if lps { "lps" } else { "pmb" },
                 if contact { "on" } else { "off" },
                 sim.nodes().len(),
                 ends as f64 * steps as f64 / wall,

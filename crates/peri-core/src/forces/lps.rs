@@ -23,6 +23,7 @@
 //! is its exact gradient while the family is whole (with bonds broken and m kept, as in
 //! the peers, it is to first order).
 
+use super::isa::Isa;
 use super::pmb::{breaks, Family, PairKernel, Released};
 use crate::input::{Influence, PmbMaterial};
 use crate::model::bonds::family::{refined, BondFamilies, WEIGHT_ONE};
@@ -198,6 +199,8 @@ pub(crate) struct FamilyView<'a> {
 /// pairs, and the node's own class and weighted volume (for the energy of bonds broken).
 pub(crate) struct LpsContext<'a> {
     pub coef: &'a [[f64; 4]],
+    /// The node's own coefficients.
+    pub own: [f64; 4],
     pub pair: &'a [bool],
     pub class: &'a LpsClass,
     pub m: f64,
@@ -206,12 +209,17 @@ pub(crate) struct LpsContext<'a> {
 /// Force density [N/m³] on an LPS node i at `yi` from its family, breaking bonds past
 /// their threshold as [`super::pmb::family_force`] does; returns the force, the least
 /// stretch of the bonds that act (0 when none does), whether a bond broke now, and what the
-/// bonds broken now held at this end ([`Released`]: for LPS bonds the fall of W_i).
+/// bonds broken now held at this end ([`Released`]: for LPS bonds the fall of W_i). With
+/// [`crate::input::BreakOrder::SameStep`] a bond that breaks adds no force in the step
+/// (its share of this step's θ stays: θ follows at the next).
+///
+/// The bonds go in groups of [`LANES`], each lane with its own sums added in a fixed order
+/// at the end, as in the PMB loop: the same source compiled for each instruction set
+/// ([`Isa`]), so every path gives the same bits.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn lps_family_force(
     yi: [f64; 4],
-    i: usize,
     s_min_i: f64,
     fam: Family<'_>,
     state: &[[f64; 4]],
@@ -219,65 +227,248 @@ pub(crate) fn lps_family_force(
     k: &PairKernel,
     cx: &LpsContext<'_>,
 ) -> ([f64; 3], f64, bool, Released) {
-    let ci = cx.coef[i];
-    let (mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0);
-    let mut s_min = f64::INFINITY;
+    let mut fam = fam;
+    // Every index the unchecked loads below take is checked here, once a family.
+    let ok = fam
+        .neighbour
+        .iter()
+        .all(|&j| (j as usize) < state.len() && (j as usize) < cx.coef.len())
+        && fam
+            .pair
+            .iter()
+            .all(|&p| (p as usize) < cx.pair.len() && (p as usize) < k.c_scaled.len());
+    assert!(ok, "a bond refers past the nodes or pairs");
+    let mut out = Out::new();
+    match k.isa {
+        // SAFETY: the kernel holds a path only after the CPU was found to have it.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { force_avx512(yi, &mut fam, state, cx, k, &mut out) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { force_avx2(yi, &mut fam, state, cx, k, &mut out) },
+        _ => force_lanes(yi, &mut fam, state, cx, k, &mut out),
+    }
     let mut released = Released::default();
+    let mut broke = false;
+    if out.past {
+        broke = break_bonds(
+            yi,
+            s_min_i,
+            &mut fam,
+            state,
+            s_min_prev,
+            k,
+            cx,
+            &mut out,
+            &mut released,
+        );
+    }
+    let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+    let s_min = out.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
+    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+    (
+        [sum(out.fx), sum(out.fy), sum(out.fz)],
+        s_min,
+        broke,
+        released,
+    )
+}
+
+/// Bonds side by side in the LPS loops.
+const LANES: usize = 8;
+
+/// The lanes' sums of the force loop, and whether a live bond passed the threshold screen.
+struct Out {
+    fx: [f64; LANES],
+    fy: [f64; LANES],
+    fz: [f64; LANES],
+    s_min: [f64; LANES],
+    past: bool,
+}
+
+impl Out {
+    fn new() -> Self {
+        Self {
+            fx: [0.0; LANES],
+            fy: [0.0; LANES],
+            fz: [0.0; LANES],
+            s_min: [f64::INFINITY; LANES],
+            past: false,
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn force_avx512(
+    yi: [f64; 4],
+    fam: &mut Family<'_>,
+    state: &[[f64; 4]],
+    cx: &LpsContext<'_>,
+    k: &PairKernel,
+    out: &mut Out,
+) {
+    force_lanes(yi, fam, state, cx, k, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn force_avx2(
+    yi: [f64; 4],
+    fam: &mut Family<'_>,
+    state: &[[f64; 4]],
+    cx: &LpsContext<'_>,
+    k: &PairKernel,
+    out: &mut Out,
+) {
+    force_lanes(yi, fam, state, cx, k, out)
+}
+
+/// The force loop over the family's live bonds, bond b in lane b mod [`LANES`] (the
+/// lanes' sums stay in registers); breaking is left to [`break_bonds`], for which a live
+/// bond past the screen sets `out.past`.
+#[inline(always)]
+fn force_lanes(
+    yi: [f64; 4],
+    fam: &mut Family<'_>,
+    state: &[[f64; 4]],
+    cx: &LpsContext<'_>,
+    k: &PairKernel,
+    out: &mut Out,
+) {
+    let ci = cx.own;
+    let n = fam.neighbour.len();
+    let full = n / LANES * LANES;
+    let lowest = k.lowest;
+    let (mut fx, mut fy, mut fz, mut smin) = (out.fx, out.fy, out.fz, out.s_min);
+    let mut past = false;
+    let mut base = 0;
+    while base < n {
+        let lanes = if base < full { LANES } else { n - full };
+        if lanes == LANES && super::pmb::all_broken(fam.weight, base) {
+            base += LANES;
+            continue;
+        }
+        for l in 0..LANES {
+            if l >= lanes {
+                break;
+            }
+            let b = base + l;
+            // SAFETY: b < n, and `lps_family_force` checked every neighbour and pair.
+            let (yj, cj, w, inv, lps, c) = unsafe {
+                let j = *fam.neighbour.get_unchecked(b) as usize;
+                let p = *fam.pair.get_unchecked(b) as usize;
+                (
+                    *state.get_unchecked(j),
+                    *cx.coef.get_unchecked(j),
+                    *fam.weight.get_unchecked(b),
+                    refined(
+                        *fam.inv_length.get_unchecked(b),
+                        *fam.inv_fix.get_unchecked(b),
+                    ),
+                    *cx.pair.get_unchecked(p),
+                    *k.c_scaled.get_unchecked(p),
+                )
+            };
+            if w == 0 {
+                continue;
+            }
+            let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
+            let r = (dx * dx + dy * dy + dz * dz).sqrt();
+            let ri = r * inv;
+            let s = ri - 1.0;
+            let wv = w as f64 * yj[3];
+            // T/ξ = (PA + QA/ξ) + (PB + QB/ξ) s, and T wV/r = (T/ξ) wV/(r/ξ).
+            let f = if lps {
+                let t = ((ci[0] + cj[0]) + (ci[1] + cj[1]) * inv)
+                    + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s;
+                t * wv / ri
+            } else {
+                c * s * wv / r
+            };
+            past |= s > lowest;
+            fx[l] += f * dx;
+            fy[l] += f * dy;
+            fz[l] += f * dz;
+            smin[l] = smin[l].min(s);
+        }
+        base += LANES;
+    }
+    (out.fx, out.fy, out.fz, out.s_min) = (fx, fy, fz, smin);
+    out.past |= past;
+}
+
+/// The exact test for every live bond of the family past the screen: a bond past its
+/// threshold gets weight 0, what it held at this end goes to `released` (PMB bonds: their
+/// energy; LPS bonds: the fall of W_i, [`broken_energy`]) and, with
+/// [`crate::input::BreakOrder::SameStep`], its force leaves the lane's sums. Returns
+/// whether one broke.
+#[cold]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn break_bonds(
+    yi: [f64; 4],
+    s_min_i: f64,
+    fam: &mut Family<'_>,
+    state: &[[f64; 4]],
+    s_min_prev: &[f64],
+    k: &PairKernel,
+    cx: &LpsContext<'_>,
+    out: &mut Out,
+    released: &mut Released,
+) -> bool {
     // The broken LPS bonds' S2, S1, S0 (see [`LpsClass::energy`]), β unscaled.
     let mut gone = [0.0; 3];
     let mut broke = false;
-    let n = fam.neighbour.len();
-    for b in 0..n {
+    for b in 0..fam.neighbour.len() {
         let w = fam.weight[b];
         if w == 0 {
             continue;
         }
-        let j = fam.neighbour[b] as usize;
+        let (j, p) = (fam.neighbour[b] as usize, fam.pair[b] as usize);
         let yj = state[j];
         let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
         let r = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
-        let s = r * inv - 1.0;
-        let p = fam.pair[b] as usize;
+        let ri = r * inv;
+        let s = ri - 1.0;
+        if !(s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k)) {
+            continue;
+        }
         let wv = w as f64 * yj[3];
         let f = if cx.pair[p] {
-            let cj = cx.coef[j];
+            let (ci, cj) = (cx.own, cx.coef[j]);
+            let t = ((ci[0] + cj[0]) + (ci[1] + cj[1]) * inv)
+                + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s;
+            let f = t * wv / ri;
             let len = 1.0 / inv;
-            // T = (PA ξ + QA) + (PB + QB/ξ) e, e = ξ s.
-            let t = (ci[0] + cj[0]) * len
-                + (ci[1] + cj[1])
-                + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * len * s;
-            t * wv / r
-        } else {
-            k.c_scaled[p] * s * wv / r
-        };
-        if s > k.lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
-            if cx.pair[p] {
-                let len = 1.0 / inv;
-                let om = cx.class.omega(inv) * wv;
-                let e = len * s;
-                gone[0] += om * e * e;
-                gone[1] += om * len * e;
-                gone[2] += om * len * len;
-                for (c, d) in released.force.iter_mut().zip([dx, dy, dz]) {
-                    *c += f * d;
-                }
-            } else {
-                released.add(s, p, w, yj[3], 1.0 / inv, f, [dx, dy, dz], k);
+            let om = cx.class.omega(inv) * wv;
+            let e = len * s;
+            gone[0] += om * e * e;
+            gone[1] += om * len * e;
+            gone[2] += om * len * len;
+            for (c, d) in released.force.iter_mut().zip([dx, dy, dz]) {
+                *c += f * d;
             }
-            fam.weight[b] = 0;
-            broke = true;
+            f
+        } else {
+            let f = k.c_scaled[p] * s * wv / r;
+            released.add(s, p, w, yj[3], 1.0 / inv, f, [dx, dy, dz], k);
+            f
+        };
+        if !k.acts_while_breaking {
+            let l = b % LANES;
+            out.fx[l] -= f * dx;
+            out.fy[l] -= f * dy;
+            out.fz[l] -= f * dz;
         }
-        fx += f * dx;
-        fy += f * dy;
-        fz += f * dz;
-        s_min = s_min.min(s);
+        fam.weight[b] = 0;
+        broke = true;
     }
     if gone[2] != 0.0 {
-        released.energy += broken_energy(yi, &fam, state, cx, gone);
+        released.energy += broken_energy(yi, fam, state, cx, gone);
     }
-    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    ([fx, fy, fz], s_min, broke, released)
+    broke
 }
 
 /// The fall of W_i [J/m³] as the LPS bonds whose sums are `gone` (β unscaled) leave the

@@ -407,6 +407,7 @@ impl<'a> Pass<'a> {
             let lps = self.lps.and_then(|(l, class)| {
                 l.class(class[i]).map(|lc| LpsContext {
                     coef: &l.coef,
+                    own: l.coef[i],
                     pair: &l.pair,
                     class: lc,
                     m: l.m[i],
@@ -415,7 +416,6 @@ impl<'a> Pass<'a> {
             let (mut f, smin, broke_now, released) = match (laws.as_mut(), lps) {
                 (_, Some(cx)) => lps_family_force(
                     yi,
-                    i,
                     self.s_prev[i],
                     fam,
                     self.state,
