@@ -356,13 +356,42 @@ fn one_material_impact(order: BreakOrder) -> Scenario {
     sc
 }
 
+/// The bimaterial impact with the soft side LPS (ν = 0.3): LPS, PMB and LPS–PMB bonds; with
+/// `both`, the stiff side LPS too (ν = 0.2, ω = δ/|ξ|).
+fn lps_impact(order: BreakOrder, both: bool) -> Scenario {
+    let mut sc = bimaterial_impact(order);
+    let lps = |m: &peri_core::PmbMaterial, nu: f64, influence| {
+        let Stiffness::BulkModulus(k) = m.stiffness else {
+            unreachable!("a bulk modulus")
+        };
+        let mu = 3.0 * k * (1.0 - 2.0 * nu) / (2.0 * (1.0 + nu));
+        peri_core::PmbMaterial {
+            compression: m.compression,
+            ..peri_core::PmbMaterial::lps(&m.name, m.density, (k, mu), influence, m.failure)
+        }
+    };
+    sc.materials[0] = lps(&sc.materials[0], 0.3, peri_core::Influence::Unit);
+    if both {
+        sc.materials[1] = lps(&sc.materials[1], 0.2, peri_core::Influence::Inverse);
+    }
+    sc
+}
+
 #[test]
 fn every_instruction_set_gives_identical_bits() {
     let paths = Isa::available();
     eprintln!("instruction sets run here: {paths:?}");
     let cases = [BreakOrder::NextStep, BreakOrder::SameStep]
         .into_iter()
-        .flat_map(|o| [bimaterial_impact(o), one_material_impact(o)].map(|sc| (o, sc)));
+        .flat_map(|o| {
+            [
+                bimaterial_impact(o),
+                one_material_impact(o),
+                lps_impact(o, false),
+                lps_impact(o, true),
+            ]
+            .map(|sc| (o, sc))
+        });
     for (order, sc) in cases {
         let runs: Vec<Simulation> = paths
             .iter()

@@ -33,10 +33,25 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 #[test]
 fn stepping_allocates_nothing() {
+    stepping_allocates_nothing_with(false);
+}
+
+#[test]
+fn lps_stepping_allocates_nothing() {
+    // The node pass, the ghosts' θ and the LPS family force.
+    stepping_allocates_nothing_with(true);
+}
+
+fn stepping_allocates_nothing_with(lps: bool) {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     // Breakage, constraints, body forces, periodic ghosts and contact all on.
     let mut sc = block(12, 10, 8, 1e-3, Failure::CriticalStretch(5e-4));
     sc.contact = Some(peri_core::ContactSettings::default());
+    if lps {
+        let failure = Failure::CriticalStretch(5e-4);
+        let unit = peri_core::Influence::Unit;
+        sc.materials[0] = peri_core::PmbMaterial::lps("lps", 2200.0, (14.9e9, 9e9), unit, failure);
+    }
     sc.materials[0].compression = 0.25;
     sc.periodic[2] = Some([0.0, 8e-3]);
     sc.boundary_conditions = vec![

@@ -24,6 +24,8 @@
 //! the peers, it is to first order).
 
 use super::isa::Isa;
+#[cfg(target_arch = "x86_64")]
+use super::lps_x86 as x86;
 use super::pmb::{breaks, Family, PairKernel, Released};
 use crate::input::{Influence, PmbMaterial};
 use crate::model::bonds::family::{refined, BondFamilies, WEIGHT_ONE};
@@ -134,6 +136,15 @@ impl Lps {
     /// coefficients for `len` nodes; the ghosts' m is the caller's to bring.
     pub fn weigh(&mut self, bonds: &BondFamilies, class: &[u8], state: &[[f64; 4]], len: usize) {
         let n = bonds.offsets.len() - 1;
+        // The LPS loops read the far ends' rows and coefficients unchecked.
+        assert!(
+            bonds
+                .neighbour
+                .iter()
+                .all(|&j| (j as usize) < len.min(state.len()))
+                && bonds.pair.iter().all(|&p| (p as usize) < self.pair.len()),
+            "a bond refers past the nodes or the pairs"
+        );
         self.m = vec![0.0; len];
         self.theta = vec![0.0; len];
         self.coef = vec![[0.0; 4]; len];
@@ -156,7 +167,9 @@ impl Lps {
 }
 
 /// The dilatation θ_i of a node of class `lc` at `yi`, weighted volume `m` [m⁵], over
-/// its live LPS bonds `fam` (`lps_pair` per pair).
+/// its live LPS bonds `fam` (`lps_pair` per pair): (3/m) Σ ω ξ² s β V_j, bond b summed in
+/// lane b mod [`LANES`] and the lanes added in a fixed order, whole groups on AVX-512 where
+/// `isa` says so (the same bits).
 #[inline]
 pub(crate) fn dilatation(
     yi: [f64; 4],
@@ -165,12 +178,37 @@ pub(crate) fn dilatation(
     fam: &FamilyView<'_>,
     state: &[[f64; 4]],
     lps_pair: &[bool],
+    isa: Isa,
 ) -> f64 {
     if m <= 0.0 {
         return 0.0;
     }
-    let mut sum = 0.0;
-    for b in 0..fam.neighbour.len() {
+    let n = fam.neighbour.len();
+    let (mut acc, mut from) = ([0.0; LANES], 0);
+    #[cfg(target_arch = "x86_64")]
+    if isa == Isa::Avx512 && state.len() <= x86::MAX_GATHERED_NODES {
+        from = n / LANES * LANES;
+        // SAFETY: the CPU has AVX-512F and AVX2 (the kernel's path was found so), the
+        // state is small enough to gather from, and every neighbour index is below its
+        // length (`Lps::weigh` checked them).
+        acc = unsafe {
+            x86::dilatation_groups(
+                yi,
+                lc,
+                fam.neighbour,
+                fam.inv_length,
+                fam.inv_fix,
+                fam.weight,
+                fam.pair,
+                from,
+                state,
+                lps_pair,
+            )
+        };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = isa;
+    for b in from..n {
         let w = fam.weight[b];
         if w == 0 || !lps_pair[fam.pair[b] as usize] {
             continue;
@@ -181,8 +219,9 @@ pub(crate) fn dilatation(
         let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
         let s = r * inv - 1.0;
         // ω ξ e = ω ξ² s.
-        sum += lc.omega(inv) * s / (inv * inv) * w as f64 * yj[3];
+        acc[b % LANES] += lc.omega(inv) * s / (inv * inv) * w as f64 * yj[3];
     }
+    let sum = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
     3.0 * sum / (m * WEIGHT_ONE)
 }
 
@@ -228,26 +267,21 @@ pub(crate) fn lps_family_force(
     cx: &LpsContext<'_>,
 ) -> ([f64; 3], f64, bool, Released) {
     let mut fam = fam;
-    // Every index the unchecked loads below take is checked here, once a family.
-    let ok = fam
-        .neighbour
-        .iter()
-        .all(|&j| (j as usize) < state.len() && (j as usize) < cx.coef.len())
-        && fam
-            .pair
-            .iter()
-            .all(|&p| (p as usize) < cx.pair.len() && (p as usize) < k.c_scaled.len());
-    assert!(ok, "a bond refers past the nodes or pairs");
-    let mut out = Out::new();
-    match k.isa {
-        // SAFETY: the kernel holds a path only after the CPU was found to have it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { force_avx512(yi, &mut fam, state, cx, k, &mut out) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { force_avx2(yi, &mut fam, state, cx, k, &mut out) },
-        _ => force_lanes(yi, &mut fam, state, cx, k, &mut out),
+    let n = fam.neighbour.len();
+    let (mut out, mut from) = (Out::new(), 0);
+    #[cfg(target_arch = "x86_64")]
+    if k.isa == Isa::Avx512
+        && state.len() <= x86::MAX_GATHERED_NODES
+        && cx.coef.len() <= x86::MAX_GATHERED_NODES
+    {
+        from = n / LANES * LANES;
+        // SAFETY: the CPU has AVX-512F and AVX2 (the kernel holds the path only then),
+        // both arrays are small enough to gather from, and every neighbour index is below
+        // both lengths (`Lps::weigh` checked them against the coefficients, which the
+        // state outnumbers).
+        unsafe { x86::force_groups(yi, &fam, from, state, cx, k, &mut out) };
     }
+    force_lanes(yi, &mut fam, from, state, cx, k, &mut out);
     let mut released = Released::default();
     let mut broke = false;
     if out.past {
@@ -275,15 +309,15 @@ pub(crate) fn lps_family_force(
 }
 
 /// Bonds side by side in the LPS loops.
-const LANES: usize = 8;
+pub(crate) const LANES: usize = 8;
 
 /// The lanes' sums of the force loop, and whether a live bond passed the threshold screen.
-struct Out {
-    fx: [f64; LANES],
-    fy: [f64; LANES],
-    fz: [f64; LANES],
-    s_min: [f64; LANES],
-    past: bool,
+pub(crate) struct Out {
+    pub fx: [f64; LANES],
+    pub fy: [f64; LANES],
+    pub fz: [f64; LANES],
+    pub s_min: [f64; LANES],
+    pub past: bool,
 }
 
 impl Out {
@@ -298,39 +332,14 @@ impl Out {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
-unsafe fn force_avx512(
-    yi: [f64; 4],
-    fam: &mut Family<'_>,
-    state: &[[f64; 4]],
-    cx: &LpsContext<'_>,
-    k: &PairKernel,
-    out: &mut Out,
-) {
-    force_lanes(yi, fam, state, cx, k, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn force_avx2(
-    yi: [f64; 4],
-    fam: &mut Family<'_>,
-    state: &[[f64; 4]],
-    cx: &LpsContext<'_>,
-    k: &PairKernel,
-    out: &mut Out,
-) {
-    force_lanes(yi, fam, state, cx, k, out)
-}
-
-/// The force loop over the family's live bonds, bond b in lane b mod [`LANES`] (the
-/// lanes' sums stay in registers); breaking is left to [`break_bonds`], for which a live
-/// bond past the screen sets `out.past`.
+/// The force loop over the family's live bonds from `from` (a whole number of groups) on,
+/// bond b in lane b mod [`LANES`]; breaking is left to [`break_bonds`], for which a live
+/// bond past the screen sets `out.past`. The lanes of `out` go on from what they hold.
 #[inline(always)]
 fn force_lanes(
     yi: [f64; 4],
     fam: &mut Family<'_>,
+    from: usize,
     state: &[[f64; 4]],
     cx: &LpsContext<'_>,
     k: &PairKernel,
@@ -342,7 +351,7 @@ fn force_lanes(
     let lowest = k.lowest;
     let (mut fx, mut fy, mut fz, mut smin) = (out.fx, out.fy, out.fz, out.s_min);
     let mut past = false;
-    let mut base = 0;
+    let mut base = from;
     while base < n {
         let lanes = if base < full { LANES } else { n - full };
         if lanes == LANES && super::pmb::all_broken(fam.weight, base) {
@@ -354,7 +363,8 @@ fn force_lanes(
                 break;
             }
             let b = base + l;
-            // SAFETY: b < n, and `lps_family_force` checked every neighbour and pair.
+            // SAFETY: b < n; every neighbour is below the state's and the coefficients'
+            // lengths (`Lps::weigh`), every pair below the pair tables'.
             let (yj, cj, w, inv, lps, c) = unsafe {
                 let j = *fam.neighbour.get_unchecked(b) as usize;
                 let p = *fam.pair.get_unchecked(b) as usize;

@@ -7,6 +7,8 @@ pub(crate) mod general;
 pub mod isa;
 pub(crate) mod laws;
 pub(crate) mod lps;
+#[cfg(target_arch = "x86_64")]
+mod lps_x86;
 pub(crate) mod pmb;
 #[cfg(target_arch = "x86_64")]
 mod pmb_x86;

@@ -82,6 +82,7 @@ impl Simulation {
         let (nodes, bonds) = (&self.nodes, &self.bonds);
         let (theta, coef) = (Disjoint::new(&mut lps.theta), Disjoint::new(&mut lps.coef));
         let (classes, m, pair) = (&lps.classes, &lps.m, &lps.pair);
+        let isa = self.kernel.isa;
         self.chunks.par_iter().for_each(|r| {
             // SAFETY: each chunk writes its own nodes' entries.
             let (th, co) = unsafe { (theta.slice(r.clone()), coef.slice(r.clone())) };
@@ -97,7 +98,7 @@ impl Simulation {
                     weight: &bonds.weight[k.clone()],
                     pair: &bonds.pair[k],
                 };
-                th[li] = dilatation(nodes.state[i], lc, m[i], &fam, &nodes.state, pair);
+                th[li] = dilatation(nodes.state[i], lc, m[i], &fam, &nodes.state, pair, isa);
                 co[li] = lc.coefficients(th[li], m[i]);
             }
         });

@@ -1,0 +1,230 @@
+//! The LPS loops on AVX-512: the portable lanes of [`super::lps`], eight bonds in one
+//! vector, lane for lane the same IEEE-754 operations in the same order (separate multiply
+//! and add, never fused), so the sums are the same bits. A group whose bonds are all
+//! broken is skipped, as there; the bonds after the last whole group go to the portable
+//! code, lane by lane.
+
+use std::arch::x86_64::*;
+
+use super::lps::{LpsClass, LpsContext, Out, LANES};
+use super::pmb::{all_broken, Family, PairKernel};
+use crate::model::bonds::family::FIX_SCALE;
+
+/// The most nodes whose rows the gathers can address: their i32 offsets 4·j + 3.
+pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
+
+/// 1/|ξ| of bonds `base..base + 8`, refined as [`crate::model::bonds::family::refined`].
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+unsafe fn inverse_lengths(inv_length: &[f32], inv_fix: &[i8], base: usize) -> __m512d {
+    // SAFETY: the loads read the bounds-checked subslices `base..base + 8`.
+    unsafe {
+        let f = _mm512_cvtps_pd(_mm256_loadu_ps(inv_length[base..base + LANES].as_ptr()));
+        let fix = _mm_loadl_epi64(inv_fix[base..base + LANES].as_ptr() as *const __m128i);
+        let fix = _mm512_cvtepi32_pd(_mm256_cvtepi8_epi32(fix));
+        _mm512_add_pd(
+            f,
+            _mm512_mul_pd(f, _mm512_mul_pd(fix, _mm512_set1_pd(FIX_SCALE))),
+        )
+    }
+}
+
+/// Weights of bonds `base..base + 8` as f64.
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+unsafe fn weights(weight: &[u16], base: usize) -> __m512d {
+    // SAFETY: the load reads the bounds-checked subslice `base..base + 8`.
+    unsafe {
+        let w = _mm_loadu_si128(weight[base..base + LANES].as_ptr() as *const __m128i);
+        _mm512_cvtepi32_pd(_mm256_cvtepu16_epi32(w))
+    }
+}
+
+/// The lanes whose pair is LPS, of bonds `base..base + 8`.
+#[inline(always)]
+fn lps_lanes(pair: &[u8], lps_pair: &[bool], base: usize) -> __mmask8 {
+    let mut m = 0u8;
+    for l in 0..LANES {
+        m |= (lps_pair[pair[base + l] as usize] as u8) << l;
+    }
+    m
+}
+
+/// The whole groups of the LPS force loop (bonds `0..full`), into `out`'s lanes.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX2; `state` and `cx.coef` hold at most
+/// [`MAX_GATHERED_NODES`] nodes, and every neighbour index of `fam` is below the length of
+/// both (the gathers are not bounds-checked).
+#[target_feature(enable = "avx512f,avx2")]
+pub(crate) unsafe fn force_groups(
+    yi: [f64; 4],
+    fam: &Family<'_>,
+    full: usize,
+    state: &[[f64; 4]],
+    cx: &LpsContext<'_>,
+    k: &PairKernel,
+    out: &mut Out,
+) {
+    // SAFETY: every load and store is of a bounds-checked slice or a local array, but the
+    // gathers, which the caller vouches for.
+    unsafe {
+        let origin = state.as_ptr() as *const f64;
+        let corigin = cx.coef.as_ptr() as *const f64;
+        let (xi, yi_, zi) = (
+            _mm512_set1_pd(yi[0]),
+            _mm512_set1_pd(yi[1]),
+            _mm512_set1_pd(yi[2]),
+        );
+        let ci = cx.own.map(|c| _mm512_set1_pd(c));
+        let (lower, one, zero) = (
+            _mm512_set1_pd(k.lowest),
+            _mm512_set1_pd(1.0),
+            _mm512_setzero_pd(),
+        );
+        let (mut fx, mut fy, mut fz) = (zero, zero, zero);
+        let mut s_min = _mm512_set1_pd(f64::INFINITY);
+        let mut past: __mmask8 = 0;
+        let mut base = 0;
+        while base < full {
+            if all_broken(fam.weight, base) {
+                base += LANES;
+                continue;
+            }
+            let jn =
+                _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as *const __m256i);
+            let j = _mm256_slli_epi32::<2>(jn);
+            let at = |o: i32, from: *const f64| {
+                _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), from)
+            };
+            let (x, y, z, v) = (at(0, origin), at(1, origin), at(2, origin), at(3, origin));
+            let cj = [
+                at(0, corigin),
+                at(1, corigin),
+                at(2, corigin),
+                at(3, corigin),
+            ];
+            let w = weights(fam.weight, base);
+            let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
+            let lps = lps_lanes(fam.pair, cx.pair, base);
+            let (dx, dy, dz) = (
+                _mm512_sub_pd(x, xi),
+                _mm512_sub_pd(y, yi_),
+                _mm512_sub_pd(z, zi),
+            );
+            let rr = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let r = _mm512_sqrt_pd(rr);
+            let ri = _mm512_mul_pd(r, inv);
+            let s = _mm512_sub_pd(ri, one);
+            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
+            past |= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
+            let wv = _mm512_mul_pd(w, v);
+            let sum = |a: usize| _mm512_add_pd(ci[a], cj[a]);
+            let t = _mm512_add_pd(
+                _mm512_add_pd(sum(0), _mm512_mul_pd(sum(1), inv)),
+                _mm512_mul_pd(_mm512_add_pd(sum(2), _mm512_mul_pd(sum(3), inv)), s),
+            );
+            let f_lps = _mm512_div_pd(_mm512_mul_pd(t, wv), ri);
+            // A group of LPS bonds only (almost every one) skips the PMB division.
+            let f = if lps == 0xff {
+                f_lps
+            } else {
+                let c = |l: usize| k.c_scaled[fam.pair[base + l] as usize];
+                let c = _mm512_set_pd(c(7), c(6), c(5), c(4), c(3), c(2), c(1), c(0));
+                let f_pmb = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(c, s), wv), r);
+                _mm512_mask_blend_pd(lps, f_pmb, f_lps)
+            };
+            let f = _mm512_maskz_mov_pd(live, f);
+            fx = _mm512_add_pd(fx, _mm512_mul_pd(f, dx));
+            fy = _mm512_add_pd(fy, _mm512_mul_pd(f, dy));
+            fz = _mm512_add_pd(fz, _mm512_mul_pd(f, dz));
+            // min(s, s_min) keeps s_min where s is NaN, as f64::min does.
+            s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
+            base += LANES;
+        }
+        _mm512_storeu_pd(out.fx.as_mut_ptr(), fx);
+        _mm512_storeu_pd(out.fy.as_mut_ptr(), fy);
+        _mm512_storeu_pd(out.fz.as_mut_ptr(), fz);
+        _mm512_storeu_pd(out.s_min.as_mut_ptr(), s_min);
+        out.past |= past != 0;
+    }
+}
+
+/// The whole groups of the dilatation sum (bonds `0..full`): per lane Σ ω ξ² s w V over the
+/// live LPS bonds.
+///
+/// # Safety
+/// As [`force_groups`], for `state`.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f,avx2")]
+pub(crate) unsafe fn dilatation_groups(
+    yi: [f64; 4],
+    lc: &LpsClass,
+    neighbour: &[u32],
+    inv_length: &[f32],
+    inv_fix: &[i8],
+    weight: &[u16],
+    pair: &[u8],
+    full: usize,
+    state: &[[f64; 4]],
+    lps_pair: &[bool],
+) -> [f64; LANES] {
+    // SAFETY: as in `force_groups`.
+    unsafe {
+        let origin = state.as_ptr() as *const f64;
+        let (xi, yi_, zi) = (
+            _mm512_set1_pd(yi[0]),
+            _mm512_set1_pd(yi[1]),
+            _mm512_set1_pd(yi[2]),
+        );
+        let (p, q, one, zero) = (
+            _mm512_set1_pd(lc.p),
+            _mm512_set1_pd(lc.q),
+            _mm512_set1_pd(1.0),
+            _mm512_setzero_pd(),
+        );
+        let mut acc = zero;
+        let mut base = 0;
+        while base < full {
+            if all_broken(weight, base) {
+                base += LANES;
+                continue;
+            }
+            let jn = _mm256_loadu_si256(neighbour[base..base + LANES].as_ptr() as *const __m256i);
+            let j = _mm256_slli_epi32::<2>(jn);
+            let at = |o: i32| {
+                _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin)
+            };
+            let (x, y, z, v) = (at(0), at(1), at(2), at(3));
+            let w = weights(weight, base);
+            let inv = inverse_lengths(inv_length, inv_fix, base);
+            let (dx, dy, dz) = (
+                _mm512_sub_pd(x, xi),
+                _mm512_sub_pd(y, yi_),
+                _mm512_sub_pd(z, zi),
+            );
+            let rr = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let s = _mm512_sub_pd(_mm512_mul_pd(_mm512_sqrt_pd(rr), inv), one);
+            let om = _mm512_add_pd(p, _mm512_mul_pd(q, inv));
+            let term = _mm512_mul_pd(
+                _mm512_mul_pd(
+                    _mm512_div_pd(_mm512_mul_pd(om, s), _mm512_mul_pd(inv, inv)),
+                    w,
+                ),
+                v,
+            );
+            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero) & lps_lanes(pair, lps_pair, base);
+            acc = _mm512_add_pd(acc, _mm512_maskz_mov_pd(live, term));
+            base += LANES;
+        }
+        let mut out = [0.0; LANES];
+        _mm512_storeu_pd(out.as_mut_ptr(), acc);
+        out
+    }
+}
