@@ -8,7 +8,8 @@
 //! then, where gcc is found, the plain C loop of the same arithmetic from
 //! `../shared/bench/pmb_kernel.c` at n = 31 for comparison. The work users do follows:
 //! `case=fracture` (`xtask/bench/fracture.peri`, a sphere driven through a glass block,
-//! beside the same problem in LAMMPS where `lmp` is found) and `case=impacts` (the
+//! beside the same problem in LAMMPS where `lmp` is found; PMB, and LPS with
+//! `fracture-lps.peri` against `peri/lps`) and `case=impacts` (the
 //! concrete deck at full resolution for two impacts).
 
 use std::path::Path;
@@ -60,7 +61,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         run_in_root(cargo().args(["build", "--release", "-q", "-p", "peri-cli"]))?;
     }
     if wants("fracture") {
-        fracture_case(root)?;
+        fracture_case(root, "pmb")?;
+        fracture_case(root, "lps")?;
     }
     if wants("impacts") {
         impacts_case(root)?;
@@ -219,9 +221,16 @@ fn peri_run(
 /// `case=fracture`: a rigid sphere driven at 100 m/s through a glass block (6 912 nodes,
 /// 1000 steps, contact on), on 1 and 2 threads; where `lmp` is found, the same problem in
 /// LAMMPS (`xtask/bench/fracture.in`, one process) and the ratio of the wall times.
-fn fracture_case(root: &Path) -> Result<(), String> {
-    let deck = root.join("xtask/bench/fracture.peri");
-    let dir = root.join("target/bench-fracture");
+/// `material` is `pmb` (`fracture.peri`, `peri/pmb`) or `lps` (`fracture-lps.peri`,
+/// `peri/lps`).
+fn fracture_case(root: &Path, material: &str) -> Result<(), String> {
+    let name = if material == "pmb" {
+        "fracture".to_owned()
+    } else {
+        format!("fracture-{material}")
+    };
+    let deck = root.join(format!("xtask/bench/{name}.peri"));
+    let dir = root.join(format!("target/bench-{name}"));
     let mut one_thread = f64::NAN;
     for threads in [1, 2] {
         let out = dir.join(format!("threads{threads}"));
@@ -236,7 +245,7 @@ fn fracture_case(root: &Path) -> Result<(), String> {
             / v["bond_ends"].as_f64().unwrap_or(f64::NAN);
         let contact = t["contact_build_s"].as_f64().unwrap_or(f64::NAN) / wall;
         println!(
-            "case=fracture threads={threads} isa={} nodes={} bond_ends={} steps={} wall_s={wall:.3} bond_ends_per_s={:.4e} broken_fraction={broken:.3} contact_build_share={contact:.3}",
+            "case=fracture material={material} threads={threads} isa={} nodes={} bond_ends={} steps={} wall_s={wall:.3} bond_ends_per_s={:.4e} broken_fraction={broken:.3} contact_build_share={contact:.3}",
             t["instruction_set"].as_str().unwrap_or("?"),
             v["nodes"],
             v["bond_ends"],
@@ -251,10 +260,10 @@ fn fracture_case(root: &Path) -> Result<(), String> {
     let lmp_dir = dir.join("lammps");
     std::fs::create_dir_all(&lmp_dir).map_err(|e| format!("{}: {e}", lmp_dir.display()))?;
     std::fs::copy(
-        root.join("xtask/bench/fracture.in"),
+        root.join(format!("xtask/bench/{name}.in")),
         lmp_dir.join("fracture.in"),
     )
-    .map_err(|e| format!("fracture.in: {e}"))?;
+    .map_err(|e| format!("{name}.in: {e}"))?;
     let status = Command::new("lmp")
         .args(["-in", "fracture.in", "-log", "log.txt", "-screen", "none"])
         .env("OMP_NUM_THREADS", "1")
@@ -262,7 +271,7 @@ fn fracture_case(root: &Path) -> Result<(), String> {
         .status()
         .map_err(|e| format!("lmp: {e}"))?;
     if !status.success() {
-        return Err(format!("lmp failed on fracture.in ({status})"));
+        return Err(format!("lmp failed on {name}.in ({status})"));
     }
     let log =
         std::fs::read_to_string(lmp_dir.join("log.txt")).map_err(|e| format!("LAMMPS log: {e}"))?;
@@ -282,7 +291,7 @@ fn fracture_case(root: &Path) -> Result<(), String> {
             .to_string()
     };
     println!(
-        "case=fracture threads=1 lammps_wall_s={lammps:.3} ratio={:.2} lammps_builds={} lammps_dangerous_builds={}",
+        "case=fracture material={material} threads=1 lammps_wall_s={lammps:.3} ratio={:.2} lammps_builds={} lammps_dangerous_builds={}",
         lammps / one_thread,
         count("Neighbor list builds ="),
         count("Dangerous builds ="),
