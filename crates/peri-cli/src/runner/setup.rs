@@ -136,6 +136,23 @@ pub fn check(
             peri_deck::units::show(body.horizon)
         );
     }
+    for m in &sc.materials {
+        if let (Some(l), peri_core::Stiffness::BulkModulus(k)) = (m.lps, m.stiffness) {
+            let mu = l.shear_modulus;
+            let nu = (3.0 * k - 2.0 * mu) / (2.0 * (3.0 * k + mu));
+            let omega = match l.influence {
+                peri_core::Influence::Unit => "ω = 1",
+                peri_core::Influence::Inverse => "ω = δ/|ξ|",
+            };
+            crate::say!(
+                "  material {:<8} LPS: K {:.4} GPa, μ {:.4} GPa (ν {nu:.4}, E {:.4} GPa), {omega}",
+                m.name,
+                k / 1e9,
+                mu / 1e9,
+                9.0 * k * mu / (3.0 * k + mu) / 1e9,
+            );
+        }
+    }
     crate::say!("  nodes      {:>12}", sim.nodes().n_owned);
     crate::say!("  bond ends  {:>12}", sim.bonds().len());
     for (cut, ends) in sim.cut_bond_ends() {

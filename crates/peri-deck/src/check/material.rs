@@ -217,6 +217,10 @@ impl Checker<'_> {
                 }
             },
         };
+        let k = f.take("bulk_modulus");
+        let mu = f.take("shear_modulus");
+        let e = f.take("youngs_modulus");
+        let nu = f.take("poisson_ratio");
         if let Some(c) = f.take("micromodulus") {
             self.diags.push(
                 Diagnostic::new(c.span, "an LPS material has no micromodulus", "bond-based only")
@@ -224,10 +228,6 @@ impl Checker<'_> {
             );
             return None;
         }
-        let k = f.take("bulk_modulus");
-        let mu = f.take("shear_modulus");
-        let e = f.take("youngs_modulus");
-        let nu = f.take("poisson_ratio");
         let given: Vec<&Val> = [&k, &mu, &e, &nu].into_iter().flatten().collect();
         let eg = "e.g. `bulk_modulus = 13.9 GPa  poisson_ratio = 0.2`, `bulk_modulus = …  shear_modulus = …` or `youngs_modulus = …  poisson_ratio = …`";
         if given.len() < 2 {
