@@ -496,3 +496,47 @@ fn work_to_separate_two_halves_is_the_fracture_energy() {
         );
     }
 }
+
+#[test]
+fn a_free_surface_keeps_the_bulk_modulus() {
+    // Law: under uniform expansion every bond has e = εξ, so θ = 3ε at every node, a face,
+    // an edge or a corner as much as inside (m is the node's own family's), and W = 9Kε²/2:
+    // LPS needs no surface correction for dilatation (PMB's face node has about half its
+    // bulk energy). Under shear a truncated family is not isotropic: the shear energy of
+    // a face, edge and corner node is printed, not held (ω = 1, δ = 3Δx: −9.6 %, −30 %,
+    // −21 % of μ, against +8.3 % inside). Tolerance 1e-5 (the reference lengths' rounding).
+    let n = 9;
+    let mut sim = Simulation::new(
+        &lps_block(n, lps(0.2, Influence::Unit, Failure::Unbreakable)),
+        1,
+    )
+    .unwrap();
+    let e = 1e-4;
+    deform(&mut sim, [[e, 0.0, 0.0], [0.0, e, 0.0], [0.0, 0.0, e]]);
+    let (h, c) = (0.5e-3, n as f64 * 1e-3 / 2.0);
+    let reference = sim.nodes().reference.clone();
+    let at = |p: [f64; 3]| nearest(&reference, p);
+    let spots = [
+        ("inside", [c, c, c]),
+        ("face", [h, c, c]),
+        ("edge", [h, h, c]),
+        ("corner", [h, h, h]),
+    ];
+    for (name, p) in spots {
+        let k = 2.0 * sim.strain_energy_density(at(p)) / (9.0 * e * e);
+        eprintln!("{name}: K {:+.2e}", k / K - 1.0);
+        assert!((k / K - 1.0).abs() < 1e-5, "{name}: K = {k:e}");
+    }
+    let mu = shear(0.2);
+    deform(
+        &mut sim,
+        [[0.0, e / 2.0, 0.0], [e / 2.0, 0.0, 0.0], [0.0; 3]],
+    );
+    for (name, p) in spots {
+        let m = 2.0 * sim.strain_energy_density(at(p)) / (e * e);
+        eprintln!(
+            "{name}: shear energy gives μ_xy {:+.2} % of μ",
+            100.0 * (m / mu - 1.0)
+        );
+    }
+}
