@@ -301,6 +301,50 @@ fn periodic_images_across_ranks_give_the_bits_of_one_process() {
 }
 
 #[test]
+fn lps_across_ranks_gives_the_bits_of_one_process() {
+    let Some(peri) = mpi_peri() else { return };
+    // The dilatation of other ranks' nodes is exchanged every step, their weighted
+    // volumes once: the periodic bar on three ranks (images of ghosts), and the three
+    // impacts (breaking, contact, an impactor) on two, both in LPS.
+    let dir = scratch("lps");
+    let cases = [
+        (
+            "decks/wave-in-a-bar.peri",
+            "  bulk_modulus = 14.9 GPa\n",
+            "  bulk_modulus = 14.9 GPa\n  model = lps\n  poisson_ratio = 0.3\n",
+            3,
+            vec!["dx=2mm"],
+        ),
+        (
+            "tests/decks/run/three-impacts.peri",
+            "bulk_modulus = 14.9 GPa ",
+            "bulk_modulus = 14.9 GPa  model = lps  poisson_ratio = 0.2  influence = inverse ",
+            2,
+            vec![],
+        ),
+    ];
+    for (k, (file, from, to, ranks, sets)) in cases.into_iter().enumerate() {
+        let text = std::fs::read_to_string(workspace().join(file)).unwrap();
+        let lps = text.replacen(from, to, 1);
+        assert_ne!(lps, text, "{file}");
+        let deck = dir.join(format!("lps-{k}.peri"));
+        std::fs::write(&deck, lps).unwrap();
+        let alone = dir.join(format!("alone-{k}"));
+        run_alone(&deck, &sets, &alone);
+        let many = dir.join(format!("ranks-{k}"));
+        let summary = many.join("summary.json");
+        let (d, s) = (many.to_str().unwrap(), summary.to_str().unwrap());
+        run_ranks(peri, ranks, &deck, &sets, &["--out", d, "--summary", s]);
+        let p1 = physics(&alone.join("summary.json"));
+        assert!(
+            p1["energies"]["kinetic_J"].as_f64().unwrap() > 0.0,
+            "{file}"
+        );
+        assert_eq!(p1, physics(&summary), "{file} on {ranks} ranks");
+    }
+}
+
+#[test]
 fn the_surface_correction_across_ranks_gives_the_bits_of_one_process() {
     let Some(peri) = mpi_peri() else { return };
     // Each rank builds the families of its own nodes only; the correction needs the
