@@ -472,8 +472,9 @@ fn work_to_separate_two_halves_is_the_fracture_energy() {
     // free edges (the work is quadratic in N, as in statics.rs). Measured at δ = 3Δx: +6.3 %
     // (ω = 1, ν = 0.2), +4.1 % (δ/|ξ|, 0.2), +7.8 % (1, 1/4), +11.7 % (1, 0.33): the formula
     // idealises the dilatation of the nodes at the crack, and the cubic lattice's sums are
-    // not the continuum's (PMB's: −3 %). Tolerance 15 %; give `critical_stretch` to set the
-    // threshold itself.
+    // not the continuum's (PMB's: −3 %). The three ω = 1 points fit A = 3.37, B = 0.475 on
+    // this lattice (the formula: 25/8 and 0.316). Tolerance 15 %; give `critical_stretch`
+    // to set the threshold itself.
     let g = 10.0;
     for (influence, nu) in [
         (Influence::Unit, 0.2),
@@ -491,7 +492,7 @@ fn work_to_separate_two_halves_is_the_fracture_energy() {
             100.0 * (measured / g - 1.0)
         );
         assert!(
-            (measured / g - 1.0).abs() < 0.10,
+            (measured / g - 1.0).abs() < 0.15,
             "{influence:?} ν = {nu}: G = {measured}"
         );
     }

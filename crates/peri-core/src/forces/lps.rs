@@ -29,6 +29,7 @@ use super::lps_x86 as x86;
 use super::pmb::{breaks, Family, PairKernel, Released};
 use crate::input::{Influence, PmbMaterial};
 use crate::model::bonds::family::{refined, BondFamilies, WEIGHT_ONE};
+use crate::model::bonds::stiffness::FamilySlices;
 use crate::model::pairs::{BondClass, PairProperties};
 
 /// The constants of an LPS bond class: bulk and shear moduli and ω = p + q/ξ.
@@ -52,7 +53,7 @@ impl LpsClass {
     }
 
     /// The node's coefficients `[p a, q a, p b, q b]` for dilatation θ and weighted volume
-    /// `m` [m⁵ for ω = 1], β's fixed-point scale folded in (a node without LPS bonds, m = 0,
+    /// `m` [m⁵], β's fixed-point scale folded in (a node without LPS bonds, m = 0,
     /// adds nothing).
     #[inline]
     pub fn coefficients(&self, theta: f64, m: f64) -> [f64; 4] {
@@ -175,7 +176,7 @@ pub(crate) fn dilatation(
     yi: [f64; 4],
     lc: &LpsClass,
     m: f64,
-    fam: &FamilyView<'_>,
+    fam: &FamilySlices<'_>,
     state: &[[f64; 4]],
     lps_pair: &[bool],
     isa: Isa,
@@ -223,15 +224,6 @@ pub(crate) fn dilatation(
     }
     let sum = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
     3.0 * sum / (m * WEIGHT_ONE)
-}
-
-/// A node's bond arrays, read only.
-pub(crate) struct FamilyView<'a> {
-    pub neighbour: &'a [u32],
-    pub inv_length: &'a [f32],
-    pub inv_fix: &'a [i8],
-    pub weight: &'a [u16],
-    pub pair: &'a [u8],
 }
 
 /// What the LPS family force reads besides the family: the nodes' coefficients, the LPS
@@ -306,6 +298,14 @@ pub(crate) fn lps_family_force(
         broke,
         released,
     )
+}
+
+/// T/ξ of an LPS bond [N/m⁷, β's scale folded in] from its ends' coefficients, 1/ξ `inv`
+/// [1/m] and stretch `s`: `(PA + QA/ξ) + (PB + QB/ξ) s`, with PA = pa_i + pa_j and so on
+/// (the vector path does the same operations in this order).
+#[inline(always)]
+pub(crate) fn t_over_length(ci: [f64; 4], cj: [f64; 4], inv: f64, s: f64) -> f64 {
+    ((ci[0] + cj[0]) + (ci[1] + cj[1]) * inv) + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s
 }
 
 /// Bonds side by side in the LPS loops.
@@ -388,11 +388,9 @@ fn force_lanes(
             let ri = r * inv;
             let s = ri - 1.0;
             let wv = w as f64 * yj[3];
-            // T/ξ = (PA + QA/ξ) + (PB + QB/ξ) s, and T wV/r = (T/ξ) wV/(r/ξ).
+            // T wV/r = (T/ξ) wV/(r/ξ).
             let f = if lps {
-                let t = ((ci[0] + cj[0]) + (ci[1] + cj[1]) * inv)
-                    + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s;
-                t * wv / ri
+                t_over_length(ci, cj, inv, s) * wv / ri
             } else {
                 c * s * wv / r
             };
@@ -447,10 +445,7 @@ fn break_bonds(
         }
         let wv = w as f64 * yj[3];
         let f = if cx.pair[p] {
-            let (ci, cj) = (cx.own, cx.coef[j]);
-            let t = ((ci[0] + cj[0]) + (ci[1] + cj[1]) * inv)
-                + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s;
-            let f = t * wv / ri;
+            let f = t_over_length(cx.own, cx.coef[j], inv, s) * wv / ri;
             let len = 1.0 / inv;
             let om = cx.class.omega(inv) * wv;
             let e = len * s;
@@ -492,7 +487,7 @@ fn broken_energy(
     cx: &LpsContext<'_>,
     gone: [f64; 3],
 ) -> f64 {
-    let view = FamilyView {
+    let view = FamilySlices {
         neighbour: fam.neighbour,
         inv_length: fam.inv_length,
         inv_fix: fam.inv_fix,
@@ -510,7 +505,7 @@ fn broken_energy(
 pub(crate) fn sums(
     yi: [f64; 4],
     lc: &LpsClass,
-    fam: &FamilyView<'_>,
+    fam: &FamilySlices<'_>,
     state: &[[f64; 4]],
     lps_pair: &[bool],
 ) -> [f64; 3] {

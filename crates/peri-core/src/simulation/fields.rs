@@ -4,8 +4,8 @@
 
 use super::Simulation;
 use crate::forces::batch::Batch;
-use crate::forces::lps::{sums, FamilyView};
-use crate::model::bonds::stiffness::{family_sum, weighted_volume};
+use crate::forces::lps::{sums, t_over_length};
+use crate::model::bonds::stiffness::{family_sum, weighted_volume, FamilySlices};
 use crate::model::bonds::WEIGHT_ONE;
 
 /// A per-node field the simulation provides for output, named as decks and files name it.
@@ -100,14 +100,7 @@ impl Simulation {
         let b = &self.bonds;
         let lps = self.lps.as_ref().and_then(|l| {
             let lc = l.class(self.nodes.class[i])?;
-            let k = b.range(i);
-            let fam = FamilyView {
-                neighbour: &b.neighbour[k.clone()],
-                inv_length: &b.inv_length[k.clone()],
-                inv_fix: &b.inv_length_fix[k.clone()],
-                weight: &b.weight[k.clone()],
-                pair: &b.pair[k],
-            };
+            let fam = FamilySlices::of(b, i);
             let s = sums(self.nodes.state[i], lc, &fam, &self.nodes.state, &l.pair);
             Some(lc.energy(s.map(|x| x / WEIGHT_ONE), l.m[i]))
         });
@@ -155,10 +148,8 @@ impl Simulation {
             let cs = match (&law_forces, &self.lps) {
                 (Some(f), _) if self.pairs[pr].law != 0 => f[local] / WEIGHT_ONE,
                 (_, Some(l)) if l.pair[pr] => {
-                    let (ci, cj, inv) = (l.coef[i], l.coef[j], b.inverse_length(k));
-                    (ci[0] + cj[0]) / inv
-                        + (ci[1] + cj[1])
-                        + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s / inv
+                    let inv = b.inverse_length(k);
+                    t_over_length(l.coef[i], l.coef[j], inv, s) / inv
                 }
                 _ => c[pr] * s,
             };

@@ -22,7 +22,7 @@ use crate::bodies::Reaction;
 use crate::contact::short_range::ShortRangeContact;
 use crate::forces::general::{general_family_force, Extremes, GeneralContext, LawScratch};
 use crate::forces::laws::LawError;
-use crate::forces::lps::{dilatation, lps_family_force, FamilyView, Lps, LpsContext};
+use crate::forces::lps::{dilatation, lps_family_force, Lps, LpsContext};
 use crate::forces::pmb::{family_force, Family, PairKernel, Released};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
@@ -90,14 +90,7 @@ impl Simulation {
                 let Some(lc) = &classes[nodes.class[i] as usize] else {
                     continue;
                 };
-                let k = bonds.range(i);
-                let fam = FamilyView {
-                    neighbour: &bonds.neighbour[k.clone()],
-                    inv_length: &bonds.inv_length[k.clone()],
-                    inv_fix: &bonds.inv_length_fix[k.clone()],
-                    weight: &bonds.weight[k.clone()],
-                    pair: &bonds.pair[k],
-                };
+                let fam = FamilySlices::of(bonds, i);
                 th[li] = dilatation(nodes.state[i], lc, m[i], &fam, &nodes.state, pair, isa);
                 co[li] = lc.coefficients(th[li], m[i]);
             }

@@ -31,15 +31,7 @@ pub(crate) fn family_sum(
     state: &[[f64; 4]],
     term: impl Fn(BondTerm<'_>) -> f64,
 ) -> f64 {
-    let r = bonds.range(h);
-    let fam = FamilySlices {
-        neighbour: &bonds.neighbour[r.clone()],
-        inv_length: &bonds.inv_length[r.clone()],
-        inv_fix: &bonds.inv_length_fix[r.clone()],
-        weight: &bonds.weight[r.clone()],
-        pair: &bonds.pair[r],
-    };
-    slices_sum(&fam, pairs, state, term)
+    slices_sum(&FamilySlices::of(bonds, h), pairs, state, term)
 }
 
 /// One family's bond arrays, as the force pass holds them.
@@ -49,6 +41,20 @@ pub(crate) struct FamilySlices<'a> {
     pub inv_fix: &'a [i8],
     pub weight: &'a [u16],
     pub pair: &'a [u8],
+}
+
+impl<'a> FamilySlices<'a> {
+    /// Node `i`'s family in `bonds`.
+    pub fn of(bonds: &'a BondFamilies, i: usize) -> Self {
+        let r = bonds.range(i);
+        Self {
+            neighbour: &bonds.neighbour[r.clone()],
+            inv_length: &bonds.inv_length[r.clone()],
+            inv_fix: &bonds.inv_length_fix[r.clone()],
+            weight: &bonds.weight[r.clone()],
+            pair: &bonds.pair[r],
+        }
+    }
 }
 
 /// [`family_sum`] over a family given as its slices: the same terms in the same order.
