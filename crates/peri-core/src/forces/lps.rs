@@ -15,7 +15,9 @@
 //! With ω = p + q/ξ (p = 1, q = 0 for ω = 1; p = 0, q = δ for ω = δ/ξ) the factor
 //! ω(a ξ + b e), a = (3K − 5μ)θ/m, b = 15μ/m, is `p a ξ + q a + (p b + q b/ξ) e`: each node
 //! carries its four coefficients `[p a, q a, p b, q b]` (with β's fixed-point scale folded
-//! in), and a bond adds its two ends'. Bonds of a pair that is not LPS (an LPS node bonded
+//! in), and a bond adds its two ends'. Where every LPS material has the same influence
+//! function ([`Layout`]), the two that are not 0 are enough: `[p a, p b]` or `[q a, q b]`,
+//! and the far end's pair is half the loads. Bonds of a pair that is not LPS (an LPS node bonded
 //! to a PMB one) are PMB bonds. Bonds break by the PMB rule ([`super::pmb::breaks`]), the
 //! bond found past its threshold acting in the step it breaks in, as there.
 //!
@@ -31,6 +33,23 @@ use crate::input::{Influence, PmbMaterial};
 use crate::model::bonds::family::{refined, BondFamilies, WEIGHT_ONE};
 use crate::model::bonds::stiffness::FamilySlices;
 use crate::model::pairs::{BondClass, PairProperties};
+
+/// How the nodes' coefficients are laid out: all LPS materials with ω = 1 (`[a, b, 0, 0]`),
+/// all with ω = δ/ξ (`[δa, δb, 0, 0]`), or both kinds (`[p a, q a, p b, q b]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) enum Layout {
+    #[default]
+    Unit,
+    Inverse,
+    Mixed,
+}
+
+impl Layout {
+    /// As a const parameter of the loops.
+    pub const UNIT: u8 = 0;
+    pub const INVERSE: u8 = 1;
+    pub const MIXED: u8 = 2;
+}
 
 /// The constants of an LPS bond class: bulk and shear moduli and ω = p + q/ξ.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,13 +75,17 @@ impl LpsClass {
     /// `m` [m⁵], β's fixed-point scale folded in (a node without LPS bonds, m = 0,
     /// adds nothing).
     #[inline]
-    pub fn coefficients(&self, theta: f64, m: f64) -> [f64; 4] {
+    pub fn coefficients(&self, theta: f64, m: f64, layout: Layout) -> [f64; 4] {
         if m <= 0.0 {
             return [0.0; 4];
         }
         let a = (3.0 * self.k - 5.0 * self.mu) * theta / (m * WEIGHT_ONE);
         let b = 15.0 * self.mu / (m * WEIGHT_ONE);
-        [self.p * a, self.q * a, self.p * b, self.q * b]
+        match layout {
+            Layout::Unit => [a, b, 0.0, 0.0],
+            Layout::Inverse => [self.q * a, self.q * b, 0.0, 0.0],
+            Layout::Mixed => [self.p * a, self.q * a, self.p * b, self.q * b],
+        }
     }
 
     /// W = K θ²/2 + (15μ/2m)(S2 − (2θ/3) S1 + (θ²/9) S0) [J/m³] from the sums over bonds
@@ -90,8 +113,10 @@ pub(crate) struct Lps {
     pub m: Vec<f64>,
     /// Dilatation θ_i (dimensionless) at the last force pass.
     pub theta: Vec<f64>,
-    /// `[p a, q a, p b, q b]` of each node at the last force pass ([`LpsClass::coefficients`]).
+    /// Each node's coefficients at the last force pass ([`LpsClass::coefficients`]).
     pub coef: Vec<[f64; 4]>,
+    /// Their layout.
+    pub layout: Layout,
 }
 
 impl Lps {
@@ -120,9 +145,16 @@ impl Lps {
             })
         };
         let classes: Vec<_> = classes.iter().map(of).collect();
+        let kinds = |unit: bool| classes.iter().flatten().all(|c| (c.q == 0.0) == unit);
+        let layout = match (kinds(true), kinds(false)) {
+            (true, _) => Layout::Unit,
+            (_, true) => Layout::Inverse,
+            _ => Layout::Mixed,
+        };
         classes.iter().any(Option::is_some).then(|| Self {
             classes,
             pair: pairs.iter().map(|p| p.lps).collect(),
+            layout,
             ..Self::default()
         })
     }
@@ -230,6 +262,7 @@ pub(crate) fn dilatation(
 /// pairs, and the node's own class and weighted volume (for the energy of bonds broken).
 pub(crate) struct LpsContext<'a> {
     pub coef: &'a [[f64; 4]],
+    pub layout: Layout,
     /// The node's own coefficients.
     pub own: [f64; 4],
     pub pair: &'a [bool],
@@ -271,9 +304,29 @@ pub(crate) fn lps_family_force(
         // both arrays are small enough to gather from, and every neighbour index is below
         // both lengths (`Lps::weigh` checked them against the coefficients, which the
         // state outnumbers).
-        unsafe { x86::force_groups(yi, &fam, from, state, cx, k, &mut out) };
+        unsafe {
+            match cx.layout {
+                Layout::Unit => {
+                    x86::force_groups::<{ Layout::UNIT }>(yi, &fam, from, state, cx, k, &mut out)
+                }
+                Layout::Inverse => {
+                    x86::force_groups::<{ Layout::INVERSE }>(yi, &fam, from, state, cx, k, &mut out)
+                }
+                Layout::Mixed => {
+                    x86::force_groups::<{ Layout::MIXED }>(yi, &fam, from, state, cx, k, &mut out)
+                }
+            }
+        };
     }
-    force_lanes(yi, &mut fam, from, state, cx, k, &mut out);
+    match cx.layout {
+        Layout::Unit => force_lanes::<{ Layout::UNIT }>(yi, &mut fam, from, state, cx, k, &mut out),
+        Layout::Inverse => {
+            force_lanes::<{ Layout::INVERSE }>(yi, &mut fam, from, state, cx, k, &mut out)
+        }
+        Layout::Mixed => {
+            force_lanes::<{ Layout::MIXED }>(yi, &mut fam, from, state, cx, k, &mut out)
+        }
+    }
     let mut released = Released::default();
     let mut broke = false;
     if out.past {
@@ -300,12 +353,28 @@ pub(crate) fn lps_family_force(
     )
 }
 
-/// T/ξ of an LPS bond [N/m⁷, β's scale folded in] from its ends' coefficients, 1/ξ `inv`
-/// [1/m] and stretch `s`: `(PA + QA/ξ) + (PB + QB/ξ) s`, with PA = pa_i + pa_j and so on
-/// (the vector path does the same operations in this order).
+/// T/ξ of an LPS bond [N/m⁷, β's scale folded in] from its ends' coefficients of layout
+/// `L` ([`Layout`]), 1/ξ `inv` [1/m] and stretch `s`: `(PA + QA/ξ) + (PB + QB/ξ) s`, with
+/// PA = pa_i + pa_j and so on; `A + B s` and `A/ξ + (B/ξ) s` where one kind is all (the
+/// vector path does the same operations in this order).
 #[inline(always)]
-pub(crate) fn t_over_length(ci: [f64; 4], cj: [f64; 4], inv: f64, s: f64) -> f64 {
-    ((ci[0] + cj[0]) + (ci[1] + cj[1]) * inv) + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s
+pub(crate) fn t_of<const L: u8>(ci: [f64; 4], cj: [f64; 4], inv: f64, s: f64) -> f64 {
+    let (a, b) = (ci[0] + cj[0], ci[1] + cj[1]);
+    match L {
+        Layout::UNIT => a + b * s,
+        Layout::INVERSE => a * inv + (b * inv) * s,
+        _ => (a + b * inv) + ((ci[2] + cj[2]) + (ci[3] + cj[3]) * inv) * s,
+    }
+}
+
+/// [`t_of`] for a layout known at run time.
+#[inline]
+pub(crate) fn t_over_length(layout: Layout, ci: [f64; 4], cj: [f64; 4], inv: f64, s: f64) -> f64 {
+    match layout {
+        Layout::Unit => t_of::<{ Layout::UNIT }>(ci, cj, inv, s),
+        Layout::Inverse => t_of::<{ Layout::INVERSE }>(ci, cj, inv, s),
+        Layout::Mixed => t_of::<{ Layout::MIXED }>(ci, cj, inv, s),
+    }
 }
 
 /// Bonds side by side in the LPS loops.
@@ -336,7 +405,7 @@ impl Out {
 /// bond b in lane b mod [`LANES`]; breaking is left to [`break_bonds`], for which a live
 /// bond past the screen sets `out.past`. The lanes of `out` go on from what they hold.
 #[inline(always)]
-fn force_lanes(
+fn force_lanes<const L: u8>(
     yi: [f64; 4],
     fam: &mut Family<'_>,
     from: usize,
@@ -390,7 +459,7 @@ fn force_lanes(
             let wv = w as f64 * yj[3];
             // T wV/r = (T/ξ) wV/(r/ξ).
             let f = if lps {
-                t_over_length(ci, cj, inv, s) * wv / ri
+                t_of::<L>(ci, cj, inv, s) * wv / ri
             } else {
                 c * s * wv / r
             };
@@ -445,7 +514,7 @@ fn break_bonds(
         }
         let wv = w as f64 * yj[3];
         let f = if cx.pair[p] {
-            let f = t_over_length(cx.own, cx.coef[j], inv, s) * wv / ri;
+            let f = t_over_length(cx.layout, cx.own, cx.coef[j], inv, s) * wv / ri;
             let len = 1.0 / inv;
             let om = cx.class.omega(inv) * wv;
             let e = len * s;

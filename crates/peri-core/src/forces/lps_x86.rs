@@ -6,7 +6,7 @@
 
 use std::arch::x86_64::*;
 
-use super::lps::{LpsClass, LpsContext, Out, LANES};
+use super::lps::{Layout, LpsClass, LpsContext, Out, LANES};
 use super::pmb::{all_broken, Family, PairKernel};
 use crate::model::bonds::family::FIX_SCALE;
 
@@ -57,7 +57,7 @@ fn lps_lanes(pair: &[u8], lps_pair: &[bool], base: usize) -> __mmask8 {
 /// [`MAX_GATHERED_NODES`] nodes, and every neighbour index of `fam` is below the length of
 /// both (the gathers are not bounds-checked).
 #[target_feature(enable = "avx512f,avx2")]
-pub(crate) unsafe fn force_groups(
+pub(crate) unsafe fn force_groups<const L: u8>(
     yi: [f64; 4],
     fam: &Family<'_>,
     full: usize,
@@ -98,12 +98,17 @@ pub(crate) unsafe fn force_groups(
                 _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), from)
             };
             let (x, y, z, v) = (at(0, origin), at(1, origin), at(2, origin), at(3, origin));
-            let cj = [
-                at(0, corigin),
-                at(1, corigin),
-                at(2, corigin),
-                at(3, corigin),
-            ];
+            // The far ends' coefficients: two of the row but where both kinds of ω are.
+            let cj = if L == Layout::MIXED {
+                [
+                    at(0, corigin),
+                    at(1, corigin),
+                    at(2, corigin),
+                    at(3, corigin),
+                ]
+            } else {
+                [at(0, corigin), at(1, corigin), zero, zero]
+            };
             let w = weights(fam.weight, base);
             let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
             let lps = lps_lanes(fam.pair, cx.pair, base);
@@ -122,11 +127,20 @@ pub(crate) unsafe fn force_groups(
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
             past |= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
             let wv = _mm512_mul_pd(w, v);
+            // As `t_of::<L>`.
             let sum = |a: usize| _mm512_add_pd(ci[a], cj[a]);
-            let t = _mm512_add_pd(
-                _mm512_add_pd(sum(0), _mm512_mul_pd(sum(1), inv)),
-                _mm512_mul_pd(_mm512_add_pd(sum(2), _mm512_mul_pd(sum(3), inv)), s),
-            );
+            let (a, b) = (sum(0), sum(1));
+            let t = match L {
+                Layout::UNIT => _mm512_add_pd(a, _mm512_mul_pd(b, s)),
+                Layout::INVERSE => _mm512_add_pd(
+                    _mm512_mul_pd(a, inv),
+                    _mm512_mul_pd(_mm512_mul_pd(b, inv), s),
+                ),
+                _ => _mm512_add_pd(
+                    _mm512_add_pd(a, _mm512_mul_pd(b, inv)),
+                    _mm512_mul_pd(_mm512_add_pd(sum(2), _mm512_mul_pd(sum(3), inv)), s),
+                ),
+            };
             let f_lps = _mm512_div_pd(_mm512_mul_pd(t, wv), ri);
             // A group of LPS bonds only (almost every one) skips the PMB division.
             let f = if lps == 0xff {

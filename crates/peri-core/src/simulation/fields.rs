@@ -149,7 +149,7 @@ impl Simulation {
                 (Some(f), _) if self.pairs[pr].law != 0 => f[local] / WEIGHT_ONE,
                 (_, Some(l)) if l.pair[pr] => {
                     let inv = b.inverse_length(k);
-                    t_over_length(l.coef[i], l.coef[j], inv, s) / inv
+                    t_over_length(l.layout, l.coef[i], l.coef[j], inv, s) / inv
                 }
                 _ => c[pr] * s,
             };

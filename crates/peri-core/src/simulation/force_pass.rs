@@ -82,7 +82,7 @@ impl Simulation {
         let (nodes, bonds) = (&self.nodes, &self.bonds);
         let (theta, coef) = (Disjoint::new(&mut lps.theta), Disjoint::new(&mut lps.coef));
         let (classes, m, pair) = (&lps.classes, &lps.m, &lps.pair);
-        let isa = self.kernel.isa;
+        let (isa, layout) = (self.kernel.isa, lps.layout);
         self.chunks.par_iter().for_each(|r| {
             // SAFETY: each chunk writes its own nodes' entries.
             let (th, co) = unsafe { (theta.slice(r.clone()), coef.slice(r.clone())) };
@@ -92,7 +92,7 @@ impl Simulation {
                 };
                 let fam = FamilySlices::of(bonds, i);
                 th[li] = dilatation(nodes.state[i], lc, m[i], &fam, &nodes.state, pair, isa);
-                co[li] = lc.coefficients(th[li], m[i]);
+                co[li] = lc.coefficients(th[li], m[i], layout);
             }
         });
         if exchange {
@@ -103,7 +103,7 @@ impl Simulation {
         nodes.copy_to_images(&mut lps.theta);
         for j in nodes.n_owned..lps.coef.len() {
             if let Some(lc) = lps.class(nodes.class[j]) {
-                lps.coef[j] = lc.coefficients(lps.theta[j], lps.m[j]);
+                lps.coef[j] = lc.coefficients(lps.theta[j], lps.m[j], lps.layout);
             }
         }
     }
@@ -401,6 +401,7 @@ impl<'a> Pass<'a> {
             let lps = self.lps.and_then(|(l, class)| {
                 l.class(class[i]).map(|lc| LpsContext {
                     coef: &l.coef,
+                    layout: l.layout,
                     own: l.coef[i],
                     pair: &l.pair,
                     class: lc,
