@@ -696,7 +696,6 @@ output {
         .map(String::from)
         .to_vec()
     };
-    let started = std::time::Instant::now();
     let o = mpirun(
         peri,
         2,
@@ -706,8 +705,9 @@ output {
             .collect::<Vec<_>>(),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let wall = started.elapsed();
-    // The same job, one rank killed with SIGKILL two thirds of the way through.
+    // The same job, one rank killed with SIGKILL once both ranks have committed a
+    // checkpoint (watched for, not timed: a guess from the reference's wall time misses
+    // when the machine's load changes between the two jobs).
     let mut job = Command::new("mpirun")
         .args(["--allow-run-as-root", "--oversubscribe", "-np", "2"])
         .arg(peri)
@@ -716,10 +716,24 @@ output {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(wall.mul_f64(0.66));
     let needle = killed.join("kill.peri").display().to_string();
-    let ranks = processes_with(&needle, job.id());
-    assert_eq!(ranks.len(), 2, "rank processes {ranks:?}");
+    let saved = |r: usize| killed.join(format!("kill.checkpoint.r{r}of2")).exists();
+    let watching = std::time::Instant::now();
+    let ranks = loop {
+        let ranks = processes_with(&needle, job.id());
+        if ranks.len() == 2 && saved(0) && saved(1) {
+            break ranks;
+        }
+        assert!(
+            job.try_wait().unwrap().is_none(),
+            "the job ended before it could be killed (rank processes {ranks:?})"
+        );
+        assert!(
+            watching.elapsed() < std::time::Duration::from_secs(120),
+            "no checkpoint after 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
     Command::new("kill")
         .args(["-KILL", &ranks[1].to_string()])
         .status()
@@ -745,10 +759,7 @@ output {
     );
     // Resumed on two ranks from what is on disk: the same bytes as never stopping.
     let ck = killed.join("kill.checkpoint");
-    assert!(
-        killed.join("kill.checkpoint.r0of2").exists(),
-        "no checkpoint two thirds in"
-    );
+    assert!(saved(0) && saved(1), "no checkpoint on disk");
     let mut resume = args(&killed);
     resume.extend(["--resume".into(), ck.display().to_string()]);
     let o = mpirun(

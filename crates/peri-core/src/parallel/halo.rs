@@ -10,8 +10,9 @@
 //!   skin) of this rank's nodes in the *current* configuration. They are chosen again at
 //!   every rebuild of the contact lists and come after the bond ghosts.
 //!
-//! Each step the ghosts' positions are exchanged after the drift, and the bond ghosts'
-//! least stretches after the force pass. Values are copied, never recomputed, so both ends
+//! Each step the ghosts' positions are exchanged after the drift, with LPS materials the
+//! bond ghosts' dilatations before the bond loop (their weighted volumes once, at the
+//! build), and their least stretches after the force pass. Values are copied, never recomputed, so both ends
 //! of a bond across ranks see the same bits and break alike.
 
 use crate::error::{CoreError, Result};
@@ -178,14 +179,15 @@ impl Halo {
         }
     }
 
-    /// Brings the bond ghosts' least stretches up to date from their owners.
-    pub fn stretches(&mut self, s_min: &mut [f64], comm: &dyn Comm) {
+    /// Brings a per-node value of the bond ghosts up to date from their owners: the least
+    /// stretch every step, the LPS dilatation every step and weighted volume once.
+    pub fn bond_values(&mut self, values: &mut [f64], comm: &dyn Comm) {
         if self.bond_links == 0 {
             return;
         }
         let send = &self.send[..self.bond_send];
         for (o, &i) in self.out.iter_mut().zip(send) {
-            *o = s_min[i as usize];
+            *o = values[i as usize];
         }
         comm.exchange(
             &self.links[..self.bond_links],
@@ -193,7 +195,7 @@ impl Halo {
             &self.out[..send.len()],
             &mut self.inn[..self.n_bond],
         );
-        s_min[self.first..self.first + self.n_bond].copy_from_slice(&self.inn[..self.n_bond]);
+        values[self.first..self.first + self.n_bond].copy_from_slice(&self.inn[..self.n_bond]);
     }
 
     /// For each rank, this rank's nodes within `radius` [m] (current positions) of the

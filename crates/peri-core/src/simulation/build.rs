@@ -116,7 +116,7 @@ impl Simulation {
         let lps = Lps::new(&classes, &sc.materials, &pairs).map(|mut l| {
             l.weigh(&bonds, &nodes.class, &nodes.state, n_total);
             // The ghosts' weighted volumes, once: they never change.
-            halo.stretches(&mut l.m, &*comm);
+            halo.bond_values(&mut l.m, &*comm);
             nodes.copy_to_images(&mut l.m);
             l
         });

@@ -97,7 +97,9 @@ impl Simulation {
         });
         if exchange {
             let clock = std::time::Instant::now();
-            self.ranks.halo.stretches(&mut lps.theta, &*self.ranks.comm);
+            self.ranks
+                .halo
+                .bond_values(&mut lps.theta, &*self.ranks.comm);
             self.ranks.comm_s += clock.elapsed().as_secs_f64();
         }
         nodes.copy_to_images(&mut lps.theta);
@@ -140,7 +142,7 @@ impl Simulation {
         std::mem::swap(&mut self.nodes.s_min, &mut self.s_min_next);
         let clock = std::time::Instant::now();
         let comm = &*self.ranks.comm;
-        self.ranks.halo.stretches(&mut self.nodes.s_min, comm);
+        self.ranks.halo.bond_values(&mut self.nodes.s_min, comm);
         self.nodes.update_ghost_stretch();
         let most = |k: usize, from: f64| self.chunk_max.iter().map(|c| c[k]).fold(from, f64::max);
         let (max_s_min, stiffest) = (most(0, f64::NEG_INFINITY), most(1, 0.0));
