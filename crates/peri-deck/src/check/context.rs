@@ -135,6 +135,9 @@ impl Checker<'_> {
             );
             d = match did_you_mean(&k.text, allowed.iter().copied()) {
                 Some(s) => d.help(format!("did you mean `{s}`?")),
+                None if allowed.is_empty() => {
+                    d.help(format!("a `{}` block takes no keys", f.block.kind.text))
+                }
                 None => d.help(format!(
                     "keys of `{}`: {}",
                     f.block.kind.text,

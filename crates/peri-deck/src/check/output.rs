@@ -18,7 +18,17 @@ const OUTPUTS: [&str; 4] = ["vtk", "history", "impacts", "summary"];
 impl Checker<'_> {
     pub(super) fn output(&mut self, b: &Block, out: &mut Vec<Output>) {
         let f = self.fields(b, true);
-        self.finish(f, &[]);
+        // `output` holds the outputs as blocks; a key here is one meant for one of them.
+        for (k, _, _) in &f.vals {
+            self.diags.push(
+                Diagnostic::new(
+                    k.span,
+                    format!("`{}` is not a key of `output`", k.text),
+                    "keys go inside an output's own block",
+                )
+                .help("`output` holds blocks: `vtk { every = 5 us  to = \"out\"  fields = (displacement, damage) }`, `history { every = 10 steps  to = \"out/history.csv\" }`, `impacts { to = … }`, `summary { to = … }`"),
+            );
+        }
         for e in &b.entries {
             let Entry::Block(inner) = e else { continue };
             let kind = inner.kind.text.as_str();
