@@ -28,7 +28,7 @@
 use super::isa::Isa;
 #[cfg(target_arch = "x86_64")]
 use super::lps_x86 as x86;
-use super::pmb::{breaks, Family, PairKernel, Released};
+use super::pmb::{breaks, lane_sum, Family, PairKernel, Released, Sums, LANES};
 use crate::input::{Influence, PmbMaterial};
 use crate::model::bonds::family::{refined, BondFamilies, WEIGHT_ONE};
 use crate::model::bonds::stiffness::FamilySlices;
@@ -224,38 +224,18 @@ pub(crate) fn dilatation(
         // SAFETY: the CPU has AVX-512F and AVX2 (the kernel's path was found so), the
         // state is small enough to gather from, and every neighbour index is below its
         // length (`Lps::weigh` checked them).
-        acc = unsafe {
-            x86::dilatation_groups(
-                yi,
-                lc,
-                fam.neighbour,
-                fam.inv_length,
-                fam.inv_fix,
-                fam.weight,
-                fam.pair,
-                from,
-                state,
-                lps_pair,
-            )
-        };
+        acc = unsafe { x86::dilatation_groups(yi, lc, fam, from, state, lps_pair) };
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = isa;
     for b in from..n {
-        let w = fam.weight[b];
-        if w == 0 || !lps_pair[fam.pair[b] as usize] {
+        let Some((w, vj, inv, s)) = live_lps_bond(yi, fam, b, state, lps_pair) else {
             continue;
-        }
-        let yj = state[fam.neighbour[b] as usize];
-        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
-        let r = (dx * dx + dy * dy + dz * dz).sqrt();
-        let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
-        let s = r * inv - 1.0;
+        };
         // ω ξ e = ω ξ² s.
-        acc[b % LANES] += lc.omega(inv) * s / (inv * inv) * w as f64 * yj[3];
+        acc[b % LANES] += lc.omega(inv) * s / (inv * inv) * w * vj;
     }
-    let sum = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-    3.0 * sum / (m * WEIGHT_ONE)
+    3.0 * lane_sum(acc) / (m * WEIGHT_ONE)
 }
 
 /// What the LPS family force reads besides the family: the nodes' coefficients, the LPS
@@ -293,7 +273,7 @@ pub(crate) fn lps_family_force(
 ) -> ([f64; 3], f64, bool, Released) {
     let mut fam = fam;
     let n = fam.neighbour.len();
-    let (mut out, mut from) = (Out::new(), 0);
+    let (mut sums, mut from, mut past) = (Sums::new(), 0, false);
     #[cfg(target_arch = "x86_64")]
     if k.isa == Isa::Avx512
         && state.len() <= x86::MAX_GATHERED_NODES
@@ -304,53 +284,30 @@ pub(crate) fn lps_family_force(
         // both arrays are small enough to gather from, and every neighbour index is below
         // both lengths (`Lps::weigh` checked them against the coefficients, which the
         // state outnumbers).
-        unsafe {
+        past = unsafe {
             match cx.layout {
                 Layout::Unit => {
-                    x86::force_groups::<{ Layout::UNIT }>(yi, &fam, from, state, cx, k, &mut out)
+                    x86::force_groups::<{ Layout::UNIT }>(yi, &fam, from, state, cx, k, &mut sums)
                 }
-                Layout::Inverse => {
-                    x86::force_groups::<{ Layout::INVERSE }>(yi, &fam, from, state, cx, k, &mut out)
-                }
+                Layout::Inverse => x86::force_groups::<{ Layout::INVERSE }>(
+                    yi, &fam, from, state, cx, k, &mut sums,
+                ),
                 Layout::Mixed => {
-                    x86::force_groups::<{ Layout::MIXED }>(yi, &fam, from, state, cx, k, &mut out)
+                    x86::force_groups::<{ Layout::MIXED }>(yi, &fam, from, state, cx, k, &mut sums)
                 }
             }
         };
     }
-    match cx.layout {
-        Layout::Unit => force_lanes::<{ Layout::UNIT }>(yi, &mut fam, from, state, cx, k, &mut out),
+    past |= match cx.layout {
+        Layout::Unit => force_lanes::<{ Layout::UNIT }>(yi, &fam, from, state, cx, k, &mut sums),
         Layout::Inverse => {
-            force_lanes::<{ Layout::INVERSE }>(yi, &mut fam, from, state, cx, k, &mut out)
+            force_lanes::<{ Layout::INVERSE }>(yi, &fam, from, state, cx, k, &mut sums)
         }
-        Layout::Mixed => {
-            force_lanes::<{ Layout::MIXED }>(yi, &mut fam, from, state, cx, k, &mut out)
-        }
-    }
-    let mut released = Released::default();
-    let mut broke = false;
-    if out.past {
-        broke = break_bonds(
-            yi,
-            s_min_i,
-            &mut fam,
-            state,
-            s_min_prev,
-            k,
-            cx,
-            &mut out,
-            &mut released,
-        );
-    }
-    let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-    let s_min = out.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
-    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    (
-        [sum(out.fx), sum(out.fy), sum(out.fz)],
-        s_min,
-        broke,
-        released,
-    )
+        Layout::Mixed => force_lanes::<{ Layout::MIXED }>(yi, &fam, from, state, cx, k, &mut sums),
+    };
+    let broke = past && break_bonds(yi, s_min_i, &mut fam, state, s_min_prev, k, cx, &mut sums);
+    let (f, s_min, released) = sums.finish();
+    (f, s_min, broke, released)
 }
 
 /// T/ξ of an LPS bond [N/m⁷, β's scale folded in] from its ends' coefficients of layout
@@ -377,48 +334,24 @@ pub(crate) fn t_over_length(layout: Layout, ci: [f64; 4], cj: [f64; 4], inv: f64
     }
 }
 
-/// Bonds side by side in the LPS loops.
-pub(crate) const LANES: usize = 8;
-
-/// The lanes' sums of the force loop, and whether a live bond passed the threshold screen.
-pub(crate) struct Out {
-    pub fx: [f64; LANES],
-    pub fy: [f64; LANES],
-    pub fz: [f64; LANES],
-    pub s_min: [f64; LANES],
-    pub past: bool,
-}
-
-impl Out {
-    fn new() -> Self {
-        Self {
-            fx: [0.0; LANES],
-            fy: [0.0; LANES],
-            fz: [0.0; LANES],
-            s_min: [f64::INFINITY; LANES],
-            past: false,
-        }
-    }
-}
-
 /// The force loop over the family's live bonds from `from` (a whole number of groups) on,
 /// bond b in lane b mod [`LANES`]; breaking is left to [`break_bonds`], for which a live
-/// bond past the screen sets `out.past`. The lanes of `out` go on from what they hold.
+/// bond past the screen makes it return true. The lanes of `sums` go on from what they hold.
 #[inline(always)]
 fn force_lanes<const L: u8>(
     yi: [f64; 4],
-    fam: &mut Family<'_>,
+    fam: &Family<'_>,
     from: usize,
     state: &[[f64; 4]],
     cx: &LpsContext<'_>,
     k: &PairKernel,
-    out: &mut Out,
-) {
+    sums: &mut Sums,
+) -> bool {
     let ci = cx.own;
     let n = fam.neighbour.len();
     let full = n / LANES * LANES;
     let lowest = k.lowest;
-    let (mut fx, mut fy, mut fz, mut smin) = (out.fx, out.fy, out.fz, out.s_min);
+    let (mut fx, mut fy, mut fz, mut smin) = (sums.fx, sums.fy, sums.fz, sums.s_min);
     let mut past = false;
     let mut base = from;
     while base < n {
@@ -471,13 +404,13 @@ fn force_lanes<const L: u8>(
         }
         base += LANES;
     }
-    (out.fx, out.fy, out.fz, out.s_min) = (fx, fy, fz, smin);
-    out.past |= past;
+    (sums.fx, sums.fy, sums.fz, sums.s_min) = (fx, fy, fz, smin);
+    past
 }
 
 /// The exact test for every live bond of the family past the screen: a bond past its
-/// threshold gets weight 0, what it held at this end goes to `released` (PMB bonds: their
-/// energy; LPS bonds: the fall of W_i, [`broken_energy`]) and, with
+/// threshold gets weight 0, what it held at this end goes to `sums.released` (PMB bonds:
+/// their energy; LPS bonds: the fall of W_i, [`broken_energy`]) and, with
 /// [`crate::input::BreakOrder::SameStep`], its force leaves the lane's sums. Returns
 /// whether one broke.
 #[cold]
@@ -491,9 +424,9 @@ fn break_bonds(
     s_min_prev: &[f64],
     k: &PairKernel,
     cx: &LpsContext<'_>,
-    out: &mut Out,
-    released: &mut Released,
+    sums: &mut Sums,
 ) -> bool {
+    let released = &mut sums.released;
     // The broken LPS bonds' S2, S1, S0 (see [`LpsClass::energy`]), β unscaled.
     let mut gone = [0.0; 3];
     let mut broke = false;
@@ -532,15 +465,15 @@ fn break_bonds(
         };
         if !k.acts_while_breaking {
             let l = b % LANES;
-            out.fx[l] -= f * dx;
-            out.fy[l] -= f * dy;
-            out.fz[l] -= f * dz;
+            sums.fx[l] -= f * dx;
+            sums.fy[l] -= f * dy;
+            sums.fz[l] -= f * dz;
         }
         fam.weight[b] = 0;
         broke = true;
     }
     if gone[2] != 0.0 {
-        released.energy += broken_energy(yi, fam, state, cx, gone);
+        sums.released.energy += broken_energy(yi, fam, state, cx, gone);
     }
     broke
 }
@@ -580,20 +513,36 @@ pub(crate) fn sums(
 ) -> [f64; 3] {
     let mut out = [0.0; 3];
     for b in 0..fam.neighbour.len() {
-        let w = fam.weight[b];
-        if w == 0 || !lps_pair[fam.pair[b] as usize] {
+        let Some((w, vj, inv, s)) = live_lps_bond(yi, fam, b, state, lps_pair) else {
             continue;
-        }
-        let yj = state[fam.neighbour[b] as usize];
-        let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
-        let r = (dx * dx + dy * dy + dz * dz).sqrt();
-        let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
+        };
         let len = 1.0 / inv;
-        let e = len * (r * inv - 1.0);
-        let om = lc.omega(inv) * w as f64 * yj[3];
+        let e = len * s;
+        let om = lc.omega(inv) * w * vj;
         out[0] += om * e * e;
         out[1] += om * len * e;
         out[2] += om * len * len;
     }
     out
+}
+
+/// Bond `b` of `fam` seen from a node at `yi`, if it is a live LPS bond: its weight (fixed
+/// point, as f64), far volume V_j [m³], 1/ξ [1/m] and stretch.
+#[inline(always)]
+fn live_lps_bond(
+    yi: [f64; 4],
+    fam: &FamilySlices<'_>,
+    b: usize,
+    state: &[[f64; 4]],
+    lps_pair: &[bool],
+) -> Option<(f64, f64, f64, f64)> {
+    let w = fam.weight[b];
+    if w == 0 || !lps_pair[fam.pair[b] as usize] {
+        return None;
+    }
+    let yj = state[fam.neighbour[b] as usize];
+    let (dx, dy, dz) = (yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]);
+    let r = (dx * dx + dy * dy + dz * dz).sqrt();
+    let inv = refined(fam.inv_length[b], fam.inv_fix[b]);
+    Some((w as f64, yj[3], inv, r * inv - 1.0))
 }

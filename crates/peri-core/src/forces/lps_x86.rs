@@ -6,9 +6,10 @@
 
 use std::arch::x86_64::*;
 
-use super::lps::{Layout, LpsClass, LpsContext, Out, LANES};
-use super::pmb::{all_broken, Family, PairKernel};
+use super::lps::{Layout, LpsClass, LpsContext};
+use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
 use crate::model::bonds::family::FIX_SCALE;
+use crate::model::bonds::stiffness::FamilySlices;
 
 /// The most nodes whose rows the gathers can address: their i32 offsets 4·j + 3.
 pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
@@ -50,7 +51,58 @@ fn lps_lanes(pair: &[u8], lps_pair: &[bool], base: usize) -> __mmask8 {
     m
 }
 
-/// The whole groups of the LPS force loop (bonds `0..full`), into `out`'s lanes.
+/// Offsets 4·j into the rows of the far ends j of bonds `base..base + 8`.
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+unsafe fn row_offsets(neighbour: &[u32], base: usize) -> __m256i {
+    // SAFETY: the load reads the bounds-checked subslice `base..base + 8`.
+    unsafe {
+        let jn = _mm256_loadu_si256(neighbour[base..base + LANES].as_ptr() as *const __m256i);
+        _mm256_slli_epi32::<2>(jn)
+    }
+}
+
+/// Column `o` of the 4-wide rows of `origin` at offsets `j`.
+///
+/// # Safety
+/// Every offset `j + o` must lie inside the rows (not checked).
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+unsafe fn column(j: __m256i, o: i32, origin: *const f64) -> __m512d {
+    // SAFETY: the caller vouches for the offsets.
+    unsafe { _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin) }
+}
+
+/// The deformed bonds y_j − y_i to the far ends at row offsets `j` of the state at
+/// `origin`, from `yi` (x, y, z broadcast), their far volumes V_j and their lengths, as
+/// the portable loops compute them.
+///
+/// # Safety
+/// As [`column`].
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+unsafe fn far_ends(
+    j: __m256i,
+    origin: *const f64,
+    yi: [__m512d; 3],
+) -> ([__m512d; 3], __m512d, __m512d) {
+    // SAFETY: the caller vouches for the offsets.
+    unsafe {
+        let d = [
+            _mm512_sub_pd(column(j, 0, origin), yi[0]),
+            _mm512_sub_pd(column(j, 1, origin), yi[1]),
+            _mm512_sub_pd(column(j, 2, origin), yi[2]),
+        ];
+        let rr = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+            _mm512_mul_pd(d[2], d[2]),
+        );
+        (d, column(j, 3, origin), _mm512_sqrt_pd(rr))
+    }
+}
+
+/// The whole groups of the LPS force loop (bonds `0..full`), into the lanes of `sums`;
+/// whether a live bond passed the threshold screen.
 ///
 /// # Safety
 /// The CPU must have AVX-512F and AVX2; `state` and `cx.coef` hold at most
@@ -64,18 +116,14 @@ pub(crate) unsafe fn force_groups<const L: u8>(
     state: &[[f64; 4]],
     cx: &LpsContext<'_>,
     k: &PairKernel,
-    out: &mut Out,
-) {
+    sums: &mut Sums,
+) -> bool {
     // SAFETY: every load and store is of a bounds-checked slice or a local array, but the
     // gathers, which the caller vouches for.
     unsafe {
         let origin = state.as_ptr() as *const f64;
         let corigin = cx.coef.as_ptr() as *const f64;
-        let (xi, yi_, zi) = (
-            _mm512_set1_pd(yi[0]),
-            _mm512_set1_pd(yi[1]),
-            _mm512_set1_pd(yi[2]),
-        );
+        let yi = [yi[0], yi[1], yi[2]].map(|c| _mm512_set1_pd(c));
         let ci = cx.own.map(|c| _mm512_set1_pd(c));
         let (lower, one, zero) = (
             _mm512_set1_pd(k.lowest),
@@ -91,37 +139,17 @@ pub(crate) unsafe fn force_groups<const L: u8>(
                 base += LANES;
                 continue;
             }
-            let jn =
-                _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as *const __m256i);
-            let j = _mm256_slli_epi32::<2>(jn);
-            let at = |o: i32, from: *const f64| {
-                _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), from)
-            };
-            let (x, y, z, v) = (at(0, origin), at(1, origin), at(2, origin), at(3, origin));
+            let j = row_offsets(fam.neighbour, base);
+            let ([dx, dy, dz], v, r) = far_ends(j, origin, yi);
             // The far ends' coefficients: two of the row but where both kinds of ω are.
             let cj = if L == Layout::MIXED {
-                [
-                    at(0, corigin),
-                    at(1, corigin),
-                    at(2, corigin),
-                    at(3, corigin),
-                ]
+                [0, 1, 2, 3].map(|o| column(j, o, corigin))
             } else {
-                [at(0, corigin), at(1, corigin), zero, zero]
+                [column(j, 0, corigin), column(j, 1, corigin), zero, zero]
             };
             let w = weights(fam.weight, base);
             let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
             let lps = lps_lanes(fam.pair, cx.pair, base);
-            let (dx, dy, dz) = (
-                _mm512_sub_pd(x, xi),
-                _mm512_sub_pd(y, yi_),
-                _mm512_sub_pd(z, zi),
-            );
-            let rr = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                _mm512_mul_pd(dz, dz),
-            );
-            let r = _mm512_sqrt_pd(rr);
             let ri = _mm512_mul_pd(r, inv);
             let s = _mm512_sub_pd(ri, one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
@@ -159,11 +187,11 @@ pub(crate) unsafe fn force_groups<const L: u8>(
             s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
             base += LANES;
         }
-        _mm512_storeu_pd(out.fx.as_mut_ptr(), fx);
-        _mm512_storeu_pd(out.fy.as_mut_ptr(), fy);
-        _mm512_storeu_pd(out.fz.as_mut_ptr(), fz);
-        _mm512_storeu_pd(out.s_min.as_mut_ptr(), s_min);
-        out.past |= past != 0;
+        _mm512_storeu_pd(sums.fx.as_mut_ptr(), fx);
+        _mm512_storeu_pd(sums.fy.as_mut_ptr(), fy);
+        _mm512_storeu_pd(sums.fz.as_mut_ptr(), fz);
+        _mm512_storeu_pd(sums.s_min.as_mut_ptr(), s_min);
+        past != 0
     }
 }
 
@@ -172,16 +200,11 @@ pub(crate) unsafe fn force_groups<const L: u8>(
 ///
 /// # Safety
 /// As [`force_groups`], for `state`.
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx2")]
 pub(crate) unsafe fn dilatation_groups(
     yi: [f64; 4],
     lc: &LpsClass,
-    neighbour: &[u32],
-    inv_length: &[f32],
-    inv_fix: &[i8],
-    weight: &[u16],
-    pair: &[u8],
+    fam: &FamilySlices<'_>,
     full: usize,
     state: &[[f64; 4]],
     lps_pair: &[bool],
@@ -189,11 +212,7 @@ pub(crate) unsafe fn dilatation_groups(
     // SAFETY: as in `force_groups`.
     unsafe {
         let origin = state.as_ptr() as *const f64;
-        let (xi, yi_, zi) = (
-            _mm512_set1_pd(yi[0]),
-            _mm512_set1_pd(yi[1]),
-            _mm512_set1_pd(yi[2]),
-        );
+        let yi = [yi[0], yi[1], yi[2]].map(|c| _mm512_set1_pd(c));
         let (p, q, one, zero) = (
             _mm512_set1_pd(lc.p),
             _mm512_set1_pd(lc.q),
@@ -203,28 +222,14 @@ pub(crate) unsafe fn dilatation_groups(
         let mut acc = zero;
         let mut base = 0;
         while base < full {
-            if all_broken(weight, base) {
+            if all_broken(fam.weight, base) {
                 base += LANES;
                 continue;
             }
-            let jn = _mm256_loadu_si256(neighbour[base..base + LANES].as_ptr() as *const __m256i);
-            let j = _mm256_slli_epi32::<2>(jn);
-            let at = |o: i32| {
-                _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin)
-            };
-            let (x, y, z, v) = (at(0), at(1), at(2), at(3));
-            let w = weights(weight, base);
-            let inv = inverse_lengths(inv_length, inv_fix, base);
-            let (dx, dy, dz) = (
-                _mm512_sub_pd(x, xi),
-                _mm512_sub_pd(y, yi_),
-                _mm512_sub_pd(z, zi),
-            );
-            let rr = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                _mm512_mul_pd(dz, dz),
-            );
-            let s = _mm512_sub_pd(_mm512_mul_pd(_mm512_sqrt_pd(rr), inv), one);
+            let (_, v, r) = far_ends(row_offsets(fam.neighbour, base), origin, yi);
+            let w = weights(fam.weight, base);
+            let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
+            let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
             let om = _mm512_add_pd(p, _mm512_mul_pd(q, inv));
             let term = _mm512_mul_pd(
                 _mm512_mul_pd(
@@ -233,7 +238,8 @@ pub(crate) unsafe fn dilatation_groups(
                 ),
                 v,
             );
-            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero) & lps_lanes(pair, lps_pair, base);
+            let live =
+                _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero) & lps_lanes(fam.pair, lps_pair, base);
             acc = _mm512_add_pd(acc, _mm512_maskz_mov_pd(live, term));
             base += LANES;
         }

@@ -136,8 +136,24 @@ impl Released {
     }
 }
 
+/// The lanes' sum, in the fixed order every path and every loop uses.
+#[inline(always)]
+pub(crate) fn lane_sum(a: [f64; LANES]) -> f64 {
+    ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+}
+
 impl Sums {
-    fn new() -> Self {
+    /// The family's force density [N/m³], the least stretch of the bonds that act (0 when
+    /// none does) and what the bonds broken held.
+    #[inline(always)]
+    pub(crate) fn finish(self) -> ([f64; 3], f64, Released) {
+        let s_min = self.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
+        let s_min = if s_min.is_finite() { s_min } else { 0.0 };
+        let f = [lane_sum(self.fx), lane_sum(self.fy), lane_sum(self.fz)];
+        (f, s_min, self.released)
+    }
+
+    pub(crate) fn new() -> Self {
         Self {
             fx: [0.0; LANES],
             fy: [0.0; LANES],
@@ -258,11 +274,8 @@ fn pass(
         sums.fz[l] += f * dz;
         sums.s_min[l] = sums.s_min[l].min(s);
     }
-    let sum = |a: [f64; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-    let s_min = sums.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
-    let s_min = if s_min.is_finite() { s_min } else { 0.0 };
-    let f = [sum(sums.fx), sum(sums.fy), sum(sums.fz)];
-    (f, s_min, broke, sums.released)
+    let (f, s_min, released) = sums.finish();
+    (f, s_min, broke, released)
 }
 
 /// The portable path: bonds `0..full` in groups of [`LANES`], lane `l` taking bond
