@@ -9,26 +9,6 @@ use peri_core::{
     Timestep,
 };
 
-fn total_energy(sim: &Simulation) -> f64 {
-    let o = sim.observables();
-    o.kinetic_energy + o.strain_energy
-}
-
-/// KE + W − (Δt²/8) Σ m|a|²: with v_{n±½} = v_n ± ½Δt a_n this is ½ Σ m v_{n−½}·v_{n+½} + W,
-/// the quantity leapfrog conserves exactly for a linear system; the plain KE + W of
-/// velocity Verlet oscillates by (ωΔt)²/4 of the energy in each mode (1 % here).
-fn shadow_energy(sim: &Simulation) -> f64 {
-    let nd = sim.nodes();
-    let h2 = sim.dt() * sim.dt();
-    let a2: f64 = (0..nd.n_owned)
-        .map(|i| {
-            let a = nd.acceleration[i];
-            nd.density[i] * nd.volume(i) * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-        })
-        .sum();
-    total_energy(sim) - h2 / 8.0 * a2
-}
-
 #[test]
 fn total_energy_does_not_drift_without_breakage() {
     // Law: velocity Verlet is symplectic: with no breakage the energy does not drift.

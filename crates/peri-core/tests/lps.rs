@@ -36,13 +36,9 @@ fn lps_block(n: usize, material: PmbMaterial) -> Scenario {
 
 /// Sets y = X + H X for every node and recomputes forces.
 fn deform(sim: &mut Simulation, h: [[f64; 3]; 3]) {
-    let nodes = sim.nodes_mut();
-    for (y, x) in nodes.state.iter_mut().zip(&nodes.reference) {
-        for r in 0..3 {
-            y[r] = x[r] + (0..3).map(|c| h[r][c] * x[c]).sum::<f64>();
-        }
-    }
-    sim.refresh();
+    impose(sim, |x| {
+        [0, 1, 2].map(|r| (0..3).map(|c| h[r][c] * x[c]).sum::<f64>())
+    });
 }
 
 /// ⟨n_x⁴⟩ and ⟨n_x² n_y²⟩ over an interior node's bonds, weighted by ω|ξ|²β (δ = 3.0001 Δx).
@@ -248,20 +244,6 @@ fn p_and_s_waves_travel_at_the_moduli_s_speeds() {
     }
 }
 
-/// KE + W − (Δt²/8) Σ m|a|², the leapfrog invariant (see `dynamics.rs`).
-fn shadow_energy(sim: &Simulation) -> f64 {
-    let nd = sim.nodes();
-    let o = sim.observables();
-    let h2 = sim.dt() * sim.dt();
-    let a2: f64 = (0..nd.n_owned)
-        .map(|i| {
-            let a = nd.acceleration[i];
-            nd.density[i] * nd.volume(i) * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-        })
-        .sum();
-    o.kinetic_energy + o.strain_energy - h2 / 8.0 * a2
-}
-
 #[test]
 fn energy_is_conserved_without_breakage() {
     // Law: the LPS force is the gradient of W = Σ (Kθ²/2 + (15μ/2m)Σω(e^d)²βV)V, so
@@ -427,40 +409,15 @@ fn momentum_is_kept_and_threads_change_no_bit_as_bonds_break() {
 }
 
 /// Work [J] done pulling the half x > L/2 of an LPS slab (6 layers, `ny × ny` section)
-/// rigidly away from the other until no bond crosses, by 2000 static increments.
-fn separation_work(material: PmbMaterial, ny: usize) -> f64 {
+/// rigidly away from the other until no bond crosses.
+fn separation_work_lps(material: PmbMaterial, ny: usize) -> f64 {
     let (nx, dx) = (6, 1e-3);
     let mut sc = block(nx, ny, ny, dx, Failure::Unbreakable);
     sc.materials = vec![material];
-    let mut sim = Simulation::new(&sc, 2).unwrap();
-    let mid = nx as f64 * dx / 2.0;
-    let right: Vec<usize> = (0..sim.nodes().len())
-        .filter(|&i| sim.nodes().reference[i][0] > mid)
-        .collect();
-    let s00 = sim.pairs()[0].critical_stretch;
-    let steps = 2000;
-    let dd = 12.0 * s00 * dx / steps as f64;
-    let (mut work, mut f_prev) = (0.0, 0.0);
-    for k in 1..=steps {
-        let d = k as f64 * dd;
-        let nodes = sim.nodes_mut();
-        for (y, x) in nodes.state.iter_mut().zip(&nodes.reference) {
-            y[0] = x[0] + if x[0] > mid { d } else { 0.0 };
-            y[1] = x[1];
-            y[2] = x[2];
-        }
-        sim.refresh();
-        let nd = sim.nodes();
-        let f: f64 = -right
-            .iter()
-            .map(|&i| nd.density[i] * nd.volume(i) * nd.acceleration[i][0])
-            .sum::<f64>();
-        work += 0.5 * (f + f_prev) * dd;
-        f_prev = f;
-    }
+    let (work, f_end) = separation_work(&sc, nx, dx);
     assert!(
-        f_prev.abs() < 1e-9,
-        "every bond across must be broken: F = {f_prev}"
+        f_end.abs() < 1e-9,
+        "every bond across must be broken: F = {f_end}"
     );
     work
 }
@@ -484,7 +441,7 @@ fn work_to_separate_two_halves_is_the_fracture_energy() {
     ] {
         let m = || lps(nu, influence, Failure::FractureEnergy(g));
         let (n1, n2) = (12.0, 24.0);
-        let (w1, w2) = (separation_work(m(), 12), separation_work(m(), 24));
+        let (w1, w2) = (separation_work_lps(m(), 12), separation_work_lps(m(), 24));
         let a = (w2 / n2 - w1 / n1) / (n2 - n1);
         let measured = a / (1e-3f64 * 1e-3);
         eprintln!(

@@ -11,18 +11,6 @@ use peri_core::{
     Simulation, Stiffness, Vec3,
 };
 
-/// Sets y = X + u(X) for every node and recomputes forces (and breakage).
-fn impose(sim: &mut Simulation, u: impl Fn([f64; 3]) -> [f64; 3]) {
-    let nodes = sim.nodes_mut();
-    for (y, x) in nodes.state.iter_mut().zip(&nodes.reference) {
-        let d = u(*x);
-        for k in 0..3 {
-            y[k] = x[k] + d[k];
-        }
-    }
-    sim.refresh();
-}
-
 /// Uniform expansion ε: W = 9kε²/2 at an interior node, so k = 2W/(9ε²).
 fn bulk_modulus_at_centre(sc: &Scenario, n: usize, dx: f64) -> f64 {
     let mut sim = Simulation::new(sc, 1).unwrap();
@@ -64,43 +52,16 @@ fn bulk_modulus_is_recovered_at_an_interior_node() {
     }
 }
 
-/// Work [J] done pulling the half x > L/2 of a slab rigidly away from the other half
-/// until every bond across is broken, integrated (trapezoid) over 2000 increments.
-fn separation_work(ny: usize, dx: f64, g: f64) -> (f64, f64) {
+/// Work [J] done pulling the half x > L/2 of a PMB slab rigidly away from the other half
+/// until every bond across is broken, and the section's area [m²].
+fn separation_work_pmb(ny: usize, dx: f64, g: f64) -> (f64, f64) {
     // Three layers each side: every bond across the mid-plane (δ = 3Δx) is present.
     let nx = 6;
-    let sc = block(nx, ny, ny, dx, Failure::FractureEnergy(g));
-    let mut sim = Simulation::new(&sc, 2).unwrap();
-    let mid = nx as f64 * dx / 2.0;
-    let right: Vec<usize> = (0..sim.nodes().len())
-        .filter(|&i| sim.nodes().reference[i][0] > mid)
-        .collect();
-    let s00 = sim.pairs()[0].critical_stretch;
-    // Stiffest bond (|ξ| = Δx along x) breaks at d = s00·Δx; the most oblique at about
-    // 9 s00 Δx. Go to 12 s00 Δx.
-    let steps = 2000;
-    let dd = 12.0 * s00 * dx / steps as f64;
-    let force = |sim: &Simulation| -> f64 {
-        let nd = sim.nodes();
-        right
-            .iter()
-            .map(|&i| nd.density[i] * nd.volume(i) * nd.acceleration[i][0])
-            .sum()
-    };
-    let mut work = 0.0;
-    let mut f_prev = 0.0;
-    for k in 1..=steps {
-        let d = k as f64 * dd;
-        impose(&mut sim, |x| [if x[0] > mid { d } else { 0.0 }, 0.0, 0.0]);
-        // The force on the right half pulls it back (negative x); work done on it is −F·dd.
-        let f = -force(&sim);
-        work += 0.5 * (f + f_prev) * dd;
-        f_prev = f;
-    }
+    let (work, f_end) = separation_work(&block(nx, ny, ny, dx, Failure::FractureEnergy(g)), nx, dx);
     // Residual forces of the f32 reference lengths (~1e-8 strain) do not cancel exactly.
     assert!(
-        f_prev.abs() < 1e-12,
-        "every bond across must be broken at the end: F = {f_prev}"
+        f_end.abs() < 1e-12,
+        "every bond across must be broken at the end: F = {f_end}"
     );
     (work, (ny as f64 * dx).powi(2))
 }
@@ -113,8 +74,8 @@ fn work_to_separate_two_halves_equals_the_fracture_energy() {
     // extrapolate to the infinite plane. Tolerance 5 % (the bound); the lattice
     // sum itself is 3 % under at δ = 3Δx (κ·0.873 = 0.970), and the increments add < 0.5 %.
     let (dx, g) = (1e-3, 10.0);
-    let (w1, a1) = separation_work(12, dx, g);
-    let (w2, a2) = separation_work(24, dx, g);
+    let (w1, a1) = separation_work_pmb(12, dx, g);
+    let (w2, a2) = separation_work_pmb(24, dx, g);
     // w(N) = A N² − B N + C with C negligible: two widths give A, the energy per node column.
     let (n1, n2) = (12.0, 24.0);
     let a = (w2 / n2 - w1 / n1) / (n2 - n1);

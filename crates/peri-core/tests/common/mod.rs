@@ -2,7 +2,8 @@
 #![allow(dead_code)]
 
 use peri_core::{
-    Amplitude, Body, BoundaryCondition, Failure, NodeSource, PmbMaterial, Scenario, Shape, Vec3,
+    Amplitude, Body, BoundaryCondition, Failure, NodeSource, PmbMaterial, Scenario, Shape,
+    Simulation, Vec3,
 };
 
 /// Glass-like PMB material: ρ 2200 kg/m³, k 14.9 GPa.
@@ -75,4 +76,72 @@ pub fn nearest(reference: &[[f64; 3]], p: [f64; 3]) -> usize {
     (0..reference.len())
         .min_by(|&a, &b| d(&reference[a]).total_cmp(&d(&reference[b])))
         .unwrap()
+}
+
+/// Sets y = X + u(X) for every node and recomputes forces (and breakage).
+pub fn impose(sim: &mut Simulation, u: impl Fn([f64; 3]) -> [f64; 3]) {
+    let nodes = sim.nodes_mut();
+    for (y, x) in nodes.state.iter_mut().zip(&nodes.reference) {
+        let d = u(*x);
+        for k in 0..3 {
+            y[k] = x[k] + d[k];
+        }
+    }
+    sim.refresh();
+}
+
+/// Work [J] done pulling the half x > L/2 of `sc`, a slab `nx` layers of `dx` [m] thick
+/// along x, rigidly away from the other half until every bond across is broken,
+/// integrated (trapezoid) over 2000 static increments; and the force left on that half at
+/// the end [N], which the caller holds to its bound.
+pub fn separation_work(sc: &Scenario, nx: usize, dx: f64) -> (f64, f64) {
+    let mut sim = Simulation::new(sc, 2).unwrap();
+    let mid = nx as f64 * dx / 2.0;
+    let right: Vec<usize> = (0..sim.nodes().len())
+        .filter(|&i| sim.nodes().reference[i][0] > mid)
+        .collect();
+    let s00 = sim.pairs()[0].critical_stretch;
+    // Stiffest bond (|ξ| = Δx along x) breaks at d = s00·Δx; the most oblique at about
+    // 9 s00 Δx. Go to 12 s00 Δx.
+    let steps = 2000;
+    let dd = 12.0 * s00 * dx / steps as f64;
+    let force = |sim: &Simulation| -> f64 {
+        let nd = sim.nodes();
+        right
+            .iter()
+            .map(|&i| nd.density[i] * nd.volume(i) * nd.acceleration[i][0])
+            .sum()
+    };
+    let mut work = 0.0;
+    let mut f_prev = 0.0;
+    for k in 1..=steps {
+        let d = k as f64 * dd;
+        impose(&mut sim, |x| [if x[0] > mid { d } else { 0.0 }, 0.0, 0.0]);
+        // The force on the right half pulls it back (negative x); work done on it is −F·dd.
+        let f = -force(&sim);
+        work += 0.5 * (f + f_prev) * dd;
+        f_prev = f;
+    }
+    (work, f_prev)
+}
+
+/// Kinetic plus strain energy [J].
+pub fn total_energy(sim: &Simulation) -> f64 {
+    let o = sim.observables();
+    o.kinetic_energy + o.strain_energy
+}
+
+/// KE + W − (Δt²/8) Σ m|a|²: with v_{n±½} = v_n ± ½Δt a_n this is ½ Σ m v_{n−½}·v_{n+½} + W,
+/// the quantity leapfrog conserves exactly for a linear system; the plain KE + W of
+/// velocity Verlet oscillates by (ωΔt)²/4 of the energy in each mode.
+pub fn shadow_energy(sim: &Simulation) -> f64 {
+    let nd = sim.nodes();
+    let h2 = sim.dt() * sim.dt();
+    let a2: f64 = (0..nd.n_owned)
+        .map(|i| {
+            let a = nd.acceleration[i];
+            nd.density[i] * nd.volume(i) * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+        })
+        .sum();
+    total_energy(sim) - h2 / 8.0 * a2
 }
