@@ -44,6 +44,9 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let has_fn = head.get(1).is_none_or(|&b| b % 8 != 0);
     let n_params = head.get(2).map_or(0, |&n| usize::from(n % 80));
     let slots = head.get(3).map_or(0, |&n| usize::from(n));
+    // Per-node state, with or without the node pass it needs.
+    let node_slots = head.get(5).map_or(0, |&n| usize::from(n % 80));
+    let has_node = head.get(6).is_none_or(|&b| b % 4 != 0);
     let c = |b: &[u8]| CString::new(b).expect("no NUL inside a field");
     let (name, version, doc) = (c(next()), c(next()), c(next()));
     let mut owned = Vec::new();
@@ -87,6 +90,9 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         destroy,
         material: has_fn.then_some(material as abi::MaterialFn),
         fatigue: None,
+        node_slots,
+        node: has_node.then_some(material as abi::NodeFn),
+        energy: None,
     };
     // SAFETY: every pointer is null or a live NUL-terminated string; `params` holds
     // `n_params` entries (all of them made above).
@@ -95,6 +101,7 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     };
     assert_eq!(desc.kind, Kind::Material);
     assert_eq!(desc.params.len(), n_params);
+    assert!(desc.node_slots <= 64 && (desc.node_slots == 0 || has_node));
     let info = PluginInfo {
         name: desc.name.clone(),
         location: PathBuf::from("/fuzz/libperi_fuzz.so"),

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// The workspace's plugin crates, as `cargo build -p` names them.
-pub const PLUGIN_CRATES: [&str; 3] = ["peri-microplastic", "peri-fatigue", "peri-pmb"];
+pub const PLUGIN_CRATES: [&str; 4] = ["peri-microplastic", "peri-fatigue", "peri-pmb", "peri-lps"];
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {

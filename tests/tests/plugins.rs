@@ -12,7 +12,8 @@ use support::{broken_plugins, build, cargo, plugin_dir, workspace};
 use peri_cli::plugin_host::{Host, PluginFatigue, PluginMaterial};
 use peri_cli::plugins::curve;
 use peri_core::{
-    Body, Failure, Fatigue, NodeSource, PmbMaterial, Scenario, Shape, Simulation, Timestep, Vec3,
+    Body, Failure, Fatigue, Influence, NodeSource, PmbMaterial, Scenario, Shape, Simulation,
+    Timestep, Vec3,
 };
 use peri_plugin::host::{self, Plugin};
 
@@ -50,8 +51,11 @@ fn the_microplastic_loop_yields_sets_and_breaks() {
         "permanent set s − s_y"
     );
     assert!((at(-0.004)[1] + 0.002).abs() < 1e-15, "compressive plateau");
+    // The plastic stretch accumulated: 0.002 on the way out, 0.004 more on the way back.
+    assert!((at(0.004)[3] - 0.002).abs() < 1e-15, "flow out");
+    assert!((at(-0.004)[3] - 0.006).abs() < 1e-15, "flow back");
     let last = rows.last().unwrap();
-    assert_eq!(last[3], 1.0, "breaks past s0");
+    assert_eq!(last[4], 1.0, "breaks past s0");
     assert!(last[0] > 0.25 && rows[rows.len() - 2][0] <= 0.25);
 }
 
@@ -120,7 +124,7 @@ fn the_pmb_plugin_reproduces_the_built_in_pmb() {
         };
         let built_in = PmbMaterial::new("glass", 2200.0, 14.9e9, failure);
         let mut plugged = built_in.clone();
-        plugged.law = Some(peri_core::Law(Arc::new(PluginMaterial(
+        plugged.law = Some(peri_core::Law(Arc::new(PluginMaterial::new(
             p.create(&[s0]).unwrap(),
         ))));
         let (mut a, mut b) = (block(built_in), block(plugged));
@@ -192,13 +196,126 @@ fn the_pmb_plugin_reproduces_the_built_in_pmb() {
             smax > 0.0 && sdiff <= 1e-9 * smax,
             "stress {sdiff:e} of {smax:e}"
         );
-        // Its bonds' energy is unknown to the host: left out, and said so.
-        assert!(a.observables().strain_energy > 0.0);
-        assert_eq!(b.observables().strain_energy, 0.0);
-        assert!(b
+        // Its energy call gives the built-in's strain energy and, where bonds break, what
+        // they held, to round-off; the balance covers its bonds, so no warning.
+        let (oa, ob) = (a.observables(), b.observables());
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+        assert!(oa.strain_energy > 0.0);
+        assert!(
+            close(oa.strain_energy, ob.strain_energy),
+            "strain energy {:e} / {:e}",
+            oa.strain_energy,
+            ob.strain_energy
+        );
+        assert!(
+            close(oa.ledger.broken, ob.ledger.broken),
+            "broken {:e} / {:e}",
+            oa.ledger.broken,
+            ob.ledger.broken
+        );
+        assert!(
+            close(oa.energy_residual(), ob.energy_residual())
+                || (oa.energy_residual() - ob.energy_residual()).abs() <= 1e-9 * oa.total_energy(),
+            "residual {:e} / {:e}",
+            oa.energy_residual(),
+            ob.energy_residual()
+        );
+        assert!(b.balance_covers_every_bond());
+        assert!(!b
             .warnings()
             .iter()
             .any(|w| w.contains("leave out the bonds")));
+    }
+}
+
+/// The largest |x − y| over the owned nodes' `f` values of `a` and `b`, and the largest
+/// |x| of `a`'s.
+fn worst(a: &Simulation, b: &Simulation, f: impl Fn(&Simulation, usize) -> Vec<f64>) -> (f64, f64) {
+    (0..a.nodes().n_owned).fold((0.0, 0.0), |(d, m), i| {
+        let (x, y) = (f(a, i), f(b, i));
+        let d = x
+            .iter()
+            .zip(&y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(d, f64::max);
+        (d, x.iter().map(|p| p.abs()).fold(m, f64::max))
+    })
+}
+
+#[test]
+fn the_lps_plugin_reproduces_the_built_in_lps() {
+    // A state-based law on ABI v2: m and θ in its node pass, t_ij + t_ji in its bond
+    // call, W in its energy call. The same physics as `model = lps` (without α); the
+    // sums are in another order, so the results agree to round-off: first accelerations
+    // within 1e-12 of the largest, the displacements after 300 steps within 1e-9 of the
+    // largest, the same bonds broken, energies within 1e-9.
+    let p = open("lps");
+    assert_eq!((p.abi_version, p.node_slots, p.state_slots), (2, 2, 0));
+    // Glass at ν = 0.2.
+    let (k, nu) = (14.9e9, 0.2);
+    let mu = 3.0 * k * (1.0 - 2.0 * nu) / (2.0 * (1.0 + nu));
+    for (influence, s0) in [
+        (Influence::Unit, f64::INFINITY),
+        (Influence::Inverse, f64::INFINITY),
+        (Influence::Unit, 4e-4),
+    ] {
+        let failure = if s0.is_finite() {
+            Failure::CriticalStretch(s0)
+        } else {
+            Failure::Unbreakable
+        };
+        let mut built_in = PmbMaterial::lps("glass", 2200.0, (k, mu), influence, failure);
+        built_in.compression = 0.0;
+        let mut plugged = PmbMaterial::new("glass", 2200.0, k, Failure::Unbreakable);
+        let inverse = f64::from(u8::from(influence == Influence::Inverse));
+        let law = p.create(&[k, mu, inverse, s0]).unwrap();
+        plugged.law = Some(peri_core::Law(Arc::new(PluginMaterial::new(law))));
+        let (mut a, mut b) = (block(built_in), block(plugged));
+        let acc = |s: &Simulation, i: usize| s.nodes().acceleration[i].to_vec();
+        let (da, amax) = worst(&a, &b, acc);
+        a.run(300);
+        b.run(300);
+        assert!(b.law_error().is_none(), "{:?}", b.law_error());
+        let disp = |s: &Simulation, i: usize| s.nodes().displacement(i).to_vec();
+        let (du, umax) = worst(&a, &b, disp);
+        let stress = |s: &Simulation, i: usize| s.stress(i).to_vec();
+        let (ds, smax) = worst(&a, &b, stress);
+        let (oa, ob) = (a.observables(), b.observables());
+        eprintln!(
+            "{influence:?}, s0 {s0}: accelerations {:.2e}, displacements {:.2e}, stress {:.2e} of the largest; strain energy {:.6e} / {:.6e} J; broken {} / {} (held {:.4e} / {:.4e} J); residual {:.3e} / {:.3e} J",
+            da / amax,
+            du / umax,
+            ds / smax,
+            oa.strain_energy,
+            ob.strain_energy,
+            oa.broken_bond_ends,
+            ob.broken_bond_ends,
+            oa.ledger.broken,
+            ob.ledger.broken,
+            oa.energy_residual(),
+            ob.energy_residual()
+        );
+        assert!(da <= 1e-12 * amax, "accelerations {da:e} of {amax:e}");
+        assert!(du <= 1e-9 * umax, "displacements {du:e} of {umax:e}");
+        assert!(ds <= 1e-9 * smax, "stress {ds:e} of {smax:e}");
+        assert_eq!(oa.broken_bond_ends, ob.broken_bond_ends);
+        let close = |x: f64, y: f64, tol: f64| (x - y).abs() <= tol * x.abs().max(y.abs());
+        assert!(close(oa.strain_energy, ob.strain_energy, 1e-9));
+        assert!(b.balance_covers_every_bond());
+        if s0.is_finite() {
+            assert!(
+                oa.broken_bond_ends > 0,
+                "the fracture case should break bonds"
+            );
+            // What broken bonds held: the built-in LPS and the plugin both take the fall
+            // of W_i with θ as it was.
+            assert!(
+                close(oa.ledger.broken, ob.ledger.broken, 1e-9),
+                "broken {:e} / {:e}",
+                oa.ledger.broken,
+                ob.ledger.broken
+            );
+        }
     }
 }
 

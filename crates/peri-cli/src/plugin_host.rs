@@ -7,32 +7,78 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-use peri_core::{BondBatch, BondLaw, CycleBatch, FatigueLaw, Law};
+use peri_core::{BondBatch, BondLaw, CycleBatch, FatigueLaw, Law, LawEnergy, NodeBatch};
 use peri_deck::{PluginHost, PluginInfo, PluginKind, PluginModel, PluginParam};
-use peri_plugin::host::{self, Instance, Kind, Plugin};
+use peri_plugin::host::{self, BondInputs, Instance, Kind, Plugin};
 
-/// A material plugin instance as a core bond law.
-pub struct PluginMaterial(pub Instance);
+/// A material plugin instance as a core bond law, with whether it reports energies.
+pub struct PluginMaterial {
+    instance: Instance,
+    knows_energy: bool,
+}
+
+impl PluginMaterial {
+    /// The law of `instance` (asking it once whether it knows energies).
+    pub fn new(instance: Instance) -> Self {
+        let knows_energy = instance.knows_energy();
+        Self {
+            instance,
+            knows_energy,
+        }
+    }
+}
+
+/// A node batch's inputs as the loader takes them.
+fn inputs<'a>(b: &NodeBatch<'a>) -> BondInputs<'a> {
+    BondInputs {
+        micromodulus: b.micromodulus,
+        horizon: b.horizon,
+        stretch: b.stretch,
+        length: b.length,
+        volume: b.volume,
+        far: b.far,
+    }
+}
 
 impl BondLaw for PluginMaterial {
     fn name(&self) -> &str {
-        &self.0.plugin.name
+        &self.instance.plugin.name
     }
 
     fn state_slots(&self) -> usize {
-        self.0.plugin.state_slots
+        self.instance.plugin.state_slots
+    }
+
+    fn node_slots(&self) -> usize {
+        self.instance.plugin.node_slots
     }
 
     fn forces(&self, b: &mut BondBatch<'_>) -> Result<(), String> {
-        self.0.forces(
-            b.micromodulus,
-            b.horizon,
-            b.stretch,
-            b.length,
-            b.state,
-            b.force,
-            b.broken,
-        )
+        let i = BondInputs {
+            micromodulus: b.micromodulus,
+            horizon: b.horizon,
+            stretch: b.stretch,
+            length: b.length,
+            volume: b.volume,
+            far: b.far,
+        };
+        self.instance.forces(&i, b.state, b.node, b.force, b.broken)
+    }
+
+    fn node(&self, b: &NodeBatch<'_>, node: &mut [f64]) -> Result<(), String> {
+        self.instance.node(&inputs(b), b.state, node)
+    }
+
+    fn knows_energy(&self) -> bool {
+        self.knows_energy
+    }
+
+    fn energy(&self, b: &NodeBatch<'_>, node: &[f64]) -> Result<Option<LawEnergy>, String> {
+        let e = self.instance.energy(&inputs(b), b.state, node)?;
+        Ok(e.map(|e| LawEnergy {
+            stored: e.stored,
+            dissipated: e.dissipated,
+        }))
     }
 }
 
@@ -141,7 +187,7 @@ impl PluginHost for Host {
 /// An instance as the core's law of its kind.
 pub fn wrap(i: Instance) -> PluginModel {
     match i.plugin.kind {
-        Kind::Material => PluginModel::Material(Law(Arc::new(PluginMaterial(i)))),
+        Kind::Material => PluginModel::Material(Law(Arc::new(PluginMaterial::new(i)))),
         Kind::Fatigue => PluginModel::Fatigue(Law(Arc::new(PluginFatigue(i)))),
     }
 }
@@ -153,5 +199,5 @@ pub fn wrap_material(name: &str, values: &[f64]) -> Result<Law<dyn BondLaw>, Str
     if p.kind != Kind::Material {
         return Err(format!("`{name}` is not a material plugin"));
     }
-    Ok(Law(Arc::new(PluginMaterial(p.create(values)?))))
+    Ok(Law(Arc::new(PluginMaterial::new(p.create(values)?))))
 }

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use peri_plugin::host::{self, Kind, Plugin};
+use peri_plugin::host::{self, BondInputs, Kind, Plugin};
 
 /// The plugins found along the search path (with `extra` first), one block each, and
 /// the files that failed to open with why.
@@ -33,7 +33,15 @@ pub fn list(extra: &[PathBuf]) -> String {
                 let _ = writeln!(out, "  file   {}", p.path.display());
                 if p.kind == Kind::Material {
                     let _ = writeln!(out, "  state  {} value(s) per bond", p.state_slots);
+                    if p.node_slots > 0 {
+                        let _ = writeln!(
+                            out,
+                            "  node   {} value(s) per node (state-based)",
+                            p.node_slots
+                        );
+                    }
                 }
+                let _ = writeln!(out, "  abi    v{}", p.abi_version);
                 for q in &p.params {
                     let default = q
                         .default
@@ -97,7 +105,9 @@ pub fn values(p: &Plugin, params: &[String]) -> Result<Vec<f64>, String> {
 
 /// The model along `path`, as CSV. For a material, `path` lists stretches visited in
 /// turn, `steps` points on each leg: `stretch,force_over_c,state…,broken`, the force
-/// divided by the micromodulus (c = 1 is passed). For a fatigue law, each entry of
+/// divided by the micromodulus (c = 1 is passed). A state-based law sees a bond of unit
+/// length and far volume between two nodes that have only it (the node pass first, the
+/// far end's state the node's own). For a fatigue law, each entry of
 /// `path` is one cycle's strain range: `cycle,range,life,broken`.
 pub fn curve(
     p: &Arc<Plugin>,
@@ -122,9 +132,20 @@ pub fn curve(
                     points.push(w[0] + (w[1] - w[0]) * i as f64 / steps as f64);
                 }
             }
+            let mut node = vec![0.0; p.node_slots];
             for s in points {
                 let (mut f, mut b) = ([0.0], [0u8]);
-                inst.forces(1.0, 1.0, &[s], &[1.0], &mut state, &mut f, &mut b)?;
+                let mut bond = BondInputs {
+                    micromodulus: 1.0,
+                    horizon: 1.0,
+                    stretch: &[s],
+                    length: &[1.0],
+                    volume: &[1.0],
+                    far: &[],
+                };
+                inst.node(&bond, &state, &mut node)?;
+                bond.far = &node;
+                inst.forces(&bond, &mut state, &node, &mut f, &mut b)?;
                 let _ = write!(out, "{s:.6e},{:.6e}", f[0]);
                 for x in &state {
                     let _ = write!(out, ",{x:.6e}");

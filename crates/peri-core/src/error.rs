@@ -199,7 +199,7 @@ pub enum CoreError {
         /// The material, e.g. "material `steel`".
         what: String,
         /// What is wrong, with the fix.
-        why: &'static str,
+        why: String,
     },
     /// The worker threads could not be started.
     #[error("cannot start {threads} worker threads (0 = one per core): {reason}; ask for fewer")]

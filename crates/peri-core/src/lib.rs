@@ -76,8 +76,8 @@ pub use geometry::{
 pub use input::{
     Amplitude, Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings,
     CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Influence, Interface,
-    Law, Lps, NodeSource, PmbMaterial, PreCrack, Rest, RigidContact, Scenario, Schedule, Stiffness,
-    Support, Timestep, Waypoint,
+    Law, LawEnergy, Lps, NodeBatch, NodeSource, PmbMaterial, PreCrack, Rest, RigidContact,
+    Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::{BodyLoad, Held};

@@ -1,11 +1,23 @@
-//! The C ABI, version 1. Every type here is `#[repr(C)]`; every function is
+//! The C ABI, version 2. Every type here is `#[repr(C)]`; every function is
 //! `extern "C"`; the host owns every buffer passed in (arrays, the message buffer), the
 //! plugin owns its descriptor (static, never freed) and its instances (freed by its own
 //! `destroy`).
 //!
-//! Thread rules: `create` and `destroy` are called from one thread at a time; `material`
-//! and `fatigue` are called from several threads at once, on disjoint arrays, with the
-//! same instance — an instance must not change after `create`.
+//! Version 2 appends to version 1 and changes nothing in it: the descriptor gains
+//! `node_slots`, `node` and `energy` after `fatigue`, the material call gains `volume`,
+//! `node` and `far` after `broken`. A v1 plugin (descriptor `abi_version` 1, of the v1
+//! size, [`V1_DESCRIPTOR_SIZE`]) loads as a bond-based law without energy and reads only
+//! the v1 prefix of each call; the entry symbol stays `peri_plugin_v1` for both.
+//!
+//! A v2 material may keep per-node state (`node_slots` values a node): before the bonds'
+//! forces of a step, the host calls `node` once per node with the node's bonds of the
+//! law, and the node writes its state (a state-based model's weighted volume and
+//! dilatation); the bond call then sees the node's state and each far end's. `energy`
+//! returns a node's strain energy density from the same inputs.
+//!
+//! Thread rules: `create` and `destroy` are called from one thread at a time; `material`,
+//! `node`, `energy` and `fatigue` are called from several threads at once, on disjoint
+//! arrays, with the same instance — an instance must not change after `create`.
 //!
 //! Status codes: [`OK`], [`ERROR`] (the plugin refused: message written), [`PANIC`] (the
 //! plugin panicked; caught, message written).
@@ -18,6 +30,10 @@ pub const OK: i32 = 0;
 pub const ERROR: i32 = 1;
 /// The plugin panicked (caught before the boundary); the message buffer says where.
 pub const PANIC: i32 = 2;
+
+/// The law does not provide this call (an `energy` call may answer so: the host then
+/// leaves the law's energy out and says so).
+pub const UNSUPPORTED: i32 = 3;
 
 /// A material plugin: a bond law.
 pub const KIND_MATERIAL: u32 = 1;
@@ -71,6 +87,27 @@ pub struct MaterialCall {
     pub force: *mut f64,
     /// `n` flags, written: 1 where the bond breaks.
     pub broken: *mut u8,
+    /// (v2) `n` far volumes β V_j [m³], the partial-volume factor β in; 0 for a bond
+    /// that is broken (in a node or energy call, where the whole family is passed).
+    pub volume: *const f64,
+    /// (v2) The node's `node_slots` state values: written by the node call, read by the
+    /// others.
+    pub node: *mut f64,
+    /// (v2) `n × node_slots` state values of the bonds' far ends, bond after bond (bond
+    /// and energy calls; read only).
+    pub far: *const f64,
+}
+
+/// What an energy call returns for one node.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NodeEnergy {
+    /// Strain energy density held by the node's bonds now [J/m³] (its share: each end of
+    /// a bond-based law's bond holds half).
+    pub stored: f64,
+    /// Work dissipated in the node's bonds since they were made [J/m³] (plastic flow,
+    /// damage): energy the law has taken from the model for good.
+    pub dissipated: f64,
 }
 
 /// One batch of bonds at the end of a load cycle for a fatigue law.
@@ -105,6 +142,20 @@ pub type DestroyFn = unsafe extern "C" fn(instance: *mut c_void);
 pub type MaterialFn = unsafe extern "C" fn(
     instance: *const c_void,
     call: *const MaterialCall,
+    msg: *mut Message,
+) -> i32;
+/// (v2) A node's pass over its family, before the bonds' forces: writes `call.node`.
+pub type NodeFn = unsafe extern "C" fn(
+    instance: *const c_void,
+    call: *const MaterialCall,
+    msg: *mut Message,
+) -> i32;
+/// (v2) A node's energy from its family (`call.force` and `call.broken` are null): writes
+/// `out` and returns [`OK`], or returns [`UNSUPPORTED`] when the law knows no energy.
+pub type EnergyFn = unsafe extern "C" fn(
+    instance: *const c_void,
+    call: *const MaterialCall,
+    out: *mut NodeEnergy,
     msg: *mut Message,
 ) -> i32;
 /// Evaluates a fatigue batch.
@@ -144,7 +195,16 @@ pub struct Descriptor {
     pub material: Option<MaterialFn>,
     /// Set for fatigue laws.
     pub fatigue: Option<FatigueFn>,
+    /// (v2) State values per node (materials; 0 for a bond-based law).
+    pub node_slots: usize,
+    /// (v2) The node pass; must be set when `node_slots` > 0.
+    pub node: Option<NodeFn>,
+    /// (v2) The energy call, if the law has one.
+    pub energy: Option<EnergyFn>,
 }
+
+/// The size of a version-1 descriptor [bytes]: everything before `node_slots`.
+pub const V1_DESCRIPTOR_SIZE: usize = std::mem::offset_of!(Descriptor, node_slots);
 
 /// The entry symbol's type.
 pub type EntryFn = unsafe extern "C" fn() -> *const Descriptor;

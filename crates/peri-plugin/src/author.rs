@@ -31,7 +31,7 @@ use std::cell::Cell;
 use std::ffi::{c_char, c_void, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::abi::{self, Descriptor, FatigueCall, MaterialCall, Message, ParamSpec};
+use crate::abi::{self, Descriptor, FatigueCall, MaterialCall, Message, NodeEnergy, ParamSpec};
 
 /// A parameter as the author declares it.
 #[derive(Debug, Clone, Copy)]
@@ -83,12 +83,49 @@ pub struct Bonds<'a> {
     pub stretch: &'a [f64],
     /// Reference length of each bond [m].
     pub length: &'a [f64],
+    /// Far volume β V_j of each bond [m³] (β the partial-volume factor).
+    pub volume: &'a [f64],
     /// `STATE_SLOTS` values per bond, bond after bond (0 for a new bond): update them.
     pub state: &'a mut [f64],
+    /// The node's `NODE_SLOTS` values, as its last node pass left them.
+    pub node: &'a [f64],
+    /// `NODE_SLOTS` values per bond: the far end's node state, bond after bond.
+    pub far: &'a [f64],
     /// Write the bond force density f [N/m⁶] of each bond here (tension positive).
     pub force: &'a mut [f64],
     /// Write 1 where a bond breaks now.
     pub broken: &'a mut [u8],
+}
+
+/// A node's whole family of the law, as its node pass and its energy see it. Broken
+/// bonds are in it with volume 0: weigh every sum by `volume`.
+pub struct Family<'a> {
+    /// Micromodulus c of the pair [N/m⁶].
+    pub micromodulus: f64,
+    /// Horizon δ of the pair [m].
+    pub horizon: f64,
+    /// Stretch of each bond.
+    pub stretch: &'a [f64],
+    /// Reference length of each bond [m].
+    pub length: &'a [f64],
+    /// Far volume β V_j of each bond [m³]; 0 for a broken bond.
+    pub volume: &'a [f64],
+    /// `STATE_SLOTS` values per bond, bond after bond.
+    pub state: &'a [f64],
+    /// `NODE_SLOTS` values per bond: the far end's node state (energy calls only; empty
+    /// in the node pass, which runs before the far ends have theirs).
+    pub far: &'a [f64],
+}
+
+/// A node's energy, as [`Material::energy`] returns it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energy {
+    /// Strain energy density the node's bonds hold now [J/m³] (the node's share: of a
+    /// bond-based bond, half its energy).
+    pub stored: f64,
+    /// Work dissipated in the node's bonds since they were made [J/m³] (plastic flow,
+    /// damage), for the energy balance.
+    pub dissipated: f64,
 }
 
 /// A bond law. Called from many threads at once on disjoint batches: `&self` only, so
@@ -108,8 +145,26 @@ pub trait Material: Send + Sync + Sized + 'static {
     /// Makes an instance from the parameter values (SI, in `PARAMS` order, defaults
     /// filled in), or says what is wrong with them.
     fn create(params: &[f64]) -> Result<Self, String>;
+    /// State values per node (0, the default: a bond-based law). With some, the host
+    /// calls [`Material::node`] for every node before the bonds' forces of each step,
+    /// keeps the values (0 at first), gives the ghosts of other ranks theirs and
+    /// checkpoints them.
+    const NODE_SLOTS: usize = 0;
     /// Fills `force` and `broken`, updating `state`.
     fn forces(&self, bonds: &mut Bonds<'_>);
+    /// The node pass of a state-based law: reduces the node's family into its
+    /// `NODE_SLOTS` values `node` (read and written), such as a weighted volume and a
+    /// dilatation. Called again with the same positions it must give the same values.
+    fn node(&self, family: &Family<'_>, node: &mut [f64]) {
+        let _ = (family, node);
+    }
+    /// The node's strain energy density and the work dissipated in its bonds, with
+    /// `node` its state, or `None` (the default) when the law knows no energy: the host
+    /// then leaves its bonds out of the energies and says so.
+    fn energy(&self, family: &Family<'_>, node: &[f64]) -> Option<Energy> {
+        let _ = (family, node);
+        None
+    }
 }
 
 /// A batch of bonds at the end of a cycle, as a fatigue law sees it.
@@ -227,6 +282,9 @@ impl Exported {
             destroy,
             material: None,
             fatigue: None,
+            node_slots: 0,
+            node: None,
+            energy: None,
         };
         Self {
             _strings: strings,
@@ -248,6 +306,9 @@ impl Exported {
             destroy::<T>,
         );
         e.descriptor.material = Some(material_call::<T>);
+        e.descriptor.node_slots = T::NODE_SLOTS;
+        e.descriptor.node = (T::NODE_SLOTS > 0).then_some(node_call::<T> as abi::NodeFn);
+        e.descriptor.energy = Some(energy_call::<T>);
         e
     }
 
@@ -408,22 +469,121 @@ unsafe extern "C" fn material_call<T: Material>(
         // SAFETY: the host passes an instance from our create and arrays of the stated
         // lengths, disjoint from every other call's.
         let (t, c) = unsafe { (&*(instance as *const T), &*call) };
-        let n = c.n;
-        // SAFETY: arrays of `n` (state: `n × STATE_SLOTS`) values, as the ABI says.
+        let (n, ns) = (c.n, T::NODE_SLOTS);
+        // SAFETY: arrays of `n` (state: `n × STATE_SLOTS`, far: `n × NODE_SLOTS`) values
+        // and the node's `NODE_SLOTS`, as the ABI says.
         let mut b = unsafe {
             Bonds {
                 micromodulus: c.micromodulus,
                 horizon: c.horizon,
-                stretch: std::slice::from_raw_parts(c.stretch, n),
-                length: std::slice::from_raw_parts(c.length, n),
-                state: std::slice::from_raw_parts_mut(c.state, n * T::STATE_SLOTS),
-                force: std::slice::from_raw_parts_mut(c.force, n),
-                broken: std::slice::from_raw_parts_mut(c.broken, n),
+                stretch: slice(c.stretch, n),
+                length: slice(c.length, n),
+                volume: slice(c.volume, n),
+                state: slice_mut(c.state, n * T::STATE_SLOTS),
+                node: slice(c.node, ns),
+                far: slice(c.far, n * ns),
+                force: slice_mut(c.force, n),
+                broken: slice_mut(c.broken, n),
             }
         };
         t.forces(&mut b);
         Ok(())
     })
+}
+
+/// `n` values at `p`; empty for `n` = 0, whatever `p` is.
+///
+/// # Safety
+/// `p` must point to `n` readable values when `n` > 0.
+unsafe fn slice<'a, T>(p: *const T, n: usize) -> &'a [T] {
+    if n == 0 {
+        &[]
+    } else {
+        // SAFETY: per the contract above.
+        unsafe { std::slice::from_raw_parts(p, n) }
+    }
+}
+
+/// `n` values at `p`, writable; empty for `n` = 0.
+///
+/// # Safety
+/// `p` must point to `n` writable values, used by nothing else, when `n` > 0.
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> &'a mut [T] {
+    if n == 0 {
+        &mut []
+    } else {
+        // SAFETY: per the contract above.
+        unsafe { std::slice::from_raw_parts_mut(p, n) }
+    }
+}
+
+/// The family of a node or energy call; `far` only where `with_far`.
+///
+/// # Safety
+/// As in `material_call`.
+unsafe fn family<'a, T: Material>(c: &'a MaterialCall, with_far: bool) -> Family<'a> {
+    let n = c.n;
+    let far = if with_far { n * T::NODE_SLOTS } else { 0 };
+    // SAFETY: per the ABI, arrays of these lengths.
+    unsafe {
+        Family {
+            micromodulus: c.micromodulus,
+            horizon: c.horizon,
+            stretch: slice(c.stretch, n),
+            length: slice(c.length, n),
+            volume: slice(c.volume, n),
+            state: slice(c.state, n * T::STATE_SLOTS),
+            far: slice(c.far, far),
+        }
+    }
+}
+
+unsafe extern "C" fn node_call<T: Material>(
+    instance: *const c_void,
+    call: *const MaterialCall,
+    msg: *mut Message,
+) -> i32 {
+    guarded(msg, || {
+        // SAFETY: as in `material_call`; the node's slots are this call's alone.
+        let (t, c) = unsafe { (&*(instance as *const T), &*call) };
+        // SAFETY: as above.
+        let (fam, node) = unsafe { (family::<T>(c, false), slice_mut(c.node, T::NODE_SLOTS)) };
+        t.node(&fam, node);
+        Ok(())
+    })
+}
+
+unsafe extern "C" fn energy_call<T: Material>(
+    instance: *const c_void,
+    call: *const MaterialCall,
+    out: *mut NodeEnergy,
+    msg: *mut Message,
+) -> i32 {
+    let mut known = true;
+    let status = guarded(msg, || {
+        // SAFETY: as in `material_call`.
+        let (t, c) = unsafe { (&*(instance as *const T), &*call) };
+        // SAFETY: as above.
+        let (fam, node) = unsafe { (family::<T>(c, true), slice(c.node, T::NODE_SLOTS)) };
+        match t.energy(&fam, node) {
+            Some(e) => {
+                // SAFETY: `out` is the host's, valid for the call.
+                unsafe {
+                    *out = NodeEnergy {
+                        stored: e.stored,
+                        dissipated: e.dissipated,
+                    }
+                };
+            }
+            None => known = false,
+        }
+        Ok(())
+    });
+    if status == abi::OK && !known {
+        abi::UNSUPPORTED
+    } else {
+        status
+    }
 }
 
 unsafe extern "C" fn fatigue_call<T: Fatigue>(
@@ -454,7 +614,7 @@ unsafe extern "C" fn fatigue_call<T: Fatigue>(
 #[macro_export]
 macro_rules! export_material {
     ($t:ty) => {
-        /// The peri plugin entry point (ABI v1).
+        /// The peri plugin entry point (its descriptor says the ABI version).
         #[no_mangle]
         pub extern "C" fn peri_plugin_v1() -> *const $crate::abi::Descriptor {
             static EXPORT: ::std::sync::OnceLock<$crate::author::Exported> =
@@ -470,7 +630,7 @@ macro_rules! export_material {
 #[macro_export]
 macro_rules! export_fatigue {
     ($t:ty) => {
-        /// The peri plugin entry point (ABI v1).
+        /// The peri plugin entry point (its descriptor says the ABI version).
         #[no_mangle]
         pub extern "C" fn peri_plugin_v1() -> *const $crate::abi::Descriptor {
             static EXPORT: ::std::sync::OnceLock<$crate::author::Exported> =

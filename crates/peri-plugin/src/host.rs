@@ -13,8 +13,9 @@
 //!
 //! Opening checks, in order, each with its own message: the file is a shared library;
 //! it exports `peri_plugin_v1` (or else which other version it exports); its descriptor
-//! says ABI version 1 and is at least as large as this host's; its kind is known and its
-//! functions are there. Libraries are leaked on purpose: never unloaded, so nothing a
+//! says ABI version 1 or 2 and is at least as large as that version's; its kind is known
+//! and its functions are there. A v1 descriptor is read as far as v1 goes: the plugin is
+//! a bond-based law without an energy call. Libraries are leaked on purpose: never unloaded, so nothing a
 //! plugin handed out can dangle.
 
 use std::ffi::{c_char, c_void, CStr};
@@ -22,7 +23,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use crate::abi::{self, Descriptor, FatigueCall, MaterialCall, Message};
+use crate::abi::{self, Descriptor, FatigueCall, MaterialCall, Message, NodeEnergy};
 use crate::{ABI_VERSION, ENTRY_SYMBOL};
 
 /// Why a plugin could not be used: always names the file (or the name searched for).
@@ -88,7 +89,12 @@ pub struct Plugin {
     pub params: Vec<ParamInfo>,
     /// State values per bond (materials).
     pub state_slots: usize,
-    descriptor: &'static Descriptor,
+    /// State values per node (v2 state-based materials; 0 for the others).
+    pub node_slots: usize,
+    /// The ABI version its descriptor says (1 or 2).
+    pub abi_version: u32,
+    /// Its descriptor, read to its version's size (later fields empty).
+    descriptor: Descriptor,
 }
 
 // SAFETY: a plugin's descriptor is static and immutable in a library that is never
@@ -227,7 +233,7 @@ const LONGEST_NAME: usize = 64;
 const LONGEST_TEXT: usize = 4096;
 /// The most parameters a plugin may declare.
 const MOST_PARAMS: usize = 64;
-/// The most state values per bond a material plugin may declare.
+/// The most state values per bond (or per node) a material plugin may declare.
 const MOST_STATE_SLOTS: usize = 64;
 
 /// The string at `p`, read up to its NUL but never more than `limit` bytes: `Err` when
@@ -282,6 +288,8 @@ pub struct Description {
     pub params: Vec<ParamInfo>,
     /// State values per bond (materials).
     pub state_slots: usize,
+    /// State values per node (materials with a node pass).
+    pub node_slots: usize,
 }
 
 /// Reads and checks a descriptor whose ABI version and size are right: its kind has its
@@ -328,6 +336,19 @@ pub unsafe fn read_descriptor(d: &Descriptor) -> Result<Description, String> {
     }
     if kind == Kind::Material && d.state_slots > MOST_STATE_SLOTS {
         return Err(format!("it declares {} state values per bond, more than the {MOST_STATE_SLOTS} a plugin may have", d.state_slots));
+    }
+    let node_slots = if kind == Kind::Material {
+        d.node_slots
+    } else {
+        0
+    };
+    if node_slots > MOST_STATE_SLOTS {
+        return Err(format!("it declares {node_slots} state values per node, more than the {MOST_STATE_SLOTS} a plugin may have"));
+    }
+    if node_slots > 0 && d.node.is_none() {
+        return Err(format!(
+            "it declares {node_slots} state values per node but no node pass to set them"
+        ));
     }
     let mut params: Vec<ParamInfo> = Vec::with_capacity(d.n_params);
     for k in 0..d.n_params {
@@ -385,6 +406,7 @@ pub unsafe fn read_descriptor(d: &Descriptor) -> Result<Description, String> {
         } else {
             0
         },
+        node_slots,
     })
 }
 
@@ -438,7 +460,9 @@ pub fn open(path: &Path) -> Result<Plugin, PluginError> {
     let entry = match unsafe { lib.get::<abi::EntryFn>(ENTRY_SYMBOL.as_bytes()) } {
         Ok(f) => *f,
         Err(_) => {
-            let other = (0..16).filter(|&v| v != ABI_VERSION).find(|v| {
+            // (Every version so far exports `peri_plugin_v1`; another number is another
+            // layout altogether.)
+            let other = (2..16).find(|v| {
                 let name = format!("peri_plugin_v{v}");
                 // SAFETY: only probing whether the symbol exists; it is never called.
                 unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_ok()
@@ -446,7 +470,7 @@ pub fn open(path: &Path) -> Result<Plugin, PluginError> {
             return Err(err(
                 &shown,
                 match other {
-                    Some(v) => format!("built for plugin ABI v{v}, but this peri speaks v{ABI_VERSION}: rebuild it against this peri's peri-plugin"),
+                    Some(v) => format!("built for plugin ABI v{v}'s entry `peri_plugin_v{v}`, but this peri speaks v1 and v{ABI_VERSION} (entry `{ENTRY_SYMBOL}`): rebuild it against this peri's peri-plugin"),
                     None => format!("exports no `{ENTRY_SYMBOL}`: not a peri plugin (export it with `peri_plugin::export_material!(YourType)`)"),
                 },
             ));
@@ -461,23 +485,35 @@ pub fn open(path: &Path) -> Result<Plugin, PluginError> {
     // the rest of the layout.
     // SAFETY: every descriptor starts with `abi_version: u32, size: u32`.
     let (version, size) = unsafe { (*(d as *const u32), *(d as *const u32).add(1)) };
-    if version != ABI_VERSION {
+    let needed = match version {
+        1 => abi::V1_DESCRIPTOR_SIZE,
+        ABI_VERSION => std::mem::size_of::<Descriptor>(),
+        _ => {
+            return Err(err(
+                &shown,
+                format!("its descriptor says plugin ABI v{version}, but this peri speaks v1 and v{ABI_VERSION}: rebuild it against this peri's peri-plugin"),
+            ))
+        }
+    };
+    if (size as usize) < needed {
         return Err(err(
             &shown,
-            format!("its descriptor says plugin ABI v{version}, but this peri speaks v{ABI_VERSION}: rebuild it against this peri's peri-plugin"),
+            format!("its descriptor has {size} bytes, fewer than the {needed} of ABI v{version}: rebuild it against this peri's peri-plugin"),
         ));
     }
-    if (size as usize) < std::mem::size_of::<Descriptor>() {
-        return Err(err(
-            &shown,
-            format!("its descriptor has {size} bytes, fewer than the {} of ABI v{ABI_VERSION}: rebuild it against this peri's peri-plugin", std::mem::size_of::<Descriptor>()),
-        ));
-    }
-    // SAFETY: version and size checked; the descriptor is static in the library.
-    let d: &'static Descriptor = unsafe { &*d };
+    // The descriptor as far as its version goes; the fields a later version appended
+    // stay empty (0, no function).
+    let mut copy = std::mem::MaybeUninit::<Descriptor>::zeroed();
+    // SAFETY: the plugin's descriptor has at least `needed` readable bytes (its size,
+    // checked above), and the copy as many; every later field of `Descriptor` is an
+    // integer or an optional function pointer, for which zero bytes are 0 and `None`.
+    let d = unsafe {
+        std::ptr::copy_nonoverlapping(d as *const u8, copy.as_mut_ptr() as *mut u8, needed);
+        copy.assume_init()
+    };
     // SAFETY: the descriptor and what it points to are static in the library, written by
     // `export_material!`/`export_fatigue!` or a C author to the ABI's rules.
-    let desc = unsafe { read_descriptor(d) }.map_err(|why| {
+    let desc = unsafe { read_descriptor(&d) }.map_err(|why| {
         err(
             &shown,
             format!("{why}: the plugin is broken, ask its author"),
@@ -491,6 +527,8 @@ pub fn open(path: &Path) -> Result<Plugin, PluginError> {
         kind: desc.kind,
         params: desc.params,
         state_slots: desc.state_slots,
+        node_slots: desc.node_slots,
+        abi_version: version,
         descriptor: d,
     })
 }
@@ -568,44 +606,154 @@ impl Plugin {
     }
 }
 
+/// The inputs of a material call for one batch of bonds (see [`crate::Bonds`] and
+/// [`crate::Family`] for their meaning). In a node call `far` is empty; in a v1
+/// plugin's calls `volume`, `node` and `far` go unread.
+#[derive(Debug)]
+pub struct BondInputs<'a> {
+    /// Micromodulus c of the pair [N/m⁶].
+    pub micromodulus: f64,
+    /// Horizon δ of the pair [m].
+    pub horizon: f64,
+    /// Each bond's stretch.
+    pub stretch: &'a [f64],
+    /// Each bond's reference length [m].
+    pub length: &'a [f64],
+    /// Each bond's far volume β V_j [m³].
+    pub volume: &'a [f64],
+    /// The far ends' node state, `node_slots` per bond.
+    pub far: &'a [f64],
+}
+
+impl BondInputs<'_> {
+    /// The call for these inputs with `state`, `node` and the outputs; `Err` when an
+    /// array's length does not fit the plugin's slots.
+    fn call(
+        &self,
+        p: &Plugin,
+        state: *mut f64,
+        (state_len, node_len, far_len): (usize, usize, usize),
+        node: *mut f64,
+        out: (*mut f64, *mut u8),
+    ) -> Result<MaterialCall, String> {
+        let n = self.stretch.len();
+        let fits = self.length.len() == n
+            && self.volume.len() == n
+            && state_len == n * p.state_slots
+            && node_len == p.node_slots
+            && (far_len == 0 || far_len == n * p.node_slots);
+        if !fits {
+            return Err(format!("{}: batch arrays of unequal lengths", p.name));
+        }
+        Ok(MaterialCall {
+            n,
+            micromodulus: self.micromodulus,
+            horizon: self.horizon,
+            stretch: self.stretch.as_ptr(),
+            length: self.length.as_ptr(),
+            state,
+            force: out.0,
+            broken: out.1,
+            volume: self.volume.as_ptr(),
+            node,
+            far: self.far.as_ptr(),
+        })
+    }
+}
+
 impl Instance {
-    /// Evaluates a material batch (see [`crate::Bonds`] for the arrays' meaning).
-    #[allow(clippy::too_many_arguments)]
+    /// Evaluates a material batch: forces and breaks, updating the bonds' `state`, with
+    /// `node` the node's state (see [`crate::Bonds`] for the arrays' meaning).
     pub fn forces(
         &self,
-        micromodulus: f64,
-        horizon: f64,
-        stretch: &[f64],
-        length: &[f64],
+        inputs: &BondInputs<'_>,
         state: &mut [f64],
+        node: &[f64],
         force: &mut [f64],
         broken: &mut [u8],
     ) -> Result<(), String> {
-        let n = stretch.len();
-        let slots = self.plugin.state_slots;
-        if length.len() != n || force.len() != n || broken.len() != n || state.len() != n * slots {
-            return Err(format!(
-                "{}: batch arrays of unequal lengths",
-                self.plugin.name
-            ));
+        let p = &self.plugin;
+        if force.len() != inputs.stretch.len() || broken.len() != inputs.stretch.len() {
+            return Err(format!("{}: batch arrays of unequal lengths", p.name));
         }
-        let f = self
-            .plugin
+        let lens = (state.len(), node.len(), inputs.far.len());
+        let call = inputs.call(
+            p,
+            state.as_mut_ptr(),
+            lens,
+            node.as_ptr() as *mut f64,
+            (force.as_mut_ptr(), broken.as_mut_ptr()),
+        )?;
+        let f = p
             .descriptor
             .material
-            .ok_or_else(|| format!("{} is not a material", self.plugin.name))?;
-        let call = MaterialCall {
-            n,
-            micromodulus,
-            horizon,
-            stretch: stretch.as_ptr(),
-            length: length.as_ptr(),
-            state: state.as_mut_ptr(),
-            force: force.as_mut_ptr(),
-            broken: broken.as_mut_ptr(),
+            .ok_or_else(|| format!("{} is not a material", p.name))?;
+        // SAFETY: lengths checked above; the arrays are ours and live for the call; a
+        // bond call only reads `node`.
+        invoke(p, |msg| unsafe { f(self.ptr, &call, msg) })
+    }
+
+    /// A node's pass over its family (a state-based law's; nothing for the others):
+    /// writes `node`.
+    pub fn node(
+        &self,
+        inputs: &BondInputs<'_>,
+        state: &[f64],
+        node: &mut [f64],
+    ) -> Result<(), String> {
+        let p = &self.plugin;
+        let Some(f) = p.descriptor.node else {
+            return Ok(());
         };
-        // SAFETY: lengths checked above; the arrays are ours and live for the call.
-        invoke(&self.plugin, |msg| unsafe { f(self.ptr, &call, msg) })
+        let lens = (state.len(), node.len(), inputs.far.len());
+        let out = (std::ptr::null_mut(), std::ptr::null_mut());
+        let call = inputs.call(p, state.as_ptr() as *mut f64, lens, node.as_mut_ptr(), out)?;
+        // SAFETY: lengths checked; a node call writes only `node`.
+        invoke(p, |msg| unsafe { f(self.ptr, &call, msg) })
+    }
+
+    /// A node's energy from its family, or `None` when the law knows none (no energy
+    /// call, or one that answers [`abi::UNSUPPORTED`]).
+    pub fn energy(
+        &self,
+        inputs: &BondInputs<'_>,
+        state: &[f64],
+        node: &[f64],
+    ) -> Result<Option<NodeEnergy>, String> {
+        let p = &self.plugin;
+        let Some(f) = p.descriptor.energy else {
+            return Ok(None);
+        };
+        let lens = (state.len(), node.len(), inputs.far.len());
+        let out = (std::ptr::null_mut(), std::ptr::null_mut());
+        let ptrs = (state.as_ptr() as *mut f64, node.as_ptr() as *mut f64);
+        let call = inputs.call(p, ptrs.0, lens, ptrs.1, out)?;
+        let mut e = NodeEnergy::default();
+        let mut status = abi::OK;
+        let r = invoke(p, |msg| {
+            // SAFETY: lengths checked; an energy call reads its inputs and writes `e` only.
+            status = unsafe { f(self.ptr, &call, &mut e, msg) };
+            if status == abi::UNSUPPORTED {
+                abi::OK
+            } else {
+                status
+            }
+        });
+        r.map(|()| (status == abi::OK).then_some(e))
+    }
+
+    /// Whether the law reports energies: asked once, of an empty family.
+    pub fn knows_energy(&self) -> bool {
+        let none = BondInputs {
+            micromodulus: 0.0,
+            horizon: 0.0,
+            stretch: &[],
+            length: &[],
+            volume: &[],
+            far: &[],
+        };
+        let node = vec![0.0; self.plugin.node_slots];
+        matches!(self.energy(&none, &[], &node), Ok(Some(_)))
     }
 
     /// Evaluates a fatigue batch at the end of a cycle.

@@ -27,7 +27,7 @@ pub struct Energies {
 }
 
 /// The energy balance at the end [J]: `total_J` (of [`Energies`]) + `broken_J` +
-/// `damped_J` = `initial_J` + `work_J`, but for `residual_J`.
+/// `damped_J` + `law_dissipated_J` = `initial_J` + `work_J`, but for `residual_J`.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 #[allow(non_snake_case)]
 pub struct Balance {
@@ -45,13 +45,15 @@ pub struct Balance {
     pub broken_J: f64,
     /// Kinetic energy taken by damping during rests [J].
     pub damped_J: f64,
-    /// total + broken + damped − initial − work [J]: the time step's error (first order
+    /// Work plugin bond laws dissipated in live bonds (plastic flow) [J].
+    pub law_dissipated_J: f64,
+    /// total + broken + damped + law_dissipated − initial − work [J]: the time step's error (first order
     /// in Δt where bonds break), unless `covers_every_bond` is false.
     pub residual_J: f64,
     /// `residual_J` over the energy that went through the model, initial + |work| [J/J].
     pub relative_residual: f64,
-    /// Whether the balance covers every bond: false where plugin bond laws (whose energy
-    /// is their own) or fatigue laws take part.
+    /// Whether the balance covers every bond: false where plugin bond laws without an
+    /// energy call (whose energy is their own) or fatigue laws take part.
     pub covers_every_bond: bool,
 }
 
@@ -217,6 +219,7 @@ impl Summary {
             work_J: l.work(),
             broken_J: l.broken,
             damped_J: l.damped,
+            law_dissipated_J: l.law_dissipated,
             residual_J: o.energy_residual(),
             relative_residual: if through > 0.0 {
                 o.energy_residual() / through

@@ -4,9 +4,14 @@
 //! for good when its stretch passes s0. Yield is symmetric in compression.
 //!
 //! Bond force density `f = c (s − s_p)` clamped to `[−c s_y, c s_y]`, with s_p moved so
-//! that the clamp holds: one state value per bond, s_p (0 when new).
+//! that the clamp holds. Two state values per bond (0 when new): s_p, and the plastic
+//! stretch accumulated over the bond's life, Σ|Δs_p|, for the work dissipated.
+//!
+//! Energy per node (each end holds half of its bonds'): stored `Σ c (s − s_p)² ξ V/4`,
+//! dissipated `Σ c s_y ξ Σ|Δs_p| V/2` — a yielding bond's force c s_y times its plastic
+//! extension ξ |Δs_p|.
 
-use peri_plugin::{Bonds, Material, Param};
+use peri_plugin::{Bonds, Energy, Family, Material, Param};
 
 /// The microplastic law with its two stretches.
 pub struct Microplastic {
@@ -31,7 +36,7 @@ impl Material for Microplastic {
             "s0: the bond breaks past this stretch (> s_y)",
         ),
     ];
-    const STATE_SLOTS: usize = 1;
+    const STATE_SLOTS: usize = 2;
 
     fn create(p: &[f64]) -> Result<Self, String> {
         let (sy, s0) = (p[0], p[1]);
@@ -58,16 +63,34 @@ impl Material for Microplastic {
                 b.force[k] = 0.0;
                 continue;
             }
-            let sp = &mut b.state[k];
+            let [sp, flowed] = &mut b.state[2 * k..2 * k + 2] else {
+                unreachable!("two slots a bond")
+            };
             let elastic = s - *sp;
+            let was = *sp;
             if elastic > sy {
                 *sp = s - sy;
             } else if elastic < -sy {
                 *sp = s + sy;
             }
+            *flowed += (*sp - was).abs();
             b.force[k] = c * (s - *sp);
             b.broken[k] = 0;
         }
+    }
+
+    fn energy(&self, f: &Family<'_>, _: &[f64]) -> Option<Energy> {
+        let (mut stored, mut flow) = (0.0, 0.0);
+        for (k, ((&s, &xi), &v)) in f.stretch.iter().zip(f.length).zip(f.volume).enumerate() {
+            let (sp, flowed) = (f.state[2 * k], f.state[2 * k + 1]);
+            stored += (s - sp) * (s - sp) * xi * v;
+            flow += flowed * xi * v;
+        }
+        let c = f.micromodulus;
+        Some(Energy {
+            stored: 0.25 * c * stored,
+            dissipated: 0.5 * c * self.yield_stretch * flow,
+        })
     }
 }
 

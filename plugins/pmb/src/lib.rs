@@ -3,7 +3,7 @@
 //! compression term α, which needs the neighbours' stretches). It is the yardstick of
 //! the plugin path: the same results as the built-in PMB, and its speed beside it.
 
-use peri_plugin::{Bonds, Material, Param};
+use peri_plugin::{Bonds, Energy, Family, Material, Param};
 
 /// PMB with a critical stretch.
 pub struct Pmb {
@@ -36,6 +36,18 @@ impl Material for Pmb {
             *br = (s > self.s0) as u8;
             *f = c * s;
         }
+    }
+
+    /// Each end holds half of a bond's energy c s² ξ/2 per unit volume²: W = Σ c s² ξ V/4.
+    fn energy(&self, f: &Family<'_>, _: &[f64]) -> Option<Energy> {
+        let mut w = 0.0;
+        for ((&s, &xi), &v) in f.stretch.iter().zip(f.length).zip(f.volume) {
+            w += s * s * xi * v;
+        }
+        Some(Energy {
+            stored: 0.25 * f.micromodulus * w,
+            dissipated: 0.0,
+        })
     }
 }
 

@@ -7,7 +7,7 @@
 
 use std::ops::Range;
 
-use crate::input::bond_law::{BondBatch, CycleBatch};
+use crate::input::bond_law::{BondBatch, CycleBatch, NodeBatch};
 use crate::model::pairs::PairProperties;
 
 /// Buffers of one batch; sized once, reused for every call.
@@ -19,8 +19,14 @@ pub(crate) struct Batch {
     pub first: Vec<f64>,
     /// Second input column: |ξ| [m] (bond laws) or the cycle's least stretch (fatigue).
     pub second: Vec<f64>,
+    /// Third input column: the far volume β V_j [m³] (bond laws; unused by fatigue).
+    pub volume: Vec<f64>,
     /// The picked ends' state slots, one after the other.
     pub state: Vec<f64>,
+    /// The node's own node-state slots (state-based laws).
+    pub node: Vec<f64>,
+    /// The picked ends' far node-state slots, one after the other (state-based laws).
+    pub far: Vec<f64>,
     /// Scalar bond force densities [N/m⁶] the law returns.
     pub force: Vec<f64>,
     /// Break flags the law returns.
@@ -31,25 +37,28 @@ impl Batch {
     /// Buffers for batches of up to `ends` bond ends with `slots` state slots each, each
     /// ending in 128 bytes it never writes, so that another thread's buffer never shares a
     /// written cache line with it (that sharing cost a third of the second thread's speed).
-    pub fn with_capacity(ends: usize, slots: usize) -> Self {
+    pub fn with_capacity(ends: usize, slots: usize, node_slots: usize) -> Self {
         Self {
             index: padded(ends),
             first: padded(ends),
             second: padded(ends),
+            volume: padded(ends),
             state: padded(ends * slots),
+            node: padded(node_slots),
+            far: padded(ends * node_slots),
             force: padded(ends),
             broken: padded(ends),
         }
     }
 
     /// Picks the bond ends `k` in `ends` for which `pick(k)`, gathering `inputs(k)` into
-    /// the two input columns and the slots `k·stride .. k·stride + slots` of `state`;
+    /// the three input columns and the slots `k·stride .. k·stride + slots` of `state`;
     /// clears the outputs. Returns whether any end was picked.
     pub fn gather(
         &mut self,
         ends: Range<usize>,
         pick: impl Fn(usize) -> bool,
-        inputs: impl Fn(usize) -> (f64, f64),
+        inputs: impl Fn(usize) -> (f64, f64, f64),
         state: &[f64],
         stride: usize,
         slots: usize,
@@ -62,12 +71,14 @@ impl Batch {
         }
         self.first.clear();
         self.second.clear();
+        self.volume.clear();
         self.state.clear();
         for &k in &self.index {
             let k = k as usize;
-            let (a, b) = inputs(k);
+            let (a, b, v) = inputs(k);
             self.first.push(a);
             self.second.push(b);
+            self.volume.push(v);
             self.state
                 .extend_from_slice(&state[k * stride..k * stride + slots]);
         }
@@ -79,16 +90,54 @@ impl Batch {
         true
     }
 
-    /// The gathered ends as a bond law's batch for pair `p`.
+    /// Sets the node's own node state and gathers the picked ends' far node state: the
+    /// first `slots` of the `stride` values of node `far_of(k)` in `node_state` (node
+    /// after node), and of `own`.
+    pub fn gather_nodes(
+        &mut self,
+        own: &[f64],
+        far_of: impl Fn(usize) -> usize,
+        node_state: &[f64],
+        (stride, slots): (usize, usize),
+    ) {
+        self.node.clear();
+        self.node.extend_from_slice(&own[..slots]);
+        self.far.clear();
+        for &k in &self.index {
+            let j = far_of(k as usize);
+            self.far
+                .extend_from_slice(&node_state[j * stride..j * stride + slots]);
+        }
+    }
+
+    /// The gathered ends as a bond law's batch for pair `p` (with the node states last
+    /// given to [`Batch::gather_nodes`], or none).
     pub fn bond_batch(&mut self, p: &PairProperties) -> BondBatch<'_> {
         BondBatch {
             micromodulus: p.micromodulus,
             horizon: p.horizon,
             stretch: &self.first,
             length: &self.second,
+            volume: &self.volume,
             state: &mut self.state,
+            node: &self.node,
+            far: &self.far,
             force: &mut self.force,
             broken: &mut self.broken,
+        }
+    }
+
+    /// The gathered ends as a node batch for pair `p` (node pass: no far state; energy:
+    /// the far state gathered).
+    pub fn node_batch(&self, p: &PairProperties, with_far: bool) -> NodeBatch<'_> {
+        NodeBatch {
+            micromodulus: p.micromodulus,
+            horizon: p.horizon,
+            stretch: &self.first,
+            length: &self.second,
+            volume: &self.volume,
+            state: &self.state,
+            far: if with_far { &self.far } else { &[] },
         }
     }
 

@@ -9,8 +9,9 @@
 
 use crate::forces::batch::{padded, Batch};
 use crate::forces::pmb::{breaks, Family, PairKernel, Released};
-use crate::input::bond_law::{BondBatch, BondLaw, Law};
+use crate::input::bond_law::{BondBatch, BondLaw, Law, NodeBatch};
 use crate::model::bonds::family::{refined, WEIGHT_ONE};
+use crate::model::bonds::stiffness::FamilySlices;
 use crate::model::pairs::PairProperties;
 
 /// What the general path needs besides the family.
@@ -20,6 +21,22 @@ pub(crate) struct GeneralContext<'a> {
     pub kernel: &'a PairKernel,
     /// State slots per bond end in the host's state array.
     pub stride: usize,
+    /// Every node's state of state-based laws, `node_stride` slots a node (read only in
+    /// the force pass).
+    pub node_state: &'a [f64],
+    /// Slots per node in `node_state`.
+    pub node_stride: usize,
+    /// Per law: whether it reports energies (the energy its broken bonds held is then
+    /// counted).
+    pub knows_energy: &'a [bool],
+}
+
+impl GeneralContext<'_> {
+    /// Node `i`'s state of state-based laws.
+    #[inline(always)]
+    pub fn node(&self, i: usize) -> &[f64] {
+        &self.node_state[i * self.node_stride..(i + 1) * self.node_stride]
+    }
 }
 
 /// Per-thread buffers of the general path, sized for the largest family up front, each
@@ -34,12 +51,16 @@ pub(crate) struct LawScratch {
     dy: Vec<f64>,
     dz: Vec<f64>,
     s: Vec<f64>,
+    /// β V_j [m³] (0 for a broken bond).
+    vol: Vec<f64>,
+    /// The volumes with this step's broken bonds at 0, for the energy they held.
+    vol_after: Vec<f64>,
     /// The batch handed to a law.
     pub batch: Batch,
 }
 
 impl LawScratch {
-    pub fn new(max_family: usize, stride: usize) -> Self {
+    pub fn new(max_family: usize, stride: usize, node_stride: usize) -> Self {
         let v = || padded::<f64>(max_family);
         Self {
             len: v(),
@@ -47,7 +68,9 @@ impl LawScratch {
             dy: v(),
             dz: v(),
             s: v(),
-            batch: Batch::with_capacity(max_family, stride),
+            vol: v(),
+            vol_after: v(),
+            batch: Batch::with_capacity(max_family, stride, node_stride),
         }
     }
 }
@@ -74,7 +97,7 @@ const L: usize = 8;
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub(crate) fn general_family_force(
-    yi: [f64; 4],
+    (i, yi): (usize, [f64; 4]),
     s_min_i: f64,
     mut fam: Family<'_>,
     state: &[[f64; 4]],
@@ -84,27 +107,34 @@ pub(crate) fn general_family_force(
     extremes: Option<Extremes<'_>>,
     sc: &mut LawScratch,
 ) -> Result<([f64; 3], f64, bool, Released), String> {
-    geometry(yi, &fam, state, sc);
+    geometry(yi, &fam.slices(), state, sc);
     if extremes.is_none() {
         if let Some(p0) = uniform_pair(&fam, cx) {
-            return uniform_family(p0, fam, cx, law_state, sc);
+            return uniform_family((i, p0), fam, cx, law_state, sc);
         }
     }
     let mut acc = pmb_bonds(s_min_i, &mut fam, state, s_min_prev, cx, extremes, sc);
-    law_batches(&mut fam, cx, law_state, sc, &mut acc)?;
+    law_batches(i, &mut fam, cx, law_state, sc, &mut acc)?;
     let (f, s_min, broke, released) = acc;
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
     Ok((f, s_min, broke, released))
 }
 
-/// Every bond's stretch, |ξ| and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
+/// Every bond's stretch, |ξ|, β V_j and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
 // The stages are inlined into the one call per family, as the single function they were
 // split from: apart, they cost 5 % more instructions on the plugin path (callgrind).
 #[inline(always)]
-fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScratch) {
+fn geometry(yi: [f64; 4], fam: &FamilySlices<'_>, state: &[[f64; 4]], sc: &mut LawScratch) {
     let n = fam.neighbour.len();
     // Every entry below n is written before it is read: grow only, never clear.
-    for v in [&mut sc.dx, &mut sc.dy, &mut sc.dz, &mut sc.s, &mut sc.len] {
+    for v in [
+        &mut sc.dx,
+        &mut sc.dy,
+        &mut sc.dz,
+        &mut sc.s,
+        &mut sc.len,
+        &mut sc.vol,
+    ] {
         if v.len() < n {
             v.resize(n, 0.0);
         }
@@ -145,7 +175,11 @@ fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScra
             dy[l] *= g[l];
             dz[l] *= g[l];
         }
+        for l in 0..L {
+            vj[l] *= fam.weight[base + l] as f64 * (1.0 / WEIGHT_ONE);
+        }
         let w = base..base + L;
+        sc.vol[w.clone()].copy_from_slice(&vj);
         sc.dx[w.clone()].copy_from_slice(&dx);
         sc.dy[w.clone()].copy_from_slice(&dy);
         sc.dz[w.clone()].copy_from_slice(&dz);
@@ -164,6 +198,7 @@ fn geometry(yi: [f64; 4], fam: &Family<'_>, state: &[[f64; 4]], sc: &mut LawScra
         let inv = refined(il[b], fam.inv_fix[b]);
         sc.s[b] = r * inv - 1.0;
         sc.len[b] = 1.0 / inv;
+        sc.vol[b] = yj[3] * (fam.weight[b] as f64 * (1.0 / WEIGHT_ONE));
     }
 }
 
@@ -182,10 +217,11 @@ fn uniform_pair(fam: &Family<'_>, cx: &GeneralContext<'_>) -> Option<usize> {
     uniform.then_some(p0)
 }
 
-/// The whole family in one call to the law of pair `p0` (see [`uniform_pair`]).
+/// The whole family in one call to the law of pair `p0` (see [`uniform_pair`]), node
+/// `i`'s.
 #[inline(always)]
 fn uniform_family(
-    p0: usize,
+    (i, p0): (usize, usize),
     fam: Family<'_>,
     cx: &GeneralContext<'_>,
     law_state: &mut [f64],
@@ -194,17 +230,33 @@ fn uniform_family(
     let n = fam.neighbour.len();
     let full = n / L * L;
     let p = &cx.pairs[p0];
+    let law = &cx.laws[p.law as usize - 1].0;
+    let ns = law.node_slots();
     // (The plugin writes every force; only the flags need clearing.)
     let out = &mut sc.batch;
     out.force.resize(n, 0.0);
     out.broken.clear();
     out.broken.resize(n, 0);
-    cx.laws[p.law as usize - 1].0.forces(&mut BondBatch {
+    if ns > 0 {
+        out.index.clear();
+        out.index.extend(0..n as u32);
+        let at = (cx.node_stride, ns);
+        out.gather_nodes(cx.node(i), |b| fam.neighbour[b] as usize, cx.node_state, at);
+    }
+    let (node, far) = if ns > 0 {
+        (&out.node[..], &out.far[..])
+    } else {
+        (&[][..], &[][..])
+    };
+    law.forces(&mut BondBatch {
         micromodulus: p.micromodulus,
         horizon: p.horizon,
         stretch: &sc.s[..n],
         length: &sc.len[..n],
+        volume: &sc.vol[..n],
         state: &mut law_state[..n * cx.stride],
+        node,
+        far,
         force: &mut out.force,
         broken: &mut out.broken,
     })?;
@@ -218,10 +270,13 @@ fn uniform_family(
     let mut smin = [f64::INFINITY; L];
     // Breaks are rare: look for one with a cheap scan before touching weights.
     let any = brk.iter().fold(0, |any, &x| any | x) != 0;
-    let mut broke = false;
+    let (mut released, mut broke) = (Released::default(), false);
     let mut cut = |w: &mut [u16]| {
         for b in 0..n {
             if brk[b] != 0 && w[b] != 0 {
+                let c = force[b] * (w[b] as f64 / WEIGHT_ONE);
+                let d = [dx[b], dy[b], dz[b]];
+                released.force = [0, 1, 2].map(|k| released.force[k] + c * d[k]);
                 w[b] = 0;
                 broke = true;
             }
@@ -266,11 +321,54 @@ fn uniform_family(
     if any && keep {
         cut(w);
     }
+    if broke && cx.knows_energy[p.law as usize - 1] {
+        let fam = NodeBatch {
+            micromodulus: p.micromodulus,
+            horizon: p.horizon,
+            stretch: &sc.s[..n],
+            length: &sc.len[..n],
+            volume: &sc.vol[..n],
+            state: &law_state[..n * cx.stride],
+            far,
+        };
+        released.energy = held_by(&**law, fam, node, brk, &mut sc.vol_after)?;
+    }
     let sum = |a: [f64; L]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
     let s_min = smin.iter().cloned().fold(f64::INFINITY, f64::min);
     let s_min = if s_min.is_finite() { s_min } else { 0.0 };
     let f = [sum(fx), sum(fy), sum(fz)];
-    Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke, Released::default()))
+    Ok((f.map(|x| x / WEIGHT_ONE), s_min, broke, released))
+}
+
+/// The energy density [J/m³] that the bonds of `family` flagged in `broken` held (stored
+/// and dissipated): the fall of the law's energy of the node when their volumes go to 0,
+/// `vol_after` the scratch for those volumes.
+fn held_by(
+    law: &dyn BondLaw,
+    family: NodeBatch<'_>,
+    node: &[f64],
+    broken: &[u8],
+    vol_after: &mut Vec<f64>,
+) -> Result<f64, String> {
+    let total =
+        |e: Option<crate::input::bond_law::LawEnergy>| e.map_or(0.0, |e| e.stored + e.dissipated);
+    let before = total(law.energy(&family, node)?);
+    vol_after.clear();
+    vol_after.extend(
+        family
+            .volume
+            .iter()
+            .zip(broken)
+            .map(|(&v, &b)| if b != 0 { 0.0 } else { v }),
+    );
+    let after = total(law.energy(
+        &NodeBatch {
+            volume: vol_after,
+            ..family
+        },
+        node,
+    )?);
+    Ok(before - after)
 }
 
 /// The PMB bonds of a family (breaking those past their threshold), summed, with the
@@ -336,10 +434,12 @@ fn pmb_bonds(
     (f, s_min, broke, released)
 }
 
-/// One batch per plugin pair of the family, its forces added to `acc` (force, least live
-/// stretch, whether a bond broke) and its state written back.
+/// One batch per plugin pair of node `i`'s family, its forces added to `acc` (force,
+/// least live stretch, whether a bond broke, what the broken bonds held) and its state
+/// written back.
 #[inline(always)]
 fn law_batches(
+    i: usize,
     fam: &mut Family<'_>,
     cx: &GeneralContext<'_>,
     law_state: &mut [f64],
@@ -347,19 +447,19 @@ fn law_batches(
     acc: &mut ([f64; 3], f64, bool, Released),
 ) -> Result<(), String> {
     let n = fam.neighbour.len();
-    let (f, s_min, broke) = (&mut acc.0, &mut acc.1, &mut acc.2);
+    let (f, s_min, broke, released) = (&mut acc.0, &mut acc.1, &mut acc.2, &mut acc.3);
     // One batch per pair (a law's pairs differ in c and δ), pairs in table order.
     for (pi, p) in cx.pairs.iter().enumerate() {
         if p.law == 0 {
             continue;
         }
         let law = &cx.laws[p.law as usize - 1];
-        let slots = law.0.state_slots();
-        let (w, s, len) = (&*fam.weight, &sc.s, &sc.len);
+        let (slots, ns) = (law.0.state_slots(), law.0.node_slots());
+        let (w, s, len, vol) = (&*fam.weight, &sc.s, &sc.len, &sc.vol);
         let picked = sc.batch.gather(
             0..n,
             |b| w[b] != 0 && fam.pair[b] as usize == pi,
-            |b| (s[b], len[b]),
+            |b| (s[b], len[b], vol[b]),
             law_state,
             cx.stride,
             slots,
@@ -367,22 +467,85 @@ fn law_batches(
         if !picked {
             continue;
         }
+        let own = if ns > 0 { cx.node(i) } else { &[] };
+        let at = (cx.node_stride, ns);
+        sc.batch
+            .gather_nodes(own, |b| fam.neighbour[b] as usize, cx.node_state, at);
         law.0.forces(&mut sc.batch.bond_batch(p))?;
+        let mut broke_here = false;
         for (b, st, force, broken) in sc.batch.results(slots) {
             law_state[b * cx.stride..b * cx.stride + slots].copy_from_slice(st);
             let c = force * (fam.weight[b] as f64 / WEIGHT_ONE);
+            let d = [sc.dx[b], sc.dy[b], sc.dz[b]];
             if broken {
                 fam.weight[b] = 0;
-                *broke = true;
+                broke_here = true;
+                released.force = [0, 1, 2].map(|k| released.force[k] + c * d[k]);
                 if !cx.kernel.acts_while_breaking {
                     continue;
                 }
             }
-            f[0] += c * sc.dx[b];
-            f[1] += c * sc.dy[b];
-            f[2] += c * sc.dz[b];
+            f[0] += c * d[0];
+            f[1] += c * d[1];
+            f[2] += c * d[2];
             *s_min = s_min.min(sc.s[b]);
+        }
+        *broke |= broke_here;
+        if broke_here && cx.knows_energy[p.law as usize - 1] {
+            let b = &sc.batch;
+            released.energy += held_by(
+                &*law.0,
+                b.node_batch(p, true),
+                &b.node,
+                &b.broken,
+                &mut sc.vol_after,
+            )?;
         }
     }
     Ok(())
+}
+
+/// A state-based law's node pass for a node at `yi`: its bonds of pair `pi` (`p`, law
+/// `law`) to the law's node call, which writes `node`; `law_state` is the family's
+/// bond-law state, `stride` slots a bond end. Broken bonds go with volume 0 when the
+/// whole family is the pair's, and are left out otherwise.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn node_family(
+    yi: [f64; 4],
+    fam: &FamilySlices<'_>,
+    state: &[[f64; 4]],
+    (pi, p): (usize, &PairProperties),
+    law: &dyn BondLaw,
+    (law_state, stride): (&[f64], usize),
+    node: &mut [f64],
+    sc: &mut LawScratch,
+) -> Result<(), String> {
+    geometry(yi, fam, state, sc);
+    let n = fam.neighbour.len();
+    let slots = law.state_slots();
+    let whole = slots == stride && fam.pair.iter().all(|&q| q as usize == pi);
+    if whole {
+        return law.node(
+            &NodeBatch {
+                micromodulus: p.micromodulus,
+                horizon: p.horizon,
+                stretch: &sc.s[..n],
+                length: &sc.len[..n],
+                volume: &sc.vol[..n],
+                state: &law_state[..n * stride],
+                far: &[],
+            },
+            node,
+        );
+    }
+    let (s, len, vol) = (&sc.s, &sc.len, &sc.vol);
+    sc.batch.gather(
+        0..n,
+        |b| fam.weight[b] != 0 && fam.pair[b] as usize == pi,
+        |b| (s[b], len[b], vol[b]),
+        law_state,
+        stride,
+        slots,
+    );
+    law.node(&sc.batch.node_batch(p, false), node)
 }

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::forces::general::LawScratch;
+use crate::input::bond_law::{BondLaw, Law};
 use crate::integrate::chunks::Disjoint;
 use crate::model::bonds::BondFamilies;
 use crate::model::pairs::{PairLaws, PairProperties};
@@ -28,6 +29,15 @@ pub(crate) struct Laws {
     pub state: Vec<f64>,
     /// Slots per bond end in `state`: the most any law asks for.
     pub stride: usize,
+    /// Per-node state of state-based laws, `node_stride` slots per node (owned nodes,
+    /// periodic images and bond ghosts), node after node.
+    pub node: Vec<f64>,
+    /// Slots per node in `node`: the most any law asks for (0 without state-based laws).
+    pub node_stride: usize,
+    /// One node-state slot of every node, for the ghosts' exchange.
+    pub column: Vec<f64>,
+    /// Per law: whether it reports energies.
+    pub knows_energy: Vec<bool>,
     /// Per bond end: the largest and least stretch over this cycle (fatigue only).
     pub cycle_hi: Vec<f64>,
     /// See `cycle_hi`.
@@ -72,28 +82,32 @@ impl LawError {
 }
 
 impl Laws {
-    /// Storage and scratch for `table` over `pairs`, with `ends` bond ends, families of at
-    /// most `max_family` ends and `threads` threads; a warning for the energies when a
-    /// plugin law is in use.
+    /// Storage and scratch for `table` over `pairs`, with `ends` bond ends, `nodes` nodes
+    /// (ghosts too), families of at most `max_family` ends and `threads` threads; a
+    /// warning for the energies when a plugin law knows none.
     pub fn new(
         table: PairLaws,
         pairs: &[PairProperties],
-        ends: usize,
+        (ends, nodes): (usize, usize),
         max_family: impl FnOnce() -> usize,
         threads: usize,
         warnings: &mut Vec<String>,
     ) -> Self {
         let general = pairs.iter().any(|p| p.law != 0 || p.fatigue != 0);
-        let stride = table
-            .bond
-            .iter()
-            .map(|l| l.0.state_slots())
-            .max()
-            .unwrap_or(0);
+        let most = |f: fn(&Law<dyn BondLaw>) -> usize| table.bond.iter().map(f).max().unwrap_or(0);
+        let (stride, node_stride) = (most(|l| l.0.state_slots()), most(|l| l.0.node_slots()));
         let mut laws = Laws {
             general,
             stride,
             state: vec![0.0; ends * stride],
+            node: vec![0.0; nodes * node_stride],
+            node_stride,
+            column: if node_stride > 0 {
+                vec![0.0; nodes]
+            } else {
+                Vec::new()
+            },
+            knows_energy: table.bond.iter().map(|l| l.0.knows_energy()).collect(),
             pair_fatigues: pairs.iter().map(|p| p.fatigue != 0).collect(),
             ..Default::default()
         };
@@ -105,13 +119,17 @@ impl Laws {
         if general {
             let max_family = max_family();
             laws.scratch = (0..threads.max(1))
-                .map(|_| Mutex::new(LawScratch::new(max_family, stride)))
+                .map(|_| Mutex::new(LawScratch::new(max_family, stride, node_stride)))
                 .collect();
         }
-        if let Some(l) = table.bond.first() {
+        let silent = (table.bond.iter().zip(&laws.knows_energy))
+            .filter(|(_, &knows)| !knows)
+            .map(|(l, _)| format!("`{}`", l.0.name()))
+            .collect::<Vec<_>>();
+        if !silent.is_empty() {
             warnings.push(format!(
-                "the strain and total energies leave out the bonds of bond-law plugins (`{}`): a plugin reports forces, not energies",
-                l.0.name()
+                "the strain and total energies leave out the bonds of bond-law plugins without an energy call ({}): they report forces, not energies",
+                silent.join(", ")
             ));
         }
         laws.table = table;
@@ -121,6 +139,22 @@ impl Laws {
     /// Whether any pair fatigues.
     pub fn fatigue(&self) -> bool {
         !self.table.fatigue.is_empty()
+    }
+
+    /// The pair that state-based law `l` (1-based, as in a pair's `law`) serves, or why a
+    /// scenario cannot have it: a law that keeps node state must serve one set of bond
+    /// properties, since a node's state is one.
+    pub fn check_state_based(&self, pairs: &[PairProperties]) -> Result<(), String> {
+        for (l, law) in self.table.bond.iter().enumerate() {
+            let served = pairs.iter().filter(|p| p.law as usize == l + 1).count();
+            if law.0.node_slots() > 0 && served > 1 {
+                return Err(format!(
+                    "the state-based law `{}` serves {served} kinds of bond (bodies of its material with different horizons, or an interface between them): give its bodies one horizon and no interface among themselves",
+                    law.0.name()
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Ends a load cycle: each fatiguing bond's stretch range over the cycle goes to its
@@ -169,7 +203,7 @@ impl Laws {
                     let picked = batch.gather(
                         a..b,
                         |k| wr[k] != 0 && pair[b0 + k] as usize == pi && hr[k] >= lr[k],
-                        |k| (hr[k], lr[k]),
+                        |k| (hr[k], lr[k], 0.0),
                         life,
                         1,
                         1,
@@ -198,14 +232,19 @@ impl Laws {
     }
 }
 
-/// The bond-law state and the fatigue extremes and lives (empty where unused).
+/// The bond-law state, the fatigue extremes and lives (empty where unused) and, with a
+/// state-based law, the node state (absent without one, so that checkpoints of models
+/// without one read as before).
 impl Persist for Laws {
     const WHAT: &'static str = "bond laws";
-    type Saved = [Vec<f64>; 4];
+    type Saved = [Vec<f64>; 5];
 
     fn save(&self, w: &mut Writer) {
         for v in [&self.state, &self.cycle_hi, &self.cycle_lo, &self.life] {
             w.f64s(v.iter().copied());
+        }
+        if self.node_stride > 0 {
+            w.f64s(self.node.iter().copied());
         }
     }
 
@@ -215,13 +254,18 @@ impl Persist for Laws {
             r.f64s("cycle extremes", Some(self.cycle_hi.len()))?,
             r.f64s("cycle extremes", Some(self.cycle_lo.len()))?,
             r.f64s("fatigue life", Some(self.life.len()))?,
+            match self.node_stride {
+                0 => Vec::new(),
+                _ => r.f64s("node state", Some(self.node.len()))?,
+            },
         ])
     }
 
-    fn install(&mut self, [state, hi, lo, life]: Self::Saved) {
+    fn install(&mut self, [state, hi, lo, life, node]: Self::Saved) {
         self.state = state;
         self.cycle_hi = hi;
         self.cycle_lo = lo;
         self.life = life;
+        self.node = node;
     }
 }

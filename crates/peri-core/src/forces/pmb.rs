@@ -87,6 +87,20 @@ pub(crate) struct Family<'a> {
     pub pair: &'a [u8],
 }
 
+impl Family<'_> {
+    /// The family read only.
+    #[inline(always)]
+    pub(crate) fn slices(&self) -> crate::model::bonds::stiffness::FamilySlices<'_> {
+        crate::model::bonds::stiffness::FamilySlices {
+            neighbour: self.neighbour,
+            inv_length: self.inv_length,
+            inv_fix: self.inv_fix,
+            weight: self.weight,
+            pair: self.pair,
+        }
+    }
+}
+
 /// Bonds evaluated side by side: each lane keeps its own sums, added in a fixed order at
 /// the end, so the result depends only on the family, never on threads or on the
 /// instruction set that ran it.

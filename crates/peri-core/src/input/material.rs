@@ -162,7 +162,7 @@ impl PmbMaterial {
             if let Some(why) = why {
                 return Err(CoreError::BadMaterial {
                     what: format!("material `{n}`"),
-                    why,
+                    why: why.into(),
                 });
             }
         }

@@ -13,7 +13,9 @@ pub mod material;
 pub mod rigid;
 pub mod schedule;
 
-pub use bond_law::{BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law};
+pub use bond_law::{
+    BondBatch, BondLaw, CycleBatch, Fatigue, FatigueLaw, Law, LawEnergy, NodeBatch,
+};
 pub use boundary::{Amplitude, BoundaryCondition, PreCrack};
 pub use contact::ContactSettings;
 pub use material::{Failure, Influence, Interface, Lps, PmbMaterial, Stiffness};

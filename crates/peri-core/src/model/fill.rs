@@ -29,7 +29,8 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
                     sc.materials[i.a].name, sc.materials[i.b].name
                 ),
                 why: "bonds between two LPS materials take their forces from both ends' \
-                      moduli, so a micromodulus has nothing to set: drop it",
+                      moduli, so a micromodulus has nothing to set: drop it"
+                    .into(),
             });
         }
     }
@@ -43,7 +44,8 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
         return Err(CoreError::BadMaterial {
             what: "the scenario's materials".into(),
             why: "LPS materials do not yet run beside plugin laws or fatigue in one scenario: \
-                  use PMB for the others, or split the run",
+                  use PMB for the others, or split the run"
+                .into(),
         });
     }
     for (k, bc) in sc.boundary_conditions.iter().enumerate() {

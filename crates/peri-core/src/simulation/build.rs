@@ -127,11 +127,16 @@ impl Simulation {
         let laws = Laws::new(
             laws,
             &pairs,
-            bonds.len(),
+            (bonds.len(), n_total),
             || (0..n).map(|i| bonds.range(i).len()).max().unwrap_or(0),
             threads,
             &mut warnings,
         );
+        laws.check_state_based(&pairs)
+            .map_err(|why| CoreError::BadMaterial {
+                what: "the scenario's materials".into(),
+                why,
+            })?;
         let mut sim = Simulation {
             kernel: PairKernel::new(&pairs, sc.break_order),
             s_min_next: vec![0.0; n_total],

@@ -5,6 +5,7 @@
 use super::Simulation;
 use crate::forces::batch::Batch;
 use crate::forces::lps::{sums, t_over_length};
+use crate::input::bond_law::LawEnergy;
 use crate::model::bonds::stiffness::{family_sum, weighted_volume, FamilySlices};
 use crate::model::bonds::WEIGHT_ONE;
 
@@ -94,9 +95,14 @@ impl Simulation {
 
     /// Strain energy density of node `i` [J/m³]: over its PMB bonds W_i = Σ_j ¼ c s² |ξ| β V_j
     /// (half of each bond's energy is node i's, half the other end's); over its LPS bonds
-    /// W_i = K θ²/2 + (15μ/2m) Σ ω (e^d)² β V_j ([`crate::input::Lps`]). The bonds of plugin
-    /// laws are left out, since a plugin reports forces, not energies.
+    /// W_i = K θ²/2 + (15μ/2m) Σ ω (e^d)² β V_j ([`crate::input::Lps`]); over the bonds of
+    /// a plugin law, what its energy call reports (nothing for a law without one).
     pub fn strain_energy_density(&self, i: usize) -> f64 {
+        self.law_energy(i).stored + self.built_in_energy_density(i)
+    }
+
+    /// [`Self::strain_energy_density`] of the built-in bonds alone [J/m³].
+    pub(super) fn built_in_energy_density(&self, i: usize) -> f64 {
         let b = &self.bonds;
         let lps = self.lps.as_ref().and_then(|l| {
             let lc = l.class(self.nodes.class[i])?;
@@ -176,6 +182,58 @@ impl Simulation {
         (d, len, len * self.bonds.inverse_length(k) - 1.0)
     }
 
+    /// Gathers node `i`'s live bonds of pair `pi` into `batch`, with their state and the
+    /// node states of both ends; whether there are any.
+    fn gather_law_bonds(&self, i: usize, pi: usize, batch: &mut Batch) -> bool {
+        let b = &self.bonds;
+        let p = &self.pairs[pi];
+        let law = &self.laws.table.bond[p.law as usize - 1].0;
+        let picked = batch.gather(
+            b.range(i),
+            |k| b.pair[k] as usize == pi && b.weight[k] != 0,
+            |k| {
+                let vj = self.nodes.state[b.neighbour[k] as usize][3];
+                let v = vj * (b.weight[k] as f64 / WEIGHT_ONE);
+                (self.bond_now(i, k).2, 1.0 / b.inverse_length(k), v)
+            },
+            &self.laws.state,
+            self.laws.stride,
+            law.state_slots(),
+        );
+        let (at, ns) = (self.laws.node_stride, law.node_slots());
+        let own = &self.laws.node[i * at..i * at + ns];
+        batch.gather_nodes(own, |k| b.neighbour[k] as usize, &self.laws.node, (at, ns));
+        picked
+    }
+
+    /// The energy plugin laws report for node `i`'s bonds: stored and dissipated [J/m³]
+    /// (0 for laws that know none). For output, not the time step: it allocates.
+    pub(crate) fn law_energy(&self, i: usize) -> LawEnergy {
+        let b = &self.bonds;
+        let mut sum = LawEnergy::default();
+        if !self.laws.knows_energy.contains(&true) {
+            return sum;
+        }
+        let mut batch = Batch::default();
+        for (pi, p) in self.pairs.iter().enumerate() {
+            if p.law == 0
+                || !self.laws.knows_energy[p.law as usize - 1]
+                || !b.pair[b.range(i)].iter().any(|&q| q as usize == pi)
+            {
+                continue;
+            }
+            let law = &self.laws.table.bond[p.law as usize - 1].0;
+            if self.gather_law_bonds(i, pi, &mut batch) {
+                // A law that fails here has failed in the step already.
+                if let Ok(Some(e)) = law.energy(&batch.node_batch(p, true), &batch.node) {
+                    sum.stored += e.stored;
+                    sum.dissipated += e.dissipated;
+                }
+            }
+        }
+        sum
+    }
+
     /// The scalar bond force densities [N/m⁶] of node `i`'s bonds that follow a plugin law
     /// (other entries 0), evaluated on a copy of their state so that nothing changes;
     /// `None` when none of its bonds has one. For output, not the time step: it allocates.
@@ -190,21 +248,13 @@ impl Simulation {
         }
         let mut out = vec![0.0; r.len()];
         let mut batch = Batch::default();
-        let stride = self.laws.stride;
         for (pi, p) in self.pairs.iter().enumerate() {
             if p.law == 0 {
                 continue;
             }
             let law = &self.laws.table.bond[p.law as usize - 1];
             let slots = law.0.state_slots();
-            let picked = batch.gather(
-                r.clone(),
-                |k| b.pair[k] as usize == pi && b.weight[k] != 0,
-                |k| (self.bond_now(i, k).2, 1.0 / b.inverse_length(k)),
-                &self.laws.state,
-                stride,
-                slots,
-            );
+            let picked = self.gather_law_bonds(i, pi, &mut batch);
             // A law that fails here has failed in the step already; its bonds count 0.
             if picked && law.0.forces(&mut batch.bond_batch(p)).is_ok() {
                 for (k, _, force, _) in batch.results(slots) {

@@ -20,7 +20,9 @@ use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
 use crate::bodies::Reaction;
 use crate::contact::short_range::ShortRangeContact;
-use crate::forces::general::{general_family_force, Extremes, GeneralContext, LawScratch};
+use crate::forces::general::{
+    general_family_force, node_family, Extremes, GeneralContext, LawScratch,
+};
 use crate::forces::laws::LawError;
 use crate::forces::lps::{dilatation, lps_family_force, Lps, LpsContext};
 use crate::forces::pmb::{family_force, Family, PairKernel, Released};
@@ -39,6 +41,7 @@ impl Simulation {
         self.exchange_positions();
         self.refresh_contact();
         self.lps_pass(true);
+        self.law_node_pass();
         let dt = self.clock.dt;
         // (× 1 is exact: without a rest under way, velocities are what they were.)
         let damp = self
@@ -108,6 +111,74 @@ impl Simulation {
                 lps.coef[j] = lc.coefficients(lps.theta[j], lps.m[j], lps.layout);
             }
         }
+    }
+
+    /// The node pass of state-based plugin laws: each owned node's state from its family
+    /// of the law, then the ghosts' from their owners (and the periodic images').
+    pub(super) fn law_node_pass(&mut self) {
+        let laws = &mut self.laws;
+        let at = laws.node_stride;
+        if at == 0 || laws.error.first.is_some() {
+            return;
+        }
+        let (nodes, bonds, pairs) = (&self.nodes, &self.bonds, &self.pairs);
+        let (table, scratch, error) = (&laws.table.bond, &laws.scratch, &laws.error);
+        let (law_state, stride) = (&laws.state, laws.stride);
+        let node = Disjoint::new(&mut laws.node);
+        let state_based = |p: u8| {
+            let law = pairs[p as usize].law as usize;
+            law != 0 && table[law - 1].0.node_slots() > 0
+        };
+        self.chunks.par_iter().for_each(|r| {
+            // SAFETY: each chunk writes its own nodes' slots.
+            let own = unsafe { node.slice(r.start * at..r.end * at) };
+            let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+            let mut sc = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
+            for (li, i) in r.clone().enumerate() {
+                let fam = FamilySlices::of(bonds, i);
+                let Some(&pi) = fam.pair.iter().find(|&&p| state_based(p)) else {
+                    continue;
+                };
+                let p = &pairs[pi as usize];
+                let law = &*table[p.law as usize - 1].0;
+                let ends = bonds.range(i);
+                let st = &law_state[ends.start * stride..ends.end * stride];
+                let slots = &mut own[li * at..li * at + law.node_slots()];
+                let (yi, pi) = (nodes.state[i], (pi as usize, p));
+                let done = node_family(
+                    yi,
+                    &fam,
+                    &nodes.state,
+                    pi,
+                    law,
+                    (st, stride),
+                    slots,
+                    &mut sc,
+                );
+                if let Err(e) = done {
+                    error.report(format!("the node pass of node {}: {e}", nodes.global_id[i]));
+                    return;
+                }
+            }
+        });
+        let clock = std::time::Instant::now();
+        let column = &mut laws.column;
+        for s in 0..at {
+            for (c, v) in column.iter_mut().zip(laws.node.chunks_exact(at)) {
+                *c = v[s];
+            }
+            self.ranks.halo.bond_values(column, &*self.ranks.comm);
+            nodes.copy_to_images(column);
+            for (j, v) in laws
+                .node
+                .chunks_exact_mut(at)
+                .enumerate()
+                .skip(nodes.n_owned)
+            {
+                v[s] = column[j];
+            }
+        }
+        self.ranks.comm_s += clock.elapsed().as_secs_f64();
     }
 
     /// Rebuilds the contact lists (and, on several ranks, chooses the contact ghosts
@@ -305,6 +376,9 @@ impl<'a> Pass<'a> {
                 laws: &laws.table.bond,
                 kernel,
                 stride: laws.stride,
+                node_state: &laws.node,
+                node_stride: laws.node_stride,
+                knows_energy: &laws.knows_energy,
             },
             law_state: Disjoint::new(&mut laws.state),
             extremes: (!laws.table.fatigue.is_empty()).then(|| {
@@ -541,7 +615,7 @@ impl<'a> Pass<'a> {
         let st = &mut l.law_state[ends.start * stride..ends.end * stride];
         let s_i = self.s_prev[i];
         match general_family_force(
-            yi,
+            (i, yi),
             s_i,
             fam,
             self.state,

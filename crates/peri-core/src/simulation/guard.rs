@@ -14,6 +14,7 @@ use std::fmt;
 
 use super::Simulation;
 use crate::geometry::norm;
+use crate::model::bonds::family::WEIGHT_ONE;
 use crate::model::constraints::{Held, Motion};
 use crate::parallel::comm;
 
@@ -331,12 +332,19 @@ impl Simulation {
                 .get(k * stride..k * stride + slots)?
                 .to_vec();
             let (mut force, mut broken) = ([0.0], [0u8]);
+            let ns = law.node_slots();
+            let at = self.laws.node_stride;
+            let node_of = |n: usize| self.laws.node.get(n * at..n * at + ns);
+            let volume = [yj[3] * (self.bonds.weight[k] as f64 / WEIGHT_ONE)];
             let given = law.forces(&mut crate::BondBatch {
                 micromodulus: p.micromodulus,
                 horizon: p.horizon,
                 stretch: &stretch,
                 length: &[1.0 / inv],
+                volume: &volume,
                 state: &mut state,
+                node: node_of(i)?,
+                far: node_of(j)?,
                 force: &mut force,
                 broken: &mut broken,
             });

@@ -10,9 +10,12 @@
 //! a node: force times the step's displacement, the constraint's reaction averaged over
 //! the step's two ends.
 //!
-//! What is not counted: the energy of plugin bond laws (neither their strain energy nor
-//! what their bonds hold when they break) and the bonds a fatigue law breaks between
-//! impacts. A model with either closes its balance only for its built-in PMB bonds.
+//! Plugin bond laws with an energy call are counted as the built-in bonds are: their
+//! strain energy, what their bonds held (stored and dissipated) when they broke — the
+//! fall of the node's energy as the broken bonds' volumes go to 0 — and the work their
+//! live bonds have dissipated ([`EnergyLedger::law_dissipated`]). What is not counted:
+//! the energy of plugin laws without an energy call and the bonds a fatigue law breaks
+//! between impacts. A model with either closes its balance only for its other bonds.
 
 use super::Simulation;
 
@@ -35,10 +38,14 @@ pub struct EnergyLedger {
     /// Work of the indenters on the nodes, and the kinetic energy given to impactors put
     /// back for another impact [J].
     pub rigid_work: f64,
-    /// Strain energy that broken PMB bonds held when they broke [J].
+    /// Strain energy that broken bonds held when they broke [J] (and, of a plugin law's
+    /// bonds, the work they had dissipated).
     pub broken: f64,
     /// Kinetic energy taken by damping during rests between impacts [J].
     pub damped: f64,
+    /// Work that plugin laws have dissipated in the live bonds (plastic flow, damage) [J],
+    /// as their energy calls report it.
+    pub law_dissipated: f64,
 }
 
 impl EnergyLedger {
@@ -49,7 +56,7 @@ impl EnergyLedger {
 
     /// All the energy that left the model's accounts [J].
     pub fn dissipated(&self) -> f64 {
-        self.broken + self.damped
+        self.broken + self.damped + self.law_dissipated
     }
 }
 
@@ -70,17 +77,24 @@ pub struct RegionLoad {
 impl Simulation {
     /// The ledger now: the work done on the model and the energy dissipated. Collective.
     pub fn energy_ledger(&self) -> EnergyLedger {
-        self.ledger_of(self.reduce(|_, _, i| self.ledger[i]))
+        let [held, body, broken, damped, law] = self.reduce(|_, _, i| {
+            let l = self.ledger[i];
+            let v = self.nodes.state[i][3];
+            [l[0], l[1], l[2], l[3], self.law_energy(i).dissipated * v]
+        });
+        self.ledger_of([held, body, broken, damped], law)
     }
 
-    /// The ledger from the nodes' columns summed over every rank, `sums`.
-    pub(super) fn ledger_of(&self, sums: [f64; 4]) -> EnergyLedger {
+    /// The ledger from the nodes' columns summed over every rank, `sums`, and the work
+    /// the plugin laws dissipated in live bonds, `law` [J].
+    pub(super) fn ledger_of(&self, sums: [f64; 4], law: f64) -> EnergyLedger {
         EnergyLedger {
             constraint_work: sums[HELD],
             body_force_work: sums[BODY],
             rigid_work: self.rigid_work,
             broken: sums[BROKEN],
             damped: sums[DAMPED],
+            law_dissipated: law,
         }
     }
 
@@ -119,10 +133,12 @@ impl Simulation {
             .collect()
     }
 
-    /// Whether the energy balance covers every bond: none has a plugin law (whose energy
-    /// is its own) or a fatigue law (whose breaks between impacts are not counted).
+    /// Whether the energy balance covers every bond: none has a plugin law without an
+    /// energy call (whose energy is its own) or a fatigue law (whose breaks between
+    /// impacts are not counted).
     pub fn balance_covers_every_bond(&self) -> bool {
-        self.pairs.iter().all(|p| p.law == 0 && p.fatigue == 0)
+        let known = |l: u8| l == 0 || self.laws.knows_energy[l as usize - 1];
+        self.pairs.iter().all(|p| known(p.law) && p.fatigue == 0)
     }
 
     /// The energy put into the model since it was built [J]: the work of the boundary
@@ -130,6 +146,7 @@ impl Simulation {
     /// put back for another impact. With the initial total energy, what the total may not
     /// exceed (less what breakage and damping dissipate). Collective.
     pub fn energy_supplied(&self) -> f64 {
-        self.energy_ledger().work()
+        self.ledger_of(self.reduce(|_, _, i| self.ledger[i]), 0.0)
+            .work()
     }
 }

@@ -56,15 +56,16 @@ impl Simulation {
     /// Collective: every rank of a distributed run must call it at the same step.
     pub fn observables(&self) -> Observables {
         let n = self.nodes.n_owned;
-        let [ke, se, px, py, pz, broken, dsum, held, body, lost, damped] =
+        let [ke, se, px, py, pz, broken, dsum, held, body, lost, damped, law] =
             self.reduce(|_, _, i| {
                 let nd = &self.nodes;
                 let v = nd.velocity[i];
                 let m = nd.density[i] * nd.state[i][3];
                 let l = self.ledger[i];
+                let e = self.law_energy(i);
                 [
                     0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
-                    self.strain_energy_density(i) * nd.state[i][3],
+                    (e.stored + self.built_in_energy_density(i)) * nd.state[i][3],
                     m * v[0],
                     m * v[1],
                     m * v[2],
@@ -74,6 +75,7 @@ impl Simulation {
                     l[BODY],
                     l[BROKEN],
                     l[DAMPED],
+                    e.dissipated * nd.state[i][3],
                 ]
             });
         let max_damage = self.pool.install(|| {
@@ -111,7 +113,7 @@ impl Simulation {
             broken_bond_ends: broken as u64,
             mean_damage: dsum / self.ranks.global_nodes as f64,
             max_damage,
-            ledger: self.ledger_of([held, body, lost, damped]),
+            ledger: self.ledger_of([held, body, lost, damped], law),
             initial_energy: self.initial_energy,
         }
     }
