@@ -305,8 +305,16 @@ fn lps_across_ranks_gives_the_bits_of_one_process() {
     let Some(peri) = mpi_peri() else { return };
     // The dilatation of other ranks' nodes is exchanged every step, their weighted
     // volumes once: the periodic bar on three ranks (images of ghosts), and the three
-    // impacts (breaking, contact, an impactor) on two, both in LPS.
+    // impacts (breaking, contact, an impactor) on two, both in LPS, and in the LPS
+    // plugin.
     let dir = scratch("lps");
+    // And the LPS plugin (ABI v2), whose node state goes to the ghosts as θ does.
+    let plugin = format!(
+        "model = plugin(\"{}\", bulk_modulus = 14.9 GPa, shear_modulus = 11.175 GPa, critical_stretch = 2.5e-3)  bulk_modulus = 14.9 GPa ",
+        support::plugin_dir()
+            .join(peri_plugin::host::file_name("lps"))
+            .display()
+    );
     let cases = [
         (
             "decks/wave-in-a-bar.peri",
@@ -319,6 +327,13 @@ fn lps_across_ranks_gives_the_bits_of_one_process() {
             "tests/decks/run/three-impacts.peri",
             "bulk_modulus = 14.9 GPa ",
             "bulk_modulus = 14.9 GPa  model = lps  poisson_ratio = 0.2  influence = inverse ",
+            2,
+            vec![],
+        ),
+        (
+            "tests/decks/run/three-impacts.peri",
+            "bulk_modulus = 14.9 GPa  critical_stretch = 2.5e-3 ",
+            &plugin[..],
             2,
             vec![],
         ),

@@ -71,8 +71,13 @@ fn a_fatigue_curve_spends_the_life_at_the_given_rate() {
     assert!((rows[4][2] - 0.5).abs() < 1e-12);
 }
 
-/// A 10³ glass block with small pseudo-random velocities.
+/// A 10³ glass block with small pseudo-random velocities, on two threads.
 fn block(m: PmbMaterial) -> Simulation {
+    block_on(m, 2)
+}
+
+/// [`block`] on `threads` threads.
+fn block_on(m: PmbMaterial, threads: usize) -> Simulation {
     let dx = 1e-3;
     let sc = Scenario {
         materials: vec![m],
@@ -93,7 +98,7 @@ fn block(m: PmbMaterial) -> Simulation {
         timestep: Timestep::Fixed(1e-7),
         ..Default::default()
     };
-    let mut sim = Simulation::new(&sc, 2).unwrap();
+    let mut sim = Simulation::new(&sc, threads).unwrap();
     let mut seed = 0x2545f4914f6cdd1du64;
     for v in sim.nodes_mut().velocity.iter_mut() {
         for c in v.iter_mut() {
@@ -317,6 +322,66 @@ fn the_lps_plugin_reproduces_the_built_in_lps() {
             );
         }
     }
+}
+
+#[test]
+fn a_state_based_plugin_gives_the_same_bits_on_any_thread_count_and_after_a_resume() {
+    // The node state (m, θ) is the host's: reduced in a fixed order per node, saved in
+    // the checkpoint. A block of the LPS plugin shaken until bonds break, on 1 and 2
+    // threads, and saved at step 100 and resumed in a fresh model.
+    let p = open("lps");
+    let make = |threads: usize| {
+        let mut m = PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::Unbreakable);
+        let law = p.create(&[14.9e9, 11.175e9, 1.0, 4e-4]).unwrap();
+        m.law = Some(peri_core::Law(Arc::new(PluginMaterial::new(law))));
+        block_on(m, threads)
+    };
+    let bits = |s: &Simulation| -> Vec<u64> {
+        (0..s.nodes().n_owned)
+            .flat_map(|i| s.nodes().state[i][..3].to_vec())
+            .chain([s.observables().strain_energy, s.observables().ledger.broken])
+            .map(f64::to_bits)
+            .collect()
+    };
+    let (mut one, mut two) = (make(1), make(2));
+    one.run(100);
+    let saved = one.save_state().unwrap();
+    one.run(200);
+    two.run(300);
+    assert!(one.observables().broken_bond_ends > 0);
+    assert_eq!(bits(&one), bits(&two), "1 and 2 threads");
+    let mut resumed = make(2);
+    resumed.restore_state(&saved).unwrap();
+    resumed.run(200);
+    assert_eq!(bits(&one), bits(&resumed), "resumed at step 100");
+}
+
+#[test]
+fn a_plugin_built_for_abi_v1_loads_and_runs_as_before() {
+    // A v1 descriptor (smaller, without node state or energy) and v1 calls (the plugin
+    // reads only their v1 prefix): PMB without breaking, as the built-in gives it.
+    let lib = broken_plugins().join(host::file_name("v1"));
+    let p = Arc::new(host::open(&lib).unwrap_or_else(|e| panic!("{e}")));
+    assert_eq!(
+        (p.name.as_str(), p.abi_version, p.node_slots),
+        ("v1pmb", 1, 0)
+    );
+    let law = PluginMaterial::new(p.create(&[]).unwrap());
+    assert!(!peri_core::BondLaw::knows_energy(&law));
+    let built_in = PmbMaterial::new("glass", 2200.0, 14.9e9, Failure::Unbreakable);
+    let mut plugged = built_in.clone();
+    plugged.law = Some(peri_core::Law(Arc::new(law)));
+    let (mut a, mut b) = (block(built_in), block(plugged));
+    a.run(100);
+    b.run(100);
+    assert!(b.law_error().is_none());
+    let disp = |s: &Simulation, i: usize| s.nodes().displacement(i).to_vec();
+    let (du, umax) = worst(&a, &b, disp);
+    assert!(du <= 1e-9 * umax, "displacements {du:e} of {umax:e}");
+    // It reports no energy: left out, and said so.
+    assert_eq!(b.observables().strain_energy, 0.0);
+    assert!(!b.balance_covers_every_bond());
+    assert!(b.warnings().iter().any(|w| w.contains("`v1pmb`")));
 }
 
 #[test]

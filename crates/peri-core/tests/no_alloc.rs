@@ -88,7 +88,9 @@ fn stepping_allocates_nothing_with(lps: bool) {
 }
 
 /// A bond law written against the core's trait: linear bonds with a permanent set past
-/// a yield stretch (one state slot), breaking at 1e-3.
+/// a yield stretch (one state slot), breaking at 1e-3, with a node pass (the node's
+/// mean stretch, one node slot) that adds a little to the force, and an energy call:
+/// every stage of a state-based law in the step.
 struct Yielding;
 
 impl peri_core::BondLaw for Yielding {
@@ -98,6 +100,9 @@ impl peri_core::BondLaw for Yielding {
     fn state_slots(&self) -> usize {
         1
     }
+    fn node_slots(&self) -> usize {
+        1
+    }
     fn forces(&self, b: &mut peri_core::BondBatch<'_>) -> Result<(), String> {
         for k in 0..b.stretch.len() {
             let s = b.stretch[k];
@@ -105,10 +110,38 @@ impl peri_core::BondLaw for Yielding {
             if s - *sp > 2e-4 {
                 *sp = s - 2e-4;
             }
-            b.force[k] = b.micromodulus * (s - *sp);
+            let mean = 0.5 * (b.node[0] + b.far[k]);
+            b.force[k] = b.micromodulus * (s - *sp + 0.01 * mean);
             b.broken[k] = (s > 1e-3) as u8;
         }
         Ok(())
+    }
+    fn node(&self, f: &peri_core::NodeBatch<'_>, node: &mut [f64]) -> Result<(), String> {
+        let (mut sv, mut v) = (0.0, 0.0);
+        for (s, w) in f.stretch.iter().zip(f.volume) {
+            sv += s * w;
+            v += w;
+        }
+        node[0] = if v > 0.0 { sv / v } else { 0.0 };
+        Ok(())
+    }
+    fn knows_energy(&self) -> bool {
+        true
+    }
+    fn energy(
+        &self,
+        f: &peri_core::NodeBatch<'_>,
+        _: &[f64],
+    ) -> Result<Option<peri_core::LawEnergy>, String> {
+        let mut w = 0.0;
+        for k in 0..f.stretch.len() {
+            let e = f.stretch[k] - f.state[k];
+            w += 0.25 * f.micromodulus * e * e * f.length[k] * f.volume[k];
+        }
+        Ok(Some(peri_core::LawEnergy {
+            stored: w,
+            dissipated: 0.0,
+        }))
     }
 }
 

@@ -51,7 +51,7 @@ pub fn plugin_dir() -> &'static Path {
 /// `text` with every `plugin("NAME"` of a workspace plugin pointed at its built library.
 pub fn with_built_plugins(text: &str) -> String {
     let mut out = text.to_owned();
-    for name in ["microplastic", "fatigue", "pmb"] {
+    for name in ["microplastic", "fatigue", "pmb", "lps"] {
         let needle = format!("plugin(\"{name}\"");
         if out.contains(&needle) {
             let lib = plugin_dir().join(peri_plugin::host::file_name(name));
@@ -61,15 +61,76 @@ pub fn with_built_plugins(text: &str) -> String {
     out
 }
 
-/// A cargo workspace in a temporary directory with one cdylib per broken plugin,
-/// built once; returns its release directory.
+/// A plugin as peri-plugin 0.x built it for ABI v1, written out by hand so that it does
+/// not follow this crate's types: the v1 descriptor and material call, `f = c s`, no
+/// state, never breaking.
+const V1_PLUGIN: &str = r#"
+use std::ffi::{c_char, c_void};
+#[repr(C)]
+pub struct ParamSpec { name: *const c_char, unit: *const c_char, doc: *const c_char, default: f64, required: u8 }
+#[repr(C)]
+pub struct Message { buf: *mut c_char, cap: usize }
+#[repr(C)]
+pub struct MaterialCall {
+    n: usize, micromodulus: f64, horizon: f64, stretch: *const f64, length: *const f64,
+    state: *mut f64, force: *mut f64, broken: *mut u8,
+}
+#[repr(C)]
+pub struct Descriptor {
+    abi_version: u32, size: u32, kind: u32,
+    name: *const c_char, version: *const c_char, doc: *const c_char,
+    params: *const ParamSpec, n_params: usize, state_slots: usize,
+    create: unsafe extern "C" fn(*const f64, usize, *mut *mut c_void, *mut Message) -> i32,
+    destroy: unsafe extern "C" fn(*mut c_void),
+    material: Option<unsafe extern "C" fn(*const c_void, *const MaterialCall, *mut Message) -> i32>,
+    fatigue: Option<unsafe extern "C" fn()>,
+}
+unsafe impl Sync for Descriptor {}
+static mut ONE: u8 = 0;
+unsafe extern "C" fn create(_: *const f64, _: usize, out: *mut *mut c_void, _: *mut Message) -> i32 {
+    unsafe { *out = &raw mut ONE as *mut c_void };
+    0
+}
+unsafe extern "C" fn destroy(_: *mut c_void) {}
+unsafe extern "C" fn material(_: *const c_void, call: *const MaterialCall, _: *mut Message) -> i32 {
+    let c = unsafe { &*call };
+    for k in 0..c.n {
+        unsafe {
+            *c.force.add(k) = c.micromodulus * *c.stretch.add(k);
+            *c.broken.add(k) = 0;
+        }
+    }
+    0
+}
+static D: Descriptor = Descriptor {
+    abi_version: 1,
+    size: std::mem::size_of::<Descriptor>() as u32,
+    kind: 1,
+    name: c"v1pmb".as_ptr(),
+    version: c"0.9.0".as_ptr(),
+    doc: c"PMB without breaking, as a v1 plugin".as_ptr(),
+    params: std::ptr::null(),
+    n_params: 0,
+    state_slots: 0,
+    create,
+    destroy,
+    material: Some(material),
+    fatigue: None,
+};
+#[no_mangle]
+pub extern "C" fn peri_plugin_v1() -> *const Descriptor { &D }
+"#;
+
+/// A cargo workspace in a temporary directory with one cdylib per broken plugin (and
+/// one v1 plugin), built once; returns its release directory.
 pub fn broken_plugins() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
         let root = std::env::temp_dir().join(format!("peri-broken-plugins-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         let dep = workspace().join("crates/peri-plugin").display().to_string();
-        let crates: [(&str, &str); 9] = [
+        let crates: [(&str, &str); 10] = [
+            ("v1", V1_PLUGIN),
             ("nosym", "pub fn nothing_here() {}\n"),
             (
                 "abi2",
