@@ -594,7 +594,7 @@ fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
     // against peri-plugin alone, outside this workspace; a deck names its library.
     let root = std::env::temp_dir().join(format!("peri-template-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let krate = peri_cli::new::plugin("softening", &root).unwrap();
+    let krate = peri_cli::new::plugin("softening", &root, false).unwrap();
     assert!(!krate.starts_with(workspace()));
     // As a user builds it: in its own target directory, whatever this test run uses.
     build(
@@ -634,6 +634,59 @@ fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
     assert!(
         sim.observables().broken_bond_ends > 0,
         "the bar should break"
+    );
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn an_out_of_tree_state_based_plugin_from_the_template_is_the_built_in_lps() {
+    // `peri new plugin --state-based` writes the linear peridynamic solid on ABI v2 (node
+    // pass, far ends' state, energy), building outside this workspace: the same motion
+    // and energy as the built-in `model = lps` with ω = 1, to round-off.
+    let root = std::env::temp_dir().join(format!("peri-template-sb-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let krate = peri_cli::new::plugin("mysolid", &root, true).unwrap();
+    build(
+        cargo()
+            .current_dir(&krate)
+            .env_remove("CARGO_TARGET_DIR")
+            .args(["build", "--release", "-q"]),
+    );
+    let lib = krate
+        .join("target/release")
+        .join(host::file_name("mysolid"));
+    let p = Arc::new(host::open(&lib).unwrap_or_else(|e| panic!("{e}")));
+    assert_eq!(
+        (p.name.as_str(), p.abi_version, p.node_slots),
+        ("mysolid", 2, 2)
+    );
+    let (k, mu) = (14.9e9, 11.175e9);
+    let mut built_in = PmbMaterial::lps(
+        "glass",
+        2200.0,
+        (k, mu),
+        Influence::Unit,
+        Failure::Unbreakable,
+    );
+    built_in.compression = 0.0;
+    let mut plugged = PmbMaterial::new("glass", 2200.0, k, Failure::Unbreakable);
+    let law = PluginMaterial::new(p.create(&[k, mu, f64::INFINITY]).unwrap());
+    plugged.law = Some(peri_core::Law(Arc::new(law)));
+    let (mut a, mut b) = (block(built_in), block(plugged));
+    a.run(200);
+    b.run(200);
+    assert!(b.law_error().is_none());
+    let disp = |s: &Simulation, i: usize| s.nodes().displacement(i).to_vec();
+    let (du, umax) = worst(&a, &b, disp);
+    let (ea, eb) = (a.observables().strain_energy, b.observables().strain_energy);
+    eprintln!(
+        "template LPS: displacements {:.2e} of the largest, strain energy {ea:.6e} / {eb:.6e} J",
+        du / umax
+    );
+    assert!(du <= 1e-9 * umax, "displacements {du:e} of {umax:e}");
+    assert!(
+        (ea - eb).abs() <= 1e-9 * ea,
+        "strain energy {ea:e} / {eb:e}"
     );
     std::fs::remove_dir_all(&root).unwrap();
 }

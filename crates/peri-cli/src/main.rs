@@ -231,6 +231,10 @@ enum NewCommand {
         /// Where to make the crate.
         #[arg(long, default_value = ".")]
         dir: PathBuf,
+        /// A state-based model (per-node state, a node pass, an energy call): the
+        /// linear peridynamic solid, to change into yours.
+        #[arg(long)]
+        state_based: bool,
     },
 }
 
@@ -380,7 +384,11 @@ fn new(command: NewCommand) -> ExitCode {
                 p.display()
             )
         }),
-        NewCommand::Plugin { name, dir } => peri_cli::new::plugin(&name, &dir).map(|p| {
+        NewCommand::Plugin {
+            name,
+            dir,
+            state_based,
+        } => peri_cli::new::plugin(&name, &dir, state_based).map(|p| {
             format!(
                 "made {}; build it with `cd {} && cargo build --release` (see its README.md)",
                 p.display(),

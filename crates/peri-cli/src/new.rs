@@ -48,8 +48,10 @@ pub fn deck(name: &str, dir: &Path) -> Result<PathBuf, String> {
 }
 
 /// Writes the crate `DIR/peri-NAME/`: a material plugin that builds with
-/// `cargo build --release` against `peri-plugin` alone, into `libperi_NAME.so`.
-pub fn plugin(name: &str, dir: &Path) -> Result<PathBuf, String> {
+/// `cargo build --release` against `peri-plugin` alone, into `libperi_NAME.so` — a
+/// softening bond, or with `state_based` a linear peridynamic solid (per-node state, a
+/// node pass and an energy call).
+pub fn plugin(name: &str, dir: &Path, state_based: bool) -> Result<PathBuf, String> {
     check_name(name)?;
     let root = dir.join(format!("peri-{}", name.replace('_', "-")));
     refuse_existing(&root)?;
@@ -77,8 +79,13 @@ opt-level = 3
         dash = name.replace('_', "-"),
         dep = dep.display().to_string().replace('\\', "/"),
     );
-    let lib = PLUGIN.replace("@NAME@", name);
-    let readme = README.replace("NAME", name);
+    let (lib, readme) = if state_based {
+        (STATE_BASED, STATE_BASED_README)
+    } else {
+        (PLUGIN, README)
+    };
+    let lib = lib.replace("@NAME@", name);
+    let readme = readme.replace("NAME", name);
     let write = |rel: &str, text: &str| {
         let p = root.join(rel);
         // `root` joined with a non-empty name: the parent is at least `root`.
@@ -210,4 +217,118 @@ stretch path, from this directory:
     peri plugins curve target/release/libperi_NAME.so --param peak_stretch=1e-3 --param failure_stretch=5e-3 --path 0,0.002,0,0.006
 
 `peri plugins` lists the plugins peri finds by name.
+"#;
+
+const STATE_BASED: &str = r#"//! @NAME@: a state-based peri material plugin. This one is the linear peridynamic solid
+//! (LPS, Silling et al. 2007) with ω = 1: each node keeps its weighted volume m and its
+//! dilatation θ (two node slots), found in the node pass from its family; each bond's
+//! force density is t_ij + t_ji, from the state of both its ends; the energy call gives
+//! W = K θ²/2 + (15μ/2m) Σ (e − θξ/3)² V. Change `node`, `forces` and `energy` to your
+//! model.
+//!
+//! In every call a bond has its stretch s, reference length ξ [m] and far volume
+//! V = β V_j [m³] (0 for a broken bond in the node pass and the energy call, so weigh
+//! every sum by it); the bond call also has the node's state and, per bond, the far
+//! end's (`far`, `NODE_SLOTS` values a bond).
+
+use peri_plugin::{Bonds, Energy, Family, Material, Param};
+
+/// The model with its parameters.
+pub struct Law {
+    /// Bulk modulus K [Pa].
+    k: f64,
+    /// Shear modulus μ [Pa].
+    mu: f64,
+    /// Critical stretch.
+    s0: f64,
+}
+
+impl Material for Law {
+    const NAME: &'static str = "@NAME@";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+    const DOC: &'static str = "the linear peridynamic solid (ω = 1), breaking past a critical stretch";
+    const PARAMS: &'static [Param] = &[
+        Param::required("bulk_modulus", "Pa", "K (> 0)"),
+        Param::required("shear_modulus", "Pa", "μ (> 0)"),
+        Param::optional("critical_stretch", "1", f64::INFINITY, "a bond breaks past it"),
+    ];
+    /// No state per bond.
+    const STATE_SLOTS: usize = 0;
+    /// Per node: the weighted volume m [m⁵] and the dilatation θ.
+    const NODE_SLOTS: usize = 2;
+
+    fn create(p: &[f64]) -> Result<Self, String> {
+        let (k, mu, s0) = (p[0], p[1], p[2]);
+        if !(k > 0.0 && mu > 0.0 && s0 > 0.0) {
+            return Err(format!("need positive moduli and stretch, got K = {k}, μ = {mu}, s0 = {s0}"));
+        }
+        Ok(Law { k, mu, s0 })
+    }
+
+    /// m = Σ ξ² V once (the first pass: a broken bond leaves it as it was), and
+    /// θ = (3/m) Σ ξ e V every step, e = s ξ.
+    fn node(&self, f: &Family<'_>, node: &mut [f64]) {
+        if node[0] == 0.0 {
+            node[0] = f.length.iter().zip(f.volume).map(|(x, v)| x * x * v).sum();
+        }
+        let sum: f64 = (f.length.iter().zip(f.stretch).zip(f.volume))
+            .map(|((x, s), v)| x * (s * x) * v)
+            .sum();
+        node[1] = if node[0] > 0.0 { 3.0 * sum / node[0] } else { 0.0 };
+    }
+
+    /// t_ij = (3K − 5μ) θ_i/m_i ξ + 15μ/m_i e, and the same from j's side.
+    fn forces(&self, b: &mut Bonds<'_>) {
+        let coef = |n: &[f64]| match n[0] > 0.0 {
+            true => ((3.0 * self.k - 5.0 * self.mu) * n[1] / n[0], 15.0 * self.mu / n[0]),
+            false => (0.0, 0.0),
+        };
+        let (ai, ci) = coef(b.node);
+        for k in 0..b.stretch.len() {
+            let (aj, cj) = coef(&b.far[2 * k..2 * k + 2]);
+            let (x, s) = (b.length[k], b.stretch[k]);
+            b.force[k] = (ai + aj) * x + (ci + cj) * s * x;
+            b.broken[k] = (s > self.s0) as u8;
+        }
+    }
+
+    /// W with θ found from the family as it is (m as kept).
+    fn energy(&self, f: &Family<'_>, node: &[f64]) -> Option<Energy> {
+        let m = node[0];
+        if m <= 0.0 {
+            return Some(Energy::default());
+        }
+        let bonds = || f.length.iter().zip(f.stretch).zip(f.volume);
+        let theta = 3.0 * bonds().map(|((x, s), v)| x * (s * x) * v).sum::<f64>() / m;
+        let dev: f64 = bonds().map(|((x, s), v)| (s * x - theta * x / 3.0).powi(2) * v).sum();
+        Some(Energy { stored: 0.5 * self.k * theta * theta + 7.5 * self.mu / m * dev, dissipated: 0.0 })
+    }
+}
+
+peri_plugin::export_material!(Law);
+"#;
+
+const STATE_BASED_README: &str = r#"# peri plugin `NAME` (state-based)
+
+Build it:
+
+    cargo build --release
+
+which makes `target/release/libperi_NAME.so`. Use it in a deck:
+
+    material m {
+      model = plugin("target/release/libperi_NAME.so", bulk_modulus = 14.9 GPa, shear_modulus = 11.2 GPa, critical_stretch = 1e-3)
+      density = 2200 kg/m^3
+      bulk_modulus = 14.9 GPa
+    }
+
+(a relative path starts at the deck's directory). The material's own `bulk_modulus`
+sets the micromodulus peri uses for the stable time step and for contact; give it the
+model's P-wave stiffness or a little more (K + 4μ/3 over 1.8 for LPS) so that the
+automatic time step stays stable.
+
+The plugin keeps two values per node (`NODE_SLOTS`): peri calls `node` for every node
+before the bond forces of each step, keeps the values, sends them to other MPI ranks'
+ghosts and writes them into checkpoints. `energy` lets peri count the model's strain
+energy and the energy its broken bonds held in the energy balance.
 "#;
