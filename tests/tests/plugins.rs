@@ -255,7 +255,7 @@ fn the_lps_plugin_reproduces_the_built_in_lps() {
     // within 1e-12 of the largest, the displacements after 300 steps within 1e-9 of the
     // largest, the same bonds broken, energies within 1e-9.
     let p = open("lps");
-    assert_eq!((p.abi_version, p.node_slots, p.state_slots), (2, 2, 0));
+    assert_eq!((p.abi_version, p.node_slots, p.state_slots), (2, 4, 0));
     // Glass at ν = 0.2.
     let (k, nu) = (14.9e9, 0.2);
     let mu = 3.0 * k * (1.0 - 2.0 * nu) / (2.0 * (1.0 + nu));
@@ -325,7 +325,7 @@ fn the_lps_plugin_reproduces_the_built_in_lps() {
 }
 
 #[test]
-fn a_state_based_plugin_gives_the_same_bits_on_any_thread_count_and_after_a_resume() {
+fn a_state_based_plugin_gives_the_same_bits_on_any_thread_count_instruction_set_and_after_a_resume() {
     // The node state (m, θ) is the host's: reduced in a fixed order per node, saved in
     // the checkpoint. A block of the LPS plugin shaken until bonds break, on 1 and 2
     // threads, and saved at step 100 and resumed in a fresh model.
@@ -354,6 +354,14 @@ fn a_state_based_plugin_gives_the_same_bits_on_any_thread_count_and_after_a_resu
     resumed.restore_state(&saved).unwrap();
     resumed.run(200);
     assert_eq!(bits(&one), bits(&resumed), "resumed at step 100");
+    // And on every instruction set the CPU runs: the general path's loops compiled for
+    // AVX2 and AVX-512 give the portable bits.
+    for isa in peri_core::Isa::available() {
+        let mut on = make(2);
+        on.set_isa(isa).unwrap();
+        on.run(300);
+        assert_eq!(bits(&one), bits(&on), "{isa}");
+    }
 }
 
 #[test]

@@ -3,7 +3,8 @@
 //! Runs the PMB bench of peri-core, the deck parse-and-check bench of peri-deck, its
 //! surface bench (`case=surface`: a 10⁶-triangle STL read and filled with 10⁶ nodes), the
 //! frame output bench of peri-vtk (`case=vtk`), the plugin-path bench of peri-cli
-//! (`material=plugin-pmb` beside the built-in PMB), the distributed runs (`case=mpi`: the
+//! (`material=plugin-pmb` beside the built-in PMB, `material=plugin-lps` beside the built-in
+//! LPS), the distributed runs (`case=mpi`: the
 //! n = 100 block on 1 and 2 MPI ranks of one thread each, where Open MPI is installed),
 //! then, where gcc is found, the plain C loop of the same arithmetic from
 //! `../shared/bench/pmb_kernel.c` at n = 31 for comparison. The work users do follows:
@@ -47,8 +48,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         run_in_root(cargo().args(["bench", "-p", "peri-vtk", "--bench", "vtk"]))?;
     }
     if wants("plugin") {
-        // The plugin path needs the PMB plugin built where the loader looks.
-        run_in_root(cargo().args(["build", "--release", "-p", "peri-pmb"]))?;
+        // The plugin path needs the PMB and LPS plugins built where the loader looks.
+        run_in_root(cargo().args(["build", "--release", "-p", "peri-pmb", "-p", "peri-lps"]))?;
         run_in_root(cargo().args(["bench", "-p", "peri-cli", "--bench", "plugin"]))?;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))

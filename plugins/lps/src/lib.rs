@@ -10,7 +10,9 @@
 //! `t_ij = ω ((3K − 5μ) θ_i/m_i ξ + 15μ/m_i e)`, and the node's energy density
 //! `W = K θ²/2 + (15μ/2m) Σ ω (e − θξ/3)² V` with θ found from the family as it is.
 //!
-//! Node state: `[m, θ]`. No bond state.
+//! Node state: `[m, θ, a, b]` with the bond force's factors `a = (3K − 5μ) θ/m` and
+//! `b = 15μ/m` (so that a bond costs no division): `t_ij = ω (a_i ξ + b_i e)`. No bond
+//! state.
 
 use peri_plugin::{Bonds, Energy, Family, Material, Param};
 
@@ -34,6 +36,20 @@ impl Lps {
             delta / xi
         } else {
             1.0
+        }
+    }
+
+    /// `Σ ω ξ² V` (with `squares`) or `Σ ω ξ e V` over the family, one loop for each
+    /// influence function so that it vectorises.
+    #[inline(always)]
+    fn weighed(&self, f: &Family<'_>, squares: bool) -> f64 {
+        let term = |(&xi, &s): (&f64, &f64)| if squares { xi * xi } else { xi * (s * xi) };
+        let bonds = f.length.iter().zip(f.stretch);
+        match self.inverse {
+            true => (bonds.zip(f.volume))
+                .map(|(b, &v)| f.horizon / b.0 * term(b) * v)
+                .sum(),
+            false => (bonds.zip(f.volume)).map(|(b, &v)| term(b) * v).sum(),
         }
     }
 }
@@ -60,7 +76,7 @@ impl Material for Lps {
         ),
     ];
     const STATE_SLOTS: usize = 0;
-    const NODE_SLOTS: usize = 2;
+    const NODE_SLOTS: usize = 4;
 
     fn create(p: &[f64]) -> Result<Self, String> {
         let (k, mu, influence, s0) = (p[0], p[1], p[2], p[3]);
@@ -86,39 +102,27 @@ impl Material for Lps {
     }
 
     fn node(&self, f: &Family<'_>, node: &mut [f64]) {
-        let delta = f.horizon;
         if node[0] == 0.0 {
-            let mut m = 0.0;
-            for (&xi, &v) in f.length.iter().zip(f.volume) {
-                m += self.omega(xi, delta) * xi * xi * v;
-            }
-            node[0] = m;
+            node[0] = self.weighed(f, true);
         }
         let m = node[0];
-        let mut sum = 0.0;
-        for ((&xi, &s), &v) in f.length.iter().zip(f.stretch).zip(f.volume) {
-            sum += self.omega(xi, delta) * xi * (s * xi) * v;
+        if m > 0.0 {
+            let theta = 3.0 * self.weighed(f, false) / m;
+            node[1] = theta;
+            node[2] = (3.0 * self.k - 5.0 * self.mu) * theta / m;
+            node[3] = 15.0 * self.mu / m;
         }
-        node[1] = if m > 0.0 { 3.0 * sum / m } else { 0.0 };
     }
 
     fn forces(&self, b: &mut Bonds<'_>) {
-        let (delta, k, mu) = (b.horizon, self.k, self.mu);
-        // a = (3K − 5μ) θ/m and c = 15μ/m at each end (0 for an end without bonds).
-        let coef = |node: &[f64]| match node[0] > 0.0 {
-            true => [
-                (3.0 * k - 5.0 * mu) * node[1] / node[0],
-                15.0 * mu / node[0],
-            ],
-            false => [0.0; 2],
-        };
-        let own = coef(b.node);
-        for (n, far) in b.far.chunks_exact(2).enumerate() {
-            let [a_j, c_j] = coef(far);
-            let (xi, s) = (b.length[n], b.stretch[n]);
-            let w = self.omega(xi, delta);
-            b.force[n] = w * ((own[0] + a_j) * xi + (own[1] + c_j) * (s * xi));
-            b.broken[n] = (s > self.s0) as u8;
+        let (ai, bi) = (b.node[2], b.node[3]);
+        let bonds = (b.length.iter().zip(b.stretch))
+            .zip(b.far.chunks_exact(4))
+            .zip(b.force.iter_mut().zip(b.broken.iter_mut()));
+        for (((&xi, &s), far), (f, broken)) in bonds {
+            let w = self.omega(xi, b.horizon);
+            *f = w * ((ai + far[2]) * xi + (bi + far[3]) * (s * xi));
+            *broken = (s > self.s0) as u8;
         }
     }
 

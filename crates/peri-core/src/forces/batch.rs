@@ -103,10 +103,37 @@ impl Batch {
         self.node.clear();
         self.node.extend_from_slice(&own[..slots]);
         self.far.clear();
-        for &k in &self.index {
-            let j = far_of(k as usize);
-            self.far
-                .extend_from_slice(&node_state[j * stride..j * stride + slots]);
+        if slots == 0 {
+            return;
+        }
+        self.far.resize(self.index.len() * slots, 0.0);
+        // (Copies of a known length: a call to memcpy per bond cost 8 % of the LPS
+        // plugin's step.)
+        fn copy<const N: usize>(
+            to: &mut [f64],
+            from: &[f64],
+            index: &[u32],
+            far_of: impl Fn(usize) -> usize,
+            stride: usize,
+        ) {
+            for (to, &k) in to.chunks_exact_mut(N).zip(index) {
+                let j = far_of(k as usize) * stride;
+                let from: &[f64; N] = from[j..j + N].try_into().expect("N slots");
+                to.copy_from_slice(from);
+            }
+        }
+        let (to, index) = (&mut self.far[..], &self.index[..]);
+        match slots {
+            1 => copy::<1>(to, node_state, index, far_of, stride),
+            2 => copy::<2>(to, node_state, index, far_of, stride),
+            3 => copy::<3>(to, node_state, index, far_of, stride),
+            4 => copy::<4>(to, node_state, index, far_of, stride),
+            _ => {
+                for (to, &k) in to.chunks_exact_mut(slots).zip(index) {
+                    let j = far_of(k as usize) * stride;
+                    to.copy_from_slice(&node_state[j..j + slots]);
+                }
+            }
         }
     }
 

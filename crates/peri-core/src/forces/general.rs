@@ -8,6 +8,7 @@
 //! results do not depend on threads.
 
 use crate::forces::batch::{padded, Batch};
+use crate::forces::isa::Isa;
 use crate::forces::pmb::{breaks, Family, PairKernel, Released};
 use crate::input::bond_law::{BondBatch, BondLaw, Law, NodeBatch};
 use crate::model::bonds::family::{refined, WEIGHT_ONE};
@@ -94,12 +95,16 @@ const L: usize = 8;
 /// Stages: every bond's geometry; then either the whole family in one call to its one
 /// plugin law (the usual case), or the PMB bonds summed at once and one batch per plugin
 /// pair.
+///
+/// The loops are the same code on every instruction set: compiled for AVX2 or AVX-512
+/// where the kernel runs those ([`Isa`]), they give the same bits (no fused
+/// multiply-add, sums in the same order).
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub(crate) fn general_family_force(
-    (i, yi): (usize, [f64; 4]),
+    at: (usize, [f64; 4]),
     s_min_i: f64,
-    mut fam: Family<'_>,
+    fam: Family<'_>,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     cx: &GeneralContext<'_>,
@@ -107,7 +112,98 @@ pub(crate) fn general_family_force(
     extremes: Option<Extremes<'_>>,
     sc: &mut LawScratch,
 ) -> Result<([f64; 3], f64, bool, Released), String> {
-    geometry(yi, &fam.slices(), state, sc);
+    let args = (
+        at, s_min_i, fam, state, s_min_prev, cx, law_state, extremes, sc,
+    );
+    #[cfg(target_arch = "x86_64")]
+    match cx.kernel.isa {
+        // SAFETY: the kernel takes a path only where the CPU runs it (`Isa::supported`).
+        Isa::Avx512 => return unsafe { x86::family_avx512(args) },
+        // SAFETY: as above.
+        Isa::Avx2 => return unsafe { x86::family_avx2(args) },
+        Isa::Portable => {}
+    }
+    family_body(args)
+}
+
+/// The arguments of [`general_family_force`], as one value for its instruction-set
+/// versions.
+type FamilyArgs<'a, 'b> = (
+    (usize, [f64; 4]),
+    f64,
+    Family<'a>,
+    &'b [[f64; 4]],
+    &'b [f64],
+    &'b GeneralContext<'b>,
+    &'b mut [f64],
+    Option<Extremes<'b>>,
+    &'b mut LawScratch,
+);
+
+/// What the node pass of one node needs (see [`node_family`]).
+type NodeArgs<'a> = (
+    [f64; 4],
+    &'a FamilySlices<'a>,
+    &'a [[f64; 4]],
+    (usize, &'a PairProperties),
+    &'a dyn BondLaw,
+    (&'a [f64], usize),
+    &'a mut [f64],
+    &'a mut LawScratch,
+);
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! The general path compiled for wider vectors: the same code, the same bits.
+    use super::*;
+
+    /// [`family_body`] with AVX2.
+    ///
+    /// # Safety
+    /// The CPU must run AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn family_avx2(
+        a: FamilyArgs<'_, '_>,
+    ) -> Result<([f64; 3], f64, bool, Released), String> {
+        family_body(a)
+    }
+
+    /// [`family_body`] with AVX-512F.
+    ///
+    /// # Safety
+    /// The CPU must run AVX-512F and AVX2.
+    #[target_feature(enable = "avx512f,avx2")]
+    pub(super) unsafe fn family_avx512(
+        a: FamilyArgs<'_, '_>,
+    ) -> Result<([f64; 3], f64, bool, Released), String> {
+        family_body(a)
+    }
+
+    /// [`node_body`] with AVX2.
+    ///
+    /// # Safety
+    /// The CPU must run AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn node_avx2(a: NodeArgs<'_>) -> Result<(), String> {
+        node_body(a)
+    }
+
+    /// [`node_body`] with AVX-512F.
+    ///
+    /// # Safety
+    /// The CPU must run AVX-512F and AVX2.
+    #[target_feature(enable = "avx512f,avx2")]
+    pub(super) unsafe fn node_avx512(a: NodeArgs<'_>) -> Result<(), String> {
+        node_body(a)
+    }
+}
+
+/// [`general_family_force`]'s stages.
+#[inline(always)]
+fn family_body(
+    ((i, yi), s_min_i, mut fam, state, s_min_prev, cx, law_state, extremes, sc): FamilyArgs<'_, '_>,
+) -> Result<([f64; 3], f64, bool, Released), String> {
+    geometry::<true>(yi, &fam.slices(), state, sc);
     if extremes.is_none() {
         if let Some(p0) = uniform_pair(&fam, cx) {
             return uniform_family((i, p0), fam, cx, law_state, sc);
@@ -123,8 +219,14 @@ pub(crate) fn general_family_force(
 /// Every bond's stretch, |ξ|, β V_j and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
 // The stages are inlined into the one call per family, as the single function they were
 // split from: apart, they cost 5 % more instructions on the plugin path (callgrind).
+/// Without `DIRECTIONS` (a node pass), the three direction columns are left as they are.
 #[inline(always)]
-fn geometry(yi: [f64; 4], fam: &FamilySlices<'_>, state: &[[f64; 4]], sc: &mut LawScratch) {
+fn geometry<const DIRECTIONS: bool>(
+    yi: [f64; 4],
+    fam: &FamilySlices<'_>,
+    state: &[[f64; 4]],
+    sc: &mut LawScratch,
+) {
     let n = fam.neighbour.len();
     // Every entry below n is written before it is read: grow only, never clear.
     for v in [
@@ -180,9 +282,11 @@ fn geometry(yi: [f64; 4], fam: &FamilySlices<'_>, state: &[[f64; 4]], sc: &mut L
         }
         let w = base..base + L;
         sc.vol[w.clone()].copy_from_slice(&vj);
-        sc.dx[w.clone()].copy_from_slice(&dx);
-        sc.dy[w.clone()].copy_from_slice(&dy);
-        sc.dz[w.clone()].copy_from_slice(&dz);
+        if DIRECTIONS {
+            sc.dx[w.clone()].copy_from_slice(&dx);
+            sc.dy[w.clone()].copy_from_slice(&dy);
+            sc.dz[w.clone()].copy_from_slice(&dz);
+        }
         sc.s[w.clone()].copy_from_slice(&s);
         sc.len[w].copy_from_slice(&len);
         base += L;
@@ -509,18 +613,25 @@ fn law_batches(
 /// `law`) to the law's node call, which writes `node`; `law_state` is the family's
 /// bond-law state, `stride` slots a bond end. Broken bonds go with volume 0 when the
 /// whole family is the pair's, and are left out otherwise.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn node_family(
-    yi: [f64; 4],
-    fam: &FamilySlices<'_>,
-    state: &[[f64; 4]],
-    (pi, p): (usize, &PairProperties),
-    law: &dyn BondLaw,
-    (law_state, stride): (&[f64], usize),
-    node: &mut [f64],
-    sc: &mut LawScratch,
+/// On the kernel's instruction set `isa`, as [`general_family_force`].
+pub(crate) fn node_family(isa: Isa, args: NodeArgs<'_>) -> Result<(), String> {
+    #[cfg(target_arch = "x86_64")]
+    match isa {
+        // SAFETY: the kernel takes a path only where the CPU runs it (`Isa::supported`).
+        Isa::Avx512 => return unsafe { x86::node_avx512(args) },
+        // SAFETY: as above.
+        Isa::Avx2 => return unsafe { x86::node_avx2(args) },
+        Isa::Portable => {}
+    }
+    node_body(args)
+}
+
+/// [`node_family`]'s work.
+#[inline(always)]
+fn node_body(
+    (yi, fam, state, (pi, p), law, (law_state, stride), node, sc): NodeArgs<'_>,
 ) -> Result<(), String> {
-    geometry(yi, fam, state, sc);
+    geometry::<false>(yi, fam, state, sc);
     let n = fam.neighbour.len();
     let slots = law.state_slots();
     let whole = slots == stride && fam.pair.iter().all(|&q| q as usize == pi);

@@ -124,6 +124,7 @@ impl Simulation {
         let (nodes, bonds, pairs) = (&self.nodes, &self.bonds, &self.pairs);
         let (table, scratch, error) = (&laws.table.bond, &laws.scratch, &laws.error);
         let (law_state, stride) = (&laws.state, laws.stride);
+        let isa = self.kernel.isa;
         let node = Disjoint::new(&mut laws.node);
         let state_based = |p: u8| {
             let law = pairs[p as usize].law as usize;
@@ -145,16 +146,17 @@ impl Simulation {
                 let st = &law_state[ends.start * stride..ends.end * stride];
                 let slots = &mut own[li * at..li * at + law.node_slots()];
                 let (yi, pi) = (nodes.state[i], (pi as usize, p));
-                let done = node_family(
+                let args = (
                     yi,
                     &fam,
-                    &nodes.state,
+                    &nodes.state[..],
                     pi,
                     law,
                     (st, stride),
                     slots,
-                    &mut sc,
+                    &mut *sc,
                 );
+                let done = node_family(isa, args);
                 if let Err(e) = done {
                     error.report(format!("the node pass of node {}: {e}", nodes.global_id[i]));
                     return;
