@@ -325,7 +325,8 @@ fn the_lps_plugin_reproduces_the_built_in_lps() {
 }
 
 #[test]
-fn a_state_based_plugin_gives_the_same_bits_on_any_thread_count_instruction_set_and_after_a_resume() {
+fn a_state_based_plugin_gives_the_same_bits_on_any_thread_count_instruction_set_and_after_a_resume()
+{
     // The node state (m, θ) is the host's: reduced in a fixed order per node, saved in
     // the checkpoint. A block of the LPS plugin shaken until bonds break, on 1 and 2
     // threads, and saved at step 100 and resumed in a fresh model.
