@@ -123,7 +123,7 @@ pub(crate) fn general_family_force(
         Isa::Avx2 => return unsafe { x86::family_avx2(args) },
         Isa::Portable => {}
     }
-    family_body(args)
+    family_body::<false>(args)
 }
 
 /// The arguments of [`general_family_force`], as one value for its instruction-set
@@ -165,7 +165,7 @@ mod x86 {
     pub(super) unsafe fn family_avx2(
         a: FamilyArgs<'_, '_>,
     ) -> Result<([f64; 3], f64, bool, Released), String> {
-        family_body(a)
+        family_body::<false>(a)
     }
 
     /// [`family_body`] with AVX-512F.
@@ -176,7 +176,7 @@ mod x86 {
     pub(super) unsafe fn family_avx512(
         a: FamilyArgs<'_, '_>,
     ) -> Result<([f64; 3], f64, bool, Released), String> {
-        family_body(a)
+        family_body::<true>(a)
     }
 
     /// [`node_body`] with AVX2.
@@ -185,7 +185,7 @@ mod x86 {
     /// The CPU must run AVX2.
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn node_avx2(a: NodeArgs<'_>) -> Result<(), String> {
-        node_body(a)
+        node_body::<false>(a)
     }
 
     /// [`node_body`] with AVX-512F.
@@ -194,16 +194,68 @@ mod x86 {
     /// The CPU must run AVX-512F and AVX2.
     #[target_feature(enable = "avx512f,avx2")]
     pub(super) unsafe fn node_avx512(a: NodeArgs<'_>) -> Result<(), String> {
-        node_body(a)
+        node_body::<true>(a)
+    }
+
+    /// The whole groups (bonds `0..full`) of [`geometry`] on AVX-512: eight bonds in one
+    /// vector, the far ends' rows gathered, lane for lane the portable operations in the
+    /// same order (no fused multiply-add), so the same bits.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX2; `state` holds at most
+    /// `lps_x86::MAX_GATHERED_NODES` nodes and every neighbour index of `fam` is below its
+    /// length (the gathers are not bounds-checked).
+    #[target_feature(enable = "avx512f,avx2")]
+    pub(super) unsafe fn geometry_groups<const DIRECTIONS: bool>(
+        yi: [f64; 4],
+        fam: &FamilySlices<'_>,
+        full: usize,
+        state: &[[f64; 4]],
+        sc: &mut LawScratch,
+    ) {
+        use crate::forces::lps_x86::{far_ends, inverse_lengths, row_offsets, weights};
+        use std::arch::x86_64::*;
+        let origin = state.as_ptr() as *const f64;
+        let y = [
+            _mm512_set1_pd(yi[0]),
+            _mm512_set1_pd(yi[1]),
+            _mm512_set1_pd(yi[2]),
+        ];
+        let (one, scale) = (_mm512_set1_pd(1.0), _mm512_set1_pd(1.0 / WEIGHT_ONE));
+        let store = |to: &mut [f64], base: usize, v: __m512d| {
+            // SAFETY: a bounds-checked subslice of eight values.
+            unsafe { _mm512_storeu_pd(to[base..base + L].as_mut_ptr(), v) }
+        };
+        for base in (0..full).step_by(L) {
+            // SAFETY: the loads read bounds-checked subslices; the gathers' offsets are
+            // the caller's to vouch for.
+            unsafe {
+                let j = row_offsets(fam.neighbour, base);
+                let (d, vj, r) = far_ends(j, origin, y);
+                let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
+                let ri = _mm512_mul_pd(r, inv);
+                let q = _mm512_div_pd(one, ri);
+                store(&mut sc.s, base, _mm512_sub_pd(ri, one));
+                store(&mut sc.len, base, _mm512_mul_pd(r, q));
+                let w = _mm512_mul_pd(weights(fam.weight, base), scale);
+                store(&mut sc.vol, base, _mm512_mul_pd(vj, w));
+                if DIRECTIONS {
+                    let g = _mm512_mul_pd(vj, _mm512_mul_pd(inv, q));
+                    store(&mut sc.dx, base, _mm512_mul_pd(d[0], g));
+                    store(&mut sc.dy, base, _mm512_mul_pd(d[1], g));
+                    store(&mut sc.dz, base, _mm512_mul_pd(d[2], g));
+                }
+            }
+        }
     }
 }
 
-/// [`general_family_force`]'s stages.
+/// [`general_family_force`]'s stages (`WIDE`: see [`geometry`]).
 #[inline(always)]
-fn family_body(
+fn family_body<const WIDE: bool>(
     ((i, yi), s_min_i, mut fam, state, s_min_prev, cx, law_state, extremes, sc): FamilyArgs<'_, '_>,
 ) -> Result<([f64; 3], f64, bool, Released), String> {
-    geometry::<true>(yi, &fam.slices(), state, sc);
+    geometry::<true, WIDE>(yi, &fam.slices(), state, sc);
     if extremes.is_none() {
         if let Some(p0) = uniform_pair(&fam, cx) {
             return uniform_family((i, p0), fam, cx, law_state, sc);
@@ -220,8 +272,10 @@ fn family_body(
 // The stages are inlined into the one call per family, as the single function they were
 // split from: apart, they cost 5 % more instructions on the plugin path (callgrind).
 /// Without `DIRECTIONS` (a node pass), the three direction columns are left as they are.
+/// With `WIDE` (only where the CPU runs AVX-512) the whole groups go to
+/// [`x86::geometry_groups`], the same arithmetic with the far ends' rows gathered.
 #[inline(always)]
-fn geometry<const DIRECTIONS: bool>(
+fn geometry<const DIRECTIONS: bool, const WIDE: bool>(
     yi: [f64; 4],
     fam: &FamilySlices<'_>,
     state: &[[f64; 4]],
@@ -246,6 +300,14 @@ fn geometry<const DIRECTIONS: bool>(
     let full = n / L * L;
     let (nb, il) = (&fam.neighbour[..n], &fam.inv_length[..n]);
     let mut base = 0;
+    #[cfg(target_arch = "x86_64")]
+    if WIDE && state.len() <= crate::forces::lps_x86::MAX_GATHERED_NODES {
+        // SAFETY: WIDE only in the AVX-512 versions, which run where the CPU has it; the
+        // gathers' offsets fit, and every neighbour index is a node of `state` (the
+        // families' invariant, checked again on every restore).
+        unsafe { x86::geometry_groups::<DIRECTIONS>(yi, fam, full, state, sc) };
+        base = full;
+    }
     while base < full {
         let mut dx = [0.0; L];
         let mut dy = [0.0; L];
@@ -623,15 +685,15 @@ pub(crate) fn node_family(isa: Isa, args: NodeArgs<'_>) -> Result<(), String> {
         Isa::Avx2 => return unsafe { x86::node_avx2(args) },
         Isa::Portable => {}
     }
-    node_body(args)
+    node_body::<false>(args)
 }
 
-/// [`node_family`]'s work.
+/// [`node_family`]'s work (`WIDE`: see [`geometry`]).
 #[inline(always)]
-fn node_body(
+fn node_body<const WIDE: bool>(
     (yi, fam, state, (pi, p), law, (law_state, stride), node, sc): NodeArgs<'_>,
 ) -> Result<(), String> {
-    geometry::<false>(yi, fam, state, sc);
+    geometry::<false, WIDE>(yi, fam, state, sc);
     let n = fam.neighbour.len();
     let slots = law.state_slots();
     let whole = slots == stride && fam.pair.iter().all(|&q| q as usize == pi);

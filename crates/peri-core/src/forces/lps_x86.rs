@@ -17,7 +17,7 @@ pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
 /// 1/|ξ| of bonds `base..base + 8`, refined as [`crate::model::bonds::family::refined`].
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-unsafe fn inverse_lengths(inv_length: &[f32], inv_fix: &[i8], base: usize) -> __m512d {
+pub(crate) unsafe fn inverse_lengths(inv_length: &[f32], inv_fix: &[i8], base: usize) -> __m512d {
     // SAFETY: the loads read the bounds-checked subslices `base..base + 8`.
     unsafe {
         let f = _mm512_cvtps_pd(_mm256_loadu_ps(inv_length[base..base + LANES].as_ptr()));
@@ -33,7 +33,7 @@ unsafe fn inverse_lengths(inv_length: &[f32], inv_fix: &[i8], base: usize) -> __
 /// Weights of bonds `base..base + 8` as f64.
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-unsafe fn weights(weight: &[u16], base: usize) -> __m512d {
+pub(crate) unsafe fn weights(weight: &[u16], base: usize) -> __m512d {
     // SAFETY: the load reads the bounds-checked subslice `base..base + 8`.
     unsafe {
         let w = _mm_loadu_si128(weight[base..base + LANES].as_ptr() as *const __m128i);
@@ -54,7 +54,7 @@ fn lps_lanes(pair: &[u8], lps_pair: &[bool], base: usize) -> __mmask8 {
 /// Offsets 4·j into the rows of the far ends j of bonds `base..base + 8`.
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-unsafe fn row_offsets(neighbour: &[u32], base: usize) -> __m256i {
+pub(crate) unsafe fn row_offsets(neighbour: &[u32], base: usize) -> __m256i {
     // SAFETY: the load reads the bounds-checked subslice `base..base + 8`.
     unsafe {
         let jn = _mm256_loadu_si256(neighbour[base..base + LANES].as_ptr() as *const __m256i);
@@ -81,7 +81,7 @@ unsafe fn column(j: __m256i, o: i32, origin: *const f64) -> __m512d {
 /// As [`column`].
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-unsafe fn far_ends(
+pub(crate) unsafe fn far_ends(
     j: __m256i,
     origin: *const f64,
     yi: [__m512d; 3],
