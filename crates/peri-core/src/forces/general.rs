@@ -197,6 +197,53 @@ mod x86 {
         node_body::<true>(a)
     }
 
+    /// The whole groups (bonds `0..full`) of [`uniform_family`]'s sums on AVX-512, into
+    /// its lanes `[fx, fy, fz, smin]`: force `force` × weight `w` along the columns
+    /// `[dx, dy, dz]`, and the least stretch `s` of the bonds with weight; lane for lane
+    /// the portable operations (a multiply, then an add), so the same bits.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX2.
+    #[target_feature(enable = "avx512f,avx2")]
+    pub(super) unsafe fn sum_groups(
+        full: usize,
+        force: &[f64],
+        w: &[u16],
+        [dx, dy, dz, s]: [&[f64]; 4],
+        lanes: [&mut [f64; L]; 4],
+    ) {
+        use crate::forces::lps_x86::weights;
+        use std::arch::x86_64::*;
+        let load = |v: &[f64], base: usize| {
+            // SAFETY: a bounds-checked subslice of eight values.
+            unsafe { _mm512_loadu_pd(v[base..base + L].as_ptr()) }
+        };
+        let [fx, fy, fz, smin] = lanes;
+        let (mut sx, mut sy, mut sz, mut sm) = (
+            load(&fx[..], 0),
+            load(&fy[..], 0),
+            load(&fz[..], 0),
+            load(&smin[..], 0),
+        );
+        let zero = _mm512_setzero_pd();
+        for base in (0..full).step_by(L) {
+            // SAFETY: bounds-checked loads of eight values.
+            let wt = unsafe { weights(w, base) };
+            let c = _mm512_mul_pd(load(force, base), wt);
+            sx = _mm512_add_pd(sx, _mm512_mul_pd(c, load(dx, base)));
+            sy = _mm512_add_pd(sy, _mm512_mul_pd(c, load(dy, base)));
+            sz = _mm512_add_pd(sz, _mm512_mul_pd(c, load(dz, base)));
+            let st = load(s, base);
+            let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(wt, zero);
+            let less = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(st, sm);
+            sm = _mm512_mask_blend_pd(live & less, sm, st);
+        }
+        for (to, v) in [(fx, sx), (fy, sy), (fz, sz), (smin, sm)] {
+            // SAFETY: eight values into an array of eight.
+            unsafe { _mm512_storeu_pd(to.as_mut_ptr(), v) };
+        }
+    }
+
     /// The whole groups (bonds `0..full`) of [`geometry`] on AVX-512: eight bonds in one
     /// vector, the far ends' rows gathered, lane for lane the portable operations in the
     /// same order (no fused multiply-add), so the same bits.
@@ -258,7 +305,7 @@ fn family_body<const WIDE: bool>(
     geometry::<true, WIDE>(yi, &fam.slices(), state, sc);
     if extremes.is_none() {
         if let Some(p0) = uniform_pair(&fam, cx) {
-            return uniform_family((i, p0), fam, cx, law_state, sc);
+            return uniform_family::<WIDE>((i, p0), fam, cx, law_state, sc);
         }
     }
     let mut acc = pmb_bonds(s_min_i, &mut fam, state, s_min_prev, cx, extremes, sc);
@@ -386,7 +433,7 @@ fn uniform_pair(fam: &Family<'_>, cx: &GeneralContext<'_>) -> Option<usize> {
 /// The whole family in one call to the law of pair `p0` (see [`uniform_pair`]), node
 /// `i`'s.
 #[inline(always)]
-fn uniform_family(
+fn uniform_family<const WIDE: bool>(
     (i, p0): (usize, usize),
     fam: Family<'_>,
     cx: &GeneralContext<'_>,
@@ -453,6 +500,13 @@ fn uniform_family(
         cut(w);
     }
     let mut base = 0;
+    #[cfg(target_arch = "x86_64")]
+    if WIDE {
+        let lanes = [&mut fx, &mut fy, &mut fz, &mut smin];
+        // SAFETY: WIDE only in the AVX-512 versions, which run where the CPU has it.
+        unsafe { x86::sum_groups(full, force, w, [dx, dy, dz, st], lanes) };
+        base = full;
+    }
     while base < full {
         let r = base..base + L;
         let lanes = |v: &[f64]| -> [f64; L] { v[r.clone()].try_into().unwrap() };
@@ -696,7 +750,12 @@ fn node_body<const WIDE: bool>(
     geometry::<false, WIDE>(yi, fam, state, sc);
     let n = fam.neighbour.len();
     let slots = law.state_slots();
-    let whole = slots == stride && fam.pair.iter().all(|&q| q as usize == pi);
+    // (A fold without early exit: it vectorises, where `all` goes byte by byte.)
+    let whole = slots == stride
+        && fam
+            .pair
+            .iter()
+            .fold(true, |all, &q| all & (q as usize == pi));
     if whole {
         return law.node(
             &NodeBatch {
