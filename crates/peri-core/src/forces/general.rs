@@ -316,11 +316,11 @@ fn family_body<const WIDE: bool>(
 }
 
 /// Every bond's stretch, |ξ|, β V_j and (y_j − y_i) V_j/|y_j − y_i| into the scratch.
-// The stages are inlined into the one call per family, as the single function they were
-// split from: apart, they cost 5 % more instructions on the plugin path (callgrind).
 /// Without `DIRECTIONS` (a node pass), the three direction columns are left as they are.
 /// With `WIDE` (only where the CPU runs AVX-512) the whole groups go to
-/// [`x86::geometry_groups`], the same arithmetic with the far ends' rows gathered.
+/// `x86::geometry_groups`, the same arithmetic with the far ends' rows gathered.
+// The stages are inlined into the one call per family, as the single function they were
+// split from: apart, they cost 5 % more instructions on the plugin path (callgrind).
 #[inline(always)]
 fn geometry<const DIRECTIONS: bool, const WIDE: bool>(
     yi: [f64; 4],
