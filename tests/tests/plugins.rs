@@ -597,25 +597,30 @@ fn a_plugin_returning_nan_stops_the_run_naming_the_law_and_the_node() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
-#[test]
-fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
-    // `peri new plugin` writes a crate that builds with plain `cargo build --release`
-    // against peri-plugin alone, outside this workspace; a deck names its library.
-    let root = std::env::temp_dir().join(format!("peri-template-{}", std::process::id()));
+/// `peri new plugin NAME [--state-based]` in a fresh temporary folder, built as a user
+/// builds it (in its own target directory, whatever this test run uses) and opened: the
+/// folder, the crate, its library and the plugin.
+fn from_template(name: &str, state_based: bool) -> (PathBuf, PathBuf, PathBuf, Arc<Plugin>) {
+    let root = std::env::temp_dir().join(format!("peri-template-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let krate = peri_cli::new::plugin("softening", &root, false).unwrap();
+    let krate = peri_cli::new::plugin(name, &root, state_based).unwrap();
     assert!(!krate.starts_with(workspace()));
-    // As a user builds it: in its own target directory, whatever this test run uses.
     build(
         cargo()
             .current_dir(&krate)
             .env_remove("CARGO_TARGET_DIR")
             .args(["build", "--release", "-q"]),
     );
-    let lib = krate
-        .join("target/release")
-        .join(host::file_name("softening"));
+    let lib = krate.join("target/release").join(host::file_name(name));
     let p = Arc::new(host::open(&lib).unwrap_or_else(|e| panic!("{e}")));
+    (root, krate, lib, p)
+}
+
+#[test]
+fn an_out_of_tree_plugin_from_the_template_builds_loads_and_runs() {
+    // `peri new plugin` writes a crate that builds with plain `cargo build --release`
+    // against peri-plugin alone, outside this workspace; a deck names its library.
+    let (root, krate, lib, p) = from_template("softening", false);
     assert_eq!(p.name, "softening");
     // Its README's curve command names the library it built, from the crate's folder.
     let readme = std::fs::read_to_string(krate.join("README.md")).unwrap();
@@ -652,19 +657,7 @@ fn an_out_of_tree_state_based_plugin_from_the_template_is_the_built_in_lps() {
     // `peri new plugin --state-based` writes the linear peridynamic solid on ABI v2 (node
     // pass, far ends' state, energy), building outside this workspace: the same motion
     // and energy as the built-in `model = lps` with ω = 1, to round-off.
-    let root = std::env::temp_dir().join(format!("peri-template-sb-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
-    let krate = peri_cli::new::plugin("mysolid", &root, true).unwrap();
-    build(
-        cargo()
-            .current_dir(&krate)
-            .env_remove("CARGO_TARGET_DIR")
-            .args(["build", "--release", "-q"]),
-    );
-    let lib = krate
-        .join("target/release")
-        .join(host::file_name("mysolid"));
-    let p = Arc::new(host::open(&lib).unwrap_or_else(|e| panic!("{e}")));
+    let (root, _, _, p) = from_template("mysolid", true);
     assert_eq!(
         (p.name.as_str(), p.abi_version, p.node_slots),
         ("mysolid", 2, 2)
