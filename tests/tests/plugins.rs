@@ -133,55 +133,29 @@ fn the_pmb_plugin_reproduces_the_built_in_pmb() {
             p.create(&[s0]).unwrap(),
         ))));
         let (mut a, mut b) = (block(built_in), block(plugged));
-        let amax = a
-            .nodes()
-            .acceleration
-            .iter()
-            .flatten()
-            .map(|x| x.abs())
-            .fold(0.0, f64::max);
-        let adiff = a
-            .nodes()
-            .acceleration
-            .iter()
-            .flatten()
-            .zip(b.nodes().acceleration.iter().flatten())
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
+        let acc = |s: &Simulation, i: usize| s.nodes().acceleration[i].to_vec();
+        let (adiff, amax) = worst(&a, &b, acc);
         assert!(adiff <= 1e-12 * amax, "accelerations {adiff:e} of {amax:e}");
         a.run(300);
         b.run(300);
         assert!(b.law_error().is_none());
-        let n = a.nodes().n_owned;
-        let scale = (0..n)
-            .map(|i| {
-                a.nodes()
-                    .displacement(i)
-                    .iter()
-                    .map(|x| x.abs())
-                    .fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max);
-        let worst = (0..n)
-            .map(|i| {
-                (0..3)
-                    .map(|k| (a.nodes().state[i][k] - b.nodes().state[i][k]).abs())
-                    .fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max);
+        let disp = |s: &Simulation, i: usize| s.nodes().displacement(i).to_vec();
+        let scale = worst(&a, &b, disp).1;
+        let position = |s: &Simulation, i: usize| s.nodes().state[i][..3].to_vec();
+        let moved = worst(&a, &b, position).0;
         let (ba, bb) = (
             a.observables().broken_bond_ends,
             b.observables().broken_bond_ends,
         );
         eprintln!(
-            "s0 {s0}: first accelerations differ by {:.2e} of the largest; positions after 300 steps by {worst:.3e} m ({:.2e} of the displacement {scale:.3e} m); broken {ba} / {bb}",
+            "s0 {s0}: first accelerations differ by {:.2e} of the largest; positions after 300 steps by {moved:.3e} m ({:.2e} of the displacement {scale:.3e} m); broken {ba} / {bb}",
             adiff / amax,
-            worst / scale
+            moved / scale
         );
-        assert!(worst <= 1e-12 * 10e-3, "positions: {worst:e} m");
+        assert!(moved <= 1e-12 * 10e-3, "positions: {moved:e} m");
         assert!(
-            worst <= 1e-9 * scale,
-            "displacements: {worst:e} vs {scale:e}"
+            moved <= 1e-9 * scale,
+            "displacements: {moved:e} vs {scale:e}"
         );
         assert_eq!(ba, bb);
         if s0.is_finite() {
@@ -189,14 +163,8 @@ fn the_pmb_plugin_reproduces_the_built_in_pmb() {
         }
         // The stress of a frame goes through the plugin's forces too (on a copy of its
         // state): the same as the built-in's, to round-off of the largest component.
-        let smax = (0..n)
-            .flat_map(|i| a.stress(i))
-            .map(f64::abs)
-            .fold(0.0, f64::max);
-        let sdiff = (0..n)
-            .flat_map(|i| a.stress(i).into_iter().zip(b.stress(i)))
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
+        let stress = |s: &Simulation, i: usize| s.stress(i).to_vec();
+        let (sdiff, smax) = worst(&a, &b, stress);
         assert!(
             smax > 0.0 && sdiff <= 1e-9 * smax,
             "stress {sdiff:e} of {smax:e}"
@@ -278,8 +246,23 @@ fn the_lps_plugin_reproduces_the_built_in_lps() {
         let (mut a, mut b) = (block(built_in), block(plugged));
         let acc = |s: &Simulation, i: usize| s.nodes().acceleration[i].to_vec();
         let (da, amax) = worst(&a, &b, acc);
+        // Momentum: the plugin's bond force t_ij + t_ji is the same at both ends, so the
+        // total stays to round-off of Σ m|v|, with bonds breaking too.
+        let p0 = b.observables().momentum;
+        let nd = b.nodes();
+        let swing: f64 = (0..nd.n_owned)
+            .map(|i| {
+                nd.density[i] * nd.state[i][3] * nd.velocity[i].iter().map(|v| v.abs()).sum::<f64>()
+            })
+            .sum();
         a.run(300);
         b.run(300);
+        let p1 = b.observables().momentum;
+        let drift = (0..3).map(|c| (p1[c] - p0[c]).abs()).fold(0.0, f64::max);
+        assert!(
+            drift <= 1e-12 * swing,
+            "momentum drifted by {drift:e} of Σ m|v| = {swing:e}"
+        );
         assert!(b.law_error().is_none(), "{:?}", b.law_error());
         let disp = |s: &Simulation, i: usize| s.nodes().displacement(i).to_vec();
         let (du, umax) = worst(&a, &b, disp);

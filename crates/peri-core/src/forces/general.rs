@@ -27,9 +27,6 @@ pub(crate) struct GeneralContext<'a> {
     pub node_state: &'a [f64],
     /// Slots per node in `node_state`.
     pub node_stride: usize,
-    /// Per law: whether it reports energies (the energy its broken bonds held is then
-    /// counted).
-    pub knows_energy: &'a [bool],
 }
 
 impl GeneralContext<'_> {
@@ -541,7 +538,7 @@ fn uniform_family<const WIDE: bool>(
     if any && keep {
         cut(w);
     }
-    if broke && cx.knows_energy[p.law as usize - 1] {
+    if broke && law.knows_energy() {
         let fam = NodeBatch {
             micromodulus: p.micromodulus,
             horizon: p.horizon,
@@ -711,7 +708,7 @@ fn law_batches(
             *s_min = s_min.min(sc.s[b]);
         }
         *broke |= broke_here;
-        if broke_here && cx.knows_energy[p.law as usize - 1] {
+        if broke_here && law.0.knows_energy() {
             let b = &sc.batch;
             released.energy += held_by(
                 &*law.0,

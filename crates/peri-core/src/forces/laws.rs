@@ -36,8 +36,6 @@ pub(crate) struct Laws {
     pub node_stride: usize,
     /// One node-state slot of every node, for the ghosts' exchange.
     pub column: Vec<f64>,
-    /// Per law: whether it reports energies.
-    pub knows_energy: Vec<bool>,
     /// Per bond end: the largest and least stretch over this cycle (fatigue only).
     pub cycle_hi: Vec<f64>,
     /// See `cycle_hi`.
@@ -107,7 +105,6 @@ impl Laws {
             } else {
                 Vec::new()
             },
-            knows_energy: table.bond.iter().map(|l| l.0.knows_energy()).collect(),
             pair_fatigues: pairs.iter().map(|p| p.fatigue != 0).collect(),
             ..Default::default()
         };
@@ -122,9 +119,9 @@ impl Laws {
                 .map(|_| Mutex::new(LawScratch::new(max_family, stride, node_stride)))
                 .collect();
         }
-        let silent = (table.bond.iter().zip(&laws.knows_energy))
-            .filter(|(_, &knows)| !knows)
-            .map(|(l, _)| format!("`{}`", l.0.name()))
+        let silent = (table.bond.iter())
+            .filter(|l| !l.0.knows_energy())
+            .map(|l| format!("`{}`", l.0.name()))
             .collect::<Vec<_>>();
         if !silent.is_empty() {
             warnings.push(format!(

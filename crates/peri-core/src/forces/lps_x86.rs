@@ -11,8 +11,7 @@ use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
 use crate::model::bonds::family::FIX_SCALE;
 use crate::model::bonds::stiffness::FamilySlices;
 
-/// The most nodes whose rows the gathers can address: their i32 offsets 4·j + 3.
-pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
+pub(crate) use super::pmb_x86::MAX_GATHERED_NODES;
 
 /// 1/|ξ| of bonds `base..base + 8`, refined as [`crate::model::bonds::family::refined`].
 #[target_feature(enable = "avx512f,avx2")]

@@ -211,18 +211,19 @@ impl Simulation {
     pub(crate) fn law_energy(&self, i: usize) -> LawEnergy {
         let b = &self.bonds;
         let mut sum = LawEnergy::default();
-        if !self.laws.knows_energy.contains(&true) {
+        let laws = &self.laws.table.bond;
+        if !laws.iter().any(|l| l.0.knows_energy()) {
             return sum;
         }
         let mut batch = Batch::default();
         for (pi, p) in self.pairs.iter().enumerate() {
             if p.law == 0
-                || !self.laws.knows_energy[p.law as usize - 1]
+                || !laws[p.law as usize - 1].0.knows_energy()
                 || !b.pair[b.range(i)].iter().any(|&q| q as usize == pi)
             {
                 continue;
             }
-            let law = &self.laws.table.bond[p.law as usize - 1].0;
+            let law = &laws[p.law as usize - 1].0;
             if self.gather_law_bonds(i, pi, &mut batch) {
                 // A law that fails here has failed in the step already.
                 if let Ok(Some(e)) = law.energy(&batch.node_batch(p, true), &batch.node) {

@@ -380,7 +380,6 @@ impl<'a> Pass<'a> {
                 stride: laws.stride,
                 node_state: &laws.node,
                 node_stride: laws.node_stride,
-                knows_energy: &laws.knows_energy,
             },
             law_state: Disjoint::new(&mut laws.state),
             extremes: (!laws.table.fatigue.is_empty()).then(|| {

@@ -137,7 +137,7 @@ impl Simulation {
     /// energy call (whose energy is its own) or a fatigue law (whose breaks between
     /// impacts are not counted).
     pub fn balance_covers_every_bond(&self) -> bool {
-        let known = |l: u8| l == 0 || self.laws.knows_energy[l as usize - 1];
+        let known = |l: u8| l == 0 || self.laws.table.bond[l as usize - 1].0.knows_energy();
         self.pairs.iter().all(|p| known(p.law) && p.fatigue == 0)
     }
 
