@@ -201,6 +201,12 @@ pub enum CoreError {
         /// What is wrong, with the fix.
         why: String,
     },
+    /// A solver that cannot run this scenario as given.
+    #[error("the relaxation solver: {why}")]
+    BadSolver {
+        /// What is wrong, with the fix.
+        why: String,
+    },
     /// The worker threads could not be started.
     #[error("cannot start {threads} worker threads (0 = one per core): {reason}; ask for fewer")]
     ThreadPool {

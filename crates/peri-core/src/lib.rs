@@ -76,8 +76,8 @@ pub use geometry::{
 pub use input::{
     Amplitude, Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings,
     CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Influence, Interface,
-    Law, LawEnergy, Lps, NodeBatch, NodeSource, PmbMaterial, PreCrack, Rest, RigidContact,
-    Scenario, Schedule, Stiffness, Support, Timestep, Waypoint,
+    Law, LawEnergy, Lps, NodeBatch, NodeSource, PmbMaterial, PreCrack, Relaxation, Rest,
+    RigidContact, Scenario, Schedule, Solver, Stiffness, Support, Timestep, Waypoint,
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::{BodyLoad, Held};
@@ -85,4 +85,6 @@ pub use model::fill::{estimate, Footprint};
 pub use model::nodes::Nodes;
 pub use model::pairs::PairProperties;
 pub use parallel::{comm, decomposition, exact_sum};
-pub use simulation::{EnergyLedger, Field, Observables, RegionLoad, Simulation, StateInfo};
+pub use simulation::{
+    EnergyLedger, Field, Observables, RegionLoad, RelaxationReport, Simulation, StateInfo,
+};

@@ -39,6 +39,11 @@ pub(crate) struct PairKernel {
     pub acts_while_breaking: bool,
     /// The vector path that runs the bond groups.
     pub isa: Isa,
+    /// Whether every bond is kept whatever its stretch (a relaxation's iterations): the
+    /// screen is then +∞.
+    pub holds: bool,
+    /// The largest s_min of any node the bounds were last set from.
+    pub max_s_min: f64,
 }
 
 impl PairKernel {
@@ -62,11 +67,14 @@ impl PairKernel {
                 }),
             acts_while_breaking: order == BreakOrder::NextStep,
             isa: Isa::detect(),
+            holds: false,
+            max_s_min: 0.0,
         }
     }
 
     /// Sets the per-pair lower bounds from the largest s_min of any node.
     pub fn set_bounds(&mut self, max_s_min: f64) {
+        self.max_s_min = max_s_min;
         for p in 0..self.s00.len() {
             self.lower[p] = if self.alpha[p] == 0.0 {
                 self.s00[p]
@@ -74,7 +82,17 @@ impl PairKernel {
                 self.s00[p] - self.alpha[p] * max_s_min
             };
         }
-        self.lowest = self.lower.iter().cloned().fold(f64::INFINITY, f64::min);
+        self.lowest = match self.holds {
+            true => f64::INFINITY,
+            false => self.lower.iter().cloned().fold(f64::INFINITY, f64::min),
+        };
+    }
+
+    /// Keeps every bond whatever its stretch (`true`), or breaks them by their thresholds
+    /// again.
+    pub fn hold_bonds(&mut self, hold: bool) {
+        self.holds = hold;
+        self.set_bounds(self.max_s_min);
     }
 }
 

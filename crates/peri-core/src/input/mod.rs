@@ -98,6 +98,34 @@ pub enum Timestep {
     Fixed(f64),
 }
 
+/// How the model is advanced.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Solver {
+    /// Explicit dynamics: velocity Verlet at the stable step (seed eq. 16).
+    #[default]
+    Explicit,
+    /// Quasi-static loading by adaptive dynamic relaxation (Kilic & Madenci 2010): each
+    /// step of the run is a load step, relaxed to equilibrium.
+    Relaxation(Relaxation),
+}
+
+/// Adaptive dynamic relaxation: the load history goes in load steps of `load_step` [s];
+/// in each, the prescribed velocities move their nodes by what they integrate to over
+/// the step, the indenters go to where their paths are at its end and the loads take
+/// their amplitudes' values there. The model is then relaxed to equilibrium; bonds past
+/// their thresholds break, and it is relaxed again until none does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Relaxation {
+    /// A relaxation has converged when the Euclidean norm of the nodes' residual forces
+    /// is at most this times that of the applied loads (body forces, the reactions of the
+    /// kinematic conditions, the rigid bodies' pushes); in (0, 1).
+    pub tolerance: f64,
+    /// The most iterations one relaxation may take; past it the run stops with a fault.
+    pub max_iterations: u64,
+    /// The load step: the time of the load history one step of the run covers [s], > 0.
+    pub load_step: f64,
+}
+
 impl Default for Timestep {
     fn default() -> Self {
         Timestep::Auto { safety: 0.8 }
@@ -148,6 +176,8 @@ pub struct Scenario {
     pub break_order: BreakOrder,
     /// How nodes take the rigid bodies' pushes ([`RigidContact::Substeps`] by default).
     pub rigid_contact: RigidContact,
+    /// Explicit dynamics or quasi-static relaxation ([`Solver::Explicit`] by default).
+    pub solver: Solver,
     /// End the run as soon as every scheduled impactor has made all its impacts, before
     /// the run's length if that comes first (see [`crate::Simulation::run`]).
     pub stop_after_impacts: bool,

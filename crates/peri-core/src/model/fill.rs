@@ -6,7 +6,9 @@
 use crate::error::{finite3, positive, CoreError, Place, Result};
 use crate::geometry::lattice::{count_cubic, fill_cubic};
 use crate::geometry::Vec3;
-use crate::input::{Body, NodeSource, PmbMaterial, Scenario, Stiffness, Timestep};
+use crate::input::{
+    Body, NodeSource, PmbMaterial, Relaxation, Scenario, Solver, Stiffness, Timestep,
+};
 use crate::model::bonds::partial_volume::{lattice_calibration, measured_calibration};
 use crate::model::nodes::Nodes;
 use crate::model::pairs::BondClass;
@@ -15,6 +17,34 @@ use crate::model::pairs::BondClass;
 const MAX_CLASSES: usize = 22;
 
 /// Checks every number of the scenario that filling the bodies does not check itself.
+/// A relaxation's settings, and what it cannot run: impactors (whose flight is
+/// dynamics, not a load history).
+fn validate_relaxation(sc: &Scenario, r: &Relaxation) -> Result<()> {
+    if !(r.tolerance > 0.0 && r.tolerance < 1.0) {
+        return Err(CoreError::OutOfRange {
+            what: "relaxation tolerance (residual over applied load)".into(),
+            range: "in (0, 1)",
+            value: r.tolerance,
+        });
+    }
+    positive(|| "relaxation load step [s]".into(), r.load_step)?;
+    if r.max_iterations == 0 {
+        return Err(CoreError::BadSolver {
+            why: "max_iterations is 0: give the iterations one relaxation may take, e.g. 100000"
+                .into(),
+        });
+    }
+    if let Some(imp) = sc.impactors.first() {
+        return Err(CoreError::BadSolver {
+            why: format!(
+                "impactor `{}` flies, which is dynamics: relaxation loads through prescribed velocities, indenters and loads; drop the impactor or use the explicit solver",
+                imp.name
+            ),
+        });
+    }
+    Ok(())
+}
+
 pub(crate) fn validate(sc: &Scenario) -> Result<()> {
     for m in &sc.materials {
         m.validate()?;
@@ -70,6 +100,9 @@ pub(crate) fn validate(sc: &Scenario) -> Result<()> {
         Timestep::Fixed(dt) => {
             positive(|| "fixed timestep [s]".into(), dt)?;
         }
+    }
+    if let Solver::Relaxation(r) = sc.solver {
+        validate_relaxation(sc, &r)?;
     }
     if sc.bodies.len() > u16::MAX as usize {
         return Err(CoreError::TooMany {

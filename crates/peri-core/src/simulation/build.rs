@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use super::relax::Relax;
 use super::{Clock, Guard, Ranks, Simulation, Timed};
 use crate::bodies::rigid::{IndenterState, RigidState, SupportState};
 use crate::bodies::schedule::Tracker;
@@ -15,7 +16,7 @@ use crate::error::{CoreError, Result};
 use crate::forces::laws::Laws;
 use crate::forces::lps::Lps;
 use crate::forces::pmb::PairKernel;
-use crate::input::{ContactSettings, Scenario, Timestep};
+use crate::input::{ContactSettings, Scenario, Solver, Timestep};
 use crate::integrate::chunks::chunk_ranges;
 use crate::model::bonds::family::{self, FamilyInput};
 use crate::model::bonds::line_of_sight::Notches;
@@ -148,6 +149,7 @@ impl Simulation {
             ledger: vec![[0.0; 4]; n],
             rigid_work: 0.0,
             initial_energy: 0.0,
+            relax: None,
             chunks,
             nodes,
             bonds,
@@ -196,11 +198,24 @@ impl Simulation {
         sim.set_up_rigid_bodies(sc, h_max)?;
         sim.clock.stable_dt = sim.estimate_stable_dt();
         sim.clock.dt = sim.choose_dt(sc.timestep)?;
-        sim.clock.base_dt = sim.clock.dt;
         sim.clock.adaptive = match sc.timestep {
             Timestep::Auto { safety } if sc.contact.is_some() => Some(safety),
             _ => None,
         };
+        if let Solver::Relaxation(r) = sc.solver {
+            // The iteration's own step is the bonds' stable one (its fictitious densities
+            // scale with it); the run's step is the load step.
+            let h = sim.clock.stable_dt;
+            if !h.is_finite() {
+                return Err(CoreError::NoStableStep);
+            }
+            let indenters = sim.rigid.indenters.len();
+            sim.relax = Some(Relax::new(r, h, sim.nodes.n_owned, n_chunks, indenters));
+            sim.kernel.hold_bonds(true);
+            sim.clock.dt = r.load_step;
+            sim.clock.adaptive = None;
+        }
+        sim.clock.base_dt = sim.clock.dt;
         let phase = crate::bodies::substeps::PHASE_PER_SUBSTEP / sim.clock.dt;
         for rb in &mut sim.rigid.impactors {
             rb.support_stiffness = rb.mass * phase * phase;
@@ -377,7 +392,7 @@ impl Simulation {
     }
 
     /// Σ_j V_j c_ij β_ij / |ξ_ij| of node `i` [N/m⁴]: its bond stiffness per unit volume.
-    fn node_stiffness(&self, i: usize) -> f64 {
+    pub(super) fn node_stiffness(&self, i: usize) -> f64 {
         family_sum(
             &self.bonds,
             i,

@@ -50,6 +50,15 @@ pub enum FaultKind {
         /// The bound [m/s].
         limit: f64,
     },
+    /// A relaxation that did not reach equilibrium in the iterations allowed.
+    NotConverged {
+        /// Iterations taken.
+        iterations: u64,
+        /// The residual at the end over the applied load.
+        residual: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+    },
     /// The energy above what the model was given (reported by the driver).
     EnergyRise {
         /// Energy now [J]: the total, or the kinetic alone (never more than the total).
@@ -105,6 +114,10 @@ impl fmt::Display for Fault {
             FaultKind::Runaway { speed, limit } => (
                 format!("a node moves at {speed:.3e} m/s, beyond the guard's {limit:.3e} m/s"),
                 "a time step too large (use `timestep = auto`, or a smaller safety factor), a contact penalty too stiff, or a rigid body placed in or squeezing material".to_owned(),
+            ),
+            FaultKind::NotConverged { iterations, residual, tolerance } => (
+                format!("the relaxation did not converge in {iterations} iterations: the residual is {residual:.3e} of the applied load, the tolerance {tolerance:.3e}"),
+                "a load step too large for the model to follow (more `load_steps`), too few iterations (`max_iterations`), a tolerance below round-off, or a body free to move as a whole (hold it somewhere in every direction)".to_owned(),
             ),
             FaultKind::EnergyRise { energy, bound } => (
                 format!("the energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),
@@ -214,7 +227,7 @@ impl Simulation {
             .chain(paths)
             .fold(0.0, f64::max);
         let given = comm::max_f64(&*self.ranks.comm, given);
-        let v = SPEED_FACTOR * given.max(h_max / self.clock.dt);
+        let v = SPEED_FACTOR * given.max(h_max / self.integration_step());
         self.guard.limit2 = v * v;
         let moving = |(h, m): (&Held, &Motion)| {
             (0..3).any(|k| h.mask[k] && m.velocity[k] * m.amplitude.largest() != 0.0)

@@ -41,7 +41,8 @@ pub struct EnergyLedger {
     /// Strain energy that broken bonds held when they broke [J] (and, of a plugin law's
     /// bonds, the work they had dissipated).
     pub broken: f64,
-    /// Kinetic energy taken by damping during rests between impacts [J].
+    /// Kinetic energy taken by damping during rests between impacts, and what relaxing
+    /// again after bonds broke took out (the relaxation solver) [J].
     pub damped: f64,
     /// Work that plugin laws have dissipated in the live bonds (plastic flow, damage) [J],
     /// as their energy calls report it.
@@ -93,7 +94,7 @@ impl Simulation {
             body_force_work: sums[BODY],
             rigid_work: self.rigid_work,
             broken: sums[BROKEN],
-            damped: sums[DAMPED],
+            damped: sums[DAMPED] + self.relax.as_ref().map_or(0.0, |r| r.report.dissipated),
             law_dissipated: law,
         }
     }

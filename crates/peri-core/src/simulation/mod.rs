@@ -28,6 +28,7 @@ mod guard;
 mod ledger;
 mod observe;
 mod persist;
+mod relax;
 mod step;
 
 use std::ops::Range;
@@ -56,6 +57,7 @@ pub use guard::{Fault, FaultBond, FaultKind, FaultNode, SPEED_FACTOR};
 pub use ledger::{EnergyLedger, RegionLoad};
 pub use observe::Observables;
 pub use persist::StateInfo;
+pub use relax::RelaxationReport;
 
 /// A running simulation.
 ///
@@ -142,6 +144,8 @@ pub struct Simulation {
     /// The total energy (kinetic, strain, contact) once built [J], or once edited before
     /// the first step ([`Self::refresh`]).
     initial_energy: f64,
+    /// With the relaxation solver, its state: each step is then a load step.
+    relax: Option<relax::Relax>,
 }
 
 /// How prescribed velocities and loads go in time. All of it follows from the scenario

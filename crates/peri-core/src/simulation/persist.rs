@@ -124,6 +124,9 @@ impl Simulation {
                 r.save(w);
             }
         });
+        if let Some(rx) = &self.relax {
+            w.section("relaxation", |w| rx.save(w));
+        }
         Ok(w.bytes)
     }
 
@@ -189,6 +192,10 @@ impl Simulation {
                     .collect::<Result<Vec<_>, _>>()?,
             ))
         })?;
+        let relaxation = match &self.relax {
+            Some(rx) => Some(r.section("relaxation", |r| rx.read(r))?),
+            None => None,
+        };
         r.finish()?;
         self.fits(&nodes, &records)?;
         // Everything read and checked: now change the model.
@@ -206,6 +213,9 @@ impl Simulation {
         self.rigid.indenters.install(indenters);
         self.rigid.trackers.install(trackers);
         self.rigid.records = records;
+        if let (Some(rx), Some(saved)) = (&mut self.relax, relaxation) {
+            rx.install(saved);
+        }
         self.clock.time = time;
         self.clock.step = step;
         self.clock.dt = steps[0];

@@ -64,6 +64,9 @@ impl Simulation {
     /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike);
     /// nodes at a rigid body take its push in substeps ([`crate::bodies::substeps`]).
     fn advance(&mut self) {
+        if self.relax.is_some() {
+            return self.load_step();
+        }
         let dt = self.clock.dt;
         self.prescribe(self.clock.time, dt);
         for rb in &mut self.rigid.impactors {
@@ -150,7 +153,7 @@ impl Simulation {
     /// The prescribed velocities and load factors of the step from `t` over `dt` [s]: a
     /// held velocity moves its nodes by what its amplitude integrates to over the step,
     /// and the loads take their factors at its end. Constant ones are left as they are.
-    fn prescribe(&mut self, t: f64, dt: f64) {
+    pub(super) fn prescribe(&mut self, t: f64, dt: f64) {
         for (h, m) in self.held.iter_mut().zip(&mut self.timed.motions) {
             if m.amplitude.is_constant() {
                 continue;
@@ -168,7 +171,7 @@ impl Simulation {
     /// Ends impacts that are over (each ending a fatigue cycle), records them, and puts
     /// repeating impactors back.
     /// (Recording sums the target's damage, which allocates: once per impact, not per step.)
-    fn follow_schedules(&mut self) {
+    pub(super) fn follow_schedules(&mut self) {
         for k in 0..self.rigid.trackers.len() {
             let t = &mut self.rigid.trackers[k];
             let i = t.impactor;

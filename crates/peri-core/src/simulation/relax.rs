@@ -1,0 +1,550 @@
+//! Quasi-static loading by adaptive dynamic relaxation (Kilic & Madenci 2010), over the
+//! same force pass as explicit dynamics.
+//!
+//! Each step of the run is a load step of the load history: the kinematic conditions move
+//! their nodes by what their velocities integrate to over the step, the indenters go to
+//! where their paths are at its end, and the loads take their amplitudes' values there.
+//! Then the model is relaxed to equilibrium: a central-difference iteration in a
+//! pseudo-time step h (the bonds' stable step) with a fictitious diagonal density λ_i
+//! from each node's bond stiffness and a damping c that follows the lowest mode of the
+//! model from the local Rayleigh quotient,
+//!
+//! ```text
+//! K_i = −(F_i/λ_i − F_i,prev/λ_i) / (h v_i)           (per component, where v_i ≠ 0)
+//! c   = 2 √(Σ u K u / Σ u u)                           (0 where not positive)
+//! v  ← ((2 − c h) v + 2 h F/λ) / (2 + c h),  y ← y + h v
+//! ```
+//!
+//! with u the displacement from the reference and F the force density. It has converged
+//! when the residual force's norm over the free components, ‖r‖ = (Σ (F V)²)^½, is at most
+//! the tolerance times the largest norm of the applied loads met so far (body forces and
+//! the rigid bodies' pushes on the free components, the reactions on the held ones). No
+//! bond breaks while it relaxes; after convergence one force pass breaks every bond past
+//! its threshold, and while any did the model is relaxed again at the same load, so a
+//! crack grows quasi-statically. Every sum is exact ([`ExactSum`]), so the iterations,
+//! and the state they end in, are the same bits for any thread or rank count.
+//!
+//! The energy ledger counts the loads' work over a load step as the mean of its two
+//! equilibria's forces times the step's displacements (exact for a linear response), and
+//! what relaxing after breaks takes out (the fall of strain energy less the body forces'
+//! work meanwhile) as damped. A law with memory (plasticity, damage) sees the iterations
+//! as a loading path.
+
+use rayon::prelude::*;
+
+use super::guard::{Fault, FaultKind};
+use super::{ledger, Simulation};
+use crate::checkpoint::{Persist, Reader, Writer};
+use crate::input::Relaxation;
+use crate::integrate::chunks::Disjoint;
+use crate::model::constraints::held_of;
+use crate::parallel::exact_sum::ExactSum;
+
+/// How much stiffer than its bonds a node is taken to be where contact or rigid bodies
+/// may push on it (their springs are at most about three times its bonds' stiffness).
+const CONTACT_MARGIN: f64 = 4.0;
+
+/// The margin of the fictitious density over the bonds' own stability bound elsewhere.
+const BOND_MARGIN: f64 = 1.25;
+
+/// Sums per chunk of a relaxation pass.
+const SUMS: usize = 4;
+
+/// The relaxation's state in a simulation.
+pub(crate) struct Relax {
+    pub settings: Relaxation,
+    /// The pseudo-time step h [s].
+    pub h: f64,
+    /// Per owned node: the fictitious density λ_i [kg/m³].
+    lambda: Vec<f64>,
+    /// Per owned node: F/λ of the last iteration [m/s²].
+    last: Vec<[f64; 3]>,
+    /// Per owned node: its position and acceleration where the work of the loads was last
+    /// counted (the load step's start, then each equilibrium) [m], [m/s²].
+    start: Vec<([f64; 3], [f64; 3])>,
+    /// Per indenter: the force of the nodes on it where its work was last counted [N].
+    indenter_force: Vec<[f64; 3]>,
+    /// Per chunk: the exact sums of a pass.
+    sums: Vec<[ExactSum; SUMS]>,
+    /// The sums' parts, exchanged over the ranks.
+    parts: Vec<i64>,
+    /// What the relaxations have done so far.
+    pub report: RelaxationReport,
+}
+
+/// What the relaxation solver has done: the figures of a static run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RelaxationReport {
+    /// Iterations over all load steps.
+    pub iterations: u64,
+    /// Iterations of the last load step, its relaxations after breaks included.
+    pub last_iterations: u64,
+    /// The most iterations of any load step.
+    pub most_iterations: u64,
+    /// Relaxations of the last load step: 1, and one more each time bonds broke.
+    pub last_relaxations: u64,
+    /// The residual at the last convergence over the applied load it was measured against.
+    pub last_residual: f64,
+    /// The largest norm of the applied loads met so far [N]: the reference of the
+    /// convergence test.
+    pub peak_load: f64,
+    /// Energy taken out by relaxing again after bonds broke [J].
+    pub dissipated: f64,
+}
+
+impl Relax {
+    /// The state of a relaxation with `settings` over `n` owned nodes in `chunks` chunks,
+    /// pseudo-time step `h` [s].
+    pub fn new(settings: Relaxation, h: f64, n: usize, chunks: usize, indenters: usize) -> Self {
+        Self {
+            indenter_force: vec![[0.0; 3]; indenters],
+            settings,
+            h,
+            lambda: vec![0.0; n],
+            last: vec![[0.0; 3]; n],
+            start: vec![([0.0; 3], [0.0; 3]); n],
+            sums: (0..chunks).map(|_| Default::default()).collect(),
+            parts: vec![0; SUMS * ExactSum::PARTS],
+            report: RelaxationReport::default(),
+        }
+    }
+}
+
+impl Persist for Relax {
+    const WHAT: &'static str = "relaxation";
+    type Saved = RelaxationReport;
+
+    fn save(&self, w: &mut Writer) {
+        let r = &self.report;
+        for x in [
+            r.iterations,
+            r.last_iterations,
+            r.most_iterations,
+            r.last_relaxations,
+        ] {
+            w.u64(x);
+        }
+        w.f64s([r.last_residual, r.peak_load, r.dissipated].into_iter());
+    }
+
+    fn read(&self, r: &mut Reader<'_>) -> std::result::Result<RelaxationReport, String> {
+        let mut counts = [0; 4];
+        let names = [
+            "iterations",
+            "last iterations",
+            "most iterations",
+            "relaxations",
+        ];
+        for (c, what) in counts.iter_mut().zip(names) {
+            *c = r.u64(what)?;
+        }
+        let figures = r.f64s("relaxation figures", Some(3))?;
+        if !figures.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            return Err("the checkpoint's relaxation figures are not finite: it is damaged".into());
+        }
+        Ok(RelaxationReport {
+            iterations: counts[0],
+            last_iterations: counts[1],
+            most_iterations: counts[2],
+            last_relaxations: counts[3],
+            last_residual: figures[0],
+            peak_load: figures[1],
+            dissipated: figures[2],
+        })
+    }
+
+    fn install(&mut self, saved: RelaxationReport) {
+        self.report = saved;
+    }
+}
+
+impl Simulation {
+    /// The relaxation solver's figures, with a relaxation (`None` in explicit dynamics).
+    pub fn relaxation_report(&self) -> Option<RelaxationReport> {
+        self.relax.as_ref().map(|r| r.report)
+    }
+
+    /// Whether the model is advanced by relaxation (each step a load step).
+    pub fn relaxes(&self) -> bool {
+        self.relax.is_some()
+    }
+
+    /// The step the integration takes [s]: Δt, or in a relaxation its pseudo-time step.
+    pub(super) fn integration_step(&self) -> f64 {
+        self.relax.as_ref().map_or(self.clock.dt, |r| r.h)
+    }
+
+    /// One load step: the loads moved on to the step's end, relaxed to equilibrium, bonds
+    /// broken and relaxed again until none breaks. Stops with a fault if a relaxation does
+    /// not converge. Collective.
+    pub(super) fn load_step(&mut self) {
+        let Some(mut rx) = self.relax.take() else {
+            return;
+        };
+        let (t, dt) = (self.clock.time, self.clock.dt);
+        self.prescribe(t, dt);
+        for m in &mut self.timed.motions {
+            // A load step has no acceleration: the reactions balance the other forces.
+            m.acceleration = [0.0; 3];
+        }
+        self.mark_start(&mut rx);
+        for (f, ind) in rx.indenter_force.iter_mut().zip(&mut self.rigid.indenters) {
+            *f = ind.force;
+            ind.start = ind.position;
+            ind.move_to(t + dt);
+        }
+        self.move_held(dt);
+        // The state relaxed is the step's end.
+        self.clock.took(dt);
+        rx.report.last_iterations = 0;
+        rx.report.last_relaxations = 0;
+        if self.relax(&mut rx) {
+            self.count_load_work(&mut rx);
+            self.break_and_relax(&mut rx);
+        }
+        rx.report.most_iterations = rx.report.most_iterations.max(rx.report.last_iterations);
+        self.relax = Some(rx);
+        let n = self.nodes.n_owned;
+        self.nodes.velocity[..n]
+            .iter_mut()
+            .for_each(|v| *v = [0.0; 3]);
+        if self.guard.fault.is_none() {
+            self.follow_schedules();
+        }
+    }
+
+    /// Moves the held components of the owned nodes by what their prescribed velocities
+    /// integrate to over the load step `dt` [s].
+    fn move_held(&mut self, dt: f64) {
+        let nd = &mut self.nodes;
+        for i in 0..nd.n_owned {
+            if let Some(h) = held_of(&self.held, nd.constraint[i]) {
+                for k in (0..3).filter(|&k| h.mask[k]) {
+                    nd.state[i][k] += dt * h.velocity[k];
+                }
+            }
+        }
+    }
+
+    /// Keeps each owned node's position and acceleration: where the loads' work is
+    /// counted from.
+    fn mark_start(&self, rx: &mut Relax) {
+        let nd = &self.nodes;
+        for (i, s) in rx.start.iter_mut().enumerate() {
+            let y = nd.state[i];
+            *s = ([y[0], y[1], y[2]], nd.acceleration[i]);
+        }
+    }
+
+    /// Node `i`'s body-force density [N/m³] at the load step's start (`end` false) or
+    /// end: the constant loads and the varying ones times their factors.
+    fn load_density_at(&self, i: usize, end: bool) -> [f64; 3] {
+        let nd = &self.nodes;
+        let b = nd.body_force[i];
+        match nd.load_amplitude[i] {
+            0 => b,
+            k => {
+                let f = self.timed.factors[k as usize - 1][end as usize];
+                let d = nd.load_density[i];
+                [0, 1, 2].map(|c| b[c] + f * d[c])
+            }
+        }
+    }
+
+    /// The loads' work from the marked start to the equilibrium reached, into the ledger:
+    /// on each component the mean of the two ends' forces times the displacement (the
+    /// reactions on held components, the body forces on all, the indenters' pushes).
+    fn count_load_work(&mut self, rx: &mut Relax) {
+        for i in 0..self.nodes.n_owned {
+            let (b0, b1) = (
+                self.load_density_at(i, false),
+                self.load_density_at(i, true),
+            );
+            let nd = &self.nodes;
+            let ((y0, a0), y1, a1) = (rx.start[i], nd.state[i], nd.acceleration[i]);
+            let (vol, held) = (y1[3], held_of(&self.held, nd.constraint[i]));
+            let m = nd.density[i] * vol;
+            let l = &mut self.ledger[i];
+            for d in 0..3 {
+                let moved = y1[d] - y0[d];
+                if held.is_some_and(|h| h.mask[d]) {
+                    l[ledger::HELD] -= 0.5 * m * (a0[d] + a1[d]) * moved;
+                }
+                l[ledger::BODY] += vol * 0.5 * (b0[d] + b1[d]) * moved;
+            }
+        }
+        for (f, ind) in rx.indenter_force.iter_mut().zip(&self.rigid.indenters) {
+            let moved = [0, 1, 2].map(|c| ind.position[c] - ind.start[c]);
+            self.rigid_work -= (0..3)
+                .map(|c| 0.5 * (f[c] + ind.force[c]) * moved[c])
+                .sum::<f64>();
+            *f = ind.force;
+        }
+        self.mark_start(rx);
+    }
+
+    /// Breaks the bonds past their thresholds at the equilibrium reached, and relaxes
+    /// again at the same load while any did. What relaxing takes out (the strain
+    /// energy's fall less the body forces' work meanwhile) is counted as dissipated.
+    fn break_and_relax(&mut self, rx: &mut Relax) {
+        let pool = std::sync::Arc::clone(&self.pool);
+        loop {
+            let before = self.broken_ends();
+            self.kernel.hold_bonds(false);
+            pool.install(|| self.force_pass(false));
+            self.kernel.hold_bonds(true);
+            if self.guard.fault.is_some() || self.broken_ends() == before {
+                return;
+            }
+            let [u0, _] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
+                [s.stored_energy(i), 0.0]
+            });
+            if !self.relax(rx) {
+                return;
+            }
+            let start = &rx.start;
+            let [u1, work] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
+                [s.stored_energy(i), s.body_work(i, start[i].0)]
+            });
+            for i in 0..self.nodes.n_owned {
+                self.ledger[i][ledger::BODY] += self.body_work(i, rx.start[i].0);
+            }
+            rx.report.dissipated += u0 - u1 + work;
+            self.mark_start(rx);
+        }
+    }
+
+    /// The work [J] of node `i`'s body force at the load step's end since it was at `y0` [m].
+    fn body_work(&self, i: usize, y0: [f64; 3]) -> f64 {
+        let (b, y) = (self.load_density_at(i, true), self.nodes.state[i]);
+        (0..3).map(|d| b[d] * (y[d] - y0[d])).sum::<f64>() * y[3]
+    }
+
+    /// Node `i`'s strain energy [J].
+    fn stored_energy(&self, i: usize) -> f64 {
+        self.strain_energy_density(i) * self.nodes.state[i][3]
+    }
+
+    /// Broken bond ends over every rank (collective).
+    fn broken_ends(&self) -> u64 {
+        let n = self.nodes.n_owned;
+        let ends = &self.bonds.weight[..self.bonds.offsets[n] as usize];
+        let mine = self
+            .pool
+            .install(|| ends.par_iter().filter(|&&w| w == 0).count());
+        crate::parallel::comm::sum_u64(&*self.ranks.comm, mine as u64)
+    }
+
+    /// Exact sums over the owned nodes and every rank of `f(sim, node)`, in the chunks'
+    /// accumulators `sums` with `parts` to exchange them (collective; allocates nothing).
+    fn sums_over<const K: usize>(
+        &self,
+        sums: &mut [[ExactSum; SUMS]],
+        parts: &mut [i64],
+        f: impl Fn(&Simulation, usize) -> [f64; K] + Sync,
+    ) -> [f64; K] {
+        const { assert!(K <= SUMS) };
+        let chunks = &self.chunks;
+        self.pool.install(|| {
+            sums.par_iter_mut().zip(chunks).for_each(|(acc, r)| {
+                acc.iter_mut().for_each(ExactSum::clear);
+                for i in r.clone() {
+                    let v = f(self, i);
+                    for k in 0..K {
+                        acc[k].add(v[k]);
+                    }
+                }
+            });
+        });
+        let n = ExactSum::PARTS;
+        for k in 0..K {
+            let mut total = ExactSum::new();
+            for s in sums.iter().filter(|s| s[k].touched()) {
+                total.merge(&s[k]);
+            }
+            total.export(&mut parts[k * n..(k + 1) * n]);
+        }
+        self.ranks.comm.sum_i64(&mut parts[..K * n]);
+        std::array::from_fn(|k| ExactSum::import(&parts[k * n..(k + 1) * n]).value())
+    }
+
+    /// Relaxes the model to equilibrium at the loads now, bonds held. False, with a
+    /// fault, when it does not converge in the iterations allowed or the state stops
+    /// being finite. Collective.
+    fn relax(&mut self, rx: &mut Relax) -> bool {
+        rx.report.last_relaxations += 1;
+        self.weigh_nodes(rx);
+        let n = self.nodes.n_owned;
+        self.nodes.velocity[..n]
+            .iter_mut()
+            .for_each(|v| *v = [0.0; 3]);
+        let pool = std::sync::Arc::clone(&self.pool);
+        let (tol, most, h) = (rx.settings.tolerance, rx.settings.max_iterations, rx.h);
+        let mut ratio = f64::NAN;
+        for it in 0..most {
+            pool.install(|| self.force_pass(false));
+            if self.guard.fault.is_some() {
+                return false;
+            }
+            let [r2, f2, num, den] = self.iteration_sums(rx);
+            rx.report.iterations += 1;
+            rx.report.last_iterations += 1;
+            let (r, f) = (r2.sqrt(), f2.sqrt());
+            if !(r.is_finite() && f.is_finite()) {
+                self.stop_relaxation(FaultKind::NonFinite);
+                return false;
+            }
+            rx.report.peak_load = rx.report.peak_load.max(f);
+            let peak = rx.report.peak_load;
+            ratio = if peak > 0.0 { r / peak } else { 0.0 };
+            if r == 0.0 || ratio <= tol {
+                rx.report.last_residual = ratio;
+                return true;
+            }
+            let c = if it > 0 && den > 0.0 && num > 0.0 {
+                (2.0 * (num / den).sqrt()).min(1.9 / h)
+            } else {
+                0.0
+            };
+            self.relax_update(rx, c, it == 0);
+        }
+        self.stop_relaxation(FaultKind::NotConverged {
+            iterations: most,
+            residual: ratio,
+            tolerance: tol,
+        });
+        false
+    }
+
+    /// Each owned node's fictitious density from its live bonds' stiffness K_i:
+    /// λ_i = ½ h² K_i × margin, which keeps the iteration stable at h with the margin to
+    /// spare (more where contact or rigid bodies may push); ρ_i for a node without bonds.
+    fn weigh_nodes(&self, rx: &mut Relax) {
+        let touchy = self.contact.is_some() || self.rigid.any();
+        let margin = if touchy { CONTACT_MARGIN } else { BOND_MARGIN };
+        let h = rx.h;
+        let lambda = Disjoint::new(&mut rx.lambda);
+        self.pool.install(|| {
+            self.chunks.par_iter().for_each(|r| {
+                // SAFETY: chunks are disjoint node ranges, one task each.
+                let l = unsafe { lambda.slice(r.clone()) };
+                for (li, i) in r.clone().enumerate() {
+                    let k = self.node_stiffness(i);
+                    l[li] = if k > 0.0 {
+                        0.5 * h * h * k * margin
+                    } else {
+                        self.nodes.density[i]
+                    };
+                }
+            });
+        });
+    }
+
+    /// An iteration's sums over the free components: the residual's square norm (Σ (F V)²
+    /// [N²]), the applied loads' (body forces and rigid pushes on free components,
+    /// reactions on held ones), and the Rayleigh quotient's Σ u K u and Σ u u.
+    fn iteration_sums(&self, rx: &mut Relax) -> [f64; SUMS] {
+        let (h, lambda, last) = (rx.h, &rx.lambda, &rx.last);
+        let any_rigid = self.rigid.any();
+        let rigid = &self.rigid;
+        self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
+            let nd = &s.nodes;
+            let (y, a, v, x) = (
+                nd.state[i],
+                nd.acceleration[i],
+                nd.velocity[i],
+                nd.reference[i],
+            );
+            let (rho, vol) = (nd.density[i], y[3]);
+            let held = held_of(&s.held, nd.constraint[i]);
+            let b = s.load_density_at(i, true);
+            let mut push = [0.0; 3];
+            if any_rigid {
+                let all = (rigid.impactors.iter().map(|r| r.push(y)))
+                    .chain(rigid.supports.iter().map(|r| r.push(y)))
+                    .chain(rigid.indenters.iter().map(|r| r.push(y)));
+                for p in all {
+                    (0..3).for_each(|d| push[d] += p[d]);
+                }
+            }
+            let [mut r2, mut f2, mut num, mut den] = [0.0; 4];
+            for d in 0..3 {
+                let force = rho * a[d];
+                if held.is_some_and(|h| h.mask[d]) {
+                    f2 += (force * vol) * (force * vol);
+                    continue;
+                }
+                r2 += (force * vol) * (force * vol);
+                let applied = b[d] * vol + push[d];
+                f2 += applied * applied;
+                let u = y[d] - x[d];
+                if v[d] != 0.0 {
+                    let k = -(force / lambda[i] - last[i][d]) / (h * v[d]);
+                    num += u * k * u;
+                }
+                den += u * u;
+            }
+            [r2, f2, num, den]
+        })
+    }
+
+    /// The iteration's update of the owned nodes' free components with damping `c`
+    /// [1/s]: velocity (from rest on the `first` iteration, a half step) and position;
+    /// held components keep still.
+    fn relax_update(&mut self, rx: &mut Relax, c: f64, first: bool) {
+        let (h, lambda) = (rx.h, &rx.lambda);
+        let (held, chunks) = (&self.held, &self.chunks);
+        let nd = &mut self.nodes;
+        let (st, ve, last) = (
+            Disjoint::new(&mut nd.state),
+            Disjoint::new(&mut nd.velocity),
+            Disjoint::new(&mut rx.last),
+        );
+        let (acc, con, rho) = (&nd.acceleration, &nd.constraint, &nd.density);
+        let (keep, gain) = ((2.0 - c * h) / (2.0 + c * h), 2.0 * h / (2.0 + c * h));
+        self.pool.install(|| {
+            chunks.par_iter().for_each(|r| {
+                // SAFETY: chunks are disjoint node ranges, one task each.
+                let (st, ve, last) = unsafe {
+                    (
+                        st.slice(r.clone()),
+                        ve.slice(r.clone()),
+                        last.slice(r.clone()),
+                    )
+                };
+                for (li, i) in r.clone().enumerate() {
+                    let h_of = held_of(held, con[i]);
+                    for d in 0..3 {
+                        if h_of.is_some_and(|hd| hd.mask[d]) {
+                            ve[li][d] = 0.0;
+                            continue;
+                        }
+                        let fl = rho[i] * acc[i][d] / lambda[i];
+                        ve[li][d] = if first {
+                            0.5 * h * fl
+                        } else {
+                            keep * ve[li][d] + gain * fl
+                        };
+                        last[li][d] = fl;
+                        st[li][d] += h * ve[li][d];
+                    }
+                }
+            });
+        });
+    }
+
+    /// Stops the run at this load step with the fault `kind` (collective: every rank has
+    /// the same sums).
+    fn stop_relaxation(&mut self, kind: FaultKind) {
+        if self.guard.fault.is_some() {
+            return;
+        }
+        self.guard.fault = Some(Fault {
+            step: self.clock.step,
+            time: self.clock.time,
+            kind,
+            node: None,
+            dt_ratio: 0.0,
+        });
+    }
+}
