@@ -132,3 +132,196 @@ fn a_bar_under_an_end_load_relaxes_to_the_lattice_solution() {
         assert!(w < 1e-2, "relaxed against direct: {w:e}");
     }
 }
+
+/// The tip deflection [m] of the cantilever in `sim`: the mean y-displacement of the
+/// nodes at its free end (x > `x_tip`).
+fn tip_deflection(sim: &Simulation, x_tip: f64) -> f64 {
+    let nd = sim.nodes();
+    let tip: Vec<usize> = (0..nd.n_owned)
+        .filter(|&i| nd.reference[i][0] > x_tip)
+        .collect();
+    tip.iter()
+        .map(|&i| nd.state[i][1] - nd.reference[i][1])
+        .sum::<f64>()
+        / tip.len() as f64
+}
+
+#[test]
+fn a_cantilever_under_a_tip_load_bends_as_beam_theory_says() {
+    // Law: Timoshenko's cantilever, δ = F L³/(3 E I) + F L/(κ G A), at PMB's ν = 1/4
+    // (E = 3k(1 − 2ν) = 1.5 k, G = E / 2.5, κ = 5/6), L from the clamp's face to the
+    // load's centroid. Tolerance 5 %: the surface correction restores the modulus at the
+    // faces to about 2 %, and the clamp (three held layers, not a rigid wall) and the
+    // load spread over a horizon add the rest.
+    let dx = 1e-3;
+    let (n, m) = ([40, 6, 6], 3.0);
+    let t = 1e5; // [Pa] on the end face, along y
+    let mut sc = end_loaded_bar(n, [0.0, t, 0.0]);
+    sc.surface_correction = true;
+    sc.solver = relaxation(1e-7);
+    let mut sim = Simulation::new(&sc, 2).unwrap();
+    sim.run(1);
+    assert!(sim.fault().is_none(), "{:?}", sim.fault());
+    let (l_bar, h) = (n[0] as f64 * dx, n[1] as f64 * dx);
+    let force = t * h * h;
+    let length = (l_bar - 0.5 * m * dx) - 3.0 * dx;
+    let e = 1.5 * 14.9e9;
+    let (inertia, area) = (h.powi(4) / 12.0, h * h);
+    let theory = force * length.powi(3) / (3.0 * e * inertia)
+        + force * length / (5.0 / 6.0 * e / 2.5 * area);
+    let delta = tip_deflection(&sim, l_bar - 1.5 * dx);
+    let report = sim.relaxation_report().unwrap();
+    eprintln!(
+        "cantilever: δ = {delta:.4e} m, beam theory {theory:.4e} m ({:+.2} %), {} iterations",
+        100.0 * (delta / theory - 1.0),
+        report.iterations
+    );
+    assert!(
+        (delta / theory - 1.0).abs() < 0.05,
+        "δ = {delta:e}, theory {theory:e}"
+    );
+}
+
+#[test]
+fn the_relaxed_state_is_where_a_damped_dynamic_run_comes_to_rest() {
+    // Law: the static solution is the rest state of any damped dynamics. The explicit run
+    // is damped by hand (v ← v e^(−Δt/τ) each step, τ about the bar's slowest period over
+    // 2π) until its velocities are 1e-6 of their peak. Tolerance 1e-4 of the largest
+    // displacement: the dynamic run stops within ~1e-5 of rest, the relaxation at 1e-7.
+    let mut sc = end_loaded_bar([16, 4, 4], [0.0, 2e4, 0.0]);
+    sc.solver = relaxation(1e-7);
+    let mut relaxed = Simulation::new(&sc, 2).unwrap();
+    relaxed.run(1);
+    sc.solver = Solver::Explicit;
+    let mut dynamic = Simulation::new(&sc, 2).unwrap();
+    let damp = (-dynamic.dt() / 20e-6).exp();
+    let mut steps = 0;
+    let mut peak = 0.0f64;
+    loop {
+        dynamic.run(10);
+        steps += 10;
+        let nd = dynamic.nodes_mut();
+        let mut fastest = 0.0f64;
+        for v in nd.velocity.iter_mut() {
+            for c in v.iter_mut() {
+                *c *= damp.powi(10);
+                fastest = fastest.max(c.abs());
+            }
+        }
+        peak = peak.max(fastest);
+        if fastest < 1e-6 * peak || steps > 100_000 {
+            break;
+        }
+    }
+    let w = worst(&displacements(&dynamic), &displacements(&relaxed));
+    eprintln!(
+        "damped dynamics at rest after {steps} steps; the relaxation took {} iterations: worst difference {w:.2e}",
+        relaxed.relaxation_report().unwrap().iterations
+    );
+    assert!(w < 1e-4, "relaxed against damped dynamics: {w:e}");
+}
+
+/// A notched 24 × 6 × 4 mm glass bar pulled apart in load steps of 1 µm at each end.
+fn notched_bar_pulled() -> Scenario {
+    let dx = 1e-3;
+    let mut sc = block(24, 6, 4, dx, Failure::CriticalStretch(1e-3));
+    sc.pre_cracks = vec![peri_core::PreCrack {
+        origin: Vec3::new(12e-3, -1e-3, -1e-3),
+        edge_a: Vec3::new(0.0, 3e-3, 0.0),
+        edge_b: Vec3::new(0.0, 0.0, 6e-3),
+    }];
+    let pull = |x0: f64, x1: f64, v: f64| BoundaryCondition::Velocity {
+        region: cuboid([x0, -1.0, -1.0], [x1, 1.0, 1.0]),
+        velocity: [v, 0.0, 0.0],
+        components: [true, false, false],
+        amplitude: Amplitude::constant(),
+    };
+    sc.boundary_conditions = vec![pull(-1.0, 3e-3, -1e-6), pull(21e-3, 1.0, 1e-6)];
+    sc.solver = Solver::Relaxation(Relaxation {
+        tolerance: 1e-6,
+        max_iterations: 200_000,
+        load_step: 1.0,
+    });
+    sc
+}
+
+/// Positions, velocities and bond weights as bits.
+fn bits(sim: &Simulation) -> (Vec<u64>, Vec<u16>) {
+    let nd = sim.nodes();
+    let state = nd
+        .state
+        .iter()
+        .flatten()
+        .chain(nd.velocity.iter().flatten());
+    (
+        state.map(|x| x.to_bits()).collect(),
+        sim.bonds().weight.clone(),
+    )
+}
+
+#[test]
+fn a_notch_grows_in_load_steps_with_the_same_bits_on_any_thread_count_and_after_a_resume() {
+    // Determinism: every norm and quotient is an exact sum, so 1 and 2 threads give the
+    // same iterations and the same state, bit for bit, and so does a run resumed from a
+    // checkpoint written between load steps. Physics: the reaction grows linearly until
+    // the first bond breaks, then the notch runs through and the reaction falls below 1 %
+    // of its peak; the loads' work is what the bonds store, what breaking took and what
+    // relaxing after breaks took, to 1e-3 of the work.
+    let (sc, steps) = (notched_bar_pulled(), 30);
+    let mut one = Simulation::new(&sc, 1).unwrap();
+    let mut two = Simulation::new(&sc, 2).unwrap();
+    let mut forces = Vec::new();
+    let mut resumed = None;
+    for step in 0..steps {
+        one.run(1);
+        two.run(1);
+        assert!(one.fault().is_none(), "{:?}", one.fault());
+        assert_eq!(
+            bits(&one),
+            bits(&two),
+            "1 and 2 threads differ at load step {step}"
+        );
+        forces.push(one.region_loads()[1].force[0]);
+        if step == 10 {
+            let mut r = Simulation::new(&sc, 2).unwrap();
+            r.restore_state(&one.save_state().unwrap()).unwrap();
+            resumed = Some(r);
+        }
+    }
+    let mut resumed = resumed.unwrap();
+    resumed.run(steps as u64 - 11);
+    assert_eq!(bits(&resumed), bits(&one), "resumed run differs");
+    assert_eq!(resumed.relaxation_report(), one.relaxation_report());
+    let peak = forces.iter().cloned().fold(0.0, f64::max);
+    let first = forces[0];
+    let o = one.observables();
+    eprintln!(
+        "reaction per load step [N]: {forces:.3?}; broken bond ends {}",
+        o.broken_bond_ends
+    );
+    for (k, f) in forces.iter().enumerate().take(3) {
+        // Linear to the bonds' turning and the bar's narrowing, ~ the strain (1e-4).
+        assert!(
+            (f / ((k + 1) as f64 * first) - 1.0).abs() < 1e-3,
+            "not linear at step {k}: {f}"
+        );
+    }
+    let last = forces[steps - 1];
+    assert!(
+        one.first_break_time().is_some() && last.abs() < 0.01 * peak,
+        "the notch has not run through"
+    );
+    let l = o.ledger;
+    let balance = l.work() - (o.strain_energy + l.broken + l.damped);
+    eprintln!(
+        "work {:.4e} J = strain {:.4e} + broken {:.4e} + relaxed away {:.4e}, off by {balance:.2e} J",
+        l.work(),
+        o.strain_energy,
+        l.broken,
+        l.damped
+    );
+    assert!(
+        balance.abs() < 1e-3 * l.work(),
+        "energy balance off by {balance:e} J"
+    );
+}

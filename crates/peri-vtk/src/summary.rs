@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use peri_core::{ImpactRecord, Simulation};
+use peri_core::{ImpactRecord, RelaxationReport, Simulation};
 use serde::Serialize;
 
 use crate::history::Names;
@@ -125,6 +125,37 @@ impl Impact {
     }
 }
 
+/// What the relaxation solver did over a run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[allow(non_snake_case)]
+pub struct Relaxed {
+    /// Iterations over every load step (each one force pass).
+    pub iterations: u64,
+    /// The most iterations of one load step, its relaxations after breaks included.
+    pub most_iterations_per_load_step: u64,
+    /// Iterations of the last load step.
+    pub last_load_step_iterations: u64,
+    /// The last load step's relaxations: 1, and one more each time bonds broke.
+    pub last_load_step_relaxations: u64,
+    /// The residual at the last convergence over the applied load.
+    pub last_residual: f64,
+    /// The largest norm of the applied loads at an equilibrium [N].
+    pub peak_load_N: f64,
+}
+
+impl From<RelaxationReport> for Relaxed {
+    fn from(r: RelaxationReport) -> Self {
+        Self {
+            iterations: r.iterations,
+            most_iterations_per_load_step: r.most_iterations,
+            last_load_step_iterations: r.last_iterations,
+            last_load_step_relaxations: r.last_relaxations,
+            last_residual: r.last_residual,
+            peak_load_N: r.peak_load,
+        }
+    }
+}
+
 /// Wall-clock measures: the one part that differs between runs.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Timing {
@@ -186,6 +217,9 @@ pub struct Summary {
     pub regions: Vec<Region>,
     /// Every impact, in the order they ended.
     pub impacts: Vec<Impact>,
+    /// With the relaxation solver, what it did (absent in explicit dynamics).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relaxation: Option<Relaxed>,
     /// Whether the run ended before its length: stopped by a request (Ctrl-C, SIGTERM),
     /// a state that is no longer physics, or a plugin's failure. Its figures are those of
     /// the last step taken.
@@ -270,6 +304,7 @@ impl Summary {
                     Impact::new(r, name)
                 })
                 .collect(),
+            relaxation: sim.relaxation_report().map(Relaxed::from),
             interrupted: stopped.is_some(),
             stopped: stopped.map(str::to_owned),
             timing,

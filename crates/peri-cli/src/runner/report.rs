@@ -11,12 +11,14 @@ pub(super) fn announce(r: &Run<'_>) {
     let (sim, ranks) = (&r.sim, r.comm().size());
     if r.prints() {
         crate::say!(
-            "{}: {} nodes, {} bond ends, Δt {:.3e} s, {} steps, {} threads{}, {} bond loop (set up in {:.2} s){}",
+            "{}: {} nodes, {} bond ends, {} {:.3e} s, {} {}, {} threads{}, {} bond loop (set up in {:.2} s){}",
             r.path.display(),
             sim.global_nodes(),
             sim.global_bond_ends(),
+            if sim.relaxes() { "relaxation, load step" } else { "Δt" },
             sim.dt(),
             r.total,
+            if sim.relaxes() { "load steps" } else { "steps" },
             sim.threads(),
             if ranks > 1 {
                 format!(" on each of {ranks} ranks")
@@ -52,6 +54,15 @@ pub(super) fn announce(r: &Run<'_>) {
     }
 }
 
+/// Force passes of `steps` steps: one a step, or a relaxation's iterations (counted over
+/// the whole run, resumed or not).
+fn passes(sim: &peri_core::Simulation, steps: u64) -> f64 {
+    match sim.relaxation_report() {
+        Some(x) => x.iterations as f64,
+        None => steps as f64,
+    }
+}
+
 /// Closes the outputs of a finished run and prints what it did.
 pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     r.progress.done();
@@ -61,7 +72,7 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     let timing = Timing {
         setup_s: r.setup_s,
         wall_s,
-        bond_ends_per_s: r.sim.global_bond_ends() as f64 * steps as f64 / wall_s.max(1e-9),
+        bond_ends_per_s: r.sim.global_bond_ends() as f64 * passes(&r.sim, steps) / wall_s.max(1e-9),
         comm_s: comm::max_f64(c, r.sim.comm_seconds() - r.comm_at_start),
         contact_build_s: comm::max_f64(c, r.sim.contact_build_seconds() - r.contact_at_start),
         contact_rebuilds: r.sim.contact_rebuilds(),
@@ -78,7 +89,14 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     if c.rank() != 0 {
         return Ok(());
     }
-    crate::say!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)");
+    match r.sim.relaxation_report() {
+        Some(x) => crate::say!(
+            "done: {steps} load steps, {} iterations (at most {} a load step), in {wall_s:.1} s ({rate:.3e} bond ends/s)",
+            x.iterations,
+            x.most_iterations,
+        ),
+        None => crate::say!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)"),
+    }
     crate::say!("  simulated time   {:.4e} s", o.time);
     crate::say!(
         "  kinetic energy   {:.4e} J (nodes) + {:.4e} J (impactors)",

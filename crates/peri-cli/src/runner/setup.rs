@@ -76,7 +76,8 @@ pub(crate) fn deck_warnings(deck: &CheckedDeck, path: &Path) -> String {
 pub fn steps(len: RunLength, dt: f64) -> u64 {
     match len {
         RunLength::Steps(n) => n,
-        RunLength::Duration(t) => (t / dt).ceil() as u64,
+        // With the slack of `time_over`: a duration of whole steps is that many.
+        RunLength::Duration(t) => ((t / dt - 1e-6).ceil() as u64).max(1),
     }
 }
 
@@ -164,7 +165,16 @@ pub fn check(
         Timestep::Fixed(_) => "fixed".to_owned(),
     };
     crate::say!("  stable Δt  {:>12.4e} s (bonds)", sim.stable_dt());
-    crate::say!("  Δt         {:>12.4e} s ({rule})", sim.base_dt());
+    if let peri_core::Solver::Relaxation(r) = sc.solver {
+        crate::say!(
+            "  solver     relaxation: converged at a residual of {:e} of the applied load, at most {} iterations a relaxation, each a pseudo-step of the stable Δt",
+            r.tolerance,
+            r.max_iterations
+        );
+        crate::say!("  load step  {:>12.4e} s", sim.base_dt());
+    } else {
+        crate::say!("  Δt         {:>12.4e} s ({rule})", sim.base_dt());
+    }
     if sim.adaptive_dt() {
         crate::say!(
             "             at most; shorter where nodes touch (contact springs are stiffer than bonds), {:.4e} s now",
@@ -173,7 +183,8 @@ pub fn check(
     }
     let n = steps(deck.run, sim.base_dt());
     crate::say!(
-        "  steps      {:>12} ({:.4e} s){}",
+        "  {:<10} {:>12} ({:.4e} s){}",
+        if sim.relaxes() { "load steps" } else { "steps" },
         n,
         n as f64 * sim.base_dt(),
         if deck.scenario.stop_after_impacts {

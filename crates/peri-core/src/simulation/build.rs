@@ -224,6 +224,7 @@ impl Simulation {
         sim.refresh_bond_stiffness();
         sim.set_guard(h_max);
         sim.force_pass(false);
+        sim.set_relaxation_floor();
         sim.initial_energy = sim.observables().total_energy();
         Ok(sim)
     }

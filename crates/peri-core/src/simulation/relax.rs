@@ -6,16 +6,24 @@
 //! where their paths are at its end, and the loads take their amplitudes' values there.
 //! Then the model is relaxed to equilibrium: a central-difference iteration in a
 //! pseudo-time step h (the bonds' stable step) with a fictitious diagonal density λ_i
-//! from each node's bond stiffness and a damping c that follows the lowest mode of the
-//! model from the local Rayleigh quotient,
+//! from each node's bond stiffness and a damping c that follows the lowest mode still
+//! moving, from the local Rayleigh quotient of the iteration's own motion,
 //!
 //! ```text
-//! K_i = −(F_i/λ_i − F_i,prev/λ_i) / (h v_i)           (per component, where v_i ≠ 0)
-//! c   = 2 √(Σ u K u / Σ u u)                           (0 where not positive)
-//! v  ← ((2 − c h) v + 2 h F/λ) / (2 + c h),  y ← y + h v
+//! ω² = Σ v·(−ΔF/h) / Σ λ v²        (v the last velocity, ΔF the force density's change
+//!                                   over the step h v it made: ΔF ≈ −K h v)
+//! c  = 2 ω                          (kept from the last iteration where ω² ≤ 0)
+//! v ← ((2 − c h) v + 2 h F/λ) / (2 + c h),  y ← y + h v
 //! ```
 //!
-//! with u the displacement from the reference and F the force density. It has converged
+//! F the force density. Kilic & Madenci weight each component's secant stiffness
+//! −ΔF_i/(λ_i h v_i) by the squared displacement u_i² instead. That divides by velocities
+//! that vanish, and the loaded nodes' weight made it overdamp a three-point bend
+//! (`decks/three-point-bend.peri`): 27 500 iterations into its fifth load step the
+//! residual was still 1.1e-5 of the load, where the quotient of the motion reaches 1e-5
+//! in about 4 000. On an end-loaded bar the two take as many iterations (164 and 873
+//! against 168 and 889); once only the slowest mode moves, both give its frequency.
+//! It has converged
 //! when the residual force's norm over the free components, ‖r‖ = (Σ (F V)²)^½, is at most
 //! the tolerance times the largest norm of the applied loads met so far (body forces and
 //! the rigid bodies' pushes on the free components, the reactions on the held ones). No
@@ -46,6 +54,9 @@ const CONTACT_MARGIN: f64 = 4.0;
 
 /// The margin of the fictitious density over the bonds' own stability bound elsewhere.
 const BOND_MARGIN: f64 = 1.25;
+
+/// The residual a relaxation need not go below, over the bond forces' norm at rest.
+const FLOOR: f64 = 1e-3;
 
 /// Sums per chunk of a relaxation pass.
 const SUMS: usize = 4;
@@ -90,6 +101,11 @@ pub struct RelaxationReport {
     pub peak_load: f64,
     /// Energy taken out by relaxing again after bonds broke [J].
     pub dissipated: f64,
+    /// A thousandth of the norm of the bond forces at the reference state [N]: of what
+    /// the stored bond lengths (single precision) leave unbalanced at rest. Round-off in
+    /// the bond sums stays below it, so a relaxation has converged once its residual is
+    /// below it too (a load step that loads nothing).
+    pub floor: f64,
 }
 
 impl Relax {
@@ -150,6 +166,7 @@ impl Persist for Relax {
             last_residual: figures[0],
             peak_load: figures[1],
             dissipated: figures[2],
+            floor: self.report.floor,
         })
     }
 
@@ -167,6 +184,22 @@ impl Simulation {
     /// Whether the model is advanced by relaxation (each step a load step).
     pub fn relaxes(&self) -> bool {
         self.relax.is_some()
+    }
+
+    /// The relaxation's floor ([`RelaxationReport::floor`]) from the forces now, at the
+    /// reference state: all but the loads (collective).
+    pub(super) fn set_relaxation_floor(&mut self) {
+        let Some(mut rx) = self.relax.take() else {
+            return;
+        };
+        let [f2] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
+            let nd = &s.nodes;
+            let (b, a) = (s.load_density_at(i, false), nd.acceleration[i]);
+            let f = [0, 1, 2].map(|d| (nd.density[i] * a[d] - b[d]) * nd.state[i][3]);
+            [f[0] * f[0] + f[1] * f[1] + f[2] * f[2]]
+        });
+        rx.report.floor = FLOOR * f2.sqrt();
+        self.relax = Some(rx);
     }
 
     /// The step the integration takes [s]: Δt, or in a relaxation its pseudo-time step.
@@ -380,7 +413,7 @@ impl Simulation {
             .for_each(|v| *v = [0.0; 3]);
         let pool = std::sync::Arc::clone(&self.pool);
         let (tol, most, h) = (rx.settings.tolerance, rx.settings.max_iterations, rx.h);
-        let mut ratio = f64::NAN;
+        let (mut ratio, mut c) = (f64::NAN, 0.0);
         for it in 0..most {
             pool.install(|| self.force_pass(false));
             if self.guard.fault.is_some() {
@@ -394,18 +427,20 @@ impl Simulation {
                 self.stop_relaxation(FaultKind::NonFinite);
                 return false;
             }
-            rx.report.peak_load = rx.report.peak_load.max(f);
-            let peak = rx.report.peak_load;
-            ratio = if peak > 0.0 { r / peak } else { 0.0 };
-            if r == 0.0 || ratio <= tol {
+            // Against the applied load now (large while the model is far from
+            // equilibrium, as its reactions are) or the largest at an equilibrium so far.
+            let reference = f.max(rx.report.peak_load);
+            ratio = if reference > 0.0 { r / reference } else { 0.0 };
+            if ratio <= tol || r <= rx.report.floor {
                 rx.report.last_residual = ratio;
+                rx.report.peak_load = reference;
                 return true;
             }
-            let c = if it > 0 && den > 0.0 && num > 0.0 {
-                (2.0 * (num / den).sqrt()).min(1.9 / h)
-            } else {
-                0.0
-            };
+            // Where the quotient is not positive (a contact opening, a mode turning) the
+            // damping stays what it was.
+            if it > 0 && den > 0.0 && num > 0.0 {
+                c = (2.0 * (num / den).sqrt()).min(1.9 / h);
+            }
             self.relax_update(rx, c, it == 0);
         }
         self.stop_relaxation(FaultKind::NotConverged {
@@ -442,19 +477,15 @@ impl Simulation {
 
     /// An iteration's sums over the free components: the residual's square norm (Σ (F V)²
     /// [N²]), the applied loads' (body forces and rigid pushes on free components,
-    /// reactions on held ones), and the Rayleigh quotient's Σ u K u and Σ u u.
+    /// reactions on held ones), and the Rayleigh quotient's v·K v = −v·ΔF/h and v·Λ v,
+    /// v the last velocity and ΔF the force density's change over the step it made.
     fn iteration_sums(&self, rx: &mut Relax) -> [f64; SUMS] {
         let (h, lambda, last) = (rx.h, &rx.lambda, &rx.last);
         let any_rigid = self.rigid.any();
         let rigid = &self.rigid;
         self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
             let nd = &s.nodes;
-            let (y, a, v, x) = (
-                nd.state[i],
-                nd.acceleration[i],
-                nd.velocity[i],
-                nd.reference[i],
-            );
+            let (y, a, v) = (nd.state[i], nd.acceleration[i], nd.velocity[i]);
             let (rho, vol) = (nd.density[i], y[3]);
             let held = held_of(&s.held, nd.constraint[i]);
             let b = s.load_density_at(i, true);
@@ -477,12 +508,8 @@ impl Simulation {
                 r2 += (force * vol) * (force * vol);
                 let applied = b[d] * vol + push[d];
                 f2 += applied * applied;
-                let u = y[d] - x[d];
-                if v[d] != 0.0 {
-                    let k = -(force / lambda[i] - last[i][d]) / (h * v[d]);
-                    num += u * k * u;
-                }
-                den += u * u;
+                num -= v[d] * (force - lambda[i] * last[i][d]) / h;
+                den += lambda[i] * v[d] * v[d];
             }
             [r2, f2, num, den]
         })

@@ -36,11 +36,15 @@ impl Checker<'_> {
                 None
             }
         };
-        if let Some(t) = f.take("timestep") {
-            if let Some(ts) = self.timestep(&t) {
+        let timestep = f.take("timestep");
+        if let Some(t) = &timestep {
+            if let Some(ts) = self.timestep(t) {
                 sc.timestep = ts;
             }
         }
+        let solver = f.take("solver");
+        let load_steps = f.take("load_steps");
+        self.solver(b, solver, load_steps, (&length, timestep.as_ref()), sc);
         if let Some(s) = f.take("surface_correction") {
             match word(&s).as_deref() {
                 Some("true") => sc.surface_correction = true,
@@ -115,9 +119,134 @@ impl Checker<'_> {
                 "break_order",
                 "rigid_contact",
                 "until",
+                "solver",
+                "load_steps",
             ],
         );
         length
+    }
+
+    /// `solver = explicit` (the default) or `relaxation(tolerance = …, max_iterations =
+    /// …)`, with `load_steps` over the run's `duration`.
+    fn solver(
+        &mut self,
+        b: &Block,
+        solver: Option<Val>,
+        load_steps: Option<Val>,
+        (length, timestep): (&Option<RunLength>, Option<&Val>),
+        sc: &mut Scenario,
+    ) {
+        let relaxation = match &solver {
+            None => None,
+            Some(v) if word(v).as_deref() == Some("explicit") => None,
+            Some(v) => match call(v).filter(|(n, _)| n.text == "relaxation") {
+                Some((name, args)) => {
+                    let (name, args) = (name.clone(), args.to_vec());
+                    Some((
+                        v.span,
+                        self.args(&name, &args, &["tolerance", "max_iterations"]),
+                    ))
+                }
+                None => {
+                    self.diags.push(
+                        Diagnostic::new(v.span, "`solver` is `explicit` or `relaxation(…)`", "neither")
+                            .help("write `solver = relaxation(tolerance = 1e-5, max_iterations = 100000)` for quasi-static loading, or leave `solver` out for explicit dynamics"),
+                    );
+                    return;
+                }
+            },
+        };
+        let Some((span, mut a)) = relaxation else {
+            if let Some(n) = load_steps {
+                self.diags.push(
+                    Diagnostic::new(n.span, "`load_steps` needs `solver = relaxation(…)`", "no load steps in dynamics")
+                        .help("explicit dynamics steps at the stable step; add `solver = relaxation(tolerance = 1e-5)` to load quasi-statically"),
+                );
+            }
+            return;
+        };
+        let tolerance = match a.remove("tolerance") {
+            Some(t) => match self.positive(&t, Dim::NONE, "tolerance") {
+                Some(x) if x < 1.0 => x,
+                Some(x) => {
+                    self.diags.push(
+                        Diagnostic::new(
+                            t.span,
+                            "the tolerance is the residual over the applied load, below 1",
+                            format!("{} ≥ 1", show(x)),
+                        )
+                        .help("1e-5 is usual; 1e-3 for a quick look"),
+                    );
+                    return;
+                }
+                None => return,
+            },
+            None => 1e-5,
+        };
+        let max_iterations = match a.remove("max_iterations") {
+            Some(m) => match self.count(&m, "max_iterations") {
+                Some(0) | None => {
+                    self.diags.push(
+                        Diagnostic::new(
+                            m.span,
+                            "`max_iterations` must be at least 1",
+                            "no iteration",
+                        )
+                        .help("100000 is usual; a relaxation stops as soon as it has converged"),
+                    );
+                    return;
+                }
+                Some(n) => n,
+            },
+            None => 100_000,
+        };
+        let steps = match load_steps {
+            Some(n) => {
+                match self.count(&n, "load_steps") {
+                    Some(0) | None => {
+                        self.diags.push(
+                        Diagnostic::new(n.span, "`load_steps` must be at least 1", "no load step")
+                            .help("the load history over `duration` is taken in this many equal steps"),
+                    );
+                        return;
+                    }
+                    Some(k) => k,
+                }
+            }
+            None => 1,
+        };
+        if let Some(t) = timestep {
+            self.diags.push(
+                Diagnostic::new(t.span, "a relaxation has no `timestep`", "not used")
+                    .also(span, "relaxation chosen here")
+                    .help("its iterations take the bonds' stable step; the load step is `duration` / `load_steps`: drop `timestep`"),
+            );
+            return;
+        }
+        let duration = match length {
+            Some(RunLength::Duration(d)) => *d,
+            Some(RunLength::Steps(_)) => {
+                self.diags.push(
+                    Diagnostic::new(b.span, "a relaxation's length is a `duration` with `load_steps`, not `steps`", "steps given")
+                        .also(span, "relaxation chosen here")
+                        .help("write e.g. `duration = 1 s, load_steps = 20`: the load history over `duration` in 20 steps"),
+                );
+                return;
+            }
+            None => return,
+        };
+        if let Some(imp) = sc.impactors.first() {
+            self.diags.push(
+                Diagnostic::new(span, "a relaxation cannot fly an impactor", format!("impactor `{}`", imp.name))
+                    .help("load through `velocity` conditions, indenters or loads; an impactor's flight is dynamics (leave `solver` out)"),
+            );
+            return;
+        }
+        sc.solver = peri_core::Solver::Relaxation(peri_core::Relaxation {
+            tolerance,
+            max_iterations,
+            load_step: duration / steps as f64,
+        });
     }
 
     /// The value that the word `v` of `key` names among `options`, or a diagnostic that
