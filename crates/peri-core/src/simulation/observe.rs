@@ -93,15 +93,7 @@ impl Simulation {
             }
             rigid_ke += rb.kinetic_energy();
         }
-        let (st, gid, b) = (&self.nodes.state, &self.nodes.global_id, &self.bonds);
-        let [contact_energy] = self.reduce(|c, li, i| {
-            let y = st[i];
-            let nodes_near = self.contact.as_ref().map_or(0.0, |ct| {
-                let w = &b.weight[b.range(i)];
-                0.5 * y[3] * ct.energy_density(ct.list(c), li, y, (st, gid), w)
-            });
-            [self.rigid.contact_energy(y) + nodes_near]
-        });
+        let [contact_energy] = self.reduce(|c, li, i| [self.contact_energy_of(c, li, i)]);
         Observables {
             time: self.clock.time,
             step: self.clock.step,
@@ -116,6 +108,18 @@ impl Simulation {
             ledger: self.ledger_of([held, body, lost, damped], law),
             initial_energy: self.initial_energy,
         }
+    }
+
+    /// The contact energy [J] of node `i`, the `li`-th of chunk `c`: the rigid bodies'
+    /// penalty springs on it and half its node–node contact springs.
+    pub(super) fn contact_energy_of(&self, c: usize, li: usize, i: usize) -> f64 {
+        let (st, gid, b) = (&self.nodes.state, &self.nodes.global_id, &self.bonds);
+        let y = st[i];
+        let nodes_near = self.contact.as_ref().map_or(0.0, |ct| {
+            let w = &b.weight[b.range(i)];
+            0.5 * y[3] * ct.energy_density(ct.list(c), li, y, (st, gid), w)
+        });
+        self.rigid.contact_energy(y) + nodes_near
     }
 
     /// Kinetic energy of the nodes and the impactors [J], without the rest of

@@ -192,7 +192,7 @@ impl Simulation {
         let Some(mut rx) = self.relax.take() else {
             return;
         };
-        let [f2] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
+        let [f2] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, _, _, i| {
             let nd = &s.nodes;
             let (b, a) = (s.load_density_at(i, false), nd.acceleration[i]);
             let f = [0, 1, 2].map(|d| (nd.density[i] * a[d] - b[d]) * nd.state[i][3]);
@@ -317,8 +317,9 @@ impl Simulation {
     }
 
     /// Breaks the bonds past their thresholds at the equilibrium reached, and relaxes
-    /// again at the same load while any did. What relaxing takes out (the strain
-    /// energy's fall less the body forces' work meanwhile) is counted as dissipated.
+    /// again at the same load while any did. What relaxing takes out (the fall of the
+    /// strain and contact energy less the body forces' work meanwhile) is counted as
+    /// dissipated.
     fn break_and_relax(&mut self, rx: &mut Relax) {
         let pool = std::sync::Arc::clone(&self.pool);
         loop {
@@ -329,15 +330,15 @@ impl Simulation {
             if self.guard.fault.is_some() || self.broken_ends() == before {
                 return;
             }
-            let [u0, _] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
-                [s.stored_energy(i), 0.0]
+            let [u0] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
+                [s.stored_energy(c, li, i)]
             });
             if !self.relax(rx) {
                 return;
             }
             let start = &rx.start;
-            let [u1, work] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
-                [s.stored_energy(i), s.body_work(i, start[i].0)]
+            let [u1, work] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
+                [s.stored_energy(c, li, i), s.body_work(i, start[i].0)]
             });
             for i in 0..self.nodes.n_owned {
                 self.ledger[i][ledger::BODY] += self.body_work(i, rx.start[i].0);
@@ -353,9 +354,9 @@ impl Simulation {
         (0..3).map(|d| b[d] * (y[d] - y0[d])).sum::<f64>() * y[3]
     }
 
-    /// Node `i`'s strain energy [J].
-    fn stored_energy(&self, i: usize) -> f64 {
-        self.strain_energy_density(i) * self.nodes.state[i][3]
+    /// The energy [J] node `i` (the `li`-th of chunk `c`) stores: strain and contact.
+    fn stored_energy(&self, c: usize, li: usize, i: usize) -> f64 {
+        self.strain_energy_density(i) * self.nodes.state[i][3] + self.contact_energy_of(c, li, i)
     }
 
     /// Broken bond ends over every rank (collective).
@@ -368,26 +369,30 @@ impl Simulation {
         crate::parallel::comm::sum_u64(&*self.ranks.comm, mine as u64)
     }
 
-    /// Exact sums over the owned nodes and every rank of `f(sim, node)`, in the chunks'
+    /// Exact sums over the owned nodes and every rank of `f(sim, chunk, index in the
+    /// chunk, node)`, in the chunks'
     /// accumulators `sums` with `parts` to exchange them (collective; allocates nothing).
     fn sums_over<const K: usize>(
         &self,
         sums: &mut [[ExactSum; SUMS]],
         parts: &mut [i64],
-        f: impl Fn(&Simulation, usize) -> [f64; K] + Sync,
+        f: impl Fn(&Simulation, usize, usize, usize) -> [f64; K] + Sync,
     ) -> [f64; K] {
         const { assert!(K <= SUMS) };
         let chunks = &self.chunks;
         self.pool.install(|| {
-            sums.par_iter_mut().zip(chunks).for_each(|(acc, r)| {
-                acc.iter_mut().for_each(ExactSum::clear);
-                for i in r.clone() {
-                    let v = f(self, i);
-                    for k in 0..K {
-                        acc[k].add(v[k]);
+            sums.par_iter_mut()
+                .zip(chunks)
+                .enumerate()
+                .for_each(|(c, (acc, r))| {
+                    acc.iter_mut().for_each(ExactSum::clear);
+                    for (li, i) in r.clone().enumerate() {
+                        let v = f(self, c, li, i);
+                        for k in 0..K {
+                            acc[k].add(v[k]);
+                        }
                     }
-                }
-            });
+                });
         });
         let n = ExactSum::PARTS;
         for k in 0..K {
@@ -483,7 +488,7 @@ impl Simulation {
         let (h, lambda, last) = (rx.h, &rx.lambda, &rx.last);
         let any_rigid = self.rigid.any();
         let rigid = &self.rigid;
-        self.sums_over(&mut rx.sums, &mut rx.parts, |s, i| {
+        self.sums_over(&mut rx.sums, &mut rx.parts, |s, _, _, i| {
             let nd = &s.nodes;
             let (y, a, v) = (nd.state[i], nd.acceleration[i], nd.velocity[i]);
             let (rho, vol) = (nd.density[i], y[3]);
