@@ -11,7 +11,9 @@
 //! `case=fracture` (`xtask/bench/fracture.peri`, a sphere driven through a glass block,
 //! beside the same problem in LAMMPS where `lmp` is found; PMB, and LPS with
 //! `fracture-lps.peri` against `peri/lps`) and `case=impacts` (the
-//! concrete deck at full resolution for two impacts).
+//! concrete deck at full resolution for two impacts). `case=static` relaxes a cantilever
+//! and a 10⁵-node three-point bend (`xtask/bench/static-*.peri`): iterations, seconds,
+//! and an iteration's cost against an explicit step of the same model.
 
 use std::path::Path;
 use std::process::Command;
@@ -19,7 +21,7 @@ use std::process::Command;
 use crate::{cargo, run_in_root};
 
 /// Runs the benchmarks: every case, or those `--only pmb,deck,surface,vtk,plugin,mpi,fracture,
-/// impacts,reference` names; the other `args` go to the PMB bench (e.g. `n=31 threads=1`).
+/// impacts,static,reference` names; the other `args` go to the PMB bench (e.g. `n=31 threads=1`).
 pub fn run(args: &[String]) -> Result<(), String> {
     let at = args.iter().position(|a| a == "--only");
     let only: Option<Vec<&str>> = at
@@ -58,7 +60,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     if wants("mpi") {
         mpi_cases(root)?;
     }
-    if wants("fracture") || wants("impacts") {
+    if wants("fracture") || wants("impacts") || wants("static") {
         run_in_root(cargo().args(["build", "--release", "-q", "-p", "peri-cli"]))?;
     }
     if wants("fracture") {
@@ -67,6 +69,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     if wants("impacts") {
         impacts_case(root)?;
+    }
+    if wants("static") {
+        static_case(root)?;
     }
     if !wants("reference") {
         return Ok(());
@@ -316,6 +321,53 @@ fn impacts_case(root: &Path) -> Result<(), String> {
         wall / impacts as f64,
         steps / impacts as f64,
         v["timing"]["bond_ends_per_s"].as_f64().unwrap_or(f64::NAN),
+    );
+    Ok(())
+}
+
+/// `case=static`: the relaxation solver on a cantilever under a tip load and on a
+/// 10⁵-node three-point bend, 2 threads: iterations to converge and seconds; for the bend
+/// also the same model's explicit step (100 steps), and an iteration's cost over a step's.
+fn static_case(root: &Path) -> Result<(), String> {
+    let dir = root.join("target/bench-static");
+    let mut per_iteration = f64::NAN;
+    for name in ["cantilever", "bend"] {
+        let deck = root.join(format!("xtask/bench/static-{name}.peri"));
+        let out = dir.join(name);
+        peri_run(root, &deck, 2, &out, &[])?;
+        let v = read_summary(&out.join("summary.json"))?;
+        let r = &v["relaxation"];
+        let iterations = r["iterations"].as_f64().unwrap_or(f64::NAN);
+        let wall = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN);
+        per_iteration = wall / iterations;
+        println!(
+            "case=static deck={name} threads=2 nodes={} load_steps={} iterations={iterations} most_per_load_step={} residual={:.2e} wall_s={wall:.2} s_per_iteration={per_iteration:.4e}",
+            v["nodes"],
+            v["steps"],
+            r["most_iterations_per_load_step"],
+            r["last_residual"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    // The bend in explicit dynamics: its run block replaced by 100 steps.
+    let text = std::fs::read_to_string(root.join("xtask/bench/static-bend.peri"))
+        .map_err(|e| format!("static-bend.peri: {e}"))?;
+    let explicit: String = text
+        .lines()
+        .map(|l| match l.starts_with("run ") {
+            true => "run    { steps = 100 }",
+            false => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let deck = dir.join("bend-explicit.peri");
+    std::fs::write(&deck, explicit).map_err(|e| format!("{}: {e}", deck.display()))?;
+    let out = dir.join("bend-explicit");
+    peri_run(root, &deck, 2, &out, &[])?;
+    let v = read_summary(&out.join("summary.json"))?;
+    let per_step = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN) / 100.0;
+    println!(
+        "case=static deck=bend threads=2 explicit_s_per_step={per_step:.4e} iteration_over_step={:.3}",
+        per_iteration / per_step
     );
     Ok(())
 }
