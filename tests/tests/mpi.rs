@@ -225,6 +225,34 @@ print("pvtu ok", n)
 }
 
 #[test]
+fn a_relaxed_rest_between_impacts_gives_the_bits_of_one_process_on_two_ranks() {
+    let Some(peri) = mpi_peri() else { return };
+    // The three impacts with the block relaxed to equilibrium between them: the
+    // relaxation's norms and quotients are exact sums over the ranks.
+    let text = std::fs::read_to_string(three_impacts()).unwrap();
+    let text = text.replace(
+        "  impacts  = 3",
+        "  impacts  = 3\n  rest     = relax(tolerance = 1e-6)",
+    );
+    assert!(text.contains("relax("));
+    let root = scratch("relaxed-rest");
+    let deck = root.join("relaxed-rest.peri");
+    std::fs::write(&deck, text).unwrap();
+    let alone = root.join("alone");
+    run_alone(&deck, &[], &alone);
+    let s1 = physics(&alone.join("out/summary.json"));
+    assert_eq!(s1["impacts"].as_array().unwrap().len(), 3);
+    assert!(s1["relaxation"]["iterations"].as_u64().unwrap() > 0);
+    let many = root.join("ranks");
+    run_ranks(peri, 2, &deck, &[], &["--out", many.to_str().unwrap()]);
+    assert_eq!(
+        physics(&many.join("out/summary.json")),
+        s1,
+        "two ranks differ from one process"
+    );
+}
+
+#[test]
 fn a_crack_runs_across_rank_boundaries_as_on_one_process() {
     let Some(peri) = mpi_peri() else { return };
     let deck = workspace().join("decks/precracked-plate.peri");

@@ -571,3 +571,85 @@ fn a_ball_that_perforates_a_plate_leaves_a_record_of_its_residual_velocity() {
         (r.end_time - r.exit_time) * 1e6
     );
 }
+
+#[test]
+fn a_relaxed_rest_leaves_the_target_where_a_long_damped_rest_does() {
+    // Law: both rests bring the ringing target to its one equilibrium after the first
+    // impact: its held base and its weight (a body force of 10⁴ g, so that it sags
+    // measurably). No bond breaks and there is no node–node contact, where loose parts
+    // would have no one equilibrium. The damped rest runs 400 µs at τ = 10 µs (the
+    // slowest mode's amplitude falls by e^(−20)); the relaxed one takes no time.
+    // Tolerance 1e-4 of the largest displacement. The relaxed run's balance closes as the
+    // damped run's (kinetic energy and what relaxing took out counted as damped), and it
+    // gives the same bits on 1 and 2 threads.
+    let mut sc = five_impacts_on(1.0);
+    sc.contact = None;
+    sc.boundary_conditions.push(BoundaryCondition::BodyForce {
+        region: cuboid([-1.0; 3], [1.0; 3]),
+        force_density: [0.0, 0.0, -2200.0 * 9.81e4],
+        amplitude: peri_core::Amplitude::constant(),
+    });
+    let schedule = sc.impactors[0].schedule.as_mut().unwrap();
+    schedule.impacts = 2;
+    schedule.relax = Some(peri_core::RelaxedRest {
+        tolerance: 1e-7,
+        max_iterations: 200_000,
+    });
+    let after_first = |sc: &Scenario, threads: usize| {
+        let mut sim = Simulation::new(sc, threads).unwrap();
+        while sim.impact_records().is_empty() {
+            sim.step();
+        }
+        sim
+    };
+    let relaxed = after_first(&sc, 2);
+    let other = after_first(&sc, 1);
+    assert_eq!(
+        relaxed.nodes().state,
+        other.nodes().state,
+        "1 and 2 threads differ"
+    );
+    let report = relaxed.relaxation_report().unwrap();
+    let n = relaxed.nodes().n_owned;
+    assert!(relaxed.nodes().velocity[..n].iter().all(|v| *v == [0.0; 3]));
+    let rest = peri_core::Rest {
+        time: 400e-6,
+        decay: 10e-6,
+    };
+    let schedule = sc.impactors[0].schedule.as_mut().unwrap();
+    schedule.relax = None;
+    schedule.rest = Some(rest);
+    let mut damped = after_first(&sc, 2);
+    // The two runs are the same until the rest: the relaxed one's balance is the other's
+    // then, with the target's kinetic energy and what relaxing took out counted as damped.
+    let (o, od) = (relaxed.observables(), damped.observables());
+    let taken = od.kinetic_energy;
+    let t_end = damped.time();
+    let dt = damped.dt();
+    damped.run_until(1_000_000, |t, _| t + dt >= t_end + rest.time);
+    let u = |sim: &Simulation| -> Vec<f64> {
+        let nd = sim.nodes();
+        (0..nd.n_owned)
+            .flat_map(|i| (0..3).map(move |d| nd.state[i][d] - nd.reference[i][d]))
+            .collect()
+    };
+    let (a, b) = (u(&relaxed), u(&damped));
+    let top = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let worst = a
+        .iter()
+        .zip(&b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / top;
+    eprintln!(
+        "relaxed rest: {} iterations, worst difference from the damped rest {worst:.2e}; balance residual {:.6e} J against {:.6e} J without the rest ({taken:.3e} J of motion taken)",
+        report.iterations,
+        o.energy_residual(),
+        od.energy_residual()
+    );
+    assert!(worst < 1e-4, "relaxed against damped rest: {worst:e}");
+    let off = o.energy_residual() - od.energy_residual();
+    assert!(
+        off.abs() < 1e-6 * taken,
+        "the relaxed rest moves the balance by {off:e} J"
+    );
+}

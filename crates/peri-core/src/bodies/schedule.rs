@@ -159,6 +159,11 @@ impl Tracker {
         self.resting_until.and(self.schedule.rest).map(|r| r.decay)
     }
 
+    /// The rest that relaxes the target, if this schedule has one and impacts remain.
+    pub fn relaxed_rest(&self) -> Option<crate::input::RelaxedRest> {
+        self.schedule.relax.filter(|_| !self.finished())
+    }
+
     /// Whether every impact is over.
     pub fn finished(&self) -> bool {
         self.done >= self.schedule.impacts

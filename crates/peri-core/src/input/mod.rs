@@ -20,7 +20,7 @@ pub use boundary::{Amplitude, BoundaryCondition, PreCrack};
 pub use contact::ContactSettings;
 pub use material::{Failure, Influence, Interface, Lps, PmbMaterial, Stiffness};
 pub use rigid::{Impactor, Indenter, Support, Waypoint};
-pub use schedule::{ImpactEnd, Rest, Schedule};
+pub use schedule::{ImpactEnd, RelaxedRest, Rest, Schedule};
 
 use crate::geometry::{Shape, Vec3};
 

@@ -25,6 +25,22 @@ pub struct Schedule {
     pub rest_fraction: f64,
     /// A damped pause between impacts; `None` strikes again at once.
     pub rest: Option<Rest>,
+    /// Instead of a damped pause: the target relaxed to equilibrium between impacts, at
+    /// once, by adaptive dynamic relaxation (see [`crate::Relaxation`]); the impactor
+    /// is released again as soon as it is.
+    pub relax: Option<RelaxedRest>,
+}
+
+/// A rest between impacts that relaxes the target to equilibrium: its motion stops (the
+/// kinetic energy it had counts as damped) and it is relaxed until its residual force is
+/// `tolerance` of the applied load, in at most `max_iterations` iterations, bonds past
+/// their thresholds broken as in a load step. No simulated time passes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RelaxedRest {
+    /// Residual over applied load at which the target is at equilibrium, in (0, 1).
+    pub tolerance: f64,
+    /// The most iterations one relaxation may take.
+    pub max_iterations: u64,
 }
 
 /// What ends an impact (each starts with the first step of contact force).
@@ -77,6 +93,7 @@ impl Schedule {
             settle_steps: 20,
             rest_fraction: 0.01,
             rest: None,
+            relax: None,
         }
     }
 
@@ -97,6 +114,20 @@ impl Schedule {
                         value: v,
                     });
                 }
+            }
+        }
+        if let Some(r) = self.relax {
+            if self.rest.is_some() {
+                return Err(CoreError::BadSolver {
+                    why: format!("impactor `{name}` both rests damped for a time and relaxes between impacts: keep one"),
+                });
+            }
+            if !(r.tolerance > 0.0 && r.tolerance < 1.0) || r.max_iterations == 0 {
+                return Err(CoreError::OutOfRange {
+                    what: format!("relaxation tolerance between the impacts of impactor `{name}` (with at least 1 iteration)"),
+                    range: "in (0, 1)",
+                    value: r.tolerance,
+                });
             }
         }
         if !(self.rest_fraction >= 0.0 && self.rest_fraction < 1.0) {

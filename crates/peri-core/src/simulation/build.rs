@@ -215,6 +215,22 @@ impl Simulation {
             sim.clock.dt = r.load_step;
             sim.clock.adaptive = None;
         }
+        let relaxed_rest = sc
+            .impactors
+            .iter()
+            .find_map(|i| i.schedule.and_then(|s| s.relax));
+        if let (None, Some(rest)) = (&sim.relax, relaxed_rest) {
+            // The rests' relaxations (each takes its own schedule's settings).
+            let r = crate::input::Relaxation {
+                tolerance: rest.tolerance,
+                max_iterations: rest.max_iterations,
+                load_step: sim.clock.dt,
+            };
+            let (n, h) = (sim.nodes.n_owned, sim.clock.stable_dt);
+            let mut rx = Relax::new(r, h, n, n_chunks, sim.rigid.indenters.len());
+            rx.load_steps = false;
+            sim.relax = Some(rx);
+        }
         sim.clock.base_dt = sim.clock.dt;
         let phase = crate::bodies::substeps::PHASE_PER_SUBSTEP / sim.clock.dt;
         for rb in &mut sim.rigid.impactors {

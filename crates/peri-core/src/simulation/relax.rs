@@ -64,6 +64,8 @@ const SUMS: usize = 4;
 /// The relaxation's state in a simulation.
 pub(crate) struct Relax {
     pub settings: Relaxation,
+    /// Whether it is the run's solver (each step a load step), not only its rests.
+    pub load_steps: bool,
     /// The pseudo-time step h [s].
     pub h: f64,
     /// Per owned node: the fictitious density λ_i [kg/m³].
@@ -113,6 +115,7 @@ impl Relax {
     /// pseudo-time step `h` [s].
     pub fn new(settings: Relaxation, h: f64, n: usize, chunks: usize, indenters: usize) -> Self {
         Self {
+            load_steps: true,
             indenter_force: vec![[0.0; 3]; indenters],
             settings,
             h,
@@ -183,7 +186,53 @@ impl Simulation {
 
     /// Whether the model is advanced by relaxation (each step a load step).
     pub fn relaxes(&self) -> bool {
-        self.relax.is_some()
+        self.relax.as_ref().is_some_and(|r| r.load_steps)
+    }
+
+    /// A rest between impacts that relaxes the target ([`crate::RelaxedRest`]): the
+    /// nodes' motion stops (its kinetic energy counted as damped, on the free
+    /// components; held ones keep their prescribed velocity), then the target is relaxed
+    /// to equilibrium, bonds broken and relaxed again as in a load step. No time passes.
+    /// Collective.
+    pub(super) fn rest_by_relaxing(&mut self, rest: crate::input::RelaxedRest) {
+        let Some(mut rx) = self.relax.take() else {
+            return;
+        };
+        rx.settings.tolerance = rest.tolerance;
+        rx.settings.max_iterations = rest.max_iterations;
+        rx.report.last_iterations = 0;
+        rx.report.last_relaxations = 0;
+        for i in 0..self.nodes.n_owned {
+            let nd = &self.nodes;
+            let (v, held) = (nd.velocity[i], held_of(&self.held, nd.constraint[i]));
+            let m = nd.density[i] * nd.state[i][3];
+            let free = |d: usize| held.is_none_or(|h| !h.mask[d]);
+            let ke: f64 = (0..3)
+                .filter(|&d| free(d))
+                .map(|d| 0.5 * m * v[d] * v[d])
+                .sum();
+            self.ledger[i][ledger::DAMPED] += ke;
+        }
+        self.mark_start(&mut rx);
+        let [u0] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
+            [s.stored_energy(c, li, i)]
+        });
+        self.kernel.hold_bonds(true);
+        if self.relax(&mut rx) {
+            self.count_relaxed_work(&mut rx, u0);
+            self.break_and_relax(&mut rx);
+        }
+        self.kernel.hold_bonds(false);
+        rx.report.most_iterations = rx.report.most_iterations.max(rx.report.last_iterations);
+        self.relax = Some(rx);
+        let nd = &mut self.nodes;
+        for i in 0..nd.n_owned {
+            let held = held_of(&self.held, nd.constraint[i]);
+            nd.velocity[i] = [0, 1, 2].map(|d| match held {
+                Some(h) if h.mask[d] => h.velocity[d],
+                _ => 0.0,
+            });
+        }
     }
 
     /// The relaxation's floor ([`RelaxationReport::floor`]) from the forces now, at the
@@ -204,7 +253,10 @@ impl Simulation {
 
     /// The step the integration takes [s]: Δt, or in a relaxation its pseudo-time step.
     pub(super) fn integration_step(&self) -> f64 {
-        self.relax.as_ref().map_or(self.clock.dt, |r| r.h)
+        match &self.relax {
+            Some(r) if r.load_steps => r.h,
+            _ => self.clock.dt,
+        }
     }
 
     /// One load step: the loads moved on to the step's end, relaxed to equilibrium, bonds
@@ -336,16 +388,24 @@ impl Simulation {
             if !self.relax(rx) {
                 return;
             }
-            let start = &rx.start;
-            let [u1, work] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
-                [s.stored_energy(c, li, i), s.body_work(i, start[i].0)]
-            });
-            for i in 0..self.nodes.n_owned {
-                self.ledger[i][ledger::BODY] += self.body_work(i, rx.start[i].0);
-            }
-            rx.report.dissipated += u0 - u1 + work;
-            self.mark_start(rx);
+            self.count_relaxed_work(rx, u0);
         }
+    }
+
+    /// After a relaxation at a fixed load from a state that stored `u0` [J]: the body
+    /// forces' work meanwhile into the ledger, and what relaxing took out (the fall of
+    /// the stored energy less that work) counted as dissipated; the work is counted from
+    /// here on (collective).
+    fn count_relaxed_work(&mut self, rx: &mut Relax, u0: f64) {
+        let start = &rx.start;
+        let [u1, work] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
+            [s.stored_energy(c, li, i), s.body_work(i, start[i].0)]
+        });
+        for i in 0..self.nodes.n_owned {
+            self.ledger[i][ledger::BODY] += self.body_work(i, rx.start[i].0);
+        }
+        rx.report.dissipated += u0 - u1 + work;
+        self.mark_start(rx);
     }
 
     /// The work [J] of node `i`'s body force at the load step's end since it was at `y0` [m].

@@ -64,7 +64,7 @@ impl Simulation {
     /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike);
     /// nodes at a rigid body take its push in substeps ([`crate::bodies::substeps`]).
     fn advance(&mut self) {
-        if self.relax.is_some() {
+        if self.relaxes() {
             return self.load_step();
         }
         let dt = self.clock.dt;
@@ -208,6 +208,9 @@ impl Simulation {
                 mean_damage: o.mean_damage,
                 max_damage: o.max_damage,
             });
+            if let Some(rest) = self.rigid.trackers[k].relaxed_rest() {
+                self.rest_by_relaxing(rest);
+            }
         }
     }
 
