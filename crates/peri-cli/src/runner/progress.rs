@@ -75,8 +75,10 @@ impl Progress {
             let remaining = (self.total - step.min(self.total)) as f64 / rate.max(1e-9);
             let broken = sim.observables().broken_bond_ends;
             if self.print {
+                // (A relaxation's load steps can take seconds each.)
+                let digits = if rate < 10.0 { 2 } else { 0 };
                 crate::say_err!(
-                    "  step {step}/{}  {}  {:.0} steps/s  ETA {:.0} s",
+                    "  step {step}/{}  {}  {:.digits$} steps/s  ETA {:.0} s",
                     self.total,
                     line(broken),
                     rate,
