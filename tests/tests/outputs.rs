@@ -251,3 +251,87 @@ fn a_tensile_test_reports_its_grips_forces_work_and_a_closed_energy_balance() {
     assert!(svg.contains("<polyline") && svg.contains("pull"));
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_quasi_static_bend_reports_each_load_step_and_its_force_against_the_ram_travel() {
+    // decks/three-point-bend.peri at Δx = 2 mm, relaxed in 40 load steps: a history row a
+    // load step (the ram's place and force), the force linear in the travel until the
+    // first break and gone at the end, the indenter's work about the trapezoid of its force
+    // over its travel, a force–displacement plot with the ram in it, the summary's relaxation.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../decks/three-point-bend.peri");
+    let sets = ["dx=2mm".parse().unwrap()];
+    let deck = peri_deck::load(&path, &sets).unwrap_or_else(|e| panic!("{}", e.render()));
+    let out = std::env::temp_dir().join(format!("peri-bend-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opt = RunOptions {
+        threads: 2,
+        quiet: true,
+        out_dir: Some(out.clone()),
+        ..Default::default()
+    };
+    runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+    let dir = out.join("out/three-point-bend");
+    let (header, rows) = csv(&dir.join("history.csv"));
+    let col = |name: &str| {
+        let k = header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("{name}"));
+        rows.iter()
+            .map(|r| r[k].parse::<f64>().unwrap())
+            .collect::<Vec<_>>()
+    };
+    let (step, y, f, broken) = (
+        col("step"),
+        col("ram_y_m"),
+        col("ram_fy_N"),
+        col("broken_bond_ends"),
+    );
+    assert_eq!(
+        step,
+        (0..=40).map(f64::from).collect::<Vec<_>>(),
+        "a row a load step"
+    );
+    // Down 80 µm in 40 equal load steps.
+    for k in 1..y.len() {
+        assert!(
+            ((y[k - 1] - y[k]) / 2e-6 - 1.0).abs() < 1e-6,
+            "travel at step {k}"
+        );
+    }
+    let peak = f.iter().cloned().fold(0.0, f64::max);
+    let first_break = broken
+        .iter()
+        .position(|&b| b > 0.0)
+        .expect("the beam breaks");
+    // The punch seats (its penalty is quadratic), then the beam answers linearly: equal
+    // force increments over the three load steps before the first break.
+    let inc: Vec<f64> = (first_break - 3..first_break)
+        .map(|k| f[k] - f[k - 1])
+        .collect();
+    assert!(
+        inc.iter().all(|d| (d / inc[0] - 1.0).abs() < 0.05),
+        "not linear: {inc:?}"
+    );
+    let last = *f.last().unwrap();
+    assert!(
+        peak > 20.0 && last < 0.1 * peak,
+        "peak {peak} N, last {last} N"
+    );
+    let s = summary(&out.join("out/three-point-bend"));
+    let b = &s["balance"];
+    let work = b["rigid_work_J"].as_f64().unwrap();
+    let integral: f64 = (1..y.len())
+        .map(|k| 0.5 * (f[k] + f[k - 1]) * (y[k - 1] - y[k]))
+        .sum();
+    eprintln!("three-point bend: peak {peak:.2} N at step {first_break}; work {work:.4e} J, ∫F dy {integral:.4e} J; {}", s["relaxation"]);
+    assert!(
+        (integral / work - 1.0).abs() < 1e-9,
+        "∫F dy {integral:e} J vs work {work:e} J"
+    );
+    assert!(s["relaxation"]["iterations"].as_u64().unwrap() > 40);
+    assert!(b["relative_residual"].as_f64().unwrap().abs() < 1e-2);
+    let svg = std::fs::read_to_string(dir.join("history-force-displacement.svg")).unwrap();
+    assert!(svg.contains("<polyline") && svg.contains("ram"));
+    std::fs::remove_dir_all(&out).unwrap();
+}

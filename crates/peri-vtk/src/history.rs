@@ -96,6 +96,9 @@ pub struct History {
     pub loads: Vec<Vec<RegionLoad>>,
     /// The contact force on each impactor [N] in every row so far.
     pub impactor_forces: Vec<Vec<[f64; 3]>>,
+    /// Each indenter's position [m] and the force of the nodes on it [N] in every row so
+    /// far.
+    pub indenters: Vec<Vec<([f64; 3], [f64; 3])>>,
 }
 
 impl History {
@@ -113,6 +116,7 @@ impl History {
             samples: Vec::new(),
             loads: Vec::new(),
             impactor_forces: Vec::new(),
+            indenters: Vec::new(),
         };
         let mut header = String::from(COLUMNS);
         let groups = [
@@ -180,13 +184,24 @@ impl History {
                     vector(at + column(&IMPACTOR_COLUMNS, "fx_N"))
                 })
                 .collect();
-            if let (Some(st), Some(e), Some(l), Some(f)) = (step, sample, loads, forces) {
+            let indenters_at = impactors_at + IMPACTOR_COLUMNS.len() * names.impactors.len();
+            let indenters: Option<Vec<([f64; 3], [f64; 3])>> = (0..names.indenters.len())
+                .map(|k| {
+                    let at = indenters_at + INDENTER_COLUMNS.len() * k;
+                    let position = vector(at + column(&INDENTER_COLUMNS, "x_m"))?;
+                    Some((position, vector(at + column(&INDENTER_COLUMNS, "fx_N"))?))
+                })
+                .collect();
+            if let (Some(st), Some(e), Some(l), Some(f), Some(d)) =
+                (step, sample, loads, forces, indenters)
+            {
                 if st <= through {
                     kept.push_str(line);
                     kept.push('\n');
                     h.samples.push(e);
                     h.loads.push(l);
                     h.impactor_forces.push(f);
+                    h.indenters.push(d);
                 }
             }
         }
@@ -223,6 +238,12 @@ impl History {
         self.samples.push(e);
         self.loads.push(loads.to_vec());
         (self.impactor_forces).push(sim.impactors().iter().map(|rb| rb.force).collect());
+        (self.indenters).push(
+            sim.indenters()
+                .iter()
+                .map(|d| (d.position, d.force))
+                .collect(),
+        );
         let mut r = std::mem::take(&mut self.row);
         r.clear();
         let _ = write!(

@@ -189,8 +189,8 @@ fn legend<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Force [N] against displacement [mm] of each moving boundary condition: `curves` are
-/// its name and its (displacement [m], force along its motion [N]) points.
+/// Force [N] against displacement [mm] of each moving boundary condition and indenter:
+/// `curves` are its name and its (displacement [m], force along its motion [N]) points.
 pub fn force_displacement(
     path: &Path,
     curves: &[(String, Vec<(f64, f64)>)],

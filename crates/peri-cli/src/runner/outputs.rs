@@ -325,13 +325,15 @@ impl Outputs {
             .into_iter()
             .filter_map(|(_, h)| h.map(|h| ((), h)))
         {
-            let (samples, loads) = (h.samples.clone(), h.loads.clone());
+            let (samples, loads, indenters) =
+                (h.samples.clone(), h.loads.clone(), h.indenters.clone());
             if traces.is_none() {
                 traces = Some(impact_traces(records, &samples, &h.impactor_forces));
             }
             let path = h.finish().map_err(io)?;
             peri_vtk::plot::energy(&path.with_extension("svg"), &samples, &rests).map_err(io)?;
-            let curves = force_displacement(&self.names.regions, &loads);
+            let mut curves = force_displacement(&self.names.regions, &loads);
+            curves.extend(indenter_curves(&self.names.indenters, &indenters));
             if !curves.is_empty() {
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
                 let to = path.with_file_name(format!("{stem}-force-displacement.svg"));
@@ -384,6 +386,36 @@ fn force_displacement(
                     .iter()
                     .filter_map(of)
                     .map(|l| (dot(l.displacement, u), dot(l.force, u)))
+                    .collect();
+                (name.clone(), points)
+            })
+        })
+        .collect()
+}
+
+/// For each indenter (named `names`) that moves: its name and its (travel [m], force on
+/// the body along its travel [N]) at each history row (`rows`: position, the nodes'
+/// force on it), the travel measured from the first row along its largest one.
+fn indenter_curves(
+    names: &[String],
+    rows: &[Vec<([f64; 3], [f64; 3])>],
+) -> Vec<(String, Vec<(f64, f64)>)> {
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    names
+        .iter()
+        .enumerate()
+        .filter_map(|(k, name)| {
+            let at = |row: &Vec<([f64; 3], [f64; 3])>| row.get(k).copied();
+            let first = rows.iter().find_map(at)?.0;
+            let moved = |p: [f64; 3]| [0, 1, 2].map(|c| p[c] - first[c]);
+            let far = (rows.iter().filter_map(at))
+                .map(|(p, _)| moved(p))
+                .max_by(|a, b| dot(*a, *a).total_cmp(&dot(*b, *b)))?;
+            let reach = dot(far, far).sqrt();
+            (reach > 0.0).then(|| {
+                let u = far.map(|c| c / reach);
+                let points = (rows.iter().filter_map(at))
+                    .map(|(p, f)| (dot(moved(p), u), -dot(f, u)))
                     .collect();
                 (name.clone(), points)
             })
