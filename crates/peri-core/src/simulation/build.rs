@@ -210,7 +210,8 @@ impl Simulation {
                 return Err(CoreError::NoStableStep);
             }
             let indenters = sim.rigid.indenters.len();
-            sim.relax = Some(Relax::new(r, h, sim.nodes.n_owned, n_chunks, indenters));
+            let counts = (sim.nodes.n_owned, n_chunks, indenters);
+            sim.relax = Some(Relax::new(r, h, counts, true));
             sim.kernel.hold_bonds(true);
             sim.clock.dt = r.load_step;
             sim.clock.adaptive = None;
@@ -226,10 +227,8 @@ impl Simulation {
                 max_iterations: rest.max_iterations,
                 load_step: sim.clock.dt,
             };
-            let (n, h) = (sim.nodes.n_owned, sim.clock.stable_dt);
-            let mut rx = Relax::new(r, h, n, n_chunks, sim.rigid.indenters.len());
-            rx.load_steps = false;
-            sim.relax = Some(rx);
+            let counts = (sim.nodes.n_owned, n_chunks, sim.rigid.indenters.len());
+            sim.relax = Some(Relax::new(r, sim.clock.stable_dt, counts, false));
         }
         sim.clock.base_dt = sim.clock.dt;
         let phase = crate::bodies::substeps::PHASE_PER_SUBSTEP / sim.clock.dt;

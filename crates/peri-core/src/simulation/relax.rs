@@ -23,20 +23,27 @@
 //! residual was still 1.1e-5 of the load, where the quotient of the motion reaches 1e-5
 //! in about 4 000. On an end-loaded bar the two take as many iterations (164 and 873
 //! against 168 and 889); once only the slowest mode moves, both give its frequency.
-//! It has converged
-//! when the residual force's norm over the free components, ‖r‖ = (Σ (F V)²)^½, is at most
-//! the tolerance times the largest norm of the applied loads met so far (body forces and
-//! the rigid bodies' pushes on the free components, the reactions on the held ones). No
-//! bond breaks while it relaxes; after convergence one force pass breaks every bond past
-//! its threshold, and while any did the model is relaxed again at the same load, so a
-//! crack grows quasi-statically. Every sum is exact ([`ExactSum`]), so the iterations,
-//! and the state they end in, are the same bits for any thread or rank count.
+//!
+//! A relaxation has converged when the residual force's norm over the free components,
+//! ‖r‖ = (Σ (F V)²)^½, is at most the tolerance times the applied load's: the larger of its
+//! norm now (body forces and the rigid bodies' pushes on the free components, the
+//! reactions on the held ones, which are large while the model is far from equilibrium)
+//! and the largest at an equilibrium so far; or once ‖r‖ is below the floor of what the
+//! stored bond lengths resolve at rest ([`RelaxationReport::floor`]). No bond breaks while
+//! it relaxes; after convergence one force pass breaks every bond past its threshold, and
+//! while any did the model is relaxed again at the same load, so a crack grows
+//! quasi-statically. Every sum is exact ([`ExactSum`]), so the iterations, and the state
+//! they end in, are the same bits for any thread or rank count.
 //!
 //! The energy ledger counts the loads' work over a load step as the mean of its two
 //! equilibria's forces times the step's displacements (exact for a linear response), and
-//! what relaxing after breaks takes out (the fall of strain energy less the body forces'
-//! work meanwhile) as damped. A law with memory (plasticity, damage) sees the iterations
-//! as a loading path.
+//! what relaxing after breaks takes out (the fall of the strain and contact energy less
+//! the body forces' work meanwhile) as damped. A law with memory (plasticity, damage)
+//! sees the iterations as a loading path.
+//!
+//! The same relaxation serves a schedule's rest between impacts (`rest = relax`): the
+//! target's motion is stopped (its kinetic energy counted as damped) and it is relaxed at
+//! the loads of that moment, in no simulated time.
 
 use rayon::prelude::*;
 
@@ -98,10 +105,10 @@ pub struct RelaxationReport {
     pub last_relaxations: u64,
     /// The residual at the last convergence over the applied load it was measured against.
     pub last_residual: f64,
-    /// The largest norm of the applied loads met so far [N]: the reference of the
-    /// convergence test.
+    /// The largest norm of the applied loads at an equilibrium so far [N]: with the norm
+    /// now, the reference of the convergence test.
     pub peak_load: f64,
-    /// Energy taken out by relaxing again after bonds broke [J].
+    /// Energy taken out by relaxing again after bonds broke, and by relaxed rests [J].
     pub dissipated: f64,
     /// A thousandth of the norm of the bond forces at the reference state [N]: of what
     /// the stored bond lengths (single precision) leave unbalanced at rest. Round-off in
@@ -111,11 +118,17 @@ pub struct RelaxationReport {
 }
 
 impl Relax {
-    /// The state of a relaxation with `settings` over `n` owned nodes in `chunks` chunks,
-    /// pseudo-time step `h` [s].
-    pub fn new(settings: Relaxation, h: f64, n: usize, chunks: usize, indenters: usize) -> Self {
+    /// The state of a relaxation with `settings` over `n` owned nodes in `chunks` chunks
+    /// and `indenters`, pseudo-time step `h` [s]; with `load_steps` the run's solver, else
+    /// only its rests'.
+    pub fn new(
+        settings: Relaxation,
+        h: f64,
+        (n, chunks, indenters): (usize, usize, usize),
+        load_steps: bool,
+    ) -> Self {
         Self {
-            load_steps: true,
+            load_steps,
             indenter_force: vec![[0.0; 3]; indenters],
             settings,
             h,
