@@ -41,8 +41,9 @@ pub struct EnergyLedger {
     /// Strain energy that broken bonds held when they broke [J] (and, of a plugin law's
     /// bonds, the work they had dissipated).
     pub broken: f64,
-    /// Kinetic energy taken by damping during rests between impacts, and what relaxing
-    /// again after bonds broke took out (the relaxation solver) [J].
+    /// Kinetic energy taken by damping during rests between impacts (or stopped by a
+    /// relaxed rest), and what relaxations took out: relaxed rests, and relaxing again
+    /// after bonds broke in a load step [J].
     pub damped: f64,
     /// Work that plugin laws have dissipated in the live bonds (plastic flow, damage) [J],
     /// as their energy calls report it.

@@ -168,8 +168,8 @@ impl Simulation {
         }
     }
 
-    /// Ends impacts that are over (each ending a fatigue cycle), records them, and puts
-    /// repeating impactors back.
+    /// Ends impacts that are over (each ending a fatigue cycle), records them, puts
+    /// repeating impactors back, and relaxes the target where a schedule's rest does.
     /// (Recording sums the target's damage, which allocates: once per impact, not per step.)
     pub(super) fn follow_schedules(&mut self) {
         for k in 0..self.rigid.trackers.len() {
