@@ -125,7 +125,8 @@ impl Impact {
     }
 }
 
-/// What the relaxation solver did over a run.
+/// What the relaxation solver did over a run (as its solver, or in its relaxed rests
+/// between impacts, where each rest counts as a load step).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 #[allow(non_snake_case)]
 pub struct Relaxed {

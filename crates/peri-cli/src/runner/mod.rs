@@ -107,6 +107,8 @@ struct Run<'a> {
     setup_s: f64,
     clock: Instant,
     start_step: u64,
+    /// The relaxation's iterations when the run started (0 without relaxation).
+    iterations_at_start: u64,
     comm_at_start: f64,
     /// The model's contact-list time when the run started [s].
     contact_at_start: f64,
@@ -288,6 +290,7 @@ fn start<'a>(
         .clone()
         .unwrap_or_else(|| default_checkpoint(path, opt));
     let start_step = sim.step_count();
+    let sim_iterations = sim.relaxation_report().map_or(0, |x| x.iterations);
     let energy = EnergyGuard::new(&sim);
     let mut r = Run {
         deck,
@@ -304,6 +307,7 @@ fn start<'a>(
         setup_s: clock.elapsed().as_secs_f64(),
         clock: Instant::now(),
         start_step,
+        iterations_at_start: sim_iterations,
         energy,
     };
     announce(&r);

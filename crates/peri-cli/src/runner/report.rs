@@ -54,12 +54,15 @@ pub(super) fn announce(r: &Run<'_>) {
     }
 }
 
-/// Force passes of `steps` steps: one a step, or a relaxation's iterations (counted over
-/// the whole run, resumed or not).
-fn passes(sim: &peri_core::Simulation, steps: u64) -> f64 {
-    match sim.relaxation_report() {
-        Some(x) => x.iterations as f64,
-        None => steps as f64,
+/// The force passes of this run: its `steps` steps, or where it relaxes (as its solver
+/// or in its rests) the relaxation's iterations since `iterations_at_start` too.
+fn passes(sim: &peri_core::Simulation, steps: u64, iterations_at_start: u64) -> f64 {
+    let iterations = sim
+        .relaxation_report()
+        .map_or(0, |x| x.iterations - iterations_at_start);
+    match sim.relaxes() {
+        true => iterations as f64,
+        false => (steps + iterations) as f64,
     }
 }
 
@@ -72,7 +75,9 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     let timing = Timing {
         setup_s: r.setup_s,
         wall_s,
-        bond_ends_per_s: r.sim.global_bond_ends() as f64 * passes(&r.sim, steps) / wall_s.max(1e-9),
+        bond_ends_per_s: r.sim.global_bond_ends() as f64
+            * passes(&r.sim, steps, r.iterations_at_start)
+            / wall_s.max(1e-9),
         comm_s: comm::max_f64(c, r.sim.comm_seconds() - r.comm_at_start),
         contact_build_s: comm::max_f64(c, r.sim.contact_build_seconds() - r.contact_at_start),
         contact_rebuilds: r.sim.contact_rebuilds(),
@@ -89,7 +94,7 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     if c.rank() != 0 {
         return Ok(());
     }
-    match r.sim.relaxation_report() {
+    match r.sim.relaxation_report().filter(|_| r.sim.relaxes()) {
         Some(x) => crate::say!(
             "done: {steps} load steps, {} iterations (at most {} a load step), in {wall_s:.1} s ({rate:.3e} bond ends/s)",
             x.iterations,
