@@ -173,15 +173,15 @@ fn an_unwritable_output_directory_stops_the_run_before_it_starts() {
     std::fs::remove_dir_all(&base).unwrap();
 }
 
-#[test]
-fn a_tensile_test_reports_its_grips_forces_work_and_a_closed_energy_balance() {
-    // decks/tensile-bar.peri at Δx = 2 mm: grips named in the deck, their force and work
-    // in the history and the summary, a force–displacement plot, the balance closed.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../decks/tensile-bar.peri");
+/// `decks/FILE` at Δx = 2 mm through the runner on 2 threads, into a fresh scratch folder
+/// named after `tag`: the deck, and the folder its outputs went under.
+fn run_coarse(file: &str, tag: &str) -> (peri_deck::CheckedDeck, PathBuf) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../decks")
+        .join(file);
     let sets = ["dx=2mm".parse().unwrap()];
     let deck = peri_deck::load(&path, &sets).unwrap_or_else(|e| panic!("{}", e.render()));
-    assert_eq!(deck.region_names, ["grip", "pull"]);
-    let out = std::env::temp_dir().join(format!("peri-tensile-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("peri-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let opt = RunOptions {
         threads: 2,
@@ -190,17 +190,29 @@ fn a_tensile_test_reports_its_grips_forces_work_and_a_closed_energy_balance() {
         ..Default::default()
     };
     runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
-    let dir = out.join("out/tensile");
-    let (header, rows) = csv(&dir.join("history.csv"));
-    let col = |name: &str| {
+    (deck, out)
+}
+
+/// The history at `path`, a column at a time by name, parsed.
+fn columns(path: &Path) -> impl Fn(&str) -> Vec<f64> {
+    let (header, rows) = csv(path);
+    move |name| {
         let k = header
             .iter()
             .position(|h| h == name)
             .unwrap_or_else(|| panic!("{name}"));
-        rows.iter()
-            .map(|r| r[k].parse::<f64>().unwrap())
-            .collect::<Vec<_>>()
-    };
+        rows.iter().map(|r| r[k].parse::<f64>().unwrap()).collect()
+    }
+}
+
+#[test]
+fn a_tensile_test_reports_its_grips_forces_work_and_a_closed_energy_balance() {
+    // decks/tensile-bar.peri at Δx = 2 mm: grips named in the deck, their force and work
+    // in the history and the summary, a force–displacement plot, the balance closed.
+    let (deck, out) = run_coarse("tensile-bar.peri", "tensile");
+    assert_eq!(deck.region_names, ["grip", "pull"]);
+    let dir = out.join("out/tensile");
+    let col = columns(&dir.join("history.csv"));
     let (t, pull, grip, work) = (
         col("time_s"),
         col("pull_fx_N"),
@@ -258,29 +270,9 @@ fn a_quasi_static_bend_reports_each_load_step_and_its_force_against_the_ram_trav
     // load step (the ram's place and force), the force linear in the travel until the
     // first break and gone at the end, the indenter's work about the trapezoid of its force
     // over its travel, a force–displacement plot with the ram in it, the summary's relaxation.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../decks/three-point-bend.peri");
-    let sets = ["dx=2mm".parse().unwrap()];
-    let deck = peri_deck::load(&path, &sets).unwrap_or_else(|e| panic!("{}", e.render()));
-    let out = std::env::temp_dir().join(format!("peri-bend-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let opt = RunOptions {
-        threads: 2,
-        quiet: true,
-        out_dir: Some(out.clone()),
-        ..Default::default()
-    };
-    runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+    let (_, out) = run_coarse("three-point-bend.peri", "bend");
     let dir = out.join("out/three-point-bend");
-    let (header, rows) = csv(&dir.join("history.csv"));
-    let col = |name: &str| {
-        let k = header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("{name}"));
-        rows.iter()
-            .map(|r| r[k].parse::<f64>().unwrap())
-            .collect::<Vec<_>>()
-    };
+    let col = columns(&dir.join("history.csv"));
     let (step, y, f, broken) = (
         col("step"),
         col("ram_y_m"),

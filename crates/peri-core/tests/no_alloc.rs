@@ -191,24 +191,7 @@ fn relaxing_allocates_nothing() {
     // The relaxation's iterations (force passes, exact sums, updates), its breaking
     // passes and its relaxations after breaks: load steps of a pulled, notched bar.
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut sc = block(16, 6, 4, 1e-3, Failure::CriticalStretch(1e-3));
-    sc.pre_cracks = vec![peri_core::PreCrack {
-        origin: peri_core::Vec3::new(8e-3, -1e-3, -1e-3),
-        edge_a: peri_core::Vec3::new(0.0, 3e-3, 0.0),
-        edge_b: peri_core::Vec3::new(0.0, 0.0, 6e-3),
-    }];
-    let pull = |x0: f64, x1: f64, v: f64| BoundaryCondition::Velocity {
-        region: cuboid([x0, -1.0, -1.0], [x1, 1.0, 1.0]),
-        velocity: [v, 0.0, 0.0],
-        components: [true, false, false],
-        amplitude: Amplitude::constant(),
-    };
-    sc.boundary_conditions = vec![pull(-1.0, 3e-3, -1e-6), pull(13e-3, 1.0, 1e-6)];
-    sc.solver = peri_core::Solver::Relaxation(peri_core::Relaxation {
-        tolerance: 1e-6,
-        max_iterations: 100_000,
-        load_step: 1.0,
-    });
+    let sc = notched_bar_pulled(16);
     let mut sim = Simulation::new(&sc, 2).unwrap();
     sim.run(1); // warm up the pool's queues
     let before = ALLOCATIONS.load(Ordering::SeqCst);

@@ -221,30 +221,6 @@ fn the_relaxed_state_is_where_a_damped_dynamic_run_comes_to_rest() {
     assert!(w < 1e-4, "relaxed against damped dynamics: {w:e}");
 }
 
-/// A notched 24 × 6 × 4 mm glass bar pulled apart in load steps of 1 µm at each end.
-fn notched_bar_pulled() -> Scenario {
-    let dx = 1e-3;
-    let mut sc = block(24, 6, 4, dx, Failure::CriticalStretch(1e-3));
-    sc.pre_cracks = vec![peri_core::PreCrack {
-        origin: Vec3::new(12e-3, -1e-3, -1e-3),
-        edge_a: Vec3::new(0.0, 3e-3, 0.0),
-        edge_b: Vec3::new(0.0, 0.0, 6e-3),
-    }];
-    let pull = |x0: f64, x1: f64, v: f64| BoundaryCondition::Velocity {
-        region: cuboid([x0, -1.0, -1.0], [x1, 1.0, 1.0]),
-        velocity: [v, 0.0, 0.0],
-        components: [true, false, false],
-        amplitude: Amplitude::constant(),
-    };
-    sc.boundary_conditions = vec![pull(-1.0, 3e-3, -1e-6), pull(21e-3, 1.0, 1e-6)];
-    sc.solver = Solver::Relaxation(Relaxation {
-        tolerance: 1e-6,
-        max_iterations: 200_000,
-        load_step: 1.0,
-    });
-    sc
-}
-
 /// Positions, velocities and bond weights as bits.
 fn bits(sim: &Simulation) -> (Vec<u64>, Vec<u16>) {
     let nd = sim.nodes();
@@ -267,7 +243,7 @@ fn a_notch_grows_in_load_steps_with_the_same_bits_on_any_thread_count_and_after_
     // the first bond breaks, then the notch runs through and the reaction falls below 1 %
     // of its peak; the loads' work is what the bonds store, what breaking took and what
     // relaxing after breaks took, to 1e-3 of the work.
-    let (sc, steps) = (notched_bar_pulled(), 30);
+    let (sc, steps) = (notched_bar_pulled(24), 30);
     let mut one = Simulation::new(&sc, 1).unwrap();
     let mut two = Simulation::new(&sc, 2).unwrap();
     let mut forces = Vec::new();

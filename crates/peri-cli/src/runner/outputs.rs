@@ -362,60 +362,54 @@ impl Outputs {
 }
 
 /// For each kinematic boundary condition (named `names`) that moves: its name and its
-/// (displacement [m], force [N]) along its motion at each history row (`loads`), the
-/// motion's direction that of its largest displacement.
+/// (displacement [m], force [N]) along its motion at each history row (`loads`).
 fn force_displacement(
     names: &[String],
     loads: &[Vec<RegionLoad>],
 ) -> Vec<(String, Vec<(f64, f64)>)> {
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    names
-        .iter()
-        .enumerate()
-        .filter_map(|(k, name)| {
-            let of = |row: &Vec<RegionLoad>| row.get(k).copied();
-            let far = loads
-                .iter()
-                .filter_map(of)
-                .map(|l| l.displacement)
-                .max_by(|a, b| dot(*a, *a).total_cmp(&dot(*b, *b)))?;
-            let reach = dot(far, far).sqrt();
-            (reach > 0.0).then(|| {
-                let u = far.map(|c| c / reach);
-                let points = loads
-                    .iter()
-                    .filter_map(of)
-                    .map(|l| (dot(l.displacement, u), dot(l.force, u)))
-                    .collect();
-                (name.clone(), points)
-            })
-        })
-        .collect()
+    along_motion(names, loads, |row, k| {
+        row.get(k).map(|l| (l.displacement, l.force))
+    })
 }
 
 /// For each indenter (named `names`) that moves: its name and its (travel [m], force on
 /// the body along its travel [N]) at each history row (`rows`: position, the nodes'
-/// force on it), the travel measured from the first row along its largest one.
+/// force on it), the travel measured from the first row.
 fn indenter_curves(
     names: &[String],
     rows: &[Vec<([f64; 3], [f64; 3])>],
+) -> Vec<(String, Vec<(f64, f64)>)> {
+    let first: Vec<Option<[f64; 3]>> = (0..names.len())
+        .map(|k| rows.iter().find_map(|r| r.get(k)).map(|x| x.0))
+        .collect();
+    along_motion(names, rows, |row, k| {
+        let (p, f) = *row.get(k)?;
+        let first = first[k]?;
+        Some(([0, 1, 2].map(|c| p[c] - first[c]), f.map(|c| -c)))
+    })
+}
+
+/// For each of `names` that moves: its name and, at each of `rows` where `sample(row,
+/// k)` gives its displacement and force [m], [N], the two along its motion, whose
+/// direction is that of its largest displacement.
+fn along_motion<R>(
+    names: &[String],
+    rows: &[R],
+    sample: impl Fn(&R, usize) -> Option<([f64; 3], [f64; 3])>,
 ) -> Vec<(String, Vec<(f64, f64)>)> {
     let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     names
         .iter()
         .enumerate()
         .filter_map(|(k, name)| {
-            let at = |row: &Vec<([f64; 3], [f64; 3])>| row.get(k).copied();
-            let first = rows.iter().find_map(at)?.0;
-            let moved = |p: [f64; 3]| [0, 1, 2].map(|c| p[c] - first[c]);
-            let far = (rows.iter().filter_map(at))
-                .map(|(p, _)| moved(p))
+            let far = (rows.iter().filter_map(|r| sample(r, k)))
+                .map(|(u, _)| u)
                 .max_by(|a, b| dot(*a, *a).total_cmp(&dot(*b, *b)))?;
             let reach = dot(far, far).sqrt();
             (reach > 0.0).then(|| {
-                let u = far.map(|c| c / reach);
-                let points = (rows.iter().filter_map(at))
-                    .map(|(p, f)| (dot(moved(p), u), -dot(f, u)))
+                let e = far.map(|c| c / reach);
+                let points = (rows.iter().filter_map(|r| sample(r, k)))
+                    .map(|(u, f)| (dot(u, e), dot(f, e)))
                     .collect();
                 (name.clone(), points)
             })

@@ -581,15 +581,12 @@ impl<'a> Pass<'a> {
     /// constant loads and, where one acts, the load that varies times its factors.
     #[inline]
     fn body_force_of(&self, i: usize) -> ([f64; 3], [f64; 3]) {
-        let b = self.body_force[i];
-        match self.load_amplitude[i] {
-            0 => (b, b),
-            k => {
-                let ([f0, f1], d) = (self.factors[k as usize - 1], self.load_density[i]);
-                let at = |f: f64| [0, 1, 2].map(|c| b[c] + f * d[c]);
-                (at(f1), at(f0))
-            }
-        }
+        let (b, k, d) = (
+            self.body_force[i],
+            self.load_amplitude[i],
+            self.load_density[i],
+        );
+        body_force_at(b, (k, d), self.factors)
     }
 
     /// The general path's force on node `i` at `yi` from `fam`, whose bond ends are
@@ -700,6 +697,25 @@ impl<'a> General<'a> {
             hi,
             lo,
             scratch,
+        }
+    }
+}
+
+/// A node's body-force density [N/m³] at the step's end and at its start: its constant
+/// loads `b`, and where one varies (`load`: its amplitude's number, 0 for none, and its
+/// density at factor 1) that one times its amplitude's `factors` there.
+#[inline]
+pub(super) fn body_force_at(
+    b: [f64; 3],
+    (k, d): (u8, [f64; 3]),
+    factors: &[[f64; 2]],
+) -> ([f64; 3], [f64; 3]) {
+    match k {
+        0 => (b, b),
+        k => {
+            let [f0, f1] = factors[k as usize - 1];
+            let at = |f: f64| [0, 1, 2].map(|c| b[c] + f * d[c]);
+            (at(f1), at(f0))
         }
     }
 }

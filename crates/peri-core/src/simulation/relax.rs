@@ -47,6 +47,7 @@
 
 use rayon::prelude::*;
 
+use super::force_pass::body_force_at;
 use super::guard::{Fault, FaultKind};
 use super::{ledger, Simulation};
 use crate::checkpoint::{Persist, Reader, Writer};
@@ -338,14 +339,12 @@ impl Simulation {
     /// end: the constant loads and the varying ones times their factors.
     fn load_density_at(&self, i: usize, end: bool) -> [f64; 3] {
         let nd = &self.nodes;
-        let b = nd.body_force[i];
-        match nd.load_amplitude[i] {
-            0 => b,
-            k => {
-                let f = self.timed.factors[k as usize - 1][end as usize];
-                let d = nd.load_density[i];
-                [0, 1, 2].map(|c| b[c] + f * d[c])
-            }
+        let load = (nd.load_amplitude[i], nd.load_density[i]);
+        let (at_end, at_start) = body_force_at(nd.body_force[i], load, &self.timed.factors);
+        if end {
+            at_end
+        } else {
+            at_start
         }
     }
 

@@ -62,6 +62,33 @@ pub fn pulled_bar(failure: Failure) -> Scenario {
     sc
 }
 
+/// A notched glass bar `nx` × 6 × 4 mm (Δx = 1 mm), its notch 3 mm deep at mid-length,
+/// pulled apart 1 µm a load step at each end (grips three layers long), relaxed to 1e-6
+/// of the load in each.
+pub fn notched_bar_pulled(nx: usize) -> Scenario {
+    let dx = 1e-3;
+    let l = nx as f64 * dx;
+    let mut sc = block(nx, 6, 4, dx, Failure::CriticalStretch(1e-3));
+    sc.pre_cracks = vec![peri_core::PreCrack {
+        origin: Vec3::new(0.5 * l, -1e-3, -1e-3),
+        edge_a: Vec3::new(0.0, 3e-3, 0.0),
+        edge_b: Vec3::new(0.0, 0.0, 6e-3),
+    }];
+    let pull = |x0: f64, x1: f64, v: f64| BoundaryCondition::Velocity {
+        region: cuboid([x0, -1.0, -1.0], [x1, 1.0, 1.0]),
+        velocity: [v, 0.0, 0.0],
+        components: [true, false, false],
+        amplitude: Amplitude::constant(),
+    };
+    sc.boundary_conditions = vec![pull(-1.0, 3.0 * dx, -1e-6), pull(l - 3.0 * dx, 1.0, 1e-6)];
+    sc.solver = peri_core::Solver::Relaxation(peri_core::Relaxation {
+        tolerance: 1e-6,
+        max_iterations: 200_000,
+        load_step: 1.0,
+    });
+    sc
+}
+
 /// A deterministic pseudo-random number in [−½, ½) from a counter (xorshift).
 pub fn noise(seed: &mut u64) -> f64 {
     *seed ^= *seed << 13;

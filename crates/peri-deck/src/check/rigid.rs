@@ -418,15 +418,11 @@ impl Checker<'_> {
     /// the target is relaxed to equilibrium, instead of damped for `rest_time`.
     fn relaxed_rest(&mut self, r: &Val, schedule: &mut Option<peri_core::Schedule>) {
         let help = "write `rest = relax` (or `relax(tolerance = 1e-5, max_iterations = 100000)`) to bring the target to equilibrium between impacts, or `rest_time` with `rest_decay` to damp it for a time";
-        let args = match (word(r).as_deref(), call(r)) {
-            (Some("relax"), _) => Vec::new(),
+        let mut args = match (word(r).as_deref(), call(r)) {
+            (Some("relax"), _) => Default::default(),
             (_, Some((name, args))) if name.text == "relax" => {
                 let (name, args) = (name.clone(), args.to_vec());
-                let mut a = self.args(&name, &args, &["tolerance", "max_iterations"]);
-                ["tolerance", "max_iterations"]
-                    .into_iter()
-                    .filter_map(|k| a.remove(k).map(|v| (k, v)))
-                    .collect()
+                self.args(&name, &args, &["tolerance", "max_iterations"])
             }
             _ => {
                 self.diags.push(
@@ -436,41 +432,9 @@ impl Checker<'_> {
                 return;
             }
         };
-        let mut rest = peri_core::RelaxedRest {
-            tolerance: 1e-5,
-            max_iterations: 100_000,
+        let Some(rest) = self.relaxation_settings(&mut args) else {
+            return;
         };
-        for (k, v) in args {
-            match k {
-                "tolerance" => match self.positive(&v, Dim::NONE, "tolerance") {
-                    Some(x) if x < 1.0 => rest.tolerance = x,
-                    Some(x) => {
-                        self.diags.push(
-                            Diagnostic::new(
-                                v.span,
-                                "the tolerance is the residual over the applied load, below 1",
-                                format!("{} ≥ 1", show(x)),
-                            )
-                            .help("1e-5 is usual"),
-                        );
-                        return;
-                    }
-                    None => return,
-                },
-                _ => {
-                    match self.count(&v, "max_iterations") {
-                        Some(n) if n > 0 => rest.max_iterations = n,
-                        _ => {
-                            self.diags.push(
-                            Diagnostic::new(v.span, "`max_iterations` must be at least 1", "no iteration")
-                                .help("100000 is usual; a relaxation stops as soon as it has converged"),
-                        );
-                            return;
-                        }
-                    }
-                }
-            }
-        }
         match schedule {
             Some(s) if s.rest.is_some() => self.diags.push(
                 Diagnostic::new(

@@ -1,6 +1,8 @@
 //! The `run` block: length (duration or steps), time step, surface correction, contact,
 //! when a broken bond stops acting, and ending once the impacts are done.
 
+use std::collections::HashMap;
+
 use peri_core::{Scenario, Timestep};
 
 use super::context::*;
@@ -165,52 +167,19 @@ impl Checker<'_> {
             }
             return;
         };
-        let tolerance = match a.remove("tolerance") {
-            Some(t) => match self.positive(&t, Dim::NONE, "tolerance") {
-                Some(x) if x < 1.0 => x,
-                Some(x) => {
-                    self.diags.push(
-                        Diagnostic::new(
-                            t.span,
-                            "the tolerance is the residual over the applied load, below 1",
-                            format!("{} ≥ 1", show(x)),
-                        )
-                        .help("1e-5 is usual; 1e-3 for a quick look"),
-                    );
-                    return;
-                }
-                None => return,
-            },
-            None => 1e-5,
-        };
-        let max_iterations = match a.remove("max_iterations") {
-            Some(m) => match self.count(&m, "max_iterations") {
-                Some(0) | None => {
-                    self.diags.push(
-                        Diagnostic::new(
-                            m.span,
-                            "`max_iterations` must be at least 1",
-                            "no iteration",
-                        )
-                        .help("100000 is usual; a relaxation stops as soon as it has converged"),
-                    );
-                    return;
-                }
-                Some(n) => n,
-            },
-            None => 100_000,
+        let Some(peri_core::RelaxedRest {
+            tolerance,
+            max_iterations,
+        }) = self.relaxation_settings(&mut a)
+        else {
+            return;
         };
         let steps = match load_steps {
             Some(n) => {
-                match self.count(&n, "load_steps") {
-                    Some(0) | None => {
-                        self.diags.push(
-                        Diagnostic::new(n.span, "`load_steps` must be at least 1", "no load step")
-                            .help("the load history over `duration` is taken in this many equal steps"),
-                    );
-                        return;
-                    }
+                let help = "the load history over `duration` is taken in this many equal steps";
+                match self.at_least_one(&n, "load_steps", "no load step", help) {
                     Some(k) => k,
+                    None => return,
                 }
             }
             None => 1,
@@ -247,6 +216,58 @@ impl Checker<'_> {
             max_iterations,
             load_step: duration / steps as f64,
         });
+    }
+
+    /// A relaxation's `tolerance` (below 1; 1e-5 by default) and `max_iterations` (at
+    /// least 1; 100 000 by default), taken from the call's arguments `a`: the solver's and
+    /// a relaxed rest's.
+    pub(super) fn relaxation_settings(
+        &mut self,
+        a: &mut HashMap<String, Val>,
+    ) -> Option<peri_core::RelaxedRest> {
+        let tolerance = match a.remove("tolerance") {
+            Some(t) => match self.positive(&t, Dim::NONE, "tolerance")? {
+                x if x < 1.0 => x,
+                x => {
+                    self.diags.push(
+                        Diagnostic::new(
+                            t.span,
+                            "the tolerance is the residual over the applied load, below 1",
+                            format!("{} ≥ 1", show(x)),
+                        )
+                        .help("1e-5 is usual; 1e-3 for a quick look"),
+                    );
+                    return None;
+                }
+            },
+            None => 1e-5,
+        };
+        let max_iterations = match a.remove("max_iterations") {
+            Some(m) => {
+                let help = "100000 is usual; a relaxation stops as soon as it has converged";
+                self.at_least_one(&m, "max_iterations", "no iteration", help)?
+            }
+            None => 100_000,
+        };
+        Some(peri_core::RelaxedRest {
+            tolerance,
+            max_iterations,
+        })
+    }
+
+    /// A whole number of at least 1 for `key`, or a diagnostic: `none` labels a 0, with
+    /// `help` (what is not a whole number `count` has told already).
+    fn at_least_one(&mut self, v: &Val, key: &str, none: &str, help: &str) -> Option<u64> {
+        match self.count(v, key)? {
+            0 => {
+                self.diags.push(
+                    Diagnostic::new(v.span, format!("`{key}` must be at least 1"), none)
+                        .help(help.to_owned()),
+                );
+                None
+            }
+            n => Some(n),
+        }
     }
 
     /// The value that the word `v` of `key` names among `options`, or a diagnostic that
