@@ -325,9 +325,14 @@ fn impacts_case(root: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// Explicit steps of the bend for the cost of a step: 100 (2 s) left the ratio to the
+/// machine's noise (1.05–1.35 in three runs).
+const EXPLICIT_STEPS: u32 = 400;
+
 /// `case=static`: the relaxation solver on a cantilever under a tip load and on a
 /// 10⁵-node three-point bend, 2 threads: iterations to converge and seconds; for the bend
-/// also the same model's explicit step (100 steps), and an iteration's cost over a step's.
+/// also the same model's explicit step (`EXPLICIT_STEPS` of them), and an iteration's cost
+/// over a step's.
 fn static_case(root: &Path) -> Result<(), String> {
     let dir = root.join("target/bench-static");
     let mut per_iteration = f64::NAN;
@@ -348,14 +353,14 @@ fn static_case(root: &Path) -> Result<(), String> {
             r["last_residual"].as_f64().unwrap_or(f64::NAN),
         );
     }
-    // The bend in explicit dynamics: its run block replaced by 100 steps.
+    // The bend in explicit dynamics: its run block replaced by a fixed number of steps.
     let text = std::fs::read_to_string(root.join("xtask/bench/static-bend.peri"))
         .map_err(|e| format!("static-bend.peri: {e}"))?;
     let explicit: String = text
         .lines()
         .map(|l| match l.starts_with("run ") {
-            true => "run    { steps = 100 }",
-            false => l,
+            true => format!("run    {{ steps = {EXPLICIT_STEPS} }}"),
+            false => l.to_owned(),
         })
         .collect::<Vec<_>>()
         .join("\n");
@@ -364,7 +369,7 @@ fn static_case(root: &Path) -> Result<(), String> {
     let out = dir.join("bend-explicit");
     peri_run(root, &deck, 2, &out, &[])?;
     let v = read_summary(&out.join("summary.json"))?;
-    let per_step = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN) / 100.0;
+    let per_step = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN) / EXPLICIT_STEPS as f64;
     println!(
         "case=static deck=bend threads=2 explicit_s_per_step={per_step:.4e} iteration_over_step={:.3}",
         per_iteration / per_step
