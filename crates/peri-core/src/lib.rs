@@ -75,9 +75,10 @@ pub use geometry::{
 };
 pub use input::{
     Amplitude, Body, BondBatch, BondLaw, BoundaryCondition, BreakOrder, ContactSettings,
-    CycleBatch, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Influence, Interface,
-    Law, LawEnergy, Lps, NodeBatch, NodeSource, PmbMaterial, PreCrack, Relaxation, RelaxedRest,
-    Rest, RigidContact, Scenario, Schedule, Solver, Stiffness, Support, Timestep, Waypoint,
+    CycleBatch, Cycling, Failure, Fatigue, FatigueLaw, ImpactEnd, Impactor, Indenter, Influence,
+    Interface, Law, LawEnergy, Lps, NodeBatch, NodeSource, PmbMaterial, PreCrack, Relaxation,
+    RelaxedRest, Rest, RigidContact, Scenario, Schedule, Solver, Stiffness, Support, Timestep,
+    Waypoint,
 };
 pub use model::bonds::partial_volume;
 pub use model::constraints::{BodyLoad, Held};

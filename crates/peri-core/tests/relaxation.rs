@@ -17,6 +17,7 @@ fn relaxation(tolerance: f64) -> Solver {
         tolerance,
         max_iterations: 200_000,
         load_step: 1.0,
+        cycles: None,
     })
 }
 

@@ -13,7 +13,8 @@
 //! then for each impactor `NAME_{x,y,z}_m, NAME_v{x,y,z}_m_s, NAME_f{x,y,z}_N` (contact
 //! force on it), for each indenter `NAME_{x,y,z}_m, NAME_f{x,y,z}_N` (its reaction) and
 //! for each kinematic boundary condition `NAME_f{x,y,z}_N, NAME_work_J` (the force it
-//! exerts on the body and the work it has done).
+//! exerts on the body and the work it has done), and last, in a run with fatigue cycles,
+//! `cycles` (the load cycles run so far).
 
 use std::fmt::Write as _;
 use std::fs;
@@ -81,6 +82,8 @@ pub struct Names {
     pub indenters: Vec<String>,
     /// Kinematic boundary conditions, in scenario order.
     pub regions: Vec<String>,
+    /// Whether the run has fatigue cycles: a last column `cycles` then counts them.
+    pub cycles: bool,
 }
 
 /// An open CSV history.
@@ -90,6 +93,8 @@ pub struct History {
     partial: PathBuf,
     out: Option<BufWriter<fs::File>>,
     row: String,
+    /// Whether rows end in the cycles run.
+    cycles: bool,
     /// The energies of every row so far.
     pub samples: Vec<EnergySample>,
     /// The load of each kinematic boundary condition in every row so far.
@@ -113,6 +118,7 @@ impl History {
             partial,
             out: Some(BufWriter::new(f)),
             row: String::new(),
+            cycles: names.cycles,
             samples: Vec::new(),
             loads: Vec::new(),
             impactor_forces: Vec::new(),
@@ -130,6 +136,9 @@ impl History {
                     let _ = write!(header, ",{n}_{q}");
                 }
             }
+        }
+        if names.cycles {
+            header.push_str(",cycles");
         }
         header.push('\n');
         h.write(&header)?;
@@ -281,6 +290,9 @@ impl History {
             for v in l.displacement.iter().chain(&l.force).chain([&l.work]) {
                 let _ = write!(r, ",{v:.9e}");
             }
+        }
+        if self.cycles {
+            let _ = write!(r, ",{}", sim.cycles());
         }
         r.push('\n');
         let result = self.write(&r);

@@ -142,6 +142,9 @@ pub struct Relaxed {
     pub last_residual: f64,
     /// The largest norm of the applied loads at an equilibrium [N].
     pub peak_load_N: f64,
+    /// With fatigue cycles after the load history: the cycles run (absent without).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<u64>,
 }
 
 impl From<RelaxationReport> for Relaxed {
@@ -153,6 +156,7 @@ impl From<RelaxationReport> for Relaxed {
             last_load_step_relaxations: r.last_relaxations,
             last_residual: r.last_residual,
             peak_load_N: r.peak_load,
+            cycles: None,
         }
     }
 }
@@ -305,7 +309,10 @@ impl Summary {
                     Impact::new(r, name)
                 })
                 .collect(),
-            relaxation: sim.relaxation_report().map(Relaxed::from),
+            relaxation: sim.relaxation_report().map(|r| Relaxed {
+                cycles: sim.cycling_settings().map(|_| sim.cycles()),
+                ..Relaxed::from(r)
+            }),
             interrupted: stopped.is_some(),
             stopped: stopped.map(str::to_owned),
             timing,

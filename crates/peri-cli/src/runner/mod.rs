@@ -191,10 +191,18 @@ impl Run<'_> {
         self.sim.comm()
     }
 
-    /// Whether the run has reached its length.
+    /// Whether the run has reached its length (and run its fatigue cycles).
     fn over(&self) -> bool {
         let s = &self.sim;
-        setup::over(self.deck.run, s.step_count(), s.time(), s.dt())
+        setup::over(self.deck.run, s.step_count(), s.time(), s.dt()) && s.cycles_left() == 0
+    }
+
+    /// Steps still to go, an estimate: a block of fatigue cycles is one, until none is
+    /// left.
+    fn steps_left(&self) -> u64 {
+        let s = &self.sim;
+        let left = setup::steps_left(self.deck.run, s.step_count(), s.time(), s.dt());
+        left + u64::from(left == 0 && s.cycles_left() > 0)
     }
 
     /// Writes the checkpoint now, on every rank, keeping as many as asked.
@@ -345,7 +353,7 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         // Step up to the next output, checkpoint or energy check in one call to keep the
         // pool busy; coming back that often also notices a request to stop.
-        let left = setup::steps_left(r.deck.run, step, r.sim.time(), r.sim.dt());
+        let left = r.steps_left();
         let mut chunk = left
             .min(r.out.steps_to_next(&r.sim))
             .min(r.energy.steps_to_next(step));
@@ -354,9 +362,11 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         // A step that follows the contacts may grow within the chunk: stop at a time
         // output or the end rather than step past them.
+        // (Blocks of fatigue cycles come after the duration, in no time.)
         let (length, next) = (r.deck.run, r.out.next_time());
+        let ends = r.sim.cycles_left() == 0;
         r.sim.run_until(chunk.max(1), |t, dt| {
-            setup::time_over(length, t, dt) || t + 0.5 * dt >= next
+            (ends && setup::time_over(length, t, dt)) || t + 0.5 * dt >= next
         });
         r.energy.check(&mut r.sim);
         if r.sim.fault().is_some() {
@@ -364,8 +374,7 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         let elapsed = r.clock.elapsed().as_secs_f64();
         let rate = (r.sim.step_count() - r.start_step) as f64 / elapsed.max(1e-9);
-        let total = r.sim.step_count()
-            + setup::steps_left(r.deck.run, r.sim.step_count(), r.sim.time(), r.sim.dt());
+        let total = r.sim.step_count() + r.steps_left();
         r.progress.update(&r.sim, rate, total);
         if let Some(why) = r.sim.law_error() {
             return Ok(Ending::Early(RunError::Plugin(format!(

@@ -98,6 +98,7 @@ impl Outputs {
             impactors: sc.impactors.iter().map(|i| i.name.clone()).collect(),
             indenters: sc.indenters.iter().map(|i| i.name.clone()).collect(),
             regions: deck.region_names.clone(),
+            cycles: sim.cycling_settings().is_some(),
         };
         let mut out = Outputs {
             series: Vec::new(),

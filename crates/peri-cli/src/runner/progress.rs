@@ -56,12 +56,18 @@ impl Progress {
             }
         }
         let step = sim.step_count();
-        let line = |broken: u64| {
-            format!(
+        let line = |broken: u64| match sim.cycling_settings() {
+            Some(c) => format!(
+                "t {:.4e} s  broken {broken}  cycles {}/{}",
+                sim.time(),
+                sim.cycles(),
+                c.count
+            ),
+            None => format!(
                 "t {:.4e} s  broken {broken}  impacts {}",
                 sim.time(),
                 sim.impact_records().len()
-            )
+            ),
         };
         if let Some(b) = &self.bar {
             b.set_position(step);
@@ -77,12 +83,17 @@ impl Progress {
             if self.print {
                 // (A relaxation's load steps can take seconds each.)
                 let digits = if rate < 10.0 { 2 } else { 0 };
+                // Blocks of fatigue cycles last as long as the bonds do: no ETA.
+                let (of, eta) = match sim.cycles_left() {
+                    0 => (
+                        format!("/{}", self.total),
+                        format!("  ETA {remaining:.0} s"),
+                    ),
+                    _ => (String::new(), String::new()),
+                };
                 crate::say_err!(
-                    "  step {step}/{}  {}  {:.digits$} steps/s  ETA {:.0} s",
-                    self.total,
+                    "  step {step}{of}  {}  {rate:.digits$} steps/s{eta}",
                     line(broken),
-                    rate,
-                    remaining
                 );
             }
         }

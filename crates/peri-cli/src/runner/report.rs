@@ -18,7 +18,11 @@ pub(super) fn announce(r: &Run<'_>) {
             if sim.relaxes() { "relaxation, load step" } else { "Δt" },
             sim.dt(),
             r.total,
-            if sim.relaxes() { "load steps" } else { "steps" },
+            match (sim.relaxes(), sim.cycling_settings()) {
+                (true, Some(c)) => format!("load steps, then {} cycles to {} of the load", c.count, c.ratio),
+                (true, None) => "load steps".to_owned(),
+                _ => "steps".to_owned(),
+            },
             sim.threads(),
             if ranks > 1 {
                 format!(" on each of {ranks} ranks")
@@ -96,9 +100,14 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
     }
     match r.sim.relaxation_report().filter(|_| r.sim.relaxes()) {
         Some(x) => crate::say!(
-            "done: {steps} load steps, {} iterations (at most {} a load step), in {wall_s:.1} s ({rate:.3e} bond ends/s)",
+            "done: {steps} {}, {} iterations (at most {} a {}), in {wall_s:.1} s ({rate:.3e} bond ends/s)",
+            match r.sim.cycling_settings() {
+                Some(_) => format!("load steps and blocks of cycles ({} cycles)", r.sim.cycles()),
+                None => "load steps".to_owned(),
+            },
             x.iterations,
             x.most_iterations,
+            if r.sim.cycling_settings().is_some() { "step" } else { "load step" },
         ),
         None => crate::say!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)"),
     }

@@ -172,6 +172,13 @@ pub fn check(
             r.max_iterations
         );
         crate::say!("  load step  {:>12.4e} s", sim.base_dt());
+        if let Some(c) = r.cycles {
+            crate::say!(
+                "  cycles     {:>12} between the load history's end and {} of it, in blocks as long as the bond nearest to failure lasts",
+                c.count,
+                c.ratio
+            );
+        }
     } else {
         crate::say!("  Δt         {:>12.4e} s ({rule})", sim.base_dt());
     }

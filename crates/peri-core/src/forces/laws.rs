@@ -40,6 +40,9 @@ pub(crate) struct Laws {
     pub cycle_hi: Vec<f64>,
     /// See `cycle_hi`.
     pub cycle_lo: Vec<f64>,
+    /// Whether force passes widen `cycle_hi` and `cycle_lo`: every pass of explicit
+    /// dynamics, only the equilibria of a relaxation (not its iterations).
+    pub record_extremes: bool,
     /// Per bond end: the remaining fatigue life λ (fatigue only).
     pub life: Vec<f64>,
     /// Per pair: whether it fatigues.
@@ -106,6 +109,7 @@ impl Laws {
                 Vec::new()
             },
             pair_fatigues: pairs.iter().map(|p| p.fatigue != 0).collect(),
+            record_extremes: true,
             ..Default::default()
         };
         if !table.fatigue.is_empty() {
@@ -155,7 +159,8 @@ impl Laws {
     }
 
     /// Ends a load cycle: each fatiguing bond's stretch range over the cycle goes to its
-    /// fatigue law, bonds whose life is spent break (and mark their node in `broke`, so
+    /// fatigue law, standing for `cycles` cycles (`None`: as many as its material says an
+    /// impact is), bonds whose life is spent break (and mark their node in `broke`, so
     /// that contact watches the pair), and the extremes start again. Runs in the calling
     /// thread pool, chunk by chunk.
     pub fn cycle(
@@ -164,7 +169,34 @@ impl Laws {
         pairs: &[PairProperties],
         chunks: &[Range<usize>],
         broke: &mut [bool],
+        cycles: Option<f64>,
     ) {
+        self.call_laws(bonds, pairs, chunks, broke, Call::Take(cycles));
+    }
+
+    /// The fewest cycles at the present stretch ranges that would spend some fatiguing
+    /// bond's life, on this rank: each law is asked what one cycle costs each bond, and
+    /// a bond with life λ that loses Δλ a cycle lasts λ/Δλ (∞ where none loses any).
+    /// Nothing changes: not the lives, nor the extremes.
+    pub fn cycles_to_failure(
+        &mut self,
+        bonds: &mut BondFamilies,
+        pairs: &[PairProperties],
+        chunks: &[Range<usize>],
+    ) -> f64 {
+        self.call_laws(bonds, pairs, chunks, &mut [], Call::Probe)
+    }
+
+    /// Calls the fatigue laws on every fatiguing live bond with a stretch range, as
+    /// `call` says; returns the fewest cycles to failure of a probe (∞ otherwise).
+    fn call_laws(
+        &mut self,
+        bonds: &mut BondFamilies,
+        pairs: &[PairProperties],
+        chunks: &[Range<usize>],
+        broke: &mut [bool],
+        call: Call,
+    ) -> f64 {
         let off = &bonds.offsets;
         let pair = &bonds.pair;
         let weight = Disjoint::new(&mut bonds.weight);
@@ -175,21 +207,23 @@ impl Laws {
         );
         let (laws, scratch, error) = (&self.table.fatigue, &self.scratch, &self.error);
         let broke = Disjoint::new(broke);
+        let least = Mutex::new(f64::INFINITY);
         chunks.par_iter().for_each(|r| {
             let (b0, b1) = (off[r.start] as usize, off[r.end] as usize);
-            // SAFETY: chunk r owns its nodes and their bond ends b0..b1, one task each.
-            let (w, hi, lo, life, br) = unsafe {
+            // SAFETY: chunk r owns its nodes and their bond ends b0..b1, one task each;
+            // a probe writes none of them (and has no `broke`).
+            let (w, hi, lo, life) = unsafe {
                 (
                     weight.slice(b0..b1),
                     hi.slice(b0..b1),
                     lo.slice(b0..b1),
                     life.slice(b0..b1),
-                    broke.slice(r.clone()),
                 )
             };
             let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             let mut guard = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
             let batch = &mut guard.batch;
+            let mut fewest = f64::INFINITY;
             for i in r.clone() {
                 let (a, b) = (off[i] as usize - b0, off[i + 1] as usize - b0);
                 for (pi, p) in pairs.iter().enumerate() {
@@ -208,25 +242,51 @@ impl Laws {
                     if !picked {
                         continue;
                     }
-                    let (law, cycles) = &laws[p.fatigue as usize - 1];
-                    if let Err(e) = law.0.cycle(&mut batch.cycle_batch(*cycles)) {
+                    let (law, per_impact) = &laws[p.fatigue as usize - 1];
+                    let cycles = match call {
+                        Call::Take(n) => n.unwrap_or(*per_impact),
+                        Call::Probe => 1.0,
+                    };
+                    if let Err(e) = law.0.cycle(&mut batch.cycle_batch(cycles)) {
                         error.report(format!("fatigue law `{}`: {e}", law.0.name()));
                         return;
                     }
                     for (k, left, _, broken) in batch.results(1) {
+                        if let Call::Probe = call {
+                            let lost = life[k] - left[0];
+                            if lost > 0.0 {
+                                fewest = fewest.min(life[k] / lost);
+                            }
+                            continue;
+                        }
                         life[k] = left[0];
                         if broken {
                             w[k] = 0;
                             // Contact must now watch this pair (see `contact::short_range`).
-                            br[i - r.start] = true;
+                            // SAFETY: as above; node i is chunk r's.
+                            unsafe { broke.slice(i..i + 1)[0] = true };
                         }
                     }
                 }
             }
-            hi.iter_mut().for_each(|x| *x = f64::NEG_INFINITY);
-            lo.iter_mut().for_each(|x| *x = f64::INFINITY);
+            if let Call::Take(_) = call {
+                hi.iter_mut().for_each(|x| *x = f64::NEG_INFINITY);
+                lo.iter_mut().for_each(|x| *x = f64::INFINITY);
+            }
+            let mut l = least.lock().unwrap_or_else(|e| e.into_inner());
+            *l = l.min(fewest);
         });
+        least.into_inner().unwrap_or_else(|e| e.into_inner())
     }
+}
+
+/// What [`Laws::call_laws`] does with the laws' answers.
+#[derive(Debug, Clone, Copy)]
+enum Call {
+    /// Takes them: the cycles each call stands for (`None`: the material's per impact).
+    Take(Option<f64>),
+    /// Only asks what one cycle would cost.
+    Probe,
 }
 
 /// The bond-law state, the fatigue extremes and lives (empty where unused) and, with a

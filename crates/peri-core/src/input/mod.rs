@@ -124,6 +124,33 @@ pub struct Relaxation {
     pub max_iterations: u64,
     /// The load step: the time of the load history one step of the run covers [s], > 0.
     pub load_step: f64,
+    /// High-cycle fatigue after the load history: cycles between its end and a fraction
+    /// of it, `None` for none.
+    pub cycles: Option<Cycling>,
+}
+
+/// Fatigue under constant-amplitude cycles, after the load history of a relaxation has
+/// brought the model to the peak of the cycle. Each step of the run is then a block of
+/// cycles: the model is relaxed at the peak and at the trough (the load history's end
+/// with every displacement from the reference, of held components and indenters, and
+/// every load times `ratio`), each fatiguing bond's stretch range between the two goes to
+/// its fatigue law, and the cycles jump ahead as far as the bond nearest to failure
+/// lasts (Silling & Askari 2014): the law is asked what one cycle costs each bond, the
+/// block is the least whole number of cycles that spends some bond's life (or the
+/// cycles left), and then the law takes that many at once. Bonds that broke change the
+/// strains, so the next block relaxes again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cycling {
+    /// Cycles to run, ≥ 1.
+    pub count: u64,
+    /// The trough over the peak, R in [0, 1).
+    pub ratio: f64,
+    /// When the cycles start: the end of the load history [s].
+    pub start: f64,
+    /// The most cycles one block may take, ≥ 1: 1 runs them cycle by cycle, and
+    /// `u64::MAX` lets a block go as far as the bond nearest to failure lasts. A cap
+    /// keeps the strain ranges fresh for a law whose cost per cycle is not constant.
+    pub max_jump: u64,
 }
 
 impl Default for Timestep {

@@ -34,6 +34,28 @@ fn validate_relaxation(sc: &Scenario, r: &Relaxation) -> Result<()> {
                 .into(),
         });
     }
+    if let Some(c) = r.cycles {
+        if !(0.0..1.0).contains(&c.ratio) {
+            return Err(CoreError::OutOfRange {
+                what: "load ratio of the fatigue cycles (trough over peak)".into(),
+                range: "in [0, 1)",
+                value: c.ratio,
+            });
+        }
+        if c.count == 0 || c.max_jump == 0 || !(c.start >= 0.0 && c.start.is_finite()) {
+            return Err(CoreError::BadSolver {
+                why: format!(
+                    "fatigue cycles need a count and a largest jump of at least 1 and a start time ≥ 0 (got {} cycles, jumps of at most {}, from {} s)",
+                    c.count, c.max_jump, c.start
+                ),
+            });
+        }
+        if sc.materials.iter().all(|m| m.fatigue.is_none()) {
+            return Err(CoreError::BadSolver {
+                why: "fatigue cycles need a material with a `fatigue` model: no bond would count them; give one, e.g. `fatigue = plugin(\"fatigue\", A = 200, m = 2)`".into(),
+            });
+        }
+    }
     if let Some(imp) = sc.impactors.first() {
         return Err(CoreError::BadSolver {
             why: format!(

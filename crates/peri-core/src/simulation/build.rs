@@ -162,6 +162,7 @@ impl Simulation {
                     .collect(),
                 amplitudes: prescribed.amplitudes,
                 loads: prescribed.loads,
+                level: 1.0,
             },
             clock: Clock {
                 dt_taken: (f64::INFINITY, 0.0),
@@ -211,8 +212,11 @@ impl Simulation {
             }
             let indenters = sim.rigid.indenters.len();
             let counts = (sim.nodes.n_owned, n_chunks, indenters);
-            sim.relax = Some(Relax::new(r, h, counts, true));
+            let slots = (sim.laws.state.len(), sim.laws.node.len());
+            sim.relax = Some(Relax::new(r, h, counts, true).with_room_for_peak(slots.0, slots.1));
             sim.kernel.hold_bonds(true);
+            // Fatigue counts the stretches of equilibria, not of the iterations.
+            sim.laws.record_extremes = false;
             sim.clock.dt = r.load_step;
             sim.clock.adaptive = None;
         }
@@ -226,6 +230,7 @@ impl Simulation {
                 tolerance: rest.tolerance,
                 max_iterations: rest.max_iterations,
                 load_step: sim.clock.dt,
+                cycles: None,
             };
             let counts = (sim.nodes.n_owned, n_chunks, sim.rigid.indenters.len());
             sim.relax = Some(Relax::new(r, sim.clock.stable_dt, counts, false));

@@ -279,6 +279,8 @@ struct Pass<'a> {
     load_density: &'a [[f64; 3]],
     /// Per amplitude of a load: its factors at the step's start and end.
     factors: &'a [[f64; 2]],
+    /// The factor on every load ([`super::Timed::level`]).
+    level: f64,
     constraint: &'a [u8],
     s_prev: &'a [f64],
     kernel: &'a PairKernel,
@@ -382,7 +384,7 @@ impl<'a> Pass<'a> {
                 node_stride: laws.node_stride,
             },
             law_state: Disjoint::new(&mut laws.state),
-            extremes: (!laws.table.fatigue.is_empty()).then(|| {
+            extremes: (laws.fatigue() && laws.record_extremes).then(|| {
                 (
                     Disjoint::new(&mut laws.cycle_hi),
                     Disjoint::new(&mut laws.cycle_lo),
@@ -405,6 +407,7 @@ impl<'a> Pass<'a> {
             load_amplitude,
             load_density,
             factors: &timed.factors,
+            level: timed.level,
             constraint,
             s_prev: s_min,
             kernel,
@@ -586,7 +589,7 @@ impl<'a> Pass<'a> {
             self.load_amplitude[i],
             self.load_density[i],
         );
-        body_force_at(b, (k, d), self.factors)
+        body_force_at(b, (k, d), self.factors, self.level)
     }
 
     /// The general path's force on node `i` at `yi` from `fam`, whose bond ends are
@@ -703,21 +706,24 @@ impl<'a> General<'a> {
 
 /// A node's body-force density [N/m³] at the step's end and at its start: its constant
 /// loads `b`, and where one varies (`load`: its amplitude's number, 0 for none, and its
-/// density at factor 1) that one times its amplitude's `factors` there.
+/// density at factor 1) that one times its amplitude's `factors` there; all times
+/// `level` (1 but at a fatigue cycle's trough, and then exact).
 #[inline]
 pub(super) fn body_force_at(
     b: [f64; 3],
     (k, d): (u8, [f64; 3]),
     factors: &[[f64; 2]],
+    level: f64,
 ) -> ([f64; 3], [f64; 3]) {
-    match k {
+    let (end, start) = match k {
         0 => (b, b),
         k => {
             let [f0, f1] = factors[k as usize - 1];
             let at = |f: f64| [0, 1, 2].map(|c| b[c] + f * d[c]);
             (at(f1), at(f0))
         }
-    }
+    };
+    (end.map(|x| x * level), start.map(|x| x * level))
 }
 
 /// Adds a step's work [J] on a node of density `rho` [kg/m³] and volume `volume` [m³]

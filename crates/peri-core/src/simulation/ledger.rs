@@ -15,7 +15,8 @@
 //! fall of the node's energy as the broken bonds' volumes go to 0 — and the work their
 //! live bonds have dissipated ([`EnergyLedger::law_dissipated`]). What is not counted:
 //! the energy of plugin laws without an energy call and the bonds a fatigue law breaks
-//! between impacts. A model with either closes its balance only for its other bonds.
+//! between impacts (blocks of fatigue cycles count theirs, as damped). A model with
+//! either closes its balance only for its other bonds.
 
 use super::Simulation;
 
@@ -136,11 +137,15 @@ impl Simulation {
     }
 
     /// Whether the energy balance covers every bond: none has a plugin law without an
-    /// energy call (whose energy is its own) or a fatigue law (whose breaks between
-    /// impacts are not counted).
+    /// energy call (whose energy is its own) or, but in blocks of fatigue cycles, a
+    /// fatigue law (whose breaks between impacts are not counted).
     pub fn balance_covers_every_bond(&self) -> bool {
         let known = |l: u8| l == 0 || self.laws.table.bond[l as usize - 1].0.knows_energy();
-        self.pairs.iter().all(|p| known(p.law) && p.fatigue == 0)
+        // Blocks of fatigue cycles count what the bonds they break held; impacts do not.
+        let cycled = self.cycling_settings().is_some();
+        self.pairs
+            .iter()
+            .all(|p| known(p.law) && (p.fatigue == 0 || cycled))
     }
 
     /// The energy put into the model since it was built [J]: the work of the boundary

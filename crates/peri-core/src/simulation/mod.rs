@@ -162,6 +162,9 @@ struct Timed {
     factors: Vec<[f64; 2]>,
     /// What each body force and traction loads (over every rank).
     loads: Vec<BodyLoad>,
+    /// The factor on every body force and traction: 1, but at the trough of a fatigue
+    /// cycle its load ratio.
+    level: f64,
 }
 
 /// Time and steps.

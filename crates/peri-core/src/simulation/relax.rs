@@ -51,9 +51,11 @@ use super::force_pass::body_force_at;
 use super::guard::{Fault, FaultKind};
 use super::{ledger, Simulation};
 use crate::checkpoint::{Persist, Reader, Writer};
+use crate::forces::laws::Laws;
 use crate::input::Relaxation;
 use crate::integrate::chunks::Disjoint;
 use crate::model::constraints::held_of;
+use crate::model::nodes::Nodes;
 use crate::parallel::exact_sum::ExactSum;
 
 /// How much stiffer than its bonds a node is taken to be where contact or rigid bodies
@@ -91,6 +93,11 @@ pub(crate) struct Relax {
     parts: Vec<i64>,
     /// What the relaxations have done so far.
     pub report: RelaxationReport,
+    /// With fatigue cycles: per owned node, its position at the peak of the cycle [m],
+    /// and the bond laws' state there (per bond end, per node), while the model goes to
+    /// the trough and back.
+    peak: Vec<[f64; 3]>,
+    peak_laws: (Vec<f64>, Vec<f64>),
 }
 
 /// What the relaxation solver has done: the figures of a static run.
@@ -139,7 +146,42 @@ impl Relax {
             sums: (0..chunks).map(|_| Default::default()).collect(),
             parts: vec![0; SUMS * ExactSum::PARTS],
             report: RelaxationReport::default(),
+            peak: Vec::new(),
+            peak_laws: Default::default(),
         }
+    }
+
+    /// Room for the peak of fatigue cycles (with `settings.cycles`): `slots` bond-law
+    /// state slots and `node_slots` node-state slots.
+    pub fn with_room_for_peak(mut self, slots: usize, node_slots: usize) -> Self {
+        if self.settings.cycles.is_some() {
+            self.peak = vec![[0.0; 3]; self.lambda.len()];
+            self.peak_laws = (vec![0.0; slots], vec![0.0; node_slots]);
+        }
+        self
+    }
+
+    /// Keeps the owned nodes' positions and the bond laws' state as the cycle's peak.
+    pub fn keep_peak(&mut self, nodes: &Nodes, laws: &Laws) {
+        for (p, y) in self.peak.iter_mut().zip(&nodes.state) {
+            *p = [y[0], y[1], y[2]];
+        }
+        self.peak_laws.0.copy_from_slice(&laws.state);
+        self.peak_laws.1.copy_from_slice(&laws.node);
+    }
+
+    /// Puts the kept peak back: positions and bond-law state.
+    pub fn restore_peak(&self, nodes: &mut Nodes, laws: &mut Laws) {
+        for (y, p) in nodes.state.iter_mut().zip(&self.peak) {
+            y[..3].copy_from_slice(p);
+        }
+        laws.state.copy_from_slice(&self.peak_laws.0);
+        laws.node.copy_from_slice(&self.peak_laws.1);
+    }
+
+    /// The owned nodes' positions at the kept peak [m].
+    pub fn peak(&self) -> &[[f64; 3]] {
+        &self.peak
     }
 }
 
@@ -228,14 +270,15 @@ impl Simulation {
             self.ledger[i][ledger::DAMPED] += ke;
         }
         self.mark_start(&mut rx);
-        let [u0] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
-            [s.stored_energy(c, li, i)]
-        });
+        let [u0] = self.stored_energy_now(&mut rx);
         self.kernel.hold_bonds(true);
+        // Fatigue counts the stretches of the impacts, not of the iterations.
+        self.laws.record_extremes = false;
         if self.relax(&mut rx) {
             self.count_relaxed_work(&mut rx, u0);
             self.break_and_relax(&mut rx);
         }
+        self.laws.record_extremes = true;
         self.kernel.hold_bonds(false);
         rx.report.most_iterations = rx.report.most_iterations.max(rx.report.last_iterations);
         self.relax = Some(rx);
@@ -327,7 +370,7 @@ impl Simulation {
 
     /// Keeps each owned node's position and acceleration: where the loads' work is
     /// counted from.
-    fn mark_start(&self, rx: &mut Relax) {
+    pub(super) fn mark_start(&self, rx: &mut Relax) {
         let nd = &self.nodes;
         for (i, s) in rx.start.iter_mut().enumerate() {
             let y = nd.state[i];
@@ -340,7 +383,12 @@ impl Simulation {
     fn load_density_at(&self, i: usize, end: bool) -> [f64; 3] {
         let nd = &self.nodes;
         let load = (nd.load_amplitude[i], nd.load_density[i]);
-        let (at_end, at_start) = body_force_at(nd.body_force[i], load, &self.timed.factors);
+        let (at_end, at_start) = body_force_at(
+            nd.body_force[i],
+            load,
+            &self.timed.factors,
+            self.timed.level,
+        );
         if end {
             at_end
         } else {
@@ -384,7 +432,7 @@ impl Simulation {
     /// again at the same load while any did. What relaxing takes out (the fall of the
     /// strain and contact energy less the body forces' work meanwhile) is counted as
     /// dissipated.
-    fn break_and_relax(&mut self, rx: &mut Relax) {
+    pub(super) fn break_and_relax(&mut self, rx: &mut Relax) {
         let pool = std::sync::Arc::clone(&self.pool);
         loop {
             let before = self.broken_ends();
@@ -394,9 +442,7 @@ impl Simulation {
             if self.guard.fault.is_some() || self.broken_ends() == before {
                 return;
             }
-            let [u0] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
-                [s.stored_energy(c, li, i)]
-            });
+            let [u0] = self.stored_energy_now(rx);
             if !self.relax(rx) {
                 return;
             }
@@ -408,7 +454,7 @@ impl Simulation {
     /// forces' work meanwhile into the ledger, and what relaxing took out (the fall of
     /// the stored energy less that work) counted as dissipated; the work is counted from
     /// here on (collective).
-    fn count_relaxed_work(&mut self, rx: &mut Relax, u0: f64) {
+    pub(super) fn count_relaxed_work(&mut self, rx: &mut Relax, u0: f64) {
         let start = &rx.start;
         let [u1, work] = self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
             [s.stored_energy(c, li, i), s.body_work(i, start[i].0)]
@@ -424,6 +470,14 @@ impl Simulation {
     fn body_work(&self, i: usize, y0: [f64; 3]) -> f64 {
         let (b, y) = (self.load_density_at(i, true), self.nodes.state[i]);
         (0..3).map(|d| b[d] * (y[d] - y0[d])).sum::<f64>() * y[3]
+    }
+
+    /// The energy [J] the model stores now, strain and contact, over every rank, summed
+    /// exactly in `rx`'s accumulators (collective).
+    pub(super) fn stored_energy_now(&self, rx: &mut Relax) -> [f64; 1] {
+        self.sums_over(&mut rx.sums, &mut rx.parts, |s, c, li, i| {
+            [s.stored_energy(c, li, i)]
+        })
     }
 
     /// The energy [J] node `i` (the `li`-th of chunk `c`) stores: strain and contact.
@@ -481,7 +535,7 @@ impl Simulation {
     /// Relaxes the model to equilibrium at the loads now, bonds held. False, with a
     /// fault, when it does not converge in the iterations allowed or the state stops
     /// being finite. Collective.
-    fn relax(&mut self, rx: &mut Relax) -> bool {
+    pub(super) fn relax(&mut self, rx: &mut Relax) -> bool {
         rx.report.last_relaxations += 1;
         self.weigh_nodes(rx);
         let n = self.nodes.n_owned;

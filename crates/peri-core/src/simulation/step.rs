@@ -64,6 +64,9 @@ impl Simulation {
     /// One velocity-Verlet step: kick-drift, forces, kick (nodes and impactors alike);
     /// nodes at a rigid body take its push in substeps ([`crate::bodies::substeps`]).
     fn advance(&mut self) {
+        if self.cycling() {
+            return self.cycle_block();
+        }
         if self.relaxes() {
             return self.load_step();
         }

@@ -85,6 +85,7 @@ pub fn notched_bar_pulled(nx: usize) -> Scenario {
         tolerance: 1e-6,
         max_iterations: 200_000,
         load_step: 1.0,
+        cycles: None,
     });
     sc
 }

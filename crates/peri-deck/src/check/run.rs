@@ -13,6 +13,15 @@ use crate::eval::{Val, Value};
 use crate::lowered::*;
 use crate::units::{show, Dim};
 
+/// The `run` block's keys that choose the solver and its load history.
+struct SolverKeys {
+    solver: Option<Val>,
+    load_steps: Option<Val>,
+    cycles: Option<Val>,
+    load_ratio: Option<Val>,
+    max_jump: Option<Val>,
+}
+
 impl Checker<'_> {
     pub(super) fn run(&mut self, b: &Block, sc: &mut Scenario) -> Option<RunLength> {
         let mut f = self.fields(b, false);
@@ -44,9 +53,14 @@ impl Checker<'_> {
                 sc.timestep = ts;
             }
         }
-        let solver = f.take("solver");
-        let load_steps = f.take("load_steps");
-        self.solver(b, solver, load_steps, (&length, timestep.as_ref()), sc);
+        let keys = SolverKeys {
+            solver: f.take("solver"),
+            load_steps: f.take("load_steps"),
+            cycles: f.take("cycles"),
+            load_ratio: f.take("load_ratio"),
+            max_jump: f.take("max_jump"),
+        };
+        self.solver(b, keys, (&length, timestep.as_ref()), sc);
         if let Some(s) = f.take("surface_correction") {
             match word(&s).as_deref() {
                 Some("true") => sc.surface_correction = true,
@@ -123,22 +137,25 @@ impl Checker<'_> {
                 "until",
                 "solver",
                 "load_steps",
+                "cycles",
+                "load_ratio",
+                "max_jump",
             ],
         );
         length
     }
 
     /// `solver = explicit` (the default) or `relaxation(tolerance = …, max_iterations =
-    /// …)`, with `load_steps` over the run's `duration`.
+    /// …)`, with `load_steps` over the run's `duration` and then, with `cycles`, fatigue
+    /// cycles.
     fn solver(
         &mut self,
         b: &Block,
-        solver: Option<Val>,
-        load_steps: Option<Val>,
+        keys: SolverKeys,
         (length, timestep): (&Option<RunLength>, Option<&Val>),
         sc: &mut Scenario,
     ) {
-        let relaxation = match &solver {
+        let relaxation = match &keys.solver {
             None => None,
             Some(v) if word(v).as_deref() == Some("explicit") => None,
             Some(v) => match call(v).filter(|(n, _)| n.text == "relaxation") {
@@ -159,12 +176,25 @@ impl Checker<'_> {
             },
         };
         let Some((span, mut a)) = relaxation else {
-            if let Some(n) = load_steps {
+            if let Some(n) = &keys.load_steps {
                 self.diags.push(
                     Diagnostic::new(n.span, "`load_steps` needs `solver = relaxation(…)`", "no load steps in dynamics")
                         .help("explicit dynamics steps at the stable step; add `solver = relaxation(tolerance = 1e-5)` to load quasi-statically"),
                 );
             }
+            if keys.cycles.is_none() {
+                // `load_ratio` or `max_jump` alone.
+                let _ = self.cycling(&keys);
+            }
+            if let Some(n) = &keys.cycles {
+                self.diags.push(
+                    Diagnostic::new(n.span, "`cycles` needs `solver = relaxation(…)`", "no cycles in dynamics")
+                        .help("fatigue cycles are relaxed at their peak and trough: add `solver = relaxation(tolerance = 1e-5)`; under impacts, `cycles_per_impact` in the material says what one impact stands for"),
+                );
+            }
+            return;
+        };
+        let Ok(cycles) = self.cycling(&keys) else {
             return;
         };
         let Some(peri_core::RelaxedRest {
@@ -174,7 +204,7 @@ impl Checker<'_> {
         else {
             return;
         };
-        let steps = match load_steps {
+        let steps = match keys.load_steps {
             Some(n) => {
                 let help = "the load history over `duration` is taken in this many equal steps";
                 match self.at_least_one(&n, "load_steps", "no load step", help) {
@@ -215,7 +245,57 @@ impl Checker<'_> {
             tolerance,
             max_iterations,
             load_step: duration / steps as f64,
+            cycles: cycles.map(|(count, ratio, max_jump)| peri_core::Cycling {
+                count,
+                ratio,
+                start: duration,
+                max_jump,
+            }),
         });
+    }
+
+    /// `cycles` (at least 1), `load_ratio` (in [0, 1), 0 by default) and `max_jump` (at
+    /// least 1, unbounded by default) as count, ratio and largest jump; `Ok(None)`
+    /// without `cycles`, `Err` with a diagnostic.
+    fn cycling(&mut self, keys: &SolverKeys) -> Result<Option<(u64, f64, u64)>, ()> {
+        let Some(n) = &keys.cycles else {
+            let extra = [
+                ("load_ratio", &keys.load_ratio),
+                ("max_jump", &keys.max_jump),
+            ];
+            if let Some((key, v)) = extra.iter().find_map(|(k, v)| v.as_ref().map(|v| (k, v))) {
+                self.diags.push(
+                    Diagnostic::new(v.span, format!("`{key}` needs `cycles`"), "no fatigue cycles")
+                        .help(format!("`cycles = 100000` repeats the load history's end and `load_ratio` of it; drop `{key}` or give `cycles`")),
+                );
+                return Err(());
+            }
+            return Ok(None);
+        };
+        let help = "the load history's end and `load_ratio` of it, repeated this many times";
+        let count = self.at_least_one(n, "cycles", "no cycle", help).ok_or(())?;
+        let ratio = match &keys.load_ratio {
+            Some(r) => match self.quantity(r, Dim::NONE, "load_ratio").ok_or(())? {
+                x if (0.0..1.0).contains(&x) => x,
+                x => {
+                    self.diags.push(
+                        Diagnostic::new(r.span, "`load_ratio` is the trough over the peak, from 0 up to below 1", show(x))
+                            .help("`load_ratio = 0` cycles between the peak and no load, `load_ratio = 0.1` between the peak and a tenth of it"),
+                    );
+                    return Err(());
+                }
+            },
+            None => 0.0,
+        };
+        let max_jump = match &keys.max_jump {
+            Some(j) => {
+                let help = "1 runs the cycles one by one; leave it out to jump as far as the bond nearest to failure lasts";
+                self.at_least_one(j, "max_jump", "no cycle", help)
+                    .ok_or(())?
+            }
+            None => u64::MAX,
+        };
+        Ok(Some((count, ratio, max_jump)))
     }
 
     /// A relaxation's `tolerance` (below 1; 1e-5 by default) and `max_iterations` (at
