@@ -9,7 +9,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use support::plugin_dir;
+use support::{plugin_dir, with_built_plugins, workspace};
+
+use peri_cli::plugin_host::Host;
+use peri_cli::runner::{self, RunOptions};
 
 use peri_cli::plugin_host::PluginFatigue;
 use peri_core::{
@@ -83,6 +86,7 @@ fn cycling(count: u64, ratio: f64, max_jump: u64) -> Solver {
             count,
             ratio,
             start: 1.0,
+            period: 1.0,
             max_jump,
         }),
     })
@@ -283,4 +287,81 @@ fn blocks_of_cycles_allocate_nothing() {
     assert!(now > broken, "no bond broke in the blocks watched");
     eprintln!("allocations: {during} in 6 blocks, {} cycles", sim.cycles());
     assert!(during <= 2, "{during} allocations in 6 blocks");
+}
+
+#[test]
+fn the_teaching_deck_grows_its_crack_with_the_cycles() {
+    // decks/fatigue-crack.peri at its coarse settings through the CLI's runner: a history
+    // row a block with the cycles run, the clock a period (the deck's duration, 1 s) a
+    // cycle on from the load history's end, the crack growing with the cycles and the
+    // grip's force falling as it does, frames at strictly growing times, and the energy
+    // balance closed with the broken bonds' energy counted.
+    let _turn = one_at_a_time();
+    let path = workspace().join("decks/fatigue-crack.peri");
+    let text = with_built_plugins(&std::fs::read_to_string(&path).unwrap());
+    let sets = ["dx=2mm".parse().unwrap(), "cycles=30000".parse().unwrap()];
+    let label = path.display().to_string();
+    let deck = peri_deck::load_str_with(&text, &label, path.parent().unwrap(), &sets, &Host::new())
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    let out = std::env::temp_dir().join(format!("peri-fatigue-crack-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opt = RunOptions {
+        threads: 2,
+        quiet: true,
+        out_dir: Some(out.clone()),
+        ..Default::default()
+    };
+    runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+    let dir = out.join("out/fatigue-crack");
+    let table = peri_vtk::read::read_csv(&dir.join("history.csv")).unwrap();
+    let col = |name: &str| table.column(name).unwrap_or_else(|| panic!("{name}"));
+    let (t, cycles, broken, force) = (
+        col("time_s"),
+        col("cycles"),
+        col("broken_bond_ends"),
+        col("top_fy_N"),
+    );
+    // Rows: the start, the load history's end, then one a block.
+    let blocks = cycles.len() - 2;
+    assert_eq!((cycles[0], cycles[1]), (0.0, 0.0));
+    assert_eq!(*cycles.last().unwrap(), 30000.0);
+    assert!(blocks >= 10, "{blocks} blocks");
+    for k in 2..cycles.len() {
+        assert!(cycles[k] > cycles[k - 1], "row {k}: cycles {cycles:?}");
+        assert_eq!(t[k], 1.0 + cycles[k], "row {k}: the clock");
+        assert!(broken[k] >= broken[k - 1], "row {k}: broken");
+        assert!(
+            force[k] <= force[k - 1] * (1.0 + 1e-9),
+            "row {k}: force {} after {}",
+            force[k],
+            force[k - 1]
+        );
+    }
+    let (first, last) = (force[1], *force.last().unwrap());
+    eprintln!(
+        "fatigue-crack (Δx = 2 mm): {blocks} blocks to 30000 cycles, {} bond ends broken, grip force {first:.1} N → {last:.1} N",
+        broken.last().unwrap()
+    );
+    assert!(*broken.last().unwrap() > 100.0, "the crack grew");
+    assert!(
+        last < 0.9 * first,
+        "the cracked plate is softer: {first} N → {last} N"
+    );
+    let pvd = std::fs::read_to_string(dir.join("frames/frames.pvd")).unwrap();
+    let times: Vec<f64> = pvd
+        .split("timestep=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        times.len() >= 3 && times.windows(2).all(|w| w[1] > w[0]),
+        "{times:?}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["relaxation"]["cycles"], 30000);
+    assert_eq!(summary["balance"]["covers_every_bond"], true);
+    let relative = summary["balance"]["relative_residual"].as_f64().unwrap();
+    assert!(relative.abs() < 1e-3, "the balance misses by {relative}");
+    let _ = std::fs::remove_dir_all(&out);
 }

@@ -142,6 +142,14 @@ impl Laws {
         !self.table.fatigue.is_empty()
     }
 
+    /// Whether a force pass takes the general path now: for laws other than PMB, and for
+    /// fatigue while it records the stretch extremes (a relaxation's iterations between
+    /// equilibria take the PMB kernel where every pair is PMB).
+    pub fn general_path(&self) -> bool {
+        let plugins = !self.table.bond.is_empty();
+        self.general && (plugins || self.record_extremes)
+    }
+
     /// The pair that state-based law `l` (1-based, as in a pair's `law`) serves, or why a
     /// scenario cannot have it: a law that keeps node state must serve one set of bond
     /// properties, since a node's state is one.

@@ -138,7 +138,8 @@ pub struct Relaxation {
 /// lasts (Silling & Askari 2014): the law is asked what one cycle costs each bond, the
 /// block is the least whole number of cycles that spends some bond's life (or the
 /// cycles left), and then the law takes that many at once. Bonds that broke change the
-/// strains, so the next block relaxes again.
+/// strains, so the next block relaxes again. The loads stay at the history's end: its
+/// time is [`Cycling::start`] for them however far the cycles take the clock.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cycling {
     /// Cycles to run, ≥ 1.
@@ -147,6 +148,9 @@ pub struct Cycling {
     pub ratio: f64,
     /// When the cycles start: the end of the load history [s].
     pub start: f64,
+    /// How long a cycle lasts [s], > 0: the simulated time goes on by this much a cycle,
+    /// so that outputs at times follow the cycles (a deck's cycle is its `duration`).
+    pub period: f64,
     /// The most cycles one block may take, ≥ 1: 1 runs them cycle by cycle, and
     /// `u64::MAX` lets a block go as far as the bond nearest to failure lasts. A cap
     /// keeps the strain ranges fresh for a law whose cost per cycle is not constant.

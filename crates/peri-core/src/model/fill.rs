@@ -42,11 +42,12 @@ fn validate_relaxation(sc: &Scenario, r: &Relaxation) -> Result<()> {
                 value: c.ratio,
             });
         }
-        if c.count == 0 || c.max_jump == 0 || !(c.start >= 0.0 && c.start.is_finite()) {
+        let times = c.start >= 0.0 && c.start.is_finite() && c.period > 0.0 && c.period.is_finite();
+        if c.count == 0 || c.max_jump == 0 || !times {
             return Err(CoreError::BadSolver {
                 why: format!(
-                    "fatigue cycles need a count and a largest jump of at least 1 and a start time ≥ 0 (got {} cycles, jumps of at most {}, from {} s)",
-                    c.count, c.max_jump, c.start
+                    "fatigue cycles need a count and a largest jump of at least 1, a start time ≥ 0 and a period > 0 (got {} cycles, jumps of at most {}, from {} s, {} s each)",
+                    c.count, c.max_jump, c.start, c.period
                 ),
             });
         }

@@ -24,6 +24,13 @@ impl Simulation {
         self.relax.as_ref().and_then(|r| r.settings.cycles)
     }
 
+    /// The time of the load history the loads are at [s]: the simulated time, but in
+    /// blocks of fatigue cycles the history's end.
+    pub(super) fn load_time(&self) -> f64 {
+        let t = self.clock.time;
+        self.cycling_settings().map_or(t, |c| t.min(c.start))
+    }
+
     /// Fatigue cycles still to run: those a relaxation's [`crate::Cycling`] asks for less
     /// those run so far (0 without).
     pub fn cycles_left(&self) -> u64 {
@@ -98,9 +105,10 @@ impl Simulation {
                 left
             };
             self.end_cycles(Some(jump));
+            self.clock.time = cycling.start + cycling.period * self.laws.cycles as f64;
             rx.restore_peak(&mut self.nodes, &mut self.laws);
             self.timed.level = 1.0;
-            let t = self.clock.time;
+            let t = self.load_time();
             self.rigid.indenters.iter_mut().for_each(|d| d.move_to(t));
             self.mark_start(&mut rx);
             if self.relax(&mut rx) {
@@ -138,7 +146,7 @@ impl Simulation {
                 nd.state[i][d] = x[d] + level * (y[d] - x[d]);
             }
         }
-        let t = self.clock.time;
+        let t = self.load_time();
         for ind in &mut self.rigid.indenters {
             let (p0, p1) = (ind.position_at(0.0), ind.position_at(t));
             ind.position = [0, 1, 2].map(|c| p0[c] + level * (p1[c] - p0[c]));

@@ -374,7 +374,7 @@ impl<'a> Pass<'a> {
             ..
         } = nodes;
         let (kernel, pairs) = (&*kernel, &*pairs);
-        let general = laws.general.then(|| General {
+        let general = laws.general_path().then(|| General {
             context: GeneralContext {
                 pairs,
                 laws: &laws.table.bond,

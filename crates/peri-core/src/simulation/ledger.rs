@@ -123,7 +123,7 @@ impl Simulation {
                     };
                     [r(0), r(1), r(2), self.ledger[i][HELD]]
                 });
-                let moved = motion.amplitude.integral(0.0, self.clock.time.max(0.0));
+                let moved = motion.amplitude.integral(0.0, self.load_time().max(0.0));
                 RegionLoad {
                     force: [fx, fy, fz],
                     work,

@@ -240,7 +240,7 @@ impl Simulation {
     /// with an amplitude is the one its nodes have (the drift's, which follows from the
     /// steps taken, not from the time alone); a load's factor follows from the time.
     fn resume_prescribed(&mut self) {
-        let t = self.clock.time;
+        let t = self.load_time();
         for (f, a) in self.timed.factors.iter_mut().zip(&self.timed.amplitudes) {
             *f = [a.at(t); 2];
         }

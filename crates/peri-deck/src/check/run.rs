@@ -249,6 +249,7 @@ impl Checker<'_> {
                 count,
                 ratio,
                 start: duration,
+                period: duration,
                 max_jump,
             }),
         });
