@@ -4,18 +4,23 @@ Run with the Python that has VTK (Debian's python3-vtk9) on the run's output fol
     /usr/bin/python3 docs/fatigue_crack.py out/fatigue-crack [--plane 30e-3] [--ratio 0.1]
         [--thickness 2e-3] [--svg docs/img/fatigue-crack.svg]
 
-Crack length a: the notch's depth plus how far along x the crack has run in each frame,
-read from the damage of the two rows of nodes beside the crack plane (reference
-y = plane ± Δx/2): a column x is cracked once their mean damage there reaches half of
-its largest value over the plate's last frame, the wake's.
+Crack length a: the notch's depth plus the cracked share of the ligament in each frame,
+column by column along x: of the bonds across the crack plane that the two rows of
+nodes beside it have (reference y = plane ± Δx/2; counted from the lattice and the
+horizon, those through the notch left out), the share broken (the frames'
+`broken_bonds`), times Δx, summed over the columns past the notch.
 
-ΔK from the model's own compliance, so no handbook geometry factor enters: at the peak
-the grips are fixed, so the energy release rate is G = −(1/B) dU/da, U the strain energy
-(the history's `strain_energy_J` at the frame's step), and K = sqrt(E G), E = 9k/(3 + k/μ)
-= 240 GPa for PMB's ν = 1/4 (plane stress; the slope does not depend on it); ΔK = (1 − R) K.
+ΔK from the model's own compliance, so no handbook geometry factor enters: the energy
+release rate at the peak is G = (1/B) |dU/da|, U the strain energy there (the history's
+`strain_energy_J` at the frame's time; in a linear body under a fixed load U grows by
+G B da as the crack grows, between fixed grips it falls by as much), and K = sqrt(E G),
+E = 240 GPa for PMB's ν = 1/4 and k = 160 GPa (plane stress; the slope does not depend
+on it); ΔK = (1 − R) K.
 
 da/dN and dU/da are differences over frames whose crack lengths are at least two
-spacings apart; the Paris slope is the least-squares slope of log da/dN on log ΔK.
+spacings apart, from the first frame at the peak (the load history's end) to the last
+whose crack is a horizon short of the far face (beyond, the ligament tears); the Paris
+slope is the least-squares slope of log da/dN on log ΔK.
 """
 
 import argparse
@@ -34,6 +39,8 @@ p.add_argument("out", help="the run's output folder (with history.csv and frames
 p.add_argument("--plane", type=float, default=30e-3, help="the crack plane's y [m]")
 p.add_argument("--notch", type=float, default=4e-3, help="the notch's depth [m]")
 p.add_argument("--dx", type=float, default=1e-3, help="the lattice spacing [m]")
+p.add_argument("--horizon", type=float, default=3e-3, help="δ [m]")
+p.add_argument("--width", type=float, default=20e-3, help="W, the plate's width [m]")
 p.add_argument("--ratio", type=float, default=0.1, help="load ratio R")
 p.add_argument("--thickness", type=float, default=2e-3, help="B [m]")
 p.add_argument("--modulus", type=float, default=240e9, help="E [Pa]")
@@ -57,43 +64,54 @@ def frame(path):
     y = vtk_to_numpy(g.GetPoints().GetData())
     pd = g.GetPointData()
     u = vtk_to_numpy(pd.GetArray("displacement"))
-    return y - u, vtk_to_numpy(pd.GetArray("damage"))
+    return y - u, vtk_to_numpy(pd.GetArray("broken_bonds")).astype(float)
 
 
 frames = [(t,) + frame(f) for t, f in files]
 x_ref = frames[0][1]
+# The bonds across the crack plane that a node beside it has (made: not through the
+# notch), from the reference lattice and the horizon.
 beside = np.abs(np.abs(x_ref[:, 1] - a.plane) - 0.5 * a.dx) < 0.25 * a.dx
-columns = np.unique(np.round(x_ref[beside, 0] / a.dx).astype(int))
-
-
-def profile(d):
-    return np.array([d[beside & (np.round(x_ref[:, 0] / a.dx).astype(int) == c)].mean() for c in columns])
-
-
-wake = profile(frames[-1][2]).max()
+below = x_ref[:, 1] < a.plane
+across = np.zeros(len(x_ref))
+for i in np.nonzero(beside)[0]:
+    xi = x_ref[i]
+    far = x_ref[below != below[i]]
+    d = far - xi
+    near = np.sum(d * d, axis=1) <= (a.horizon + 1e-9) ** 2
+    # Where each bond crosses the plane, along x; those inside the notch were cut.
+    t = (a.plane - xi[1]) / d[near, 1]
+    xc = xi[0] + t * d[near, 0]
+    across[i] = np.count_nonzero(xc >= a.notch)
+columns = np.unique(np.floor(x_ref[beside, 0] / a.dx).astype(int))
+columns = columns[(columns + 0.5) * a.dx > a.notch]
+in_column = {c: beside & (np.floor(x_ref[:, 0] / a.dx).astype(int) == c) for c in columns}
 points = []
-for t, _, d in frames:
-    cracked = columns[profile(d) >= 0.5 * wake]
-    run = (cracked.max() + 0.5) * a.dx if cracked.size else a.notch
+start = min(t for t, r in zip(times, rows) if float(r["strain_energy_J"]) > 0 and t > 0)
+for t, _, broken in frames:
+    cut = sum(min(1.0, broken[k].sum() / across[k].sum()) for k in in_column.values())
     r = rows[int(np.argmin(np.abs(times - t)))]
-    points.append((float(r["cycles"]), max(a.notch, run), float(r["strain_energy_J"])))
+    points.append((float(r["cycles"]), a.notch + cut * a.dx, float(r["strain_energy_J"])))
+    if t < start:
+        points.pop()
 
 print("cycles, crack length [mm], strain energy at the peak [J]")
 for n, l, u in points:
     print(f"{n:9.0f}  {1e3 * l:6.2f}  {u:.5e}")
 
-# Differences over frames at least two spacings apart in a.
+# Differences over frames at least two spacings apart in a, short of the far face.
+grown = [q for q in points if q[1] <= a.width - a.horizon]
 paris = []
 i = 0
-while i < len(points):
+while i < len(grown):
     j = i + 1
-    while j < len(points) and points[j][1] - points[i][1] < 2 * a.dx:
+    while j < len(grown) and grown[j][1] - grown[i][1] < 2 * a.dx:
         j += 1
-    if j >= len(points):
+    if j >= len(grown):
         break
-    (n0, a0, u0), (n1, a1, u1) = points[i], points[j]
+    (n0, a0, u0), (n1, a1, u1) = grown[i], grown[j]
     if n1 > n0:
-        g = -(u1 - u0) / (a1 - a0) / a.thickness
+        g = abs(u1 - u0) / (a1 - a0) / a.thickness
         if g > 0:
             dk = (1 - a.ratio) * math.sqrt(a.modulus * g)
             paris.append((0.5 * (a0 + a1), (a1 - a0) / (n1 - n0), dk))

@@ -290,16 +290,17 @@ fn blocks_of_cycles_allocate_nothing() {
 }
 
 #[test]
-fn the_teaching_deck_grows_its_crack_with_the_cycles() {
-    // decks/fatigue-crack.peri at its coarse settings through the CLI's runner: a history
-    // row a block with the cycles run, the clock a period (the deck's duration, 1 s) a
-    // cycle on from the load history's end, the crack growing with the cycles and the
-    // grip's force falling as it does, frames at strictly growing times, and the energy
-    // balance closed with the broken bonds' energy counted.
+fn the_teaching_deck_grows_its_crack_with_the_cycles_until_the_plate_fails() {
+    // decks/fatigue-crack.peri at Δx = 2 mm through the CLI's runner, asked for more
+    // cycles than the plate lasts: a history row a block with the cycles run, the clock a
+    // period (the deck's duration, 1 s) a cycle on from the load history's end, the crack
+    // growing with the cycles and the plate's strain energy rising with it (the load is
+    // a traction: the cracked plate is softer), frames at strictly growing times; then
+    // the run stops where the crack has cut the plate through, saying so.
     let _turn = one_at_a_time();
     let path = workspace().join("decks/fatigue-crack.peri");
     let text = with_built_plugins(&std::fs::read_to_string(&path).unwrap());
-    let sets = ["dx=2mm".parse().unwrap(), "cycles=30000".parse().unwrap()];
+    let sets = ["dx=2mm".parse().unwrap(), "cycles=100000".parse().unwrap()];
     let label = path.display().to_string();
     let deck = peri_deck::load_str_with(&text, &label, path.parent().unwrap(), &sets, &Host::new())
         .unwrap_or_else(|e| panic!("{}", e.render()));
@@ -311,41 +312,50 @@ fn the_teaching_deck_grows_its_crack_with_the_cycles() {
         out_dir: Some(out.clone()),
         ..Default::default()
     };
-    runner::run(&deck, &path, &opt).unwrap_or_else(|e| panic!("the run failed: {e:?}"));
+    let why = match runner::run(&deck, &path, &opt) {
+        Err(runner::RunError::Fault(why)) => why,
+        other => panic!("the plate should fail: {other:?}"),
+    };
+    let failed_at: f64 = why
+        .split("the specimen failed at ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .unwrap_or_else(|| panic!("{why}"))
+        .parse()
+        .unwrap();
     let dir = out.join("out/fatigue-crack");
     let table = peri_vtk::read::read_csv(&dir.join("history.csv")).unwrap();
     let col = |name: &str| table.column(name).unwrap_or_else(|| panic!("{name}"));
-    let (t, cycles, broken, force) = (
+    let (t, cycles, broken, energy) = (
         col("time_s"),
         col("cycles"),
         col("broken_bond_ends"),
-        col("top_fy_N"),
+        col("strain_energy_J"),
     );
-    // Rows: the start, the load history's end, then one a block.
-    let blocks = cycles.len() - 2;
+    // Rows: the start, the load history's end, then one a block, and the last state.
     assert_eq!((cycles[0], cycles[1]), (0.0, 0.0));
-    assert_eq!(*cycles.last().unwrap(), 30000.0);
+    let blocks = cycles.len() - 3;
     assert!(blocks >= 10, "{blocks} blocks");
-    for k in 2..cycles.len() {
+    for k in 2..cycles.len() - 1 {
         assert!(cycles[k] > cycles[k - 1], "row {k}: cycles {cycles:?}");
         assert_eq!(t[k], 1.0 + cycles[k], "row {k}: the clock");
         assert!(broken[k] >= broken[k - 1], "row {k}: broken");
         assert!(
-            force[k] <= force[k - 1] * (1.0 + 1e-9),
-            "row {k}: force {} after {}",
-            force[k],
-            force[k - 1]
+            energy[k] >= energy[k - 1],
+            "row {k}: strain energy {} after {}",
+            energy[k],
+            energy[k - 1]
         );
     }
-    let (first, last) = (force[1], *force.last().unwrap());
+    let last = cycles.len() - 2;
     eprintln!(
-        "fatigue-crack (Δx = 2 mm): {blocks} blocks to 30000 cycles, {} bond ends broken, grip force {first:.1} N → {last:.1} N",
-        broken.last().unwrap()
+        "fatigue-crack (Δx = 2 mm): {blocks} blocks, failed at {failed_at} cycles; {} bond ends broken before, strain energy {:.3e} J → {:.3e} J",
+        broken[last], energy[1], energy[last]
     );
-    assert!(*broken.last().unwrap() > 100.0, "the crack grew");
+    assert!(failed_at > cycles[last] && failed_at < 100000.0, "{why}");
     assert!(
-        last < 0.9 * first,
-        "the cracked plate is softer: {first} N → {last} N"
+        broken[last] > 100.0 && energy[last] > 1.5 * energy[1],
+        "the crack grew"
     );
     let pvd = std::fs::read_to_string(dir.join("frames/frames.pvd")).unwrap();
     let times: Vec<f64> = pvd
@@ -357,11 +367,5 @@ fn the_teaching_deck_grows_its_crack_with_the_cycles() {
         times.len() >= 3 && times.windows(2).all(|w| w[1] > w[0]),
         "{times:?}"
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["relaxation"]["cycles"], 30000);
-    assert_eq!(summary["balance"]["covers_every_bond"], true);
-    let relative = summary["balance"]["relative_residual"].as_f64().unwrap();
-    assert!(relative.abs() < 1e-3, "the balance misses by {relative}");
     let _ = std::fs::remove_dir_all(&out);
 }

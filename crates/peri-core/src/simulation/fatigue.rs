@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use super::guard::FaultKind;
 use super::relax::Relax;
 use super::Simulation;
 use crate::parallel::comm;
@@ -114,6 +115,20 @@ impl Simulation {
             if self.relax(&mut rx) {
                 self.count_relaxed_work(&mut rx, at_peak);
                 self.break_and_relax(&mut rx);
+            }
+            if let Some(f) = self.guard.fault.as_mut() {
+                if let FaultKind::NotConverged {
+                    iterations,
+                    residual,
+                    ..
+                } = f.kind
+                {
+                    f.kind = FaultKind::FatigueFailure {
+                        cycles: self.laws.cycles,
+                        iterations,
+                        residual,
+                    };
+                }
             }
         }
         rx.report.most_iterations = rx.report.most_iterations.max(rx.report.last_iterations);

@@ -59,6 +59,17 @@ pub enum FaultKind {
         /// The tolerance asked for.
         tolerance: f64,
     },
+    /// After the bonds a block of fatigue cycles broke, no equilibrium at the peak load
+    /// in the iterations allowed: as a rule the specimen has failed (a part came loose
+    /// under its load).
+    FatigueFailure {
+        /// The cycles run, the block's included.
+        cycles: u64,
+        /// Iterations taken.
+        iterations: u64,
+        /// The residual at the end over the applied load.
+        residual: f64,
+    },
     /// The energy above what the model was given (reported by the driver).
     EnergyRise {
         /// Energy now [J]: the total, or the kinetic alone (never more than the total).
@@ -118,6 +129,10 @@ impl fmt::Display for Fault {
             FaultKind::NotConverged { iterations, residual, tolerance } => (
                 format!("the relaxation did not converge in {iterations} iterations: the residual is {residual:.3e} of the applied load, the tolerance {tolerance:.3e}"),
                 "a load step too large for the model to follow (more `load_steps`), too few iterations (`max_iterations`), a tolerance below round-off, or a body free to move as a whole (hold it somewhere in every direction)".to_owned(),
+            ),
+            FaultKind::FatigueFailure { cycles, iterations, residual } => (
+                format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, {iterations} iterations found no equilibrium at the peak load (the residual is {residual:.3e} of it)"),
+                "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it): a loaded part that no boundary condition holds comes loose once the crack cuts it off; or, if the model had not come apart, too few `max_iterations`".to_owned(),
             ),
             FaultKind::EnergyRise { energy, bound } => (
                 format!("the energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),

@@ -35,8 +35,9 @@ pub(super) fn sorted(mut v: Vec<&str>) -> String {
 
 pub(super) fn example_labels(n: usize) -> &'static str {
     match n {
-        1 => "NAME",
-        _ => "A B",
+        0 => "",
+        1 => "NAME ",
+        _ => "A B ",
     }
 }
 
@@ -162,7 +163,7 @@ impl Checker<'_> {
                 format!("{} name(s) given", b.labels.len()),
             )
             .help(format!(
-                "write `{} {} {{ … }}`",
+                "write `{} {}{{ … }}`",
                 b.kind.text,
                 example_labels(n)
             )),
