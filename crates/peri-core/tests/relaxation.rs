@@ -131,6 +131,15 @@ fn a_bar_under_an_end_load_relaxes_to_the_lattice_solution() {
             report.iterations, report.last_residual
         );
         assert!(w < 1e-2, "relaxed against direct: {w:e}");
+        // The traction rises from nothing over the load step (quasi-static): its work is
+        // what the bar stores, ½ f·u, not f·u.
+        let o = sim.observables();
+        let (work, stored) = (o.ledger.work(), o.strain_energy);
+        eprintln!("  work {work:.6e} J, stored {stored:.6e} J");
+        assert!(
+            (work - stored).abs() < 1e-4 * stored,
+            "work {work:e} J against stored {stored:e} J"
+        );
     }
 }
 

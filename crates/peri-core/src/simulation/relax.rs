@@ -398,13 +398,22 @@ impl Simulation {
 
     /// The loads' work from the marked start to the equilibrium reached, into the ledger:
     /// on each component the mean of the two ends' forces times the displacement (the
-    /// reactions on held components, the body forces on all, the indenters' pushes).
+    /// reactions on held components, the body forces on all, the indenters' pushes). The
+    /// first load step starts from the unloaded reference: its constant loads rise from
+    /// nothing over it, as quasi-static loading means, so they do half the work a load
+    /// there from the start would.
     fn count_load_work(&mut self, rx: &mut Relax) {
+        let first = self.clock.step == 1;
         for i in 0..self.nodes.n_owned {
-            let (b0, b1) = (
-                self.load_density_at(i, false),
-                self.load_density_at(i, true),
-            );
+            let b0 = match first {
+                true => {
+                    let nd = &self.nodes;
+                    let load = (nd.load_amplitude[i], nd.load_density[i]);
+                    body_force_at([0.0; 3], load, &self.timed.factors, self.timed.level).1
+                }
+                false => self.load_density_at(i, false),
+            };
+            let b1 = self.load_density_at(i, true);
             let nd = &self.nodes;
             let ((y0, a0), y1, a1) = (rx.start[i], nd.state[i], nd.acceleration[i]);
             let (vol, held) = (y1[3], held_of(&self.held, nd.constraint[i]));
