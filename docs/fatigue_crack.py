@@ -44,6 +44,7 @@ p.add_argument("--width", type=float, default=20e-3, help="W, the plate's width 
 p.add_argument("--ratio", type=float, default=0.1, help="load ratio R")
 p.add_argument("--thickness", type=float, default=2e-3, help="B [m]")
 p.add_argument("--modulus", type=float, default=240e9, help="E [Pa]")
+p.add_argument("--m", type=float, default=4.0, help="the bond law's exponent, for the plot")
 p.add_argument("--svg", default=None, help="write a da/dN–ΔK plot here")
 a = p.parse_args()
 
@@ -132,9 +133,13 @@ if len(paris) >= 3:
         sy = lambda v: h - pad - (v - ly[0]) / (ly[1] - ly[0] or 1) * (h - 2 * pad)
         dots = "".join(f'<circle cx="{sx(u):.1f}" cy="{sy(v):.1f}" r="3" fill="#c33"/>' for u, v in zip(x, y))
         fit = f'<line x1="{sx(lx[0]):.1f}" y1="{sy(slope * lx[0] + icept):.1f}" x2="{sx(lx[1]):.1f}" y2="{sy(slope * lx[1] + icept):.1f}" stroke="#333"/>'
-        text = (f'<text x="{pad}" y="20" font-size="13">da/dN against ΔK (log–log): slope {slope:.2f}, bond law m = 3</text>'
-                f'<text x="{w / 2 - 40}" y="{h - 12}" font-size="12">log ΔK</text>'
-                f'<text x="6" y="{h / 2}" font-size="12">log da/dN</text>')
+        text = (f'<text x="{pad}" y="20" font-size="13">da/dN against ΔK (log–log): slope {slope:.2f}, bond law m = {a.m:g}</text>'
+                f'<text x="{w / 2 - 50}" y="{h - 12}" font-size="12">ΔK [MPa m^½]</text>'
+                f'<text x="{pad}" y="{h - pad + 15}" font-size="11">{math.exp(lx[0]) / 1e6:.1f}</text>'
+                f'<text x="{w - pad - 20}" y="{h - pad + 15}" font-size="11">{math.exp(lx[1]) / 1e6:.1f}</text>'
+                f'<text x="4" y="{h - pad}" font-size="11">{math.exp(ly[0]):.1e}</text>'
+                f'<text x="4" y="{pad + 4}" font-size="11">{math.exp(ly[1]):.1e}</text>'
+                f'<text x="4" y="{h / 2}" font-size="12">da/dN [m]</text>')
         frame_box = f'<rect x="{pad}" y="{pad}" width="{w - 2 * pad}" height="{h - 2 * pad}" fill="none" stroke="#999"/>'
         with open(a.svg, "w") as f:
             f.write(f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}">'

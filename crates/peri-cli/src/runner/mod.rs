@@ -362,7 +362,7 @@ fn run_steps(r: &mut Run<'_>) -> Result<Ending, RunError> {
         }
         // A step that follows the contacts may grow within the chunk: stop at a time
         // output or the end rather than step past them.
-        // (Blocks of fatigue cycles come after the duration, in no time.)
+        // (Blocks of fatigue cycles go on past the duration while cycles are left.)
         let (length, next) = (r.deck.run, r.out.next_time());
         let ends = r.sim.cycles_left() == 0;
         r.sim.run_until(chunk.max(1), |t, dt| {

@@ -99,16 +99,23 @@ pub(super) fn report(mut r: Run<'_>) -> Result<(), RunError> {
         return Ok(());
     }
     match r.sim.relaxation_report().filter(|_| r.sim.relaxes()) {
-        Some(x) => crate::say!(
-            "done: {steps} {}, {} iterations (at most {} a {}), in {wall_s:.1} s ({rate:.3e} bond ends/s)",
-            match r.sim.cycling_settings() {
-                Some(_) => format!("load steps and blocks of cycles ({} cycles)", r.sim.cycles()),
-                None => "load steps".to_owned(),
-            },
-            x.iterations,
-            x.most_iterations,
-            if r.sim.cycling_settings().is_some() { "step" } else { "load step" },
-        ),
+        Some(x) => {
+            let (what, each) = match r.sim.cycling_settings() {
+                Some(_) => (
+                    format!(
+                        "load steps and blocks of cycles ({} cycles)",
+                        r.sim.cycles()
+                    ),
+                    "step",
+                ),
+                None => ("load steps".to_owned(), "load step"),
+            };
+            crate::say!(
+                "done: {steps} {what}, {} iterations (at most {} a {each}), in {wall_s:.1} s ({rate:.3e} bond ends/s)",
+                x.iterations,
+                x.most_iterations,
+            )
+        }
         None => crate::say!("done: {steps} steps in {wall_s:.1} s ({rate:.3e} bond ends/s)"),
     }
     crate::say!("  simulated time   {:.4e} s", o.time);

@@ -76,7 +76,9 @@ impl Simulation {
     /// nearest to failure lasts, and back at the peak relaxed again with what broke
     /// (bonds past their thresholds breaking too, as in a load step). What the broken
     /// bonds held and what relaxing took out count as dissipated; the trough is a
-    /// round trip that the ledger leaves out. No simulated time passes. Collective.
+    /// round trip that the ledger leaves out. The clock goes on a period a cycle. A peak
+    /// that finds no equilibrium after the block's breaks is the specimen's failure
+    /// ([`FaultKind::FatigueFailure`]). Collective.
     pub(super) fn cycle_block(&mut self) {
         let Some(mut rx) = self.relax.take() else {
             return;
@@ -93,7 +95,7 @@ impl Simulation {
         self.go_to_level(cycling.ratio, &rx);
         if self.relax(&mut rx) {
             self.record_extremes();
-            let fewest = pool_fewest(self);
+            let fewest = fewest_cycles_to_failure(self);
             if self.laws.error.first.is_some() {
                 self.relax = Some(rx);
                 return;
@@ -172,7 +174,7 @@ impl Simulation {
 
 /// The fewest cycles any fatiguing bond of `sim` lasts at its stretch range now, over
 /// every rank (∞ where none loses life). Collective.
-fn pool_fewest(sim: &mut Simulation) -> f64 {
+fn fewest_cycles_to_failure(sim: &mut Simulation) -> f64 {
     let pool = Arc::clone(&sim.pool);
     let Simulation {
         laws,
