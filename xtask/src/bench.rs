@@ -13,7 +13,8 @@
 //! `fracture-lps.peri` against `peri/lps`) and `case=impacts` (the
 //! concrete deck at full resolution for two impacts). `case=static` relaxes a cantilever
 //! and a 10⁵-node three-point bend (`xtask/bench/static-*.peri`): iterations, seconds,
-//! and an iteration's cost against an explicit step of the same model.
+//! and an iteration's cost against an explicit step of the same model. `case=fatigue`
+//! runs `decks/fatigue-crack.peri` at full resolution (30 000 cycles in blocks).
 
 use std::path::Path;
 use std::process::Command;
@@ -60,8 +61,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
     if wants("mpi") {
         mpi_cases(root)?;
     }
-    if wants("fracture") || wants("impacts") || wants("static") {
-        run_in_root(cargo().args(["build", "--release", "-q", "-p", "peri-cli"]))?;
+    if wants("fracture") || wants("impacts") || wants("static") || wants("fatigue") {
+        // The fatigue deck's plugin goes beside `peri`, where it looks.
+        run_in_root(cargo().args([
+            "build",
+            "--release",
+            "-q",
+            "-p",
+            "peri-cli",
+            "-p",
+            "peri-fatigue",
+        ]))?;
     }
     if wants("fracture") {
         fracture_case(root, "pmb")?;
@@ -72,6 +82,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     if wants("static") {
         static_case(root)?;
+    }
+    if wants("fatigue") {
+        fatigue_case(root)?;
     }
     if !wants("reference") {
         return Ok(());
@@ -321,6 +334,30 @@ fn impacts_case(root: &Path) -> Result<(), String> {
         wall / impacts as f64,
         steps / impacts as f64,
         v["timing"]["bond_ends_per_s"].as_f64().unwrap_or(f64::NAN),
+    );
+    Ok(())
+}
+
+/// `case=fatigue`: the notched plate of `decks/fatigue-crack.peri` at full resolution,
+/// 2 threads: its cycles in blocks as long as the bond nearest to failure lasts, the
+/// blocks, their iterations and seconds.
+fn fatigue_case(root: &Path) -> Result<(), String> {
+    let deck = root.join("decks/fatigue-crack.peri");
+    let out = root.join("target/bench-fatigue");
+    peri_run(root, &deck, 2, &out, &[])?;
+    let v = read_summary(&out.join("out/fatigue-crack/summary.json"))?;
+    let r = &v["relaxation"];
+    let wall = v["timing"]["wall_s"].as_f64().unwrap_or(f64::NAN);
+    // The load history is one load step; every step after it is a block.
+    let blocks = v["steps"].as_f64().unwrap_or(f64::NAN) - 1.0;
+    let iterations = r["iterations"].as_f64().unwrap_or(f64::NAN);
+    println!(
+        "case=fatigue deck=fatigue-crack threads=2 nodes={} cycles={} blocks={blocks} iterations={iterations} iterations_per_block={:.0} wall_s={wall:.1} s_per_block={:.3} broken_bond_ends={}",
+        v["nodes"],
+        r["cycles"],
+        iterations / blocks,
+        wall / blocks,
+        v["broken_bond_ends"],
     );
     Ok(())
 }
