@@ -133,12 +133,7 @@ impl Simulation {
                 }
             }
         }
-        rx.report.most_iterations = rx.report.most_iterations.max(rx.report.last_iterations);
-        self.relax = Some(rx);
-        let n = self.nodes.n_owned;
-        self.nodes.velocity[..n]
-            .iter_mut()
-            .for_each(|v| *v = [0.0; 3]);
+        self.end_relaxed_step(rx);
         self.clock.step += 1;
     }
 

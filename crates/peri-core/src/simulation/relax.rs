@@ -344,15 +344,21 @@ impl Simulation {
             self.count_load_work(&mut rx);
             self.break_and_relax(&mut rx);
         }
+        self.end_relaxed_step(rx);
+        if self.guard.fault.is_none() {
+            self.follow_schedules();
+        }
+    }
+
+    /// The end of a step that relaxed (a load step, a block of fatigue cycles): its
+    /// iterations into the report's most, `rx` back in place, the owned nodes at rest.
+    pub(super) fn end_relaxed_step(&mut self, mut rx: Relax) {
         rx.report.most_iterations = rx.report.most_iterations.max(rx.report.last_iterations);
         self.relax = Some(rx);
         let n = self.nodes.n_owned;
         self.nodes.velocity[..n]
             .iter_mut()
             .for_each(|v| *v = [0.0; 3]);
-        if self.guard.fault.is_none() {
-            self.follow_schedules();
-        }
     }
 
     /// Moves the held components of the owned nodes by what their prescribed velocities
