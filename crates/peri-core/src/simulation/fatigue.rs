@@ -119,12 +119,16 @@ impl Simulation {
                 self.break_and_relax(&mut rx);
             }
             if let Some(f) = self.guard.fault.as_mut() {
-                if let FaultKind::NotConverged {
-                    iterations,
-                    residual,
-                    ..
-                } = f.kind
-                {
+                let found = match f.kind {
+                    FaultKind::NotConverged {
+                        iterations,
+                        residual,
+                        ..
+                    } => Some((iterations, residual)),
+                    FaultKind::CameLoose { iterations } => Some((iterations, f64::NAN)),
+                    _ => None,
+                };
+                if let Some((iterations, residual)) = found {
                     f.kind = FaultKind::FatigueFailure {
                         cycles: self.laws.cycles,
                         iterations,

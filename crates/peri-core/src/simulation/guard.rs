@@ -59,6 +59,12 @@ pub enum FaultKind {
         /// The tolerance asked for.
         tolerance: f64,
     },
+    /// A relaxation in which a node went farther from where it started than the model
+    /// is wide: a part is loose under a load, and no equilibrium exists.
+    CameLoose {
+        /// Iterations taken when it was seen.
+        iterations: u64,
+    },
     /// After the bonds a block of fatigue cycles broke, no equilibrium at the peak load
     /// in the iterations allowed: as a rule the specimen has failed (a part came loose
     /// under its load).
@@ -67,7 +73,8 @@ pub enum FaultKind {
         cycles: u64,
         /// Iterations taken.
         iterations: u64,
-        /// The residual at the end over the applied load.
+        /// The residual at the end over the applied load (NaN where a part was seen to
+        /// come loose first).
         residual: f64,
     },
     /// The energy above what the model was given (reported by the driver).
@@ -130,9 +137,20 @@ impl fmt::Display for Fault {
                 format!("the relaxation did not converge in {iterations} iterations: the residual is {residual:.3e} of the applied load, the tolerance {tolerance:.3e}"),
                 "a load step too large for the model to follow (more `load_steps`), too few iterations (`max_iterations`), a tolerance below round-off, or a body free to move as a whole (hold it somewhere in every direction)".to_owned(),
             ),
+            FaultKind::CameLoose { iterations } => (
+                format!("after {iterations} iterations of the relaxation a node had moved farther than the model is wide: a part is loose under a load, with no equilibrium to find"),
+                "a part that no boundary condition holds (in some direction) carries a load, or a crack has cut one off; hold it, or take the load off it".to_owned(),
+            ),
             FaultKind::FatigueFailure { cycles, iterations, residual } => (
-                format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, {iterations} iterations found no equilibrium at the peak load (the residual is {residual:.3e} of it)"),
-                "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it): a loaded part that no boundary condition holds comes loose once the crack cuts it off; or, if the model had not come apart, too few `max_iterations`".to_owned(),
+                match residual.is_nan() {
+                    true => format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, a part came loose under the peak load ({iterations} iterations in)"),
+                    false => format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, {iterations} iterations found no equilibrium at the peak load (the residual is {residual:.3e} of it)"),
+                },
+                match residual.is_nan() {
+                    true => "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it): a loaded part that no boundary condition holds comes loose once the crack cuts it off",
+                    false => "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it); or, if the model had not come apart, too few `max_iterations`",
+                }
+                .to_owned(),
             ),
             FaultKind::EnergyRise { energy, bound } => (
                 format!("the energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),

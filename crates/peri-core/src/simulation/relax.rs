@@ -71,6 +71,10 @@ const FLOOR: f64 = 1e-3;
 /// Sums per chunk of a relaxation pass.
 const SUMS: usize = 4;
 
+/// Iterations between looks for a part come loose: a node farther from where the
+/// relaxation started than the model is wide.
+const LOOSE_EVERY: u64 = 500;
+
 /// The relaxation's state in a simulation.
 pub(crate) struct Relax {
     pub settings: Relaxation,
@@ -78,6 +82,9 @@ pub(crate) struct Relax {
     pub load_steps: bool,
     /// The pseudo-time step h [s].
     pub h: f64,
+    /// The reference configuration's extent over every rank, the diagonal of its
+    /// bounding box [m]: no node of a relaxation that converges moves farther.
+    extent: f64,
     /// Per owned node: the fictitious density λ_i [kg/m³].
     lambda: Vec<f64>,
     /// Per owned node: F/λ of the last iteration [m/s²].
@@ -140,6 +147,7 @@ impl Relax {
             indenter_force: vec![[0.0; 3]; indenters],
             settings,
             h,
+            extent: f64::INFINITY,
             lambda: vec![0.0; n],
             last: vec![[0.0; 3]; n],
             start: vec![([0.0; 3], [0.0; 3]); n],
@@ -305,7 +313,32 @@ impl Simulation {
             [f[0] * f[0] + f[1] * f[1] + f[2] * f[2]]
         });
         rx.report.floor = FLOOR * f2.sqrt();
+        let nd = &self.nodes;
+        let mut far = [f64::NEG_INFINITY; 6];
+        for x in &nd.reference[..nd.n_owned] {
+            for d in 0..3 {
+                far[d] = far[d].max(x[d]);
+                far[d + 3] = far[d + 3].max(-x[d]);
+            }
+        }
+        self.ranks.comm.max_f64(&mut far);
+        let side = |d: usize| (far[d] + far[d + 3]).max(0.0);
+        rx.extent = (side(0).powi(2) + side(1).powi(2) + side(2).powi(2)).sqrt();
         self.relax = Some(rx);
+    }
+
+    /// Whether some owned node, on any rank, is farther from where the work was last
+    /// counted (the relaxation's start) than the model is wide: a part come loose under
+    /// a load (collective).
+    fn part_came_loose(&self, rx: &Relax) -> bool {
+        let nd = &self.nodes;
+        let mut most = [0.0f64];
+        for (y, (y0, _)) in nd.state.iter().zip(&rx.start) {
+            let d2: f64 = (0..3).map(|d| (y[d] - y0[d]).powi(2)).sum();
+            most[0] = most[0].max(d2);
+        }
+        self.ranks.comm.max_f64(&mut most);
+        most[0].sqrt() > rx.extent
     }
 
     /// The step the integration takes [s]: Δt, or in a relaxation its pseudo-time step.
@@ -581,6 +614,10 @@ impl Simulation {
                 rx.report.last_residual = ratio;
                 rx.report.peak_load = reference;
                 return true;
+            }
+            if (it + 1) % LOOSE_EVERY == 0 && self.part_came_loose(rx) {
+                self.stop_relaxation(FaultKind::CameLoose { iterations: it + 1 });
+                return false;
             }
             // Where the quotient is not positive (a contact opening, a mode turning) the
             // damping stays what it was.
