@@ -212,8 +212,8 @@ impl Simulation {
             }
             let indenters = sim.rigid.indenters.len();
             let counts = (sim.nodes.n_owned, n_chunks, indenters);
-            let slots = (sim.laws.state.len(), sim.laws.node.len());
-            sim.relax = Some(Relax::new(r, h, counts, true).with_room_for_peak(slots.0, slots.1));
+            let rx = Relax::new(r, h, counts, true);
+            sim.relax = Some(rx.with_room_for_peak(sim.laws.state.len(), sim.laws.node.len()));
             sim.kernel.hold_bonds(true);
             // Fatigue counts the stretches of equilibria, not of the iterations.
             sim.laws.record_extremes = false;

@@ -45,8 +45,8 @@ impl Simulation {
         let Some(rx) = self.relax.as_ref() else {
             return false;
         };
-        let start = rx.settings.cycles.map_or(f64::INFINITY, |c| c.start);
-        self.clock.time >= start - 1e-6 * rx.settings.load_step && self.cycles_left() > 0
+        let started = |c: crate::Cycling| self.clock.time >= c.start - 1e-6 * rx.settings.load_step;
+        rx.settings.cycles.is_some_and(started) && self.cycles_left() > 0
     }
 
     /// Ends `cycles` load cycles at once (`None`: one, standing for what the material
@@ -92,7 +92,9 @@ impl Simulation {
         self.record_extremes();
         let [at_peak] = self.stored_energy_now(&mut rx);
         rx.keep_peak(&self.nodes, &self.laws);
-        self.go_to_level(cycling.ratio, &rx);
+        // The loads stay at the history's end.
+        let t = self.clock.time.min(cycling.start);
+        self.go_to_level(cycling.ratio, &rx, t);
         if self.relax(&mut rx) {
             self.record_extremes();
             let fewest = fewest_cycles_to_failure(self);
@@ -100,6 +102,8 @@ impl Simulation {
                 self.relax = Some(rx);
                 return;
             }
+            // (`rx` is out of `self` here: `cycles_left` and `load_time` would not see
+            // the cycles.)
             let left =
                 (cycling.count.saturating_sub(self.laws.cycles)).min(cycling.max_jump) as f64;
             let jump = if fewest.is_finite() {
@@ -111,7 +115,6 @@ impl Simulation {
             self.clock.time = cycling.start + cycling.period * self.laws.cycles as f64;
             rx.restore_peak(&mut self.nodes, &mut self.laws);
             self.timed.level = 1.0;
-            let t = self.load_time();
             self.rigid.indenters.iter_mut().for_each(|d| d.move_to(t));
             self.mark_start(&mut rx);
             if self.relax(&mut rx) {
@@ -124,8 +127,8 @@ impl Simulation {
                         iterations,
                         residual,
                         ..
-                    } => Some((iterations, residual)),
-                    FaultKind::CameLoose { iterations } => Some((iterations, f64::NAN)),
+                    } => Some((iterations, Some(residual))),
+                    FaultKind::CameLoose { iterations } => Some((iterations, None)),
                     _ => None,
                 };
                 if let Some((iterations, residual)) = found {
@@ -153,8 +156,9 @@ impl Simulation {
     /// Puts the model at load level `level` of the peak `rx` keeps: every node displaced
     /// from its reference by `level` times its displacement there (exact for the held
     /// components, a first guess for the free ones), the indenters as far along the
-    /// line from where their paths start, and the loads times `level`.
-    fn go_to_level(&mut self, level: f64, rx: &Relax) {
+    /// line from where their paths start to where they are at load time `t` [s], and the
+    /// loads times `level`.
+    fn go_to_level(&mut self, level: f64, rx: &Relax, t: f64) {
         let nd = &mut self.nodes;
         for (i, y) in rx.peak().iter().enumerate() {
             let x = nd.reference[i];
@@ -162,7 +166,6 @@ impl Simulation {
                 nd.state[i][d] = x[d] + level * (y[d] - x[d]);
             }
         }
-        let t = self.load_time();
         for ind in &mut self.rigid.indenters {
             let (p0, p1) = (ind.position_at(0.0), ind.position_at(t));
             ind.position = [0, 1, 2].map(|c| p0[c] + level * (p1[c] - p0[c]));

@@ -73,9 +73,9 @@ pub enum FaultKind {
         cycles: u64,
         /// Iterations taken.
         iterations: u64,
-        /// The residual at the end over the applied load (NaN where a part was seen to
-        /// come loose first).
-        residual: f64,
+        /// The residual at the end over the applied load (`None` where a part was seen
+        /// to come loose first).
+        residual: Option<f64>,
     },
     /// The energy above what the model was given (reported by the driver).
     EnergyRise {
@@ -141,17 +141,16 @@ impl fmt::Display for Fault {
                 format!("after {iterations} iterations of the relaxation a node had moved farther than the model is wide: a part is loose under a load, with no equilibrium to find"),
                 "a part that no boundary condition holds (in some direction) carries a load, or a crack has cut one off; hold it, or take the load off it".to_owned(),
             ),
-            FaultKind::FatigueFailure { cycles, iterations, residual } => (
-                match residual.is_nan() {
-                    true => format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, a part came loose under the peak load ({iterations} iterations in)"),
-                    false => format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, {iterations} iterations found no equilibrium at the peak load (the residual is {residual:.3e} of it)"),
-                },
-                match residual.is_nan() {
-                    true => "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it): a loaded part that no boundary condition holds comes loose once the crack cuts it off",
-                    false => "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it); or, if the model had not come apart, too few `max_iterations`",
-                }
-                .to_owned(),
-            ),
+            FaultKind::FatigueFailure { cycles, iterations, residual } => match residual {
+                None => (
+                    format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, a part came loose under the peak load ({iterations} iterations in)"),
+                    "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it): a loaded part that no boundary condition holds comes loose once the crack cuts it off".to_owned(),
+                ),
+                Some(r) => (
+                    format!("the specimen failed at {cycles} cycles: after the bonds of that block of cycles broke, {iterations} iterations found no equilibrium at the peak load (the residual is {r:.3e} of it)"),
+                    "the crack ran through, as a fatigue test ends (fewer `cycles` stop before it); or, if the model had not come apart, too few `max_iterations`".to_owned(),
+                ),
+            },
             FaultKind::EnergyRise { energy, bound } => (
                 format!("the energy rose to {energy:.4e} J, above the {bound:.4e} J the model was given"),
                 "a contact penalty too stiff, a rigid body squeezing nodes, a time step too large, or a bond law that makes energy".to_owned(),

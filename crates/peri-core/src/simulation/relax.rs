@@ -438,18 +438,14 @@ impl Simulation {
     /// The loads' work from the marked start to the equilibrium reached, into the ledger:
     /// on each component the mean of the two ends' forces times the displacement (the
     /// reactions on held components, the body forces on all, the indenters' pushes). The
-    /// first load step starts from the unloaded reference: its constant loads rise from
-    /// nothing over it, as quasi-static loading means, so they do half the work a load
-    /// there from the start would.
+    /// first load step starts from the unloaded reference: its loads rise from nothing
+    /// over it, as quasi-static loading means, so a load there from the start does half
+    /// the work it would at once.
     fn count_load_work(&mut self, rx: &mut Relax) {
         let first = self.clock.step == 1;
         for i in 0..self.nodes.n_owned {
             let b0 = match first {
-                true => {
-                    let nd = &self.nodes;
-                    let load = (nd.load_amplitude[i], nd.load_density[i]);
-                    body_force_at([0.0; 3], load, &self.timed.factors, self.timed.level).1
-                }
+                true => [0.0; 3],
                 false => self.load_density_at(i, false),
             };
             let b1 = self.load_density_at(i, true);
