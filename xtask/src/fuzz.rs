@@ -112,7 +112,7 @@ fn seed(target: &str, corpus: &Path) -> Result<(), String> {
             let _ = std::fs::remove_dir_all(&dir);
         }
         "checkpoint" => {
-            seeds.push(("raw".into(), b"\x00PERISTv5".to_vec()));
+            seeds.push(("raw".into(), b"\x00PERISTv6".to_vec()));
             seeds.push(("flip".into(), vec![1, 0, 40, 0, 0, 0, 1]));
             seeds.push(("sealed".into(), vec![2, 0, 40, 0, 0, 0, 1]));
         }

@@ -7,7 +7,7 @@
 //! is restored.
 
 /// Opens every state block.
-const TAG: &[u8; 8] = b"PERISTv5";
+const TAG: &[u8; 8] = b"PERISTv6";
 
 /// The longest section name a reader accepts (a damaged length is not read as a name).
 const LONGEST_NAME: usize = 64;

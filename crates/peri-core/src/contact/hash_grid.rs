@@ -19,8 +19,6 @@
 pub(crate) struct HashGrid {
     inv_cell: f64,
     mask: usize,
-    /// The query radius [m], squared.
-    radius2: f64,
     bucket_start: Vec<u32>,
     items: Vec<u32>,
     /// The coordinates of `items` [m], in the same order.
@@ -46,12 +44,22 @@ fn hash(c: [i64; 3], mask: usize) -> usize {
 }
 
 impl HashGrid {
-    /// Buckets `n` points; `radius` [m] is the largest query radius to come.
+    /// A grid with room for `n` points, so that rebuilds of up to as many allocate nothing.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            bucket_start: Vec::with_capacity((2 * n.max(1)).next_power_of_two() + 1),
+            items: Vec::with_capacity(n),
+            at: Vec::with_capacity(n),
+            bucket_of: Vec::with_capacity(n),
+            ..Self::default()
+        }
+    }
+
+    /// Buckets `n` points in cells a hair wider than `radius` [m], the usual query radius.
     pub fn rebuild(&mut self, n: usize, point: impl Fn(usize) -> [f64; 3], radius: f64) {
         // A cell a hair wider than the radius: a point within the radius is then in one of
         // the 27 cells around, whatever the round-off of the cell coordinates.
         self.inv_cell = 1.0 / (radius.max(f64::MIN_POSITIVE) * (1.0 + 1e-6));
-        self.radius2 = radius * radius;
         let buckets = (2 * n.max(1)).next_power_of_two();
         self.mask = buckets - 1;
         self.bucket_start.clear();
@@ -81,62 +89,79 @@ impl HashGrid {
         self.bucket_start[0] = 0;
     }
 
-    /// Puts every point j within the rebuild's radius of `p` at the start of `found`,
-    /// bucket by bucket (so in no useful order), and returns how many; `found` grows as
-    /// needed and keeps its length for the next query.
+    /// Puts every point j within `radius` [m] of `p` at the start of `found`, bucket by
+    /// bucket (so in no useful order), and returns how many; `found` grows as needed and
+    /// keeps its length for the next query, and `buckets` is the query's scratch. A radius
+    /// up to the rebuild's visits the 27 cells around `p`; a wider one, as many layers of
+    /// cells as it takes.
     #[inline]
-    pub fn near(&self, p: [f64; 3], found: &mut Vec<u32>) -> usize {
-        let mut n = 0;
+    pub fn near(
+        &self,
+        p: [f64; 3],
+        radius: f64,
+        found: &mut Vec<u32>,
+        buckets: &mut Vec<usize>,
+    ) -> usize {
         let c = cell(p, self.inv_cell);
-        // How far p is from the lower and upper faces of its cell along each axis, less a
-        // margin for the round-off of the cell coordinates: a neighbouring cell whose box is
-        // farther than the radius holds no point within it.
         let side = 1.0 / self.inv_cell;
+        let layers = ((radius * self.inv_cell).ceil() as i64).max(1);
+        let radius2 = radius * radius;
+        // How far p is from the cell `d` cells over along axis `a`, less a margin for the
+        // round-off of the cell coordinates: a cell whose box is farther than the radius
+        // holds no point within it.
         let slack = 1e-9 * side;
         let gap = |a: usize, d: i64| -> f64 {
-            let g = match d {
-                -1 => p[a] - c[a] as f64 * side,
-                1 => (c[a] + 1) as f64 * side - p[a],
+            let g = match d.signum() {
+                -1 => p[a] - (c[a] + d + 1) as f64 * side,
+                1 => (c[a] + d) as f64 * side - p[a],
                 _ => return 0.0,
             };
             (g - slack).max(0.0).powi(2)
         };
-        let mut seen = [usize::MAX; 27];
-        let mut k = 0;
-        for dz in -1..=1 {
+        buckets.clear();
+        for dz in -layers..=layers {
             let gz = gap(2, dz);
-            for dy in -1..=1 {
+            if gz > radius2 {
+                continue;
+            }
+            for dy in -layers..=layers {
                 let gyz = gz + gap(1, dy);
-                if gyz > self.radius2 {
+                if gyz > radius2 {
                     continue;
                 }
-                for dx in -1..=1 {
-                    if gyz + gap(0, dx) > self.radius2 {
+                for dx in -layers..=layers {
+                    if gyz + gap(0, dx) > radius2 {
                         continue;
                     }
                     let b = hash([c[0] + dx, c[1] + dy, c[2] + dz], self.mask);
-                    if seen[..k].contains(&b) {
-                        continue;
-                    }
-                    seen[k] = b;
-                    k += 1;
-                    let (a, e) = (
-                        self.bucket_start[b] as usize,
-                        self.bucket_start[b + 1] as usize,
-                    );
-                    // Branch-free: every point is written, and the count moves on for
-                    // those within the radius (a test that fails five times in six
-                    // would defeat the branch predictor).
-                    // The buffer only ever grows, so it is rarely written twice over.
-                    if found.len() < n + (e - a) {
-                        found.resize(2 * (n + e - a), 0);
-                    }
-                    for (&j, q) in self.items[a..e].iter().zip(&self.at[a..e]) {
-                        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
-                        found[n] = j;
-                        n += usize::from(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= self.radius2);
+                    // Cells that share a bucket: the bucket is visited once.
+                    if layers > 1 || !buckets.contains(&b) {
+                        buckets.push(b);
                     }
                 }
+            }
+        }
+        if layers > 1 {
+            buckets.sort_unstable();
+            buckets.dedup();
+        }
+        let mut n = 0;
+        for &b in buckets.iter() {
+            let (a, e) = (
+                self.bucket_start[b] as usize,
+                self.bucket_start[b + 1] as usize,
+            );
+            // Branch-free: every point is written, and the count moves on for those
+            // within the radius (a test that fails five times in six would defeat the
+            // branch predictor). The buffer only ever grows, so it is rarely written
+            // twice over.
+            if found.len() < n + (e - a) {
+                found.resize(2 * (n + e - a), 0);
+            }
+            for (&j, q) in self.items[a..e].iter().zip(&self.at[a..e]) {
+                let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+                found[n] = j;
+                n += usize::from(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= radius2);
             }
         }
         n
@@ -159,23 +184,26 @@ mod tests {
         };
         let mut pts: Vec<[f64; 3]> = (0..1500).map(|_| [rnd(), rnd(), 0.3 * rnd()]).collect();
         pts.extend((0..60).map(|_| [50.0 * rnd() - 25.0, 40.0 * rnd(), -30.0 * rnd()]));
-        let radius = 0.07;
+        let cell = 0.07;
         let mut g = HashGrid::default();
-        g.rebuild(pts.len(), |i| pts[i], radius);
+        g.rebuild(pts.len(), |i| pts[i], cell);
+        let (mut near, mut buckets) = (Vec::new(), Vec::new());
+        // Within a cell, the usual radius, and wider queries that reach two and three
+        // layers of cells.
         for (i, p) in pts.iter().enumerate() {
-            let mut near = Vec::new();
-            let n = g.near(*p, &mut near);
+            let radius = [0.03, cell, 0.16, 0.2][i % 4];
+            let n = g.near(*p, radius, &mut near, &mut buckets);
             let found: Vec<usize> = near[..n].iter().map(|&j| j as usize).collect();
             let mut sorted = found.clone();
             sorted.sort_unstable();
             sorted.dedup();
             assert_eq!(sorted.len(), found.len(), "point {i}: a candidate twice");
-            let near: Vec<usize> = (0..pts.len())
+            let within: Vec<usize> = (0..pts.len())
                 .filter(|&j| {
                     (0..3).map(|k| (pts[j][k] - p[k]).powi(2)).sum::<f64>() <= radius * radius
                 })
                 .collect();
-            assert_eq!(sorted, near, "point {i}");
+            assert_eq!(sorted, within, "point {i}, radius {radius}");
         }
     }
 }

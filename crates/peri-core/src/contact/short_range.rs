@@ -5,11 +5,18 @@
 //! `c_s = 15 c` of their pair. This keeps crack faces, fragments and separate bodies from
 //! passing through each other.
 //!
-//! Candidates come from a Verlet list built on the neighbour grid in the current
-//! configuration with a skin: every pair closer than `max d + skin` at the last build.
-//! The list stays valid until some node has moved half a skin, then it is rebuilt, chunk
-//! by chunk in parallel, into buffers reserved at the start (48 candidates a node), so
-//! rebuilds allocate only if a node gathers more than 48 close neighbours.
+//! Candidates come from a Verlet list built on a hashed grid in the current configuration
+//! with a skin: each node i has a half skin s_i, and the lists hold every pair closer
+//! than `max d + s_i + s_j` at the last build. They stay complete until some node has
+//! moved more than its s_i; then they are rebuilt, chunk by chunk in parallel, into
+//! buffers reserved at the start (48 candidates a node), so rebuilds allocate only if a
+//! node gathers more than 48 close neighbours.
+//!
+//! Every s_i is half the deck's skin, except on one rank where the fastest nodes get
+//! wider ones, in proportion to their speed (up to [`SKIN_CAP`] times the half skin): the
+//! few nodes of flying debris then no longer set how often every list is rebuilt. What
+//! the lists hold never changes a bit of the result (see [`ShortRangeContact::force`]),
+//! so the skins are free to follow the run.
 //!
 //! Each node's candidates are stored in two runs: those without a live bond at the last
 //! build, then those with one (and the bond's place in the node's family), each run in
@@ -54,13 +61,32 @@ const NO_BOND: u32 = u32::MAX;
 /// than that in a step), though never beyond the largest contact distance.
 const NEAR: f64 = 1.1;
 
-/// What a chunk's build looks up: the nodes, their bonds, the grid over them and each
-/// node's spacing ∛V [m].
+/// The share of nodes whose half skins stay at the deck's: the nodes faster than this
+/// quantile of the speeds get wider ones, so the lists last as long as the nodes at the
+/// quantile take to move half a skin.
+const FAST_QUANTILE: f64 = 0.8;
+
+/// The widest half skin, as a multiple of the deck's: a faster node still has the lists
+/// rebuilt sooner, but the candidates of a node are never looked for much farther out.
+const SKIN_CAP: f64 = 8.0;
+
+/// What a chunk's build looks up: the nodes, their bonds, the grids over them, each
+/// node's spacing ∛V [m] and half skin [m].
 struct Lookup<'a> {
     nodes: &'a Nodes,
     bonds: &'a BondFamilies,
+    /// Every node; those with a wider half skin than `base` are skipped there.
     grid: &'a HashGrid,
+    /// The nodes with a wider half skin (`fast`), by their place in `fast`.
+    fast_grid: &'a HashGrid,
+    fast: &'a [u32],
     h: &'a [f64],
+    half_skin: &'a [f64],
+    /// The deck's half skin, and the widest of any node [m].
+    base: f64,
+    widest: f64,
+    /// The largest contact distance, and a hair [m].
+    reach: f64,
 }
 
 /// One candidate, as stored, and its neighbour's global id to sort by.
@@ -94,12 +120,28 @@ struct Scratch {
     free: Vec<Candidate>,
     /// The points near it.
     near: Vec<u32>,
+    /// The fast nodes near it, by their place in the fast list.
+    near_fast: Vec<u32>,
+    /// The buckets a grid query visits.
+    buckets: Vec<usize>,
 }
 
 /// The contact pair list and what rebuilding it needs.
 #[derive(Debug, Default)]
 pub(crate) struct ShortRangeContact {
     grid: HashGrid,
+    /// The nodes whose half skin is wider than the deck's, gridded apart.
+    fast_grid: HashGrid,
+    /// Their local numbers, ascending.
+    fast: Vec<u32>,
+    /// Each node's half skin at the last build [m] (ghosts included): its candidates stay
+    /// complete while it moves less than this.
+    half_skin: Vec<f64>,
+    /// Whether the half skins follow the nodes' speeds (on one rank: other ranks' nodes
+    /// come as contact ghosts chosen by one radius for all).
+    adaptive: bool,
+    /// The owned nodes' speeds [m/s], scratch of the quantile.
+    speeds: Vec<f64>,
     lists: Vec<ChunkList>,
     scratch: Vec<Mutex<Scratch>>,
     /// c_s/δ of each pair [N/m⁷].
@@ -119,7 +161,9 @@ pub(crate) struct ShortRangeContact {
 }
 
 impl ShortRangeContact {
-    /// `max_h` [m] is the largest node spacing ∛V of the whole model (over all ranks).
+    /// `max_h` [m] is the largest node spacing ∛V of the whole model (over all ranks);
+    /// with `adaptive`, fast nodes get wider skins (one rank only).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         nodes: &Nodes,
         max_h: f64,
@@ -128,6 +172,7 @@ impl ShortRangeContact {
         s: ContactSettings,
         chunks: &[Range<usize>],
         threads: usize,
+        adaptive: bool,
     ) -> Self {
         let n = nodes.len();
         // Room for ~48 candidates a node (about 27 within 1.85 spacings on an undeformed
@@ -156,11 +201,20 @@ impl ShortRangeContact {
                     // About 170 points in the 27 cells around a node of an undeformed
                     // lattice: room for three times that.
                     near: vec![0; 512],
+                    // 125 cells: two layers around a node, as wide as a capped skin
+                    // reaches.
+                    near_fast: vec![0; 512],
+                    buckets: Vec::with_capacity(125),
                 })
             })
             .collect();
         Self {
-            grid: HashGrid::default(),
+            grid: HashGrid::with_capacity(n),
+            fast_grid: HashGrid::with_capacity(n),
+            fast: Vec::with_capacity(n),
+            half_skin: Vec::with_capacity(n),
+            adaptive,
+            speeds: Vec::with_capacity(nodes.n_owned),
             lists,
             scratch,
             coefficient: pairs
@@ -177,32 +231,66 @@ impl ShortRangeContact {
         }
     }
 
-    /// How far [m] candidates are looked for: the largest contact distance (and a hair,
-    /// for the f32 rounding of the distances) plus the skin.
+    /// How far [m] candidates are looked for between two nodes of the deck's skin: the
+    /// largest contact distance (and a hair, for the f32 rounding of the distances) plus
+    /// the skin.
     pub fn radius(&self) -> f64 {
         self.reach * (1.0 + 1e-6) + self.skin
     }
 
-    /// Whether some owned node moved more than half a skin since the last build (ghosts
+    /// Whether some owned node moved more than its half skin since the last build (ghosts
     /// move with their owners).
     pub fn stale(&self, nodes: &Nodes, chunks: &[Range<usize>]) -> bool {
-        if self.built_at.len() != nodes.n_owned {
+        if self.built_at.len() != nodes.n_owned || self.half_skin.len() < nodes.n_owned {
             return true;
         }
-        let limit = 0.25 * self.skin * self.skin;
         chunks.par_iter().any(|r| {
             r.clone().any(|i| {
-                let (y, b) = (nodes.state[i], self.built_at[i]);
+                let (y, b, s) = (nodes.state[i], self.built_at[i], self.half_skin[i]);
                 let d = [y[0] - b[0], y[1] - b[1], y[2] - b[2]];
-                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit
+                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > s * s
             })
         })
+    }
+
+    /// Each node's half skin for the build to come: the deck's, or (adaptive) wider for
+    /// the nodes faster than the [`FAST_QUANTILE`] of the speeds, in proportion to their
+    /// speed, so that they move their half skin in about the time the nodes at the
+    /// quantile move the deck's; then the fast nodes' list.
+    fn choose_skins(&mut self, nodes: &Nodes) {
+        let base = 0.5 * self.skin;
+        self.half_skin.clear();
+        self.half_skin.resize(nodes.len(), base);
+        self.fast.clear();
+        let n = nodes.n_owned;
+        if !self.adaptive || n == 0 {
+            return;
+        }
+        self.speeds.clear();
+        self.speeds.extend(
+            nodes.velocity[..n]
+                .iter()
+                .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()),
+        );
+        let k = ((n - 1) as f64 * FAST_QUANTILE) as usize;
+        let (_, &mut quantile, _) = self.speeds.select_nth_unstable_by(k, f64::total_cmp);
+        // The time the nodes at the quantile take to move a half skin (∞ at rest).
+        let lasting = base / quantile;
+        for (s, v) in self.half_skin[..n].iter_mut().zip(&nodes.velocity[..n]) {
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            // (NaN, from 0 · ∞ or a runaway node, keeps the deck's: f64::max drops it.)
+            *s = (speed * lasting).max(base).min(SKIN_CAP * base);
+        }
+        nodes.copy_to_images(&mut self.half_skin);
+        self.fast
+            .extend((0..nodes.len() as u32).filter(|&i| self.half_skin[i as usize] > base));
     }
 
     /// Rebuilds the candidate lists in the current configuration; bonds broken by now
     /// count as absent.
     pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies, chunks: &[Range<usize>]) {
         let radius = self.radius();
+        self.choose_skins(nodes);
         // A distributed run's contact ghosts change from one build to the next.
         for s in &mut self.scratch {
             let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
@@ -216,27 +304,43 @@ impl ShortRangeContact {
             |i| [nodes.state[i][0], nodes.state[i][1], nodes.state[i][2]],
             radius,
         );
+        let base = 0.5 * self.skin;
+        let widest = self
+            .fast
+            .iter()
+            .map(|&i| self.half_skin[i as usize])
+            .fold(base, f64::max);
+        let reach = self.reach * (1.0 + 1e-6);
+        let fast = &self.fast;
+        self.fast_grid.rebuild(
+            fast.len(),
+            |k| {
+                let y = nodes.state[fast[k] as usize];
+                [y[0], y[1], y[2]]
+            },
+            reach + base + widest,
+        );
         // One cube root a node, not one a candidate pair.
         self.spacing.clear();
         self.spacing.extend(nodes.state.iter().map(|y| y[3].cbrt()));
-        let (grid, scratch, n_classes, h) =
-            (&self.grid, &self.scratch, self.n_classes, &self.spacing[..]);
+        let (scratch, n_classes) = (&self.scratch, self.n_classes);
+        let at = Lookup {
+            nodes,
+            bonds,
+            grid: &self.grid,
+            fast_grid: &self.fast_grid,
+            fast,
+            h: &self.spacing,
+            half_skin: &self.half_skin,
+            base,
+            widest,
+            reach,
+        };
         self.lists.par_iter_mut().zip(chunks).for_each(|(list, r)| {
             let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             // Each thread takes its own scratch, so the lock is never contended.
             let mut guard = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
-            build_chunk(
-                list,
-                r.clone(),
-                Lookup {
-                    nodes,
-                    bonds,
-                    grid,
-                    h,
-                },
-                n_classes,
-                &mut guard,
-            );
+            build_chunk(list, r.clone(), &at, n_classes, &mut guard);
         });
         self.built_at.clear();
         self.built_at.extend(
@@ -280,11 +384,19 @@ impl ShortRangeContact {
             let j = list.neighbour[k] as usize;
             let yj = state[j];
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
-            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let rr = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             let dij = list.distance[k] as f64;
             // Not beyond the reach the lists are complete to, so that what is counted
             // does not depend on when they were built.
-            if r < (near * dij).min(reach) && r != 0.0 {
+            let within = (near * dij).min(reach);
+            // Most candidates are well out of reach: they are told apart by r² alone,
+            // with a margin far wider than the round-off of r and of the square, so the
+            // test on r below decides every case it did alone.
+            if rr > within * within * (1.0 + 1e-12) {
+                return;
+            }
+            let r = rr.sqrt();
+            if r < within && r != 0.0 {
                 f(j, dij - r, coefficient[list.pair[k] as usize], d, r);
             }
         };
@@ -374,16 +486,13 @@ impl ShortRangeContact {
 fn build_chunk(
     list: &mut ChunkList,
     r: Range<usize>,
-    at: Lookup<'_>,
+    at: &Lookup<'_>,
     n_classes: usize,
     s: &mut Scratch,
 ) {
     let Lookup {
-        nodes,
-        bonds,
-        grid,
-        h,
-    } = at;
+        nodes, bonds, h, ..
+    } = *at;
     list.offsets.clear();
     list.bonded.clear();
     list.neighbour.clear();
@@ -403,18 +512,14 @@ fn build_chunk(
                 NO_BOND
             };
         }
-        let yi = nodes.state[i];
         let (xi, hi) = (nodes.reference[i], h[i]);
         s.bonded.clear();
         s.free.clear();
+        let found = near(at, i, s);
         let (stamp, stamp_bond, bonded, free) =
             (&s.stamp, &s.stamp_bond, &mut s.bonded, &mut s.free);
-        let found = grid.near([yi[0], yi[1], yi[2]], &mut s.near);
         for &j in &s.near[..found] {
             let ju = j as usize;
-            if ju == i {
-                continue;
-            }
             let xj = nodes.reference[ju];
             let xi_len =
                 ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
@@ -450,11 +555,54 @@ fn build_chunk(
     // and the thread that builds node i stamps all of its family first.)
 }
 
+/// Puts node i's candidates at the start of `s.near` and returns how many: every node j
+/// closer than the reach plus s_i + s_j, those of the deck's skin from the grid of all,
+/// the wider-skinned ones from theirs.
+fn near(at: &Lookup<'_>, i: usize, s: &mut Scratch) -> usize {
+    let (state, skin) = (&at.nodes.state, at.half_skin);
+    let y = state[i];
+    let p = [y[0], y[1], y[2]];
+    let si = skin[i];
+    let all = at
+        .grid
+        .near(p, at.reach + si + at.base, &mut s.near, &mut s.buckets);
+    let mut n = 0;
+    for k in 0..all {
+        let j = s.near[k];
+        s.near[n] = j;
+        // The fast nodes come from their own grid.
+        n += usize::from(j as usize != i && skin[j as usize] <= at.base);
+    }
+    if at.fast.is_empty() {
+        return n;
+    }
+    let m = at.fast_grid.near(
+        p,
+        at.reach + si + at.widest,
+        &mut s.near_fast,
+        &mut s.buckets,
+    );
+    for &k in &s.near_fast[..m] {
+        let j = at.fast[k as usize] as usize;
+        let q = state[j];
+        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let reach = at.reach + si + skin[j];
+        if j != i && d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= reach * reach {
+            if s.near.len() == n {
+                s.near.resize(2 * n + 1, 0);
+            }
+            s.near[n] = j as u32;
+            n += 1;
+        }
+    }
+    n
+}
+
 /// The lists exactly as built (a rebuild now would order them otherwise), the positions
-/// they were built at, and the rebuild count.
+/// they were built at, the owned nodes' half skins then, and the rebuild count.
 impl Persist for ShortRangeContact {
     const WHAT: &'static str = "contact lists";
-    type Saved = (Vec<ChunkList>, Vec<[f64; 3]>, u64);
+    type Saved = (Vec<ChunkList>, Vec<[f64; 3]>, Vec<f64>, u64);
 
     fn save(&self, w: &mut Writer) {
         w.u64(self.lists.len() as u64);
@@ -467,6 +615,7 @@ impl Persist for ShortRangeContact {
             w.u8s(&l.pair);
         }
         w.f64s(self.built_at.as_flattened().iter().copied());
+        w.f64s(self.half_skin[..self.built_at.len()].iter().copied());
         w.u64(self.rebuilds);
     }
 
@@ -502,13 +651,15 @@ impl Persist for ShortRangeContact {
         }
         let b = r.f64s("contact positions", None)?;
         let built_at = b.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        Ok((lists, built_at, r.u64("contact rebuilds")?))
+        let half_skin = r.f64s("contact skins", None)?;
+        Ok((lists, built_at, half_skin, r.u64("contact rebuilds")?))
     }
 
-    fn install(&mut self, (lists, built_at, rebuilds): Self::Saved) {
+    fn install(&mut self, (lists, built_at, half_skin, rebuilds): Self::Saved) {
         debug_assert!(built_at.len() == self.chunk_nodes.iter().sum::<usize>());
         self.lists = lists;
         self.built_at = built_at;
+        self.half_skin = half_skin;
         self.rebuilds = rebuilds;
     }
 }
@@ -522,7 +673,7 @@ impl ShortRangeContact {
     /// were made right again is refused here rather than read out of bounds later.
     pub fn fits(
         &self,
-        (lists, built_at, _): &<Self as Persist>::Saved,
+        (lists, built_at, half_skin, _): &<Self as Persist>::Saved,
         n_local: usize,
         chunks: &[Range<usize>],
         family_len: impl Fn(usize) -> usize,
@@ -535,6 +686,13 @@ impl ShortRangeContact {
         }
         if built_at.iter().flatten().any(|x| !x.is_finite()) {
             return bad("a build position that is not finite");
+        }
+        // A half skin beyond the widest a build gives would let a list go stale unseen.
+        let widest = SKIN_CAP * (0.5 * self.skin);
+        if half_skin.len() != built_at.len()
+            || half_skin.iter().any(|s| !(0.0..=widest).contains(s))
+        {
+            return bad("skins that do not fit this model");
         }
         for (l, chunk) in lists.iter().zip(chunks) {
             if l.offsets[0] != 0 {
@@ -561,5 +719,100 @@ impl ShortRangeContact {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Debris: a cloud of nodes, most slow, a few fast, flown for as long as no node has
+    /// moved its half skin. The lists must still hold every pair within reach, and the
+    /// fast nodes' wider skins must let them last longer than the deck's skin alone would.
+    #[test]
+    fn lists_stay_complete_while_fast_nodes_fly_their_wider_skins() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (n, h) = (3000, 1e-3);
+        let mut nodes = Nodes::default();
+        for i in 0..n {
+            // 3000 nodes at about one per h³: a lattice's density, randomly placed.
+            let p = [14e-3 * rnd(), 14e-3 * rnd(), 14e-3 * rnd()];
+            let fast = i % 20 == 0;
+            let speed = if fast { 400.0 } else { 10.0 };
+            nodes.global_id.push(i as u64);
+            nodes.reference.push(p);
+            nodes.state.push([p[0], p[1], p[2], h * h * h]);
+            nodes
+                .velocity
+                .push([speed * rnd(), speed * rnd(), speed * rnd()]);
+            nodes.class.push(0);
+        }
+        nodes.n_owned = n;
+        let bonds = BondFamilies {
+            offsets: vec![0; n + 1],
+            ..BondFamilies::default()
+        };
+        let pair = PairProperties {
+            micromodulus: 1e20,
+            critical_stretch: 1e-3,
+            compression: 0.0,
+            horizon: 3e-3,
+            law: 0,
+            fatigue: 0,
+            lps: false,
+        };
+        let chunks = [0..1000, 1000..n];
+        let settings = ContactSettings::default();
+        let mut c = ShortRangeContact::new(&nodes, h, &[pair], 1, settings, &chunks, 2, true);
+        c.rebuild(&nodes, &bonds, &chunks);
+        let base = 0.5 * c.skin;
+        assert!(c.fast.len() > n / 100, "{} fast nodes", c.fast.len());
+        // Fly each node for as long as none leaves its half skin.
+        let speed = |i: usize| {
+            let v = nodes.velocity[i];
+            (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+        };
+        let t = 0.999
+            * (0..n)
+                .map(|i| c.half_skin[i] / speed(i))
+                .fold(f64::INFINITY, f64::min);
+        let v_max = (0..n).map(speed).fold(0.0, f64::max);
+        assert!(
+            t > 4.0 * base / v_max,
+            "the lists last {t:e} s, the deck's skin alone {:e} s",
+            base / v_max
+        );
+        for i in 0..n {
+            let v = nodes.velocity[i];
+            for k in 0..3 {
+                nodes.state[i][k] += v[k] * t;
+            }
+        }
+        assert!(!c.stale(&nodes, &chunks));
+        let (mut pairs, mut listed) = (0, 0);
+        for (ci, r) in chunks.iter().enumerate() {
+            let list = c.list(ci);
+            for (li, i) in r.clone().enumerate() {
+                let mine =
+                    &list.neighbour[list.offsets[li] as usize..list.offsets[li + 1] as usize];
+                listed += mine.len();
+                for j in 0..n {
+                    let (a, b) = (nodes.state[i], nodes.state[j]);
+                    let d = (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+                    if j != i && d < c.reach {
+                        pairs += 1;
+                        assert!(mine.contains(&(j as u32)), "node {i} lost {j} at {d:e} m");
+                    }
+                }
+            }
+        }
+        assert!(pairs > n, "{pairs} pairs within reach: too sparse a test");
+        eprintln!("{pairs} pairs within reach, {listed} listed, lasting {t:e} s");
     }
 }

@@ -257,6 +257,9 @@ impl Simulation {
         classes: usize,
         threads: usize,
     ) {
+        // Skins that follow the nodes' speeds on one rank; on several, the contact ghosts
+        // are chosen by one radius for all.
+        let adaptive = self.ranks.comm.size() == 1;
         self.contact = settings.map(|s| {
             ShortRangeContact::new(
                 &self.nodes,
@@ -266,6 +269,7 @@ impl Simulation {
                 s,
                 &self.chunks,
                 threads,
+                adaptive,
             )
         });
     }
