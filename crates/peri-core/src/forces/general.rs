@@ -257,9 +257,8 @@ mod x86 {
         state: &[[f64; 4]],
         sc: &mut LawScratch,
     ) {
-        use crate::forces::lps_x86::{far_ends, inverse_lengths, row_offsets, weights};
+        use crate::forces::lps_x86::{far_ends, inverse_lengths, weights};
         use std::arch::x86_64::*;
-        let origin = state.as_ptr() as *const f64;
         let y = [
             _mm512_set1_pd(yi[0]),
             _mm512_set1_pd(yi[1]),
@@ -274,8 +273,7 @@ mod x86 {
             // SAFETY: the loads read bounds-checked subslices; the gathers' offsets are
             // the caller's to vouch for.
             unsafe {
-                let j = row_offsets(fam.neighbour, base);
-                let (d, vj, r) = far_ends(j, origin, y);
+                let (d, vj, r) = far_ends(state, fam.neighbour, base, y);
                 let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
                 let ri = _mm512_mul_pd(r, inv);
                 let q = _mm512_div_pd(one, ri);

@@ -8,6 +8,7 @@ use std::arch::x86_64::*;
 
 use super::lps::{Layout, LpsClass, LpsContext};
 use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
+use super::pmb_x86::rows8;
 use crate::model::bonds::family::FIX_SCALE;
 use crate::model::bonds::stiffness::FamilySlices;
 
@@ -72,31 +73,30 @@ unsafe fn column(j: __m256i, o: i32, origin: *const f64) -> __m512d {
     unsafe { _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin) }
 }
 
-/// The deformed bonds y_j − y_i to the far ends at row offsets `j` of the state at
-/// `origin`, from `yi` (x, y, z broadcast), their far volumes V_j and their lengths, as
-/// the portable loops compute them.
-///
-/// # Safety
-/// As [`column`].
+/// The deformed bonds y_j − y_i to the far ends of bonds `base..base + 8` (neighbours
+/// `nb`) in `state`, from `yi` (x, y, z broadcast), their far volumes V_j and their
+/// lengths, as the portable loops compute them.
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
 pub(crate) unsafe fn far_ends(
-    j: __m256i,
-    origin: *const f64,
+    state: &[[f64; 4]],
+    nb: &[u32],
+    base: usize,
     yi: [__m512d; 3],
 ) -> ([__m512d; 3], __m512d, __m512d) {
-    // SAFETY: the caller vouches for the offsets.
+    // SAFETY: the rows are read through bounds-checked indices.
     unsafe {
+        let [x, y, z, v] = rows8(state, nb, base);
         let d = [
-            _mm512_sub_pd(column(j, 0, origin), yi[0]),
-            _mm512_sub_pd(column(j, 1, origin), yi[1]),
-            _mm512_sub_pd(column(j, 2, origin), yi[2]),
+            _mm512_sub_pd(x, yi[0]),
+            _mm512_sub_pd(y, yi[1]),
+            _mm512_sub_pd(z, yi[2]),
         ];
         let rr = _mm512_add_pd(
             _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
             _mm512_mul_pd(d[2], d[2]),
         );
-        (d, column(j, 3, origin), _mm512_sqrt_pd(rr))
+        (d, v, _mm512_sqrt_pd(rr))
     }
 }
 
@@ -120,7 +120,6 @@ pub(crate) unsafe fn force_groups<const L: u8>(
     // SAFETY: every load and store is of a bounds-checked slice or a local array, but the
     // gathers, which the caller vouches for.
     unsafe {
-        let origin = state.as_ptr() as *const f64;
         let corigin = cx.coef.as_ptr() as *const f64;
         let yi = [yi[0], yi[1], yi[2]].map(|c| _mm512_set1_pd(c));
         let ci = cx.own.map(|c| _mm512_set1_pd(c));
@@ -139,7 +138,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
                 continue;
             }
             let j = row_offsets(fam.neighbour, base);
-            let ([dx, dy, dz], v, r) = far_ends(j, origin, yi);
+            let ([dx, dy, dz], v, r) = far_ends(state, fam.neighbour, base, yi);
             // The far ends' coefficients: two of the row but where both kinds of ω are.
             let cj = if L == Layout::MIXED {
                 [0, 1, 2, 3].map(|o| column(j, o, corigin))
@@ -210,7 +209,6 @@ pub(crate) unsafe fn dilatation_groups(
 ) -> [f64; LANES] {
     // SAFETY: as in `force_groups`.
     unsafe {
-        let origin = state.as_ptr() as *const f64;
         let yi = [yi[0], yi[1], yi[2]].map(|c| _mm512_set1_pd(c));
         let (p, q, one, zero) = (
             _mm512_set1_pd(lc.p),
@@ -225,7 +223,7 @@ pub(crate) unsafe fn dilatation_groups(
                 base += LANES;
                 continue;
             }
-            let (_, v, r) = far_ends(row_offsets(fam.neighbour, base), origin, yi);
+            let (_, v, r) = far_ends(state, fam.neighbour, base, yi);
             let w = weights(fam.weight, base);
             let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);

@@ -165,8 +165,36 @@ pub(crate) unsafe fn groups_avx2(
     }
 }
 
-/// The most nodes (owned and ghosts) whose rows [`groups_avx512`] can gather: its i32
-/// offsets 4·j + 3 into the state must not overflow.
+/// x, y, z and V of bonds `b..b + 8` as four 8-lane vectors: the rows of bonds 0 and 2,
+/// 1 and 3, 4 and 6, 5 and 7 loaded side by side, then transposed within 128-bit lanes
+/// and put in order (eight loads and eight shuffles, where four gathers cost more).
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+pub(crate) unsafe fn rows8(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m512d; 4] {
+    // SAFETY: each row is 4 f64 read through a bounds-checked index.
+    unsafe {
+        let row = |l: usize| _mm256_loadu_pd(state[nb[b + l] as usize].as_ptr());
+        let pair =
+            |l: usize, m: usize| _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(l)), row(m));
+        let (z0, z1, z2, z3) = (pair(0, 2), pair(1, 3), pair(4, 6), pair(5, 7));
+        let t0 = _mm512_unpacklo_pd(z0, z1); // x0 x1 z0 z1 | x2 x3 z2 z3
+        let t1 = _mm512_unpackhi_pd(z0, z1); // y0 y1 V0 V1 | y2 y3 V2 V3
+        let t2 = _mm512_unpacklo_pd(z2, z3); // x4 x5 z4 z5 | x6 x7 z6 z7
+        let t3 = _mm512_unpackhi_pd(z2, z3); // y4 y5 V4 V5 | y6 y7 V6 V7
+        const EVEN: i32 = 0b10_00_10_00;
+        const ODD: i32 = 0b11_01_11_01;
+        [
+            _mm512_shuffle_f64x2::<EVEN>(t0, t2),
+            _mm512_shuffle_f64x2::<EVEN>(t1, t3),
+            _mm512_shuffle_f64x2::<ODD>(t0, t2),
+            _mm512_shuffle_f64x2::<ODD>(t1, t3),
+        ]
+    }
+}
+
+/// The most nodes (owned and ghosts) the AVX-512 paths can gather from: the i32 offsets
+/// 4·j + 3 of a row's last column (the LPS coefficients) must not overflow. The PMB
+/// path's state rows are loaded through checked indices; it gathers only s_min, at j.
 pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
 
 /// The portable `groups` with AVX-512F: a whole group of 8 bonds in one vector.
@@ -174,7 +202,8 @@ pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
 /// # Safety
 /// The CPU must have AVX-512F and AVX2; `state` holds at most [`MAX_GATHERED_NODES`]
 /// nodes, `s_min_prev` at least as many as `state`, and every neighbour index of `fam` is
-/// below `state.len()` (so the gathers, which are not bounds-checked, read inside both).
+/// below `state.len()` (so the gather of s_min, which is not bounds-checked, reads inside
+/// `s_min_prev`).
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx2")]
 pub(crate) unsafe fn groups_avx512(
@@ -189,7 +218,6 @@ pub(crate) unsafe fn groups_avx512(
 ) -> bool {
     // SAFETY: every load and store is of a bounds-checked slice or a local array.
     unsafe {
-        let origin = state.as_ptr() as *const f64;
         let (xi, yi_, zi) = (
             _mm512_set1_pd(yi[0]),
             _mm512_set1_pd(yi[1]),
@@ -209,14 +237,7 @@ pub(crate) unsafe fn groups_avx512(
                 base += LANES;
                 continue;
             }
-            // Rows of 4 f64: gather x, y, z and V of 8 nodes at index 4·j + component.
-            let jn =
-                _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as *const __m256i);
-            let j = _mm256_slli_epi32::<2>(jn);
-            let at = |o: i32| {
-                _mm512_i32gather_pd::<8>(_mm256_add_epi32(j, _mm256_set1_epi32(o)), origin)
-            };
-            let (x, y, z, v) = (at(0), at(1), at(2), at(3));
+            let [x, y, z, v] = rows8(state, fam.neighbour, base);
             let w = _mm_loadu_si128(fam.weight[base..base + LANES].as_ptr() as *const __m128i);
             let w = _mm512_cvtepi32_pd(_mm256_cvtepu16_epi32(w));
             let f = _mm512_cvtps_pd(_mm256_loadu_ps(fam.inv_length[base..base + LANES].as_ptr()));
@@ -244,6 +265,9 @@ pub(crate) unsafe fn groups_avx512(
                     // The exact thresholds s00 − α max(s_min,i, s_min,j), as `breaks`
                     // computes them (s_min is never NaN), so that the scalar test runs
                     // only where a bond does break.
+                    let jn = _mm256_loadu_si256(
+                        fam.neighbour[base..base + LANES].as_ptr() as *const __m256i
+                    );
                     let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
                     let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
                     let thr = _mm512_sub_pd(
