@@ -357,6 +357,11 @@ fn lps_impact(order: BreakOrder, both: bool) -> Scenario {
     sc
 }
 
+fn with_contact(mut sc: Scenario) -> Scenario {
+    sc.contact = Some(peri_core::ContactSettings::default());
+    sc
+}
+
 #[test]
 fn every_instruction_set_gives_identical_bits() {
     let paths = Isa::available();
@@ -367,6 +372,8 @@ fn every_instruction_set_gives_identical_bits() {
             [
                 bimaterial_impact(o),
                 one_material_impact(o),
+                // Node–node contact too: its AVX-512 screen of the candidates.
+                with_contact(one_material_impact(o)),
                 lps_impact(o, false),
                 lps_impact(o, true),
             ]

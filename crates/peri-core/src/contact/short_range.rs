@@ -33,6 +33,7 @@ use rayon::prelude::*;
 
 use super::hash_grid::HashGrid;
 use crate::checkpoint::{Persist, Reader, Writer};
+use crate::forces::isa::Isa;
 use crate::model::bonds::family::BondFamilies;
 use crate::model::nodes::Nodes;
 use crate::model::pairs::{pair_index, PairProperties};
@@ -361,7 +362,8 @@ impl ShortRangeContact {
     /// contact distance, in ascending global id (`gid`): calls `f(j, overlap d − r [m]
     /// (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
     /// `weight` holds node i's bond weights; `broke` says whether it lost a bond since the
-    /// last build (else its bonded candidates are skipped unread).
+    /// last build (else its bonded candidates are skipped unread, and the others screened
+    /// eight at a time where `isa` has AVX-512).
     ///
     /// A bond that broke before the build put its pair in the unbonded run, one that broke
     /// since is in the bonded run: the two are merged by global id, so the sums are the
@@ -375,33 +377,55 @@ impl ShortRangeContact {
         yi: [f64; 4],
         (state, gid): (&[[f64; 4]], &[u64]),
         weight: &[u16],
-        broke: bool,
+        (broke, isa): (bool, Isa),
         near: f64,
         mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
         let (reach, coefficient) = (self.reach, &self.coefficient[..]);
-        let mut visit = |k: usize| {
-            let j = list.neighbour[k] as usize;
-            let yj = state[j];
+        // Most candidates are well out of reach: they are told apart by r² alone, with a
+        // margin far wider than the round-off of r and of the square, so the test on r in
+        // `visit` decides every case it would decide alone.
+        let rr_within = |k: usize| {
+            let yj = state[list.neighbour[k] as usize];
             let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
             let rr = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let dij = list.distance[k] as f64;
             // Not beyond the reach the lists are complete to, so that what is counted
             // does not depend on when they were built.
-            let within = (near * dij).min(reach);
-            // Most candidates are well out of reach: they are told apart by r² alone,
-            // with a margin far wider than the round-off of r and of the square, so the
-            // test on r below decides every case it did alone.
-            if rr > within * within * (1.0 + 1e-12) {
+            let within = (near * list.distance[k] as f64).min(reach);
+            (d, rr, within)
+        };
+        let out_of_reach = |rr: f64, within: f64| rr > within * within * (1.0 + 1e-12);
+        let screened = |k: usize| {
+            let (_, rr, within) = rr_within(k);
+            !out_of_reach(rr, within)
+        };
+        let mut visit = |k: usize| {
+            let (d, rr, within) = rr_within(k);
+            if out_of_reach(rr, within) {
                 return;
             }
             let r = rr.sqrt();
             if r < within && r != 0.0 {
-                f(j, dij - r, coefficient[list.pair[k] as usize], d, r);
+                let j = list.neighbour[k] as usize;
+                f(
+                    j,
+                    list.distance[k] as f64 - r,
+                    coefficient[list.pair[k] as usize],
+                    d,
+                    r,
+                );
             }
         };
         let (a, m) = (list.offsets[li] as usize, list.bonded[li] as usize);
         if !broke {
+            #[cfg(target_arch = "x86_64")]
+            if isa == Isa::Avx512 {
+                // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel
+                // was given the path.
+                unsafe { screen_avx512(list, a..m, yi, state, (near, reach), visit) };
+                return;
+            }
+            let _ = isa;
             (a..m).for_each(visit);
             return;
         }
@@ -410,16 +434,28 @@ impl ShortRangeContact {
             let j = list.neighbour[k];
             (gid[j as usize], j)
         };
-        let (mut p, mut q) = (a, m);
+        // Only the candidates that pass the screen are merged by global id: the others
+        // add nothing wherever they would fall in the order.
+        let next_free = |mut p: usize| {
+            while p < m && !screened(p) {
+                p += 1;
+            }
+            p
+        };
+        let next_bonded = |mut q: usize| {
+            while q < e && !(weight[list.bond[q] as usize] == 0 && screened(q)) {
+                q += 1;
+            }
+            q
+        };
+        let (mut p, mut q) = (next_free(a), next_bonded(m));
         while p < m || q < e {
             if q == e || (p < m && key(p) < key(q)) {
                 visit(p);
-                p += 1;
+                p = next_free(p + 1);
             } else {
-                if weight[list.bond[q] as usize] == 0 {
-                    visit(q);
-                }
-                q += 1;
+                visit(q);
+                q = next_bonded(q + 1);
             }
         }
     }
@@ -437,7 +473,7 @@ impl ShortRangeContact {
         yi: [f64; 4],
         (state, gid): (&[[f64; 4]], &[u64]),
         weight: &[u16],
-        broke: bool,
+        broke: (bool, Isa),
     ) -> ([f64; 3], f64) {
         let (mut f, mut stiffness) = ([0.0; 3], 0.0);
         let at = (state, gid);
@@ -471,13 +507,64 @@ impl ShortRangeContact {
             yi,
             (state, gid),
             weight,
-            true,
+            (true, Isa::Portable),
             1.0,
             |j, o, c, _, _| {
                 e += 0.5 * c * o * o * state[j][3];
             },
         );
         e
+    }
+}
+
+/// Calls `visit` for each candidate `ks` of `list` whose r² from `yi` passes the scalar
+/// screen of [`ShortRangeContact::for_each_near`], in order: the same IEEE operations on
+/// eight candidates at a time, so exactly the candidates the scalar screen lets through
+/// (`visit` screens them again and goes on).
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn screen_avx512(
+    list: &ChunkList,
+    ks: Range<usize>,
+    yi: [f64; 4],
+    state: &[[f64; 4]],
+    (near, reach): (f64, f64),
+    mut visit: impl FnMut(usize),
+) {
+    use crate::forces::pmb_x86::rows8;
+    use std::arch::x86_64::*;
+    // SAFETY: every load reads a bounds-checked slice (rows8 checks its indices).
+    unsafe {
+        let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
+        let (near, reach) = (_mm512_set1_pd(near), _mm512_set1_pd(reach));
+        let margin = _mm512_set1_pd(1.0 + 1e-12);
+        let mut k = ks.start;
+        while k + 8 <= ks.end {
+            let [qx, qy, qz, _] = rows8(state, &list.neighbour, k);
+            let d = [
+                _mm512_sub_pd(qx, y[0]),
+                _mm512_sub_pd(qy, y[1]),
+                _mm512_sub_pd(qz, y[2]),
+            ];
+            let rr = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+                _mm512_mul_pd(d[2], d[2]),
+            );
+            let dij = _mm512_cvtps_pd(_mm256_loadu_ps(list.distance[k..k + 8].as_ptr()));
+            let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
+            let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
+            // Not `rr > bound` (NaN passes, as in the scalar screen).
+            let mut pass = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound);
+            while pass != 0 {
+                visit(k + pass.trailing_zeros() as usize);
+                pass &= pass - 1;
+            }
+            k += 8;
+        }
+        (k..ks.end).for_each(visit);
     }
 }
 

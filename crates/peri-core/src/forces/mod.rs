@@ -11,4 +11,4 @@ pub(crate) mod lps;
 mod lps_x86;
 pub(crate) mod pmb;
 #[cfg(target_arch = "x86_64")]
-mod pmb_x86;
+pub(crate) mod pmb_x86;

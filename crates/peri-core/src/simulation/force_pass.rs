@@ -518,7 +518,8 @@ impl<'a> Pass<'a> {
             let inv_rho = 1.0 / self.density[i];
             if let (Some(ct), Some(list)) = (self.contact, list) {
                 let at = (self.state, self.global_id);
-                let (cf, springs) = ct.force(list, li, yi, at, &w[a - b0..b - b0], br[li]);
+                let wi = &w[a - b0..b - b0];
+                let (cf, springs) = ct.force(list, li, yi, at, wi, (br[li], self.kernel.isa));
                 for k in 0..3 {
                     f[k] += cf[k];
                 }
