@@ -26,7 +26,7 @@ impl Isa {
 
     /// The order [`Isa::detect`] tries: the widest first. On the AVX-512 Xeon we measured
     /// (December 2026, one thread), the intact block ran at 3.0–3.5e8 bond ends/s on
-    /// AVX-512 (its rows gathered), 2.5–2.7e8 on AVX2 and 1.3–1.5e8 portable.
+    /// AVX-512 (its rows loaded and transposed), 2.5–2.7e8 on AVX2 and 1.3–1.5e8 portable.
     const PREFERENCE: [Isa; 3] = [Isa::Avx512, Isa::Avx2, Isa::Portable];
 
     /// The fastest path this CPU runs, unless `PERI_ISA` names another it runs.
