@@ -175,13 +175,7 @@ mod tests {
     #[test]
     fn finds_every_neighbour_once_in_a_spread_cloud() {
         // Most points in a small block, some flung far away: debris.
-        let mut s = 777u64;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = super::super::uniform(777);
         let mut pts: Vec<[f64; 3]> = (0..1500).map(|_| [rnd(), rnd(), 0.3 * rnd()]).collect();
         pts.extend((0..60).map(|_| [50.0 * rnd() - 25.0, 40.0 * rnd(), -30.0 * rnd()]));
         let cell = 0.07;

@@ -233,10 +233,15 @@ impl ShortRangeContact {
     }
 
     /// How far [m] candidates are looked for between two nodes of the deck's skin: the
-    /// largest contact distance (and a hair, for the f32 rounding of the distances) plus
-    /// the skin.
+    /// listed reach plus the skin.
     pub fn radius(&self) -> f64 {
-        self.reach * (1.0 + 1e-6) + self.skin
+        self.listed_reach() + self.skin
+    }
+
+    /// The largest contact distance and a hair, for the f32 rounding of the distances
+    /// [m]: a pair is listed when closer than this plus both half skins.
+    fn listed_reach(&self) -> f64 {
+        self.reach * (1.0 + 1e-6)
     }
 
     /// Whether some owned node moved more than its half skin since the last build (ghosts
@@ -311,7 +316,7 @@ impl ShortRangeContact {
             .iter()
             .map(|&i| self.half_skin[i as usize])
             .fold(base, f64::max);
-        let reach = self.reach * (1.0 + 1e-6);
+        let reach = self.listed_reach();
         let fast = &self.fast;
         self.fast_grid.rebuild(
             fast.len(),
@@ -818,13 +823,8 @@ mod tests {
     /// fast nodes' wider skins must let them last longer than the deck's skin alone would.
     #[test]
     fn lists_stay_complete_while_fast_nodes_fly_their_wider_skins() {
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut uniform = super::super::uniform(12345);
+        let mut rnd = || uniform() - 0.5;
         let (n, h) = (3000, 1e-3);
         let mut nodes = Nodes::default();
         for i in 0..n {
