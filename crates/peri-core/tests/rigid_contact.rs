@@ -256,3 +256,46 @@ fn an_impactor_placed_inside_a_support_is_refused() {
         other => panic!("{:?}", other.err()),
     }
 }
+
+#[test]
+fn a_support_drawn_at_a_bodys_face_is_warned_of_the_gap_to_its_nodes() {
+    // The block's box starts at z = 0, its lowest nodes at Δx/2 = 0.5 mm. A floor at the
+    // box's face pushes none of them until the block has moved 0.5 mm: warned, with the
+    // gap. A floor through the lowest nodes holds them from the start: no warning; nor
+    // for a support a spacing or more away, which the deck put there on purpose.
+    let warned = |z: f64| {
+        let mut sc = block(6, 6, 4, 1e-3, Failure::Unbreakable);
+        let mut f = floor(None);
+        f.position = [0.0, 0.0, z];
+        sc.supports.push(f);
+        let sim = Simulation::new(&sc, 1).unwrap();
+        sim.warnings().to_vec()
+    };
+    let w = warned(0.0);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("support `floor`: its nearest nodes lie 5.0000e-4 m (0.50 of their spacing)")
+            && w[0].contains("put the surface through those nodes"),
+        "{}",
+        w[0]
+    );
+    assert!(warned(0.5e-3).is_empty());
+    assert!(warned(-0.5e-3).is_empty());
+    // A cylinder (a Charpy anvil) across the block's underside, its top at the face.
+    let mut sc = block(6, 6, 4, 1e-3, Failure::Unbreakable);
+    sc.supports.push(Support {
+        name: "anvil".into(),
+        shape: RigidShape::Cylinder {
+            radius: 1e-3,
+            length: 20e-3,
+            axis: [0.0, 1.0, 0.0],
+        },
+        position: [3.5e-3, 3e-3, -1e-3],
+        stiffness: None,
+    });
+    let w = Simulation::new(&sc, 1).unwrap().warnings().to_vec();
+    assert!(
+        w.len() == 1 && w[0].contains("support `anvil`") && w[0].contains("(0.50 of"),
+        "{w:?}"
+    );
+}

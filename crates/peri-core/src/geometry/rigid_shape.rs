@@ -151,6 +151,26 @@ impl RigidShape {
 }
 
 impl RigidShape {
+    /// How far [m] the point at offset `d` from the position lies outside the shape: the
+    /// distance to its nearest point, 0 inside. Directions must be unit vectors
+    /// ([`Self::normalised`]).
+    pub(crate) fn clearance(&self, d: [f64; 3]) -> f64 {
+        let out = |x: f64| x.max(0.0);
+        match *self {
+            RigidShape::Sphere { radius } => out(norm(d) - radius),
+            RigidShape::Cylinder {
+                radius,
+                length,
+                axis,
+            } => {
+                let (a, radial) = split(d, axis);
+                out(a.abs() - 0.5 * length).hypot(out(norm(radial) - radius))
+            }
+            RigidShape::Box { size } => norm([0, 1, 2].map(|k| out(d[k].abs() - 0.5 * size[k]))),
+            RigidShape::Plane { normal } => out(dot(d, normal)),
+        }
+    }
+
     /// The point of the shape placed at `position` [m] farthest along the unit vector
     /// `dir` (its support point); for a plane, `position`.
     pub(crate) fn extreme(&self, position: [f64; 3], dir: [f64; 3]) -> [f64; 3] {
@@ -264,6 +284,37 @@ mod tests {
         .normalised();
         let (p, n) = plane.penetration([5.0, 5.0, 0.25]).unwrap();
         assert!((p - 0.25).abs() < 1e-12 && n == [0.0, 0.0, -1.0]);
+    }
+
+    #[test]
+    fn clearance_is_the_distance_to_the_nearest_point_outside_and_zero_inside() {
+        let cyl = RigidShape::Cylinder {
+            radius: 1.0,
+            length: 4.0,
+            axis: [0.0, 0.0, 2.0],
+        }
+        .normalised();
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(cyl.clearance([1.5, 0.0, 0.0]), 0.5));
+        assert!(close(cyl.clearance([0.0, 0.3, 2.25]), 0.25));
+        // Beyond the rim: the diagonal to it.
+        assert!(close(cyl.clearance([0.0, 4.0, 6.0]), 5.0));
+        assert_eq!(cyl.clearance([0.5, 0.0, 1.0]), 0.0);
+        let bx = RigidShape::Box {
+            size: [2.0, 4.0, 6.0],
+        };
+        assert!(close(bx.clearance([4.0, 6.0, 0.0]), 5.0));
+        assert!(close(bx.clearance([0.0, -2.5, 1.0]), 0.5));
+        assert_eq!(bx.clearance([0.9, 1.9, 2.9]), 0.0);
+        let ball = RigidShape::Sphere { radius: 2.0 };
+        assert!(close(ball.clearance([0.0, 3.0, 4.0]), 3.0));
+        assert_eq!(ball.clearance([1.0, 1.0, 1.0]), 0.0);
+        let plane = RigidShape::Plane {
+            normal: [0.0, 0.0, -3.0],
+        }
+        .normalised();
+        assert!(close(plane.clearance([7.0, 1.0, -0.75]), 0.75));
+        assert_eq!(plane.clearance([7.0, 1.0, 0.75]), 0.0);
     }
 
     #[test]

@@ -307,6 +307,10 @@ impl Simulation {
         for (s, st) in sc.supports.iter().zip(&self.rigid.supports) {
             self.refuse_inside("support", &s.name, |y| st.push(y))?;
         }
+        let gaps: Vec<String> = (sc.supports.iter().zip(&self.rigid.supports))
+            .filter_map(|(s, st)| self.gap_warning(&s.name, st))
+            .collect();
+        self.warnings.extend(gaps);
         for (ind, st) in sc.indenters.iter().zip(&self.rigid.indenters) {
             self.refuse_inside("indenter", &ind.name, |y| st.push(y))?;
         }
@@ -329,6 +333,44 @@ impl Simulation {
         }
         self.rigid.trackers = trackers;
         Ok(())
+    }
+
+    /// A warning for a support whose nearest nodes stand off it by a fifth to a whole of
+    /// their spacing (collective). A support pushes a node only once the node itself
+    /// crosses its surface, and a body's nodes sit half a spacing inside its shape, so a
+    /// support drawn at the shape's face leaves the body that far to move before it holds
+    /// it: a slab so placed on its floor gathered the hammer's blows as speed and fell onto
+    /// the floor at 1 m/s eight impacts later. (A mesh's cell centres stand off a curved
+    /// anvil by less than a fifth where the anvil is put through the lowest of them.)
+    fn gap_warning(&self, name: &str, st: &SupportState) -> Option<String> {
+        let nodes = &self.nodes;
+        let (gap, spacing) = (0..nodes.n_owned)
+            .map(|i| {
+                let y = nodes.state[i];
+                let d = [0, 1, 2].map(|k| y[k] - st.position[k]);
+                (st.shape.clearance(d), y[3].cbrt())
+            })
+            .min_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)))
+            .unwrap_or((f64::INFINITY, 1.0));
+        let comm = &*self.ranks.comm;
+        let least = comm::min_f64(comm, gap / spacing);
+        // The gap itself from the rank that holds the least share of a spacing.
+        let gap = comm::min_f64(
+            comm,
+            if gap / spacing == least {
+                gap
+            } else {
+                f64::INFINITY
+            },
+        );
+        (0.2..1.0).contains(&least).then(|| {
+            format!(
+                "support `{name}`: its nearest nodes lie {gap:.4e} m ({least:.2} of their \
+                 spacing) off its surface; a support pushes a node only once the node \
+                 crosses the surface, so a body resting on it moves that far before it is \
+                 held: put the surface through those nodes"
+            )
+        })
     }
 
     /// Refuses an impactor that reaches into a support at the start.
