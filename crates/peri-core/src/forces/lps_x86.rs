@@ -8,7 +8,7 @@ use std::arch::x86_64::*;
 
 use super::lps::{Layout, LpsClass, LpsContext};
 use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
-use super::pmb_x86::rows8;
+use super::pmb_x86::offsets8;
 use crate::model::bonds::family::FIX_SCALE;
 use crate::model::bonds::stiffness::FamilySlices;
 
@@ -86,16 +86,7 @@ pub(crate) unsafe fn far_ends(
 ) -> ([__m512d; 3], __m512d, __m512d) {
     // SAFETY: the rows are read through bounds-checked indices.
     unsafe {
-        let [x, y, z, v] = rows8(state, nb, base);
-        let d = [
-            _mm512_sub_pd(x, yi[0]),
-            _mm512_sub_pd(y, yi[1]),
-            _mm512_sub_pd(z, yi[2]),
-        ];
-        let rr = _mm512_add_pd(
-            _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
-            _mm512_mul_pd(d[2], d[2]),
-        );
+        let (d, v, rr) = offsets8(state, nb, base, yi);
         (d, v, _mm512_sqrt_pd(rr))
     }
 }

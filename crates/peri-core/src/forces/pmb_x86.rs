@@ -170,7 +170,7 @@ pub(crate) unsafe fn groups_avx2(
 /// and put in order (eight loads and eight shuffles, where four gathers cost more).
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-pub(crate) unsafe fn rows8(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m512d; 4] {
+unsafe fn rows8(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m512d; 4] {
     // SAFETY: each row is 4 f64 read through a bounds-checked index.
     unsafe {
         let row = |l: usize| _mm256_loadu_pd(state[nb[b + l] as usize].as_ptr());
@@ -189,6 +189,34 @@ pub(crate) unsafe fn rows8(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m512d
             _mm512_shuffle_f64x2::<ODD>(t0, t2),
             _mm512_shuffle_f64x2::<ODD>(t1, t3),
         ]
+    }
+}
+
+/// The offsets y_j − y_i to the far ends of bonds (or contact candidates) `b..b + 8`
+/// from `yi` (x, y, z broadcast), their far volumes V_j and their squared lengths
+/// (x² + y²) + z², as the portable loops compute them: [`rows8`] with the arithmetic every
+/// AVX-512 path shares.
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+pub(crate) unsafe fn offsets8(
+    state: &[[f64; 4]],
+    nb: &[u32],
+    b: usize,
+    yi: [__m512d; 3],
+) -> ([__m512d; 3], __m512d, __m512d) {
+    // SAFETY: rows8 reads through bounds-checked indices.
+    unsafe {
+        let [x, y, z, v] = rows8(state, nb, b);
+        let d = [
+            _mm512_sub_pd(x, yi[0]),
+            _mm512_sub_pd(y, yi[1]),
+            _mm512_sub_pd(z, yi[2]),
+        ];
+        let rr = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+            _mm512_mul_pd(d[2], d[2]),
+        );
+        (d, v, rr)
     }
 }
 
@@ -218,11 +246,7 @@ pub(crate) unsafe fn groups_avx512(
 ) -> bool {
     // SAFETY: every load and store is of a bounds-checked slice or a local array.
     unsafe {
-        let (xi, yi_, zi) = (
-            _mm512_set1_pd(yi[0]),
-            _mm512_set1_pd(yi[1]),
-            _mm512_set1_pd(yi[2]),
-        );
+        let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
         let (lower, one, zero) = (
             _mm512_set1_pd(k.lowest),
             _mm512_set1_pd(1.0),
@@ -237,7 +261,7 @@ pub(crate) unsafe fn groups_avx512(
                 base += LANES;
                 continue;
             }
-            let [x, y, z, v] = rows8(state, fam.neighbour, base);
+            let ([dx, dy, dz], v, rr) = offsets8(state, fam.neighbour, base, y);
             let w = _mm_loadu_si128(fam.weight[base..base + LANES].as_ptr() as *const __m128i);
             let w = _mm512_cvtepi32_pd(_mm256_cvtepu16_epi32(w));
             let f = _mm512_cvtps_pd(_mm256_loadu_ps(fam.inv_length[base..base + LANES].as_ptr()));
@@ -247,15 +271,6 @@ pub(crate) unsafe fn groups_avx512(
             let inv = _mm512_add_pd(f, _mm512_mul_pd(f, fix));
             let c = |l: usize| k.c_scaled[fam.pair[base + l] as usize];
             let c = _mm512_set_pd(c(7), c(6), c(5), c(4), c(3), c(2), c(1), c(0));
-            let (dx, dy, dz) = (
-                _mm512_sub_pd(x, xi),
-                _mm512_sub_pd(y, yi_),
-                _mm512_sub_pd(z, zi),
-            );
-            let rr = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                _mm512_mul_pd(dz, dz),
-            );
             let r = _mm512_sqrt_pd(rr);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);

@@ -256,14 +256,26 @@ fn split(d: [f64; 3], axis: [f64; 3]) -> (f64, [f64; 3]) {
 mod tests {
     use super::*;
 
-    #[test]
-    fn shapes_push_out_through_the_nearest_surface() {
+    /// A cylinder (radius 1, length 4, along z), a 2 × 4 × 6 box and a plane facing −z,
+    /// each about the origin, their directions normalised.
+    fn three_shapes() -> (RigidShape, RigidShape, RigidShape) {
         let cyl = RigidShape::Cylinder {
             radius: 1.0,
             length: 4.0,
             axis: [0.0, 0.0, 2.0],
-        }
-        .normalised();
+        };
+        let bx = RigidShape::Box {
+            size: [2.0, 4.0, 6.0],
+        };
+        let plane = RigidShape::Plane {
+            normal: [0.0, 0.0, -3.0],
+        };
+        (cyl.normalised(), bx, plane.normalised())
+    }
+
+    #[test]
+    fn shapes_push_out_through_the_nearest_surface() {
+        let (cyl, bx, plane) = three_shapes();
         // Near the side: radial normal.
         let (p, n) = cyl.penetration([0.9, 0.0, 0.5]).unwrap();
         assert!((p - 0.1).abs() < 1e-12 && n == [1.0, 0.0, 0.0]);
@@ -272,47 +284,28 @@ mod tests {
         assert!((p - 0.05).abs() < 1e-12 && n == [0.0, 0.0, 1.0]);
         assert!(cyl.penetration([0.0, 0.0, 2.01]).is_none());
         assert!(cyl.penetration([1.01, 0.0, 0.0]).is_none());
-        let bx = RigidShape::Box {
-            size: [2.0, 4.0, 6.0],
-        };
         let (p, n) = bx.penetration([0.1, -1.8, 0.0]).unwrap();
         assert!((p - 0.2).abs() < 1e-12 && n == [0.0, -1.0, 0.0]);
         assert!(bx.penetration([1.1, 0.0, 0.0]).is_none());
-        let plane = RigidShape::Plane {
-            normal: [0.0, 0.0, -3.0],
-        }
-        .normalised();
         let (p, n) = plane.penetration([5.0, 5.0, 0.25]).unwrap();
         assert!((p - 0.25).abs() < 1e-12 && n == [0.0, 0.0, -1.0]);
     }
 
     #[test]
     fn clearance_is_the_distance_to_the_nearest_point_outside_and_zero_inside() {
-        let cyl = RigidShape::Cylinder {
-            radius: 1.0,
-            length: 4.0,
-            axis: [0.0, 0.0, 2.0],
-        }
-        .normalised();
+        let (cyl, bx, plane) = three_shapes();
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
         assert!(close(cyl.clearance([1.5, 0.0, 0.0]), 0.5));
         assert!(close(cyl.clearance([0.0, 0.3, 2.25]), 0.25));
         // Beyond the rim: the diagonal to it.
         assert!(close(cyl.clearance([0.0, 4.0, 6.0]), 5.0));
         assert_eq!(cyl.clearance([0.5, 0.0, 1.0]), 0.0);
-        let bx = RigidShape::Box {
-            size: [2.0, 4.0, 6.0],
-        };
         assert!(close(bx.clearance([4.0, 6.0, 0.0]), 5.0));
         assert!(close(bx.clearance([0.0, -2.5, 1.0]), 0.5));
         assert_eq!(bx.clearance([0.9, 1.9, 2.9]), 0.0);
         let ball = RigidShape::Sphere { radius: 2.0 };
         assert!(close(ball.clearance([0.0, 3.0, 4.0]), 3.0));
         assert_eq!(ball.clearance([1.0, 1.0, 1.0]), 0.0);
-        let plane = RigidShape::Plane {
-            normal: [0.0, 0.0, -3.0],
-        }
-        .normalised();
         assert!(close(plane.clearance([7.0, 1.0, -0.75]), 0.75));
         assert_eq!(plane.clearance([7.0, 1.0, 0.75]), 0.0);
     }
