@@ -541,14 +541,14 @@ unsafe fn screen_avx512(
 ) {
     use crate::forces::pmb_x86::offsets8;
     use std::arch::x86_64::*;
-    // SAFETY: every load reads a bounds-checked slice (offsets8 checks its indices).
+    // SAFETY: every load reads a bounds-checked slice (offsets8! checks its indices).
     unsafe {
         let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
         let (near, reach) = (_mm512_set1_pd(near), _mm512_set1_pd(reach));
         let margin = _mm512_set1_pd(1.0 + 1e-12);
         let mut k = ks.start;
         while k + 8 <= ks.end {
-            let (_, _, rr) = offsets8(state, &list.neighbour, k, y);
+            let (_, _, rr) = offsets8!(state, &list.neighbour, k, y);
             let dij = _mm512_cvtps_pd(_mm256_loadu_ps(list.distance[k..k + 8].as_ptr()));
             let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
             let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);

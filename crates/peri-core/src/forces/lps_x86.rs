@@ -86,7 +86,7 @@ pub(crate) unsafe fn far_ends(
 ) -> ([__m512d; 3], __m512d, __m512d) {
     // SAFETY: the rows are read through bounds-checked indices.
     unsafe {
-        let (d, v, rr) = offsets8(state, nb, base, yi);
+        let (d, v, rr) = offsets8!(state, nb, base, yi);
         (d, v, _mm512_sqrt_pd(rr))
     }
 }

@@ -124,6 +124,62 @@ impl Family<'_> {
 /// instruction set that ran it.
 pub(crate) const LANES: usize = 8;
 
+/// How many groups past the screen a vector path keeps before it settles them.
+const PENDING: usize = 16;
+
+/// The groups of one family pass whose stretches passed the screen, kept for the exact
+/// test until the loop is through them (or the room is full). In damaged material most
+/// groups pass the screen (a live bond past s00 survives where compression at either end
+/// raises its threshold), and a branch on the stretch there waits out the square root and
+/// is mispredicted half the time; the loop instead stores each group's stretches here and
+/// counts the slot only when the group passed, with no branch. A bond found past its
+/// threshold still acts in the step it breaks in, so settling later changes nothing the
+/// loop computes; groups are settled in order, so the energy they release adds up in the
+/// order the portable path adds it.
+pub(crate) struct Pending {
+    s: [std::mem::MaybeUninit<[f64; LANES]>; PENDING],
+    /// Each kept group's first bond and the lanes that passed.
+    at: [(u32, u8); PENDING],
+    n: usize,
+}
+
+impl Pending {
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        Self {
+            s: [const { std::mem::MaybeUninit::uninit() }; PENDING],
+            at: [(0, 0); PENDING],
+            n: 0,
+        }
+    }
+
+    /// Where the next group's eight stretches go (written whether or not it is kept).
+    #[inline(always)]
+    pub(crate) fn slot(&mut self) -> *mut f64 {
+        self.s[self.n].as_mut_ptr() as *mut f64
+    }
+
+    /// Keeps the group from `base` whose stretches were written to [`Self::slot`] if
+    /// `lanes` (those past the screen) is not empty; returns whether the room is full.
+    #[inline(always)]
+    pub(crate) fn keep(&mut self, base: usize, lanes: u8) -> bool {
+        self.at[self.n] = (base as u32, lanes);
+        self.n += usize::from(lanes != 0);
+        self.n == PENDING
+    }
+
+    /// Calls `f(stretches, base, lanes)` for each kept group in order, then empties.
+    #[inline(always)]
+    pub(crate) fn settle(&mut self, mut f: impl FnMut(&[f64; LANES], usize, u8)) {
+        for g in 0..self.n {
+            // SAFETY: slots below n were written (`slot`) before `keep` counted them.
+            let s = unsafe { self.s[g].assume_init_ref() };
+            f(s, self.at[g].0 as usize, self.at[g].1);
+        }
+        self.n = 0;
+    }
+}
+
 /// The sums of each lane: force density [N/m³] and least stretch of the bonds that act;
 /// and what the bonds broken in the pass held.
 pub(crate) struct Sums {

@@ -7,7 +7,7 @@
 
 use std::arch::x86_64::*;
 
-use super::pmb::{all_broken, break_lanes, Family, PairKernel, Sums, LANES};
+use super::pmb::{all_broken, break_lanes, Family, PairKernel, Pending, Sums, LANES};
 use crate::model::bonds::family::FIX_SCALE;
 
 /// x, y, z and V of bonds `b..b + 4` as four vectors.
@@ -55,6 +55,86 @@ unsafe fn bond_data(fam: &Family<'_>, k: &PairKernel, b: usize) -> [__m256d; 3] 
     }
 }
 
+/// Node i's end of a family pass: its position and volume, its least stretch at the
+/// last step, every node's state and every node's least stretch at the last step.
+type End<'s> = ([f64; 4], f64, &'s [[f64; 4]], &'s [f64]);
+
+/// Settles the groups `pending` kept: where every pair has the same s00 and α, the exact
+/// thresholds s00 − α max(s_min,i, s_min,j) of their lanes past the screen, four at a
+/// time, as `breaks` computes them (s_min is never NaN), so that the scalar test runs only
+/// for a group in which a bond does break. Returns whether one did.
+#[target_feature(enable = "avx2")]
+unsafe fn settle_avx2(
+    pending: &mut Pending,
+    (yi, s_min_i, state, s_min_prev): End<'_>,
+    fam: &mut Family<'_>,
+    k: &PairKernel,
+    sums: &mut Sums,
+) -> bool {
+    let mut broke = false;
+    pending.settle(|s, base, mut past| {
+        if let Some((s00, alpha)) = k.uniform {
+            let mut exact = 0;
+            for h in 0..2 {
+                let far = |l: usize| s_min_prev[fam.neighbour[base + 4 * h + l] as usize];
+                let far = _mm256_set_pd(far(3), far(2), far(1), far(0));
+                let most = _mm256_max_pd(far, _mm256_set1_pd(s_min_i));
+                let thr = _mm256_sub_pd(
+                    _mm256_set1_pd(s00),
+                    _mm256_mul_pd(_mm256_set1_pd(alpha), most),
+                );
+                // SAFETY: the four stretches of half h lie inside `s`.
+                let sh = unsafe { _mm256_loadu_pd(s.as_ptr().add(4 * h)) };
+                let over = _mm256_cmp_pd::<_CMP_GT_OQ>(sh, thr);
+                exact |= _mm256_movemask_pd(over) << (4 * h);
+            }
+            past &= exact as u8;
+        }
+        if past != 0 {
+            broke |= break_lanes(s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
+        }
+    });
+    broke
+}
+
+/// [`settle_avx2`] eight lanes at a time, the far ends' least stretches gathered.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX2, and every neighbour index of `fam` must be below
+/// `s_min_prev.len()` (the gather is not bounds-checked).
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn settle_avx512(
+    pending: &mut Pending,
+    (yi, s_min_i, state, s_min_prev): End<'_>,
+    fam: &mut Family<'_>,
+    k: &PairKernel,
+    sums: &mut Sums,
+) -> bool {
+    let mut broke = false;
+    pending.settle(|s, base, mut past| {
+        if let Some((s00, alpha)) = k.uniform {
+            // SAFETY: the loads read the bounds-checked subslice base..base + 8 and `s`;
+            // the gather reads s_min_prev at neighbour indices, below its length.
+            unsafe {
+                let jn = _mm256_loadu_si256(
+                    fam.neighbour[base..base + LANES].as_ptr() as *const __m256i
+                );
+                let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
+                let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
+                let thr = _mm512_sub_pd(
+                    _mm512_set1_pd(s00),
+                    _mm512_mul_pd(_mm512_set1_pd(alpha), most),
+                );
+                past &= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_loadu_pd(s.as_ptr()), thr);
+            }
+        }
+        if past != 0 {
+            broke |= break_lanes(s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
+        }
+    });
+    broke
+}
+
 /// The portable `groups` with AVX2: lanes 0–3 and 4–7 of each group in two vectors.
 ///
 /// # Safety
@@ -87,7 +167,7 @@ pub(crate) unsafe fn groups_avx2(
         let mut fy = [zero; 2];
         let mut fz = [zero; 2];
         let mut s_min = [_mm256_set1_pd(f64::INFINITY); 2];
-        let mut broke = false;
+        let (mut broke, mut pending) = (false, Pending::new());
         let mut base = 0;
         while base < full {
             if all_broken(fam.weight, base) {
@@ -117,29 +197,12 @@ pub(crate) unsafe fn groups_avx2(
                 past |= _mm256_movemask_pd(_mm256_and_pd(over, live)) << (4 * h);
                 parts[h] = [dx, dy, dz, v, live, c, r, w];
             }
-            if past != 0 {
-                if let Some((s00, alpha)) = k.uniform {
-                    // The exact thresholds, as in `groups_avx512`.
-                    let mut exact = 0;
-                    for h in 0..2 {
-                        let far = |l: usize| s_min_prev[fam.neighbour[base + 4 * h + l] as usize];
-                        let far = _mm256_set_pd(far(3), far(2), far(1), far(0));
-                        let most = _mm256_max_pd(far, _mm256_set1_pd(s_min_i));
-                        let thr = _mm256_sub_pd(
-                            _mm256_set1_pd(s00),
-                            _mm256_mul_pd(_mm256_set1_pd(alpha), most),
-                        );
-                        let over = _mm256_cmp_pd::<_CMP_GT_OQ>(s[h], thr);
-                        exact |= _mm256_movemask_pd(over) << (4 * h);
-                    }
-                    past &= exact;
-                }
-            }
-            if past != 0 {
-                let mut st = [0.0; LANES];
-                _mm256_storeu_pd(st.as_mut_ptr(), s[0]);
-                _mm256_storeu_pd(st.as_mut_ptr().add(4), s[1]);
-                broke |= break_lanes(&st, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
+            let slot = pending.slot();
+            _mm256_storeu_pd(slot, s[0]);
+            _mm256_storeu_pd(slot.add(4), s[1]);
+            if pending.keep(base, past as u8) {
+                let at = (yi, s_min_i, state, s_min_prev);
+                broke |= settle_avx2(&mut pending, at, fam, k, sums);
             }
             for h in 0..2 {
                 let [dx, dy, dz, v, live, c, r, w] = parts[h];
@@ -155,6 +218,7 @@ pub(crate) unsafe fn groups_avx2(
             }
             base += LANES;
         }
+        broke |= settle_avx2(&mut pending, (yi, s_min_i, state, s_min_prev), fam, k, sums);
         for h in 0..2 {
             _mm256_storeu_pd(sums.fx.as_mut_ptr().add(4 * h), fx[h]);
             _mm256_storeu_pd(sums.fy.as_mut_ptr().add(4 * h), fy[h]);
@@ -165,14 +229,22 @@ pub(crate) unsafe fn groups_avx2(
     }
 }
 
-/// x, y, z and V of bonds `b..b + 8` as four 8-lane vectors: the rows of bonds 0 and 2,
-/// 1 and 3, 4 and 6, 5 and 7 loaded side by side, then transposed within 128-bit lanes
-/// and put in order (eight loads and eight shuffles, where four gathers cost more).
-#[target_feature(enable = "avx512f,avx2")]
-#[inline]
-unsafe fn rows8(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m512d; 4] {
-    // SAFETY: each row is 4 f64 read through a bounds-checked index.
-    unsafe {
+/// The offsets y_j − y_i to the far ends of bonds (or contact candidates) `b..b + 8`
+/// (neighbours `nb`, a `&[u32]`) in `state` (`&[[f64; 4]]`) from `yi` (x, y, z
+/// broadcast, `[__m512d; 3]`), their far volumes V_j and their squared lengths
+/// (x² + y²) + z², as the portable loops compute them: `([dx, dy, dz], v, rr)`. The rows
+/// of bonds 0 and 2, 1 and 3, 4 and 6, 5 and 7 are loaded side by side, transposed
+/// within 128-bit lanes and put in order (eight loads and eight shuffles, where four
+/// gathers cost more).
+///
+/// A macro, not a function: a `#[target_feature]` function cannot be forced inline, and
+/// called, it returns its five vectors through memory (a tenth of the fracture bench's
+/// time went to that call). Expand it only where AVX-512F and AVX2 are enabled, inside
+/// `unsafe`; each row is read through a bounds-checked index.
+macro_rules! offsets8 {
+    ($state:expr, $nb:expr, $b:expr, $yi:expr) => {{
+        use ::std::arch::x86_64::*;
+        let (state, nb, b, yi): (&[[f64; 4]], &[u32], usize, [__m512d; 3]) = ($state, $nb, $b, $yi);
         let row = |l: usize| _mm256_loadu_pd(state[nb[b + l] as usize].as_ptr());
         let pair =
             |l: usize, m: usize| _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(l)), row(m));
@@ -183,30 +255,10 @@ unsafe fn rows8(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m512d; 4] {
         let t3 = _mm512_unpackhi_pd(z2, z3); // y4 y5 V4 V5 | y6 y7 V6 V7
         const EVEN: i32 = 0b10_00_10_00;
         const ODD: i32 = 0b11_01_11_01;
-        [
-            _mm512_shuffle_f64x2::<EVEN>(t0, t2),
-            _mm512_shuffle_f64x2::<EVEN>(t1, t3),
-            _mm512_shuffle_f64x2::<ODD>(t0, t2),
-            _mm512_shuffle_f64x2::<ODD>(t1, t3),
-        ]
-    }
-}
-
-/// The offsets y_j − y_i to the far ends of bonds (or contact candidates) `b..b + 8`
-/// from `yi` (x, y, z broadcast), their far volumes V_j and their squared lengths
-/// (x² + y²) + z², as the portable loops compute them: [`rows8`] with the arithmetic every
-/// AVX-512 path shares.
-#[target_feature(enable = "avx512f,avx2")]
-#[inline]
-pub(crate) unsafe fn offsets8(
-    state: &[[f64; 4]],
-    nb: &[u32],
-    b: usize,
-    yi: [__m512d; 3],
-) -> ([__m512d; 3], __m512d, __m512d) {
-    // SAFETY: rows8 reads through bounds-checked indices.
-    unsafe {
-        let [x, y, z, v] = rows8(state, nb, b);
+        let x = _mm512_shuffle_f64x2::<EVEN>(t0, t2);
+        let y = _mm512_shuffle_f64x2::<EVEN>(t1, t3);
+        let z = _mm512_shuffle_f64x2::<ODD>(t0, t2);
+        let v = _mm512_shuffle_f64x2::<ODD>(t1, t3);
         let d = [
             _mm512_sub_pd(x, yi[0]),
             _mm512_sub_pd(y, yi[1]),
@@ -217,8 +269,9 @@ pub(crate) unsafe fn offsets8(
             _mm512_mul_pd(d[2], d[2]),
         );
         (d, v, rr)
-    }
+    }};
 }
+pub(crate) use offsets8;
 
 /// The most nodes (owned and ghosts) the AVX-512 paths can gather from: the i32 offsets
 /// 4·j + 3 of a row's last column (the LPS coefficients) must not overflow. The PMB
@@ -254,14 +307,14 @@ pub(crate) unsafe fn groups_avx512(
         );
         let (mut fx, mut fy, mut fz) = (zero, zero, zero);
         let mut s_min = _mm512_set1_pd(f64::INFINITY);
-        let mut broke = false;
+        let (mut broke, mut pending) = (false, Pending::new());
         let mut base = 0;
         while base < full {
             if all_broken(fam.weight, base) {
                 base += LANES;
                 continue;
             }
-            let ([dx, dy, dz], v, rr) = offsets8(state, fam.neighbour, base, y);
+            let ([dx, dy, dz], v, rr) = offsets8!(state, fam.neighbour, base, y);
             let w = _mm_loadu_si128(fam.weight[base..base + LANES].as_ptr() as *const __m128i);
             let w = _mm512_cvtepi32_pd(_mm256_cvtepu16_epi32(w));
             let f = _mm512_cvtps_pd(_mm256_loadu_ps(fam.inv_length[base..base + LANES].as_ptr()));
@@ -274,28 +327,11 @@ pub(crate) unsafe fn groups_avx512(
             let r = _mm512_sqrt_pd(rr);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
-            let mut past = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
-            if past != 0 {
-                if let Some((s00, alpha)) = k.uniform {
-                    // The exact thresholds s00 − α max(s_min,i, s_min,j), as `breaks`
-                    // computes them (s_min is never NaN), so that the scalar test runs
-                    // only where a bond does break.
-                    let jn = _mm256_loadu_si256(
-                        fam.neighbour[base..base + LANES].as_ptr() as *const __m256i
-                    );
-                    let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
-                    let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
-                    let thr = _mm512_sub_pd(
-                        _mm512_set1_pd(s00),
-                        _mm512_mul_pd(_mm512_set1_pd(alpha), most),
-                    );
-                    past &= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, thr);
-                }
-            }
-            if past != 0 {
-                let mut st = [0.0; LANES];
-                _mm512_storeu_pd(st.as_mut_ptr(), s);
-                broke |= break_lanes(&st, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
+            let past = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
+            _mm512_storeu_pd(pending.slot(), s);
+            if pending.keep(base, past) {
+                let at = (yi, s_min_i, state, s_min_prev);
+                broke |= settle_avx512(&mut pending, at, fam, k, sums);
             }
             let f = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(c, s), w), v), r);
             fx = _mm512_add_pd(fx, _mm512_mul_pd(f, dx));
@@ -305,6 +341,7 @@ pub(crate) unsafe fn groups_avx512(
             s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
             base += LANES;
         }
+        broke |= settle_avx512(&mut pending, (yi, s_min_i, state, s_min_prev), fam, k, sums);
         _mm512_storeu_pd(sums.fx.as_mut_ptr(), fx);
         _mm512_storeu_pd(sums.fy.as_mut_ptr(), fy);
         _mm512_storeu_pd(sums.fz.as_mut_ptr(), fz);
