@@ -60,6 +60,48 @@ fn the_microplastic_loop_yields_sets_and_breaks() {
 }
 
 #[test]
+fn a_yield_stretch_above_the_break_stretch_yields_only_in_compression() {
+    // The seed's concrete: s_y = 0.00839, s0 = 0.001. Pulled, a fresh bond is elastic
+    // to s0 and breaks there, never yielding; crushed past −s_y, it flows and keeps the
+    // set, and the crushed bond holds tension from s_p on until its stretch passes s0.
+    let p = open("microplastic");
+    let pulled = parse(&curve(&p, &[0.00839, 0.001], &[0.0, 0.002], 8).unwrap());
+    for r in &pulled {
+        if r[0] <= 0.001 {
+            assert_eq!(
+                (r[1], r[2], r[4]),
+                (r[0], 0.0, 0.0),
+                "elastic at s = {}",
+                r[0]
+            );
+        } else {
+            assert_eq!(r[4], 1.0, "broken past s0 at s = {}", r[0]);
+        }
+    }
+    let crushed = parse(&curve(&p, &[0.00839, 0.001], &[0.0, -0.012, 0.0, 0.0015], 6).unwrap());
+    // (The last row at a stretch: the path passes 0 twice.)
+    let at = |s: f64| {
+        crushed
+            .iter()
+            .rev()
+            .find(|r| (r[0] - s).abs() < 1e-12)
+            .unwrap_or_else(|| panic!("no row at s = {s}"))
+            .clone()
+    };
+    let deepest = at(-0.012);
+    assert!(
+        (deepest[1] + 0.00839).abs() < 1e-15,
+        "compressive plateau −s_y"
+    );
+    assert!((deepest[2] + 0.00361).abs() < 1e-15, "set s + s_y");
+    // Back at zero stretch the set leaves the bond in tension, and it holds to s0.
+    assert!((at(0.0)[1] - 0.00361).abs() < 1e-15, "tension from the set");
+    assert_eq!(at(0.0)[4], 0.0);
+    let last = crushed.last().unwrap();
+    assert_eq!(last[4], 1.0, "broken past s0");
+}
+
+#[test]
 fn a_fatigue_curve_spends_the_life_at_the_given_rate() {
     let p = open("fatigue");
     // A = 0.1, m = 2, range 1: 0.1 per cycle, spent after 10.

@@ -1,7 +1,10 @@
 //! Microplastic bonds (Silling & Askari 2004, §3 and Fig. 3): a bond is linear up to
 //! the yield stretch s_y, then carries the constant force c·s_y; unloading follows the
 //! elastic slope from wherever it yielded, leaving a permanent set s_p; the bond breaks
-//! for good when its stretch passes s0. Yield is symmetric in compression.
+//! for good when its stretch passes s0. Yield is symmetric in compression. A yield
+//! stretch above s0 is allowed: the bond then breaks in tension before it can yield
+//! there, and yields only in compression (the seed's concrete, s_y = 0.00839 with
+//! s0 = 0.001, reads so).
 //!
 //! Bond force density `f = c (s − s_p)` clamped to `[−c s_y, c s_y]`, with s_p moved so
 //! that the clamp holds. Two state values per bond (0 when new): s_p, and the plastic
@@ -33,7 +36,7 @@ impl Material for Microplastic {
         Param::required(
             "break_stretch",
             "1",
-            "s0: the bond breaks past this stretch (> s_y)",
+            "s0: the bond breaks past this stretch (> 0; at or below s_y, yield only in compression)",
         ),
     ];
     const STATE_SLOTS: usize = 2;
@@ -43,10 +46,8 @@ impl Material for Microplastic {
         if !(sy > 0.0 && sy.is_finite()) {
             return Err(format!("yield_stretch must be positive, got {sy}"));
         }
-        if s0.is_nan() || s0 <= sy {
-            return Err(format!(
-                "break_stretch ({s0}) must exceed yield_stretch ({sy})"
-            ));
+        if !(s0 > 0.0 && s0.is_finite()) {
+            return Err(format!("break_stretch must be positive, got {s0}"));
         }
         Ok(Self {
             yield_stretch: sy,
