@@ -2,9 +2,9 @@
 //! the yield stretch s_y, then carries the constant force c·s_y; unloading follows the
 //! elastic slope from wherever it yielded, leaving a permanent set s_p; the bond breaks
 //! for good when its stretch passes s0. Yield is symmetric in compression. A yield
-//! stretch above s0 is allowed: the bond then breaks in tension before it can yield
-//! there, and yields only in compression (the seed's concrete, s_y = 0.00839 with
-//! s0 = 0.001, reads so).
+//! stretch above s0 is allowed: a fresh bond then breaks in tension before it can yield
+//! there, and yields in compression (the seed's concrete, s_y = 0.00839 with s0 = 0.001,
+//! reads so).
 //!
 //! Bond force density `f = c (s − s_p)` clamped to `[−c s_y, c s_y]`, with s_p moved so
 //! that the clamp holds. Two state values per bond (0 when new): s_p, and the plastic

@@ -130,12 +130,12 @@ const PENDING: usize = 16;
 /// The groups of one family pass whose stretches passed the screen, kept for the exact
 /// test until the loop is through them (or the room is full). In damaged material most
 /// groups pass the screen (a live bond past s00 survives where compression at either end
-/// raises its threshold), and a branch on the stretch there waits out the square root and
-/// is mispredicted half the time; the loop instead stores each group's stretches here and
-/// counts the slot only when the group passed, with no branch. A bond found past its
-/// threshold still acts in the step it breaks in, so settling later changes nothing the
-/// loop computes; groups are settled in order, so the energy they release adds up in the
-/// order the portable path adds it.
+/// raises its threshold: two groups in three in the fracture bench), and a branch on the
+/// stretch there waits out the square root and is hard to predict; the loop instead
+/// stores each group's stretches here and counts the slot only when the group passed,
+/// with no branch. A bond found past its threshold still acts in the step it breaks in,
+/// so settling later changes nothing the loop computes; groups are settled in order, so
+/// the energy they release adds up in the order the portable path adds it.
 pub(crate) struct Pending {
     s: [std::mem::MaybeUninit<[f64; LANES]>; PENDING],
     /// Each kept group's first bond and the lanes that passed.

@@ -63,6 +63,9 @@ type End<'s> = ([f64; 4], f64, &'s [[f64; 4]], &'s [f64]);
 /// thresholds s00 − α max(s_min,i, s_min,j) of their lanes past the screen, four at a
 /// time, as `breaks` computes them (s_min is never NaN), so that the scalar test runs only
 /// for a group in which a bond does break. Returns whether one did.
+///
+/// # Safety
+/// The CPU must have AVX2.
 #[target_feature(enable = "avx2")]
 unsafe fn settle_avx2(
     pending: &mut Pending,
