@@ -168,17 +168,40 @@ impl Pending {
         self.n == PENDING
     }
 
-    /// Calls `f(stretches, base, lanes)` for each kept group in order, then empties.
+    /// Settles the kept groups in order, then empties: where every pair has the same s00
+    /// and α, `exact(stretches, neighbours, (s00, α))` gives the lanes past their exact
+    /// thresholds s00 − α max(s_min,i, s_min,j) (as `breaks` computes them; the vector
+    /// paths compute them a vector at a time), so that the scalar test runs only for a
+    /// group in which a bond does break. Returns whether one did.
     #[inline(always)]
-    pub(crate) fn settle(&mut self, mut f: impl FnMut(&[f64; LANES], usize, u8)) {
+    pub(crate) fn settle(
+        &mut self,
+        (yi, s_min_i, state, s_min_prev): End<'_>,
+        fam: &mut Family<'_>,
+        k: &PairKernel,
+        sums: &mut Sums,
+        exact: impl Fn(&[f64; LANES], &[u32], (f64, f64)) -> u8,
+    ) -> bool {
+        let mut broke = false;
         for g in 0..self.n {
             // SAFETY: slots below n were written (`slot`) before `keep` counted them.
             let s = unsafe { self.s[g].assume_init_ref() };
-            f(s, self.at[g].0 as usize, self.at[g].1);
+            let (base, mut past) = (self.at[g].0 as usize, self.at[g].1);
+            if let Some(uniform) = k.uniform {
+                past &= exact(s, &fam.neighbour[base..base + LANES], uniform);
+            }
+            if past != 0 {
+                broke |= break_lanes(s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
+            }
         }
         self.n = 0;
+        broke
     }
 }
+
+/// Node i's end of a family pass: its position and volume, its least stretch at the
+/// last step, every node's state and every node's least stretch at the last step.
+pub(crate) type End<'s> = ([f64; 4], f64, &'s [[f64; 4]], &'s [f64]);
 
 /// The sums of each lane: force density [N/m³] and least stretch of the bonds that act;
 /// and what the bonds broken in the pass held.

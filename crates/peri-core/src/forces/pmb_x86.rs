@@ -7,7 +7,7 @@
 
 use std::arch::x86_64::*;
 
-use super::pmb::{all_broken, break_lanes, Family, PairKernel, Pending, Sums, LANES};
+use super::pmb::{all_broken, End, Family, PairKernel, Pending, Sums, LANES};
 use crate::model::bonds::family::FIX_SCALE;
 
 /// x, y, z and V of bonds `b..b + 4` as four vectors.
@@ -55,52 +55,40 @@ unsafe fn bond_data(fam: &Family<'_>, k: &PairKernel, b: usize) -> [__m256d; 3] 
     }
 }
 
-/// Node i's end of a family pass: its position and volume, its least stretch at the
-/// last step, every node's state and every node's least stretch at the last step.
-type End<'s> = ([f64; 4], f64, &'s [[f64; 4]], &'s [f64]);
-
-/// Settles the groups `pending` kept: where every pair has the same s00 and α, the exact
-/// thresholds s00 − α max(s_min,i, s_min,j) of their lanes past the screen, four at a
-/// time, as `breaks` computes them (s_min is never NaN), so that the scalar test runs only
-/// for a group in which a bond does break. Returns whether one did.
+/// [`Pending::settle`] with the exact thresholds four lanes at a time.
 ///
 /// # Safety
 /// The CPU must have AVX2.
 #[target_feature(enable = "avx2")]
 unsafe fn settle_avx2(
     pending: &mut Pending,
-    (yi, s_min_i, state, s_min_prev): End<'_>,
+    at: End<'_>,
     fam: &mut Family<'_>,
     k: &PairKernel,
     sums: &mut Sums,
 ) -> bool {
-    let mut broke = false;
-    pending.settle(|s, base, mut past| {
-        if let Some((s00, alpha)) = k.uniform {
-            let mut exact = 0;
-            for h in 0..2 {
-                let far = |l: usize| s_min_prev[fam.neighbour[base + 4 * h + l] as usize];
-                let far = _mm256_set_pd(far(3), far(2), far(1), far(0));
-                let most = _mm256_max_pd(far, _mm256_set1_pd(s_min_i));
-                let thr = _mm256_sub_pd(
-                    _mm256_set1_pd(s00),
-                    _mm256_mul_pd(_mm256_set1_pd(alpha), most),
-                );
-                // SAFETY: the four stretches of half h lie inside `s`.
-                let sh = unsafe { _mm256_loadu_pd(s.as_ptr().add(4 * h)) };
-                let over = _mm256_cmp_pd::<_CMP_GT_OQ>(sh, thr);
-                exact |= _mm256_movemask_pd(over) << (4 * h);
-            }
-            past &= exact as u8;
+    let (s_min_i, s_min_prev) = (at.1, at.3);
+    pending.settle(at, fam, k, sums, |s, nb, (s00, alpha)| {
+        let mut exact = 0;
+        for h in 0..2 {
+            let far = |l: usize| s_min_prev[nb[4 * h + l] as usize];
+            let far = _mm256_set_pd(far(3), far(2), far(1), far(0));
+            let most = _mm256_max_pd(far, _mm256_set1_pd(s_min_i));
+            let thr = _mm256_sub_pd(
+                _mm256_set1_pd(s00),
+                _mm256_mul_pd(_mm256_set1_pd(alpha), most),
+            );
+            // SAFETY: the four stretches of half h lie inside `s`.
+            let sh = unsafe { _mm256_loadu_pd(s.as_ptr().add(4 * h)) };
+            let over = _mm256_cmp_pd::<_CMP_GT_OQ>(sh, thr);
+            exact |= _mm256_movemask_pd(over) << (4 * h);
         }
-        if past != 0 {
-            broke |= break_lanes(s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
-        }
-    });
-    broke
+        exact as u8
+    })
 }
 
-/// [`settle_avx2`] eight lanes at a time, the far ends' least stretches gathered.
+/// [`Pending::settle`] with the exact thresholds eight lanes at a time, the far ends'
+/// least stretches gathered.
 ///
 /// # Safety
 /// The CPU must have AVX-512F and AVX2, and every neighbour index of `fam` must be below
@@ -108,34 +96,26 @@ unsafe fn settle_avx2(
 #[target_feature(enable = "avx512f,avx2")]
 unsafe fn settle_avx512(
     pending: &mut Pending,
-    (yi, s_min_i, state, s_min_prev): End<'_>,
+    at: End<'_>,
     fam: &mut Family<'_>,
     k: &PairKernel,
     sums: &mut Sums,
 ) -> bool {
-    let mut broke = false;
-    pending.settle(|s, base, mut past| {
-        if let Some((s00, alpha)) = k.uniform {
-            // SAFETY: the loads read the bounds-checked subslice base..base + 8 and `s`;
-            // the gather reads s_min_prev at neighbour indices, below its length.
-            unsafe {
-                let jn = _mm256_loadu_si256(
-                    fam.neighbour[base..base + LANES].as_ptr() as *const __m256i
-                );
-                let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
-                let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
-                let thr = _mm512_sub_pd(
-                    _mm512_set1_pd(s00),
-                    _mm512_mul_pd(_mm512_set1_pd(alpha), most),
-                );
-                past &= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_loadu_pd(s.as_ptr()), thr);
-            }
+    let (s_min_i, s_min_prev) = (at.1, at.3);
+    pending.settle(at, fam, k, sums, |s, nb, (s00, alpha)| {
+        // SAFETY: the loads read the eight neighbours `nb` (a bounds-checked subslice)
+        // and `s`; the gather reads s_min_prev at neighbour indices, below its length.
+        unsafe {
+            let jn = _mm256_loadu_si256(nb[..LANES].as_ptr() as *const __m256i);
+            let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
+            let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
+            let thr = _mm512_sub_pd(
+                _mm512_set1_pd(s00),
+                _mm512_mul_pd(_mm512_set1_pd(alpha), most),
+            );
+            _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_loadu_pd(s.as_ptr()), thr)
         }
-        if past != 0 {
-            broke |= break_lanes(s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
-        }
-    });
-    broke
+    })
 }
 
 /// The portable `groups` with AVX2: lanes 0–3 and 4–7 of each group in two vectors.
