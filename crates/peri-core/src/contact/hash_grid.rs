@@ -12,7 +12,16 @@
 //!
 //! Each bucket keeps its points' coordinates beside their indices, so a query streams
 //! through memory instead of gathering the nodes, and it skips the cells around its point
-//! that lie wholly beyond the radius (a quarter of the 27 on average).
+//! that lie wholly beyond the radius (a quarter of the 27 on average). With AVX-512 a
+//! bucket's points (six on average at the contact lists' cells) are tested sixteen at a
+//! time: the scalar loop's trip count, different at each bucket, cost a mispredicted
+//! branch a bucket.
+
+use crate::forces::isa::Isa;
+
+/// Room past the points' arrays, so that the vector scan's sixteen-point loads stay in
+/// them.
+const PAD: usize = 16;
 
 /// Points bucketed by the hash of their cell.
 #[derive(Debug, Clone, Default)]
@@ -20,10 +29,13 @@ pub(crate) struct HashGrid {
     inv_cell: f64,
     mask: usize,
     bucket_start: Vec<u32>,
+    /// The points, bucket after bucket, and [`PAD`] zeros.
     items: Vec<u32>,
-    /// The coordinates of `items` [m], in the same order.
-    at: Vec<[f64; 3]>,
+    /// The coordinates x, y, z of `items` [m], in the same order (and [`PAD`] zeros).
+    at: [Vec<f64>; 3],
     bucket_of: Vec<u32>,
+    /// The scan the queries run.
+    isa: Isa,
 }
 
 /// The integer cell of `p` at `inv_cell` [1/m].
@@ -48,15 +60,17 @@ impl HashGrid {
     pub fn with_capacity(n: usize) -> Self {
         Self {
             bucket_start: Vec::with_capacity((2 * n.max(1)).next_power_of_two() + 1),
-            items: Vec::with_capacity(n),
-            at: Vec::with_capacity(n),
+            items: Vec::with_capacity(n + PAD),
+            at: [0; 3].map(|_| Vec::with_capacity(n + PAD)),
             bucket_of: Vec::with_capacity(n),
             ..Self::default()
         }
     }
 
-    /// Buckets `n` points in cells a hair wider than `radius` [m], the usual query radius.
-    pub fn rebuild(&mut self, n: usize, point: impl Fn(usize) -> [f64; 3], radius: f64) {
+    /// Buckets `n` points in cells a hair wider than `radius` [m], the usual query radius;
+    /// the queries will scan with `isa` (any gives the same points in the same order).
+    pub fn rebuild(&mut self, n: usize, point: impl Fn(usize) -> [f64; 3], radius: f64, isa: Isa) {
+        self.isa = isa;
         // A cell a hair wider than the radius: a point within the radius is then in one of
         // the 27 cells around, whatever the round-off of the cell coordinates.
         self.inv_cell = 1.0 / (radius.max(f64::MIN_POSITIVE) * (1.0 + 1e-6));
@@ -74,13 +88,18 @@ impl HashGrid {
             self.bucket_start[b + 1] += self.bucket_start[b];
         }
         self.items.clear();
-        self.items.resize(n, 0);
-        self.at.clear();
-        self.at.resize(n, [0.0; 3]);
+        self.items.resize(n + PAD, 0);
+        for a in &mut self.at {
+            a.clear();
+            a.resize(n + PAD, 0.0);
+        }
         for (i, &b) in self.bucket_of.iter().enumerate() {
             let slot = &mut self.bucket_start[b as usize];
-            self.items[*slot as usize] = i as u32;
-            self.at[*slot as usize] = point(i);
+            let (k, q) = (*slot as usize, point(i));
+            self.items[k] = i as u32;
+            for c in 0..3 {
+                self.at[c][k] = q[c];
+            }
             *slot += 1;
         }
         for b in (1..=buckets).rev() {
@@ -145,23 +164,92 @@ impl HashGrid {
             buckets.sort_unstable();
             buckets.dedup();
         }
+        // Room for every point of the buckets, and a vector store past them.
+        let most: usize = buckets
+            .iter()
+            .map(|&b| (self.bucket_start[b + 1] - self.bucket_start[b]) as usize)
+            .sum();
+        if found.len() < most + PAD {
+            found.resize(2 * most + PAD, 0);
+        }
+        match self.isa {
+            // SAFETY: the grid is given the path only where the CPU was found to have it.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.scan_avx512(buckets, p, radius2, found) },
+            _ => self.scan(buckets, p, radius2, found),
+        }
+    }
+
+    /// Writes the points of `buckets` within `√radius2` of `p` to the start of `found`
+    /// (long enough for all of them) and returns how many.
+    fn scan(&self, buckets: &[usize], p: [f64; 3], radius2: f64, found: &mut [u32]) -> usize {
         let mut n = 0;
-        for &b in buckets.iter() {
+        let [x, y, z] = &self.at;
+        for &b in buckets {
             let (a, e) = (
                 self.bucket_start[b] as usize,
                 self.bucket_start[b + 1] as usize,
             );
             // Branch-free: every point is written, and the count moves on for those
             // within the radius (a test that fails five times in six would defeat the
-            // branch predictor). The buffer only ever grows, so it is rarely written
-            // twice over.
-            if found.len() < n + (e - a) {
-                found.resize(2 * (n + e - a), 0);
-            }
-            for (&j, q) in self.items[a..e].iter().zip(&self.at[a..e]) {
-                let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
-                found[n] = j;
+            // branch predictor).
+            for k in a..e {
+                let d = [x[k] - p[0], y[k] - p[1], z[k] - p[2]];
+                found[n] = self.items[k];
                 n += usize::from(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= radius2);
+            }
+        }
+        n
+    }
+
+    /// [`Self::scan`] sixteen points at a time: the same IEEE operations on each, the
+    /// points within the radius packed in order.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F; `found` must hold every point of `buckets` and [`PAD`]
+    /// more.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn scan_avx512(
+        &self,
+        buckets: &[usize],
+        p: [f64; 3],
+        radius2: f64,
+        found: &mut [u32],
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let q = p.map(|c| _mm512_set1_pd(c));
+        let r2 = _mm512_set1_pd(radius2);
+        let mut n = 0;
+        for &b in buckets {
+            let (mut a, e) = (
+                self.bucket_start[b] as usize,
+                self.bucket_start[b + 1] as usize,
+            );
+            while a < e {
+                let lanes = (e - a).min(16);
+                // SAFETY: the arrays hold PAD past their last point, so sixteen loads
+                // from a < e stay inside; `found` holds n + PAD where n counts the points
+                // found so far, at most those scanned.
+                unsafe {
+                    let within = |h: usize| {
+                        let d = [0, 1, 2].map(|c| {
+                            let v = _mm512_loadu_pd(self.at[c].as_ptr().add(a + 8 * h));
+                            _mm512_sub_pd(v, q[c])
+                        });
+                        let rr = _mm512_add_pd(
+                            _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+                            _mm512_mul_pd(d[2], d[2]),
+                        );
+                        _mm512_cmp_pd_mask::<_CMP_LE_OQ>(rr, r2) as u16
+                    };
+                    let keep = (within(0) | (within(1) << 8)) & ((1u32 << lanes) - 1) as u16;
+                    let items = _mm512_loadu_si512(self.items.as_ptr().add(a) as *const _);
+                    let packed = _mm512_maskz_compress_epi32(keep, items);
+                    _mm512_storeu_si512(found.as_mut_ptr().add(n) as *mut _, packed);
+                    n += keep.count_ones() as usize;
+                }
+                a += 16;
             }
         }
         n
@@ -178,26 +266,36 @@ mod tests {
         let mut rnd = super::super::uniform(777);
         let mut pts: Vec<[f64; 3]> = (0..1500).map(|_| [rnd(), rnd(), 0.3 * rnd()]).collect();
         pts.extend((0..60).map(|_| [50.0 * rnd() - 25.0, 40.0 * rnd(), -30.0 * rnd()]));
+        // And a crushed clump: buckets of more than sixteen points.
+        pts.extend((0..50).map(|_| [0.5 + 0.01 * rnd(), 0.5 + 0.01 * rnd(), 0.01 * rnd()]));
         let cell = 0.07;
         let mut g = HashGrid::default();
-        g.rebuild(pts.len(), |i| pts[i], cell);
         let (mut near, mut buckets) = (Vec::new(), Vec::new());
-        // Within a cell, the usual radius, and wider queries that reach two and three
-        // layers of cells.
-        for (i, p) in pts.iter().enumerate() {
-            let radius = [0.03, cell, 0.16, 0.2][i % 4];
-            let n = g.near(*p, radius, &mut near, &mut buckets);
-            let found: Vec<usize> = near[..n].iter().map(|&j| j as usize).collect();
-            let mut sorted = found.clone();
-            sorted.sort_unstable();
-            sorted.dedup();
-            assert_eq!(sorted.len(), found.len(), "point {i}: a candidate twice");
-            let within: Vec<usize> = (0..pts.len())
-                .filter(|&j| {
-                    (0..3).map(|k| (pts[j][k] - p[k]).powi(2)).sum::<f64>() <= radius * radius
-                })
-                .collect();
-            assert_eq!(sorted, within, "point {i}, radius {radius}");
+        let mut first_path: Vec<Vec<u32>> = Vec::new();
+        for isa in Isa::available() {
+            g.rebuild(pts.len(), |i| pts[i], cell, isa);
+            // Within a cell, the usual radius, and wider queries that reach two and three
+            // layers of cells.
+            for (i, p) in pts.iter().enumerate() {
+                let radius = [0.03, cell, 0.16, 0.2][i % 4];
+                let n = g.near(*p, radius, &mut near, &mut buckets);
+                // Every path finds the same points in the same order.
+                match first_path.get(i) {
+                    Some(f) => assert_eq!(&near[..n], &f[..], "{isa}, point {i}"),
+                    None => first_path.push(near[..n].to_vec()),
+                }
+                let found: Vec<usize> = near[..n].iter().map(|&j| j as usize).collect();
+                let mut sorted = found.clone();
+                sorted.sort_unstable();
+                sorted.dedup();
+                assert_eq!(sorted.len(), found.len(), "point {i}: a candidate twice");
+                let within: Vec<usize> = (0..pts.len())
+                    .filter(|&j| {
+                        (0..3).map(|k| (pts[j][k] - p[k]).powi(2)).sum::<f64>() <= radius * radius
+                    })
+                    .collect();
+                assert_eq!(sorted, within, "{isa}: point {i}, radius {radius}");
+            }
         }
     }
 }

@@ -292,9 +292,15 @@ impl ShortRangeContact {
             .extend((0..nodes.len() as u32).filter(|&i| self.half_skin[i as usize] > base));
     }
 
-    /// Rebuilds the candidate lists in the current configuration; bonds broken by now
-    /// count as absent.
-    pub fn rebuild(&mut self, nodes: &Nodes, bonds: &BondFamilies, chunks: &[Range<usize>]) {
+    /// Rebuilds the candidate lists in the current configuration, the grids scanned with
+    /// `isa`; bonds broken by now count as absent.
+    pub fn rebuild(
+        &mut self,
+        nodes: &Nodes,
+        bonds: &BondFamilies,
+        chunks: &[Range<usize>],
+        isa: Isa,
+    ) {
         let radius = self.radius();
         self.choose_skins(nodes);
         // A distributed run's contact ghosts change from one build to the next.
@@ -309,6 +315,7 @@ impl ShortRangeContact {
             nodes.len(),
             |i| [nodes.state[i][0], nodes.state[i][1], nodes.state[i][2]],
             radius,
+            isa,
         );
         let base = 0.5 * self.skin;
         let widest = self
@@ -325,6 +332,7 @@ impl ShortRangeContact {
                 [y[0], y[1], y[2]]
             },
             reach + base + widest,
+            isa,
         );
         // One cube root a node, not one a candidate pair.
         self.spacing.clear();
@@ -848,7 +856,7 @@ mod tests {
         let chunks = [0..1000, 1000..n];
         let settings = ContactSettings::default();
         let mut c = ShortRangeContact::new(&nodes, h, &[pair], 1, settings, &chunks, 2, true);
-        c.rebuild(&nodes, &bonds, &chunks);
+        c.rebuild(&nodes, &bonds, &chunks, Isa::detect());
         let base = 0.5 * c.skin;
         assert!(c.fast.len() > n / 100, "{} fast nodes", c.fast.len());
         // Fly each node for as long as none leaves its half skin.

@@ -202,7 +202,7 @@ impl Simulation {
             self.install_contact_ghosts(&lists);
         }
         if let Some(c) = &mut self.contact {
-            c.rebuild(&self.nodes, &self.bonds, &self.chunks);
+            c.rebuild(&self.nodes, &self.bonds, &self.chunks, self.kernel.isa);
         }
         self.broke.iter_mut().for_each(|b| *b = false);
         self.contact_build_s += clock.elapsed().as_secs_f64();
