@@ -54,7 +54,7 @@ pub(crate) struct ChunkList {
     pair: Vec<u8>,
 }
 
-/// `stamp_bond` of a neighbour whose bond is broken.
+/// The bond place stamped for a neighbour whose bond is broken.
 const NO_BOND: u32 = u32::MAX;
 
 /// How near, as a multiple of its contact distance, a candidate counts in a node's contact
@@ -88,12 +88,13 @@ struct Lookup<'a> {
     widest: f64,
     /// The largest contact distance, and a hair [m].
     reach: f64,
+    /// Whether the nodes' global ids ascend with their local numbers.
+    ids_ascend: bool,
 }
 
-/// One candidate, as stored, and its neighbour's global id to sort by.
+/// One candidate, as stored.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
-    key: u64,
     neighbour: u32,
     distance: f32,
     bond: u32,
@@ -112,13 +113,11 @@ impl ChunkList {
 /// Rebuild scratch of one worker thread.
 #[derive(Debug, Default)]
 struct Scratch {
-    /// `stamp[j] == i` when j is in i's family, at place `stamp_bond[j]`.
-    stamp: Vec<u32>,
-    stamp_bond: Vec<u32>,
+    /// `stamp[j] == [i, k]` when j is in i's family, at place k (one cache line a
+    /// neighbour).
+    stamp: Vec<[u32; 2]>,
     /// The bonded candidates of the node being built.
     bonded: Vec<Candidate>,
-    /// Its unbonded candidates.
-    free: Vec<Candidate>,
     /// The points near it.
     near: Vec<u32>,
     /// The fast nodes near it, by their place in the fast list.
@@ -195,10 +194,8 @@ impl ShortRangeContact {
         let scratch = (0..threads.max(1))
             .map(|_| {
                 Mutex::new(Scratch {
-                    stamp: vec![u32::MAX; n],
-                    stamp_bond: vec![0; n],
+                    stamp: vec![[u32::MAX, 0]; n],
                     bonded: Vec::with_capacity(256),
-                    free: Vec::with_capacity(256),
                     // About 170 points in the 27 cells around a node of an undeformed
                     // lattice: room for three times that.
                     near: vec![0; 512],
@@ -307,8 +304,7 @@ impl ShortRangeContact {
         for s in &mut self.scratch {
             let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
             if s.stamp.len() < nodes.len() {
-                s.stamp.resize(nodes.len(), u32::MAX);
-                s.stamp_bond.resize(nodes.len(), 0);
+                s.stamp.resize(nodes.len(), [u32::MAX, 0]);
             }
         }
         self.grid.rebuild(
@@ -349,6 +345,7 @@ impl ShortRangeContact {
             base,
             widest,
             reach,
+            ids_ascend: nodes.global_id.windows(2).all(|w| w[0] < w[1]),
         };
         self.lists.par_iter_mut().zip(chunks).for_each(|(list, r)| {
             let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
@@ -592,49 +589,46 @@ fn build_chunk(
     list.pair.clear();
     list.offsets.push(0);
     for i in r {
-        let base = bonds.offsets[i] as usize;
-        for k in bonds.range(i) {
-            let j = bonds.neighbour[k] as usize;
-            s.stamp[j] = i as u32;
+        let family = bonds.range(i);
+        let weights = &bonds.weight[family.clone()];
+        for (k, (&j, &w)) in bonds.neighbour[family].iter().zip(weights).enumerate() {
             // A broken bond is as good as none.
-            s.stamp_bond[j] = if bonds.weight[k] != 0 {
-                (k - base) as u32
-            } else {
-                NO_BOND
-            };
+            let place = if w != 0 { k as u32 } else { NO_BOND };
+            s.stamp[j as usize] = [i as u32, place];
         }
         let (xi, hi) = (nodes.reference[i], h[i]);
         s.bonded.clear();
-        s.free.clear();
         let found = near(at, i, s);
-        let (stamp, stamp_bond, bonded, free) =
-            (&s.stamp, &s.stamp_bond, &mut s.bonded, &mut s.free);
+        // In ascending global id; periodic images share their node's id, and their local
+        // numbers tell them apart. Where the ids ascend with the local numbers (one rank,
+        // no images), those alone give the order.
+        let gid = &nodes.global_id;
+        match at.ids_ascend {
+            true => s.near[..found].sort_unstable(),
+            false => s.near[..found].sort_unstable_by_key(|&j| (gid[j as usize], j)),
+        }
+        let (stamp, bonded) = (&s.stamp, &mut s.bonded);
         for &j in &s.near[..found] {
             let ju = j as usize;
+            let [owner, place] = stamp[ju];
             let xj = nodes.reference[ju];
             let xi_len =
                 ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
                     .sqrt();
             let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
             let c = Candidate {
-                key: nodes.global_id[ju],
                 neighbour: j,
                 distance: dij as f32,
-                bond: stamp_bond[ju],
+                bond: place,
                 pair: pair_index(nodes.class[i] as usize, nodes.class[ju] as usize, n_classes)
                     as u8,
             };
-            if stamp[ju] == i as u32 && stamp_bond[ju] != NO_BOND {
+            // The unbonded candidates go straight to the list, the bonded after them.
+            if owner == i as u32 && place != NO_BOND {
                 bonded.push(c);
             } else {
-                free.push(c);
+                list.push(c);
             }
-        }
-        // Periodic images share their node's id; their local numbers tell them apart.
-        s.free.sort_unstable_by_key(|c| (c.key, c.neighbour));
-        s.bonded.sort_unstable_by_key(|c| (c.key, c.neighbour));
-        for &c in s.free.iter() {
-            list.push(c);
         }
         list.bonded.push(list.neighbour.len() as u32);
         for &c in s.bonded.iter() {
@@ -642,7 +636,7 @@ fn build_chunk(
         }
         list.offsets.push(list.neighbour.len() as u32);
     }
-    // (Stamps need no reset: stamp[j] == i only ever for j in i's family, which is fixed,
+    // (Stamps need no reset: stamp[j][0] == i only ever for j in i's family, which is fixed,
     // and the thread that builds node i stamps all of its family first.)
 }
 
