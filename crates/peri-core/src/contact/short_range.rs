@@ -16,7 +16,9 @@
 //! wider ones, in proportion to their speed (up to [`SKIN_CAP`] times the half skin): the
 //! few nodes of flying debris then no longer set how often every list is rebuilt. What
 //! the lists hold never changes a bit of the result (see [`ShortRangeContact::force`]),
-//! so the skins are free to follow the run.
+//! so the skins are free to follow the run. The pairs with a fast node are looked for
+//! once, from the fast node's side, in the grid of all nodes: only the fast nodes query
+//! the grid of the fast ones, whose cells the widest skin sets.
 //!
 //! Each node's candidates are stored in two runs: those without a live bond at the last
 //! build, then those with one (and the bond's place in the node's family), each run in
@@ -90,6 +92,10 @@ struct Lookup<'a> {
     reach: f64,
     /// Whether the nodes' global ids ascend with their local numbers.
     ids_ascend: bool,
+    /// The fast candidates of each owned node of the deck's skin, CSR.
+    reverse: (&'a [u32], &'a [u32]),
+    /// The candidates of the deck's skin of each fast node, CSR by place in `fast`.
+    fast_slow: (&'a [u32], &'a [u32]),
 }
 
 /// One candidate, as stored.
@@ -134,6 +140,16 @@ pub(crate) struct ShortRangeContact {
     fast_grid: HashGrid,
     /// Their local numbers, ascending.
     fast: Vec<u32>,
+    /// The fast candidates of the owned nodes of the deck's skin, found from the fast
+    /// nodes' side: where each node's start, and the candidates.
+    reverse_start: Vec<u32>,
+    reverse: Vec<u32>,
+    /// Scratch of the reverse search: (node, fast candidate) pairs.
+    pairs: Vec<[u32; 2]>,
+    /// The candidates of the deck's skin of each fast node, found by the same search:
+    /// where each fast node's start, and the candidates.
+    fast_slow_start: Vec<u32>,
+    fast_slow: Vec<u32>,
     /// Each node's half skin at the last build [m] (ghosts included): its candidates stay
     /// complete while it moves less than this.
     half_skin: Vec<f64>,
@@ -210,6 +226,12 @@ impl ShortRangeContact {
             grid: HashGrid::with_capacity(n),
             fast_grid: HashGrid::with_capacity(n),
             fast: Vec::with_capacity(n),
+            reverse_start: Vec::with_capacity(nodes.n_owned + 1),
+            // Room for eight fast candidates a node; more, and the build allocates.
+            reverse: Vec::with_capacity(8 * nodes.n_owned),
+            pairs: Vec::with_capacity(8 * nodes.n_owned),
+            fast_slow_start: Vec::with_capacity(n + 1),
+            fast_slow: Vec::with_capacity(8 * nodes.n_owned),
             half_skin: Vec::with_capacity(n),
             adaptive,
             speeds: Vec::with_capacity(nodes.n_owned),
@@ -313,13 +335,13 @@ impl ShortRangeContact {
             radius,
             isa,
         );
-        let base = 0.5 * self.skin;
+        let (base, reach) = (0.5 * self.skin, self.listed_reach());
+        self.find_reverse(nodes, base, reach);
         let widest = self
             .fast
             .iter()
             .map(|&i| self.half_skin[i as usize])
             .fold(base, f64::max);
-        let reach = self.listed_reach();
         let fast = &self.fast;
         self.fast_grid.rebuild(
             fast.len(),
@@ -346,6 +368,8 @@ impl ShortRangeContact {
             widest,
             reach,
             ids_ascend: nodes.global_id.windows(2).all(|w| w[0] < w[1]),
+            reverse: (&self.reverse_start, &self.reverse),
+            fast_slow: (&self.fast_slow_start, &self.fast_slow),
         };
         self.lists.par_iter_mut().zip(chunks).for_each(|(list, r)| {
             let t = rayon::current_thread_index().unwrap_or(0) % scratch.len();
@@ -360,6 +384,62 @@ impl ShortRangeContact {
                 .map(|y| [y[0], y[1], y[2]]),
         );
         self.rebuilds += 1;
+    }
+
+    /// The fast candidates of the owned nodes of the deck's skin (half skin `base` [m],
+    /// largest contact distance and a hair `reach` [m]), found by querying the grid of all
+    /// nodes around each fast node: a node of the deck's skin then never queries the fast
+    /// nodes' grid, whose cells are as wide as the widest skin needs (that query cost a
+    /// third of the fracture bench's builds).
+    fn find_reverse(&mut self, nodes: &Nodes, base: f64, reach: f64) {
+        self.reverse_start.clear();
+        self.reverse.clear();
+        self.pairs.clear();
+        self.fast_slow_start.clear();
+        self.fast_slow.clear();
+        if self.fast.is_empty() {
+            return;
+        }
+        let n = nodes.n_owned;
+        let s = self.scratch[0].get_mut().unwrap_or_else(|e| e.into_inner());
+        let skin = &self.half_skin;
+        for &j in &self.fast {
+            let y = nodes.state[j as usize];
+            // Every pair closer than the reach and both half skins.
+            let radius = reach + skin[j as usize] + base;
+            let m = self
+                .grid
+                .near([y[0], y[1], y[2]], radius, &mut s.near, &mut s.buckets);
+            self.fast_slow_start.push(self.fast_slow.len() as u32);
+            for &i in &s.near[..m] {
+                if skin[i as usize] <= base {
+                    self.fast_slow.push(i);
+                    if (i as usize) < n {
+                        self.pairs.push([i, j]);
+                    }
+                }
+            }
+        }
+        self.fast_slow_start.push(self.fast_slow.len() as u32);
+        // By node: counted, summed into starts, filled (each start moving to its node's
+        // end), then moved back.
+        self.reverse_start.resize(n + 1, 0);
+        for p in &self.pairs {
+            self.reverse_start[p[0] as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.reverse_start[i + 1] += self.reverse_start[i];
+        }
+        self.reverse.resize(self.pairs.len(), 0);
+        for &[i, j] in &self.pairs {
+            let slot = &mut self.reverse_start[i as usize];
+            self.reverse[*slot as usize] = j;
+            *slot += 1;
+        }
+        for i in (1..=n).rev() {
+            self.reverse_start[i] = self.reverse_start[i - 1];
+        }
+        self.reverse_start[0] = 0;
     }
 
     /// The candidate list of chunk `c`.
@@ -641,25 +721,49 @@ fn build_chunk(
 }
 
 /// Puts node i's candidates at the start of `s.near` and returns how many: every node j
-/// closer than the reach plus s_i + s_j, those of the deck's skin from the grid of all,
-/// the wider-skinned ones from theirs.
+/// closer than the reach plus s_i + s_j. A node of the deck's skin finds those of the
+/// deck's skin in the grid of all, and its fast ones were found from their side
+/// ([`ShortRangeContact::find_reverse`]); a fast node's of the deck's skin were found by
+/// that same search, and its fast ones come from the fast nodes' grid.
 fn near(at: &Lookup<'_>, i: usize, s: &mut Scratch) -> usize {
     let (state, skin) = (&at.nodes.state, at.half_skin);
     let y = state[i];
     let p = [y[0], y[1], y[2]];
     let si = skin[i];
-    let all = at
-        .grid
-        .near(p, at.reach + si + at.base, &mut s.near, &mut s.buckets);
+    // Appends `more` to the first `n` of `s.near`.
+    let append = |near: &mut Vec<u32>, n: usize, more: &[u32]| {
+        if near.len() < n + more.len() {
+            near.resize(2 * (n + more.len()), 0);
+        }
+        near[n..n + more.len()].copy_from_slice(more);
+        n + more.len()
+    };
     let mut n = 0;
-    for k in 0..all {
-        let j = s.near[k];
-        s.near[n] = j;
-        // The fast nodes come from their own grid.
-        n += usize::from(j as usize != i && skin[j as usize] <= at.base);
+    let fast = at.fast.binary_search(&(i as u32));
+    if let Ok(f) = fast {
+        // Its candidates of the deck's skin, found from its side already.
+        let (start, theirs) = at.fast_slow;
+        let theirs = &theirs[start[f] as usize..start[f + 1] as usize];
+        n = append(&mut s.near, 0, theirs);
+    } else {
+        let all = at
+            .grid
+            .near(p, at.reach + si + at.base, &mut s.near, &mut s.buckets);
+        for k in 0..all {
+            let j = s.near[k];
+            s.near[n] = j;
+            // The fast nodes come from their own grid.
+            n += usize::from(j as usize != i && skin[j as usize] <= at.base);
+        }
     }
     if at.fast.is_empty() {
         return n;
+    }
+    if fast.is_err() {
+        // Its fast candidates, found from their side.
+        let (start, theirs) = at.reverse;
+        let theirs = &theirs[start[i] as usize..start[i + 1] as usize];
+        return append(&mut s.near, n, theirs);
     }
     let m = at.fast_grid.near(
         p,
