@@ -144,8 +144,6 @@ pub(crate) struct ShortRangeContact {
     /// nodes' side: where each node's start, and the candidates.
     reverse_start: Vec<u32>,
     reverse: Vec<u32>,
-    /// Scratch of the reverse search: (node, fast candidate) pairs.
-    pairs: Vec<[u32; 2]>,
     /// The candidates of the deck's skin of each fast node, found by the same search:
     /// where each fast node's start, and the candidates.
     fast_slow_start: Vec<u32>,
@@ -229,7 +227,6 @@ impl ShortRangeContact {
             reverse_start: Vec::with_capacity(nodes.n_owned + 1),
             // Room for eight fast candidates a node; more, and the build allocates.
             reverse: Vec::with_capacity(8 * nodes.n_owned),
-            pairs: Vec::with_capacity(8 * nodes.n_owned),
             fast_slow_start: Vec::with_capacity(n + 1),
             fast_slow: Vec::with_capacity(8 * nodes.n_owned),
             half_skin: Vec::with_capacity(n),
@@ -394,7 +391,6 @@ impl ShortRangeContact {
     fn find_reverse(&mut self, nodes: &Nodes, base: f64, reach: f64) {
         self.reverse_start.clear();
         self.reverse.clear();
-        self.pairs.clear();
         self.fast_slow_start.clear();
         self.fast_slow.clear();
         if self.fast.is_empty() {
@@ -411,28 +407,31 @@ impl ShortRangeContact {
                 .grid
                 .near([y[0], y[1], y[2]], radius, &mut s.near, &mut s.buckets);
             self.fast_slow_start.push(self.fast_slow.len() as u32);
-            for &i in &s.near[..m] {
-                if skin[i as usize] <= base {
-                    self.fast_slow.push(i);
-                    if (i as usize) < n {
-                        self.pairs.push([i, j]);
-                    }
-                }
-            }
+            self.fast_slow
+                .extend(s.near[..m].iter().filter(|&&i| skin[i as usize] <= base));
         }
         self.fast_slow_start.push(self.fast_slow.len() as u32);
-        // By node: counted, summed into starts, filled (each start moving to its node's
-        // end), then moved back.
+        // The owned nodes each fast node found take it as a candidate. By node: counted,
+        // summed into starts, filled (each start moving to its node's end), moved back.
+        let (fast, start, found) = (&self.fast, &self.fast_slow_start, &self.fast_slow);
+        let pairs = || {
+            (0..fast.len()).flat_map(move |k| {
+                found[start[k] as usize..start[k + 1] as usize]
+                    .iter()
+                    .filter(move |&&i| (i as usize) < n)
+                    .map(move |&i| (i as usize, fast[k]))
+            })
+        };
         self.reverse_start.resize(n + 1, 0);
-        for p in &self.pairs {
-            self.reverse_start[p[0] as usize + 1] += 1;
+        for (i, _) in pairs() {
+            self.reverse_start[i + 1] += 1;
         }
         for i in 0..n {
             self.reverse_start[i + 1] += self.reverse_start[i];
         }
-        self.reverse.resize(self.pairs.len(), 0);
-        for &[i, j] in &self.pairs {
-            let slot = &mut self.reverse_start[i as usize];
+        self.reverse.resize(self.reverse_start[n] as usize, 0);
+        for (i, j) in pairs() {
+            let slot = &mut self.reverse_start[i];
             self.reverse[*slot as usize] = j;
             *slot += 1;
         }
