@@ -18,6 +18,7 @@
 //! take 4 % less).
 
 use crate::forces::isa::Isa;
+use crate::model::bonds::neighbour_grid::bucket_sort;
 
 /// Room past the points' arrays, so that the vector scan's sixteen-point loads stay in
 /// them.
@@ -76,16 +77,10 @@ impl HashGrid {
         self.inv_cell = 1.0 / (radius.max(f64::MIN_POSITIVE) * (1.0 + 1e-6));
         let buckets = (2 * n.max(1)).next_power_of_two();
         self.mask = buckets - 1;
-        self.bucket_start.clear();
-        self.bucket_start.resize(buckets + 1, 0);
         self.bucket_of.clear();
         for i in 0..n {
             let b = hash(cell(point(i), self.inv_cell), self.mask);
             self.bucket_of.push(b as u32);
-            self.bucket_start[b + 1] += 1;
-        }
-        for b in 0..buckets {
-            self.bucket_start[b + 1] += self.bucket_start[b];
         }
         self.items.clear();
         self.items.resize(n + PAD, 0);
@@ -93,19 +88,16 @@ impl HashGrid {
             a.clear();
             a.resize(n + PAD, 0.0);
         }
-        for (i, &b) in self.bucket_of.iter().enumerate() {
-            let slot = &mut self.bucket_start[b as usize];
-            let (k, q) = (*slot as usize, point(i));
-            self.items[k] = i as u32;
+        let (items, at) = (&mut self.items, &mut self.at);
+        let entries = self.bucket_of.iter().enumerate();
+        let entries = entries.map(|(i, &b)| (b as usize, i));
+        bucket_sort(&mut self.bucket_start, buckets, entries, |k, i| {
+            let q = point(i);
+            items[k] = i as u32;
             for c in 0..3 {
-                self.at[c][k] = q[c];
+                at[c][k] = q[c];
             }
-            *slot += 1;
-        }
-        for b in (1..=buckets).rev() {
-            self.bucket_start[b] = self.bucket_start[b - 1];
-        }
-        self.bucket_start[0] = 0;
+        });
     }
 
     /// Puts every point j within `radius` [m] of `p` at the start of `found`, bucket by

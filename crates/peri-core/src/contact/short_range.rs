@@ -37,6 +37,7 @@ use super::hash_grid::HashGrid;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::forces::isa::Isa;
 use crate::model::bonds::family::BondFamilies;
+use crate::model::bonds::neighbour_grid::bucket_sort;
 use crate::model::nodes::Nodes;
 use crate::model::pairs::{pair_index, PairProperties};
 
@@ -411,34 +412,19 @@ impl ShortRangeContact {
                 .extend(s.near[..m].iter().filter(|&&i| skin[i as usize] <= base));
         }
         self.fast_slow_start.push(self.fast_slow.len() as u32);
-        // The owned nodes each fast node found take it as a candidate. By node: counted,
-        // summed into starts, filled (each start moving to its node's end), moved back.
+        // The owned nodes each fast node found take it as a candidate, by node.
         let (fast, start, found) = (&self.fast, &self.fast_slow_start, &self.fast_slow);
-        let pairs = || {
-            (0..fast.len()).flat_map(move |k| {
-                found[start[k] as usize..start[k + 1] as usize]
-                    .iter()
-                    .filter(move |&&i| (i as usize) < n)
-                    .map(move |&i| (i as usize, fast[k]))
-            })
-        };
-        self.reverse_start.resize(n + 1, 0);
-        for (i, _) in pairs() {
-            self.reverse_start[i + 1] += 1;
-        }
-        for i in 0..n {
-            self.reverse_start[i + 1] += self.reverse_start[i];
-        }
-        self.reverse.resize(self.reverse_start[n] as usize, 0);
-        for (i, j) in pairs() {
-            let slot = &mut self.reverse_start[i];
-            self.reverse[*slot as usize] = j;
-            *slot += 1;
-        }
-        for i in (1..=n).rev() {
-            self.reverse_start[i] = self.reverse_start[i - 1];
-        }
-        self.reverse_start[0] = 0;
+        let pairs = (0..fast.len()).flat_map(move |k| {
+            found[start[k] as usize..start[k + 1] as usize]
+                .iter()
+                .filter(move |&&i| (i as usize) < n)
+                .map(move |&i| (i as usize, fast[k]))
+        });
+        // (No more pairs than the fast nodes found.)
+        self.reverse.resize(found.len(), 0);
+        let reverse = &mut self.reverse;
+        bucket_sort(&mut self.reverse_start, n, pairs, |k, j| reverse[k] = j);
+        self.reverse.truncate(self.reverse_start[n] as usize);
     }
 
     /// The candidate list of chunk `c`.

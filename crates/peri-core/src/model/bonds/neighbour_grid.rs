@@ -11,6 +11,36 @@
 //! point at exactly the radius is never pruned by the round-off of cell bounds: callers
 //! filter by their own distance test, and two points then find each other from both ends.
 
+/// Sorts entries into `buckets` buckets in CSR form: each of `entries` (bucket, value),
+/// in the order given, is handed to `place(slot, value)` at its place, bucket after
+/// bucket, and `start` ends with each bucket's first slot and one past the last (so
+/// `buckets + 1` entries). `entries` is walked twice: once to count, once to place.
+pub(crate) fn bucket_sort<V>(
+    start: &mut Vec<u32>,
+    buckets: usize,
+    entries: impl Iterator<Item = (usize, V)> + Clone,
+    mut place: impl FnMut(usize, V),
+) {
+    start.clear();
+    start.resize(buckets + 1, 0);
+    for (b, _) in entries.clone() {
+        start[b + 1] += 1;
+    }
+    for b in 0..buckets {
+        start[b + 1] += start[b];
+    }
+    // Each bucket's start moves on as it fills, up to the next one's; then they are moved
+    // back.
+    for (b, v) in entries {
+        place(start[b] as usize, v);
+        start[b] += 1;
+    }
+    for b in (1..=buckets).rev() {
+        start[b] = start[b - 1];
+    }
+    start[0] = 0;
+}
+
 /// Points bucketed into cubic cells.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourGrid {
@@ -85,29 +115,17 @@ impl NeighbourGrid {
         self.slack = 1e-12 * size + 1e-9 * cell;
         self.dims = d;
         let ncell = d[0] * d[1] * d[2];
-        self.cell_start.clear();
-        self.cell_start.resize(ncell + 1, 0);
         self.cell_of.clear();
         for i in 0..n {
             let c = self.cell_index(self.cell_coords(point(i)));
             self.cell_of.push(c as u32);
-            self.cell_start[c + 1] += 1;
-        }
-        for c in 0..ncell {
-            self.cell_start[c + 1] += self.cell_start[c];
         }
         self.items.clear();
         self.items.resize(n, 0);
-        // Fill each cell in ascending point order, then restore the start offsets.
-        for (i, &c) in self.cell_of.iter().enumerate() {
-            let slot = &mut self.cell_start[c as usize];
-            self.items[*slot as usize] = i as u32;
-            *slot += 1;
-        }
-        for c in (1..=ncell).rev() {
-            self.cell_start[c] = self.cell_start[c - 1];
-        }
-        self.cell_start[0] = 0;
+        // Each cell in ascending point order.
+        let (items, cells) = (&mut self.items, self.cell_of.iter());
+        let entries = cells.enumerate().map(|(i, &c)| (c as usize, i as u32));
+        bucket_sort(&mut self.cell_start, ncell, entries, |k, i| items[k] = i);
     }
 
     fn cell_coords(&self, p: [f64; 3]) -> [usize; 3] {
