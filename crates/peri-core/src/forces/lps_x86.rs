@@ -8,7 +8,7 @@ use std::arch::x86_64::*;
 
 use super::lps::{Layout, LpsClass, LpsContext};
 use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
-use super::pmb_x86::offsets8;
+use super::pmb_x86::{offsets8, pair_c};
 use crate::model::bonds::family::FIX_SCALE;
 use crate::model::bonds::stiffness::FamilySlices;
 
@@ -163,8 +163,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
             let f = if lps == 0xff {
                 f_lps
             } else {
-                let c = |l: usize| k.c_scaled[fam.pair[base + l] as usize];
-                let c = _mm512_set_pd(c(7), c(6), c(5), c(4), c(3), c(2), c(1), c(0));
+                let c = pair_c(fam.pair, base, k.c_table());
                 let f_pmb = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(c, s), wv), r);
                 _mm512_mask_blend_pd(lps, f_pmb, f_lps)
             };

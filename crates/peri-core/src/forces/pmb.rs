@@ -25,6 +25,9 @@ use crate::model::pairs::PairProperties;
 pub(crate) struct PairKernel {
     /// c / WEIGHT_ONE [N/m⁶]: the fixed-point weight scale folded in.
     pub c_scaled: Vec<f64>,
+    /// `c_scaled` padded with zeros to 256 entries, one for every `u8` pair number, so
+    /// that the vector paths gather from it unchecked ([`Self::c_table`]).
+    c_table: Vec<f64>,
     pub s00: Vec<f64>,
     pub alpha: Vec<f64>,
     /// Lower bound of every threshold of the pair this step.
@@ -50,6 +53,9 @@ impl PairKernel {
     pub fn new(pairs: &[PairProperties], order: BreakOrder) -> Self {
         Self {
             c_scaled: pairs.iter().map(|p| p.micromodulus / WEIGHT_ONE).collect(),
+            c_table: (0..256)
+                .map(|p| pairs.get(p).map_or(0.0, |p| p.micromodulus / WEIGHT_ONE))
+                .collect(),
             s00: pairs.iter().map(|p| p.critical_stretch).collect(),
             alpha: pairs.iter().map(|p| p.compression).collect(),
             lower: pairs.iter().map(|p| p.critical_stretch).collect(),
@@ -69,6 +75,15 @@ impl PairKernel {
             isa: Isa::detect(),
             holds: false,
             max_s_min: 0.0,
+        }
+    }
+
+    /// [`Self::c_scaled`] for every `u8` pair number (0 past the pairs).
+    #[inline(always)]
+    pub(crate) fn c_table(&self) -> &[f64; 256] {
+        match self.c_table.as_slice().try_into() {
+            Ok(table) => table,
+            Err(_) => &[0.0; 256],
         }
     }
 
@@ -462,7 +477,8 @@ fn groups(
 /// skipping changes no bit, and debris, where most groups are broken, costs nothing.
 #[inline(always)]
 pub(crate) fn all_broken(wt: &[u16], base: usize) -> bool {
-    wt[base..base + LANES].iter().all(|&w| w == 0)
+    // One OR of the eight (a single 128-bit test), not eight branches.
+    wt[base..base + LANES].iter().fold(0, |a, &w| a | w) == 0
 }
 
 /// The exact test for a group of bonds from `base` whose stretches `s` passed the

@@ -223,12 +223,18 @@ pub(crate) unsafe fn groups_avx2(
 /// A macro, not a function: a `#[target_feature]` function cannot be forced inline, and
 /// called, it returns its five vectors through memory (a tenth of the fracture bench's
 /// time went to that call). Expand it only where AVX-512F and AVX2 are enabled, inside
-/// `unsafe`; each row is read through a bounds-checked index.
+/// `unsafe`; each row is read through a bounds-checked index. The form
+/// `offsets8!(rows ROW, yi)` takes the rows from `ROW(l)` (a closure giving bond l's row
+/// as an `__m256d`) instead.
 macro_rules! offsets8 {
     ($state:expr, $nb:expr, $b:expr, $yi:expr) => {{
+        use ::std::arch::x86_64::_mm256_loadu_pd as load;
+        let (state, nb, b): (&[[f64; 4]], &[u32], usize) = ($state, $nb, $b);
+        offsets8!(rows |l: usize| load(state[nb[b + l] as usize].as_ptr()), $yi)
+    }};
+    (rows $row:expr, $yi:expr) => {{
         use ::std::arch::x86_64::*;
-        let (state, nb, b, yi): (&[[f64; 4]], &[u32], usize, [__m512d; 3]) = ($state, $nb, $b, $yi);
-        let row = |l: usize| _mm256_loadu_pd(state[nb[b + l] as usize].as_ptr());
+        let (row, yi): (_, [__m512d; 3]) = ($row, $yi);
         let pair =
             |l: usize, m: usize| _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(l)), row(m));
         let (z0, z1, z2, z3) = (pair(0, 2), pair(1, 3), pair(4, 6), pair(5, 7));
@@ -255,6 +261,19 @@ macro_rules! offsets8 {
     }};
 }
 pub(crate) use offsets8;
+
+/// c / WEIGHT_ONE of bonds `base..base + 8` gathered from the pairs' table by their pair
+/// numbers (which, being `u8`, all lie in it).
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+pub(crate) unsafe fn pair_c(pair: &[u8], base: usize, table: &[f64; 256]) -> __m512d {
+    // SAFETY: the load reads the bounds-checked subslice `base..base + 8`, and the gather
+    // offsets are below 256.
+    unsafe {
+        let p = _mm_loadl_epi64(pair[base..base + LANES].as_ptr() as *const __m128i);
+        _mm512_i32gather_pd::<8>(_mm256_cvtepu8_epi32(p), table.as_ptr())
+    }
+}
 
 /// The most nodes (owned and ghosts) the AVX-512 paths can gather from: the i32 offsets
 /// 4·j + 3 of a row's last column (the LPS coefficients) must not overflow. The PMB
@@ -288,6 +307,7 @@ pub(crate) unsafe fn groups_avx512(
             _mm512_set1_pd(1.0),
             _mm512_setzero_pd(),
         );
+        let c_table = k.c_table();
         let (mut fx, mut fy, mut fz) = (zero, zero, zero);
         let mut s_min = _mm512_set1_pd(f64::INFINITY);
         let (mut broke, mut pending) = (false, Pending::new());
@@ -297,7 +317,10 @@ pub(crate) unsafe fn groups_avx512(
                 base += LANES;
                 continue;
             }
-            let ([dx, dy, dz], v, rr) = offsets8!(state, fam.neighbour, base, y);
+            let nb: &[u32; LANES] = fam.neighbour[base..base + LANES].try_into().unwrap();
+            // The rows unchecked: every neighbour index is below state.len() (as above).
+            let row = |l: usize| _mm256_loadu_pd(state.get_unchecked(nb[l] as usize).as_ptr());
+            let ([dx, dy, dz], v, rr) = offsets8!(rows row, y);
             let w = _mm_loadu_si128(fam.weight[base..base + LANES].as_ptr() as *const __m128i);
             let w = _mm512_cvtepi32_pd(_mm256_cvtepu16_epi32(w));
             let f = _mm512_cvtps_pd(_mm256_loadu_ps(fam.inv_length[base..base + LANES].as_ptr()));
@@ -305,8 +328,7 @@ pub(crate) unsafe fn groups_avx512(
             let fix = _mm512_cvtepi32_pd(_mm256_cvtepi8_epi32(fix));
             let fix = _mm512_mul_pd(fix, _mm512_set1_pd(FIX_SCALE));
             let inv = _mm512_add_pd(f, _mm512_mul_pd(f, fix));
-            let c = |l: usize| k.c_scaled[fam.pair[base + l] as usize];
-            let c = _mm512_set_pd(c(7), c(6), c(5), c(4), c(3), c(2), c(1), c(0));
+            let c = pair_c(fam.pair, base, c_table);
             let r = _mm512_sqrt_pd(rr);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
