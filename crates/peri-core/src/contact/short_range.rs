@@ -450,10 +450,62 @@ impl ShortRangeContact {
         list: &ChunkList,
         li: usize,
         yi: [f64; 4],
-        (state, gid): (&[[f64; 4]], &[u64]),
+        at: (&[[f64; 4]], &[u64]),
         weight: &[u16],
         (broke, isa): (bool, Isa),
         near: f64,
+        f: impl FnMut(usize, f64, f64, [f64; 3], f64),
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if isa == Isa::Avx512 {
+            // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel was
+            // given the path.
+            unsafe { self.for_each_near_avx512(list, li, yi, at, weight, broke, near, f) };
+            return;
+        }
+        let _ = isa;
+        let none = None::<fn(usize) -> u32>;
+        self.walk(list, li, yi, at, weight, broke, near, none, f);
+    }
+
+    /// [`Self::for_each_near`] with the candidates screened eight at a time.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn for_each_near_avx512(
+        &self,
+        list: &ChunkList,
+        li: usize,
+        yi: [f64; 4],
+        at: (&[[f64; 4]], &[u64]),
+        weight: &[u16],
+        broke: bool,
+        near: f64,
+        f: impl FnMut(usize, f64, f64, [f64; 3], f64),
+    ) {
+        let (state, reach) = (at.0, self.reach);
+        // SAFETY: this function has the features the screen needs.
+        let screen = |k: usize| unsafe { screen_avx512(list, k, yi, state, (near, reach)) };
+        self.walk(list, li, yi, at, weight, broke, near, Some(screen), f);
+    }
+
+    /// The walk of [`Self::for_each_near`]; `eight(k)`, where given, screens candidates
+    /// `k..k + 8` at once (as [`screen_avx512`]).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn walk(
+        &self,
+        list: &ChunkList,
+        li: usize,
+        yi: [f64; 4],
+        (state, gid): (&[[f64; 4]], &[u64]),
+        weight: &[u16],
+        broke: bool,
+        near: f64,
+        eight: Option<impl Fn(usize) -> u32 + Copy>,
         mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
         let (reach, coefficient) = (self.reach, &self.coefficient[..]);
@@ -491,17 +543,22 @@ impl ShortRangeContact {
                 );
             }
         };
-        let (a, m) = (list.offsets[li] as usize, list.bonded[li] as usize);
-        if !broke {
-            #[cfg(target_arch = "x86_64")]
-            if isa == Isa::Avx512 {
-                // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel
-                // was given the path.
-                unsafe { screen_avx512(list, a..m, yi, state, (near, reach), visit) };
-                return;
+        // The candidates of `k..end` that pass the screen, as a mask of the (up to) eight
+        // from k: the same IEEE operations eight at a time where `eight` is given.
+        let block = |k: usize, end: usize| -> u32 {
+            if let Some(eight) = eight.filter(|_| k + 8 <= end) {
+                return eight(k);
             }
-            let _ = isa;
-            (a..m).for_each(visit);
+            (k..end.min(k + 8))
+                .filter(|&c| screened(c))
+                .fold(0, |mask, c| mask | 1 << (c - k))
+        };
+        let (a, m) = (list.offsets[li] as usize, list.bonded[li] as usize);
+        let mut free = Passing::new(a..m, block);
+        if !broke {
+            while let Some(p) = free.next(block) {
+                visit(p);
+            }
             return;
         }
         let e = list.offsets[li + 1] as usize;
@@ -510,27 +567,24 @@ impl ShortRangeContact {
             (gid[j as usize], j)
         };
         // Only the candidates that pass the screen are merged by global id: the others
-        // add nothing wherever they would fall in the order.
-        let next_free = |mut p: usize| {
-            while p < m && !screened(p) {
-                p += 1;
-            }
-            p
+        // add nothing wherever they would fall in the order. Of the bonded, those whose
+        // bond has broken since.
+        let mut bonded = Passing::new(m..e, block);
+        let mut next_bonded = || {
+            std::iter::from_fn(|| bonded.next(block)).find(|&q| weight[list.bond[q] as usize] == 0)
         };
-        let next_bonded = |mut q: usize| {
-            while q < e && !(weight[list.bond[q] as usize] == 0 && screened(q)) {
-                q += 1;
-            }
-            q
-        };
-        let (mut p, mut q) = (next_free(a), next_bonded(m));
-        while p < m || q < e {
-            if q == e || (p < m && key(p) < key(q)) {
-                visit(p);
-                p = next_free(p + 1);
-            } else {
-                visit(q);
-                q = next_bonded(q + 1);
+        let (mut p, mut q) = (free.next(block), next_bonded());
+        loop {
+            match (p, q) {
+                (Some(pk), _) if q.is_none_or(|qk| key(pk) < key(qk)) => {
+                    visit(pk);
+                    p = free.next(block);
+                }
+                (_, Some(qk)) => {
+                    visit(qk);
+                    q = next_bonded();
+                }
+                _ => break,
             }
         }
     }
@@ -592,23 +646,64 @@ impl ShortRangeContact {
     }
 }
 
-/// Calls `visit` for each candidate `ks` of `list` whose r² from `yi` passes the scalar
-/// screen of [`ShortRangeContact::for_each_near`], in order: the same IEEE operations on
-/// eight candidates at a time, so exactly the candidates the scalar screen lets through
-/// (`visit` screens them again and goes on).
+/// A walk over the candidates of a range that pass the screen, in order, a block of eight
+/// at a time (the block's mask from `block(k, end)`).
+struct Passing {
+    /// The first candidate of the block at hand, and the end of the range.
+    k: usize,
+    end: usize,
+    /// The block's candidates not yet returned that passed, one bit each from k.
+    mask: u32,
+}
+
+impl Passing {
+    #[inline(always)]
+    fn new(ks: Range<usize>, block: impl Fn(usize, usize) -> u32) -> Self {
+        let mask = if ks.is_empty() {
+            0
+        } else {
+            block(ks.start, ks.end)
+        };
+        Self {
+            k: ks.start,
+            end: ks.end,
+            mask,
+        }
+    }
+
+    /// The next candidate that passed, if any.
+    #[inline(always)]
+    fn next(&mut self, block: impl Fn(usize, usize) -> u32) -> Option<usize> {
+        while self.mask == 0 {
+            self.k += 8;
+            if self.k >= self.end {
+                return None;
+            }
+            self.mask = block(self.k, self.end);
+        }
+        let l = self.mask.trailing_zeros() as usize;
+        self.mask &= self.mask - 1;
+        Some(self.k + l)
+    }
+}
+
+/// The candidates `k..k + 8` of `list` whose r² from `yi` passes the scalar screen of
+/// [`ShortRangeContact::for_each_near`], one bit each: the same IEEE operations on eight
+/// candidates at once, so exactly the candidates the scalar screen lets through (`visit`
+/// screens them again and goes on).
 ///
 /// # Safety
 /// The CPU must have AVX-512F and AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
+#[inline]
 unsafe fn screen_avx512(
     list: &ChunkList,
-    ks: Range<usize>,
+    k: usize,
     yi: [f64; 4],
     state: &[[f64; 4]],
     (near, reach): (f64, f64),
-    mut visit: impl FnMut(usize),
-) {
+) -> u32 {
     use crate::forces::pmb_x86::offsets8;
     use std::arch::x86_64::*;
     // SAFETY: every load reads a bounds-checked slice (offsets8! checks its indices).
@@ -616,21 +711,12 @@ unsafe fn screen_avx512(
         let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
         let (near, reach) = (_mm512_set1_pd(near), _mm512_set1_pd(reach));
         let margin = _mm512_set1_pd(1.0 + 1e-12);
-        let mut k = ks.start;
-        while k + 8 <= ks.end {
-            let (_, _, rr) = offsets8!(state, &list.neighbour, k, y);
-            let dij = _mm512_cvtps_pd(_mm256_loadu_ps(list.distance[k..k + 8].as_ptr()));
-            let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
-            let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
-            // Not `rr > bound` (NaN passes, as in the scalar screen).
-            let mut pass = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound);
-            while pass != 0 {
-                visit(k + pass.trailing_zeros() as usize);
-                pass &= pass - 1;
-            }
-            k += 8;
-        }
-        (k..ks.end).for_each(visit);
+        let (_, _, rr) = offsets8!(state, &list.neighbour, k, y);
+        let dij = _mm512_cvtps_pd(_mm256_loadu_ps(list.distance[k..k + 8].as_ptr()));
+        let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
+        let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
+        // Not `rr > bound` (NaN passes, as in the scalar screen).
+        u32::from(_mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound))
     }
 }
 

@@ -81,10 +81,7 @@ impl PairKernel {
     /// [`Self::c_scaled`] for every `u8` pair number (0 past the pairs).
     #[inline(always)]
     pub(crate) fn c_table(&self) -> &[f64; 256] {
-        match self.c_table.as_slice().try_into() {
-            Ok(table) => table,
-            Err(_) => &[0.0; 256],
-        }
+        self.c_table.as_slice().try_into().unwrap_or(&[0.0; 256])
     }
 
     /// Sets the per-pair lower bounds from the largest s_min of any node.
