@@ -39,18 +39,21 @@ unsafe fn rows(state: &[[f64; 4]], nb: &[u32], b: usize) -> [__m256d; 4] {
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn bond_data(fam: &Family<'_>, k: &PairKernel, b: usize) -> [__m256d; 3] {
-    // SAFETY: the loads read the bounds-checked subslices `b..b + 4`.
+    // SAFETY: the loads read the bounds-checked subslices `b..b + 4`; the gather, the
+    // table at offsets below 256.
     unsafe {
         let w = _mm_loadl_epi64(fam.weight[b..b + 4].as_ptr() as *const __m128i);
         let f = _mm256_cvtps_pd(_mm_loadu_ps(fam.inv_length[b..b + 4].as_ptr()));
         let fix = fam.inv_fix[b..b + 4].as_ptr() as *const i32;
         let fix = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(fix.read_unaligned())));
         let fix = _mm256_mul_pd(fix, _mm256_set1_pd(FIX_SCALE));
-        let c = |l: usize| k.c_scaled[fam.pair[b + l] as usize];
+        // The pairs' c gathered by pair number (a `u8`, so inside the 256 of the table).
+        let p = fam.pair[b..b + 4].as_ptr() as *const i32;
+        let p = _mm_cvtepu8_epi32(_mm_cvtsi32_si128(p.read_unaligned()));
         [
             _mm256_cvtepi32_pd(_mm_cvtepu16_epi32(w)),
             _mm256_add_pd(f, _mm256_mul_pd(f, fix)),
-            _mm256_set_pd(c(3), c(2), c(1), c(0)),
+            _mm256_i32gather_pd::<8>(k.c_table().as_ptr(), p),
         ]
     }
 }
