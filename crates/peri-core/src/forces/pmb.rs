@@ -148,11 +148,14 @@ const PENDING: usize = 16;
 /// with no branch. A bond found past its threshold still acts in the step it breaks in,
 /// so settling later changes nothing the loop computes; groups are settled in order, so
 /// the energy they release adds up in the order the portable path adds it.
+///
+/// The count of kept groups lives with the loop, not here (`n` below), so that it stays
+/// in a register: the stores of the stretches through [`Self::slot`] could otherwise
+/// overwrite it as far as the compiler knows, and it went back to memory at every group.
 pub(crate) struct Pending {
     s: [std::mem::MaybeUninit<[f64; LANES]>; PENDING],
     /// Each kept group's first bond and the lanes that passed.
     at: [(u32, u8); PENDING],
-    n: usize,
 }
 
 impl Pending {
@@ -161,33 +164,37 @@ impl Pending {
         Self {
             s: [const { std::mem::MaybeUninit::uninit() }; PENDING],
             at: [(0, 0); PENDING],
-            n: 0,
         }
     }
 
-    /// Where the next group's eight stretches go (written whether or not it is kept).
+    /// Where the next group's eight stretches go, `n` groups being kept (written whether
+    /// or not it is kept).
     #[inline(always)]
-    pub(crate) fn slot(&mut self) -> *mut f64 {
-        self.s[self.n].as_mut_ptr() as *mut f64
+    pub(crate) fn slot(&mut self, n: usize) -> *mut f64 {
+        self.s[n].as_mut_ptr() as *mut f64
     }
 
     /// Keeps the group from `base` whose stretches were written to [`Self::slot`] if
-    /// `lanes` (those past the screen) is not empty; returns whether the room is full.
+    /// `lanes` (those past the screen) is not empty, counting it in `n`; returns whether
+    /// the room is full.
     #[inline(always)]
-    pub(crate) fn keep(&mut self, base: usize, lanes: u8) -> bool {
-        self.at[self.n] = (base as u32, lanes);
-        self.n += usize::from(lanes != 0);
-        self.n == PENDING
+    pub(crate) fn keep(&mut self, n: &mut usize, base: usize, lanes: u8) -> bool {
+        self.at[*n] = (base as u32, lanes);
+        *n += usize::from(lanes != 0);
+        *n == PENDING
     }
 
-    /// Settles the kept groups in order, then empties: where every pair has the same s00
-    /// and α, `exact(stretches, neighbours, (s00, α))` gives the lanes past their exact
-    /// thresholds s00 − α max(s_min,i, s_min,j) (as `breaks` computes them; the vector
-    /// paths compute them a vector at a time), so that the scalar test runs only for a
-    /// group in which a bond does break. Returns whether one did.
+    /// Settles the first `n` kept groups in order (the caller then counts none): where
+    /// every pair has the same s00 and α, `exact(stretches, neighbours, (s00, α))` gives
+    /// the lanes past their exact thresholds s00 − α max(s_min,i, s_min,j) (as `breaks`
+    /// computes them; the vector paths compute them a vector at a time), so that the
+    /// scalar test runs only for a group in which a bond does break. Returns whether one
+    /// did.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn settle(
         &mut self,
+        n: usize,
         (yi, s_min_i, state, s_min_prev): End<'_>,
         fam: &mut Family<'_>,
         k: &PairKernel,
@@ -195,7 +202,7 @@ impl Pending {
         exact: impl Fn(&[f64; LANES], &[u32], (f64, f64)) -> u8,
     ) -> bool {
         let mut broke = false;
-        for g in 0..self.n {
+        for g in 0..n {
             // SAFETY: slots below n were written (`slot`) before `keep` counted them.
             let s = unsafe { self.s[g].assume_init_ref() };
             let (base, mut past) = (self.at[g].0 as usize, self.at[g].1);
@@ -206,7 +213,6 @@ impl Pending {
                 broke |= break_lanes(s, base, yi, s_min_i, fam, state, s_min_prev, k, sums);
             }
         }
-        self.n = 0;
         broke
     }
 }

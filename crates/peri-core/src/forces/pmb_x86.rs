@@ -65,13 +65,14 @@ unsafe fn bond_data(fam: &Family<'_>, k: &PairKernel, b: usize) -> [__m256d; 3] 
 #[target_feature(enable = "avx2")]
 unsafe fn settle_avx2(
     pending: &mut Pending,
+    n: usize,
     at: End<'_>,
     fam: &mut Family<'_>,
     k: &PairKernel,
     sums: &mut Sums,
 ) -> bool {
     let (s_min_i, s_min_prev) = (at.1, at.3);
-    pending.settle(at, fam, k, sums, |s, nb, (s00, alpha)| {
+    pending.settle(n, at, fam, k, sums, |s, nb, (s00, alpha)| {
         let mut exact = 0;
         for h in 0..2 {
             let far = |l: usize| s_min_prev[nb[4 * h + l] as usize];
@@ -99,13 +100,14 @@ unsafe fn settle_avx2(
 #[target_feature(enable = "avx512f,avx2")]
 unsafe fn settle_avx512(
     pending: &mut Pending,
+    n: usize,
     at: End<'_>,
     fam: &mut Family<'_>,
     k: &PairKernel,
     sums: &mut Sums,
 ) -> bool {
     let (s_min_i, s_min_prev) = (at.1, at.3);
-    pending.settle(at, fam, k, sums, |s, nb, (s00, alpha)| {
+    pending.settle(n, at, fam, k, sums, |s, nb, (s00, alpha)| {
         // SAFETY: the loads read the eight neighbours `nb` (a bounds-checked subslice)
         // and `s`; the gather reads s_min_prev at neighbour indices, below its length.
         unsafe {
@@ -153,7 +155,7 @@ pub(crate) unsafe fn groups_avx2(
         let mut fy = [zero; 2];
         let mut fz = [zero; 2];
         let mut s_min = [_mm256_set1_pd(f64::INFINITY); 2];
-        let (mut broke, mut pending) = (false, Pending::new());
+        let (mut broke, mut pending, mut n) = (false, Pending::new(), 0);
         let mut base = 0;
         while base < full {
             if all_broken(fam.weight, base) {
@@ -183,12 +185,13 @@ pub(crate) unsafe fn groups_avx2(
                 past |= _mm256_movemask_pd(_mm256_and_pd(over, live)) << (4 * h);
                 parts[h] = [dx, dy, dz, v, live, c, r, w];
             }
-            let slot = pending.slot();
+            let slot = pending.slot(n);
             _mm256_storeu_pd(slot, s[0]);
             _mm256_storeu_pd(slot.add(4), s[1]);
-            if pending.keep(base, past as u8) {
+            if pending.keep(&mut n, base, past as u8) {
                 let at = (yi, s_min_i, state, s_min_prev);
-                broke |= settle_avx2(&mut pending, at, fam, k, sums);
+                broke |= settle_avx2(&mut pending, n, at, fam, k, sums);
+                n = 0;
             }
             for h in 0..2 {
                 let [dx, dy, dz, v, live, c, r, w] = parts[h];
@@ -204,7 +207,14 @@ pub(crate) unsafe fn groups_avx2(
             }
             base += LANES;
         }
-        broke |= settle_avx2(&mut pending, (yi, s_min_i, state, s_min_prev), fam, k, sums);
+        broke |= settle_avx2(
+            &mut pending,
+            n,
+            (yi, s_min_i, state, s_min_prev),
+            fam,
+            k,
+            sums,
+        );
         for h in 0..2 {
             _mm256_storeu_pd(sums.fx.as_mut_ptr().add(4 * h), fx[h]);
             _mm256_storeu_pd(sums.fy.as_mut_ptr().add(4 * h), fy[h]);
@@ -313,7 +323,7 @@ pub(crate) unsafe fn groups_avx512(
         let c_table = k.c_table();
         let (mut fx, mut fy, mut fz) = (zero, zero, zero);
         let mut s_min = _mm512_set1_pd(f64::INFINITY);
-        let (mut broke, mut pending) = (false, Pending::new());
+        let (mut broke, mut pending, mut n) = (false, Pending::new(), 0);
         let mut base = 0;
         while base < full {
             if all_broken(fam.weight, base) {
@@ -336,10 +346,11 @@ pub(crate) unsafe fn groups_avx512(
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
             let past = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
-            _mm512_storeu_pd(pending.slot(), s);
-            if pending.keep(base, past) {
+            _mm512_storeu_pd(pending.slot(n), s);
+            if pending.keep(&mut n, base, past) {
                 let at = (yi, s_min_i, state, s_min_prev);
-                broke |= settle_avx512(&mut pending, at, fam, k, sums);
+                broke |= settle_avx512(&mut pending, n, at, fam, k, sums);
+                n = 0;
             }
             let f = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(c, s), w), v), r);
             fx = _mm512_add_pd(fx, _mm512_mul_pd(f, dx));
@@ -349,7 +360,14 @@ pub(crate) unsafe fn groups_avx512(
             s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
             base += LANES;
         }
-        broke |= settle_avx512(&mut pending, (yi, s_min_i, state, s_min_prev), fam, k, sums);
+        broke |= settle_avx512(
+            &mut pending,
+            n,
+            (yi, s_min_i, state, s_min_prev),
+            fam,
+            k,
+            sums,
+        );
         _mm512_storeu_pd(sums.fx.as_mut_ptr(), fx);
         _mm512_storeu_pd(sums.fy.as_mut_ptr(), fy);
         _mm512_storeu_pd(sums.fz.as_mut_ptr(), fz);
