@@ -273,7 +273,7 @@ mod x86 {
             // SAFETY: the loads read bounds-checked subslices; the gathers' offsets are
             // the caller's to vouch for.
             unsafe {
-                let (d, vj, r) = far_ends(state, fam.neighbour, base, y);
+                let (d, vj, r) = far_ends!(state, fam.neighbour, base, y);
                 let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
                 let ri = _mm512_mul_pd(r, inv);
                 let q = _mm512_div_pd(one, ri);

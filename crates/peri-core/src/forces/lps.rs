@@ -278,32 +278,39 @@ pub(crate) fn lps_family_force(
     if k.isa == Isa::Avx512
         && state.len() <= x86::MAX_GATHERED_NODES
         && cx.coef.len() <= x86::MAX_GATHERED_NODES
+        && s_min_prev.len() >= state.len()
     {
         from = n / LANES * LANES;
+        let s_min = (s_min_i, s_min_prev);
         // SAFETY: the CPU has AVX-512F and AVX2 (the kernel holds the path only then),
-        // both arrays are small enough to gather from, and every neighbour index is below
-        // both lengths (`Lps::weigh` checked them against the coefficients, which the
-        // state outnumbers).
+        // the arrays are small enough to gather from, and every neighbour index is below
+        // their lengths (`Lps::weigh` checked them against the coefficients, which the
+        // state outnumbers, and the least stretches cover the state).
         past = unsafe {
             match cx.layout {
-                Layout::Unit => {
-                    x86::force_groups::<{ Layout::UNIT }>(yi, &fam, from, state, cx, k, &mut sums)
-                }
-                Layout::Inverse => x86::force_groups::<{ Layout::INVERSE }>(
-                    yi, &fam, from, state, cx, k, &mut sums,
+                Layout::Unit => x86::force_groups::<{ Layout::UNIT }>(
+                    yi, &fam, from, state, s_min, cx, k, &mut sums,
                 ),
-                Layout::Mixed => {
-                    x86::force_groups::<{ Layout::MIXED }>(yi, &fam, from, state, cx, k, &mut sums)
-                }
+                Layout::Inverse => x86::force_groups::<{ Layout::INVERSE }>(
+                    yi, &fam, from, state, s_min, cx, k, &mut sums,
+                ),
+                Layout::Mixed => x86::force_groups::<{ Layout::MIXED }>(
+                    yi, &fam, from, state, s_min, cx, k, &mut sums,
+                ),
             }
         };
     }
+    let least = (s_min_i, s_min_prev);
     past |= match cx.layout {
-        Layout::Unit => force_lanes::<{ Layout::UNIT }>(yi, &fam, from, state, cx, k, &mut sums),
-        Layout::Inverse => {
-            force_lanes::<{ Layout::INVERSE }>(yi, &fam, from, state, cx, k, &mut sums)
+        Layout::Unit => {
+            force_lanes::<{ Layout::UNIT }>(yi, &fam, from, state, least, cx, k, &mut sums)
         }
-        Layout::Mixed => force_lanes::<{ Layout::MIXED }>(yi, &fam, from, state, cx, k, &mut sums),
+        Layout::Inverse => {
+            force_lanes::<{ Layout::INVERSE }>(yi, &fam, from, state, least, cx, k, &mut sums)
+        }
+        Layout::Mixed => {
+            force_lanes::<{ Layout::MIXED }>(yi, &fam, from, state, least, cx, k, &mut sums)
+        }
     };
     let broke = past && break_bonds(yi, s_min_i, &mut fam, state, s_min_prev, k, cx, &mut sums);
     let (f, s_min, released) = sums.finish();
@@ -336,13 +343,16 @@ pub(crate) fn t_over_length(layout: Layout, ci: [f64; 4], cj: [f64; 4], inv: f64
 
 /// The force loop over the family's live bonds from `from` (a whole number of groups) on,
 /// bond b in lane b mod [`LANES`]; breaking is left to [`break_bonds`], for which a live
-/// bond past the screen makes it return true. The lanes of `sums` go on from what they hold.
+/// bond past its threshold (node i's least stretch and every node's at the last step in
+/// `least`) makes it return true. The lanes of `sums` go on from what they hold.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn force_lanes<const L: u8>(
     yi: [f64; 4],
     fam: &Family<'_>,
     from: usize,
     state: &[[f64; 4]],
+    (s_min_i, s_min_prev): (f64, &[f64]),
     cx: &LpsContext<'_>,
     k: &PairKernel,
     sums: &mut Sums,
@@ -367,9 +377,14 @@ fn force_lanes<const L: u8>(
             let b = base + l;
             // SAFETY: b < n; every neighbour is below the state's and the coefficients'
             // lengths (`Lps::weigh`), every pair below the pair tables'.
+            let (j, p) = unsafe {
+                (
+                    *fam.neighbour.get_unchecked(b) as usize,
+                    *fam.pair.get_unchecked(b) as usize,
+                )
+            };
+            // SAFETY: as above.
             let (yj, cj, w, inv, lps, c) = unsafe {
-                let j = *fam.neighbour.get_unchecked(b) as usize;
-                let p = *fam.pair.get_unchecked(b) as usize;
                 (
                     *state.get_unchecked(j),
                     *cx.coef.get_unchecked(j),
@@ -396,7 +411,7 @@ fn force_lanes<const L: u8>(
             } else {
                 c * s * wv / r
             };
-            past |= s > lowest;
+            past |= s > lowest && breaks(s, p, s_min_i, j, s_min_prev, k);
             fx[l] += f * dx;
             fy[l] += f * dy;
             fz[l] += f * dz;

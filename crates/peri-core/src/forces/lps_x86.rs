@@ -8,7 +8,7 @@ use std::arch::x86_64::*;
 
 use super::lps::{Layout, LpsClass, LpsContext};
 use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
-use super::pmb_x86::{offsets8, pair_c};
+use super::pmb_x86::pair_c;
 use crate::model::bonds::family::FIX_SCALE;
 use crate::model::bonds::stiffness::FamilySlices;
 
@@ -75,35 +75,38 @@ unsafe fn column(j: __m256i, o: i32, origin: *const f64) -> __m512d {
 
 /// The deformed bonds y_j − y_i to the far ends of bonds `base..base + 8` (neighbours
 /// `nb`) in `state`, from `yi` (x, y, z broadcast), their far volumes V_j and their
-/// lengths, as the portable loops compute them.
-#[target_feature(enable = "avx512f,avx2")]
-#[inline]
-pub(crate) unsafe fn far_ends(
-    state: &[[f64; 4]],
-    nb: &[u32],
-    base: usize,
-    yi: [__m512d; 3],
-) -> ([__m512d; 3], __m512d, __m512d) {
-    // SAFETY: the rows are read through bounds-checked indices.
-    unsafe {
-        let (d, v, rr) = offsets8!(state, nb, base, yi);
-        (d, v, _mm512_sqrt_pd(rr))
-    }
+/// lengths, as the portable loops compute them: `([dx, dy, dz], v, r)`. A macro, as
+/// [`offsets8`](super::pmb_x86::offsets8) is (called, a function returned its five
+/// vectors through memory: an eighth of the LPS fracture bench); the rows are read
+/// through bounds-checked indices.
+macro_rules! far_ends {
+    ($state:expr, $nb:expr, $base:expr, $yi:expr) => {{
+        let (d, v, rr) = $crate::forces::pmb_x86::offsets8!($state, $nb, $base, $yi);
+        (d, v, ::std::arch::x86_64::_mm512_sqrt_pd(rr))
+    }};
 }
+pub(crate) use far_ends;
 
 /// The whole groups of the LPS force loop (bonds `0..full`), into the lanes of `sums`;
-/// whether a live bond passed the threshold screen.
+/// whether a live bond passed the threshold screen and, where every pair has the same s00
+/// and α, its exact threshold s00 − α max(s_min,i, s_min,j) too (node i's least stretch
+/// and every node's, at the last step, in `least`), as `breaks` computes it: in damaged
+/// material most groups pass the screen, and the scalar walk of [`super::lps`]'s
+/// `break_bonds` then ran for two families in three where few have a bond that breaks.
 ///
 /// # Safety
 /// The CPU must have AVX-512F and AVX2; `state` and `cx.coef` hold at most
-/// [`MAX_GATHERED_NODES`] nodes, and every neighbour index of `fam` is below the length of
-/// both (the gathers are not bounds-checked).
+/// [`MAX_GATHERED_NODES`] nodes, `least.1` at least as many as `state`, and every
+/// neighbour index of `fam` is below the length of all three (the gathers are not
+/// bounds-checked).
+#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx2")]
 pub(crate) unsafe fn force_groups<const L: u8>(
     yi: [f64; 4],
     fam: &Family<'_>,
     full: usize,
     state: &[[f64; 4]],
+    least: (f64, &[f64]),
     cx: &LpsContext<'_>,
     k: &PairKernel,
     sums: &mut Sums,
@@ -129,7 +132,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
                 continue;
             }
             let j = row_offsets(fam.neighbour, base);
-            let ([dx, dy, dz], v, r) = far_ends(state, fam.neighbour, base, yi);
+            let ([dx, dy, dz], v, r) = far_ends!(state, fam.neighbour, base, yi);
             // The far ends' coefficients: two of the row but where both kinds of ω are.
             let cj = if L == Layout::MIXED {
                 [0, 1, 2, 3].map(|o| column(j, o, corigin))
@@ -142,7 +145,22 @@ pub(crate) unsafe fn force_groups<const L: u8>(
             let ri = _mm512_mul_pd(r, inv);
             let s = _mm512_sub_pd(ri, one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
-            past |= _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
+            let screened = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
+            past |= match k.uniform {
+                Some((s00, alpha)) => {
+                    let far = _mm512_i32gather_pd::<8>(
+                        _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as _),
+                        least.1.as_ptr(),
+                    );
+                    let most = _mm512_max_pd(far, _mm512_set1_pd(least.0));
+                    let thr = _mm512_sub_pd(
+                        _mm512_set1_pd(s00),
+                        _mm512_mul_pd(_mm512_set1_pd(alpha), most),
+                    );
+                    screened & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, thr)
+                }
+                None => screened,
+            };
             let wv = _mm512_mul_pd(w, v);
             // As `t_of::<L>`.
             let sum = |a: usize| _mm512_add_pd(ci[a], cj[a]);
@@ -213,7 +231,7 @@ pub(crate) unsafe fn dilatation_groups(
                 base += LANES;
                 continue;
             }
-            let (_, v, r) = far_ends(state, fam.neighbour, base, yi);
+            let (_, v, r) = far_ends!(state, fam.neighbour, base, yi);
             let w = weights(fam.weight, base);
             let inv = inverse_lengths(fam.inv_length, fam.inv_fix, base);
             let s = _mm512_sub_pd(_mm512_mul_pd(r, inv), one);

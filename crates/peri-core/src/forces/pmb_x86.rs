@@ -243,7 +243,7 @@ macro_rules! offsets8 {
     ($state:expr, $nb:expr, $b:expr, $yi:expr) => {{
         use ::std::arch::x86_64::_mm256_loadu_pd as load;
         let (state, nb, b): (&[[f64; 4]], &[u32], usize) = ($state, $nb, $b);
-        offsets8!(rows |l: usize| load(state[nb[b + l] as usize].as_ptr()), $yi)
+        $crate::forces::pmb_x86::offsets8!(rows |l: usize| load(state[nb[b + l] as usize].as_ptr()), $yi)
     }};
     (rows $row:expr, $yi:expr) => {{
         use ::std::arch::x86_64::*;
