@@ -437,8 +437,9 @@ impl ShortRangeContact {
     /// contact distance, in ascending global id (`gid`): calls `f(j, overlap d − r [m]
     /// (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
     /// `weight` holds node i's bond weights; `broke` says whether it lost a bond since the
-    /// last build (else its bonded candidates are skipped unread, and the others screened
-    /// eight at a time where `isa` has AVX-512).
+    /// last build (else its bonded candidates are skipped unread). The candidates are
+    /// screened by r² a block of eight at a time (at once where `isa` has AVX-512), so
+    /// only those that pass are merged.
     ///
     /// A bond that broke before the build put its pair in the unbonded run, one that broke
     /// since is in the bonded run: the two are merged by global id, so the sums are the

@@ -290,7 +290,7 @@ pub(crate) unsafe fn pair_c(pair: &[u8], base: usize, table: &[f64; 256]) -> __m
 
 /// The most nodes (owned and ghosts) the AVX-512 paths can gather from: the i32 offsets
 /// 4·j + 3 of a row's last column (the LPS coefficients) must not overflow. The PMB
-/// path's state rows are loaded through checked indices; it gathers only s_min, at j.
+/// path reads the state rows at j by plain loads and gathers only s_min, at j.
 pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
 
 /// The portable `groups` with AVX-512F: a whole group of 8 bonds in one vector.
