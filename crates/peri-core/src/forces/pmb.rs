@@ -362,7 +362,9 @@ fn pass(
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if gatherable(state, s_min_prev) => {
             // SAFETY: as above; the gathers' i32 offsets 4·j + 3 fit (see
-            // MAX_GATHERED_NODES), and s_min_prev covers every node the state does.
+            // MAX_GATHERED_NODES), s_min_prev covers every node the state does, and every
+            // neighbour index is below the state's length (checked when the simulation
+            // was built).
             unsafe { x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums) }
         }
         // More nodes than the gathers can address: AVX2, which the AVX-512 path requires.

@@ -298,8 +298,8 @@ pub(crate) const MAX_GATHERED_NODES: usize = (i32::MAX as usize - 3) / 4;
 /// # Safety
 /// The CPU must have AVX-512F and AVX2; `state` holds at most [`MAX_GATHERED_NODES`]
 /// nodes, `s_min_prev` at least as many as `state`, and every neighbour index of `fam` is
-/// below `state.len()` (so the gather of s_min, which is not bounds-checked, reads inside
-/// `s_min_prev`).
+/// below `state.len()` (so the rows' loads and the gather of s_min, neither of them
+/// bounds-checked, read inside `state` and `s_min_prev`).
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx2")]
 pub(crate) unsafe fn groups_avx512(

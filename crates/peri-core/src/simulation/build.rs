@@ -243,6 +243,19 @@ impl Simulation {
         sim.refuse_impactors_in_supports(sc)?;
         sim.refresh_bond_stiffness();
         sim.set_guard(h_max);
+        // The vector bond loops read the far ends (and gather their least stretches)
+        // unchecked: every bond must end at a node the state holds, owned or a ghost of
+        // the bonds (contact ghosts come after those, and go before them never).
+        let held = sim.nodes.len();
+        if let Some(&j) = sim.bonds.neighbour.iter().find(|&&j| j as usize >= held) {
+            return Err(CoreError::BadIndex {
+                what: "a bond's far end (peri's own bond search made it: please report)".into(),
+                place: None,
+                kind: "node",
+                index: j as usize,
+                count: held,
+            });
+        }
         sim.force_pass(false);
         sim.set_relaxation_floor();
         sim.initial_energy = sim.observables().total_energy();
