@@ -433,11 +433,11 @@ impl ShortRangeContact {
         &self.lists[c]
     }
 
-    /// Visits the contacts of node `li` of `list` (at `yi`) closer than `near` × their
-    /// contact distance, in ascending global id (`gid`): calls `f(j, overlap d − r [m]
-    /// (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
-    /// `weight` holds node i's bond weights; `broke` says whether it lost a bond since the
-    /// last build (else its bonded candidates are skipped unread). The candidates are
+    /// Visits the contacts of node `q.li` of `q.list` (at `q.yi`) closer than `q.near` ×
+    /// their contact distance, in ascending global id (`q.gid`): calls `f(j, overlap d − r
+    /// [m] (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
+    /// `q.weight` holds node i's bond weights; `q.broke` says whether it lost a bond since
+    /// the last build (else its bonded candidates are skipped unread). The candidates are
     /// screened by r² a block of eight at a time (at once where `isa` has AVX-512), so
     /// only those that pass are merged.
     ///
@@ -445,28 +445,16 @@ impl ShortRangeContact {
     /// since is in the bonded run: the two are merged by global id, so the sums are the
     /// same bits whenever the lists were built (any skin, any rank count).
     #[inline]
-    #[allow(clippy::too_many_arguments)]
-    fn for_each_near(
-        &self,
-        list: &ChunkList,
-        li: usize,
-        yi: [f64; 4],
-        at: (&[[f64; 4]], &[u64]),
-        weight: &[u16],
-        (broke, isa): (bool, Isa),
-        near: f64,
-        f: impl FnMut(usize, f64, f64, [f64; 3], f64),
-    ) {
+    fn for_each_near(&self, q: Query<'_>, isa: Isa, f: impl FnMut(usize, f64, f64, [f64; 3], f64)) {
         #[cfg(target_arch = "x86_64")]
         if isa == Isa::Avx512 {
             // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel was
             // given the path.
-            unsafe { self.for_each_near_avx512(list, li, yi, at, weight, broke, near, f) };
+            unsafe { self.for_each_near_avx512(q, f) };
             return;
         }
         let _ = isa;
-        let none = None::<fn(usize) -> u32>;
-        self.walk(list, li, yi, at, weight, broke, near, none, f);
+        self.walk(q, None::<fn(usize) -> u32>, f);
     }
 
     /// [`Self::for_each_near`] with the candidates screened eight at a time.
@@ -475,40 +463,36 @@ impl ShortRangeContact {
     /// The CPU must have AVX-512F and AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx2")]
-    #[allow(clippy::too_many_arguments)]
     unsafe fn for_each_near_avx512(
         &self,
-        list: &ChunkList,
-        li: usize,
-        yi: [f64; 4],
-        at: (&[[f64; 4]], &[u64]),
-        weight: &[u16],
-        broke: bool,
-        near: f64,
+        q: Query<'_>,
         f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
-        let (state, reach) = (at.0, self.reach);
+        let bounds = (q.near, self.reach);
         // SAFETY: this function has the features the screen needs.
-        let screen = |k: usize| unsafe { screen_avx512(list, k, yi, state, (near, reach)) };
-        self.walk(list, li, yi, at, weight, broke, near, Some(screen), f);
+        let screen = |k: usize| unsafe { screen_avx512(q.list, k, q.yi, q.state, bounds) };
+        self.walk(q, Some(screen), f);
     }
 
     /// The walk of [`Self::for_each_near`]; `eight(k)`, where given, screens candidates
     /// `k..k + 8` at once (as [`screen_avx512`]).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
-        list: &ChunkList,
-        li: usize,
-        yi: [f64; 4],
-        (state, gid): (&[[f64; 4]], &[u64]),
-        weight: &[u16],
-        broke: bool,
-        near: f64,
+        q: Query<'_>,
         eight: Option<impl Fn(usize) -> u32 + Copy>,
         mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
     ) {
+        let Query {
+            list,
+            li,
+            yi,
+            state,
+            gid,
+            weight,
+            broke,
+            near,
+        } = q;
         let (reach, coefficient) = (self.reach, &self.coefficient[..]);
         // Most candidates are well out of reach: they are told apart by r² alone, with a
         // margin far wider than the round-off of r and of the square, so the test on r in
@@ -606,8 +590,17 @@ impl ShortRangeContact {
         broke: (bool, Isa),
     ) -> ([f64; 3], f64) {
         let (mut f, mut stiffness) = ([0.0; 3], 0.0);
-        let at = (state, gid);
-        self.for_each_near(list, li, yi, at, weight, broke, NEAR, |j, o, c, d, r| {
+        let q = Query {
+            list,
+            li,
+            yi,
+            state,
+            gid,
+            weight,
+            broke: broke.0,
+            near: NEAR,
+        };
+        self.for_each_near(q, broke.1, |j, o, c, d, r| {
             let v = state[j][3];
             stiffness += c * v;
             if o > 0.0 {
@@ -631,20 +624,37 @@ impl ShortRangeContact {
         weight: &[u16],
     ) -> f64 {
         let mut e = 0.0;
-        self.for_each_near(
+        let q = Query {
             list,
             li,
             yi,
-            (state, gid),
+            state,
+            gid,
             weight,
-            (true, Isa::Portable),
-            1.0,
-            |j, o, c, _, _| {
-                e += 0.5 * c * o * o * state[j][3];
-            },
-        );
+            broke: true,
+            near: 1.0,
+        };
+        self.for_each_near(q, Isa::Portable, |j, o, c, _, _| {
+            e += 0.5 * c * o * o * state[j][3];
+        });
         e
     }
+}
+
+/// One node's visit of its contact candidates ([`ShortRangeContact::for_each_near`]):
+/// node `li` of `list` at `yi`, every node's state and global id, node i's bond weights,
+/// whether it lost a bond since the last build, and the reach as a multiple of the contact
+/// distance.
+#[derive(Clone, Copy)]
+struct Query<'q> {
+    list: &'q ChunkList,
+    li: usize,
+    yi: [f64; 4],
+    state: &'q [[f64; 4]],
+    gid: &'q [u64],
+    weight: &'q [u16],
+    broke: bool,
+    near: f64,
 }
 
 /// A walk over the candidates of a range that pass the screen, in order, a block of eight
