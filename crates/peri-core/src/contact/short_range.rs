@@ -159,8 +159,11 @@ pub(crate) struct ShortRangeContact {
     speeds: Vec<f64>,
     lists: Vec<ChunkList>,
     scratch: Vec<Mutex<Scratch>>,
-    /// c_s/δ of each pair [N/m⁷].
+    /// c_s/δ of each pair [N/m⁷], and 0 past them up to 256 (one entry for every `u8`
+    /// pair number, so the vector walk gathers from it unchecked).
     coefficient: Vec<f64>,
+    /// How many pairs the model has.
+    n_pairs: usize,
     /// Current positions of the owned nodes at the last build [m].
     built_at: Vec<[f64; 3]>,
     /// Each node's spacing ∛V [m] (ghosts included), for the contact distances.
@@ -235,10 +238,14 @@ impl ShortRangeContact {
             speeds: Vec::with_capacity(nodes.n_owned),
             lists,
             scratch,
-            coefficient: pairs
-                .iter()
-                .map(|p| s.stiffness_factor * p.micromodulus / p.horizon)
+            coefficient: (0..256)
+                .map(|p| {
+                    pairs
+                        .get(p)
+                        .map_or(0.0, |p| s.stiffness_factor * p.micromodulus / p.horizon)
+                })
                 .collect(),
+            n_pairs: pairs.len(),
             built_at: Vec::with_capacity(nodes.n_owned),
             spacing: Vec::new(),
             reach: 1.35 * max_h,
@@ -589,6 +596,13 @@ impl ShortRangeContact {
         weight: &[u16],
         broke: (bool, Isa),
     ) -> ([f64; 3], f64) {
+        #[cfg(target_arch = "x86_64")]
+        if broke == (false, Isa::Avx512) {
+            let free = list.offsets[li] as usize..list.bonded[li] as usize;
+            // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel was
+            // given the path; the run lies in the list, and node i in the state.
+            return unsafe { self.free_force_avx512(list, free, yi, state) };
+        }
         let (mut f, mut stiffness) = ([0.0; 3], 0.0);
         let q = Query {
             list,
@@ -610,6 +624,100 @@ impl ShortRangeContact {
                 }
             }
         });
+        (f, stiffness)
+    }
+
+    /// [`Self::force`] of a node that lost no bond since the last build, so over its
+    /// unbonded run `free` alone, eight candidates at a time: each block's contributions
+    /// are computed side by side by the IEEE operations of the scalar walk and added to
+    /// the sums in candidate order, a candidate out of contact adding +0 (which leaves a
+    /// sum that starts at +0 unchanged, bit for bit). No branch on each candidate: the
+    /// scalar walk's test of every candidate that passed the screen was, with its square
+    /// root and division, much of the fracture bench's contact time.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX2; `free` lies inside the list and `state` is not
+    /// empty.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2")]
+    unsafe fn free_force_avx512(
+        &self,
+        list: &ChunkList,
+        free: Range<usize>,
+        yi: [f64; 4],
+        state: &[[f64; 4]],
+    ) -> ([f64; 3], f64) {
+        use crate::forces::pmb_x86::offsets8;
+        use std::arch::x86_64::*;
+        let (mut f, mut stiffness) = ([0.0; 3], 0.0);
+        let table: &[f64; 256] = match self.coefficient.as_slice().try_into() {
+            Ok(t) => t,
+            Err(_) => return (f, stiffness),
+        };
+        // SAFETY: the full blocks read bounds-checked subslices, a last short one masked
+        // loads of the candidates left (the rest of the block from node 0); the rows are
+        // read through bounds-checked indices; the coefficients are gathered by pair
+        // number, a `u8`, from a table of 256.
+        unsafe {
+            let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
+            let (near, reach) = (_mm512_set1_pd(NEAR), _mm512_set1_pd(self.reach));
+            let (margin, zero) = (_mm512_set1_pd(1.0 + 1e-12), _mm512_setzero_pd());
+            let sign = _mm512_set1_epi64(i64::MIN);
+            let mut k = free.start;
+            while k < free.end {
+                let end = free.end.min(k + 8);
+                let lanes = ((1u16 << (end - k)) - 1) as u8;
+                let mut at = [0u32; 16];
+                let (nb, dij, pair): (&[u32], __m256, __m128i) = if end == k + 8 {
+                    let dij = _mm256_loadu_ps(list.distance[k..k + 8].as_ptr());
+                    let pair = _mm_loadl_epi64(list.pair[k..k + 8].as_ptr() as *const __m128i);
+                    (&list.neighbour[k..k + 8], dij, pair)
+                } else {
+                    let m = lanes as u16;
+                    let nb = list.neighbour.as_ptr().add(k) as *const i32;
+                    _mm512_storeu_si512(at.as_mut_ptr() as *mut _, _mm512_maskz_loadu_epi32(m, nb));
+                    let dij = _mm512_maskz_loadu_ps(m, list.distance.as_ptr().add(k));
+                    let mut pair = [0u8; 16];
+                    pair[..end - k].copy_from_slice(&list.pair[k..end]);
+                    let pair = _mm_loadu_si128(pair.as_ptr() as *const __m128i);
+                    (&at[..8], _mm512_castps512_ps256(dij), pair)
+                };
+                let (d, v, rr) = offsets8!(state, nb, 0, y);
+                let dij = _mm512_cvtps_pd(dij);
+                let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
+                let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
+                // The scalar screen (NaN passes), then `r < within && r != 0`.
+                let passed = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound) & lanes;
+                k += 8;
+                if passed == 0 {
+                    continue;
+                }
+                let r = _mm512_sqrt_pd(rr);
+                let visit = passed
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, within)
+                    & _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(r, zero);
+                if visit == 0 {
+                    continue;
+                }
+                let c = _mm512_i32gather_pd::<8>(_mm256_cvtepu8_epi32(pair), table.as_ptr());
+                let o = _mm512_sub_pd(dij, r);
+                let pushes = visit & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(o, zero);
+                let minus_c = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(c), sign));
+                let s = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(minus_c, o), v), r);
+                let mut parts = [[0.0f64; 8]; 4];
+                _mm512_storeu_pd(parts[0].as_mut_ptr(), _mm512_maskz_mul_pd(visit, c, v));
+                for a in 0..3 {
+                    let sd = _mm512_maskz_mul_pd(pushes, s, d[a]);
+                    _mm512_storeu_pd(parts[a + 1].as_mut_ptr(), sd);
+                }
+                for l in 0..8 {
+                    stiffness += parts[0][l];
+                    for a in 0..3 {
+                        f[a] += parts[a + 1][l];
+                    }
+                }
+            }
+        }
         (f, stiffness)
     }
 
@@ -976,7 +1084,7 @@ impl ShortRangeContact {
                 }
                 let ok = |k: usize| {
                     (l.neighbour[k] as usize) < n_local
-                        && (l.pair[k] as usize) < self.coefficient.len()
+                        && (l.pair[k] as usize) < self.n_pairs
                         && l.distance[k].is_finite()
                         && l.distance[k] > 0.0
                 };
