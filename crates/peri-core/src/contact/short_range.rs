@@ -596,14 +596,6 @@ impl ShortRangeContact {
         weight: &[u16],
         broke: (bool, Isa),
     ) -> ([f64; 3], f64) {
-        #[cfg(target_arch = "x86_64")]
-        if broke == (false, Isa::Avx512) {
-            let free = list.offsets[li] as usize..list.bonded[li] as usize;
-            // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel was
-            // given the path; the run lies in the list, and node i in the state.
-            return unsafe { self.free_force_avx512(list, free, yi, state) };
-        }
-        let (mut f, mut stiffness) = ([0.0; 3], 0.0);
         let q = Query {
             list,
             li,
@@ -614,6 +606,15 @@ impl ShortRangeContact {
             broke: broke.0,
             near: NEAR,
         };
+        #[cfg(target_arch = "x86_64")]
+        if broke.1 == Isa::Avx512 {
+            // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel was
+            // given the path; node li is in the list, and node i in the state.
+            if let Some(found) = unsafe { self.force_avx512(q) } {
+                return found;
+            }
+        }
+        let (mut f, mut stiffness) = ([0.0; 3], 0.0);
         self.for_each_near(q, broke.1, |j, o, c, d, r| {
             let v = state[j][3];
             stiffness += c * v;
@@ -627,98 +628,176 @@ impl ShortRangeContact {
         (f, stiffness)
     }
 
-    /// [`Self::force`] of a node that lost no bond since the last build, so over its
-    /// unbonded run `free` alone, eight candidates at a time: each block's contributions
-    /// are computed side by side by the IEEE operations of the scalar walk and added to
-    /// the sums in candidate order, a candidate out of contact adding +0 (which leaves a
-    /// sum that starts at +0 unchanged, bit for bit). No branch on each candidate: the
-    /// scalar walk's test of every candidate that passed the screen was, with its square
-    /// root and division, much of the fracture bench's contact time.
+    /// [`Self::force`] on AVX-512, eight candidates at a time: each block's contributions
+    /// (c_s/δ V_j to the stiffness, the force density) are computed side by side by the
+    /// IEEE operations of the scalar walk, a candidate out of contact giving +0, and added
+    /// to the sums in the scalar walk's order: a node that lost no bond since the build
+    /// adds its unbonded run's as they come (a +0 leaves a sum that starts at +0 unchanged,
+    /// bit for bit); one that did keeps those in contact of each run (of the bonded run,
+    /// those whose bond has broken) and adds them merged by global id. No branch on each
+    /// candidate: the scalar walk's test of every candidate that passed the screen, with
+    /// its square root and division, was much of the fracture bench's contact time.
+    /// `None` where a run has more candidates in contact than the merge keeps room for.
     ///
     /// # Safety
-    /// The CPU must have AVX-512F and AVX2; `free` lies inside the list and `state` is not
-    /// empty.
+    /// The CPU must have AVX-512F and AVX2; node `q.li` is in `q.list` and `q.state` is
+    /// not empty.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx2")]
-    unsafe fn free_force_avx512(
-        &self,
-        list: &ChunkList,
-        free: Range<usize>,
-        yi: [f64; 4],
-        state: &[[f64; 4]],
-    ) -> ([f64; 3], f64) {
+    unsafe fn force_avx512(&self, q: Query<'_>) -> Option<([f64; 3], f64)> {
         use crate::forces::pmb_x86::offsets8;
         use std::arch::x86_64::*;
-        let (mut f, mut stiffness) = ([0.0; 3], 0.0);
-        let table: &[f64; 256] = match self.coefficient.as_slice().try_into() {
-            Ok(t) => t,
-            Err(_) => return (f, stiffness),
-        };
-        // SAFETY: the full blocks read bounds-checked subslices, a last short one masked
-        // loads of the candidates left (the rest of the block from node 0); the rows are
-        // read through bounds-checked indices; the coefficients are gathered by pair
-        // number, a `u8`, from a table of 256.
-        unsafe {
-            let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
-            let (near, reach) = (_mm512_set1_pd(NEAR), _mm512_set1_pd(self.reach));
-            let (margin, zero) = (_mm512_set1_pd(1.0 + 1e-12), _mm512_setzero_pd());
-            let sign = _mm512_set1_epi64(i64::MIN);
-            let mut k = free.start;
-            while k < free.end {
-                let end = free.end.min(k + 8);
-                let lanes = ((1u16 << (end - k)) - 1) as u8;
-                let mut at = [0u32; 16];
-                let (nb, dij, pair): (&[u32], __m256, __m128i) = if end == k + 8 {
-                    let dij = _mm256_loadu_ps(list.distance[k..k + 8].as_ptr());
-                    let pair = _mm_loadl_epi64(list.pair[k..k + 8].as_ptr() as *const __m128i);
-                    (&list.neighbour[k..k + 8], dij, pair)
-                } else {
-                    let m = lanes as u16;
-                    let nb = list.neighbour.as_ptr().add(k) as *const i32;
-                    _mm512_storeu_si512(at.as_mut_ptr() as *mut _, _mm512_maskz_loadu_epi32(m, nb));
-                    let dij = _mm512_maskz_loadu_ps(m, list.distance.as_ptr().add(k));
-                    let mut pair = [0u8; 16];
-                    pair[..end - k].copy_from_slice(&list.pair[k..end]);
-                    let pair = _mm_loadu_si128(pair.as_ptr() as *const __m128i);
-                    (&at[..8], _mm512_castps512_ps256(dij), pair)
-                };
-                let (d, v, rr) = offsets8!(state, nb, 0, y);
-                let dij = _mm512_cvtps_pd(dij);
-                let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
-                let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
-                // The scalar screen (NaN passes), then `r < within && r != 0`.
-                let passed = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound) & lanes;
-                k += 8;
-                if passed == 0 {
-                    continue;
-                }
-                let r = _mm512_sqrt_pd(rr);
-                let visit = passed
-                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, within)
-                    & _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(r, zero);
-                if visit == 0 {
-                    continue;
-                }
-                let c = _mm512_i32gather_pd::<8>(_mm256_cvtepu8_epi32(pair), table.as_ptr());
-                let o = _mm512_sub_pd(dij, r);
-                let pushes = visit & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(o, zero);
-                let minus_c = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(c), sign));
-                let s = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(minus_c, o), v), r);
-                let mut parts = [[0.0f64; 8]; 4];
-                _mm512_storeu_pd(parts[0].as_mut_ptr(), _mm512_maskz_mul_pd(visit, c, v));
-                for a in 0..3 {
-                    let sd = _mm512_maskz_mul_pd(pushes, s, d[a]);
-                    _mm512_storeu_pd(parts[a + 1].as_mut_ptr(), sd);
-                }
-                for l in 0..8 {
-                    stiffness += parts[0][l];
-                    for a in 0..3 {
-                        f[a] += parts[a + 1][l];
+        // (Broadcast from the coordinates one by one: loaded whole, y_i waits for the
+        // caller's stores of its halves.)
+        let y = [0, 1, 2].map(|c| _mm512_set1_pd(q.yi[c]));
+        let Query {
+            list,
+            li,
+            state,
+            gid,
+            weight,
+            broke,
+            near,
+            ..
+        } = q;
+        let table: &[f64; 256] = self.coefficient.as_slice().try_into().ok()?;
+        let (near, reach) = (_mm512_set1_pd(near), _mm512_set1_pd(self.reach));
+        let (margin, zero) = (_mm512_set1_pd(1.0 + 1e-12), _mm512_setzero_pd());
+        let sign = _mm512_set1_epi64(i64::MIN);
+        let len = list
+            .neighbour
+            .len()
+            .min(list.distance.len())
+            .min(list.pair.len());
+        // `block!(k, lanes, parts)`: the contributions of candidates k..k + 8 of `lanes`
+        // (one bit each) into `parts`, those out of contact +0 (the stiffness's and the
+        // force's x, y, z); the candidates in contact. A macro, so that both runs' loops
+        // have it inline.
+        macro_rules! block {
+            ($k:expr, $lanes:expr, $parts:expr) => {{
+                let (k, lanes, parts): (usize, u8, &mut [[f64; 8]; 4]) = ($k, $lanes, $parts);
+                // SAFETY: a block inside the list reads bounds-checked subslices; one at
+                // its end, masked loads of the candidates left, the lanes past them from
+                // node 0; the rows are read through bounds-checked indices; the
+                // coefficients are gathered by pair number, a `u8`, from a table of 256.
+                unsafe {
+                    let mut at = [0u32; 16];
+                    let (nb, dij, pair): (&[u32], __m256, __m128i) = if k + 8 <= len {
+                        let dij = _mm256_loadu_ps(list.distance[k..k + 8].as_ptr());
+                        let pair = list.pair[k..k + 8].as_ptr() as *const __m128i;
+                        (&list.neighbour[k..k + 8], dij, _mm_loadl_epi64(pair))
+                    } else {
+                        let left = len - k;
+                        let m = (1u16 << left) - 1;
+                        let nb = list.neighbour.as_ptr().add(k) as *const i32;
+                        let nb = _mm512_maskz_loadu_epi32(m, nb);
+                        _mm512_storeu_si512(at.as_mut_ptr() as *mut _, nb);
+                        let dij = _mm512_maskz_loadu_ps(m, list.distance.as_ptr().add(k));
+                        let mut pair = [0u8; 16];
+                        pair[..left].copy_from_slice(&list.pair[k..len]);
+                        let pair = _mm_loadu_si128(pair.as_ptr() as *const __m128i);
+                        (&at[..8], _mm512_castps512_ps256(dij), pair)
+                    };
+                    let (d, v, rr) = offsets8!(state, nb, 0, y);
+                    let dij = _mm512_cvtps_pd(dij);
+                    let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
+                    let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
+                    // The scalar screen (NaN passes), then `r < within && r != 0`.
+                    let passed = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound) & lanes;
+                    let mut visit = 0;
+                    if passed != 0 {
+                        let r = _mm512_sqrt_pd(rr);
+                        visit = passed
+                            & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, within)
+                            & _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(r, zero);
+                        if visit != 0 {
+                            let p = _mm256_cvtepu8_epi32(pair);
+                            let c = _mm512_i32gather_pd::<8>(p, table.as_ptr());
+                            let o = _mm512_sub_pd(dij, r);
+                            let pushes = visit & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(o, zero);
+                            let c_bits = _mm512_xor_si512(_mm512_castpd_si512(c), sign);
+                            let minus_c = _mm512_castsi512_pd(c_bits);
+                            let s = _mm512_mul_pd(_mm512_mul_pd(minus_c, o), v);
+                            let s = _mm512_div_pd(s, r);
+                            let cv = _mm512_maskz_mul_pd(visit, c, v);
+                            _mm512_storeu_pd(parts[0].as_mut_ptr(), cv);
+                            for a in 0..3 {
+                                let sd = _mm512_maskz_mul_pd(pushes, s, d[a]);
+                                _mm512_storeu_pd(parts[a + 1].as_mut_ptr(), sd);
+                            }
+                        }
                     }
+                    visit
+                }
+            }};
+        }
+        let lanes_of = |k: usize, end: usize| ((1u16 << (end - k).min(8)) - 1) as u8;
+        let (mut f, mut stiffness) = ([0.0; 3], 0.0);
+        let mut add = |p: [f64; 4]| {
+            stiffness += p[0];
+            for a in 0..3 {
+                f[a] += p[a + 1];
+            }
+        };
+        let (a, m, e) = (
+            list.offsets[li] as usize,
+            list.bonded[li] as usize,
+            list.offsets[li + 1] as usize,
+        );
+        let mut parts = [[0.0; 8]; 4];
+        if !broke {
+            for k in (a..m).step_by(8) {
+                if block!(k, lanes_of(k, m), &mut parts) != 0 {
+                    (0..8).for_each(|l| add(parts.map(|p| p[l])));
+                }
+            }
+            return Some((f, stiffness));
+        }
+        // Each run's candidates in contact, in order: (place in the list, contributions).
+        const ROOM: usize = 64;
+        let mut kept = [[std::mem::MaybeUninit::<(u32, [f64; 4])>::uninit(); ROOM]; 2];
+        let mut n = [0usize; 2];
+        for (run, ks) in [(0, a..m), (1, m..e)] {
+            for k in ks.clone().step_by(8) {
+                let mut lanes = lanes_of(k, ks.end);
+                if run == 1 {
+                    // Of the bonded, those whose bond has broken since the build.
+                    lanes &= (0..8)
+                        .filter(|&l| lanes >> l & 1 != 0 && weight[list.bond[k + l] as usize] == 0)
+                        .fold(0, |mask, l| mask | 1 << l);
+                    if lanes == 0 {
+                        continue;
+                    }
+                }
+                let mut visit = block!(k, lanes, &mut parts);
+                if n[run] + visit.count_ones() as usize > ROOM {
+                    return None;
+                }
+                while visit != 0 {
+                    let l = visit.trailing_zeros() as usize;
+                    visit &= visit - 1;
+                    kept[run][n[run]].write(((k + l) as u32, parts.map(|p| p[l])));
+                    n[run] += 1;
                 }
             }
         }
-        (f, stiffness)
+        let key = |k: u32| {
+            let j = list.neighbour[k as usize];
+            (gid[j as usize], j)
+        };
+        // SAFETY: the first n[run] of each run were written.
+        let kept = |run: usize, i: usize| unsafe { kept[run][i].assume_init() };
+        let (mut p, mut b) = (0, 0);
+        while p < n[0] || b < n[1] {
+            if b == n[1] || (p < n[0] && key(kept(0, p).0) < key(kept(1, b).0)) {
+                add(kept(0, p).1);
+                p += 1;
+            } else {
+                add(kept(1, b).1);
+                b += 1;
+            }
+        }
+        Some((f, stiffness))
     }
 
     /// Σ_j ½ (c_s/δ) (d_ij − r)² V_j [J/m³] over node `li`'s active contacts: times V_i and
@@ -1188,5 +1267,123 @@ mod tests {
         }
         assert!(pairs > n, "{pairs} pairs within reach: too sparse a test");
         eprintln!("{pairs} pairs within reach, {listed} listed, lasting {t:e} s");
+    }
+
+    /// Crushed debris with bonds that broke before and after the build, two bodies' pairs
+    /// and a clump denser than the vector merge keeps room for: on every instruction set
+    /// the contact force and stiffness of every node are the same bits as a direct sum
+    /// over every node without a live bond, in ascending global id.
+    #[test]
+    fn contact_force_is_the_same_bits_on_every_path_and_as_a_direct_sum() {
+        let mut uniform = super::super::uniform(2024);
+        let mut rnd = || uniform() - 0.5;
+        let h = 1e-3;
+        let mut nodes = Nodes::default();
+        let mut points: Vec<[f64; 3]> = (0..1500)
+            .map(|_| [10e-3 * rnd(), 10e-3 * rnd(), 10e-3 * rnd()])
+            .collect();
+        // The clump: 120 nodes in a ball a spacing across.
+        points.extend((0..120).map(|_| [0.5 * h * rnd(), 0.5 * h * rnd(), 0.5 * h * rnd()]));
+        let n = points.len();
+        for (i, p) in points.iter().enumerate() {
+            // Come from anywhere in the block: most contact distances the widest.
+            let x = [10e-3 * rnd(), 10e-3 * rnd(), 10e-3 * rnd()];
+            nodes.global_id.push(i as u64);
+            nodes.reference.push(x);
+            nodes.state.push([p[0], p[1], p[2], h * h * h]);
+            nodes.velocity.push([0.0; 3]);
+            nodes.class.push((i % 3 == 0) as u8);
+        }
+        nodes.n_owned = n;
+        // Bonds to every node within 1.5 spacings (every third one broken before the
+        // build), and a share of those broken after it.
+        let mut bonds = BondFamilies::default();
+        bonds.offsets.push(0);
+        for i in 0..n {
+            for j in 0..n {
+                let d = (0..3)
+                    .map(|k| (points[i][k] - points[j][k]).powi(2))
+                    .sum::<f64>();
+                if j != i && d < (1.5 * h) * (1.5 * h) {
+                    bonds.neighbour.push(j as u32);
+                    bonds.inv_length.push(1.0);
+                    bonds.inv_length_fix.push(0);
+                    bonds.weight.push(if (i + j) % 3 == 0 { 0 } else { 1 });
+                    bonds.pair.push(0);
+                }
+            }
+            bonds.offsets.push(bonds.neighbour.len() as u32);
+        }
+        let pair = |c: f64| PairProperties {
+            micromodulus: c,
+            critical_stretch: 1e-3,
+            compression: 0.0,
+            horizon: 3e-3,
+            law: 0,
+            fatigue: 0,
+            lps: false,
+        };
+        let pairs = [pair(1e20), pair(3e20), pair(2e20)];
+        let chunks = [0..700, 700..n];
+        let settings = ContactSettings::default();
+        let mut c = ShortRangeContact::new(&nodes, h, &pairs, 2, settings, &chunks, 2, false);
+        c.rebuild(&nodes, &bonds, &chunks, Isa::Portable);
+        for (k, w) in bonds.weight.iter_mut().enumerate() {
+            if k % 5 == 0 {
+                *w = 0;
+            }
+        }
+        let at = (&nodes.state[..], &nodes.global_id[..]);
+        let (mut in_contact, mut most) = (0, 0);
+        for (ci, r) in chunks.iter().enumerate() {
+            let list = c.list(ci);
+            for (li, i) in r.clone().enumerate() {
+                let (yi, family) = (nodes.state[i], bonds.range(i));
+                let weight = &bonds.weight[family.clone()];
+                // The direct sum, in ascending id, over the nodes with no live bond to i.
+                let live = |j: usize| {
+                    let fam = &bonds.neighbour[family.clone()];
+                    fam.iter()
+                        .zip(weight)
+                        .any(|(&b, &w)| b as usize == j && w != 0)
+                };
+                let (mut f, mut stiffness, mut near) = ([0.0; 3], 0.0, 0);
+                for j in (0..n).filter(|&j| j != i && !live(j)) {
+                    let (xi, xj, yj) = (nodes.reference[i], nodes.reference[j], nodes.state[j]);
+                    let len = (0..3).map(|k| (xj[k] - xi[k]).powi(2));
+                    let len = len.fold(0.0, |a, b| a + b).sqrt();
+                    let hij = 0.5 * (yi[3].cbrt() + yj[3].cbrt());
+                    let dij = (0.9 * len).min(1.35 * hij) as f32 as f64;
+                    let d = [yj[0] - yi[0], yj[1] - yi[1], yj[2] - yi[2]];
+                    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                    if r < (NEAR * dij).min(c.reach) && r != 0.0 {
+                        let p = pair_index(nodes.class[i] as usize, nodes.class[j] as usize, 2);
+                        let cs = c.coefficient[p];
+                        stiffness += cs * yj[3];
+                        near += 1;
+                        if dij - r > 0.0 {
+                            let s = -cs * (dij - r) * yj[3] / r;
+                            (0..3).for_each(|a| f[a] += s * d[a]);
+                        }
+                    }
+                }
+                in_contact += near;
+                most = most.max(near);
+                for isa in Isa::available() {
+                    let got = c.force(list, li, yi, at, weight, (true, isa));
+                    assert_eq!(got, (f, stiffness), "{isa}: node {i}, {near} in contact");
+                    // Without the bonded run: the same bits on every path.
+                    let portable = c.force(list, li, yi, at, weight, (false, Isa::Portable));
+                    let free = c.force(list, li, yi, at, weight, (false, isa));
+                    assert_eq!(free, portable, "{isa}: node {i}, unbonded run");
+                }
+            }
+        }
+        assert!(in_contact > n, "{in_contact} contacts: too sparse a test");
+        assert!(
+            most > 64,
+            "at most {most} contacts of a node: no run overflows the merge"
+        );
+        eprintln!("{in_contact} contacts, at most {most} of a node");
     }
 }
