@@ -445,51 +445,14 @@ impl ShortRangeContact {
     /// [m] (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
     /// `q.weight` holds node i's bond weights; `q.broke` says whether it lost a bond since
     /// the last build (else its bonded candidates are skipped unread). The candidates are
-    /// screened by r² a block of eight at a time (at once where `isa` has AVX-512), so
-    /// only those that pass are merged.
+    /// screened by r² a block of eight at a time, so only those that pass are merged.
     ///
     /// A bond that broke before the build put its pair in the unbonded run, one that broke
     /// since is in the bonded run: the two are merged by global id, so the sums are the
-    /// same bits whenever the lists were built (any skin, any rank count).
+    /// same bits whenever the lists were built (any skin, any rank count). The portable
+    /// path; [`Self::force_avx512`] does the same eight candidates at a time.
     #[inline]
-    fn for_each_near(&self, q: Query<'_>, isa: Isa, f: impl FnMut(usize, f64, f64, [f64; 3], f64)) {
-        #[cfg(target_arch = "x86_64")]
-        if isa == Isa::Avx512 {
-            // SAFETY: the CPU was found to have AVX-512 (and AVX2) before the kernel was
-            // given the path.
-            unsafe { self.for_each_near_avx512(q, f) };
-            return;
-        }
-        let _ = isa;
-        self.walk(q, None::<fn(usize) -> u32>, f);
-    }
-
-    /// [`Self::for_each_near`] with the candidates screened eight at a time.
-    ///
-    /// # Safety
-    /// The CPU must have AVX-512F and AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx2")]
-    unsafe fn for_each_near_avx512(
-        &self,
-        q: Query<'_>,
-        f: impl FnMut(usize, f64, f64, [f64; 3], f64),
-    ) {
-        let bounds = (q.near, self.reach);
-        // SAFETY: this function has the features the screen needs.
-        let screen = |k: usize| unsafe { screen_avx512(q.list, k, q.yi, q.state, bounds) };
-        self.walk(q, Some(screen), f);
-    }
-
-    /// The walk of [`Self::for_each_near`]; `eight(k)`, where given, screens candidates
-    /// `k..k + 8` at once (as [`screen_avx512`]).
-    #[inline(always)]
-    fn walk(
-        &self,
-        q: Query<'_>,
-        eight: Option<impl Fn(usize) -> u32 + Copy>,
-        mut f: impl FnMut(usize, f64, f64, [f64; 3], f64),
-    ) {
+    fn for_each_near(&self, q: Query<'_>, mut f: impl FnMut(usize, f64, f64, [f64; 3], f64)) {
         let Query {
             list,
             li,
@@ -536,11 +499,8 @@ impl ShortRangeContact {
             }
         };
         // The candidates of `k..end` that pass the screen, as a mask of the (up to) eight
-        // from k: the same IEEE operations eight at a time where `eight` is given.
+        // from k.
         let block = |k: usize, end: usize| -> u32 {
-            if let Some(eight) = eight.filter(|_| k + 8 <= end) {
-                return eight(k);
-            }
             (k..end.min(k + 8))
                 .filter(|&c| screened(c))
                 .fold(0, |mask, c| mask | 1 << (c - k))
@@ -615,7 +575,7 @@ impl ShortRangeContact {
             }
         }
         let (mut f, mut stiffness) = ([0.0; 3], 0.0);
-        self.for_each_near(q, broke.1, |j, o, c, d, r| {
+        self.for_each_near(q, |j, o, c, d, r| {
             let v = state[j][3];
             stiffness += c * v;
             if o > 0.0 {
@@ -821,7 +781,7 @@ impl ShortRangeContact {
             broke: true,
             near: 1.0,
         };
-        self.for_each_near(q, Isa::Portable, |j, o, c, _, _| {
+        self.for_each_near(q, |j, o, c, _, _| {
             e += 0.5 * c * o * o * state[j][3];
         });
         e
@@ -882,39 +842,6 @@ impl Passing {
         let l = self.mask.trailing_zeros() as usize;
         self.mask &= self.mask - 1;
         Some(self.k + l)
-    }
-}
-
-/// The candidates `k..k + 8` of `list` whose r² from `yi` passes the scalar screen of
-/// [`ShortRangeContact::for_each_near`], one bit each: the same IEEE operations on eight
-/// candidates at once, so exactly the candidates the scalar screen lets through (`visit`
-/// screens them again and goes on).
-///
-/// # Safety
-/// The CPU must have AVX-512F and AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
-#[inline]
-unsafe fn screen_avx512(
-    list: &ChunkList,
-    k: usize,
-    yi: [f64; 4],
-    state: &[[f64; 4]],
-    (near, reach): (f64, f64),
-) -> u32 {
-    use crate::forces::pmb_x86::offsets8;
-    use std::arch::x86_64::*;
-    // SAFETY: every load reads a bounds-checked slice (offsets8! checks its indices).
-    unsafe {
-        let y = [0, 1, 2].map(|c| _mm512_set1_pd(yi[c]));
-        let (near, reach) = (_mm512_set1_pd(near), _mm512_set1_pd(reach));
-        let margin = _mm512_set1_pd(1.0 + 1e-12);
-        let (_, _, rr) = offsets8!(state, &list.neighbour, k, y);
-        let dij = _mm512_cvtps_pd(_mm256_loadu_ps(list.distance[k..k + 8].as_ptr()));
-        let within = _mm512_min_pd(_mm512_mul_pd(near, dij), reach);
-        let bound = _mm512_mul_pd(_mm512_mul_pd(within, within), margin);
-        // Not `rr > bound` (NaN passes, as in the scalar screen).
-        u32::from(_mm512_cmp_pd_mask::<_CMP_NGT_UQ>(rr, bound))
     }
 }
 
