@@ -131,6 +131,10 @@ struct Scratch {
     near_fast: Vec<u32>,
     /// The buckets a grid query visits.
     buckets: Vec<usize>,
+    /// What the fast nodes of this thread's run found ([`ShortRangeContact::find_reverse`]),
+    /// and how many each.
+    fast_found: Vec<u32>,
+    fast_count: Vec<u32>,
 }
 
 /// The contact pair list and what rebuilding it needs.
@@ -221,6 +225,8 @@ impl ShortRangeContact {
                     // reaches.
                     near_fast: vec![0; 512],
                     buckets: Vec::with_capacity(125),
+                    fast_found: Vec::with_capacity(8 * nodes.n_owned / threads.max(1)),
+                    fast_count: Vec::with_capacity(nodes.len() / threads.max(1) + 1),
                 })
             })
             .collect();
@@ -405,20 +411,35 @@ impl ShortRangeContact {
             return;
         }
         let n = nodes.n_owned;
-        let s = self.scratch[0].get_mut().unwrap_or_else(|e| e.into_inner());
-        let skin = &self.half_skin;
-        for &j in &self.fast {
-            let y = nodes.state[j as usize];
-            // Every pair closer than the reach and both half skins.
-            let radius = reach + skin[j as usize] + base;
-            let m = self
-                .grid
-                .near([y[0], y[1], y[2]], radius, &mut s.near, &mut s.buckets);
-            self.fast_slow_start.push(self.fast_slow.len() as u32);
-            self.fast_slow
-                .extend(s.near[..m].iter().filter(|&&i| skin[i as usize] <= base));
+        // The fast nodes in as many runs as threads, each searched by one into its scratch,
+        // then joined in order.
+        let (grid, skin, fast) = (&self.grid, &self.half_skin, &self.fast);
+        let per = fast.len().div_ceil(self.scratch.len());
+        self.scratch.par_iter().enumerate().for_each(|(t, s)| {
+            let mut guard = s.lock().unwrap_or_else(|e| e.into_inner());
+            let s = &mut *guard;
+            s.fast_found.clear();
+            s.fast_count.clear();
+            for &j in fast.iter().skip(t * per).take(per) {
+                let y = nodes.state[j as usize];
+                // Every pair closer than the reach and both half skins.
+                let radius = reach + skin[j as usize] + base;
+                let m = grid.near([y[0], y[1], y[2]], radius, &mut s.near, &mut s.buckets);
+                let before = s.fast_found.len();
+                s.fast_found
+                    .extend(s.near[..m].iter().filter(|&&i| skin[i as usize] <= base));
+                s.fast_count.push((s.fast_found.len() - before) as u32);
+            }
+        });
+        self.fast_slow_start.push(0);
+        for s in &mut self.scratch {
+            let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
+            for &c in &s.fast_count {
+                let at = self.fast_slow_start[self.fast_slow_start.len() - 1];
+                self.fast_slow_start.push(at + c);
+            }
+            self.fast_slow.extend_from_slice(&s.fast_found);
         }
-        self.fast_slow_start.push(self.fast_slow.len() as u32);
         // The owned nodes each fast node found take it as a candidate, by node.
         let (fast, start, found) = (&self.fast, &self.fast_slow_start, &self.fast_slow);
         let pairs = (0..fast.len()).flat_map(move |k| {
