@@ -8,7 +8,7 @@ use std::arch::x86_64::*;
 
 use super::lps::{Layout, LpsClass, LpsContext};
 use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
-use super::pmb_x86::pair_c;
+use super::pmb_x86::{pair_c, past_thresholds};
 use crate::model::bonds::family::FIX_SCALE;
 use crate::model::bonds::stiffness::FamilySlices;
 
@@ -147,18 +147,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
             let screened = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
             past |= match k.uniform {
-                Some((s00, alpha)) => {
-                    let far = _mm512_i32gather_pd::<8>(
-                        _mm256_loadu_si256(fam.neighbour[base..base + LANES].as_ptr() as _),
-                        least.1.as_ptr(),
-                    );
-                    let most = _mm512_max_pd(far, _mm512_set1_pd(least.0));
-                    let thr = _mm512_sub_pd(
-                        _mm512_set1_pd(s00),
-                        _mm512_mul_pd(_mm512_set1_pd(alpha), most),
-                    );
-                    screened & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, thr)
-                }
+                Some(u) => screened & past_thresholds(s, &fam.neighbour[base..], least, u),
                 None => screened,
             };
             let wv = _mm512_mul_pd(w, v);

@@ -106,21 +106,42 @@ unsafe fn settle_avx512(
     k: &PairKernel,
     sums: &mut Sums,
 ) -> bool {
-    let (s_min_i, s_min_prev) = (at.1, at.3);
-    pending.settle(n, at, fam, k, sums, |s, nb, (s00, alpha)| {
-        // SAFETY: the loads read the eight neighbours `nb` (a bounds-checked subslice)
-        // and `s`; the gather reads s_min_prev at neighbour indices, below its length.
-        unsafe {
-            let jn = _mm256_loadu_si256(nb[..LANES].as_ptr() as *const __m256i);
-            let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
-            let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
-            let thr = _mm512_sub_pd(
-                _mm512_set1_pd(s00),
-                _mm512_mul_pd(_mm512_set1_pd(alpha), most),
-            );
-            _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_loadu_pd(s.as_ptr()), thr)
-        }
+    let least = (at.1, at.3);
+    pending.settle(n, at, fam, k, sums, |s, nb, uniform| {
+        // SAFETY: the load reads `s`; every neighbour is below s_min_prev's length (the
+        // caller's to vouch for).
+        unsafe { past_thresholds(_mm512_loadu_pd(s.as_ptr()), nb, least, uniform) }
     })
+}
+
+/// The lanes of stretches `s` past their exact thresholds s00 − α max(s_min,i, s_min,j),
+/// as `breaks` computes them, for the eight bonds to neighbours `nb`: `least` holds node
+/// i's least stretch and every node's at the last step (the far ends' gathered), `uniform`
+/// the s00 and α every pair has.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX2, and the first eight of `nb` must be below
+/// `least.1.len()` (the gather is not bounds-checked).
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+pub(crate) unsafe fn past_thresholds(
+    s: __m512d,
+    nb: &[u32],
+    (s_min_i, s_min_prev): (f64, &[f64]),
+    (s00, alpha): (f64, f64),
+) -> u8 {
+    // SAFETY: the load reads the bounds-checked subslice of eight neighbours; the gather,
+    // s_min_prev below its length (the caller's to vouch for).
+    unsafe {
+        let jn = _mm256_loadu_si256(nb[..LANES].as_ptr() as *const __m256i);
+        let far = _mm512_i32gather_pd::<8>(jn, s_min_prev.as_ptr());
+        let most = _mm512_max_pd(far, _mm512_set1_pd(s_min_i));
+        let thr = _mm512_sub_pd(
+            _mm512_set1_pd(s00),
+            _mm512_mul_pd(_mm512_set1_pd(alpha), most),
+        );
+        _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, thr)
+    }
 }
 
 /// The portable `groups` with AVX2: lanes 0–3 and 4–7 of each group in two vectors.
