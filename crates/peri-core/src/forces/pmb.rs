@@ -301,68 +301,15 @@ pub(crate) fn family_force(
     yi: [f64; 4],
     s_min_i: f64,
     mut fam: Family<'_>,
-    span: &mut Span,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
 ) -> ([f64; 3], f64, bool, Released) {
-    let found = pass(yi, s_min_i, &mut fam, span, state, s_min_prev, k);
+    let found = pass(yi, s_min_i, &mut fam, state, s_min_prev, k);
     if found.2 && !k.acts_while_breaking {
-        return same_step(yi, s_min_i, &mut fam, span, state, s_min_prev, k, found.3);
+        return same_step(yi, s_min_i, &mut fam, state, s_min_prev, k, found.3);
     }
     found
-}
-
-/// The bond ends `[from, to)` of a family, in whole groups of [`LANES`] from its start,
-/// outside which every group is broken through ([`all_broken`]). Bonds never mend in a
-/// run, so the span one pass finds holds for the next, and debris, where most families
-/// are broken through, is not walked group by group at every step. Skipping a group
-/// broken through changes no bit (see [`all_broken`]).
-pub(crate) type Span = [u32; 2];
-
-/// The span of every whole group of a family of `n` bond ends.
-pub(crate) fn whole_groups(n: usize) -> Span {
-    [0, (n / LANES * LANES) as u32]
-}
-
-/// The span of every whole group of each family, CSR `offsets` (one more than families).
-pub(crate) fn whole_spans(offsets: &[u32]) -> Vec<Span> {
-    offsets
-        .windows(2)
-        .map(|w| whole_groups((w[1] - w[0]) as usize))
-        .collect()
-}
-
-/// The groups a pass found not broken through, for the next pass's [`Span`].
-pub(crate) struct Seen {
-    first: usize,
-    last: usize,
-}
-
-impl Seen {
-    #[inline(always)]
-    pub(crate) fn new() -> Self {
-        Self {
-            first: usize::MAX,
-            last: 0,
-        }
-    }
-
-    /// The group from `base` has a live bond (groups come in ascending order).
-    #[inline(always)]
-    pub(crate) fn live(&mut self, base: usize) {
-        self.first = self.first.min(base);
-        self.last = base + LANES;
-    }
-
-    /// The span of the groups seen live; empty (at `end`) if none was.
-    #[inline(always)]
-    pub(crate) fn span(&self, end: usize) -> Span {
-        match self.first {
-            usize::MAX => [end as u32; 2],
-            first => [first as u32, self.last as u32],
-        }
-    }
 }
 
 /// [`BreakOrder::SameStep`] once a bond broke: the pass again, in which the bonds just
@@ -370,18 +317,16 @@ impl Seen {
 /// `released` in the first).
 #[cold]
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
 fn same_step(
     yi: [f64; 4],
     s_min_i: f64,
     fam: &mut Family<'_>,
-    span: &mut Span,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
     released: Released,
 ) -> ([f64; 3], f64, bool, Released) {
-    let (f, s_min, _, _) = pass(yi, s_min_i, fam, span, state, s_min_prev, k);
+    let (f, s_min, _, _) = pass(yi, s_min_i, fam, state, s_min_prev, k);
     (f, s_min, true, released)
 }
 
@@ -394,29 +339,25 @@ fn gatherable(state: &[[f64; 4]], s_min_prev: &[f64]) -> bool {
 
 /// One pass over the family in the EMU order: a bond found past its threshold is marked
 /// broken (weight 0) but still acts and counts in the least stretch. Whole groups of
-/// [`LANES`] bonds (those of `span`, which the pass narrows) go to the vector path the
-/// kernel was given; the rest, one per lane.
+/// [`LANES`] bonds go to the vector path the kernel was given; the rest, one per lane.
 #[inline(always)]
 fn pass(
     yi: [f64; 4],
     s_min_i: f64,
     fam: &mut Family<'_>,
-    span: &mut Span,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
 ) -> ([f64; 3], f64, bool, Released) {
     let n = fam.neighbour.len();
     let full = n / LANES * LANES;
-    // (A span is of this family: never past its whole groups.)
-    span[1] = span[1].min(full as u32);
     let mut sums = Sums::new();
     let mut broke = match k.isa {
-        Isa::Portable => groups(yi, s_min_i, fam, span, state, s_min_prev, k, &mut sums),
+        Isa::Portable => groups(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums),
         // SAFETY: the kernel holds a path only after the CPU was found to have it.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe {
-            x86::groups_avx2(yi, s_min_i, fam, span, state, s_min_prev, k, &mut sums)
+            x86::groups_avx2(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
         },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if gatherable(state, s_min_prev) => {
@@ -424,13 +365,13 @@ fn pass(
             // MAX_GATHERED_NODES), s_min_prev covers every node the state does, and every
             // neighbour index is below the state's length (checked when the simulation
             // was built).
-            unsafe { x86::groups_avx512(yi, s_min_i, fam, span, state, s_min_prev, k, &mut sums) }
+            unsafe { x86::groups_avx512(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums) }
         }
         // More nodes than the gathers can address: AVX2, which the AVX-512 path requires.
         // SAFETY: a CPU with AVX-512 was found to have AVX2 too (`Isa::supported`).
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
-            x86::groups_avx2(yi, s_min_i, fam, span, state, s_min_prev, k, &mut sums)
+            x86::groups_avx2(yi, s_min_i, fam, full, state, s_min_prev, k, &mut sums)
         },
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("no vector path off x86-64"),
@@ -468,15 +409,15 @@ fn pass(
     (f, s_min, broke, released)
 }
 
-/// The portable path: the groups of [`LANES`] bonds of `span` (narrowed to those found
-/// live), lane `l` taking bond `base + l`. Every vector path does these operations, in this order, lane by lane.
+/// The portable path: bonds `0..full` in groups of [`LANES`], lane `l` taking bond
+/// `base + l`. Every vector path does these operations, in this order, lane by lane.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn groups(
     yi: [f64; 4],
     s_min_i: f64,
     fam: &mut Family<'_>,
-    span: &mut Span,
+    full: usize,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
@@ -485,13 +426,12 @@ fn groups(
     let (nb, il, pr) = (fam.neighbour, fam.inv_length, fam.pair);
     let mut broke = false;
     let lower = k.lowest;
-    let (mut base, end, mut seen) = (span[0] as usize, span[1] as usize, Seen::new());
-    while base < end {
+    let mut base = 0;
+    while base < full {
         if all_broken(fam.weight, base) {
             base += LANES;
             continue;
         }
-        seen.live(base);
         let mut dx = [0.0; LANES];
         let mut dy = [0.0; LANES];
         let mut dz = [0.0; LANES];
@@ -534,7 +474,6 @@ fn groups(
         }
         base += LANES;
     }
-    *span = seen.span(end);
     broke
 }
 
@@ -604,116 +543,4 @@ pub(crate) fn breaks(
         k.s00[p] - k.alpha[p] * s_min_i.max(s_min_prev[j])
     };
     s > thr
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::model::bonds::family::split_inverse;
-
-    /// A family whose groups die at its start, in its middle and at its end, walked step
-    /// after step (bonds breaking as they go) with the span each pass leaves for the next:
-    /// on every path, the same bits as a pass over every whole group, and a span that
-    /// ends where the live groups do.
-    #[test]
-    fn a_narrowed_span_gives_the_same_bits_as_every_group() {
-        // A fixed xorshift sequence, uniform in [0, 1).
-        let mut seed = 4242u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        // Node 0 at the origin, 61 bond ends to nodes 1..=61 (7 whole groups and a tail
-        // of 5), stretched up to ±1e-3 so that some break at s00 = 5e-4.
-        let n = 61;
-        let mut state = vec![[0.0, 0.0, 0.0, 1e-9]];
-        let mut inv_length = Vec::new();
-        let mut inv_fix = Vec::new();
-        for _ in 0..n {
-            let dir = [rnd() - 0.5, rnd() - 0.5, rnd() - 0.5];
-            let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-            let length = 1e-3 * (1.0 + 2.0 * rnd());
-            let (f, fix) = split_inverse(length);
-            inv_length.push(f);
-            inv_fix.push(fix);
-            let s = 2e-3 * (rnd() - 0.5);
-            let r = length * (1.0 + s) / norm;
-            state.push([r * dir[0], r * dir[1], r * dir[2], 1e-9 * (0.5 + rnd())]);
-        }
-        let neighbour: Vec<u32> = (1..=n as u32).collect();
-        let pair = vec![0u8; n];
-        let mut weight = vec![WEIGHT_ONE as u16; n];
-        // Groups 0, 1 and 4 broken through; group 6 all but one bond.
-        for b in (0..16).chain(32..40).chain(48..55) {
-            weight[b] = 0;
-        }
-        let pairs = [PairProperties {
-            micromodulus: 1e21,
-            critical_stretch: 5e-4,
-            compression: 0.25,
-            horizon: 3e-3,
-            law: 0,
-            fatigue: 0,
-            lps: false,
-        }];
-        let s_min_prev: Vec<f64> = (0..=n).map(|_| -1e-3 * rnd()).collect();
-        for order in [BreakOrder::NextStep, BreakOrder::SameStep] {
-            for isa in Isa::available() {
-                let mut k = PairKernel::new(&pairs, order);
-                k.isa = isa;
-                k.set_bounds(0.0);
-                let (mut narrowed, mut whole) = (weight.clone(), weight.clone());
-                let mut span = whole_groups(n);
-                for step in 0..4 {
-                    // Each step pulls the far ends a little farther out.
-                    let grow = 1.0 + 2e-4 * step as f64;
-                    let st: Vec<[f64; 4]> = state
-                        .iter()
-                        .map(|y| [y[0] * grow, y[1] * grow, y[2] * grow, y[3]])
-                        .collect();
-                    let fam = |w: &mut Vec<u16>, span: &mut Span| {
-                        let fam = Family {
-                            neighbour: &neighbour,
-                            inv_length: &inv_length,
-                            inv_fix: &inv_fix,
-                            weight: w,
-                            pair: &pair,
-                        };
-                        family_force(st[0], -2e-4, fam, span, &st, &s_min_prev, &k)
-                    };
-                    let before = whole.clone();
-                    let a = fam(&mut narrowed, &mut span);
-                    let b = fam(&mut whole, &mut whole_groups(n));
-                    let bits = |r: &([f64; 3], f64, bool, Released)| {
-                        (
-                            r.0.map(f64::to_bits),
-                            r.1.to_bits(),
-                            r.2,
-                            r.3.energy.to_bits(),
-                        )
-                    };
-                    assert_eq!(bits(&a), bits(&b), "{isa}, {order:?}, step {step}");
-                    assert_eq!(narrowed, whole, "{isa}, {order:?}, step {step}");
-                    // The span holds every group with a live bond after the pass, and
-                    // none that was broken through before it.
-                    let live = |w: &[u16]| -> Vec<usize> {
-                        (0..n / LANES)
-                            .filter(|g| !all_broken(w, g * LANES))
-                            .collect()
-                    };
-                    let (was, is) = (live(&before), live(&whole));
-                    let [from, to] = span.map(|x| x as usize);
-                    assert!(from >= was[0] * LANES && to <= (was[was.len() - 1] + 1) * LANES);
-                    assert!(from <= is[0] * LANES && to >= (is[is.len() - 1] + 1) * LANES);
-                }
-                let broken = narrowed.iter().filter(|&&w| w == 0).count();
-                assert!(
-                    broken > 35,
-                    "{isa}: bonds should break as the family stretches: {broken}"
-                );
-            }
-        }
-    }
 }

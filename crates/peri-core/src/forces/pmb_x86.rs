@@ -7,7 +7,7 @@
 
 use std::arch::x86_64::*;
 
-use super::pmb::{all_broken, End, Family, PairKernel, Pending, Seen, Span, Sums, LANES};
+use super::pmb::{all_broken, End, Family, PairKernel, Pending, Sums, LANES};
 use crate::model::bonds::family::FIX_SCALE;
 
 /// x, y, z and V of bonds `b..b + 4` as four vectors.
@@ -154,7 +154,7 @@ pub(crate) unsafe fn groups_avx2(
     yi: [f64; 4],
     s_min_i: f64,
     fam: &mut Family<'_>,
-    span: &mut Span,
+    full: usize,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
@@ -177,13 +177,12 @@ pub(crate) unsafe fn groups_avx2(
         let mut fz = [zero; 2];
         let mut s_min = [_mm256_set1_pd(f64::INFINITY); 2];
         let (mut broke, mut pending, mut n) = (false, Pending::new(), 0);
-        let (mut base, end, mut seen) = (span[0] as usize, span[1] as usize, Seen::new());
-        while base < end {
+        let mut base = 0;
+        while base < full {
             if all_broken(fam.weight, base) {
                 base += LANES;
                 continue;
             }
-            seen.live(base);
             let mut s = [zero; 2];
             let mut past = 0;
             let mut parts = [[zero; 8]; 2];
@@ -229,7 +228,6 @@ pub(crate) unsafe fn groups_avx2(
             }
             base += LANES;
         }
-        *span = seen.span(end);
         broke |= settle_avx2(
             &mut pending,
             n,
@@ -329,7 +327,7 @@ pub(crate) unsafe fn groups_avx512(
     yi: [f64; 4],
     s_min_i: f64,
     fam: &mut Family<'_>,
-    span: &mut Span,
+    full: usize,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
@@ -347,13 +345,12 @@ pub(crate) unsafe fn groups_avx512(
         let (mut fx, mut fy, mut fz) = (zero, zero, zero);
         let mut s_min = _mm512_set1_pd(f64::INFINITY);
         let (mut broke, mut pending, mut n) = (false, Pending::new(), 0);
-        let (mut base, end, mut seen) = (span[0] as usize, span[1] as usize, Seen::new());
-        while base < end {
+        let mut base = 0;
+        while base < full {
             if all_broken(fam.weight, base) {
                 base += LANES;
                 continue;
             }
-            seen.live(base);
             let nb: &[u32; LANES] = fam.neighbour[base..base + LANES].try_into().unwrap();
             // The rows unchecked: every neighbour index is below state.len() (as above).
             let row = |l: usize| _mm256_loadu_pd(state.get_unchecked(nb[l] as usize).as_ptr());
@@ -384,7 +381,6 @@ pub(crate) unsafe fn groups_avx512(
             s_min = _mm512_mask_blend_pd(live, s_min, _mm512_min_pd(s, s_min));
             base += LANES;
         }
-        *span = seen.span(end);
         broke |= settle_avx512(
             &mut pending,
             n,

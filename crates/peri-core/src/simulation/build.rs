@@ -15,7 +15,7 @@ use crate::contact::short_range::ShortRangeContact;
 use crate::error::{CoreError, Result};
 use crate::forces::laws::Laws;
 use crate::forces::lps::Lps;
-use crate::forces::pmb::{whole_spans, PairKernel};
+use crate::forces::pmb::PairKernel;
 use crate::input::{ContactSettings, Scenario, Solver, Timestep};
 use crate::integrate::chunks::chunk_ranges;
 use crate::model::bonds::family::{self, FamilyInput};
@@ -143,7 +143,6 @@ impl Simulation {
             s_min_next: vec![0.0; n_total],
             chunk_max: vec![[0.0; 2]; chunks.len()],
             broke: vec![false; n],
-            live_groups: whole_spans(&bonds.offsets),
             bond_stiffness: Vec::new(),
             first_break: None,
             substeps: vec![1; n],

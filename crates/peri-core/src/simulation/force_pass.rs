@@ -25,7 +25,7 @@ use crate::forces::general::{
 };
 use crate::forces::laws::LawError;
 use crate::forces::lps::{dilatation, lps_family_force, Lps, LpsContext};
-use crate::forces::pmb::{family_force, Family, PairKernel, Released, Span};
+use crate::forces::pmb::{family_force, Family, PairKernel, Released};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
 use crate::model::bonds::stiffness::{bond_stiffness, slices_sum, FamilySlices};
@@ -311,8 +311,6 @@ struct Pass<'a> {
     /// Whether any prescribed velocity or body force can do work.
     does_work: bool,
     broke: Disjoint<bool>,
-    /// Per node: the groups of its family the PMB pass walks.
-    live_groups: Disjoint<Span>,
     /// Per node, where the step follows the contacts: its live bond stiffness [N/m⁴].
     bond_stiffness: Option<Disjoint<f64>>,
     /// Node ids over all ranks, which order the contact sums.
@@ -352,7 +350,6 @@ impl<'a> Pass<'a> {
             chunk_max,
             s_min_next,
             broke,
-            live_groups,
             bond_stiffness,
             laws,
             contact,
@@ -434,7 +431,6 @@ impl<'a> Pass<'a> {
             does_work: guard.does_work,
             ledger: Disjoint::new(ledger),
             broke: Disjoint::new(broke),
-            live_groups: Disjoint::new(live_groups),
             bond_stiffness: (!bond_stiffness.is_empty()).then(|| Disjoint::new(bond_stiffness)),
             global_id,
             pairs,
@@ -450,7 +446,7 @@ impl<'a> Pass<'a> {
         let nr = self.reaction_slots;
         // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
         // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
-        let (mut kb, w, ve, ac, sn, cm, cw, ld, br, re, lg) = unsafe {
+        let (mut kb, w, ve, ac, sn, cm, cw, ld, br, re) = unsafe {
             (
                 self.bond_stiffness.as_ref().map(|k| k.slice(r.clone())),
                 self.weight.slice(b0..b1),
@@ -462,7 +458,6 @@ impl<'a> Pass<'a> {
                 self.ledger.slice(r.clone()),
                 self.broke.slice(r.clone()),
                 self.reaction.slice(c * nr..(c + 1) * nr),
-                self.live_groups.slice(r.clone()),
             )
         };
         for x in re.iter_mut().flatten() {
@@ -507,7 +502,6 @@ impl<'a> Pass<'a> {
                     yi,
                     self.s_prev[i],
                     fam,
-                    &mut lg[li],
                     self.state,
                     self.s_prev,
                     self.kernel,

@@ -40,7 +40,7 @@ use crate::bodies::RigidBodies;
 use crate::contact::short_range::ShortRangeContact;
 use crate::forces::laws::Laws;
 use crate::forces::lps::Lps;
-use crate::forces::pmb::{PairKernel, Span};
+use crate::forces::pmb::PairKernel;
 use crate::geometry::RigidShape;
 use crate::input::Amplitude;
 use crate::model::bonds::BondFamilies;
@@ -109,10 +109,6 @@ pub struct Simulation {
     s_min_next: Vec<f64>,
     /// Per owned node: whether it lost a bond since the contact list was last built.
     broke: Vec<bool>,
-    /// Per owned node: the groups of its family the PMB pass still walks
-    /// ([`crate::forces::pmb::Span`]); every whole group again wherever weights are
-    /// installed.
-    live_groups: Vec<Span>,
     /// Where the step follows the contacts (else empty), per owned node: Σ_j c β V_j/|ξ|
     /// over its live bonds [N/m⁴], summed again whenever it loses one.
     bond_stiffness: Vec<f64>,

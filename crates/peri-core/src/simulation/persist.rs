@@ -5,7 +5,6 @@
 use super::Simulation;
 use crate::bodies::schedule::ImpactRecord;
 use crate::checkpoint::{Persist, Reader, Writer};
-use crate::forces::pmb::whole_spans;
 use crate::parallel::comm;
 
 /// What the owner reads of its own arrays before installing them.
@@ -340,6 +339,5 @@ impl Simulation {
             .copy_from_slice(&saved.acceleration);
         nd.s_min = saved.s_min;
         self.bonds.weight = saved.weight;
-        self.live_groups = whole_spans(&self.bonds.offsets);
     }
 }
