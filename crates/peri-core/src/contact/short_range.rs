@@ -26,7 +26,9 @@
 //! numbered on a rank or laid out in the grid (a distributed run adds them in the same
 //! order as one process). Inside an
 //! intact body every candidate is bonded, so the second run is read only for a node that
-//! has lost a bond since the last build: contact costs next to nothing until things break.
+//! has lost a bond since the last build, and once read and found to hold no broken bond,
+//! not again until the node loses another: contact costs next to nothing until things
+//! break.
 
 use std::ops::Range;
 use std::sync::Mutex;
@@ -464,8 +466,9 @@ impl ShortRangeContact {
     /// Visits the contacts of node `q.li` of `q.list` (at `q.yi`) closer than `q.near` ×
     /// their contact distance, in ascending global id (`q.gid`): calls `f(j, overlap d − r
     /// [m] (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
-    /// `q.weight` holds node i's bond weights; `q.broke` says whether it lost a bond since
-    /// the last build (else its bonded candidates are skipped unread). The candidates are
+    /// `q.weight` holds node i's bond weights; `q.broke` says whether its bonded run may
+    /// hold a candidate whose bond has broken since the last build (else that run is
+    /// skipped unread). The candidates are
     /// screened by r² a block of eight at a time, so only those that pass are merged.
     ///
     /// A bond that broke before the build put its pair in the unbonded run, one that broke
@@ -563,9 +566,12 @@ impl ShortRangeContact {
     }
 
     /// Contact force density [N/m³] on node `li` of `list` at `yi` (see
-    /// [`Self::for_each_near`] for `weight` and `broke`), and its contact stiffness per
-    /// unit volume Σ_j (c_s/δ) V_j [N/m⁴] over the candidates in contact or within a tenth
-    /// of their contact distance of it (those that can press on it in the next step).
+    /// [`Self::for_each_near`] for `weight` and `broke`), its contact stiffness per unit
+    /// volume Σ_j (c_s/δ) V_j [N/m⁴] over the candidates in contact or within a tenth of
+    /// their contact distance of it (those that can press on it in the next step), and
+    /// whether its bonded run is clean: read (`broke`), it held no candidate whose bond has
+    /// broken, so until the node loses another bond the run adds nothing and need not be
+    /// read again.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn force(
@@ -576,7 +582,7 @@ impl ShortRangeContact {
         (state, gid): (&[[f64; 4]], &[u64]),
         weight: &[u16],
         broke: (bool, Isa),
-    ) -> ([f64; 3], f64) {
+    ) -> ([f64; 3], f64, bool) {
         let q = Query {
             list,
             li,
@@ -606,7 +612,9 @@ impl ShortRangeContact {
                 }
             }
         });
-        (f, stiffness)
+        let mut bonded = list.bonded[li] as usize..list.offsets[li + 1] as usize;
+        let clean = !broke.0 || bonded.all(|k| weight[list.bond[k] as usize] != 0);
+        (f, stiffness, clean)
     }
 
     /// [`Self::force`] on AVX-512, eight candidates at a time: each block's contributions
@@ -618,14 +626,15 @@ impl ShortRangeContact {
     /// those whose bond has broken) and adds them merged by global id. No branch on each
     /// candidate: the scalar walk's test of every candidate that passed the screen, with
     /// its square root and division, was much of the fracture bench's contact time.
-    /// `None` where a run has more candidates in contact than the merge keeps room for.
+    /// `None` where a run has more candidates in contact than the merge keeps room for;
+    /// else also whether the bonded run is clean (as [`Self::force`]).
     ///
     /// # Safety
     /// The CPU must have AVX-512F and AVX2; node `q.li` is in `q.list` and `q.state` is
     /// not empty.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx2")]
-    unsafe fn force_avx512(&self, q: Query<'_>) -> Option<([f64; 3], f64)> {
+    unsafe fn force_avx512(&self, q: Query<'_>) -> Option<([f64; 3], f64, bool)> {
         use crate::forces::pmb_x86::offsets8;
         use std::arch::x86_64::*;
         // (Broadcast from the coordinates one by one: loaded whole, y_i waits for the
@@ -732,12 +741,12 @@ impl ShortRangeContact {
                     (0..8).for_each(|l| add(parts.map(|p| p[l])));
                 }
             }
-            return Some((f, stiffness));
+            return Some((f, stiffness, true));
         }
         // Each run's candidates in contact, in order: (place in the list, contributions).
         const ROOM: usize = 64;
         let mut kept = [[std::mem::MaybeUninit::<(u32, [f64; 4])>::uninit(); ROOM]; 2];
-        let mut n = [0usize; 2];
+        let (mut n, mut clean) = ([0usize; 2], true);
         for (run, ks) in [(0, a..m), (1, m..e)] {
             for k in ks.clone().step_by(8) {
                 let mut lanes = lanes_of(k, ks.end);
@@ -749,6 +758,7 @@ impl ShortRangeContact {
                     if lanes == 0 {
                         continue;
                     }
+                    clean = false;
                 }
                 let mut visit = block!(k, lanes, &mut parts);
                 if n[run] + visit.count_ones() as usize > ROOM {
@@ -778,7 +788,7 @@ impl ShortRangeContact {
                 b += 1;
             }
         }
-        Some((f, stiffness))
+        Some((f, stiffness, clean))
     }
 
     /// Σ_j ½ (c_s/δ) (d_ij − r)² V_j [J/m³] over node `li`'s active contacts: times V_i and
@@ -1282,7 +1292,7 @@ mod tests {
             }
         }
         let at = (&nodes.state[..], &nodes.global_id[..]);
-        let (mut in_contact, mut most) = (0, 0);
+        let (mut in_contact, mut most, mut cleans) = (0, 0, 0);
         for (ci, r) in chunks.iter().enumerate() {
             let list = c.list(ci);
             for (li, i) in r.clone().enumerate() {
@@ -1317,9 +1327,22 @@ mod tests {
                 }
                 in_contact += near;
                 most = most.max(near);
+                // Clean: no bonded candidate whose bond has broken since the build.
+                let bonded = list.bonded[li] as usize..list.offsets[li + 1] as usize;
+                let clean = bonded.clone().all(|k| weight[list.bond[k] as usize] != 0);
+                cleans += usize::from(clean);
                 for isa in Isa::available() {
                     let got = c.force(list, li, yi, at, weight, (true, isa));
-                    assert_eq!(got, (f, stiffness), "{isa}: node {i}, {near} in contact");
+                    assert_eq!(
+                        got,
+                        (f, stiffness, clean),
+                        "{isa}: node {i}, {near} in contact"
+                    );
+                    if clean {
+                        // Then the bonded run adds nothing: read or not, the same bits.
+                        let unread = c.force(list, li, yi, at, weight, (false, isa));
+                        assert_eq!(unread, got, "{isa}: node {i}, clean");
+                    }
                     // Without the bonded run: the same bits on every path.
                     let portable = c.force(list, li, yi, at, weight, (false, Isa::Portable));
                     let free = c.force(list, li, yi, at, weight, (false, isa));
@@ -1328,6 +1351,10 @@ mod tests {
             }
         }
         assert!(in_contact > n, "{in_contact} contacts: too sparse a test");
+        assert!(
+            cleans > 0 && cleans < n,
+            "{cleans} of {n} nodes with a clean bonded run: the test should have both"
+        );
         assert!(
             most > 64,
             "at most {most} contacts of a node: no run overflows the merge"

@@ -141,7 +141,7 @@ impl Simulation {
         let mut sim = Simulation {
             kernel: PairKernel::new(&pairs, sc.break_order),
             s_min_next: vec![0.0; n_total],
-            chunk_max: vec![[0.0; 2]; chunks.len()],
+            chunk_max: vec![[0.0; 3]; chunks.len()],
             broke: vec![false; n],
             bond_stiffness: Vec::new(),
             first_break: None,

@@ -223,7 +223,7 @@ impl Simulation {
         // One reduction for all four: the thresholds' bound, the guard's worst node,
         // until a bond has broken somewhere whether one did here, and the stiffest node
         // in contact.
-        let broke_here = self.first_break.is_none() && self.broke.iter().any(|&b| b);
+        let broke_here = self.first_break.is_none() && most(2, 0.0) > 0.0;
         let mut top = [
             max_s_min,
             worst,
@@ -301,9 +301,10 @@ struct Pass<'a> {
     velocity: Disjoint<[f64; 3]>,
     acceleration: Disjoint<[f64; 3]>,
     s_next: Disjoint<f64>,
-    /// Per chunk: its nodes' largest least stretch, and the largest stiffness over
-    /// density of a node in contact, (K_bonds + K_contact)/ρ [1/s²].
-    chunk_max: Disjoint<[f64; 2]>,
+    /// Per chunk: its nodes' largest least stretch, the largest stiffness over density
+    /// of a node in contact, (K_bonds + K_contact)/ρ [1/s²], and 1 if one of its nodes
+    /// lost a bond in the pass (else 0).
+    chunk_max: Disjoint<[f64; 3]>,
     /// Per chunk: the guard's worst node measure.
     chunk_worst: Disjoint<f64>,
     /// Per node: its energy ledger ([`super::ledger`]).
@@ -467,7 +468,7 @@ impl<'a> Pass<'a> {
         }
         let list = self.contact.map(|ct| ct.list(c));
         let mut laws = self.general.as_ref().map(|g| g.chunk(b0..b1));
-        let (mut m, mut stiffest) = (f64::NEG_INFINITY, 0.0f64);
+        let (mut m, mut stiffest, mut any_broke) = (f64::NEG_INFINITY, 0.0f64, false);
         for (li, i) in r.clone().enumerate() {
             let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
             let fam = Family {
@@ -511,6 +512,7 @@ impl<'a> Pass<'a> {
             sn[li] = smin;
             m = m.max(smin);
             br[li] |= broke_now;
+            any_broke |= broke_now;
             if broke_now {
                 let last = self.kick.map(|k| (2.0 * k.half_dt, ve[li]));
                 ld[li][ledger::BROKEN] += broken_energy(released, yi[3], last, self.kernel);
@@ -519,7 +521,10 @@ impl<'a> Pass<'a> {
             if let (Some(ct), Some(list)) = (self.contact, list) {
                 let at = (self.state, self.global_id);
                 let wi = &w[a - b0..b - b0];
-                let (cf, springs) = ct.force(list, li, yi, at, wi, (br[li], self.kernel.isa));
+                let (cf, springs, clean) =
+                    ct.force(list, li, yi, at, wi, (br[li], self.kernel.isa));
+                // Until it loses another bond, a clean bonded run need not be read again.
+                br[li] &= !clean;
                 for k in 0..3 {
                     f[k] += cf[k];
                 }
@@ -573,7 +578,7 @@ impl<'a> Pass<'a> {
                 }
             }
         }
-        cm[0] = [m, stiffest];
+        cm[0] = [m, stiffest, f64::from(u8::from(any_broke))];
         // The guard's pass, apart from the force loop so as not to crowd it.
         let worst = (0..r.len())
             .map(|li| guard::worst_of(ve[li], ac[li]))

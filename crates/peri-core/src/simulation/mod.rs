@@ -102,12 +102,15 @@ pub struct Simulation {
     timed: Timed,
     /// The step's node ranges, one parallel task each.
     chunks: Vec<Range<usize>>,
-    /// Per chunk: the largest least stretch of its nodes this step, and the largest
-    /// (K_bonds + K_contact)/ρ of a node in contact [1/s²].
-    chunk_max: Vec<[f64; 2]>,
+    /// Per chunk: the largest least stretch of its nodes this step, the largest
+    /// (K_bonds + K_contact)/ρ of a node in contact [1/s²], and 1 if one of its nodes
+    /// lost a bond this step (else 0).
+    chunk_max: Vec<[f64; 3]>,
     /// The least stretches being computed, swapped with `Nodes::s_min` after each pass.
     s_min_next: Vec<f64>,
-    /// Per owned node: whether it lost a bond since the contact list was last built.
+    /// Per owned node: whether its contact candidates that were bonded at the last build
+    /// may hold one whose bond has broken since: it lost a bond since the build, and the
+    /// contact force has not found them all still bonded after ([`ShortRangeContact::force`]).
     broke: Vec<bool>,
     /// Where the step follows the contacts (else empty), per owned node: Σ_j c β V_j/|ξ|
     /// over its live bonds [N/m⁴], summed again whenever it loses one.
