@@ -122,8 +122,8 @@ impl ChunkList {
 /// Rebuild scratch of one worker thread.
 #[derive(Debug, Default)]
 struct Scratch {
-    /// `stamp[j] == [i, k]` when j is in i's family, at place k (one cache line a
-    /// neighbour).
+    /// `stamp[j] == [i, k]` when j is in i's family at place k and their bond held at a
+    /// build of node i (one cache line a neighbour).
     stamp: Vec<[u32; 2]>,
     /// The bonded candidates of the node being built.
     bonded: Vec<Candidate>,
@@ -898,10 +898,13 @@ fn build_chunk(
     for i in r {
         let family = bonds.range(i);
         let weights = &bonds.weight[family.clone()];
+        // Only the live bonds are stamped (in debris, most are broken); a stamp left from
+        // an earlier build of node i names one of its bonds, whose weight tells below
+        // whether it still holds.
         for (k, (&j, &w)) in bonds.neighbour[family].iter().zip(weights).enumerate() {
-            // A broken bond is as good as none.
-            let place = if w != 0 { k as u32 } else { NO_BOND };
-            s.stamp[j as usize] = [i as u32, place];
+            if w != 0 {
+                s.stamp[j as usize] = [i as u32, k as u32];
+            }
         }
         let (xi, hi) = (nodes.reference[i], h[i]);
         s.bonded.clear();
@@ -918,20 +921,27 @@ fn build_chunk(
         for &j in &s.near[..found] {
             let ju = j as usize;
             let [owner, place] = stamp[ju];
+            // A live bond to j (a broken one is as good as none).
+            let held = owner == i as u32 && weights[place as usize] != 0;
             let xj = nodes.reference[ju];
-            let xi_len =
-                ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
-                    .sqrt();
-            let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
+            let xi_len2 =
+                (xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2);
+            // min(0.9 |ξ|, 1.35 h_ij); the square root only where 0.9 |ξ| may be the less
+            // (the margin, far wider than the round-off of both sides, keeps the bits).
+            let cap = 1.35 * 0.5 * (hi + h[ju]);
+            let dij = match 0.81 * xi_len2 > cap * cap * (1.0 + 1e-9) {
+                true => cap,
+                false => (0.9 * xi_len2.sqrt()).min(cap),
+            };
             let c = Candidate {
                 neighbour: j,
                 distance: dij as f32,
-                bond: place,
+                bond: if held { place } else { NO_BOND },
                 pair: pair_index(nodes.class[i] as usize, nodes.class[ju] as usize, n_classes)
                     as u8,
             };
             // The unbonded candidates go straight to the list, the bonded after them.
-            if owner == i as u32 && place != NO_BOND {
+            if held {
                 bonded.push(c);
             } else {
                 list.push(c);
@@ -943,8 +953,8 @@ fn build_chunk(
         }
         list.offsets.push(list.neighbour.len() as u32);
     }
-    // (Stamps need no reset: stamp[j][0] == i only ever for j in i's family, which is fixed,
-    // and the thread that builds node i stamps all of its family first.)
+    // (Stamps need no reset: stamp[j][0] == i only ever for j in i's family, at the place
+    // stamped (families are fixed), and the weight there says whether the bond holds.)
 }
 
 /// Puts node i's candidates at the start of `s.near` and returns how many: every node j
