@@ -468,8 +468,8 @@ impl ShortRangeContact {
     /// [m] (negative short of contact), coefficient c_s/δ [N/m⁷], y_j − y_i [m], r [m])`.
     /// `q.weight` holds node i's bond weights; `q.broke` says whether its bonded run may
     /// hold a candidate whose bond has broken since the last build (else that run is
-    /// skipped unread). The candidates are
-    /// screened by r² a block of eight at a time, so only those that pass are merged.
+    /// skipped unread). The candidates are screened by r² a block of eight at a time, so
+    /// only those that pass are merged.
     ///
     /// A bond that broke before the build put its pair in the unbonded run, one that broke
     /// since is in the bonded run: the two are merged by global id, so the sums are the
