@@ -275,7 +275,7 @@ impl Sums {
     /// The family's force density [N/m³], the least stretch of the bonds that act (0 when
     /// none does) and what the bonds broken held.
     #[inline(always)]
-    pub(crate) fn finish(self) -> ([f64; 3], f64, Released) {
+    pub(crate) fn finish(&self) -> ([f64; 3], f64, Released) {
         let s_min = self.s_min.iter().cloned().fold(f64::INFINITY, f64::min);
         let s_min = if s_min.is_finite() { s_min } else { 0.0 };
         let f = [lane_sum(self.fx), lane_sum(self.fy), lane_sum(self.fz)];
