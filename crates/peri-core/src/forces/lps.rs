@@ -273,7 +273,7 @@ pub(crate) fn lps_family_force(
 ) -> ([f64; 3], f64, bool, Released) {
     let mut fam = fam;
     let n = fam.neighbour.len();
-    let (mut sums, mut from, mut past) = (Sums::new(), 0, false);
+    let (mut sums, mut from, mut past) = (Sums::new(), 0, 0);
     #[cfg(target_arch = "x86_64")]
     if k.isa == Isa::Avx512
         && state.len() <= x86::MAX_GATHERED_NODES
@@ -312,7 +312,10 @@ pub(crate) fn lps_family_force(
             force_lanes::<{ Layout::MIXED }>(yi, &fam, from, state, least, cx, k, &mut sums)
         }
     };
-    let broke = past && break_bonds(yi, s_min_i, &mut fam, state, s_min_prev, k, cx, &mut sums);
+    let broke = past != 0
+        && break_bonds(
+            yi, s_min_i, &mut fam, past, state, s_min_prev, k, cx, &mut sums,
+        );
     let (f, s_min, released) = sums.finish();
     (f, s_min, broke, released)
 }
@@ -341,10 +344,18 @@ pub(crate) fn t_over_length(layout: Layout, ci: [f64; 4], cj: [f64; 4], inv: f64
     }
 }
 
+/// The bit of the group of bonds from `base` in the mask [`break_bonds`] walks: bit g for
+/// group g, bit 63 for group 63 and every one after it (and the family's tail with them).
+#[inline(always)]
+pub(crate) fn group_bit(base: usize) -> u64 {
+    1 << (base / LANES).min(63)
+}
+
 /// The force loop over the family's live bonds from `from` (a whole number of groups) on,
-/// bond b in lane b mod [`LANES`]; breaking is left to [`break_bonds`], for which a live
-/// bond past its threshold (node i's least stretch and every node's at the last step in
-/// `least`) makes it return true. The lanes of `sums` go on from what they hold.
+/// bond b in lane b mod [`LANES`]; breaking is left to [`break_bonds`], to which it returns
+/// the groups that hold a live bond past its threshold (node i's least stretch and every
+/// node's at the last step in `least`) as [`group_bit`]s. The lanes of `sums` go on from
+/// what they hold.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn force_lanes<const L: u8>(
@@ -356,13 +367,13 @@ fn force_lanes<const L: u8>(
     cx: &LpsContext<'_>,
     k: &PairKernel,
     sums: &mut Sums,
-) -> bool {
+) -> u64 {
     let ci = cx.own;
     let n = fam.neighbour.len();
     let full = n / LANES * LANES;
     let lowest = k.lowest;
     let (mut fx, mut fy, mut fz, mut smin) = (sums.fx, sums.fy, sums.fz, sums.s_min);
-    let mut past = false;
+    let mut past = 0;
     let mut base = from;
     while base < n {
         let lanes = if base < full { LANES } else { n - full };
@@ -411,7 +422,9 @@ fn force_lanes<const L: u8>(
             } else {
                 c * s * wv / r
             };
-            past |= s > lowest && breaks(s, p, s_min_i, j, s_min_prev, k);
+            if s > lowest && breaks(s, p, s_min_i, j, s_min_prev, k) {
+                past |= group_bit(base);
+            }
             fx[l] += f * dx;
             fy[l] += f * dy;
             fz[l] += f * dz;
@@ -423,8 +436,8 @@ fn force_lanes<const L: u8>(
     past
 }
 
-/// The exact test for every live bond of the family past the screen: a bond past its
-/// threshold gets weight 0, what it held at this end goes to `sums.released` (PMB bonds:
+/// The exact test for every live bond of the groups `groups` ([`group_bit`]s; the others
+/// hold none past the screen): a bond past its threshold gets weight 0, what it held at this end goes to `sums.released` (PMB bonds:
 /// their energy; LPS bonds: the fall of W_i, [`broken_energy`]) and, with
 /// [`crate::input::BreakOrder::SameStep`], its force leaves the lane's sums. Returns
 /// whether one broke.
@@ -435,6 +448,7 @@ fn break_bonds(
     yi: [f64; 4],
     s_min_i: f64,
     fam: &mut Family<'_>,
+    groups: u64,
     state: &[[f64; 4]],
     s_min_prev: &[f64],
     k: &PairKernel,
@@ -445,7 +459,15 @@ fn break_bonds(
     // The broken LPS bonds' S2, S1, S0 (see [`LpsClass::energy`]), β unscaled.
     let mut gone = [0.0; 3];
     let mut broke = false;
-    for b in 0..fam.neighbour.len() {
+    let n = fam.neighbour.len();
+    // The groups in order, so the energies add up as a walk over every bond would.
+    let walk = (0..64)
+        .filter(|g| groups >> g & 1 != 0)
+        .flat_map(|g: usize| {
+            let start = g * LANES;
+            start.min(n)..if g == 63 { n } else { (start + LANES).min(n) }
+        });
+    for b in walk {
         let w = fam.weight[b];
         if w == 0 {
             continue;

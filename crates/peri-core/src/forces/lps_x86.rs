@@ -6,7 +6,7 @@
 
 use std::arch::x86_64::*;
 
-use super::lps::{Layout, LpsClass, LpsContext};
+use super::lps::{group_bit, Layout, LpsClass, LpsContext};
 use super::pmb::{all_broken, Family, PairKernel, Sums, LANES};
 use super::pmb_x86::{pair_c, past_thresholds};
 use crate::model::bonds::family::FIX_SCALE;
@@ -88,11 +88,12 @@ macro_rules! far_ends {
 pub(crate) use far_ends;
 
 /// The whole groups of the LPS force loop (bonds `0..full`), into the lanes of `sums`;
-/// whether a live bond passed the threshold screen and, where every pair has the same s00
-/// and α, its exact threshold s00 − α max(s_min,i, s_min,j) too (node i's least stretch
-/// and every node's, at the last step, in `least`), as `breaks` computes it: in damaged
-/// material most groups pass the screen, and the scalar walk of [`super::lps`]'s
-/// `break_bonds` then ran for two families in three where few have a bond that breaks.
+/// the groups ([`group_bit`]s) in which a live bond passed the threshold screen and, where
+/// every pair has the same s00 and α, its exact threshold s00 − α max(s_min,i, s_min,j) too
+/// (node i's least stretch and every node's, at the last step, in `least`), as `breaks`
+/// computes it: in damaged material most groups pass the screen, and the scalar walk of
+/// [`super::lps`]'s `break_bonds` then ran for two families in three where few have a bond
+/// that breaks; it now walks only the groups returned.
 ///
 /// # Safety
 /// The CPU must have AVX-512F and AVX2; `state` and `cx.coef` hold at most
@@ -110,7 +111,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
     cx: &LpsContext<'_>,
     k: &PairKernel,
     sums: &mut Sums,
-) -> bool {
+) -> u64 {
     // SAFETY: every load and store is of a bounds-checked slice or a local array, but the
     // gathers, which the caller vouches for.
     unsafe {
@@ -124,7 +125,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
         );
         let (mut fx, mut fy, mut fz) = (zero, zero, zero);
         let mut s_min = _mm512_set1_pd(f64::INFINITY);
-        let mut past: __mmask8 = 0;
+        let mut past = 0;
         let mut base = 0;
         while base < full {
             if all_broken(fam.weight, base) {
@@ -146,10 +147,13 @@ pub(crate) unsafe fn force_groups<const L: u8>(
             let s = _mm512_sub_pd(ri, one);
             let live = _mm512_cmp_pd_mask::<_CMP_NEQ_OQ>(w, zero);
             let screened = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, lower) & live;
-            past |= match k.uniform {
+            let passed = match k.uniform {
                 Some(u) => screened & past_thresholds(s, &fam.neighbour[base..], least, u),
                 None => screened,
             };
+            if passed != 0 {
+                past |= group_bit(base);
+            }
             let wv = _mm512_mul_pd(w, v);
             // As `t_of::<L>`.
             let sum = |a: usize| _mm512_add_pd(ci[a], cj[a]);
@@ -186,7 +190,7 @@ pub(crate) unsafe fn force_groups<const L: u8>(
         _mm512_storeu_pd(sums.fy.as_mut_ptr(), fy);
         _mm512_storeu_pd(sums.fz.as_mut_ptr(), fz);
         _mm512_storeu_pd(sums.s_min.as_mut_ptr(), s_min);
-        past != 0
+        past
     }
 }
 
