@@ -437,10 +437,10 @@ fn force_lanes<const L: u8>(
 }
 
 /// The exact test for every live bond of the groups `groups` ([`group_bit`]s; the others
-/// hold none past the screen): a bond past its threshold gets weight 0, what it held at this end goes to `sums.released` (PMB bonds:
-/// their energy; LPS bonds: the fall of W_i, [`broken_energy`]) and, with
-/// [`crate::input::BreakOrder::SameStep`], its force leaves the lane's sums. Returns
-/// whether one broke.
+/// hold none past the screen): a bond past its threshold gets weight 0, what it held at
+/// this end goes to `sums.released` (PMB bonds: their energy; LPS bonds: the fall of W_i,
+/// [`broken_energy`]) and, with [`crate::input::BreakOrder::SameStep`], its force leaves
+/// the lane's sums. Returns whether one broke.
 #[cold]
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
