@@ -59,7 +59,7 @@ pub(crate) struct ChunkList {
     pair: Vec<u8>,
 }
 
-/// The bond place stamped for a neighbour whose bond is broken.
+/// The bond place of a candidate with no live bond to node i at the build.
 const NO_BOND: u32 = u32::MAX;
 
 /// How near, as a multiple of its contact distance, a candidate counts in a node's contact
@@ -111,6 +111,13 @@ struct Candidate {
 }
 
 impl ChunkList {
+    /// Whether bonded candidate `k`'s bond has broken since the build, node i's bond
+    /// weights being `weight`.
+    #[inline(always)]
+    fn broken_since(&self, k: usize, weight: &[u16]) -> bool {
+        weight[self.bond[k] as usize] == 0
+    }
+
     fn push(&mut self, c: Candidate) {
         self.neighbour.push(c.neighbour);
         self.distance.push(c.distance);
@@ -546,9 +553,8 @@ impl ShortRangeContact {
         // add nothing wherever they would fall in the order. Of the bonded, those whose
         // bond has broken since.
         let mut bonded = Passing::new(m..e, block);
-        let mut next_bonded = || {
-            std::iter::from_fn(|| bonded.next(block)).find(|&q| weight[list.bond[q] as usize] == 0)
-        };
+        let mut next_bonded =
+            || std::iter::from_fn(|| bonded.next(block)).find(|&q| list.broken_since(q, weight));
         let (mut p, mut q) = (free.next(block), next_bonded());
         loop {
             match (p, q) {
@@ -613,7 +619,7 @@ impl ShortRangeContact {
             }
         });
         let mut bonded = list.bonded[li] as usize..list.offsets[li + 1] as usize;
-        let clean = !broke.0 || bonded.all(|k| weight[list.bond[k] as usize] != 0);
+        let clean = !broke.0 || !bonded.any(|k| list.broken_since(k, weight));
         (f, stiffness, clean)
     }
 
@@ -753,7 +759,7 @@ impl ShortRangeContact {
                 if run == 1 {
                     // Of the bonded, those whose bond has broken since the build.
                     lanes &= (0..8)
-                        .filter(|&l| lanes >> l & 1 != 0 && weight[list.bond[k + l] as usize] == 0)
+                        .filter(|&l| lanes >> l & 1 != 0 && list.broken_since(k + l, weight))
                         .fold(0, |mask, l| mask | 1 << l);
                     if lanes == 0 {
                         continue;
