@@ -930,15 +930,10 @@ fn build_chunk(
             // A live bond to j (a broken one is as good as none).
             let held = owner == i as u32 && weights[place as usize] != 0;
             let xj = nodes.reference[ju];
-            let xi_len2 =
-                (xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2);
-            // min(0.9 |ξ|, 1.35 h_ij); the square root only where 0.9 |ξ| may be the less
-            // (the margin, far wider than the round-off of both sides, keeps the bits).
-            let cap = 1.35 * 0.5 * (hi + h[ju]);
-            let dij = match 0.81 * xi_len2 > cap * cap * (1.0 + 1e-9) {
-                true => cap,
-                false => (0.9 * xi_len2.sqrt()).min(cap),
-            };
+            let xi_len =
+                ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
+                    .sqrt();
+            let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
             let c = Candidate {
                 neighbour: j,
                 distance: dij as f32,
