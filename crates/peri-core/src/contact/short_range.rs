@@ -138,8 +138,8 @@ struct Scratch {
     near: Vec<u32>,
     /// The fast nodes near it, by their place in the fast list.
     near_fast: Vec<u32>,
-    /// The buckets a grid query visits.
-    buckets: Vec<usize>,
+    /// The runs of points a grid query scans.
+    buckets: Vec<[usize; 2]>,
     /// What the fast nodes of this thread's run found ([`ShortRangeContact::find_reverse`]),
     /// and how many each.
     fast_found: Vec<u32>,
