@@ -111,9 +111,14 @@ impl Simulation {
             Some(lc.energy(s.map(|x| x / WEIGHT_ONE), l.m[i]))
         });
         let lps_pair = |p: u8| self.lps.as_ref().is_some_and(|l| l.pair[p as usize]);
+        // (A broken bond holds nothing: its term would be +0, which leaves the sum's bits
+        // as they are.)
+        let live_pmb = |k: usize| {
+            b.weight[k] != 0 && self.pairs[b.pair[k] as usize].law == 0 && !lps_pair(b.pair[k])
+        };
         lps.unwrap_or(0.0)
             + b.range(i)
-                .filter(|&k| self.pairs[b.pair[k] as usize].law == 0 && !lps_pair(b.pair[k]))
+                .filter(|&k| live_pmb(k))
                 .map(|k| {
                     let (_, _, s) = self.bond_now(i, k);
                     let vj = self.nodes.state[b.neighbour[k] as usize][3];
