@@ -143,6 +143,7 @@ impl Simulation {
             s_min_next: vec![0.0; n_total],
             chunk_max: vec![[0.0; 3]; chunks.len()],
             broke: vec![false; n],
+            dead: vec![false; n],
             bond_stiffness: Vec::new(),
             first_break: None,
             substeps: vec![1; n],
@@ -256,6 +257,7 @@ impl Simulation {
                 count: held,
             });
         }
+        sim.find_dead();
         sim.force_pass(false);
         sim.set_relaxation_floor();
         sim.initial_energy = sim.observables().total_energy();

@@ -36,6 +36,15 @@ use crate::parallel::comm;
 use crate::parallel::exact_sum::ExactSum;
 
 impl Simulation {
+    /// Flags the owned nodes whose families hold no live bond ([`Simulation::dead`]), from
+    /// the bonds' weights.
+    pub(super) fn find_dead(&mut self) {
+        let b = &self.bonds;
+        for (i, dead) in self.dead.iter_mut().enumerate() {
+            *dead = b.weight[b.range(i)].iter().all(|&w| w == 0);
+        }
+    }
+
     /// Forces at the current positions → accelerations; with `kick`, the second half kick.
     pub(super) fn force_pass(&mut self, kick: bool) {
         self.exchange_positions();
@@ -312,6 +321,8 @@ struct Pass<'a> {
     /// Whether any prescribed velocity or body force can do work.
     does_work: bool,
     broke: Disjoint<bool>,
+    /// Per node: whether its family holds no live bond ([`Simulation::dead`]).
+    dead: Disjoint<bool>,
     /// Per node, where the step follows the contacts: its live bond stiffness [N/m⁴].
     bond_stiffness: Option<Disjoint<f64>>,
     /// Node ids over all ranks, which order the contact sums.
@@ -351,6 +362,7 @@ impl<'a> Pass<'a> {
             chunk_max,
             s_min_next,
             broke,
+            dead,
             bond_stiffness,
             laws,
             contact,
@@ -432,6 +444,7 @@ impl<'a> Pass<'a> {
             does_work: guard.does_work,
             ledger: Disjoint::new(ledger),
             broke: Disjoint::new(broke),
+            dead: Disjoint::new(dead),
             bond_stiffness: (!bond_stiffness.is_empty()).then(|| Disjoint::new(bond_stiffness)),
             global_id,
             pairs,
@@ -447,7 +460,7 @@ impl<'a> Pass<'a> {
         let nr = self.reaction_slots;
         // SAFETY: chunk c owns nodes r and their bond ends b0..b1; no other task touches
         // them, and chunk c alone writes chunk_max[c] and its reactions c·nr..(c+1)·nr.
-        let (mut kb, w, ve, ac, sn, cm, cw, ld, br, re) = unsafe {
+        let (mut kb, w, ve, ac, sn, cm, cw, ld, br, re, dead) = unsafe {
             (
                 self.bond_stiffness.as_ref().map(|k| k.slice(r.clone())),
                 self.weight.slice(b0..b1),
@@ -459,6 +472,7 @@ impl<'a> Pass<'a> {
                 self.ledger.slice(r.clone()),
                 self.broke.slice(r.clone()),
                 self.reaction.slice(c * nr..(c + 1) * nr),
+                self.dead.slice(r.clone()),
             )
         };
         for x in re.iter_mut().flatten() {
@@ -489,7 +503,17 @@ impl<'a> Pass<'a> {
                     m: l.m[i],
                 })
             });
+            // A family with no live bond gives what the PMB and LPS kernels would: +0
+            // force, least stretch 0, nothing broken.
+            let skip = dead[li] && (laws.is_none() || lps.is_some());
+            // (Checked wherever debug assertions are on, the tests included: a flag may
+            // lag a family that has died, never run ahead of one that lives.)
+            debug_assert!(
+                !dead[li] || fam.weight.iter().all(|&w| w == 0),
+                "node {i} is flagged as having no live bond, but has one"
+            );
             let (mut f, smin, broke_now, released) = match (laws.as_mut(), lps) {
+                _ if skip => ([0.0; 3], 0.0, false, Released::default()),
                 (_, Some(cx)) => lps_family_force(
                     yi,
                     self.s_prev[i],
@@ -509,6 +533,9 @@ impl<'a> Pass<'a> {
                 ),
                 (Some(l), None) => self.general_force(i, yi, fam, a - b0..b - b0, l),
             };
+            if broke_now {
+                dead[li] = w[a - b0..b - b0].iter().all(|&w| w == 0);
+            }
             sn[li] = smin;
             m = m.max(smin);
             br[li] |= broke_now;

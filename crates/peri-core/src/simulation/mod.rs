@@ -112,6 +112,11 @@ pub struct Simulation {
     /// may hold one whose bond has broken since: it lost a bond since the build, and the
     /// contact force has not found them all still bonded after ([`ShortRangeContact::force`]).
     broke: Vec<bool>,
+    /// Per owned node: whether its family holds no live bond, so that its bond force, +0,
+    /// need not be computed (debris: the pass would read every weight of every family at
+    /// every step). Set from the weights at the build and wherever they are put back
+    /// ([`Simulation::find_dead`]), and in the pass when a node loses its last bond.
+    dead: Vec<bool>,
     /// Where the step follows the contacts (else empty), per owned node: Σ_j c β V_j/|ξ|
     /// over its live bonds [N/m⁴], summed again whenever it loses one.
     bond_stiffness: Vec<f64>,

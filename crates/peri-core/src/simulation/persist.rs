@@ -339,5 +339,6 @@ impl Simulation {
             .copy_from_slice(&saved.acceleration);
         nd.s_min = saved.s_min;
         self.bonds.weight = saved.weight;
+        self.find_dead();
     }
 }
