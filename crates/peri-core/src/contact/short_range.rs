@@ -743,8 +743,12 @@ impl ShortRangeContact {
         let mut parts = [[0.0; 8]; 4];
         if !broke {
             for k in (a..m).step_by(8) {
-                if block!(k, lanes_of(k, m), &mut parts) != 0 {
-                    (0..8).for_each(|l| add(parts.map(|p| p[l])));
+                // Only the lanes in contact: the others' +0 would leave the sums as they
+                // are (never −0, as they start at +0).
+                let mut visit = block!(k, lanes_of(k, m), &mut parts);
+                while visit != 0 {
+                    add(parts.map(|p| p[visit.trailing_zeros() as usize]));
+                    visit &= visit - 1;
                 }
             }
             return Some((f, stiffness, true));
