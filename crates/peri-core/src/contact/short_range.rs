@@ -5,9 +5,10 @@
 //! `c_s = 15 c` of their pair. This keeps crack faces, fragments and separate bodies from
 //! passing through each other.
 //!
-//! Candidates come from a Verlet list built on a hashed grid in the current configuration
-//! with a skin: each node i has a half skin s_i, and the lists hold every pair closer
-//! than `max d + s_i + s_j` at the last build. They stay complete until some node has
+//! Candidates come from a Verlet list built on a cell grid ([`HashGrid`]: dense, hashed
+//! once debris flies far) in the current configuration with a skin: each node i has a half
+//! skin s_i, and the lists hold every pair closer than `max d + s_i + s_j` at the last
+//! build. They stay complete until some node has
 //! moved more than its s_i; then they are rebuilt, chunk by chunk in parallel, into
 //! buffers reserved at the start (48 candidates a node), so rebuilds allocate only if a
 //! node gathers more than 48 close neighbours.
