@@ -69,7 +69,9 @@ fn hash(c: [i64; 3], mask: usize) -> usize {
 }
 
 impl HashGrid {
-    /// A grid with room for `n` points, so that rebuilds of up to as many allocate nothing.
+    /// A grid with room for `n` points, so that rebuilds of up to as many allocate nothing
+    /// (the buckets' starts take room for [`DENSE_CELLS_PER_POINT`] cells a point, 64 bytes,
+    /// of which a build touches only what its box needs).
     pub fn with_capacity(n: usize) -> Self {
         let buckets = (2 * n.max(1))
             .next_power_of_two()
@@ -152,9 +154,8 @@ impl HashGrid {
     /// Puts every point j within `radius` [m] of `p` at the start of `found`, bucket by
     /// bucket (so in no useful order), and returns how many; `found` grows as needed and
     /// keeps its length for the next query, and `spans` is the query's scratch (the runs of
-    /// points it scans, as ranges of places). A radius
-    /// up to the rebuild's visits the 27 cells around `p`; a wider one, as many layers of
-    /// cells as it takes.
+    /// points it scans, as ranges of places). A radius up to the rebuild's visits the 27
+    /// cells around `p`; a wider one, as many layers of cells as it takes.
     #[inline]
     pub fn near(
         &self,

@@ -8,10 +8,9 @@
 //! Candidates come from a Verlet list built on a cell grid ([`HashGrid`]: dense, hashed
 //! once debris flies far) in the current configuration with a skin: each node i has a half
 //! skin s_i, and the lists hold every pair closer than `max d + s_i + s_j` at the last
-//! build. They stay complete until some node has
-//! moved more than its s_i; then they are rebuilt, chunk by chunk in parallel, into
-//! buffers reserved at the start (48 candidates a node), so rebuilds allocate only if a
-//! node gathers more than 48 close neighbours.
+//! build. They stay complete until some node has moved more than its s_i; then they are
+//! rebuilt, chunk by chunk in parallel, into buffers reserved at the start (48 candidates
+//! a node), so rebuilds allocate only if a node gathers more than 48 close neighbours.
 //!
 //! Every s_i is half the deck's skin, except on one rank where the fastest nodes get
 //! wider ones, in proportion to their speed (up to [`SKIN_CAP`] times the half skin): the
@@ -140,7 +139,7 @@ struct Scratch {
     /// The fast nodes near it, by their place in the fast list.
     near_fast: Vec<u32>,
     /// The runs of points a grid query scans.
-    buckets: Vec<[usize; 2]>,
+    spans: Vec<[usize; 2]>,
     /// What the fast nodes of this thread's run found ([`ShortRangeContact::find_reverse`]),
     /// and how many each.
     fast_found: Vec<u32>,
@@ -234,7 +233,7 @@ impl ShortRangeContact {
                     // 125 cells: two layers around a node, as wide as a capped skin
                     // reaches.
                     near_fast: vec![0; 512],
-                    buckets: Vec::with_capacity(125),
+                    spans: Vec::with_capacity(125),
                     fast_found: Vec::with_capacity(8 * nodes.n_owned / threads.max(1)),
                     fast_count: Vec::with_capacity(nodes.len() / threads.max(1) + 1),
                 })
@@ -434,7 +433,7 @@ impl ShortRangeContact {
                 let y = nodes.state[j as usize];
                 // Every pair closer than the reach and both half skins.
                 let radius = reach + skin[j as usize] + base;
-                let m = grid.near([y[0], y[1], y[2]], radius, &mut s.near, &mut s.buckets);
+                let m = grid.near([y[0], y[1], y[2]], radius, &mut s.near, &mut s.spans);
                 let before = s.fast_found.len();
                 s.fast_found
                     .extend(s.near[..m].iter().filter(|&&i| skin[i as usize] <= base));
@@ -991,7 +990,7 @@ fn near(at: &Lookup<'_>, i: usize, s: &mut Scratch) -> usize {
     } else {
         let all = at
             .grid
-            .near(p, at.reach + si + at.base, &mut s.near, &mut s.buckets);
+            .near(p, at.reach + si + at.base, &mut s.near, &mut s.spans);
         for k in 0..all {
             let j = s.near[k];
             s.near[n] = j;
@@ -1008,12 +1007,9 @@ fn near(at: &Lookup<'_>, i: usize, s: &mut Scratch) -> usize {
         let theirs = &theirs[start[i] as usize..start[i + 1] as usize];
         return append(&mut s.near, n, theirs);
     }
-    let m = at.fast_grid.near(
-        p,
-        at.reach + si + at.widest,
-        &mut s.near_fast,
-        &mut s.buckets,
-    );
+    let m = at
+        .fast_grid
+        .near(p, at.reach + si + at.widest, &mut s.near_fast, &mut s.spans);
     for &k in &s.near_fast[..m] {
         let j = at.fast[k as usize] as usize;
         let q = state[j];
