@@ -75,6 +75,10 @@ impl Simulation {
         if total <= 0.0 {
             return 0.0;
         }
+        if self.known_dead(i) {
+            // (Σ β V over bonds all broken is +0.)
+            return 1.0;
+        }
         let live = family_sum(
             &self.bonds,
             i,
@@ -83,6 +87,12 @@ impl Simulation {
             weighted_volume,
         );
         (1.0 - live / total).max(0.0)
+    }
+
+    /// Whether node `i` is an owned node known to hold no live bond
+    /// ([`Simulation::dead`]).
+    fn known_dead(&self, i: usize) -> bool {
+        self.dead.get(i).copied().unwrap_or(false)
     }
 
     /// Broken bond ends of node `i`.
