@@ -477,6 +477,12 @@ fn groups(
     broke
 }
 
+/// Whether a family whose bonds' weights are `wt` holds no live bond.
+#[inline]
+pub(crate) fn none_live(wt: &[u16]) -> bool {
+    wt.iter().all(|&w| w == 0)
+}
+
 /// Whether the group of bonds from `base` is broken through. Every path skips such a
 /// group: its bonds would add exactly 0 to the lanes' sums (which are never −0), so
 /// skipping changes no bit, and debris, where most groups are broken, costs nothing.

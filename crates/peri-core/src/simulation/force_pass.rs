@@ -25,7 +25,7 @@ use crate::forces::general::{
 };
 use crate::forces::laws::LawError;
 use crate::forces::lps::{dilatation, lps_family_force, Lps, LpsContext};
-use crate::forces::pmb::{family_force, Family, PairKernel, Released};
+use crate::forces::pmb::{family_force, none_live, Family, PairKernel, Released};
 use crate::integrate::chunks::Disjoint;
 use crate::integrate::velocity_verlet;
 use crate::model::bonds::stiffness::{bond_stiffness, slices_sum, FamilySlices};
@@ -41,7 +41,7 @@ impl Simulation {
     pub(super) fn find_dead(&mut self) {
         let b = &self.bonds;
         for (i, dead) in self.dead.iter_mut().enumerate() {
-            *dead = b.weight[b.range(i)].iter().all(|&w| w == 0);
+            *dead = none_live(&b.weight[b.range(i)]);
         }
     }
 
@@ -509,7 +509,7 @@ impl<'a> Pass<'a> {
             // (Checked wherever debug assertions are on, the tests included: a flag may
             // lag a family that has died, never run ahead of one that lives.)
             debug_assert!(
-                !dead[li] || fam.weight.iter().all(|&w| w == 0),
+                !dead[li] || none_live(fam.weight),
                 "node {i} is flagged as having no live bond, but has one"
             );
             let (mut f, smin, broke_now, released) = match (laws.as_mut(), lps) {
@@ -533,14 +533,12 @@ impl<'a> Pass<'a> {
                 ),
                 (Some(l), None) => self.general_force(i, yi, fam, a - b0..b - b0, l),
             };
-            if broke_now {
-                dead[li] = w[a - b0..b - b0].iter().all(|&w| w == 0);
-            }
             sn[li] = smin;
             m = m.max(smin);
             br[li] |= broke_now;
             any_broke |= broke_now;
             if broke_now {
+                dead[li] = none_live(&w[a - b0..b - b0]);
                 let last = self.kick.map(|k| (2.0 * k.half_dt, ve[li]));
                 ld[li][ledger::BROKEN] += broken_energy(released, yi[3], last, self.kernel);
             }
