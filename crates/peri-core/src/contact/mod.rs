@@ -3,6 +3,7 @@
 
 mod hash_grid;
 pub(crate) mod short_range;
+mod small_sort;
 
 /// A fixed xorshift sequence, uniform in [0, 1), for the tests' point clouds.
 #[cfg(test)]

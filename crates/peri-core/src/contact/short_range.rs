@@ -36,6 +36,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use super::hash_grid::HashGrid;
+use super::small_sort::sort_keys;
 use crate::checkpoint::{Persist, Reader, Writer};
 use crate::forces::isa::Isa;
 use crate::model::bonds::family::BondFamilies;
@@ -95,6 +96,8 @@ struct Lookup<'a> {
     reach: f64,
     /// Whether the nodes' global ids ascend with their local numbers.
     ids_ascend: bool,
+    /// The vector path the build sorts and scans with.
+    isa: Isa,
     /// The fast candidates of each owned node of the deck's skin, CSR.
     reverse: (&'a [u32], &'a [u32]),
     /// The candidates of the deck's skin of each fast node, CSR by place in `fast`.
@@ -388,6 +391,7 @@ impl ShortRangeContact {
             widest,
             reach,
             ids_ascend: nodes.global_id.windows(2).all(|w| w[0] < w[1]),
+            isa,
             reverse: (&self.reverse_start, &self.reverse),
             fast_slow: (&self.fast_slow_start, &self.fast_slow),
         };
@@ -740,6 +744,35 @@ impl ShortRangeContact {
             list.bonded[li] as usize,
             list.offsets[li + 1] as usize,
         );
+        // The lanes of bonded block k whose bond weighs 0: the weights gathered as 32 bits
+        // from each bond's place (its weight the low half), but for a bond in the family's
+        // last place, whose high half would lie past the family: that one read alone.
+        let last = weight.len().saturating_sub(1) as i32;
+        let broken_lanes = |k: usize, lanes: u8| -> u8 {
+            let lanes = u16::from(lanes);
+            // SAFETY: the masked load reads the block's candidates in the list; the gather,
+            // 4 bytes from places below the family's last, so inside the family.
+            unsafe {
+                let place =
+                    _mm512_maskz_loadu_epi32(lanes, list.bond.as_ptr().add(k) as *const i32);
+                let inside = _mm512_mask_cmplt_epu32_mask(lanes, place, _mm512_set1_epi32(last));
+                let w = _mm512_mask_i32gather_epi32::<2>(
+                    _mm512_set1_epi32(-1),
+                    inside,
+                    place,
+                    weight.as_ptr() as *const i32,
+                );
+                let low = _mm512_and_si512(w, _mm512_set1_epi32(0xffff));
+                let mut broken = _mm512_mask_cmpeq_epi32_mask(inside, low, _mm512_setzero_si512());
+                let mut odd = lanes & !inside;
+                while odd != 0 {
+                    let l = odd.trailing_zeros() as usize;
+                    odd &= odd - 1;
+                    broken |= u16::from(list.broken_since(k + l, weight)) << l;
+                }
+                broken as u8
+            }
+        };
         let mut parts = [[0.0; 8]; 4];
         if !broke {
             for k in (a..m).step_by(8) {
@@ -762,9 +795,7 @@ impl ShortRangeContact {
                 let mut lanes = lanes_of(k, ks.end);
                 if run == 1 {
                     // Of the bonded, those whose bond has broken since the build.
-                    lanes &= (0..8)
-                        .filter(|&l| lanes >> l & 1 != 0 && list.broken_since(k + l, weight))
-                        .fold(0, |mask, l| mask | 1 << l);
+                    lanes = broken_lanes(k, lanes);
                     if lanes == 0 {
                         continue;
                     }
@@ -924,7 +955,7 @@ fn build_chunk(
         // no images), those alone give the order.
         let gid = &nodes.global_id;
         match at.ids_ascend {
-            true => s.near[..found].sort_unstable(),
+            true => sort_keys(&mut s.near[..found], at.isa),
             false => s.near[..found].sort_unstable_by_key(|&j| (gid[j as usize], j)),
         }
         let (stamp, bonded) = (&s.stamp, &mut s.bonded);
