@@ -46,7 +46,7 @@ use crate::model::pairs::{pair_index, PairProperties};
 
 use crate::input::ContactSettings;
 /// The candidates of one chunk of owned nodes, CSR by node of the chunk.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct ChunkList {
     /// Start of each node's candidates; one more entry than nodes.
     offsets: Vec<u32>,
@@ -98,6 +98,8 @@ struct Lookup<'a> {
     ids_ascend: bool,
     /// The vector path the build sorts and scans with.
     isa: Isa,
+    /// Whether the build sorts out its candidates on AVX-512 ([`sort_out_avx512`]).
+    gather: bool,
     /// The fast candidates of each owned node of the deck's skin, CSR.
     reverse: (&'a [u32], &'a [u32]),
     /// The candidates of the deck's skin of each fast node, CSR by place in `fast`.
@@ -127,6 +129,22 @@ impl ChunkList {
         self.bond.push(c.bond);
         self.pair.push(c.pair);
     }
+
+    /// Appends the candidates of `run` (its offsets unused).
+    fn append(&mut self, run: &ChunkList) {
+        self.neighbour.extend_from_slice(&run.neighbour);
+        self.distance.extend_from_slice(&run.distance);
+        self.bond.extend_from_slice(&run.bond);
+        self.pair.extend_from_slice(&run.pair);
+    }
+
+    /// Empties the candidates (a scratch run).
+    fn clear_run(&mut self) {
+        self.neighbour.clear();
+        self.distance.clear();
+        self.bond.clear();
+        self.pair.clear();
+    }
 }
 
 /// Rebuild scratch of one worker thread.
@@ -135,8 +153,8 @@ struct Scratch {
     /// `stamp[j] == [i, k]` when j is in i's family at place k and their bond held at a
     /// build of node i (one cache line a neighbour).
     stamp: Vec<[u32; 2]>,
-    /// The bonded candidates of the node being built.
-    bonded: Vec<Candidate>,
+    /// The bonded candidates of the node being built (a run: its offsets unused).
+    bonded: ChunkList,
     /// The points near it.
     near: Vec<u32>,
     /// The fast nodes near it, by their place in the fast list.
@@ -229,7 +247,13 @@ impl ShortRangeContact {
             .map(|_| {
                 Mutex::new(Scratch {
                     stamp: vec![[u32::MAX, 0]; n],
-                    bonded: Vec::with_capacity(256),
+                    bonded: ChunkList {
+                        neighbour: Vec::with_capacity(256),
+                        distance: Vec::with_capacity(256),
+                        bond: Vec::with_capacity(256),
+                        pair: Vec::with_capacity(256),
+                        ..ChunkList::default()
+                    },
                     // About 170 points in the 27 cells around a node of an undeformed
                     // lattice: room for three times that.
                     near: vec![0; 512],
@@ -392,6 +416,10 @@ impl ShortRangeContact {
             reach,
             ids_ascend: nodes.global_id.windows(2).all(|w| w[0] < w[1]),
             isa,
+            // (The gathers' i32 offsets 3·j into the reference positions must fit.)
+            gather: cfg!(target_arch = "x86_64")
+                && isa == Isa::Avx512
+                && 3 * nodes.len() < i32::MAX as usize,
             reverse: (&self.reverse_start, &self.reverse),
             fast_slow: (&self.fast_slow_start, &self.fast_slow),
         };
@@ -947,8 +975,7 @@ fn build_chunk(
                 s.stamp[j as usize] = [i as u32, k as u32];
             }
         }
-        let (xi, hi) = (nodes.reference[i], h[i]);
-        s.bonded.clear();
+        s.bonded.clear_run();
         let found = near(at, i, s);
         // In ascending global id; periodic images share their node's id, and their local
         // numbers tell them apart. Where the ids ascend with the local numbers (one rank,
@@ -958,8 +985,19 @@ fn build_chunk(
             true => sort_keys(&mut s.near[..found], at.isa),
             false => s.near[..found].sort_unstable_by_key(|&j| (gid[j as usize], j)),
         }
-        let (stamp, bonded) = (&s.stamp, &mut s.bonded);
-        for &j in &s.near[..found] {
+        let (near, stamp, bonded) = (&s.near[..found], &s.stamp, &mut s.bonded);
+        #[cfg(target_arch = "x86_64")]
+        if at.gather {
+            // SAFETY: the CPU has AVX-512 (the path was chosen for it), and every candidate
+            // is one of the nodes, fewer than the gathers address.
+            unsafe { sort_out_avx512(list, bonded, near, i, at, weights, stamp, n_classes) };
+            list.bonded.push(list.neighbour.len() as u32);
+            list.append(bonded);
+            list.offsets.push(list.neighbour.len() as u32);
+            continue;
+        }
+        let (xi, hi) = (nodes.reference[i], h[i]);
+        for &j in near {
             let ju = j as usize;
             let [owner, place] = stamp[ju];
             // A live bond to j (a broken one is as good as none).
@@ -984,13 +1022,175 @@ fn build_chunk(
             }
         }
         list.bonded.push(list.neighbour.len() as u32);
-        for &c in s.bonded.iter() {
-            list.push(c);
-        }
+        list.append(bonded);
         list.offsets.push(list.neighbour.len() as u32);
     }
     // (Stamps need no reset: stamp[j][0] == i only ever for j in i's family, at the place
     // stamped (families are fixed), and the weight there says whether the bond holds.)
+}
+
+/// [`build_chunk`]'s sorting out of node i's candidates `near` (in order) into the
+/// list's unbonded run and `bonded`, sixteen at a time on AVX-512: each lane does the
+/// scalar loop's IEEE operations for d_ij (so the same bits), and takes the same bond
+/// place and pair number. The stamps, spacings and reference positions are gathered; a
+/// bond's weight is gathered as 32 bits from its place and a class as 32 bits from its
+/// node, except where that would read past the family or the classes (the family's last
+/// place, the last three nodes): those are read alone.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX2, every candidate must be a node (below
+/// `at.nodes.len()`), and 3 · `at.nodes.len()` must fit an i32.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn sort_out_avx512(
+    list: &mut ChunkList,
+    bonded: &mut ChunkList,
+    near: &[u32],
+    i: usize,
+    at: &Lookup<'_>,
+    weights: &[u16],
+    stamp: &[[u32; 2]],
+    n_classes: usize,
+) {
+    use std::arch::x86_64::*;
+    let nodes = at.nodes;
+    let (xi, hi, class) = (nodes.reference[i], at.h[i], &nodes.class);
+    let reference = nodes.reference.as_ptr() as *const f64;
+    let (last_weight, last_class) = (
+        weights.len().saturating_sub(1) as i32,
+        class.len().saturating_sub(3) as i32,
+    );
+    let ci = _mm512_set1_epi32(i32::from(class[i]));
+    for run in [&mut *list, &mut *bonded] {
+        run.neighbour.reserve(near.len());
+        run.distance.reserve(near.len());
+        run.bond.reserve(near.len());
+        run.pair.reserve(near.len());
+    }
+    // SAFETY: the loads read the candidates in `near` (masked past them); the gathers read
+    // the nodes' reference positions, spacings and stamps at candidates, which are nodes
+    // (the caller's to vouch for), weights at places inside the family and classes at
+    // nodes whose four bytes lie inside the classes; each compressed store writes as many
+    // elements as its vector reserved room for.
+    unsafe {
+        // d_ij of the eight candidates `j` (lanes `m`), as f32.
+        let distance = |j: __m256i, m: u8| -> __m256 {
+            let j3 = _mm256_mullo_epi32(j, _mm256_set1_epi32(3));
+            let zero = _mm512_setzero_pd();
+            let coordinate = |c: usize| {
+                let x = _mm512_mask_i32gather_pd::<8>(zero, m, j3, reference.add(c));
+                _mm512_sub_pd(x, _mm512_set1_pd(xi[c]))
+            };
+            let (dx, dy, dz) = (coordinate(0), coordinate(1), coordinate(2));
+            let rr = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let hj = _mm512_mask_i32gather_pd::<8>(zero, m, j, at.h.as_ptr());
+            let d = _mm512_min_pd(
+                _mm512_mul_pd(_mm512_set1_pd(0.9), _mm512_sqrt_pd(rr)),
+                _mm512_mul_pd(
+                    _mm512_set1_pd(1.35 * 0.5),
+                    _mm512_add_pd(_mm512_set1_pd(hi), hj),
+                ),
+            );
+            _mm512_cvtpd_ps(d)
+        };
+        // The stamps [owner, place] of the eight candidates `j`, as two vectors.
+        let stamps = |j: __m256i, m: u8| -> (__m256i, __m256i) {
+            let both = _mm512_mask_i32gather_epi64::<8>(
+                _mm512_setzero_si512(),
+                m,
+                j,
+                stamp.as_ptr() as *const i64,
+            );
+            (
+                _mm512_cvtepi64_epi32(both),
+                _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(both)),
+            )
+        };
+        let join =
+            |lo: __m256i, hi: __m256i| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi);
+        let low_bits = |v: __m512i, bits: i32| _mm512_and_si512(v, _mm512_set1_epi32(bits));
+        for k in (0..near.len()).step_by(16) {
+            let m = ((1u32 << (near.len() - k).min(16)) - 1) as u16;
+            let j = _mm512_maskz_loadu_epi32(m, near.as_ptr().add(k) as *const i32);
+            let (jl, jh) = (_mm512_castsi512_si256(j), _mm512_extracti64x4_epi64::<1>(j));
+            let (ml, mh) = (m as u8, (m >> 8) as u8);
+            let dij = _mm512_castpd_ps(_mm512_insertf64x4::<1>(
+                _mm512_castps_pd(_mm512_castps256_ps512(distance(jl, ml))),
+                _mm256_castps_pd(distance(jh, mh)),
+            ));
+            let ((owner_l, place_l), (owner_h, place_h)) = (stamps(jl, ml), stamps(jh, mh));
+            let (owner, place) = (join(owner_l, owner_h), join(place_l, place_h));
+            // A live bond to j: stamped by node i, at a place whose weight is not 0.
+            let mine = _mm512_mask_cmpeq_epi32_mask(m, owner, _mm512_set1_epi32(i as i32));
+            let inside = _mm512_mask_cmplt_epu32_mask(mine, place, _mm512_set1_epi32(last_weight));
+            let w = _mm512_mask_i32gather_epi32::<2>(
+                _mm512_setzero_si512(),
+                inside,
+                place,
+                weights.as_ptr() as *const i32,
+            );
+            let mut held =
+                _mm512_mask_cmpneq_epi32_mask(inside, low_bits(w, 0xffff), _mm512_setzero_si512());
+            let mut alone = mine & !inside;
+            while alone != 0 {
+                let l = alone.trailing_zeros() as usize;
+                alone &= alone - 1;
+                let p = stamp[near[k + l] as usize][1] as usize;
+                held |= u16::from(weights[p] != 0) << l;
+            }
+            // The pair numbers: a · n − a (a + 1)/2 + b of a ≤ b the two classes.
+            let gathered = _mm512_mask_cmplt_epu32_mask(m, j, _mm512_set1_epi32(last_class));
+            let cj = _mm512_mask_i32gather_epi32::<1>(
+                _mm512_setzero_si512(),
+                gathered,
+                j,
+                class.as_ptr() as *const i32,
+            );
+            let mut cj = low_bits(cj, 0xff);
+            let mut alone = m & !gathered;
+            while alone != 0 {
+                let l = alone.trailing_zeros() as usize;
+                alone &= alone - 1;
+                let c = _mm512_set1_epi32(i32::from(class[near[k + l] as usize]));
+                cj = _mm512_mask_mov_epi32(cj, 1 << l, c);
+            }
+            let (a, b) = (_mm512_min_epu32(ci, cj), _mm512_max_epu32(ci, cj));
+            let a1 = _mm512_add_epi32(a, _mm512_set1_epi32(1));
+            let pair = _mm512_add_epi32(
+                _mm512_sub_epi32(
+                    _mm512_mullo_epi32(a, _mm512_set1_epi32(n_classes as i32)),
+                    _mm512_srli_epi32::<1>(_mm512_mullo_epi32(a, a1)),
+                ),
+                b,
+            );
+            let bond = _mm512_mask_blend_epi32(held, _mm512_set1_epi32(NO_BOND as i32), place);
+            for (run, lanes) in [(&mut *list, m & !held), (&mut *bonded, held)] {
+                let (n, count) = (run.neighbour.len(), lanes.count_ones() as usize);
+                _mm512_mask_compressstoreu_epi32(
+                    run.neighbour.as_mut_ptr().add(n) as *mut i32,
+                    lanes,
+                    j,
+                );
+                _mm512_mask_compressstoreu_ps(run.distance.as_mut_ptr().add(n), lanes, dij);
+                _mm512_mask_compressstoreu_epi32(
+                    run.bond.as_mut_ptr().add(n) as *mut i32,
+                    lanes,
+                    bond,
+                );
+                let mut bytes = [0u8; 16];
+                let packed = _mm512_cvtepi32_epi8(_mm512_maskz_compress_epi32(lanes, pair));
+                _mm_storeu_si128(bytes.as_mut_ptr() as *mut __m128i, packed);
+                run.neighbour.set_len(n + count);
+                run.distance.set_len(n + count);
+                run.bond.set_len(n + count);
+                run.pair.extend_from_slice(&bytes[..count]);
+            }
+        }
+    }
 }
 
 /// Puts node i's candidates at the start of `s.near` and returns how many: every node j
@@ -1329,6 +1529,13 @@ mod tests {
         let settings = ContactSettings::default();
         let mut c = ShortRangeContact::new(&nodes, h, &pairs, 2, settings, &chunks, 2, false);
         c.rebuild(&nodes, &bonds, &chunks, Isa::Portable);
+        // The lists come out the same on every path: order, distances, bonds and pairs.
+        for isa in Isa::available() {
+            let mut other =
+                ShortRangeContact::new(&nodes, h, &pairs, 2, settings, &chunks, 2, false);
+            other.rebuild(&nodes, &bonds, &chunks, isa);
+            assert!(other.lists == c.lists, "{isa}: the lists differ");
+        }
         for (k, w) in bonds.weight.iter_mut().enumerate() {
             if k % 5 == 0 {
                 *w = 0;
