@@ -202,6 +202,35 @@ fn coincident_nodes_are_refused_naming_both() {
         e.contains("of body `block` and node 0 of body `copy`"),
         "{e}"
     );
+    // The same, not joined: no bond between them, so only the search across bodies sees
+    // it (such bodies ran, their mass counted twice and their nodes passing through).
+    sc.joins.clear();
+    let e = refused(&sc);
+    assert!(
+        e.contains("node 0 of body `block` and node 0 of body `copy`") && e.contains("0e0 m"),
+        "{e}"
+    );
+    // The copy moved x0 along x (anchored at its own corner, so its lattice moves too).
+    let moved = |x0: f64| {
+        let mut sc = ok();
+        let mut copy = sc.bodies[0].clone();
+        copy.name = "copy".into();
+        copy.nodes = NodeSource::Lattice {
+            shape: cuboid([x0, 0.0, 0.0], [x0 + 4e-3, 4e-3, 4e-3]),
+            spacing: 1e-3,
+            anchor: None,
+        };
+        sc.bodies.push(copy);
+        Simulation::new(&sc, 1).unwrap().warnings().to_vec()
+    };
+    // 2.3 mm: two layers of each inside the other, 0.3 mm from the other's nodes. A
+    // warning names both bodies and counts the 2 · 32 nodes.
+    let w = moved(2.3e-3);
+    let overlap = "bodies `block` and `copy` fill the same place: 64 nodes lie closer";
+    assert!(w.iter().any(|w| w.contains(overlap)), "{w:?}");
+    // 4 mm: face to face, a spacing apart, as bodies that meet are: no warning.
+    let w = moved(4e-3);
+    assert!(w.iter().all(|w| !w.contains("same place")), "{w:?}");
 }
 
 #[test]

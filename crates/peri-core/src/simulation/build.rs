@@ -45,6 +45,8 @@ struct Families {
     seconds: f64,
     /// Bond ends each cut removed, over all ranks, by name.
     cuts: Vec<(String, u64)>,
+    /// The warning that two bodies fill the same place, if they do.
+    overlap: Option<String>,
 }
 
 impl Simulation {
@@ -124,7 +126,7 @@ impl Simulation {
         let chunks = chunk_ranges(&bonds, n);
         let n_chunks = chunks.len();
         let threads = pool.current_num_threads();
-        let mut warnings = Vec::new();
+        let mut warnings: Vec<String> = fam.overlap.iter().cloned().collect();
         let laws = Laws::new(
             laws,
             &pairs,
@@ -573,24 +575,114 @@ fn refuse_coincident(
     });
     // Every rank holds every node while the families are found: the lowest rank's pair,
     // by number, makes the same error everywhere.
-    let Some(pair) = comm::first_numbers(comm, mine.as_ref().map(|p| &p[..])) else {
-        return Ok(());
+    match comm::first_numbers(comm, mine.as_ref().map(|p| &p[..])) {
+        Some(p) => Err(NodePair::of(sc, nodes, p[0] as usize, p[1] as usize).coincide()),
+        None => Ok(()),
+    }
+}
+
+/// Two nodes as messages name them: each by its body and its number within it, how far
+/// apart [m], and where the first is [m].
+struct NodePair {
+    body_a: String,
+    a: usize,
+    body_b: String,
+    b: usize,
+    distance: f64,
+    at: [f64; 3],
+}
+
+impl NodePair {
+    /// Nodes a and b of the whole model.
+    fn of(sc: &Scenario, nodes: &Nodes, a: usize, b: usize) -> Self {
+        // Numbered within the body: nodes are filled body by body.
+        let within = |k: usize| k - nodes.body[..k].partition_point(|&x| x < nodes.body[k]);
+        let name = |k: usize| sc.bodies[nodes.body[k] as usize].name.clone();
+        let (pa, pb) = (nodes.reference[a], nodes.reference[b]);
+        Self {
+            body_a: name(a),
+            a: within(a),
+            body_b: name(b),
+            b: within(b),
+            distance: (0..3).map(|c| (pb[c] - pa[c]).powi(2)).sum::<f64>().sqrt(),
+            at: pa,
+        }
+    }
+
+    /// The error that they coincide.
+    fn coincide(self) -> CoreError {
+        CoreError::CoincidentNodes {
+            body_a: self.body_a,
+            a: self.a,
+            body_b: self.body_b,
+            b: self.b,
+            distance: self.distance,
+            x: self.at[0],
+            y: self.at[1],
+            z: self.at[2],
+        }
+    }
+}
+
+/// Nodes of two bodies closer than this share of their mean spacing fill the same place
+/// (the nodes of lattice-filled bodies that touch keep about a spacing apart).
+const OVERLAP: f64 = 0.5;
+
+/// Two bodies filling the same place: refuses nodes of two bodies that coincide (as
+/// [`refuse_coincident`] does within a body or a join, where they would share a bond), and
+/// returns a warning where nodes of two bodies lie closer than [`OVERLAP`] of their
+/// spacing. The mass there counts twice, and bodies that are not joined pass through each
+/// other: they share no bond, and contact keeps them only 0.9 of their reference distance
+/// apart, which is about nothing (collective).
+fn overlapping_bodies(
+    sc: &Scenario,
+    nodes: &Nodes,
+    search: &family::Search<'_>,
+    owned: &[u32],
+    comm: &dyn Comm,
+) -> Result<Option<String>> {
+    if sc.bodies.len() < 2 {
+        return Ok(None);
+    }
+    let h = search.spacings();
+    let source = |j: usize| match j.checked_sub(nodes.n_owned) {
+        Some(g) => nodes.ghost_source[g] as usize,
+        None => j,
     };
-    let (a, b) = (pair[0] as usize, pair[1] as usize);
-    // Numbered within the body: nodes are filled body by body.
-    let within = |k: usize| k - nodes.body[..k].partition_point(|&x| x < nodes.body[k]);
-    let name = |k: usize| sc.bodies[nodes.body[k] as usize].name.clone();
-    let (pa, pb) = (nodes.reference[a], nodes.reference[b]);
-    Err(CoreError::CoincidentNodes {
-        body_a: name(a),
-        a: within(a),
-        body_b: name(b),
-        b: within(b),
-        distance: (0..3).map(|c| (pa[c] - pb[c]).powi(2)).sum::<f64>().sqrt(),
-        x: pa[0],
-        y: pa[1],
-        z: pa[2],
-    })
+    let found: Vec<(usize, usize, f64)> = owned
+        .par_iter()
+        .filter_map(|&i| {
+            let (j, r) = search.nearest_foreign(i as usize, OVERLAP)?;
+            Some((i as usize, j as usize, r))
+        })
+        .collect();
+    let count = comm::sum_u64(comm, found.len() as u64);
+    if count == 0 {
+        return Ok(None);
+    }
+    let pair = |&(i, j, _): &(usize, usize, f64)| {
+        let j = source(j);
+        [i.min(j) as f64, i.max(j) as f64]
+    };
+    let together = found
+        .iter()
+        .find(|&&(i, j, r)| r < 1e-3 * 0.5 * (h[i] + h[j]))
+        .map(pair);
+    if let Some(p) = comm::first_numbers(comm, together.as_ref().map(|p| &p[..])) {
+        return Err(NodePair::of(sc, nodes, p[0] as usize, p[1] as usize).coincide());
+    }
+    let first = found.first().map(pair);
+    let p = comm::first_numbers(comm, first.as_ref().map(|p| &p[..])).unwrap_or_default();
+    let e = NodePair::of(sc, nodes, p[0] as usize, p[1] as usize);
+    let (x, y, z) = (e.at[0], e.at[1], e.at[2]);
+    Ok(Some(format!(
+        "bodies `{}` and `{}` fill the same place: {count} nodes lie closer than {OVERLAP} of \
+         a spacing to a node of another body (e.g. node {} of `{}` and node {} of `{}`, {:e} m \
+         apart at ({x:e}, {y:e}, {z:e}) m), so the mass there counts twice and bodies that are \
+         not joined pass through each other: move or shrink a shape so that the bodies meet \
+         without overlapping",
+        e.body_a, e.body_b, e.a, e.body_a, e.b, e.body_b, e.distance
+    )))
 }
 
 /// Finds the bonds of the nodes this process holds — all of them on one process; on
@@ -658,6 +750,7 @@ fn find_families(
     };
     let mut bonds = search.build(&owned)?;
     refuse_coincident(sc, nodes, search.spacings(), &bonds, &owned, comm)?;
+    let overlap = overlapping_bodies(sc, nodes, &search, &owned, comm)?;
     let mut imbalance = [search.imbalance(&bonds, &owned)];
     comm.sum_i64(&mut imbalance);
     if imbalance[0] != 0 {
@@ -695,5 +788,6 @@ fn find_families(
         global_bond_ends,
         seconds,
         cuts,
+        overlap,
     })
 }

@@ -222,6 +222,8 @@ pub(crate) struct Search<'a> {
     input: &'a FamilyInput<'a>,
     grid: NeighbourGrid,
     cbrt: Vec<f64>,
+    /// The widest spacing [m].
+    widest: f64,
     max_horizon: f64,
 }
 
@@ -229,11 +231,13 @@ impl<'a> Search<'a> {
     /// Prepares the search over all of `input`'s nodes.
     pub fn new(input: &'a FamilyInput<'a>) -> Self {
         let max_horizon = input.pair_horizon.iter().cloned().fold(0.0, f64::max);
+        let cbrt: Vec<f64> = input.volumes.iter().map(|v| v.cbrt()).collect();
         Self {
             input,
             // Cells of half a horizon: the ball touches fewer candidates than 27 cells of δ.
             grid: NeighbourGrid::new(input.positions, 0.5 * max_horizon),
-            cbrt: input.volumes.iter().map(|v| v.cbrt()).collect(),
+            widest: cbrt.iter().cloned().fold(0.0, f64::max),
+            cbrt,
             max_horizon,
         }
     }
@@ -283,6 +287,30 @@ impl<'a> Search<'a> {
     /// ∛V [m] of every node of the input: its spacing.
     pub fn spacings(&self) -> &[f64] {
         &self.cbrt
+    }
+
+    /// The nearest node of another body than node `i`'s (the lowest-numbered of equals)
+    /// closer than `share` of their mean spacing ½(h_i + h_j), with its distance [m]:
+    /// two bodies there fill the same place, whether or not they are joined.
+    pub fn nearest_foreign(&self, i: usize, share: f64) -> Option<(u32, f64)> {
+        let input = self.input;
+        let radius = share * 0.5 * (self.cbrt[i] + self.widest);
+        let mut nearest: Option<(u32, f64)> = None;
+        self.grid.for_each_in_ball(input.positions[i], radius, |j| {
+            let ju = j as usize;
+            if input.body.get(ju) == input.body.get(i) {
+                return;
+            }
+            let Some((a, b)) = input.canonical(i, ju) else {
+                return;
+            };
+            let r = (0..3).map(|c| (b[c] - a[c]).powi(2)).sum::<f64>().sqrt();
+            let closer = nearest.is_none_or(|(k, d)| (r, j) < (d, k));
+            if r < share * 0.5 * (self.cbrt[i] + self.cbrt[ju]) && closer {
+                nearest = Some((j, r));
+            }
+        });
+        nearest
     }
 
     /// A signature of the bonds in `f` (the families of `holders`): Σ ±H(bond) over the
