@@ -632,8 +632,8 @@ const OVERLAP: f64 = 0.5;
 /// [`refuse_coincident`] does within a body or a join, where they would share a bond), and
 /// returns a warning where nodes of two bodies lie closer than [`OVERLAP`] of their
 /// spacing. The mass there counts twice, and bodies that are not joined pass through each
-/// other: they share no bond, and contact keeps them only 0.9 of their reference distance
-/// apart, which is about nothing (collective).
+/// other: they share no bond, and contact holds two nodes apart only to 0.9 of their
+/// distance at the start (collective).
 fn overlapping_bodies(
     sc: &Scenario,
     nodes: &Nodes,
@@ -672,7 +672,9 @@ fn overlapping_bodies(
         return Err(NodePair::of(sc, nodes, p[0] as usize, p[1] as usize).coincide());
     }
     let first = found.first().map(pair);
-    let p = comm::first_numbers(comm, first.as_ref().map(|p| &p[..])).unwrap_or_default();
+    let Some(p) = comm::first_numbers(comm, first.as_ref().map(|p| &p[..])) else {
+        return Ok(None);
+    };
     let e = NodePair::of(sc, nodes, p[0] as usize, p[1] as usize);
     let (x, y, z) = (e.at[0], e.at[1], e.at[2]);
     Ok(Some(format!(
