@@ -772,33 +772,15 @@ impl ShortRangeContact {
             list.bonded[li] as usize,
             list.offsets[li + 1] as usize,
         );
-        // The lanes of bonded block k whose bond weighs 0: the weights gathered as 32 bits
-        // from each bond's place (its weight the low half), but for a bond in the family's
-        // last place, whose high half would lie past the family: that one read alone.
-        let last = weight.len().saturating_sub(1) as i32;
+        // The lanes of bonded block k whose bond weighs 0.
         let broken_lanes = |k: usize, lanes: u8| -> u8 {
             let lanes = u16::from(lanes);
-            // SAFETY: the masked load reads the block's candidates in the list; the gather,
-            // 4 bytes from places below the family's last, so inside the family.
+            // SAFETY: the masked load reads the block's candidates in the list, whose bond
+            // places are in node i's family.
             unsafe {
                 let place =
                     _mm512_maskz_loadu_epi32(lanes, list.bond.as_ptr().add(k) as *const i32);
-                let inside = _mm512_mask_cmplt_epu32_mask(lanes, place, _mm512_set1_epi32(last));
-                let w = _mm512_mask_i32gather_epi32::<2>(
-                    _mm512_set1_epi32(-1),
-                    inside,
-                    place,
-                    weight.as_ptr() as *const i32,
-                );
-                let low = _mm512_and_si512(w, _mm512_set1_epi32(0xffff));
-                let mut broken = _mm512_mask_cmpeq_epi32_mask(inside, low, _mm512_setzero_si512());
-                let mut odd = lanes & !inside;
-                while odd != 0 {
-                    let l = odd.trailing_zeros() as usize;
-                    odd &= odd - 1;
-                    broken |= u16::from(list.broken_since(k + l, weight)) << l;
-                }
-                broken as u8
+                (lanes & !live_at(weight, place, lanes)) as u8
             }
         };
         let mut parts = [[0.0; 8]; 4];
@@ -954,9 +936,7 @@ fn build_chunk(
     n_classes: usize,
     s: &mut Scratch,
 ) {
-    let Lookup {
-        nodes, bonds, h, ..
-    } = *at;
+    let Lookup { nodes, bonds, .. } = *at;
     list.offsets.clear();
     list.bonded.clear();
     list.neighbour.clear();
@@ -986,40 +966,14 @@ fn build_chunk(
             false => s.near[..found].sort_unstable_by_key(|&j| (gid[j as usize], j)),
         }
         let (near, stamp, bonded) = (&s.near[..found], &s.stamp, &mut s.bonded);
-        #[cfg(target_arch = "x86_64")]
-        if at.gather {
+        match at.gather {
             // SAFETY: the CPU has AVX-512 (the path was chosen for it), and every candidate
             // is one of the nodes, fewer than the gathers address.
-            unsafe { sort_out_avx512(list, bonded, near, i, at, weights, stamp, n_classes) };
-            list.bonded.push(list.neighbour.len() as u32);
-            list.append(bonded);
-            list.offsets.push(list.neighbour.len() as u32);
-            continue;
-        }
-        let (xi, hi) = (nodes.reference[i], h[i]);
-        for &j in near {
-            let ju = j as usize;
-            let [owner, place] = stamp[ju];
-            // A live bond to j (a broken one is as good as none).
-            let held = owner == i as u32 && weights[place as usize] != 0;
-            let xj = nodes.reference[ju];
-            let xi_len =
-                ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2))
-                    .sqrt();
-            let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
-            let c = Candidate {
-                neighbour: j,
-                distance: dij as f32,
-                bond: if held { place } else { NO_BOND },
-                pair: pair_index(nodes.class[i] as usize, nodes.class[ju] as usize, n_classes)
-                    as u8,
-            };
-            // The unbonded candidates go straight to the list, the bonded after them.
-            if held {
-                bonded.push(c);
-            } else {
-                list.push(c);
-            }
+            #[cfg(target_arch = "x86_64")]
+            true => unsafe {
+                sort_out_avx512(list, bonded, near, i, at, weights, stamp, n_classes)
+            },
+            _ => sort_out(list, bonded, near, i, at, weights, stamp, n_classes),
         }
         list.bonded.push(list.neighbour.len() as u32);
         list.append(bonded);
@@ -1030,8 +984,87 @@ fn build_chunk(
 }
 
 /// [`build_chunk`]'s sorting out of node i's candidates `near` (in order) into the
-/// list's unbonded run and `bonded`, sixteen at a time on AVX-512: each lane does the
-/// scalar loop's IEEE operations for d_ij (so the same bits), and takes the same bond
+/// list's unbonded run and `bonded`, with their contact distances d_ij, bond places and
+/// pair numbers: `stamp` tells which are i's live bonds (`weights` its family's).
+#[allow(clippy::too_many_arguments)]
+fn sort_out(
+    list: &mut ChunkList,
+    bonded: &mut ChunkList,
+    near: &[u32],
+    i: usize,
+    at: &Lookup<'_>,
+    weights: &[u16],
+    stamp: &[[u32; 2]],
+    n_classes: usize,
+) {
+    let (nodes, h) = (at.nodes, at.h);
+    let (xi, hi) = (nodes.reference[i], h[i]);
+    for &j in near {
+        let ju = j as usize;
+        let [owner, place] = stamp[ju];
+        // A live bond to j (a broken one is as good as none).
+        let held = owner == i as u32 && weights[place as usize] != 0;
+        let xj = nodes.reference[ju];
+        let xi_len =
+            ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2) + (xj[2] - xi[2]).powi(2)).sqrt();
+        let dij = (0.9 * xi_len).min(1.35 * 0.5 * (hi + h[ju]));
+        let c = Candidate {
+            neighbour: j,
+            distance: dij as f32,
+            bond: if held { place } else { NO_BOND },
+            pair: pair_index(nodes.class[i] as usize, nodes.class[ju] as usize, n_classes) as u8,
+        };
+        // The unbonded candidates go straight to the list, the bonded after them.
+        if held {
+            bonded.push(c);
+        } else {
+            list.push(c);
+        }
+    }
+}
+
+/// The lanes of `lanes` whose bond place in `place` holds a live bond of the family
+/// whose weights are `weight` (a weight not 0): gathered as 32 bits from each place, the
+/// weight its low half, but for the family's last place, whose high half would lie past
+/// the family: that one is read alone.
+///
+/// # Safety
+/// The CPU must have AVX-512F; every place of `lanes` must be in the family (the one read
+/// alone is bounds-checked, the gathered ones are not).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn live_at(weight: &[u16], place: std::arch::x86_64::__m512i, lanes: u16) -> u16 {
+    use std::arch::x86_64::*;
+    let last = _mm512_set1_epi32(weight.len().saturating_sub(1) as i32);
+    let inside = _mm512_mask_cmplt_epu32_mask(lanes, place, last);
+    // SAFETY: the gather reads 4 bytes from places below the family's last, so inside it.
+    let w = unsafe {
+        _mm512_mask_i32gather_epi32::<2>(
+            _mm512_setzero_si512(),
+            inside,
+            place,
+            weight.as_ptr() as *const i32,
+        )
+    };
+    let mut live = _mm512_mask_test_epi32_mask(inside, w, _mm512_set1_epi32(0xffff));
+    let mut alone = lanes & !inside;
+    if alone != 0 {
+        let mut at = [0u32; 16];
+        // SAFETY: the store writes a local array of 16 u32.
+        unsafe { _mm512_storeu_si512(at.as_mut_ptr() as *mut _, place) };
+        while alone != 0 {
+            let l = alone.trailing_zeros() as usize;
+            alone &= alone - 1;
+            live |= u16::from(weight[at[l] as usize] != 0) << l;
+        }
+    }
+    live
+}
+
+/// [`build_chunk`]'s sorting out of node i's candidates `near` (in order) into the
+/// list's unbonded run and `bonded`, sixteen at a time on AVX-512: each lane does
+/// [`sort_out`]'s IEEE operations for d_ij (so the same bits), and takes the same bond
 /// place and pair number. The stamps, spacings and reference positions are gathered; a
 /// bond's weight is gathered as 32 bits from its place and a class as 32 bits from its
 /// node, except where that would read past the family or the classes (the family's last
@@ -1057,10 +1090,7 @@ unsafe fn sort_out_avx512(
     let nodes = at.nodes;
     let (xi, hi, class) = (nodes.reference[i], at.h[i], &nodes.class);
     let reference = nodes.reference.as_ptr() as *const f64;
-    let (last_weight, last_class) = (
-        weights.len().saturating_sub(1) as i32,
-        class.len().saturating_sub(3) as i32,
-    );
+    let last_class = class.len().saturating_sub(3) as i32;
     let ci = _mm512_set1_epi32(i32::from(class[i]));
     for run in [&mut *list, &mut *bonded] {
         run.neighbour.reserve(near.len());
@@ -1126,22 +1156,7 @@ unsafe fn sort_out_avx512(
             let (owner, place) = (join(owner_l, owner_h), join(place_l, place_h));
             // A live bond to j: stamped by node i, at a place whose weight is not 0.
             let mine = _mm512_mask_cmpeq_epi32_mask(m, owner, _mm512_set1_epi32(i as i32));
-            let inside = _mm512_mask_cmplt_epu32_mask(mine, place, _mm512_set1_epi32(last_weight));
-            let w = _mm512_mask_i32gather_epi32::<2>(
-                _mm512_setzero_si512(),
-                inside,
-                place,
-                weights.as_ptr() as *const i32,
-            );
-            let mut held =
-                _mm512_mask_cmpneq_epi32_mask(inside, low_bits(w, 0xffff), _mm512_setzero_si512());
-            let mut alone = mine & !inside;
-            while alone != 0 {
-                let l = alone.trailing_zeros() as usize;
-                alone &= alone - 1;
-                let p = stamp[near[k + l] as usize][1] as usize;
-                held |= u16::from(weights[p] != 0) << l;
-            }
+            let held = live_at(weights, place, mine);
             // The pair numbers: a · n − a (a + 1)/2 + b of a ≤ b the two classes.
             let gathered = _mm512_mask_cmplt_epu32_mask(m, j, _mm512_set1_epi32(last_class));
             let cj = _mm512_mask_i32gather_epi32::<1>(

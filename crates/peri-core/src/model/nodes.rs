@@ -169,6 +169,15 @@ impl Nodes {
         self.reference.is_empty()
     }
 
+    /// The node that entry `j` is or copies: itself when owned, else the owned node its
+    /// periodic image copies ([`Self::ghost_source`]).
+    pub fn source(&self, j: usize) -> usize {
+        match j.checked_sub(self.n_owned) {
+            Some(g) => self.ghost_source[g] as usize,
+            None => j,
+        }
+    }
+
     /// Displacement u = y − X of node `i` [m].
     pub fn displacement(&self, i: usize) -> [f64; 3] {
         let (y, x) = (self.state[i], self.reference[i]);

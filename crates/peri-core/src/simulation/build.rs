@@ -565,12 +565,7 @@ fn refuse_coincident(
             .range(o)
             .find(|&k| too_close(i, k))
             .expect("found above");
-        let j = bonds.neighbour[k] as usize;
-        let j = if j >= nodes.n_owned {
-            nodes.ghost_source[j - nodes.n_owned] as usize
-        } else {
-            j
-        };
+        let j = nodes.source(bonds.neighbour[k] as usize);
         [i.min(j) as f64, i.max(j) as f64]
     });
     // Every rank holds every node while the families are found: the lowest rank's pair,
@@ -645,10 +640,6 @@ fn overlapping_bodies(
         return Ok(None);
     }
     let h = search.spacings();
-    let source = |j: usize| match j.checked_sub(nodes.n_owned) {
-        Some(g) => nodes.ghost_source[g] as usize,
-        None => j,
-    };
     let found: Vec<(usize, usize, f64)> = owned
         .par_iter()
         .filter_map(|&i| {
@@ -661,7 +652,7 @@ fn overlapping_bodies(
         return Ok(None);
     }
     let pair = |&(i, j, _): &(usize, usize, f64)| {
-        let j = source(j);
+        let j = nodes.source(j);
         [i.min(j) as f64, i.max(j) as f64]
     };
     let together = found

@@ -298,7 +298,7 @@ impl<'a> Search<'a> {
         let mut nearest: Option<(u32, f64)> = None;
         self.grid.for_each_in_ball(input.positions[i], radius, |j| {
             let ju = j as usize;
-            if input.body.get(ju) == input.body.get(i) {
+            if input.body[ju] == input.body[i] {
                 return;
             }
             let Some((a, b)) = input.canonical(i, ju) else {

@@ -51,17 +51,10 @@ pub(crate) fn apply_surface_correction(
     set(&mut g, holders, bonds);
     // The nodes the holders' bonds reach whose families are elsewhere (another rank's):
     // built here for their g alone, then dropped.
-    let source = |j: usize| {
-        if j >= n {
-            nodes.ghost_source[j - n] as usize
-        } else {
-            j
-        }
-    };
     let mut missing: Vec<u32> = bonds
         .neighbour
         .iter()
-        .map(|&j| source(j as usize))
+        .map(|&j| nodes.source(j as usize))
         .filter(|&j| g[j].is_nan())
         .map(|j| j as u32)
         .collect();
